@@ -1,0 +1,3 @@
+//! Semantic partition: parting lines, constrained and gathering regions, barriers.
+//!
+//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.

@@ -1,0 +1,3 @@
+//! Strand tracing through a volumetric orientation field.
+//!
+//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.

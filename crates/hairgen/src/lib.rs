@@ -1,0 +1,3 @@
+//! Strand-based hairstyles from one portrait: the pipeline facade and the hairgen CLI.
+//!
+//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
