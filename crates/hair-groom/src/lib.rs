@@ -1,3 +1,6 @@
-//! Strand grooms: the Groom type, strand file formats (.hair, .data, .bin, PLY, OBJ, USD, Alembic) and groom modifiers.
+//! Strand grooms: the [`Groom`] type, strand file formats and groom modifiers.
 //!
-//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
+//! Usable on its own by any DCC tool: depends only on `glam`.
+#![warn(missing_docs)]
+
+pub mod alembic;

@@ -1,0 +1,1 @@
+//! Alembic (Ogawa) curves writer and reader (issue 13).
