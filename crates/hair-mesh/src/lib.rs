@@ -14,7 +14,9 @@ pub mod io;
 pub mod mesh;
 pub mod query;
 pub mod sampling;
+pub mod tensor;
 pub mod topology;
 pub mod volume;
 
 pub use mesh::{MeshDiagnostics, MeshError, Texture, TriMesh, Validation, VertexAttributes};
+pub use tensor::Sym3;
