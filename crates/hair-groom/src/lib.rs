@@ -1,6 +1,22 @@
 //! Strand grooms: the [`Groom`] type, strand file formats and groom modifiers.
 //!
-//! Usable on its own by any DCC tool: depends only on `glam`.
+//! Usable on its own by any DCC tool: depends only on `glam` (plus `rand`/`rand_pcg` for seeded
+//! modifiers, `serde` for options and `thiserror` for errors).
+//!
+//! - [`groom`]: [`Groom`] (struct of arrays: points, CSR offsets, per-strand and per-point
+//!   attributes), [`GroomBuilder`], [`Strand`] views, transforms, resampling, smoothing.
+//! - [`io`]: `.hair` (Cem Yuksel), `.data` (USC-HairSalon), `.bin` (CT2Hair), PLY line sets,
+//!   OBJ `l` lines, USD `.usda` `BasisCurves`; [`read_groom`] / [`write_groom`] by extension.
+//! - [`modifiers`]: length scale, fuzz, clump, curl, densify, guide selection.
+//!
+//! # Units
+//! Metres, right-handed, +Y up, the face toward +Z.
 #![warn(missing_docs)]
 
 pub mod alembic;
+pub mod groom;
+
+pub use groom::{
+    Aabb, DEFAULT_WIDTH, Groom, GroomBuilder, GroomError, GroomParts, MAX_STRANDS, Strand,
+    StrandAttributes, StrandOrigin,
+};
