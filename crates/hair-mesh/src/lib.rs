@@ -12,6 +12,7 @@
 pub mod differential;
 pub mod io;
 pub mod mesh;
+pub mod primitives;
 pub mod query;
 pub mod sampling;
 pub mod tensor;
