@@ -1,1 +1,681 @@
-//! TODO(owner of this module): see the issue.
+//! Poisson-disk sampling inside a volume and on a surface (seeded, radius in metres).
+//!
+//! * [`poisson_volume`]: Bridson's algorithm ("Fast Poisson disk sampling in arbitrary
+//!   dimensions", 2007) with a background grid: grow from an active list, `attempts` candidates
+//!   per active sample in the shell `r ≤ |x − s| ≤ 2r`, followed by a scan that throws one dart
+//!   into every empty cell of side just under `r/√3` (and grows again from each accepted dart). The scan makes
+//!   the result *maximal* in the following sense: no ball of radius `2r` that lies inside the
+//!   region is empty (its central ball of radius `r` contains a whole scan cell, whose dart
+//!   conflicts with no sample). It also finds disconnected parts of the region.
+//! * [`poisson_surface`]: dart throwing over area-weighted random candidates on the faces,
+//!   Euclidean distance; returns points with their faces and barycentric coordinates.
+//! * [`radius_for_volume_count`], [`radius_for_area_count`]: the radius that gives about
+//!   `count` samples, from the packing densities measured for these samplers.
+//!
+//! Every result satisfies `|x_i − x_j| ≥ r` for `i ≠ j` and is a deterministic function of the
+//! inputs and the seed.
+
+use crate::mesh::TriMesh;
+use crate::volume::SdfGrid;
+use glam::Vec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+
+/// Default candidates per active sample in Bridson's algorithm.
+pub const DEFAULT_ATTEMPTS: usize = 30;
+/// Default seed.
+pub const DEFAULT_SEED: u64 = 0x5EED;
+/// Default upper bound on background-grid cells (16 Mi cells = 64 MB).
+pub const DEFAULT_MAX_CELLS: usize = 16 << 20;
+/// Default number of surface candidates per `r²` of area.
+pub const DEFAULT_SURFACE_CANDIDATES_PER_R2: f32 = 8.0;
+/// Samples per `r⁻³·m³` that [`poisson_volume`] produces deep inside a region:
+/// `count ≈ VOLUME_DENSITY · V / r³` (measured on a cube, see `tests/sampling_poisson.rs`).
+pub const VOLUME_DENSITY: f64 = 0.69;
+/// Samples per `r⁻²·m²` that [`poisson_surface`] produces with the default candidates:
+/// `count ≈ AREA_DENSITY · A / r²` (measured on a sphere, see `tests/sampling_poisson.rs`).
+pub const AREA_DENSITY: f64 = 0.62;
+
+/// Errors of the samplers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SamplingError {
+    /// The radius is not a positive finite length.
+    #[error("Poisson radius {radius} m is not a positive finite length")]
+    InvalidRadius {
+        /// The value passed.
+        radius: f32,
+    },
+    /// The box is empty or not finite.
+    #[error("sampling box {lo:?}..{hi:?} is empty or not finite")]
+    InvalidBox {
+        /// Lower corner.
+        lo: [f32; 3],
+        /// Upper corner.
+        hi: [f32; 3],
+    },
+    /// The background grid would be too large.
+    #[error(
+        "the background grid would have {cells} cells (limit {max_cells}); use a larger radius or raise PoissonOptions::max_cells"
+    )]
+    TooManyCells {
+        /// Cells needed.
+        cells: usize,
+        /// The configured limit.
+        max_cells: usize,
+    },
+    /// A target count or measure is not positive.
+    #[error("cannot derive a radius for {count} samples in a measure of {measure}")]
+    InvalidCount {
+        /// The count asked for.
+        count: usize,
+        /// The volume (m³) or area (m²) given.
+        measure: f64,
+    },
+}
+
+/// Options of the samplers. The radius is a separate argument (it depends on the scale).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+#[serde(default)]
+pub struct PoissonOptions {
+    /// Seed of the `Pcg64Mcg` generator. Default [`DEFAULT_SEED`].
+    pub seed: u64,
+    /// Candidates per active sample (Bridson's `k`). Default [`DEFAULT_ATTEMPTS`].
+    pub attempts: usize,
+    /// Upper bound on background-grid cells. Default [`DEFAULT_MAX_CELLS`].
+    pub max_cells: usize,
+    /// Surface candidates per `r²` of area. Default [`DEFAULT_SURFACE_CANDIDATES_PER_R2`].
+    pub surface_candidates_per_r2: f32,
+}
+
+impl Default for PoissonOptions {
+    fn default() -> Self {
+        PoissonOptions {
+            seed: DEFAULT_SEED,
+            attempts: DEFAULT_ATTEMPTS,
+            max_cells: DEFAULT_MAX_CELLS,
+            surface_candidates_per_r2: DEFAULT_SURFACE_CANDIDATES_PER_R2,
+        }
+    }
+}
+
+impl PoissonOptions {
+    /// Sets [`PoissonOptions::seed`].
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+    /// Sets [`PoissonOptions::attempts`] (at least 1).
+    pub fn with_attempts(mut self, attempts: usize) -> Self {
+        self.attempts = attempts.max(1);
+        self
+    }
+    /// Sets [`PoissonOptions::max_cells`].
+    pub fn with_max_cells(mut self, max_cells: usize) -> Self {
+        self.max_cells = max_cells;
+        self
+    }
+    /// Sets [`PoissonOptions::surface_candidates_per_r2`].
+    pub fn with_surface_candidates_per_r2(mut self, per_r2: f32) -> Self {
+        self.surface_candidates_per_r2 = per_r2;
+        self
+    }
+}
+
+/// Samples on a surface with where they lie.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SurfaceSamples {
+    /// Sample positions (metres).
+    pub points: Vec<Vec3>,
+    /// Face of each sample.
+    pub faces: Vec<u32>,
+    /// Barycentric coordinates of each sample on its face (sum to 1).
+    pub barycentrics: Vec<[f32; 3]>,
+}
+
+const NONE: u32 = u32::MAX;
+/// Side of a scan cell over `r`: just under `1/√3` (see the module docs).
+const SCAN_CELL: f32 = 0.999 / 1.732_050_8;
+
+/// Background grid of cell size `r` with per-cell linked lists of samples.
+struct HashGrid {
+    origin: Vec3,
+    inv_cell: f32,
+    dims: [usize; 3],
+    head: Vec<u32>,
+    next: Vec<u32>,
+    points: Vec<Vec3>,
+    r2: f32,
+}
+
+impl HashGrid {
+    fn new(lo: Vec3, hi: Vec3, r: f32, max_cells: usize) -> Result<HashGrid, SamplingError> {
+        let ext = (hi - lo) / r;
+        let mut dims = [0usize; 3];
+        let mut cells = 1usize;
+        for a in 0..3 {
+            let d = ext[a].floor() as f64 + 1.0;
+            if d > max_cells as f64 {
+                return Err(SamplingError::TooManyCells {
+                    cells: usize::MAX,
+                    max_cells,
+                });
+            }
+            dims[a] = d as usize;
+            cells = cells.saturating_mul(dims[a]);
+        }
+        if cells > max_cells {
+            return Err(SamplingError::TooManyCells { cells, max_cells });
+        }
+        Ok(HashGrid {
+            origin: lo,
+            inv_cell: 1.0 / r,
+            dims,
+            head: vec![NONE; cells],
+            next: Vec::new(),
+            points: Vec::new(),
+            r2: r * r,
+        })
+    }
+
+    #[inline]
+    fn cell_of(&self, p: Vec3) -> [usize; 3] {
+        let u = (p - self.origin) * self.inv_cell;
+        [0, 1, 2].map(|a| (u[a].max(0.0) as usize).min(self.dims[a] - 1))
+    }
+
+    /// True when some sample lies strictly closer than `r` to `p`.
+    #[inline]
+    fn conflicts(&self, p: Vec3) -> bool {
+        let c = self.cell_of(p);
+        let [nx, ny, nz] = self.dims;
+        let hit_in = |cell: usize| {
+            let mut s = self.head[cell];
+            while s != NONE {
+                if self.points[s as usize].distance_squared(p) < self.r2 {
+                    return true;
+                }
+                s = self.next[s as usize];
+            }
+            false
+        };
+        // The own cell first: it is the likeliest to hold a conflicting sample.
+        let own = c[0] + nx * (c[1] + ny * c[2]);
+        if hit_in(own) {
+            return true;
+        }
+        for z in c[2].saturating_sub(1)..=(c[2] + 1).min(nz - 1) {
+            for y in c[1].saturating_sub(1)..=(c[1] + 1).min(ny - 1) {
+                let row = nx * (y + ny * z);
+                for x in c[0].saturating_sub(1)..=(c[0] + 1).min(nx - 1) {
+                    if row + x != own && hit_in(row + x) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    fn insert(&mut self, p: Vec3) -> u32 {
+        let c = self.cell_of(p);
+        let cell = c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2]);
+        let id = self.points.len() as u32;
+        self.points.push(p);
+        self.next.push(self.head[cell]);
+        self.head[cell] = id;
+        id
+    }
+}
+
+fn check_radius(radius: f32) -> Result<(), SamplingError> {
+    if radius.is_finite() && radius > 0.0 {
+        Ok(())
+    } else {
+        Err(SamplingError::InvalidRadius { radius })
+    }
+}
+
+/// A uniform random offset in the spherical shell `r ≤ |x| ≤ 2r` (rejection from the cube
+/// `[−2r, 2r]³`, acceptance 46%; cheaper than trigonometry and a cube root).
+#[inline]
+fn shell_offset(rng: &mut Pcg64Mcg, r: f32) -> Vec3 {
+    let (r2, r2_4) = (r * r, 4.0 * r * r);
+    loop {
+        let v = Vec3::new(
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(-2.0..2.0),
+        ) * r;
+        let l2 = v.length_squared();
+        if (r2..=r2_4).contains(&l2) {
+            return v;
+        }
+    }
+}
+
+/// Poisson-disk samples inside the region `{p : inside(p)}` within the box `[lo, hi]`, with
+/// minimum distance `radius` (see the module docs). `inside` is called a few tens of times per
+/// sample: pass something fast (e.g. [`SdfGrid::is_inside`]; [`poisson_in_sdf`] does).
+///
+/// # Units
+/// `lo`, `hi`, `radius` in metres.
+pub fn poisson_volume(
+    inside: impl Fn(Vec3) -> bool + Sync,
+    lo: Vec3,
+    hi: Vec3,
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<Vec<Vec3>, SamplingError> {
+    check_radius(radius)?;
+    if !(lo.is_finite() && hi.is_finite()) || lo.cmpgt(hi).any() {
+        return Err(SamplingError::InvalidBox {
+            lo: lo.to_array(),
+            hi: hi.to_array(),
+        });
+    }
+    // Global lattice of cells of side c < r/√3 (see the module docs): at most one sample per
+    // cell, and the scan throws one dart into each empty cell.
+    let c = SCAN_CELL * radius;
+    let ext = hi - lo;
+    let steps = [0, 1, 2].map(|a| ((ext[a] / c).floor() as usize).saturating_add(1));
+    let cells = steps
+        .iter()
+        .fold(1usize, |acc, &s| acc.saturating_mul(s.saturating_add(8)));
+    if cells > options.max_cells {
+        return Err(SamplingError::TooManyCells {
+            cells,
+            max_cells: options.max_cells,
+        });
+    }
+    // Slabs along the longest axis, whole lattice rows each, at least SLAB_MIN_ROWS rows (> 4r)
+    // thick. The count depends only on the geometry, never on the thread count.
+    let ax = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let n_slabs = (steps[ax] / SLAB_MIN_ROWS).clamp(1, MAX_SLABS);
+    let mut even: Vec<Slab> = Vec::with_capacity(n_slabs.div_ceil(2));
+    let mut odd: Vec<Slab> = Vec::with_capacity(n_slabs / 2);
+    for s in 0..n_slabs {
+        let rows = (steps[ax] * s / n_slabs, steps[ax] * (s + 1) / n_slabs);
+        let slab = Slab::new(
+            lo,
+            hi,
+            c,
+            steps,
+            ax,
+            rows,
+            s + 1 == n_slabs,
+            radius,
+            options.seed,
+            s,
+        );
+        if s % 2 == 0 {
+            even.push(slab);
+        } else {
+            odd.push(slab);
+        }
+    }
+    let attempts = options.attempts.max(1);
+    // Phase 1: even slabs (pairwise farther apart than r), in parallel; phase 2: odd slabs,
+    // checking against their finished even neighbours.
+    even.par_iter_mut()
+        .for_each(|slab| slab.run([None, None], attempts, &inside));
+    odd.par_iter_mut().enumerate().for_each(|(i, slab)| {
+        slab.run([even.get(i), even.get(i + 1)], attempts, &inside);
+    });
+    let mut points = Vec::new();
+    for i in 0..n_slabs {
+        let slab = if i % 2 == 0 {
+            &even[i / 2]
+        } else {
+            &odd[i / 2]
+        };
+        points.extend_from_slice(&slab.points);
+    }
+    Ok(points)
+}
+
+/// Lattice rows per slab at least (≈ 4.6 r: same-phase slabs stay more than `r` apart).
+const SLAB_MIN_ROWS: usize = 8;
+/// At most this many slabs.
+const MAX_SLABS: usize = 16;
+/// Padding cells of a slab's grid along the slab axis (neighbour queries reach 4 rows out).
+const PAD_AX: usize = 4;
+/// Padding cells across the slab axis.
+const PAD: usize = 2;
+
+/// One slab of the volume sampler: its lattice rows, a one-sample-per-cell grid over them
+/// (padded), its samples and its random stream.
+struct Slab {
+    /// Lattice origin (global).
+    lo: Vec3,
+    hi: Vec3,
+    c: f32,
+    steps: [usize; 3],
+    ax: usize,
+    rows: (usize, usize),
+    last: bool,
+    r2: f32,
+    /// Padded dims of `cells`.
+    dims: [usize; 3],
+    cells: Vec<u32>,
+    points: Vec<Vec3>,
+    /// Linear offsets of the cells that can hold a sample closer than r.
+    offsets: Vec<isize>,
+    rng: Pcg64Mcg,
+}
+
+impl Slab {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        lo: Vec3,
+        hi: Vec3,
+        c: f32,
+        steps: [usize; 3],
+        ax: usize,
+        rows: (usize, usize),
+        last: bool,
+        radius: f32,
+        seed: u64,
+        index: usize,
+    ) -> Slab {
+        let mut dims = [0usize; 3];
+        for a in 0..3 {
+            dims[a] = if a == ax {
+                rows.1 - rows.0 + 2 * PAD_AX
+            } else {
+                steps[a] + 2 * PAD
+            };
+        }
+        // Cells (dx, dy, dz) whose gap to the centre cell is below r: Σ max(|d|−1, 0)² c² < r².
+        let mut offs: Vec<(i64, isize)> = Vec::new();
+        let lim = (radius / c).ceil() as i64 + 1;
+        for dz in -lim..=lim {
+            for dy in -lim..=lim {
+                for dx in -lim..=lim {
+                    let gap = |d: i64| ((d.abs() - 1).max(0) as f32) * c;
+                    let g2 = gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2);
+                    if g2 < radius * radius {
+                        let lin = dx as isize
+                            + dims[0] as isize * (dy as isize + dims[1] as isize * dz as isize);
+                        offs.push((dx * dx + dy * dy + dz * dz, lin));
+                    }
+                }
+            }
+        }
+        offs.sort();
+        Slab {
+            lo,
+            hi,
+            c,
+            steps,
+            ax,
+            rows,
+            last,
+            r2: radius * radius,
+            dims,
+            cells: vec![NONE; dims[0] * dims[1] * dims[2]],
+            points: Vec::new(),
+            offsets: offs.into_iter().map(|o| o.1).collect(),
+            rng: Pcg64Mcg::seed_from_u64(
+                seed ^ (index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            ),
+        }
+    }
+
+    /// Padded-grid cell of `p` (clamped).
+    #[inline]
+    fn cell_of(&self, p: Vec3) -> usize {
+        let u = (p - self.lo) / self.c;
+        let mut idx = [0usize; 3];
+        for a in 0..3 {
+            let (first, pad) = if a == self.ax {
+                (self.rows.0 as f32, PAD_AX as f32)
+            } else {
+                (0.0, PAD as f32)
+            };
+            // Truncation is floor for the non-negative values kept by max.
+            let g = (u[a] - first + pad).max(0.0) as usize;
+            idx[a] = g.min(self.dims[a] - 1);
+        }
+        idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2])
+    }
+
+    /// True when a sample of this slab lies closer than r to `p`. `p` must be within 2 cells
+    /// (own rows) or 4 rows along the slab axis (neighbour queries) of the padded interior.
+    #[inline]
+    fn conflicts(&self, p: Vec3) -> bool {
+        let base = self.cell_of(p) as isize;
+        let n = self.cells.len() as isize;
+        self.offsets.iter().any(|&o| {
+            let i = base + o;
+            if i < 0 || i >= n {
+                return false;
+            }
+            let s = self.cells[i as usize];
+            s != NONE && self.points[s as usize].distance_squared(p) < self.r2
+        })
+    }
+
+    /// Padded-grid cell of global lattice cell `g` (which must be in this slab's rows).
+    #[inline]
+    fn lattice_cell(&self, g: [usize; 3]) -> usize {
+        let local = |a: usize| {
+            if a == self.ax {
+                g[a] - self.rows.0 + PAD_AX
+            } else {
+                g[a] + PAD
+            }
+        };
+        local(0) + self.dims[0] * (local(1) + self.dims[1] * local(2))
+    }
+
+    #[inline]
+    fn in_slab(&self, p: Vec3) -> bool {
+        let ax = self.ax;
+        let start = self.lo[ax] + self.rows.0 as f32 * self.c;
+        let end = self.lo[ax] + self.rows.1 as f32 * self.c;
+        p.cmpge(self.lo).all()
+            && p.cmple(self.hi).all()
+            && p[ax] >= start
+            && (self.last || p[ax] < end)
+    }
+
+    fn insert(&mut self, p: Vec3) {
+        let cell = self.cell_of(p);
+        self.cells[cell] = self.points.len() as u32;
+        self.points.push(p);
+    }
+
+    /// Bridson growth from every dart of the scan over this slab's lattice cells.
+    fn run(
+        &mut self,
+        neighbours: [Option<&Slab>; 2],
+        attempts: usize,
+        inside: &(impl Fn(Vec3) -> bool + Sync),
+    ) {
+        let ax = self.ax;
+        let r = self.r2.sqrt();
+        let start = self.lo[ax] + self.rows.0 as f32 * self.c;
+        let end = self.lo[ax] + self.rows.1 as f32 * self.c;
+        // Conflict with a sample of this slab or of a finished neighbour slab.
+        let blocked = |slab: &Slab, p: Vec3| {
+            slab.conflicts(p)
+                || (p[ax] - start < r && neighbours[0].is_some_and(|g| g.conflicts(p)))
+                || (end - p[ax] < r && neighbours[1].is_some_and(|g| g.conflicts(p)))
+        };
+        let ok = |slab: &Slab, p: Vec3| slab.in_slab(p) && !blocked(slab, p) && inside(p);
+        let mut active: Vec<u32> = Vec::new();
+        let (a1, a2) = ((ax + 1) % 3, (ax + 2) % 3);
+        let mut g = [0usize; 3];
+        for row in self.rows.0..self.rows.1 {
+            g[ax] = row;
+            for j in 0..self.steps[a2] {
+                g[a2] = j;
+                for i in 0..self.steps[a1] {
+                    g[a1] = i;
+                    let corner =
+                        self.lo + Vec3::new(g[0] as f32, g[1] as f32, g[2] as f32) * self.c;
+                    if self.cells[self.lattice_cell(g)] != NONE {
+                        continue;
+                    }
+                    let u = Vec3::new(self.rng.random(), self.rng.random(), self.rng.random());
+                    let p = corner + u * self.c;
+                    if !self.in_slab(p) || !inside(p) || blocked(self, p) {
+                        continue;
+                    }
+                    active.push(self.points.len() as u32);
+                    self.insert(p);
+                    // Newest active sample first: the front stays compact and cache-warm.
+                    while let Some(&a) = active.last() {
+                        let s = self.points[a as usize];
+                        let mut found = false;
+                        for _ in 0..attempts {
+                            let q = s + shell_offset(&mut self.rng, r);
+                            if ok(self, q) {
+                                active.push(self.points.len() as u32);
+                                self.insert(q);
+                                found = true;
+                                break;
+                            }
+                        }
+                        if !found {
+                            active.pop();
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// [`poisson_volume`] inside `{sdf < 0}` over the SDF grid's box.
+///
+/// # Units
+/// `radius` in metres.
+pub fn poisson_in_sdf(
+    sdf: &SdfGrid,
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<Vec<Vec3>, SamplingError> {
+    let g = sdf.grid();
+    poisson_volume(
+        |p| sdf.is_inside(p),
+        g.origin,
+        g.max_corner(),
+        radius,
+        options,
+    )
+}
+
+/// Total surface area of a mesh, `Σ ½‖(b−a)×(c−a)‖`.
+///
+/// # Units
+/// Square metres.
+pub fn surface_area(mesh: &TriMesh) -> f64 {
+    (0..mesh.face_count())
+        .map(|f| {
+            let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum()
+}
+
+/// Poisson-disk samples on the surface of `mesh` with minimum Euclidean distance `radius`:
+/// `surface_candidates_per_r2 · A / r²` area-uniform candidates, accepted in random order when
+/// no accepted sample is closer than `radius`.
+///
+/// # Units
+/// `radius` in metres.
+pub fn poisson_surface(
+    mesh: &TriMesh,
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<SurfaceSamples, SamplingError> {
+    check_radius(radius)?;
+    let (lo, hi) = mesh.bounding_box();
+    let mut grid = HashGrid::new(lo, hi, radius, options.max_cells)?;
+    // Cumulative face areas (f64).
+    let mut cdf = Vec::with_capacity(mesh.face_count());
+    let mut total = 0.0f64;
+    for f in 0..mesh.face_count() {
+        let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
+        total += 0.5 * (b - a).cross(c - a).length();
+        cdf.push(total);
+    }
+    let per_r2 = if options.surface_candidates_per_r2.is_finite() {
+        options.surface_candidates_per_r2.max(0.1) as f64
+    } else {
+        DEFAULT_SURFACE_CANDIDATES_PER_R2 as f64
+    };
+    let candidates = (per_r2 * total / (radius as f64 * radius as f64)).ceil();
+    if candidates > 64.0 * options.max_cells as f64 {
+        return Err(SamplingError::TooManyCells {
+            cells: candidates as usize,
+            max_cells: options.max_cells,
+        });
+    }
+    let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
+    let mut out = SurfaceSamples::default();
+    for _ in 0..candidates as usize {
+        let x: f64 = rng.random::<f64>() * total;
+        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
+        // Uniform barycentrics: reflect the unit square onto the triangle.
+        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+        if u + v > 1.0 {
+            u = 1.0 - u;
+            v = 1.0 - v;
+        }
+        let bary = [1.0 - u - v, u, v];
+        let [a, b, c] = mesh.face_positions(f);
+        let p = (a.as_dvec3() * bary[0] as f64
+            + b.as_dvec3() * bary[1] as f64
+            + c.as_dvec3() * bary[2] as f64)
+            .as_vec3();
+        if !grid.conflicts(p) {
+            grid.insert(p);
+            out.points.push(p);
+            out.faces.push(f as u32);
+            out.barycentrics.push(bary);
+        }
+    }
+    Ok(out)
+}
+
+/// The radius for about `count` samples of [`poisson_volume`] in a region of volume
+/// `volume_m3`: `r = (VOLUME_DENSITY · V / count)^(1/3)` (regions thin compared with `r`
+/// get fewer).
+///
+/// # Units
+/// `volume_m3` in cubic metres; the result in metres.
+pub fn radius_for_volume_count(volume_m3: f64, count: usize) -> Result<f32, SamplingError> {
+    if count == 0 || !(volume_m3.is_finite() && volume_m3 > 0.0) {
+        return Err(SamplingError::InvalidCount {
+            count,
+            measure: volume_m3,
+        });
+    }
+    Ok((VOLUME_DENSITY * volume_m3 / count as f64).cbrt() as f32)
+}
+
+/// The radius for about `count` samples of [`poisson_surface`] (default candidates) on a
+/// surface of area `area_m2`: `r = (AREA_DENSITY · A / count)^(1/2)`.
+///
+/// # Units
+/// `area_m2` in square metres; the result in metres.
+pub fn radius_for_area_count(area_m2: f64, count: usize) -> Result<f32, SamplingError> {
+    if count == 0 || !(area_m2.is_finite() && area_m2 > 0.0) {
+        return Err(SamplingError::InvalidCount {
+            count,
+            measure: area_m2,
+        });
+    }
+    Ok((AREA_DENSITY * area_m2 / count as f64).sqrt() as f32)
+}

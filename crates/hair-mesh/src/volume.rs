@@ -1,1 +1,0 @@
-//! TODO(owner of this module): see the issue.
