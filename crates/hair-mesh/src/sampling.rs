@@ -22,20 +22,23 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 
-/// Default candidates per active sample in Bridson's algorithm.
-pub const DEFAULT_ATTEMPTS: usize = 30;
+/// Default candidates per active sample in Bridson's algorithm. Bridson suggests 30; 12 is
+/// about twice as fast and only 5% less dense, and the final dart scan keeps the result
+/// maximal (no empty `2r` ball) either way.
+pub const DEFAULT_ATTEMPTS: usize = 12;
 /// Default seed.
 pub const DEFAULT_SEED: u64 = 0x5EED;
 /// Default upper bound on background-grid cells (16 Mi cells = 64 MB).
 pub const DEFAULT_MAX_CELLS: usize = 16 << 20;
 /// Default number of surface candidates per `r²` of area.
 pub const DEFAULT_SURFACE_CANDIDATES_PER_R2: f32 = 8.0;
-/// Samples per `r⁻³·m³` that [`poisson_volume`] produces deep inside a region:
-/// `count ≈ VOLUME_DENSITY · V / r³` (measured on a cube, see `tests/sampling_poisson.rs`).
-pub const VOLUME_DENSITY: f64 = 0.69;
+/// Samples per `r⁻³·m³` that [`poisson_volume`] produces deep inside a region with the default
+/// attempts: `count ≈ VOLUME_DENSITY · V / r³` (measured: 0.55 at k = 12, 0.58 at k = 30; see
+/// `tests/sampling_poisson.rs`). Regions thin compared with `r` hold more per volume.
+pub const VOLUME_DENSITY: f64 = 0.55;
 /// Samples per `r⁻²·m²` that [`poisson_surface`] produces with the default candidates:
-/// `count ≈ AREA_DENSITY · A / r²` (measured on a sphere, see `tests/sampling_poisson.rs`).
-pub const AREA_DENSITY: f64 = 0.62;
+/// `count ≈ AREA_DENSITY · A / r²` (measured: 0.57 at 8 candidates per r², 0.61 at 16).
+pub const AREA_DENSITY: f64 = 0.57;
 
 /// Errors of the samplers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,0 +1,248 @@
+//! Poisson-disk sampling: minimum distance (brute force), samples inside / on the surface,
+//! coverage (no empty 2r ball inside), determinism per seed, disconnected regions, the
+//! count ↔ radius helpers, and typed errors.
+
+use glam::Vec3;
+use hair_mesh::primitives::icosphere;
+use hair_mesh::query::MeshQuery;
+use hair_mesh::sampling::{
+    self, PoissonOptions, SamplingError, poisson_surface, poisson_volume, radius_for_area_count,
+    radius_for_volume_count, surface_area,
+};
+use hair_mesh::volume::{Grid3, SdfGrid};
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+fn min_distance(points: &[Vec3]) -> f32 {
+    let mut best = f32::MAX;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            best = best.min(points[i].distance(points[j]));
+        }
+    }
+    best
+}
+
+fn nearest(points: &[Vec3], p: Vec3) -> f32 {
+    points
+        .iter()
+        .map(|q| q.distance(p))
+        .fold(f32::MAX, f32::min)
+}
+
+const R_BALL: f32 = 0.1;
+
+fn in_ball(p: Vec3) -> bool {
+    p.length() < R_BALL
+}
+
+#[test]
+fn volume_min_distance_inside_and_coverage() {
+    let r = 0.012;
+    let lo = Vec3::splat(-R_BALL);
+    let hi = Vec3::splat(R_BALL);
+    let pts = poisson_volume(in_ball, lo, hi, r, &PoissonOptions::default()).unwrap();
+    assert!(pts.len() > 500, "{}", pts.len());
+    assert!(min_distance(&pts) >= r);
+    assert!(pts.iter().all(|p| in_ball(*p)));
+    // Coverage: every ball of radius 2r inside the region contains a sample.
+    let mut rng = Pcg64Mcg::seed_from_u64(99);
+    let mut probes = 0;
+    while probes < 2000 {
+        let c = Vec3::new(rng.random(), rng.random(), rng.random()) * 2.0 * R_BALL - R_BALL;
+        if c.length() > R_BALL - 2.0 * r {
+            continue;
+        }
+        probes += 1;
+        let d = nearest(&pts, c);
+        assert!(d < 2.0 * r, "empty ball of radius {d} at {c}");
+    }
+}
+
+#[test]
+fn volume_is_deterministic_per_seed() {
+    let lo = Vec3::splat(-R_BALL);
+    let hi = Vec3::splat(R_BALL);
+    let o = PoissonOptions::default().with_seed(42);
+    let a = poisson_volume(in_ball, lo, hi, 0.015, &o).unwrap();
+    let b = poisson_volume(in_ball, lo, hi, 0.015, &o).unwrap();
+    assert_eq!(a, b);
+    let c = poisson_volume(in_ball, lo, hi, 0.015, &o.clone().with_seed(43)).unwrap();
+    assert_ne!(a, c);
+    // The result does not depend on the thread count.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let d = pool.install(|| poisson_volume(in_ball, lo, hi, 0.015, &o).unwrap());
+    assert_eq!(a, d);
+}
+
+#[test]
+fn volume_finds_disconnected_parts_and_thin_regions() {
+    let r = 0.01;
+    // Two small balls far apart plus a thin slab (thinner than r).
+    let inside = |p: Vec3| {
+        (p - Vec3::new(-0.2, 0.0, 0.0)).length() < 0.03
+            || (p - Vec3::new(0.2, 0.0, 0.0)).length() < 0.03
+            || (p.y.abs() < 0.002 && p.x.abs() < 0.05 && p.z.abs() < 0.05)
+    };
+    let pts = poisson_volume(
+        inside,
+        Vec3::new(-0.25, -0.05, -0.05),
+        Vec3::new(0.25, 0.05, 0.05),
+        r,
+        &PoissonOptions::default(),
+    )
+    .unwrap();
+    let left = pts.iter().filter(|p| p.x < -0.1).count();
+    let right = pts.iter().filter(|p| p.x > 0.1).count();
+    let slab = pts.iter().filter(|p| p.x.abs() < 0.06).count();
+    assert!(
+        left > 20 && right > 20 && slab > 10,
+        "{left} {right} {slab}"
+    );
+    assert!(min_distance(&pts) >= r);
+    assert!(pts.iter().all(|p| inside(*p)));
+}
+
+#[test]
+fn count_helpers_match_the_samplers() {
+    // A cube, large against r: the interior density is VOLUME_DENSITY within 5%, and the total
+    // count (boundary layers pack a little denser) within 15% of the target.
+    let side = 0.2f64;
+    let target = 8000;
+    let r = radius_for_volume_count(side.powi(3), target).unwrap();
+    let h = side as f32 / 2.0;
+    let pts = poisson_volume(
+        |_| true,
+        Vec3::splat(-h),
+        Vec3::splat(h),
+        r,
+        &PoissonOptions::default(),
+    )
+    .unwrap();
+    let ratio = pts.len() as f64 / target as f64;
+    assert!((0.95..1.15).contains(&ratio), "volume count ratio {ratio}");
+    let inner = h - 2.0 * r;
+    let n_inner = pts.iter().filter(|p| p.abs().max_element() < inner).count();
+    let density = n_inner as f64 * (r as f64).powi(3) / (2.0 * inner as f64).powi(3);
+    assert!(
+        (density / sampling::VOLUME_DENSITY - 1.0).abs() < 0.05,
+        "interior density {density}"
+    );
+    // A sphere surface.
+    let m = icosphere(0.1, 4);
+    let area = surface_area(&m);
+    assert!((area / (4.0 * std::f64::consts::PI * 0.01) - 1.0).abs() < 0.01);
+    let r = radius_for_area_count(area, 2000).unwrap();
+    let s = poisson_surface(&m, r, &PoissonOptions::default()).unwrap();
+    let ratio = s.points.len() as f64 / 2000.0;
+    assert!((0.95..1.05).contains(&ratio), "surface count ratio {ratio}");
+    assert!(radius_for_volume_count(0.0, 10).is_err());
+    assert!(radius_for_area_count(1.0, 0).is_err());
+    assert!(matches!(
+        radius_for_volume_count(f64::NAN, 10),
+        Err(SamplingError::InvalidCount { .. })
+    ));
+}
+
+#[test]
+fn surface_samples_lie_on_their_faces_and_cover() {
+    let m = icosphere(0.1, 4);
+    let r = 0.01;
+    let s = poisson_surface(&m, r, &PoissonOptions::default()).unwrap();
+    assert_eq!(s.points.len(), s.faces.len());
+    assert_eq!(s.points.len(), s.barycentrics.len());
+    assert!(min_distance(&s.points) >= r);
+    for ((p, &f), b) in s.points.iter().zip(&s.faces).zip(&s.barycentrics) {
+        assert!(b.iter().all(|&x| (-1e-6..=1.0 + 1e-6).contains(&x)));
+        assert!((b[0] + b[1] + b[2] - 1.0).abs() < 1e-5);
+        let c = m.face_positions(f as usize);
+        let q = c[0] * b[0] + c[1] * b[1] + c[2] * b[2];
+        assert!(q.distance(*p) < 1e-6);
+    }
+    // Coverage: random points on the surface have a sample within 2r.
+    let q = MeshQuery::new(&m);
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    for _ in 0..1000 {
+        let d = Vec3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if d.length() < 0.1 {
+            continue;
+        }
+        let on = q.closest_point(d.normalize() * 0.1).point;
+        assert!(nearest(&s.points, on) < 2.0 * r);
+    }
+    let again = poisson_surface(&m, r, &PoissonOptions::default()).unwrap();
+    assert_eq!(s, again);
+    let other = poisson_surface(&m, r, &PoissonOptions::default().with_seed(1)).unwrap();
+    assert_ne!(s.points, other.points);
+}
+
+#[test]
+fn sampling_in_an_sdf_grid() {
+    let grid = Grid3::around(Vec3::splat(-0.1), Vec3::splat(0.1), 0.005, 2, 1 << 24).unwrap();
+    let sdf = SdfGrid::from_fn(grid, f32::INFINITY, |p| p.length() - 0.08);
+    let pts = sampling::poisson_in_sdf(&sdf, 0.01, &PoissonOptions::default()).unwrap();
+    assert!(pts.len() > 700);
+    // Trilinear interpolation of a convex function over-estimates it, so these are truly inside.
+    assert!(pts.iter().all(|p| p.length() < 0.08));
+    assert!(min_distance(&pts) >= 0.01);
+}
+
+#[test]
+fn errors_are_typed() {
+    let o = PoissonOptions::default();
+    let (lo, hi) = (Vec3::ZERO, Vec3::ONE);
+    for r in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+        assert!(matches!(
+            poisson_volume(|_| true, lo, hi, r, &o),
+            Err(SamplingError::InvalidRadius { .. })
+        ));
+    }
+    assert!(matches!(
+        poisson_volume(|_| true, hi, lo, 0.1, &o),
+        Err(SamplingError::InvalidBox { .. })
+    ));
+    assert!(matches!(
+        poisson_volume(|_| true, lo, Vec3::splat(f32::NAN), 0.1, &o),
+        Err(SamplingError::InvalidBox { .. })
+    ));
+    assert!(matches!(
+        poisson_volume(|_| true, lo, hi, 1e-5, &o),
+        Err(SamplingError::TooManyCells { .. })
+    ));
+    assert!(
+        poisson_volume(|_| false, lo, hi, 0.1, &o)
+            .unwrap()
+            .is_empty()
+    );
+    let m = icosphere(0.1, 2);
+    assert!(matches!(
+        poisson_surface(&m, 1e-6, &o),
+        Err(SamplingError::TooManyCells { .. })
+    ));
+    assert!(matches!(
+        poisson_surface(&m, -1.0, &o),
+        Err(SamplingError::InvalidRadius { .. })
+    ));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    #[test]
+    fn min_distance_holds_for_any_radius_and_seed(r in 0.015f32..0.05, seed in 0u64..u64::MAX,
+                                                   ex in 0.05f32..0.2) {
+        let hi = Vec3::new(ex, 0.1, 0.07);
+        let pts = poisson_volume(|p| p.x + p.y < 0.1, Vec3::ZERO, hi, r,
+                                 &PoissonOptions::default().with_seed(seed)).unwrap();
+        prop_assert!(!pts.is_empty());
+        prop_assert!(min_distance(&pts) >= r);
+        prop_assert!(pts.iter().all(|p| p.x + p.y < 0.1 && p.cmpge(Vec3::ZERO).all() && p.cmple(hi).all()));
+    }
+}
