@@ -24,7 +24,7 @@ pub enum ClientError {
         source_name: String,
     },
     /// The provider refused the request (HTTP 400/401/403/404/...): its own message is included.
-    #[error("{provider} rejected the request (HTTP {status}): {message}. {hint}")]
+    #[error("{provider} rejected the request (HTTP {status}): {message} — {hint}")]
     Rejected {
         /// Backend name, e.g. `tripo`.
         provider: String,
