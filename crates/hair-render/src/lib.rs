@@ -1,3 +1,38 @@
 //! Cameras, the six standard views, CPU triangle and strand rasterizers, PNG/EXR output.
 //!
-//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
+//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`. Everything that turns geometry
+//! into pixels, or pixels back into surface points, goes through here:
+//!
+//! - [`camera`]: [`Camera`] (pinhole, OpenCV axes, `world_from_camera`, pixel centres at
+//!   `+0.5`), [`View`], `cameras.json` read/write with validation (DESIGN.md §4).
+//! - [`views`]: the paper's six standard views framing a bounding box, and user views.
+//! - [`raster`]: the triangle rasterizer → [`GBuffer`] (depth, face id, barycentrics, normals).
+//! - [`shade`]: the untextured grey render for the LMM (headlight + soft key + screen-space
+//!   AO) and the textured / vertex-colour render.
+//! - [`strands`]: the anti-aliased strand (polyline) rasterizer with Kajiya–Kay shading,
+//!   orientation colouring, silhouettes and 2D orientation maps.
+//! - [`io`]: PNG 8/16-bit and EXR writers/readers, contact sheets.
+//! - [`procedural`]: deterministic test geometry (a grooved head, strands on it) for tests and
+//!   benchmarks.
+//!
+//! Conventions (DESIGN.md §2): metres, +Y up, the face looks toward +Z; images are row-major
+//! with row 0 at the top.
+#![warn(missing_docs)]
+
+pub mod camera;
+pub mod error;
+pub mod io;
+pub mod procedural;
+pub mod raster;
+pub mod shade;
+pub mod strands;
+pub mod views;
+
+pub use camera::{
+    Camera, View, parse_cameras_json, read_cameras_json, to_cameras_json, write_cameras_json,
+};
+pub use error::RenderError;
+pub use raster::{GBuffer, NO_FACE, RasterOptions, rasterize};
+pub use shade::{ShadeOptions, TextureOptions, render_grey, shade_grey, shade_textured};
+pub use strands::{StrandImage, StrandOptions, Strands, rasterize_strands};
+pub use views::{STANDARD_VIEW_NAMES, ViewOptions, frame_view, standard_views};

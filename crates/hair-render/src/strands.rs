@@ -1,0 +1,741 @@
+//! The strand (polyline) rasterizer: anti-aliased lines with width and a depth test, shaded by
+//! tangent (Kajiya–Kay) or coloured by orientation; also the silhouette and the 2D orientation
+//! map used by the metrics.
+//!
+//! Strands are generic input ([`Strands`]: points + CSR offsets, the layout of `hair-groom`'s
+//! `Groom`), so this crate does not depend on `hair-groom`.
+//!
+//! # Method
+//! Each segment `(a, b)` (points `i`, `i + 1` of one strand) is projected; every pixel centre `q`
+//! within `r + 1` pixels of the projected segment (found row by row from the segment's strip)
+//! gets coverage `c = clamp(r + ½ − dist(q, ab), 0, 1)` (a box-filtered capsule of half-width `r`;
+//! lines thinner than one pixel are drawn one pixel wide with `c` scaled by the width) and the
+//! depth `z` of the closest point of the segment (perspective-correct: `1/z` is linear along the
+//! projected segment). Fragments behind the optional occluder depth buffer are dropped. Per
+//! pixel, an atomic `min` on `(z bits << 32) | i` keeps the nearest segment and an atomic `max`
+//! keeps the largest coverage, so the result is independent of thread timing. A resolve pass
+//! shades the nearest segment at each pixel: `colour` (linear) and `alpha` = max coverage;
+//! composite with `alpha · colour + (1 − alpha) · background`.
+//!
+//! # Kajiya–Kay
+//! With unit tangent `T`, light `L`, view `V` (camera space) and `H = (L + V)/‖L + V‖`:
+//! `diffuse = √(1 − (T·L)²)`, `specular = √(1 − (T·H)²)^p`, and
+//! `colour = base · (ambient + k_d · diffuse) + k_s · specular`, with a ±10 % per-strand
+//! brightness variation (hash of the strand index) so neighbouring strands stay distinguishable.
+
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use glam::{Vec2, Vec3};
+use image::RgbImage;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::camera::Camera;
+use crate::error::RenderError;
+use crate::procedural::unit_hash;
+use crate::shade::linear_to_srgb8;
+
+/// Segment id of a pixel that no strand covers.
+pub const NO_SEGMENT: u32 = u32::MAX;
+const EMPTY_KEY: u64 = u64::MAX;
+
+/// A borrowed set of strands in CSR form: strand `s` is `points[offsets[s]..offsets[s + 1]]`.
+///
+/// # Units
+/// Points in metres (world frame).
+#[derive(Clone, Copy, Debug)]
+pub struct Strands<'a> {
+    points: &'a [Vec3],
+    offsets: &'a [usize],
+}
+
+impl<'a> Strands<'a> {
+    /// Validates and wraps: `offsets` starts at 0, never decreases, ends at `points.len()`;
+    /// every point is finite; fewer than `u32::MAX` points.
+    pub fn new(points: &'a [Vec3], offsets: &'a [usize]) -> Result<Strands<'a>, RenderError> {
+        let bad = |reason: String| Err(RenderError::InvalidStrands { reason });
+        if offsets.first() != Some(&0) {
+            return bad(
+                "offsets must start with 0 (CSR: strand s is points[offsets[s]..offsets[s+1]])"
+                    .into(),
+            );
+        }
+        if let Some(k) = offsets.windows(2).position(|w| w[1] < w[0]) {
+            return bad(format!(
+                "offsets decrease at strand {k}: {} > {}",
+                offsets[k],
+                offsets[k + 1]
+            ));
+        }
+        if *offsets.last().expect("non-empty") != points.len() {
+            return bad(format!(
+                "the last offset is {} but there are {} points",
+                offsets.last().expect("non-empty"),
+                points.len()
+            ));
+        }
+        if points.len() >= u32::MAX as usize {
+            return bad(format!(
+                "{} points; at most 2^32 − 2 are supported",
+                points.len()
+            ));
+        }
+        if let Some(i) = points.par_iter().position_any(|p| !p.is_finite()) {
+            return bad(format!("point {i} is not finite: {:?}", points[i]));
+        }
+        Ok(Strands { points, offsets })
+    }
+
+    /// The points.
+    pub fn points(&self) -> &'a [Vec3] {
+        self.points
+    }
+    /// The CSR offsets, shape `[strand_count + 1]`.
+    pub fn offsets(&self) -> &'a [usize] {
+        self.offsets
+    }
+    /// Number of strands.
+    pub fn strand_count(&self) -> usize {
+        self.offsets.len() - 1
+    }
+    /// The strand that owns point `i`.
+    pub fn strand_of_point(&self, i: usize) -> usize {
+        self.offsets.partition_point(|&o| o <= i) - 1
+    }
+}
+
+/// Strand width.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum StrandWidth {
+    /// Constant width on screen.
+    ///
+    /// # Units
+    /// Pixels.
+    Pixels(f32),
+    /// Physical width, projected per segment (`fx · w / z`).
+    ///
+    /// # Units
+    /// Metres.
+    Metres(f32),
+}
+
+/// How strands are coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum StrandShading {
+    /// Kajiya–Kay hair shading of [`StrandOptions::color`] (see the module docs).
+    #[default]
+    KajiyaKay,
+    /// Debug, unoriented: RGB = `|t|` of the world tangent (x → red, y → green, z → blue).
+    TangentAbs,
+    /// Debug, oriented (root → tip): RGB = `0.5 + 0.5·t` of the world tangent.
+    Oriented,
+    /// Unlit [`StrandOptions::color`].
+    Flat,
+}
+
+/// Default strand width: one pixel.
+pub const DEFAULT_STRAND_WIDTH: StrandWidth = StrandWidth::Pixels(1.0);
+/// Default base colour of strands (a mid brown, linear RGB).
+pub const DEFAULT_STRAND_COLOR: [f32; 3] = [0.30, 0.18, 0.09];
+/// Default relative depth bias of the occluder test: a fragment at `z` is hidden when
+/// `z > z_occluder · (1 + bias)` (roots sit on the scalp without flickering).
+pub const DEFAULT_DEPTH_BIAS: f32 = 2e-3;
+/// Default Kajiya–Kay specular exponent.
+pub const DEFAULT_SPECULAR_EXPONENT: f32 = 40.0;
+
+/// Options of [`rasterize_strands`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+#[serde(default)]
+pub struct StrandOptions {
+    /// Width (see [`DEFAULT_STRAND_WIDTH`]).
+    pub width: StrandWidth,
+    /// Colouring.
+    pub shading: StrandShading,
+    /// Base colour, linear RGB (see [`DEFAULT_STRAND_COLOR`]).
+    pub color: [f32; 3],
+    /// Relative occluder depth bias (see [`DEFAULT_DEPTH_BIAS`]).
+    pub depth_bias: f32,
+    /// Kajiya–Kay specular exponent `p`.
+    pub specular_exponent: f32,
+    /// Kajiya–Kay specular weight `k_s`.
+    pub specular: f32,
+    /// Near-plane distance, metres.
+    pub near: f32,
+}
+
+impl Default for StrandOptions {
+    fn default() -> Self {
+        StrandOptions {
+            width: DEFAULT_STRAND_WIDTH,
+            shading: StrandShading::KajiyaKay,
+            color: DEFAULT_STRAND_COLOR,
+            depth_bias: DEFAULT_DEPTH_BIAS,
+            specular_exponent: DEFAULT_SPECULAR_EXPONENT,
+            specular: 0.25,
+            near: crate::raster::DEFAULT_NEAR,
+        }
+    }
+}
+
+impl StrandOptions {
+    /// Sets [`StrandOptions::width`].
+    pub fn with_width(mut self, width: StrandWidth) -> Self {
+        self.width = width;
+        self
+    }
+    /// Sets [`StrandOptions::shading`].
+    pub fn with_shading(mut self, shading: StrandShading) -> Self {
+        self.shading = shading;
+        self
+    }
+    /// Sets [`StrandOptions::color`].
+    pub fn with_color(mut self, color: [f32; 3]) -> Self {
+        self.color = color;
+        self
+    }
+    /// Sets [`StrandOptions::depth_bias`].
+    pub fn with_depth_bias(mut self, bias: f32) -> Self {
+        self.depth_bias = bias;
+        self
+    }
+}
+
+/// The result of [`rasterize_strands`]: row-major buffers of shape `[width · height]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StrandImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Colour of the nearest strand, linear RGB, not premultiplied (black where empty).
+    pub color: Vec<[f32; 3]>,
+    /// Coverage in `[0, 1]` (max over fragments); 0 where empty.
+    pub alpha: Vec<f32>,
+    /// Camera depth `z` of the nearest strand, `+inf` where empty.
+    ///
+    /// # Units
+    /// Metres.
+    pub depth: Vec<f32>,
+    /// Index of the first point of the nearest segment ([`NO_SEGMENT`] where empty).
+    pub segment: Vec<u32>,
+    /// Unit image-space direction of the nearest segment at the pixel (x right, y down; the
+    /// strand's root→tip sense), zero where empty.
+    pub orientation: Vec<Vec2>,
+}
+
+impl StrandImage {
+    /// The silhouette: `alpha > threshold`.
+    pub fn mask(&self, threshold: f32) -> Vec<bool> {
+        self.alpha.iter().map(|&a| a > threshold).collect()
+    }
+
+    /// The unoriented 2D orientation angle per pixel in `[0, π)` (measured from +x toward +y,
+    /// i.e. clockwise on screen); `NaN` where empty. The form Gabor-filter orientation maps use.
+    ///
+    /// # Units
+    /// Radians.
+    pub fn orientation_angle(&self) -> Vec<f32> {
+        self.orientation
+            .iter()
+            .map(|d| {
+                if *d == Vec2::ZERO {
+                    f32::NAN
+                } else {
+                    let a = d.y.atan2(d.x);
+                    let a = a.rem_euclid(std::f32::consts::PI);
+                    if a >= std::f32::consts::PI { 0.0 } else { a }
+                }
+            })
+            .collect()
+    }
+
+    /// The strands composited over a constant linear background colour, 8-bit sRGB.
+    pub fn to_rgb(&self, background: [f32; 3]) -> RgbImage {
+        let mut img = RgbImage::new(self.width, self.height);
+        for (i, p) in img.pixels_mut().enumerate() {
+            let a = self.alpha[i];
+            let c = self.color[i];
+            p.0 = [0, 1, 2].map(|k| linear_to_srgb8(a * c[k] + (1.0 - a) * background[k]));
+        }
+        img
+    }
+
+    /// The strands composited over an 8-bit sRGB image of the same size (e.g. the grey mesh
+    /// render), blending in linear space.
+    pub fn composite_over(&self, under: &RgbImage) -> Result<RgbImage, RenderError> {
+        if (under.width(), under.height()) != (self.width, self.height) {
+            return Err(RenderError::BufferSize {
+                what: "composite background pixels",
+                expected: self.width as usize * self.height as usize,
+                got: under.width() as usize * under.height() as usize,
+            });
+        }
+        let to_lin = |s: u8| {
+            let s = s as f32 / 255.0;
+            if s <= 0.04045 {
+                s / 12.92
+            } else {
+                ((s + 0.055) / 1.055).powf(2.4)
+            }
+        };
+        let mut img = under.clone();
+        for (i, p) in img.pixels_mut().enumerate() {
+            let a = self.alpha[i];
+            if a <= 0.0 {
+                continue;
+            }
+            let c = self.color[i];
+            p.0 = [0, 1, 2].map(|k| linear_to_srgb8(a * c[k] + (1.0 - a) * to_lin(p.0[k])));
+        }
+        Ok(img)
+    }
+}
+
+struct Targets<'a> {
+    keys: &'a [AtomicU64],
+    cover: &'a [AtomicU32],
+    occluder: Option<&'a [f32]>,
+    bias: f32,
+    w: usize,
+    h: usize,
+}
+
+impl Targets<'_> {
+    /// Draws the projected segment `a → b` (screen, continuous pixels) with depths `za, zb`,
+    /// half-width `r` and coverage scale `intensity`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn segment(&self, a: Vec2, b: Vec2, za: f32, zb: f32, r: f32, intensity: f32, id: u32) {
+        let reach = r + 0.5;
+        let lo = a.min(b) - Vec2::splat(reach);
+        let hi = a.max(b) + Vec2::splat(reach);
+        if hi.x < 0.0 || hi.y < 0.0 || lo.x > self.w as f32 || lo.y > self.h as f32 {
+            return;
+        }
+        // Pixel rows/columns whose centres lie in [lo, hi].
+        let y0 = ((lo.y - 0.5).ceil().max(0.0)) as usize;
+        let y1 = ((hi.y - 0.5).floor().min(self.h as f32 - 1.0)) as isize;
+        let x_min = ((lo.x - 0.5).ceil().max(0.0)) as usize;
+        let x_max = ((hi.x - 0.5).floor().min(self.w as f32 - 1.0)) as isize;
+        if y1 < y0 as isize || x_max < x_min as isize {
+            return;
+        }
+        let (y1, x_max) = (y1 as usize, x_max as usize);
+        let d = b - a;
+        let len2 = d.length_squared();
+        let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
+        let len = len2.sqrt();
+        // Unit normal of the segment's line, for the per-row strip.
+        let n = if len > 1e-6 {
+            Vec2::new(-d.y, d.x) / len
+        } else {
+            Vec2::ZERO
+        };
+        let (iza, izb) = (1.0 / za, 1.0 / zb);
+        for y in y0..=y1 {
+            let qy = y as f32 + 0.5;
+            let (mut xs, mut xe) = (x_min, x_max);
+            if n.x.abs() > 1e-3 {
+                // |n.x (qx − a.x) + n.y (qy − a.y)| ≤ reach.
+                let c = a.x - n.y * (qy - a.y) / n.x;
+                let half = reach / n.x.abs();
+                let s = ((c - half - 0.5).ceil().max(0.0)) as usize;
+                let e = (c + half - 0.5).floor();
+                if e < 0.0 {
+                    continue;
+                }
+                xs = xs.max(s);
+                xe = xe.min(e as usize);
+            }
+            let row = y * self.w;
+            for x in xs..=xe.min(self.w - 1) {
+                let q = Vec2::new(x as f32 + 0.5, qy);
+                let t = ((q - a).dot(d) * inv_len2).clamp(0.0, 1.0);
+                let dist = (q - (a + d * t)).length();
+                let c = (reach - dist).min(1.0) * intensity;
+                if c <= 0.0 {
+                    continue;
+                }
+                let z = 1.0 / (iza + (izb - iza) * t);
+                let i = row + x;
+                if let Some(occ) = self.occluder {
+                    if z > occ[i] * (1.0 + self.bias) {
+                        continue;
+                    }
+                }
+                let key = ((z.to_bits() as u64) << 32) | id as u64;
+                let cell = &self.keys[i];
+                let mut cur = cell.load(Ordering::Relaxed);
+                while key < cur {
+                    match cell.compare_exchange_weak(cur, key, Ordering::Relaxed, Ordering::Relaxed)
+                    {
+                        Ok(_) => break,
+                        Err(now) => cur = now,
+                    }
+                }
+                let cb = c.to_bits();
+                let cell = &self.cover[i];
+                let mut cur = cell.load(Ordering::Relaxed);
+                while cb > cur {
+                    match cell.compare_exchange_weak(cur, cb, Ordering::Relaxed, Ordering::Relaxed)
+                    {
+                        Ok(_) => break,
+                        Err(now) => cur = now,
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Rasterizes strands seen by `camera`. `occluder`, when given, is a depth buffer of the same
+/// size (camera z, `+inf` where empty; e.g. [`crate::GBuffer::depth`] of the bust) that hides
+/// strands behind it. See the module docs.
+pub fn rasterize_strands(
+    strands: &Strands<'_>,
+    camera: &Camera,
+    occluder: Option<&[f32]>,
+    opts: &StrandOptions,
+) -> Result<StrandImage, RenderError> {
+    camera.validate("camera")?;
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    if let Some(o) = occluder {
+        if o.len() != w * h {
+            return Err(RenderError::BufferSize {
+                what: "occluder depth",
+                expected: w * h,
+                got: o.len(),
+            });
+        }
+    }
+    let width_ok = match opts.width {
+        StrandWidth::Pixels(v) | StrandWidth::Metres(v) => v.is_finite() && v > 0.0,
+    };
+    if !width_ok {
+        return Err(RenderError::InvalidOption {
+            option: "width",
+            reason: format!("must be positive and finite, got {:?}", opts.width),
+        });
+    }
+    if !(opts.near.is_finite() && opts.near > 0.0) {
+        return Err(RenderError::InvalidOption {
+            option: "near",
+            reason: format!("must be positive, got {}", opts.near),
+        });
+    }
+    let keys: Vec<AtomicU64> = (0..w * h).map(|_| AtomicU64::new(EMPTY_KEY)).collect();
+    let cover: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
+    let targets = Targets {
+        keys: &keys,
+        cover: &cover,
+        occluder,
+        bias: opts.depth_bias.max(0.0),
+        w,
+        h,
+    };
+    let cfw = camera.camera_from_world();
+    let (fx, fy, cx, cy) = (camera.fx, camera.fy, camera.cx, camera.cy);
+    let near = opts.near;
+    let points = strands.points;
+    let project = |p: Vec3| Vec2::new(fx * p.x / p.z + cx, fy * p.y / p.z + cy);
+    let offsets = strands.offsets;
+    (0..strands.strand_count())
+        .into_par_iter()
+        .with_min_len(64)
+        .for_each(|s| {
+            let (start, end) = (offsets[s], offsets[s + 1]);
+            if end < start + 2 {
+                return;
+            }
+            let mut prev = cfw.transform_point3(points[start]);
+            for i in start..end - 1 {
+                let next = cfw.transform_point3(points[i + 1]);
+                let (mut a, mut b) = (prev, next);
+                prev = next;
+                if a.z <= near && b.z <= near {
+                    continue;
+                }
+                if a.z <= near {
+                    a = b + (a - b) * ((b.z - near) / (b.z - a.z));
+                    a.z = near;
+                } else if b.z <= near {
+                    b = a + (b - a) * ((a.z - near) / (a.z - b.z));
+                    b.z = near;
+                }
+                let width_px = match opts.width {
+                    StrandWidth::Pixels(v) => v,
+                    StrandWidth::Metres(m) => 0.5 * fx * m * (1.0 / a.z + 1.0 / b.z),
+                };
+                let (r, intensity) = if width_px >= 1.0 {
+                    (0.5 * width_px, 1.0)
+                } else {
+                    (0.5, width_px)
+                };
+                targets.segment(project(a), project(b), a.z, b.z, r, intensity, i as u32);
+            }
+        });
+
+    // Resolve.
+    let mut out = StrandImage {
+        width: camera.width,
+        height: camera.height,
+        color: vec![[0.0; 3]; w * h],
+        alpha: vec![0.0; w * h],
+        depth: vec![f32::INFINITY; w * h],
+        segment: vec![NO_SEGMENT; w * h],
+        orientation: vec![Vec2::ZERO; w * h],
+    };
+    let r_cw = cfw.matrix3;
+    let light = Vec3::from(crate::shade::DEFAULT_KEY_DIRECTION).normalize();
+    let base = Vec3::from(opts.color);
+    out.color
+        .par_chunks_mut(w)
+        .zip(out.alpha.par_chunks_mut(w))
+        .zip(out.depth.par_chunks_mut(w))
+        .zip(out.segment.par_chunks_mut(w))
+        .zip(out.orientation.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(y, ((((color, alpha), depth), segment), orientation))| {
+            for x in 0..w {
+                let i = y * w + x;
+                let key = keys[i].load(Ordering::Relaxed);
+                if key == EMPTY_KEY {
+                    continue;
+                }
+                let seg = (key & 0xffff_ffff) as usize;
+                let z = f32::from_bits((key >> 32) as u32);
+                let t_world = (points[seg + 1] - points[seg]).normalize_or_zero();
+                let t_cam: Vec3 = r_cw.mul_vec3(t_world);
+                let p = Vec3::new(
+                    (x as f32 + 0.5 - cx) / fx * z,
+                    (y as f32 + 0.5 - cy) / fy * z,
+                    z,
+                );
+                // d(u, v)/ds along the tangent at p.
+                let du = fx * (t_cam.x * p.z - p.x * t_cam.z);
+                let dv = fy * (t_cam.y * p.z - p.y * t_cam.z);
+                orientation[x] = Vec2::new(du, dv).normalize_or_zero();
+                segment[x] = seg as u32;
+                depth[x] = z;
+                alpha[x] = f32::from_bits(cover[i].load(Ordering::Relaxed)).min(1.0);
+                color[x] = match opts.shading {
+                    StrandShading::TangentAbs => t_world.abs().to_array(),
+                    StrandShading::Oriented => (t_world * 0.5 + Vec3::splat(0.5)).to_array(),
+                    StrandShading::Flat => opts.color,
+                    StrandShading::KajiyaKay => {
+                        let v = -p.normalize_or_zero();
+                        let tl = t_cam.dot(light);
+                        let tv = t_cam.dot(v);
+                        let diffuse = 0.6 * (1.0 - tl * tl).max(0.0).sqrt()
+                            + 0.4 * (1.0 - tv * tv).max(0.0).sqrt();
+                        let hv = (light + v).normalize_or_zero();
+                        let th = t_cam.dot(hv);
+                        let spec = (1.0 - th * th).max(0.0).sqrt().powf(opts.specular_exponent);
+                        let s = strands.strand_of_point(seg);
+                        let vary = 0.9 + 0.2 * unit_hash(0x5eed, s as u64);
+                        let c = base * vary * (0.25 + 0.9 * diffuse)
+                            + Vec3::splat(opts.specular * spec);
+                        c.min(Vec3::ONE).to_array()
+                    }
+                };
+            }
+        });
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Affine3A;
+
+    fn cam(w: u32, h: u32) -> Camera {
+        // At +Z = 1 looking −Z, 100 px per metre at depth 1, principal point at the centre.
+        Camera::new(
+            w,
+            h,
+            100.0,
+            100.0,
+            w as f32 / 2.0,
+            h as f32 / 2.0,
+            Affine3A::from_mat3_translation(
+                glam::Mat3::from_cols(Vec3::X, -Vec3::Y, -Vec3::Z),
+                Vec3::new(0.0, 0.0, 1.0),
+            ),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn validates_csr() {
+        let p = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        assert!(Strands::new(&p, &[0, 2, 3]).is_ok());
+        assert!(Strands::new(&p, &[1, 3]).is_err());
+        assert!(Strands::new(&p, &[0, 2, 1, 3]).is_err());
+        assert!(Strands::new(&p, &[0, 2]).is_err());
+        assert!(Strands::new(&p, &[]).is_err());
+        let bad = [Vec3::ZERO, Vec3::NAN];
+        let e = Strands::new(&bad, &[0, 2]).unwrap_err().to_string();
+        assert!(e.contains("point 1"), "{e}");
+        let s = Strands::new(&p, &[0, 2, 3]).unwrap();
+        assert_eq!(
+            (
+                s.strand_of_point(0),
+                s.strand_of_point(1),
+                s.strand_of_point(2)
+            ),
+            (0, 0, 1)
+        );
+    }
+
+    #[test]
+    fn horizontal_line_has_expected_coverage_orientation_and_depth() {
+        // A horizontal strand at world y = 0.0 (image row centre 50), 3 px wide.
+        let p = [
+            Vec3::new(-0.3, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.3, 0.0, 0.0),
+        ];
+        let s = Strands::new(&p, &[0, 3]).unwrap();
+        let c = cam(100, 100);
+        let img = rasterize_strands(
+            &s,
+            &c,
+            None,
+            &StrandOptions::default().with_width(StrandWidth::Pixels(3.0)),
+        )
+        .unwrap();
+        // Line centre at v = 50.0 exactly, half-width 1.5: rows 48..=51 (centres 48.5..51.5)
+        // are within 1.5; coverage = clamp(2 − |v − 50|, 0, 1): rows 49, 50 → 1, rows 48, 51 → 0.5.
+        for (y, expected) in [
+            (46u32, 0.0f32),
+            (47, 0.0),
+            (48, 0.5),
+            (49, 1.0),
+            (50, 1.0),
+            (51, 0.5),
+            (52, 0.0),
+        ] {
+            let i = (y * 100 + 50) as usize;
+            assert!(
+                (img.alpha[i] - expected).abs() < 1e-5,
+                "row {y}: {}",
+                img.alpha[i]
+            );
+        }
+        let i = (50 * 100 + 50) as usize;
+        assert!((img.depth[i] - 1.0).abs() < 1e-6);
+        assert_eq!(img.orientation[i], Vec2::X);
+        assert!(img.orientation_angle()[i].abs() < 1e-6);
+        assert!(img.orientation_angle()[0].is_nan());
+        // The line spans u ∈ [20, 80] plus round caps.
+        assert!(img.alpha[(50 * 100 + 10) as usize] == 0.0);
+        assert!(img.alpha[(50 * 100 + 21) as usize] == 1.0);
+        let covered = img.mask(0.0).iter().filter(|&&m| m).count();
+        assert!((240..=260).contains(&covered), "{covered}");
+    }
+
+    #[test]
+    fn nearer_strand_wins_and_occluder_hides() {
+        // Two crossing strands: vertical at z = 0.2 (nearer), horizontal at z = 0.
+        let p = [
+            Vec3::new(-0.3, 0.0, 0.0),
+            Vec3::new(0.3, 0.0, 0.0),
+            Vec3::new(0.0, -0.3, 0.2),
+            Vec3::new(0.0, 0.3, 0.2),
+        ];
+        let s = Strands::new(&p, &[0, 2, 4]).unwrap();
+        let c = cam(100, 100);
+        let opts = StrandOptions::default().with_shading(StrandShading::TangentAbs);
+        let img = rasterize_strands(&s, &c, None, &opts).unwrap();
+        let centre = (50 * 100 + 50) as usize;
+        assert_eq!(img.segment[centre], 2);
+        assert!((img.depth[centre] - 0.8).abs() < 1e-6);
+        assert_eq!(img.color[centre], [0.0, 1.0, 0.0]);
+        // Vertical on screen: orientation along ±y (down the image for +world... -Y is down).
+        assert!(img.orientation[centre].x.abs() < 1e-6 && img.orientation[centre].y.abs() > 0.99);
+        assert!((img.orientation_angle()[centre] - std::f32::consts::FRAC_PI_2).abs() < 1e-5);
+        // An occluder at depth 0.9 hides the far strand but not the near one.
+        let occ = vec![0.9f32; 100 * 100];
+        let img = rasterize_strands(&s, &c, Some(&occ), &opts).unwrap();
+        assert_eq!(img.segment[(50 * 100 + 30) as usize], NO_SEGMENT);
+        assert_eq!(img.segment[(30 * 100 + 50) as usize], 2);
+        assert!(rasterize_strands(&s, &c, Some(&occ[..10]), &opts).is_err());
+    }
+
+    #[test]
+    fn thin_and_metric_widths() {
+        // At world y = −0.005 the line runs along v = 50.5, through row 50's pixel centres.
+        let p = [Vec3::new(-0.3, -0.005, 0.0), Vec3::new(0.3, -0.005, 0.0)];
+        let s = Strands::new(&p, &[0, 2]).unwrap();
+        let c = cam(100, 100);
+        let thin = rasterize_strands(
+            &s,
+            &c,
+            None,
+            &StrandOptions::default().with_width(StrandWidth::Pixels(0.25)),
+        )
+        .unwrap();
+        let max = thin.alpha.iter().cloned().fold(0.0, f32::max);
+        assert!((max - 0.25).abs() < 1e-5, "{max}");
+        // 0.03 m at depth 1 with fx = 100 → 3 px.
+        let metric = rasterize_strands(
+            &s,
+            &c,
+            None,
+            &StrandOptions::default().with_width(StrandWidth::Metres(0.03)),
+        )
+        .unwrap();
+        let px3 = rasterize_strands(
+            &s,
+            &c,
+            None,
+            &StrandOptions::default().with_width(StrandWidth::Pixels(3.0)),
+        )
+        .unwrap();
+        for (a, b) in metric.alpha.iter().zip(&px3.alpha) {
+            assert!((a - b).abs() < 1e-3);
+        }
+        assert!(
+            rasterize_strands(
+                &s,
+                &c,
+                None,
+                &StrandOptions::default().with_width(StrandWidth::Pixels(0.0))
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn strand_crossing_the_near_plane_is_clipped() {
+        // From in front of the camera to behind it.
+        let p = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, -0.5, 2.0)];
+        let s = Strands::new(&p, &[0, 2]).unwrap();
+        let img = rasterize_strands(&s, &cam(100, 100), None, &StrandOptions::default()).unwrap();
+        let n = img.mask(0.0).iter().filter(|&&m| m).count();
+        assert!(n > 40, "{n}");
+        assert!(img.depth.iter().all(|d| *d > 0.0));
+    }
+
+    #[test]
+    fn composites() {
+        let p = [Vec3::new(-0.3, 0.0, 0.0), Vec3::new(0.3, 0.0, 0.0)];
+        let s = Strands::new(&p, &[0, 2]).unwrap();
+        let opts = StrandOptions::default()
+            .with_shading(StrandShading::Flat)
+            .with_color([0.0, 0.0, 0.0])
+            .with_width(StrandWidth::Pixels(3.0));
+        let img = rasterize_strands(&s, &cam(50, 40), None, &opts).unwrap();
+        let rgb = img.to_rgb([1.0, 1.0, 1.0]);
+        assert_eq!(rgb.get_pixel(25, 20).0, [0, 0, 0]);
+        assert_eq!(rgb.get_pixel(25, 5).0, [255, 255, 255]);
+        let under = RgbImage::from_pixel(50, 40, image::Rgb([10, 200, 30]));
+        let over = img.composite_over(&under).unwrap();
+        assert_eq!(over.get_pixel(25, 20).0, [0, 0, 0]);
+        assert_eq!(over.get_pixel(25, 5).0, [10, 200, 30]);
+        assert!(img.composite_over(&RgbImage::new(3, 3)).is_err());
+    }
+}
