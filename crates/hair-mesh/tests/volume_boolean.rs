@@ -242,6 +242,22 @@ fn sdf_of_a_soup_with_a_hole_closes_the_hole() {
     assert_eq!(closed_manifold(&surf), (2, 1));
     let v = volume_of(&surf);
     assert!((v / ball(0.1) - 1.0).abs() < 0.05, "{v}");
+    // The shortcuts (regions, blocks) give every node the sign of its own winding number.
+    let g = *sdf.grid();
+    let mut mismatches = 0;
+    for n in (0..g.node_count()).step_by(3) {
+        let [i, j, k] = g.coords(n);
+        let w = q.winding_number(g.position(i, j, k));
+        if (w - 0.5).abs() > 0.02 && (w > 0.5) != (sdf.values()[n] < 0.0) {
+            mismatches += 1;
+        }
+    }
+    assert_eq!(mismatches, 0);
+    assert!(
+        sdf.stats().winding_evaluations < g.node_count() * 3 / 4,
+        "{:?}",
+        sdf.stats()
+    );
 }
 
 #[test]

@@ -21,8 +21,10 @@
 //!    of one of its end nodes), so each 6-connected component of the remaining nodes lies on one
 //!    side of the surface. The winding number is evaluated at up to [`SIGN_SAMPLES_PER_REGION`]
 //!    nodes of each component; if they agree, the whole component takes that sign. If they do
-//!    not (the region leaks through a hole of the soup), every node of that component is
-//!    evaluated on its own.
+//!    not (the region leaks through a hole of the soup), the winding number is evaluated on a
+//!    lattice of stride 4; a 4³-cell block that holds no band node contains no surface, so the
+//!    winding number is harmonic in it, and when its 8 corners all clear `1/2 ± 1/4` on the same
+//!    side its nodes take that sign. The remaining nodes of the region are evaluated one by one.
 
 mod extract;
 
@@ -47,6 +49,10 @@ pub const SIGN_SAMPLES_PER_REGION: usize = 128;
 const SHELL_VOXELS: f32 = 0.55;
 /// Stride of the lattice from which region sign samples are drawn.
 const SAMPLE_STRIDE: usize = 4;
+/// Block size (in cells) of the corner test in leaky regions.
+const BLOCK: usize = 4;
+/// Winding-number margin around 1/2 that a block's corners must clear to fill the block.
+const BLOCK_MARGIN: f32 = 0.25;
 
 /// Errors of the volume functions.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -655,11 +661,109 @@ pub fn sdf_on_grid(query: &MeshQuery, grid: &Grid3, options: &SdfOptions) -> Sdf
     } else {
         Vec::new()
     };
-    let leaky_inside: Vec<bool> = leaky_nodes
-        .par_iter()
-        .with_min_len(64)
-        .map(|&i| query.is_inside(node_pos(i)))
-        .collect();
+    // Leaky regions: blocks of BLOCK³ cells that hold no band node contain no surface, so the
+    // winding number is harmonic (smooth) there; when the block's 8 corners agree with a margin,
+    // its nodes take their sign. Other leaky nodes are evaluated one by one.
+    let mut block_evaluations = 0usize;
+    let leaky_inside: Vec<bool> = if leaky_nodes.is_empty() {
+        Vec::new()
+    } else {
+        let bd = dims.map(|d| (d - 1).div_ceil(BLOCK));
+        let block_index = |b: [usize; 3]| b[0] + bd[0] * (b[1] + bd[1] * b[2]);
+        let mut dirty = vec![false; bd[0] * bd[1] * bd[2]];
+        for (&i, &d) in candidates.iter().zip(&cand_dist) {
+            if d < band {
+                let c = grid.coords(i as usize);
+                // Every block that contains node c (it may sit on block faces).
+                let lo = c.map(|x| x.saturating_sub(1) / BLOCK);
+                let hi = [0, 1, 2].map(|a| (c[a] / BLOCK).min(bd[a] - 1));
+                for bz in lo[2]..=hi[2] {
+                    for by in lo[1]..=hi[1] {
+                        for bx in lo[0]..=hi[0] {
+                            dirty[block_index([bx, by, bz])] = true;
+                        }
+                    }
+                }
+            }
+        }
+        // Partial blocks at the far faces have no far corners: dirty.
+        for bz in 0..bd[2] {
+            for by in 0..bd[1] {
+                for bx in 0..bd[0] {
+                    let b = [bx, by, bz];
+                    if (0..3).any(|a| (b[a] + 1) * BLOCK > dims[a] - 1) {
+                        dirty[block_index(b)] = true;
+                    }
+                }
+            }
+        }
+        let lattice_nodes: Vec<u32> = (0..n as u32)
+            .into_par_iter()
+            .with_min_len(4096)
+            .filter(|&i| grid.coords(i as usize).iter().all(|&x| x % BLOCK == 0))
+            .collect();
+        let lattice_w: Vec<f32> = lattice_nodes
+            .par_iter()
+            .with_min_len(16)
+            .map(|&i| query.winding_number(node_pos(i)))
+            .collect();
+        block_evaluations = lattice_nodes.len();
+        let corner_w = |c: [usize; 3]| -> f32 {
+            let i = grid.index(c[0], c[1], c[2]) as u32;
+            lattice_nodes
+                .binary_search(&i)
+                .map_or(0.5, |k| lattice_w[k])
+        };
+        // Per block: Some(inside) when its corners agree with margin, None otherwise.
+        let block_sign: Vec<Option<bool>> = (0..dirty.len())
+            .into_par_iter()
+            .map(|b| {
+                if dirty[b] {
+                    return None;
+                }
+                let bx = b % bd[0];
+                let by = (b / bd[0]) % bd[1];
+                let bz = b / (bd[0] * bd[1]);
+                let mut all_in = true;
+                let mut all_out = true;
+                for corner in 0..8 {
+                    let c = [
+                        (bx + (corner & 1)) * BLOCK,
+                        (by + ((corner >> 1) & 1)) * BLOCK,
+                        (bz + (corner >> 2)) * BLOCK,
+                    ];
+                    let w = corner_w(c);
+                    all_in &= w > 0.5 + BLOCK_MARGIN;
+                    all_out &= w < 0.5 - BLOCK_MARGIN;
+                }
+                if all_in {
+                    Some(true)
+                } else if all_out {
+                    Some(false)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let evaluated = std::sync::atomic::AtomicUsize::new(0);
+        let result = leaky_nodes
+            .par_iter()
+            .with_min_len(64)
+            .map(|&i| {
+                let c = grid.coords(i as usize);
+                let b = [0, 1, 2].map(|a| (c[a] / BLOCK).min(bd[a] - 1));
+                match block_sign[block_index(b)] {
+                    Some(inside) => inside,
+                    None => {
+                        evaluated.fetch_add(1, Ordering::Relaxed);
+                        query.is_inside(node_pos(i))
+                    }
+                }
+            })
+            .collect();
+        block_evaluations += evaluated.into_inner();
+        result
+    };
 
     // 4. Values.
     let mut values: Vec<f32> = dist
@@ -692,7 +796,7 @@ pub fn sdf_on_grid(query: &MeshQuery, grid: &Grid3, options: &SdfOptions) -> Sdf
         band,
         stats: SdfStats {
             band_nodes,
-            winding_evaluations: shell_nodes.len() + samples.len() + leaky_nodes.len(),
+            winding_evaluations: shell_nodes.len() + samples.len() + block_evaluations,
             regions,
             leaky_regions,
         },
