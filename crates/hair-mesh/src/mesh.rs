@@ -223,25 +223,25 @@ impl TriMesh {
         check_len("normals", attributes.normals.as_ref().map(Vec::len))?;
         check_len("colors", attributes.colors.as_ref().map(Vec::len))?;
         check_len("uvs", attributes.uvs.as_ref().map(Vec::len))?;
-        if let Some(t) = &attributes.texture {
-            if t.rgba.len() != t.width as usize * t.height as usize * 4 {
-                return Err(MeshError::TextureSize {
-                    width: t.width,
-                    height: t.height,
-                    len: t.rgba.len(),
-                });
-            }
+        if let Some(t) = &attributes.texture
+            && t.rgba.len() != t.width as usize * t.height as usize * 4
+        {
+            return Err(MeshError::TextureSize {
+                width: t.width,
+                height: t.height,
+                len: t.rgba.len(),
+            });
         }
 
         let mut diag = MeshDiagnostics::default();
         let finite: Vec<bool> = positions.iter().map(|p| p.is_finite()).collect();
-        if let Some(index) = finite.iter().position(|f| !f) {
-            if validation == Validation::Strict {
-                return Err(MeshError::NonFiniteVertex {
-                    index,
-                    position: positions[index].to_array(),
-                });
-            }
+        if let Some(index) = finite.iter().position(|f| !f)
+            && validation == Validation::Strict
+        {
+            return Err(MeshError::NonFiniteVertex {
+                index,
+                position: positions[index].to_array(),
+            });
         }
         let (lo, hi) = positions.iter().filter(|p| p.is_finite()).fold(
             (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),

@@ -1,0 +1,112 @@
+//! Sample graph and the three diffusion stages at 10k and 100k nodes (DESIGN.md §8 targets:
+//! graph ≤ 40 ms / ≤ 0.4 s, all three stages ≤ 30 ms / ≤ 0.4 s).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::Vec3;
+use hair_diffuse::{
+    DiffusionOptions, EdgeFilter, GraphOptions, Solver, SurfaceInputs, build_graph, diffuse,
+};
+use hair_mesh::Sym3;
+use hair_semantics::Region;
+use rand::{RngExt, SeedableRng};
+use std::hint::black_box;
+
+const R0: f32 = 0.10;
+const R1: f32 = 0.14;
+
+fn fibonacci_sphere(n: usize, r: f32) -> Vec<Vec3> {
+    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
+    (0..n)
+        .map(|i| {
+            let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
+            let rad = (1.0 - y * y).sqrt();
+            let th = golden * i as f32;
+            Vec3::new(rad * th.cos(), y, rad * th.sin()) * r
+        })
+        .filter(|p| p.y > 0.0)
+        .collect()
+}
+
+struct Shell;
+impl EdgeFilter for Shell {
+    fn inside_volume(&self, p: Vec3) -> bool {
+        let l = p.length();
+        (R0 - 1e-3..=R1 + 1e-3).contains(&l) && p.y > -1e-3
+    }
+}
+
+/// A hair-like shell cap with `total` nodes (30% surface).
+fn shell(total: usize) -> (Vec<Vec3>, Vec<Vec3>, SurfaceInputs) {
+    let n_surface = total * 3 / 10;
+    let outer = fibonacci_sphere(n_surface * 4 / 3, R1);
+    let inner = fibonacci_sphere(n_surface * 2 / 3, R0);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let mut volume = Vec::new();
+    while volume.len() + outer.len() + inner.len() < total {
+        let p = Vec3::new(
+            rng.random_range(-R1..R1),
+            rng.random_range(0.0..R1),
+            rng.random_range(-R1..R1),
+        );
+        if (R0..R1).contains(&p.length()) {
+            volume.push(p);
+        }
+    }
+    let mut surface = outer.clone();
+    surface.extend(&inner);
+    let mut inputs = SurfaceInputs::default();
+    for (i, p) in surface.iter().enumerate() {
+        let outer_node = i < outer.len();
+        let n = p.normalize();
+        let d = (Vec3::NEG_Y - n * n.y * -1.0).normalize_or_zero();
+        inputs.tensors.push(if outer_node && i % 3 != 0 {
+            Sym3::from_direction(d)
+        } else {
+            Sym3::ZERO
+        });
+        inputs
+            .confidence
+            .push(if outer_node && i % 3 != 0 { 0.9 } else { 0.0 });
+        inputs.parting.push(false);
+        inputs.regions.push(if outer_node {
+            Region::Loose
+        } else {
+            Region::Scalp
+        });
+        inputs.normals.push(n);
+    }
+    (surface, volume, inputs)
+}
+
+fn bench(c: &mut Criterion) {
+    for total in [10_000usize, 100_000] {
+        let (surface, volume, inputs) = shell(total);
+        let mut group = c.benchmark_group(format!("diffuse_{}k", total / 1000));
+        group.sample_size(10);
+        group.bench_function("knn_graph_and_pruning", |b| {
+            b.iter(|| {
+                build_graph(
+                    black_box(&surface),
+                    &volume,
+                    &GraphOptions::default(),
+                    &Shell,
+                )
+                .unwrap()
+            })
+        });
+        let g = build_graph(&surface, &volume, &GraphOptions::default(), &Shell).unwrap();
+        for (name, solver) in [
+            ("stages_jacobi_cg", Solver::default()),
+            ("stages_cholesky", Solver::Cholesky),
+        ] {
+            let opts = DiffusionOptions::default().with_solver(solver);
+            group.bench_function(name, |b| {
+                b.iter(|| diffuse(black_box(&g), &inputs, &opts).unwrap())
+            });
+        }
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,386 @@
+//! Sparse SPD solves of anchored graph Laplacians.
+//!
+//! Every diffusion stage minimises an energy of the form
+//!
+//! `E(x) = Σ_(i,j)∈edges ‖xᵢ − xⱼ‖² + Σᵢ aᵢ ‖xᵢ − tᵢ‖²`
+//!
+//! whose normal equations are `(L + diag(a) + εI) x = diag(a) t` for each component of `x`
+//! (`L` = unit-weight graph Laplacian, `ε` = [`REGULARISATION`] so that a connected component
+//! with no anchor is still SPD and goes to zero). One matrix, several right-hand sides (6 tensor
+//! components in Stage I, 3 vector components in Stage III), so a factorisation is reused.
+//!
+//! Two solvers behind [`Solver`]: a sparse Cholesky (faer, supernodal/simplicial chosen by faer)
+//! and a Jacobi-preconditioned conjugate gradient written here because it advances all
+//! right-hand sides in one pass over the CSR graph (faer's matrix-free CG solves one column at a
+//! time through an operator trait).
+
+use rayon::prelude::*;
+
+use crate::DiffuseError;
+use crate::graph::SampleGraph;
+
+/// Diagonal regularisation added to every system (dimensionless; tiny next to the unit edge
+/// weights, so it only matters for components without anchors).
+pub const REGULARISATION: f64 = 1e-9;
+/// The paper's CG iteration cap.
+pub const DEFAULT_MAX_ITERATIONS: usize = 2000;
+/// The paper's CG residual threshold, applied here to the *relative Jacobi-scaled* residual
+/// `‖D^{-1/2} r‖ / ‖D^{-1/2} b‖` (`D` = the diagonal): the plain residual is dominated by the
+/// anchored rows, whose weights reach 1e6, and would stop CG while free nodes are still wrong.
+pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+
+/// Linear solver of the diffusion systems.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Solver {
+    /// Sparse Cholesky `L Lᵀ` (faer); exact up to round-off, factor once per stage.
+    Cholesky,
+    /// Jacobi-preconditioned conjugate gradient, as in the paper.
+    JacobiCg {
+        /// Iteration cap (paper: 2000).
+        max_iterations: usize,
+        /// Relative residual threshold (paper: 1e-8).
+        tolerance: f64,
+    },
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Solver::JacobiCg {
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            tolerance: DEFAULT_TOLERANCE,
+        }
+    }
+}
+
+/// What a solve did.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SolveReport {
+    /// `"cholesky"` or `"jacobi_cg"`.
+    pub solver: String,
+    /// Number of unknowns per right-hand side.
+    pub unknowns: usize,
+    /// Non-zeros of the lower triangle of the system matrix.
+    pub nonzeros: usize,
+    /// Iterations per right-hand side (1 for Cholesky).
+    pub iterations: Vec<usize>,
+    /// Final relative Jacobi-scaled residual `‖D^{-1/2}(b − A x)‖ / ‖D^{-1/2} b‖` per
+    /// right-hand side (see [`DEFAULT_TOLERANCE`]).
+    pub relative_residuals: Vec<f64>,
+}
+
+/// The system `(L + diag(a) + εI)` restricted to nodes `[0, m)` of a graph.
+pub(crate) struct AnchoredLaplacian<'g> {
+    graph: &'g SampleGraph,
+    m: usize,
+    diag: Vec<f64>,
+}
+
+impl<'g> AnchoredLaplacian<'g> {
+    /// Edges to nodes `>= m` are ignored. `anchor.len() == m`.
+    pub(crate) fn new(graph: &'g SampleGraph, m: usize, anchor: &[f64]) -> Self {
+        let diag = (0..m)
+            .into_par_iter()
+            .map(|i| {
+                let deg = graph
+                    .neighbors(i)
+                    .iter()
+                    .filter(|&&j| (j as usize) < m)
+                    .count();
+                deg as f64 + anchor[i] + REGULARISATION
+            })
+            .collect();
+        AnchoredLaplacian { graph, m, diag }
+    }
+
+    fn nonzeros_lower(&self) -> usize {
+        self.m
+            + (0..self.m)
+                .map(|i| {
+                    self.graph
+                        .neighbors(i)
+                        .iter()
+                        .filter(|&&j| (j as usize) < i)
+                        .count()
+                })
+                .sum::<usize>()
+    }
+
+    /// `y = A x` for `K` columns stored row-major.
+    fn apply<const K: usize>(&self, x: &[[f64; K]], y: &mut [[f64; K]]) {
+        let m = self.m;
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, yi)| {
+                let mut acc = x[i].map(|v| v * self.diag[i]);
+                for &j in self.graph.neighbors(i) {
+                    let j = j as usize;
+                    if j < m {
+                        for c in 0..K {
+                            acc[c] -= x[j][c];
+                        }
+                    }
+                }
+                *yi = acc;
+            });
+    }
+
+    /// Solves `A x = b` for `K` right-hand sides (row-major `b[i][c]`). `x0` is the initial
+    /// guess for CG (ignored by Cholesky).
+    pub(crate) fn solve<const K: usize>(
+        &self,
+        b: &[[f64; K]],
+        x0: Option<&[[f64; K]]>,
+        solver: Solver,
+    ) -> Result<(Vec<[f64; K]>, SolveReport), DiffuseError> {
+        match solver {
+            Solver::Cholesky => self.solve_cholesky(b),
+            Solver::JacobiCg {
+                max_iterations,
+                tolerance,
+            } => {
+                if !(tolerance > 0.0) || max_iterations == 0 {
+                    return Err(DiffuseError::InvalidInput(format!(
+                        "Jacobi-CG needs max_iterations > 0 and tolerance > 0, got {max_iterations} and {tolerance}"
+                    )));
+                }
+                Ok(self.solve_cg(b, x0, max_iterations, tolerance))
+            }
+        }
+    }
+
+    fn solve_cholesky<const K: usize>(
+        &self,
+        b: &[[f64; K]],
+    ) -> Result<(Vec<[f64; K]>, SolveReport), DiffuseError> {
+        use faer::prelude::Solve;
+        use faer::sparse::{SparseColMat, Triplet};
+        let m = self.m;
+        let mut triplets = Vec::with_capacity(self.nonzeros_lower());
+        for i in 0..m {
+            triplets.push(Triplet::new(i, i, self.diag[i]));
+            for &j in self.graph.neighbors(i) {
+                let j = j as usize;
+                if j < i {
+                    // Lower triangle: row i > column j.
+                    triplets.push(Triplet::new(i, j, -1.0));
+                }
+            }
+        }
+        let nonzeros = triplets.len();
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(m, m, &triplets)
+            .map_err(|e| DiffuseError::Internal(format!("sparse matrix assembly: {e:?}")))?;
+        let llt = a
+            .sp_cholesky(faer::Side::Lower)
+            .map_err(|e| DiffuseError::Internal(format!("Cholesky factorisation failed: {e:?}")))?;
+        let mut rhs = faer::Mat::<f64>::from_fn(m, K, |i, c| b[i][c]);
+        llt.solve_in_place(rhs.as_mut());
+        let x: Vec<[f64; K]> = (0..m)
+            .map(|i| std::array::from_fn(|c| rhs[(i, c)]))
+            .collect();
+        let residuals = self.relative_residuals(&x, b);
+        Ok((
+            x,
+            SolveReport {
+                solver: "cholesky".into(),
+                unknowns: m,
+                nonzeros,
+                iterations: vec![1; K],
+                relative_residuals: residuals.to_vec(),
+            },
+        ))
+    }
+
+    fn relative_residuals<const K: usize>(&self, x: &[[f64; K]], b: &[[f64; K]]) -> [f64; K] {
+        let mut ax = vec![[0.0; K]; self.m];
+        self.apply(x, &mut ax);
+        let mut rr = [0.0; K];
+        let mut bb = [0.0; K];
+        for i in 0..self.m {
+            for c in 0..K {
+                rr[c] += (b[i][c] - ax[i][c]).powi(2) / self.diag[i];
+                bb[c] += b[i][c].powi(2) / self.diag[i];
+            }
+        }
+        std::array::from_fn(|c| {
+            if bb[c] > 0.0 {
+                (rr[c] / bb[c]).sqrt()
+            } else {
+                rr[c].sqrt()
+            }
+        })
+    }
+
+    fn solve_cg<const K: usize>(
+        &self,
+        b: &[[f64; K]],
+        x0: Option<&[[f64; K]]>,
+        max_iterations: usize,
+        tolerance: f64,
+    ) -> (Vec<[f64; K]>, SolveReport) {
+        let m = self.m;
+        let mut x: Vec<[f64; K]> = match x0 {
+            Some(x0) => x0.to_vec(),
+            None => vec![[0.0; K]; m],
+        };
+        let mut q = vec![[0.0; K]; m];
+        self.apply(&x, &mut q);
+        let mut r: Vec<[f64; K]> = (0..m)
+            .map(|i| std::array::from_fn(|c| b[i][c] - q[i][c]))
+            .collect();
+        let inv_d: Vec<f64> = self.diag.iter().map(|d| 1.0 / d).collect();
+        let mut z: Vec<[f64; K]> = (0..m).map(|i| r[i].map(|v| v * inv_d[i])).collect();
+        let mut p = z.clone();
+        let dot = |u: &[[f64; K]], v: &[[f64; K]]| -> [f64; K] {
+            u.par_iter()
+                .zip(v)
+                .with_min_len(1024)
+                .fold(
+                    || [0.0; K],
+                    |mut acc, (a, b)| {
+                        for c in 0..K {
+                            acc[c] += a[c] * b[c];
+                        }
+                        acc
+                    },
+                )
+                .reduce(
+                    || [0.0; K],
+                    |mut a, b| {
+                        for c in 0..K {
+                            a[c] += b[c];
+                        }
+                        a
+                    },
+                )
+        };
+        let bscaled: Vec<[f64; K]> = (0..m).map(|i| b[i].map(|v| v * inv_d[i])).collect();
+        let bnorm = dot(b, &bscaled).map(|v| if v > 0.0 { v.sqrt() } else { 1.0 });
+        drop(bscaled);
+        let mut rz = dot(&r, &z);
+        let mut res: [f64; K] = std::array::from_fn(|c| rz[c].max(0.0).sqrt() / bnorm[c]);
+        let mut active: [bool; K] = std::array::from_fn(|c| res[c] > tolerance);
+        let mut iterations = [0usize; K];
+        for _ in 0..max_iterations {
+            if !active.iter().any(|a| *a) {
+                break;
+            }
+            self.apply(&p, &mut q);
+            let pq = dot(&p, &q);
+            let alpha: [f64; K] = std::array::from_fn(|c| {
+                if active[c] && pq[c] > 0.0 {
+                    rz[c] / pq[c]
+                } else {
+                    0.0
+                }
+            });
+            x.par_iter_mut()
+                .zip(r.par_iter_mut())
+                .zip(p.par_iter().zip(q.par_iter()))
+                .with_min_len(1024)
+                .for_each(|((xi, ri), (pi, qi))| {
+                    for c in 0..K {
+                        xi[c] += alpha[c] * pi[c];
+                        ri[c] -= alpha[c] * qi[c];
+                    }
+                });
+            z.par_iter_mut()
+                .zip(r.par_iter())
+                .zip(inv_d.par_iter())
+                .with_min_len(1024)
+                .for_each(|((zi, ri), d)| *zi = ri.map(|v| v * d));
+            let rz_new = dot(&r, &z);
+            for c in 0..K {
+                if active[c] {
+                    iterations[c] += 1;
+                    res[c] = rz_new[c].max(0.0).sqrt() / bnorm[c];
+                    if res[c] <= tolerance || pq[c] <= 0.0 {
+                        active[c] = false;
+                    }
+                }
+            }
+            let beta: [f64; K] = std::array::from_fn(|c| {
+                if active[c] && rz[c] != 0.0 {
+                    rz_new[c] / rz[c]
+                } else {
+                    0.0
+                }
+            });
+            rz = rz_new;
+            p.par_iter_mut()
+                .zip(z.par_iter())
+                .with_min_len(1024)
+                .for_each(|(pi, zi)| {
+                    for c in 0..K {
+                        pi[c] = zi[c] + beta[c] * pi[c];
+                    }
+                });
+        }
+        let report = SolveReport {
+            solver: "jacobi_cg".into(),
+            unknowns: m,
+            nonzeros: self.nonzeros_lower(),
+            iterations: iterations.to_vec(),
+            relative_residuals: res.to_vec(),
+        };
+        (x, report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn path(n: usize) -> SampleGraph {
+        let pos = (0..n).map(|i| Vec3::new(i as f32, 0.0, 0.0)).collect();
+        let edges: Vec<(u32, u32)> = (0..n as u32 - 1).map(|i| (i, i + 1)).collect();
+        SampleGraph::from_edges(pos, n, &edges).unwrap()
+    }
+
+    /// Harmonic interpolation between two anchored ends of a path is linear.
+    #[test]
+    fn path_graph_harmonic_interpolation_is_linear() {
+        let n = 11;
+        let g = path(n);
+        let w = 1e8;
+        let mut a = vec![0.0; n];
+        a[0] = w;
+        a[n - 1] = w;
+        let mut b = vec![[0.0; 1]; n];
+        b[n - 1] = [w * 1.0];
+        let sys = AnchoredLaplacian::new(&g, n, &a);
+        for solver in [Solver::Cholesky, Solver::default()] {
+            let (x, rep) = sys.solve(&b, None, solver).unwrap();
+            for (i, xi) in x.iter().enumerate() {
+                let expected = i as f64 / (n - 1) as f64;
+                assert!(
+                    (xi[0] - expected).abs() < 1e-6,
+                    "{solver:?} node {i}: {} vs {expected}",
+                    xi[0]
+                );
+            }
+            assert!(rep.relative_residuals[0] < 1e-7, "{rep:?}");
+        }
+    }
+
+    #[test]
+    fn bad_cg_options_are_errors() {
+        let g = path(3);
+        let sys = AnchoredLaplacian::new(&g, 3, &[1.0, 0.0, 0.0]);
+        let b = vec![[1.0; 1]; 3];
+        assert!(
+            sys.solve(
+                &b,
+                None,
+                Solver::JacobiCg {
+                    max_iterations: 0,
+                    tolerance: 1e-8
+                }
+            )
+            .is_err()
+        );
+    }
+}

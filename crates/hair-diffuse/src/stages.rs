@@ -1,0 +1,423 @@
+//! The three stages of the paper's §"Orientation Diffusion": diffusion (I), correction (II),
+//! diffusion (III).
+
+use glam::Vec3;
+use hair_mesh::Sym3;
+use hair_mesh::tensor::canonical_sign;
+use hair_semantics::Region;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use crate::graph::SampleGraph;
+use crate::solve::{AnchoredLaplacian, SolveReport};
+use crate::{DiffuseError, DiffusionOptions};
+
+/// Per-surface-node inputs, one entry per surface node of the [`SampleGraph`] (the first
+/// `graph.surface_count()` nodes).
+#[derive(Clone, Debug, Default)]
+pub struct SurfaceInputs {
+    /// Observed direction tensors `M⁰ = Σ w d dᵀ / Σ w` (zero where nothing was observed).
+    pub tensors: Vec<Sym3>,
+    /// Observation confidence in `[0, 1]` (anisotropy × coverage; 0 where unobserved).
+    pub confidence: Vec<f32>,
+    /// True for nodes near a parting line (anchored with `w_parting` in Stage I).
+    pub parting: Vec<bool>,
+    /// Semantic region of each node.
+    pub regions: Vec<Region>,
+    /// Outward unit normals of the hair surface (used as the Stage III target on the scalp).
+    pub normals: Vec<Vec3>,
+}
+
+impl SurfaceInputs {
+    pub(crate) fn validate(&self, surface_count: usize) -> Result<(), DiffuseError> {
+        let lens = [
+            ("tensors", self.tensors.len()),
+            ("confidence", self.confidence.len()),
+            ("parting", self.parting.len()),
+            ("regions", self.regions.len()),
+            ("normals", self.normals.len()),
+        ];
+        for (name, len) in lens {
+            if len != surface_count {
+                return Err(DiffuseError::InvalidInput(format!(
+                    "surface input `{name}` has {len} entries, the graph has {surface_count} surface nodes"
+                )));
+            }
+        }
+        if let Some(i) = self
+            .tensors
+            .iter()
+            .position(|t| t.0.iter().any(|v| !v.is_finite()))
+        {
+            return Err(DiffuseError::InvalidInput(format!(
+                "surface tensor {i} is not finite"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Result of Stage I.
+#[derive(Clone, Debug)]
+pub struct StageOne {
+    /// Diffused tensors, one per surface node.
+    pub tensors: Vec<Sym3>,
+    /// Principal directions (canonical sign; zero where the tensor is zero).
+    pub directions: Vec<Vec3>,
+    /// Anisotropy `(λ₁−λ₂)/(λ₁+λ₂)` of the diffused tensor.
+    pub anisotropy: Vec<f32>,
+    /// Solver report.
+    pub solve: SolveReport,
+}
+
+/// Stage I: surface direction diffusion.
+///
+/// Minimises over the surface subgraph (edges between surface nodes)
+///
+/// `Σ_(i,j) ‖Mᵢ − Mⱼ‖²_F + w_p Σ_parting ‖Mᵢ − Mᵢ⁰‖²_F + w_obs Σ_observed cᵢ ‖Mᵢ − Mᵢ⁰‖²_F`
+///
+/// (paper Eq. 5 plus the observation term of DESIGN.md §5, without which the evidence would be
+/// smoothed away). The six tensor components are independent scalar problems sharing one
+/// matrix. The direction of each node is the principal eigenvector of its tensor.
+pub fn stage1_surface_directions(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    opts: &DiffusionOptions,
+) -> Result<StageOne, DiffuseError> {
+    let m = graph.surface_count();
+    inputs.validate(m)?;
+    let anchor: Vec<f64> = (0..m)
+        .map(|i| {
+            let mut a = 0.0;
+            if inputs.parting[i] && inputs.tensors[i] != Sym3::ZERO {
+                a += opts.w_parting;
+            }
+            a += opts.w_observed * f64::from(inputs.confidence[i].clamp(0.0, 1.0));
+            a
+        })
+        .collect();
+    let b: Vec<[f64; 6]> = (0..m)
+        .map(|i| inputs.tensors[i].0.map(|v| anchor[i] * f64::from(v)))
+        .collect();
+    let sys = AnchoredLaplacian::new(graph, m, &anchor);
+    let x0: Vec<[f64; 6]> = inputs.tensors.iter().map(|t| t.0.map(f64::from)).collect();
+    let (x, solve) = sys.solve(&b, Some(&x0), opts.solver)?;
+    let tensors: Vec<Sym3> = x.iter().map(|v| Sym3(v.map(|c| c as f32))).collect();
+    let (directions, anisotropy): (Vec<Vec3>, Vec<f32>) = tensors
+        .iter()
+        .map(|t| {
+            if t.trace() <= 1e-12 {
+                (Vec3::ZERO, 0.0)
+            } else {
+                t.principal()
+            }
+        })
+        .unzip();
+    Ok(StageOne {
+        tensors,
+        directions,
+        anisotropy,
+        solve,
+    })
+}
+
+/// Result of Stage II.
+#[derive(Clone, Debug)]
+pub struct StageTwo {
+    /// Oriented unit vectors per surface node (scalp nodes: their outward normal; nodes without
+    /// a direction: zero).
+    pub orientations: Vec<Vec3>,
+    /// Statistics.
+    pub report: OrientReport,
+}
+
+/// Counts of Stage II.
+#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct OrientReport {
+    /// Nodes whose sign came straight from their region's rule (seeds).
+    pub seeds: usize,
+    /// Nodes oriented by propagation from an oriented neighbour.
+    pub propagated: usize,
+    /// Nodes in components with no seed, oriented by their (weak) rule.
+    pub fallback: usize,
+    /// Propagated nodes whose sign disagrees with their own region rule.
+    pub disagree_with_rule: usize,
+    /// Constrained groups without a gathering interface (oriented by gravity instead).
+    pub groups_without_interface: usize,
+}
+
+#[derive(PartialEq)]
+struct Candidate {
+    priority: f32,
+    node: u32,
+    sign: f32,
+}
+impl Eq for Candidate {}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Candidate {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.priority
+            .total_cmp(&other.priority)
+            .then_with(|| other.node.cmp(&self.node))
+    }
+}
+
+/// Stage II: surface orientation assignment.
+///
+/// Each non-scalp surface node gets a *rule direction* `t` from its region: loose → gravity
+/// (`opts.gravity`, −Y); gathering → toward the interface with its constrained region (along
+/// the shortest surface-graph path to the interface); constrained → away from that interface.
+/// Nodes where the rule is clear (`|d·t̂| ≥ opts.seed_threshold` and the Stage I direction is
+/// anisotropic) are seeds and take `sign(d·t)`. Signs then propagate in confidence order (a
+/// priority flood, i.e. a maximum spanning tree of `|dᵢ·oⱼ|·anisotropyᵢ`): a node takes the sign
+/// that agrees best with the neighbour that reaches it first. Scalp nodes are excluded (they get
+/// their outward normal, Stage III's boundary condition). Edges cut by barriers are absent from
+/// the graph, so signs never propagate across a parting.
+pub fn stage2_orient_surface(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    stage1: &StageOne,
+    opts: &DiffusionOptions,
+) -> Result<StageTwo, DiffuseError> {
+    let m = graph.surface_count();
+    inputs.validate(m)?;
+    let pos = graph.positions();
+    let regions = &inputs.regions;
+    let dirs = &stage1.directions;
+    let gravity = opts.gravity.normalize_or_zero();
+    let mut report = OrientReport::default();
+
+    // Rule directions for gathering/constrained nodes: multi-source Dijkstra from the interface
+    // within each group, then t = position of an ancestor a few hops closer to the interface.
+    let mut rule = vec![Vec3::ZERO; m];
+    for i in 0..m {
+        if regions[i] == Region::Loose {
+            rule[i] = gravity;
+        }
+    }
+    let mut groups: Vec<u32> = regions.iter().filter_map(Region::group).collect();
+    groups.sort_unstable();
+    groups.dedup();
+    for g in groups {
+        let in_group = |i: usize| regions[i].group() == Some(g);
+        let is_gathering =
+            |i: usize| matches!(regions[i], Region::Gathering { group } if group == g);
+        let mut dist = vec![f32::INFINITY; m];
+        let mut pred = vec![u32::MAX; m];
+        let mut heap = BinaryHeap::new();
+        for i in 0..m {
+            if !in_group(i) {
+                continue;
+            }
+            let on_interface = graph.neighbors(i).iter().any(|&j| {
+                let j = j as usize;
+                j < m && in_group(j) && is_gathering(j) != is_gathering(i)
+            });
+            if on_interface {
+                dist[i] = 0.0;
+                heap.push(Candidate {
+                    priority: 0.0,
+                    node: i as u32,
+                    sign: 0.0,
+                });
+            }
+        }
+        if heap.is_empty() {
+            report.groups_without_interface += 1;
+            for i in (0..m).filter(|&i| in_group(i)) {
+                rule[i] = gravity;
+            }
+            continue;
+        }
+        while let Some(c) = heap.pop() {
+            let i = c.node as usize;
+            let d = -c.priority;
+            if d > dist[i] {
+                continue;
+            }
+            for &j in graph.neighbors(i) {
+                let j = j as usize;
+                if j >= m || !in_group(j) || is_gathering(j) != is_gathering(i) {
+                    continue;
+                }
+                let nd = d + pos[i].distance(pos[j]);
+                if nd < dist[j] {
+                    dist[j] = nd;
+                    pred[j] = i as u32;
+                    heap.push(Candidate {
+                        priority: -nd,
+                        node: j as u32,
+                        sign: 0.0,
+                    });
+                }
+            }
+        }
+        for i in (0..m).filter(|&i| in_group(i)) {
+            let mut a = i;
+            for _ in 0..opts.rule_hops {
+                if pred[a] == u32::MAX {
+                    break;
+                }
+                a = pred[a] as usize;
+            }
+            let toward = (pos[a] - pos[i]).normalize_or_zero();
+            rule[i] = if is_gathering(i) { toward } else { -toward };
+        }
+    }
+
+    // Priority flood.
+    let mut orient = vec![Vec3::ZERO; m];
+    let mut done = vec![false; m];
+    let mut heap = BinaryHeap::new();
+    let mut is_seed = vec![false; m];
+    for i in 0..m {
+        if regions[i] == Region::Scalp {
+            orient[i] = inputs.normals[i].normalize_or_zero();
+            done[i] = true;
+            continue;
+        }
+        if dirs[i] == Vec3::ZERO {
+            done[i] = true; // no direction to orient
+            continue;
+        }
+        let s = dirs[i].dot(rule[i]);
+        if s.abs() >= opts.seed_threshold && stage1.anisotropy[i] >= opts.seed_min_anisotropy {
+            is_seed[i] = true;
+            heap.push(Candidate {
+                priority: 2.0 + s.abs() * stage1.anisotropy[i],
+                node: i as u32,
+                sign: s.signum(),
+            });
+        }
+    }
+    while let Some(c) = heap.pop() {
+        let i = c.node as usize;
+        if done[i] {
+            continue;
+        }
+        done[i] = true;
+        orient[i] = dirs[i] * c.sign;
+        if is_seed[i] && c.priority >= 2.0 {
+            report.seeds += 1;
+        } else {
+            report.propagated += 1;
+            if dirs[i].dot(rule[i]) * c.sign < 0.0 {
+                report.disagree_with_rule += 1;
+            }
+        }
+        for &j in graph.neighbors(i) {
+            let j = j as usize;
+            if j >= m || done[j] {
+                continue;
+            }
+            let s = dirs[j].dot(orient[i]);
+            heap.push(Candidate {
+                priority: s.abs() * stage1.anisotropy[j].max(1e-3),
+                node: j as u32,
+                sign: if s >= 0.0 { 1.0 } else { -1.0 },
+            });
+        }
+    }
+    for i in 0..m {
+        if !done[i] {
+            // A component without seeds: orient by the rule however weak, else canonically.
+            let s = dirs[i].dot(rule[i]);
+            orient[i] = if s != 0.0 {
+                dirs[i] * s.signum()
+            } else {
+                canonical_sign(dirs[i])
+            };
+            report.fallback += 1;
+        }
+    }
+    Ok(StageTwo {
+        orientations: orient,
+        report,
+    })
+}
+
+/// Result of Stage III.
+#[derive(Clone, Debug)]
+pub struct StageThree {
+    /// Unit orientation per graph node (surface nodes first, then volume nodes); zero only for
+    /// nodes in components that carry no anchor at all.
+    pub orientations: Vec<Vec3>,
+    /// Solver report.
+    pub solve: SolveReport,
+}
+
+/// Stage III: volume orientation diffusion.
+///
+/// Minimises over the whole graph
+///
+/// `Σ_(i,j) ‖oᵢ − oⱼ‖² + w_t Σ_surface∖scalp ‖oᵢ − oᵢ⁰‖² + w_n Σ_scalp ‖oᵢ − nᵢ‖²`
+///
+/// (paper Eq. 6; `oᵢ⁰` from Stage II, `nᵢ` the outward scalp normal), three scalar systems with
+/// one matrix, then normalises. Surface nodes without a Stage II orientation are free.
+pub fn stage3_volume_orientations(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    stage2: &StageTwo,
+    opts: &DiffusionOptions,
+) -> Result<StageThree, DiffuseError> {
+    let n = graph.len();
+    let m = graph.surface_count();
+    inputs.validate(m)?;
+    let mut anchor = vec![0.0f64; n];
+    let mut b = vec![[0.0f64; 3]; n];
+    for i in 0..m {
+        let o = stage2.orientations[i];
+        if o == Vec3::ZERO {
+            continue;
+        }
+        let w = if inputs.regions[i] == Region::Scalp {
+            opts.w_scalp
+        } else {
+            opts.w_surface
+        };
+        anchor[i] = w;
+        b[i] = [w * f64::from(o.x), w * f64::from(o.y), w * f64::from(o.z)];
+    }
+    // Warm start: every node starts at the anchored surface value of its graph neighbourhood
+    // (a breadth-first flood from the anchors), which cuts CG iterations several-fold.
+    let x0 = flood_initial_guess(graph, &stage2.orientations);
+    let sys = AnchoredLaplacian::new(graph, n, &anchor);
+    let (x, solve) = sys.solve(&b, Some(&x0), opts.solver)?;
+    let orientations = x
+        .iter()
+        .map(|v| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32).normalize_or_zero())
+        .collect();
+    Ok(StageThree {
+        orientations,
+        solve,
+    })
+}
+
+fn flood_initial_guess(graph: &SampleGraph, surface: &[Vec3]) -> Vec<[f64; 3]> {
+    let n = graph.len();
+    let mut x = vec![[0.0f64; 3]; n];
+    let mut seen = vec![false; n];
+    let mut queue = std::collections::VecDeque::new();
+    for (i, o) in surface.iter().enumerate() {
+        if *o != Vec3::ZERO {
+            x[i] = [f64::from(o.x), f64::from(o.y), f64::from(o.z)];
+            seen[i] = true;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        for &j in graph.neighbors(i) {
+            let j = j as usize;
+            if !seen[j] {
+                seen[j] = true;
+                x[j] = x[i];
+                queue.push_back(j);
+            }
+        }
+    }
+    x
+}
