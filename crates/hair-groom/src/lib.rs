@@ -15,8 +15,13 @@
 
 pub mod alembic;
 pub mod groom;
+pub mod io;
 
 pub use groom::{
     Aabb, DEFAULT_WIDTH, Groom, GroomBuilder, GroomError, GroomParts, MAX_STRANDS, Strand,
     StrandAttributes, StrandOrigin,
+};
+pub use io::{
+    Format, FormatError, ReadOptions, ReadOutcome, ShortStrands, read_groom, read_groom_with,
+    write_groom,
 };

@@ -1,0 +1,229 @@
+//! Cem Yuksel's HAIR format (`.hair`), as specified at cemyuksel.com/research/hairmodels.
+//!
+//! Layout, little-endian:
+//!
+//! | bytes | field |
+//! | --- | --- |
+//! | 0–3 | signature `"HAIR"` (lowercase `"hair"` also accepted on read) |
+//! | 4–7 | `u32` hair (strand) count `S` |
+//! | 8–11 | `u32` point count `P` |
+//! | 12–15 | `u32` array bits: 0 segments, 1 points, 2 thickness, 3 transparency, 4 colours |
+//! | 16–19 | `u32` default segment count (used when there is no segments array) |
+//! | 20–23 | `f32` default thickness |
+//! | 24–27 | `f32` default transparency |
+//! | 28–39 | `f32×3` default colour |
+//! | 40–127 | 88 bytes of file information (text, NUL-padded) |
+//!
+//! then, in order and only when flagged: segments `u16×S` (points per strand = segments + 1),
+//! points `f32×3×P`, thickness `f32×P`, transparency `f32×P`, colours `f32×3×P`.
+//!
+//! Mapping: thickness ↔ width (diameter, metres, no unit conversion); colours ↔ per-point colours;
+//! transparency is read and discarded (the groom has no such attribute) and written only as the
+//! default 0. Guide flags, origins and root UVs are not stored by this format.
+
+use std::io::Write;
+
+use glam::Vec3;
+
+use super::bytes::{ChunkWriter, Reader};
+use super::{FormatError, RawStrands, ReadOptions, ReadOutcome, constant_width};
+use crate::groom::Groom;
+
+const FORMAT: &str = "HAIR";
+
+/// Size of the header in bytes.
+pub const HEADER_BYTES: usize = 128;
+/// Bit: the file has a segments array.
+pub const BIT_SEGMENTS: u32 = 1;
+/// Bit: the file has a points array.
+pub const BIT_POINTS: u32 = 1 << 1;
+/// Bit: the file has a thickness array.
+pub const BIT_THICKNESS: u32 = 1 << 2;
+/// Bit: the file has a transparency array.
+pub const BIT_TRANSPARENCY: u32 = 1 << 3;
+/// Bit: the file has a colour array.
+pub const BIT_COLORS: u32 = 1 << 4;
+/// Most points one strand can have (`u16` segment count + 1).
+pub const MAX_POINTS_PER_STRAND: usize = u16::MAX as usize + 1;
+
+/// Text written into the header's file-information field.
+const INFO: &[u8] = b"hairgen hair-groom; units: metres, +Y up";
+
+/// Reads a `.hair` file (strict: short strands are an error).
+pub fn read(bytes: &[u8]) -> Result<Groom, FormatError> {
+    read_with(bytes, &ReadOptions::default()).map(|o| o.groom)
+}
+
+/// Reads a `.hair` file with options.
+pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, FormatError> {
+    let mut r = Reader::new(bytes, FORMAT);
+    let sig = r.take(4, "header")?;
+    if sig != b"HAIR" && sig != b"hair" {
+        return Err(FormatError::BadSignature {
+            format: FORMAT,
+            found: String::from_utf8_lossy(sig).into_owned(),
+            expected: "\"HAIR\"",
+        });
+    }
+    if bytes.len() < HEADER_BYTES {
+        return Err(FormatError::Truncated {
+            format: FORMAT,
+            what: "header",
+            offset: 0,
+            needed: HEADER_BYTES,
+            available: bytes.len(),
+        });
+    }
+    let hair_count = r.u32("header")?;
+    let point_count = r.u32("header")?;
+    let bits = r.u32("header")?;
+    let default_segments = r.u32("header")?;
+    let default_thickness = r.f32("header")?;
+    let _default_transparency = r.f32("header")?;
+    let default_color = Vec3::new(r.f32("header")?, r.f32("header")?, r.f32("header")?);
+    r.take(88, "header")?;
+    if bits & BIT_POINTS == 0 {
+        return Err(FormatError::Unsupported {
+            format: FORMAT,
+            feature: "a file without a points array has no geometry".into(),
+        });
+    }
+    let strands = if bits & BIT_SEGMENTS != 0 {
+        r.check_count(i64::from(hair_count), 2, "hair count")?
+    } else {
+        // Every strand has the default segment count: each needs ≥ 12 bytes of points.
+        r.check_count(i64::from(hair_count), 12, "hair count")?
+    };
+    let mut counts = Vec::with_capacity(strands);
+    if bits & BIT_SEGMENTS != 0 {
+        let seg = r.take(strands * 2, "segments array")?;
+        counts.extend(
+            seg.chunks_exact(2)
+                .map(|c| usize::from(u16::from_le_bytes([c[0], c[1]])) + 1),
+        );
+    } else {
+        let per = u64::from(default_segments) + 1;
+        if per > MAX_POINTS_PER_STRAND as u64 {
+            return Err(FormatError::Inconsistent {
+                format: FORMAT,
+                message: format!(
+                    "default segment count {default_segments} exceeds the 16-bit limit 65535"
+                ),
+            });
+        }
+        counts.resize(strands, per as usize);
+    }
+    let total: u64 = counts.iter().map(|&c| c as u64).sum();
+    if total != u64::from(point_count) {
+        return Err(FormatError::Inconsistent {
+            format: FORMAT,
+            message: format!(
+                "the header says {point_count} points but the {strands} strands have {total} (segments + 1 each)"
+            ),
+        });
+    }
+    let n = r.check_count(i64::from(point_count), 12, "point count")?;
+    let mut points = Vec::new();
+    r.vec3s(n, "points array", &mut points)?;
+    let point_width = if bits & BIT_THICKNESS != 0 {
+        Some(r.f32s(n, "thickness array")?)
+    } else {
+        None
+    };
+    if bits & BIT_TRANSPARENCY != 0 {
+        r.take(n * 4, "transparency array")?;
+    }
+    let point_color = if bits & BIT_COLORS != 0 {
+        let mut c = Vec::new();
+        r.vec3s(n, "colors array", &mut c)?;
+        Some(c)
+    } else {
+        None
+    };
+    // Like the reference reader, stop after the last flagged array: bytes after it are ignored.
+    let _ = default_color;
+    RawStrands {
+        points,
+        counts,
+        default_width: Some(default_thickness),
+        point_width,
+        point_color,
+        ..RawStrands::default()
+    }
+    .finish(FORMAT, options)
+}
+
+/// Writes a `.hair` file: segments and points always; thickness when widths vary (per point or per
+/// strand), otherwise the default thickness; colours when the groom has them.
+///
+/// Fails with [`FormatError::Unsupported`] for a strand of more than
+/// [`MAX_POINTS_PER_STRAND`] points or more than `u32::MAX` points in all.
+pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
+    let strands = u32::try_from(groom.strand_count()).map_err(|_| FormatError::Unsupported {
+        format: FORMAT,
+        feature: "more than 2^32 - 1 strands".into(),
+    })?;
+    let points = u32::try_from(groom.point_count()).map_err(|_| FormatError::Unsupported {
+        format: FORMAT,
+        feature: "more than 2^32 - 1 points".into(),
+    })?;
+    if let Some(s) = groom.strands().find(|s| s.len() > MAX_POINTS_PER_STRAND) {
+        return Err(FormatError::Unsupported {
+            format: FORMAT,
+            feature: format!(
+                "strand {} has {} points; the format allows at most {MAX_POINTS_PER_STRAND} (resample it)",
+                s.index,
+                s.len()
+            ),
+        });
+    }
+    let constant = constant_width(groom);
+    let mut bits = BIT_SEGMENTS | BIT_POINTS;
+    if constant.is_none() {
+        bits |= BIT_THICKNESS;
+    }
+    if groom.point_colors().is_some() {
+        bits |= BIT_COLORS;
+    }
+    let default_segments = groom.strand(0).map_or(0, |s| s.len() as u32 - 1);
+    let mut w = ChunkWriter::new(writer);
+    w.bytes(b"HAIR")?;
+    w.u32(strands)?;
+    w.u32(points)?;
+    w.u32(bits)?;
+    w.u32(default_segments)?;
+    w.f32(constant.unwrap_or_else(|| groom.widths().first().copied().unwrap_or(0.0)))?;
+    w.f32(0.0)?;
+    for _ in 0..3 {
+        w.f32(0.5)?;
+    }
+    let mut info = [0u8; 88];
+    info[..INFO.len()].copy_from_slice(INFO);
+    w.bytes(&info)?;
+    for s in groom.strands() {
+        // Proven above: len ≤ 65536, so len − 1 fits in u16.
+        w.u16((s.len() - 1) as u16)?;
+    }
+    w.vec3s(groom.points())?;
+    if constant.is_none() {
+        match groom.point_widths() {
+            Some(pw) => {
+                for &x in pw {
+                    w.f32(x)?;
+                }
+            }
+            None => {
+                for s in groom.strands() {
+                    for _ in 0..s.len() {
+                        w.f32(s.attributes.width)?;
+                    }
+                }
+            }
+        }
+    }
+    if let Some(c) = groom.point_colors() {
+        w.vec3s(c)?;
+    }
+    w.finish()?;
+    Ok(())
+}
