@@ -576,6 +576,11 @@ pub struct Archive {
 struct ArchiveReader<'a> {
     ogawa: OgawaReader<'a>,
     indexed: Vec<MetaData>,
+    /// Groups read so far, and the most a file of this size can hold (each group takes ≥ 16
+    /// bytes): a file whose groups refer to each other in a cycle is refused instead of being
+    /// walked for ever.
+    visits: std::cell::Cell<usize>,
+    max_visits: usize,
 }
 
 /// Parses an Ogawa Alembic archive, reading the first sample of every property.
@@ -626,7 +631,12 @@ pub fn read_archive(bytes: &[u8]) -> Result<Archive, AlembicError> {
         indexed.push(MetaData::deserialize(&String::from_utf8_lossy(s)));
         pos = end;
     }
-    let reader = ArchiveReader { ogawa, indexed };
+    let reader = ArchiveReader {
+        ogawa,
+        indexed,
+        visits: std::cell::Cell::new(0),
+        max_visits: bytes.len() / 8 + 16,
+    };
     let Child::Group(top_pos) = root[2] else {
         unreachable!("checked above")
     };
@@ -697,6 +707,18 @@ struct PropHeader {
 }
 
 impl<'a> ArchiveReader<'a> {
+    fn group(&self, pos: u64) -> Result<Vec<Child>, AlembicError> {
+        let n = self.visits.get() + 1;
+        if n > self.max_visits {
+            return Err(AlembicError::Malformed {
+                what: "more groups than the file can hold (groups refer to each other in a cycle)"
+                    .into(),
+            });
+        }
+        self.visits.set(n);
+        self.ogawa.group(pos)
+    }
+
     fn meta_at(&self, idx: u32, cur: &mut Cursor<'_>, hint: u32) -> Result<MetaData, AlembicError> {
         if idx == 255 {
             let n = cur.hinted(hint)? as usize;
@@ -725,7 +747,7 @@ impl<'a> ArchiveReader<'a> {
                 what: "object hierarchy deeper than 256 (cyclic file?)".into(),
             });
         }
-        let kids = self.ogawa.group(pos)?;
+        let kids = self.group(pos)?;
         let mut obj = Object {
             name,
             meta,
@@ -778,7 +800,7 @@ impl<'a> ArchiveReader<'a> {
                 what: "property nesting deeper than 256".into(),
             });
         }
-        let kids = self.ogawa.group(pos)?;
+        let kids = self.group(pos)?;
         let Some(Child::Data(h)) = kids.last() else {
             return Ok(Vec::new());
         };
@@ -790,7 +812,11 @@ impl<'a> ArchiveReader<'a> {
                     what: format!("property {} has no group", hd.name),
                 });
             };
-            let samples = self.ogawa.group(*g)?;
+            let samples = if hd.kind == 0 {
+                Vec::new()
+            } else {
+                self.group(*g)?
+            };
             let prop = match (hd.kind, hd.pod) {
                 (0, _) => Property::Compound {
                     name: hd.name,

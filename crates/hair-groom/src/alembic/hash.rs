@@ -241,13 +241,13 @@ fn spooky_mix(data: &[u64; 12], s: &mut [u64; 12]) {
 fn spooky_end_partial(h: &mut [u64; 12]) {
     const ROT: [u32; 12] = [44, 15, 34, 21, 38, 33, 10, 13, 38, 53, 42, 54];
     // Step k: h[k-1] += h[k+1]; h[k+2] ^= h[k-1]; h[k+1] = rot(h[k+1], ROT[k]) (indices mod 12).
-    for k in 0..12 {
+    for (k, rot) in ROT.iter().enumerate() {
         let a = (k + 11) % 12;
         let b = (k + 1) % 12;
         let c = (k + 2) % 12;
         h[a] = h[a].wrapping_add(h[b]);
         h[c] ^= h[a];
-        h[b] = h[b].rotate_left(ROT[k]);
+        h[b] = h[b].rotate_left(*rot);
     }
 }
 

@@ -890,16 +890,15 @@ pub fn read_curves_with(bytes: &[u8], opts: &AbcReadOptions) -> Result<OwnedCurv
                 .and_then(values_i32)
                 .and_then(|(v, _)| v.first().copied());
         }
-        if tool.is_none() {
-            if let Some(Property::Array {
+        if tool.is_none()
+            && let Some(Property::Array {
                 pod: Pod::String,
                 bytes,
                 ..
             }) = arb.child("groom_tool")
-            {
-                let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
-                tool = Some(String::from_utf8_lossy(&bytes[..end]).into_owned());
-            }
+        {
+            let end = bytes.iter().position(|&b| b == 0).unwrap_or(bytes.len());
+            tool = Some(String::from_utf8_lossy(&bytes[..end]).into_owned());
         }
     }
     if let (Some(a), Some(b)) = version {
@@ -921,15 +920,14 @@ fn collect_curves<'a>(
             || child.meta.get("schemaObjTitle") == "AbcGeom_Curve_v2:.geom"
         {
             out.push(child);
-        } else if schema == "AbcGeom_Xform_v3" && xform_arb.is_none() {
-            if let Some(arb) = child
+        } else if schema == "AbcGeom_Xform_v3"
+            && xform_arb.is_none()
+            && let Some(arb) = child
                 .property(".xform")
                 .and_then(|x| x.child(".arbGeomParams"))
-            {
-                if matches!(arb, Property::Compound { children, .. } if !children.is_empty()) {
-                    *xform_arb = Some(arb);
-                }
-            }
+            && matches!(arb, Property::Compound { children, .. } if !children.is_empty())
+        {
+            *xform_arb = Some(arb);
         }
         if depth < 256 {
             collect_curves(child, out, xform_arb, depth + 1);
