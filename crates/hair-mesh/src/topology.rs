@@ -1,1 +1,576 @@
-//! TODO(owner of this module): see the issue.
+//! Mesh connectivity: CSR vertex→face and vertex→vertex adjacency, unique edges with their
+//! faces, ordered boundary loops, connected components, non-manifold reports, vertex welding
+//! and sub-mesh extraction.
+//!
+//! Everything here accepts soups (see [`crate::mesh`]): duplicate vertices, holes, edges with
+//! more than two faces and inconsistent winding are reported, never assumed away. Costs are
+//! `O(F log F)` (one sort of the `3F` half-edges) or `O(F)`.
+
+use std::collections::HashMap;
+
+use glam::Vec3;
+
+use crate::mesh::{MeshError, TriMesh, Validation, VertexAttributes};
+
+/// Compressed sparse rows: row `i` is `indices[offsets[i]..offsets[i + 1]]`.
+///
+/// Shapes: `offsets` has `rows + 1` entries, starting at 0; `indices` has `offsets[rows]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Csr {
+    /// Row starts into `indices`, `rows + 1` entries.
+    pub offsets: Vec<usize>,
+    /// Concatenated rows.
+    pub indices: Vec<u32>,
+}
+
+impl Csr {
+    /// Row `i`.
+    ///
+    /// # Panics
+    /// If `i >= self.rows()`.
+    pub fn row(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i]..self.offsets[i + 1]]
+    }
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+    /// Builds rows from `(row, value)` pairs with a counting sort; values within a row keep
+    /// the order of `pairs`.
+    fn from_pairs(rows: usize, pairs: impl Iterator<Item = (u32, u32)> + Clone) -> Csr {
+        let mut offsets = vec![0usize; rows + 1];
+        for (r, _) in pairs.clone() {
+            offsets[r as usize + 1] += 1;
+        }
+        for i in 0..rows {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut indices = vec![0u32; offsets[rows]];
+        for (r, v) in pairs {
+            let slot = &mut fill[r as usize];
+            indices[*slot] = v;
+            *slot += 1;
+        }
+        Csr { offsets, indices }
+    }
+}
+
+/// Faces incident to each vertex (CSR with one row per vertex, face indices ascending).
+pub type VertexFaces = Csr;
+/// Neighbouring vertices of each vertex through an edge (CSR, ascending, no duplicates).
+pub type VertexNeighbors = Csr;
+
+/// For every vertex, the faces that use it, ascending. A vertex used twice by one (degenerate)
+/// face lists it once per use; validated meshes have none.
+pub fn vertex_faces(mesh: &TriMesh) -> VertexFaces {
+    let t = mesh.triangles();
+    Csr::from_pairs(
+        mesh.vertex_count(),
+        t.iter()
+            .enumerate()
+            .flat_map(|(f, tri)| tri.iter().map(move |&v| (v, f as u32))),
+    )
+}
+
+/// For every vertex, its edge neighbours, ascending and unique.
+pub fn vertex_neighbors(mesh: &TriMesh) -> VertexNeighbors {
+    let t = mesh.triangles();
+    let mut csr = Csr::from_pairs(
+        mesh.vertex_count(),
+        t.iter()
+            .flat_map(|&[a, b, c]| [(a, b), (a, c), (b, a), (b, c), (c, a), (c, b)]),
+    );
+    // Sort and deduplicate each row in place, then compact.
+    let mut out_offsets = Vec::with_capacity(csr.offsets.len());
+    out_offsets.push(0);
+    let mut write = 0;
+    for i in 0..csr.rows() {
+        let (s, e) = (csr.offsets[i], csr.offsets[i + 1]);
+        csr.indices[s..e].sort_unstable();
+        let mut last = u32::MAX;
+        for k in s..e {
+            let v = csr.indices[k];
+            if v != last {
+                csr.indices[write] = v;
+                write += 1;
+                last = v;
+            }
+        }
+        out_offsets.push(write);
+    }
+    csr.indices.truncate(write);
+    csr.offsets = out_offsets;
+    csr
+}
+
+/// The unique undirected edges of a mesh and the faces around each.
+///
+/// Edge `e` joins `vertices[e] = [a, b]` with `a < b`; edges are sorted by `(a, b)`. Its faces
+/// are `faces_of(e)` (ascending).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Edges {
+    /// Endpoints `[a, b]`, `a < b`, one per edge, sorted.
+    pub vertices: Vec<[u32; 2]>,
+    /// `faces[face_offsets[e]..face_offsets[e + 1]]` are the faces of edge `e`.
+    pub face_offsets: Vec<usize>,
+    /// Concatenated face lists.
+    pub faces: Vec<u32>,
+}
+
+impl Edges {
+    /// Number of edges.
+    pub fn len(&self) -> usize {
+        self.vertices.len()
+    }
+    /// True when there are no edges.
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+    /// The faces of edge `e`.
+    ///
+    /// # Panics
+    /// If `e >= self.len()`.
+    pub fn faces_of(&self, e: usize) -> &[u32] {
+        &self.faces[self.face_offsets[e]..self.face_offsets[e + 1]]
+    }
+    /// Index of the edge `{a, b}`, if it exists (binary search).
+    pub fn find(&self, a: u32, b: u32) -> Option<usize> {
+        let key = [a.min(b), a.max(b)];
+        self.vertices.binary_search(&key).ok()
+    }
+    /// Edges with exactly one face.
+    pub fn boundary(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.len()).filter(|&e| self.face_offsets[e + 1] - self.face_offsets[e] == 1)
+    }
+    /// Edges with more than two faces.
+    pub fn non_manifold(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.len()).filter(|&e| self.face_offsets[e + 1] - self.face_offsets[e] > 2)
+    }
+}
+
+/// Computes the unique edges and their faces (one sort of the `3F` half-edges).
+pub fn edges(mesh: &TriMesh) -> Edges {
+    let t = mesh.triangles();
+    let mut half: Vec<(u64, u32)> = Vec::with_capacity(t.len() * 3);
+    for (f, &[a, b, c]) in t.iter().enumerate() {
+        for (x, y) in [(a, b), (b, c), (c, a)] {
+            let (lo, hi) = (x.min(y) as u64, x.max(y) as u64);
+            half.push(((lo << 32) | hi, f as u32));
+        }
+    }
+    half.sort_unstable();
+    let mut vertices = Vec::with_capacity(half.len() / 2 + 1);
+    let mut face_offsets = Vec::with_capacity(half.len() / 2 + 2);
+    let mut faces = Vec::with_capacity(half.len());
+    let mut last = u64::MAX;
+    for (key, f) in half {
+        if key != last {
+            face_offsets.push(faces.len());
+            vertices.push([(key >> 32) as u32, key as u32]);
+            last = key;
+        }
+        faces.push(f);
+    }
+    face_offsets.push(faces.len());
+    Edges {
+        vertices,
+        face_offsets,
+        faces,
+    }
+}
+
+/// One boundary loop: vertices in order along the boundary (the closing edge from the last
+/// vertex back to the first is implied).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BoundaryLoop {
+    /// Vertex indices in order. Oriented like the face of the loop's first edge (for a
+    /// consistently oriented surface: counter-clockwise seen from outside around the
+    /// surface, i.e. the hole is on the right).
+    pub vertices: Vec<u32>,
+    /// False when the walk could not return to its start (boundary of a soup whose boundary
+    /// vertices have an odd number of boundary edges); then `vertices` is an open chain.
+    pub closed: bool,
+}
+
+/// The boundary loops (chains of edges with exactly one face), ordered, each starting at its
+/// smallest boundary edge. At vertices with several boundary edges (bow-ties) the walk takes
+/// the unused edge that follows the face orientation when one exists.
+pub fn boundary_loops(mesh: &TriMesh) -> Vec<BoundaryLoop> {
+    let e = edges(mesh);
+    let t = mesh.triangles();
+    // Directed boundary half-edges (following their face's winding).
+    let mut directed: Vec<(u32, u32)> = Vec::new();
+    for id in e.boundary() {
+        let [a, b] = e.vertices[id];
+        let f = t[e.faces_of(id)[0] as usize];
+        let forward =
+            (f[0] == a && f[1] == b) || (f[1] == a && f[2] == b) || (f[2] == a && f[0] == b);
+        directed.push(if forward { (a, b) } else { (b, a) });
+    }
+    // Undirected incidence of boundary edges per vertex.
+    let inc = Csr::from_pairs(
+        mesh.vertex_count(),
+        directed
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &(a, b))| [(a, k as u32), (b, k as u32)]),
+    );
+    let mut used = vec![false; directed.len()];
+    let mut loops = Vec::new();
+    for start in 0..directed.len() {
+        if used[start] {
+            continue;
+        }
+        used[start] = true;
+        let (first, mut cur) = directed[start];
+        let mut verts = vec![first];
+        let mut closed = false;
+        loop {
+            if cur == first {
+                closed = true;
+                break;
+            }
+            verts.push(cur);
+            // Prefer an unused edge leaving `cur` in its face direction, else any unused one.
+            let row = inc.row(cur as usize);
+            let next = row
+                .iter()
+                .copied()
+                .find(|&k| !used[k as usize] && directed[k as usize].0 == cur)
+                .or_else(|| row.iter().copied().find(|&k| !used[k as usize]));
+            let Some(k) = next else { break };
+            used[k as usize] = true;
+            let (a, b) = directed[k as usize];
+            cur = if a == cur { b } else { a };
+        }
+        loops.push(BoundaryLoop {
+            vertices: verts,
+            closed,
+        });
+    }
+    loops
+}
+
+/// Connected components of faces, two faces being connected when they share a vertex.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Components {
+    /// Component label of every face, in `0..count`; labels are numbered in order of each
+    /// component's first face.
+    pub face_labels: Vec<u32>,
+    /// Number of faces in each component.
+    pub sizes: Vec<usize>,
+}
+
+impl Components {
+    /// Number of components.
+    pub fn count(&self) -> usize {
+        self.sizes.len()
+    }
+    /// Label of the component with the most faces (the first such on ties).
+    pub fn largest(&self) -> u32 {
+        let mut best = 0;
+        for (i, &s) in self.sizes.iter().enumerate() {
+            if s > self.sizes[best] {
+                best = i;
+            }
+        }
+        best as u32
+    }
+    /// Faces of component `label`, ascending.
+    pub fn faces_of(&self, label: u32) -> Vec<usize> {
+        (0..self.face_labels.len())
+            .filter(|&f| self.face_labels[f] == label)
+            .collect()
+    }
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let p = parent[x as usize];
+        parent[x as usize] = parent[p as usize];
+        x = p;
+    }
+    x
+}
+
+/// Face-based connected components (union-find over vertices, `O(F α(V))`).
+pub fn connected_components(mesh: &TriMesh) -> Components {
+    let mut parent: Vec<u32> = (0..mesh.vertex_count() as u32).collect();
+    for &[a, b, c] in mesh.triangles() {
+        for (x, y) in [(a, b), (a, c)] {
+            let (rx, ry) = (find(&mut parent, x), find(&mut parent, y));
+            if rx != ry {
+                parent[rx.max(ry) as usize] = rx.min(ry);
+            }
+        }
+    }
+    let mut label_of_root: HashMap<u32, u32> = HashMap::new();
+    let mut sizes = Vec::new();
+    let face_labels = mesh
+        .triangles()
+        .iter()
+        .map(|t| {
+            let r = find(&mut parent, t[0]);
+            let next = label_of_root.len() as u32;
+            let l = *label_of_root.entry(r).or_insert(next);
+            if l as usize == sizes.len() {
+                sizes.push(0);
+            }
+            sizes[l as usize] += 1;
+            l
+        })
+        .collect();
+    Components { face_labels, sizes }
+}
+
+/// Where a mesh fails to be a manifold.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct NonManifold {
+    /// Edges (`[a, b]`, `a < b`) with more than two faces, with their face counts.
+    pub edges: Vec<([u32; 2], usize)>,
+    /// Vertices whose incident faces form more than one edge-connected fan (bow-ties),
+    /// ascending. Unused vertices are not listed.
+    pub vertices: Vec<u32>,
+}
+
+impl NonManifold {
+    /// True when nothing was found.
+    pub fn is_empty(&self) -> bool {
+        self.edges.is_empty() && self.vertices.is_empty()
+    }
+}
+
+/// Reports non-manifold edges (more than two faces) and non-manifold vertices (more than one
+/// fan of faces around the vertex, connected through edges at that vertex).
+pub fn non_manifold(mesh: &TriMesh) -> NonManifold {
+    let e = edges(mesh);
+    let edges_out = e
+        .non_manifold()
+        .map(|id| (e.vertices[id], e.faces_of(id).len()))
+        .collect();
+    let vf = vertex_faces(mesh);
+    let t = mesh.triangles();
+    let mut vertices = Vec::new();
+    let mut group: Vec<u32> = Vec::new();
+    for v in 0..mesh.vertex_count() {
+        let fs = vf.row(v);
+        if fs.len() < 2 {
+            continue;
+        }
+        // Union faces of the fan that share another vertex (hence an edge through v).
+        group.clear();
+        group.extend(0..fs.len() as u32);
+        for i in 0..fs.len() {
+            for j in i + 1..fs.len() {
+                let (a, b) = (t[fs[i] as usize], t[fs[j] as usize]);
+                let shares = a.iter().any(|&x| x != v as u32 && b.contains(&x));
+                if shares {
+                    let (ri, rj) = (find(&mut group, i as u32), find(&mut group, j as u32));
+                    if ri != rj {
+                        group[ri.max(rj) as usize] = ri.min(rj);
+                    }
+                }
+            }
+        }
+        let roots = (0..fs.len() as u32)
+            .filter(|&i| find(&mut group, i) == i)
+            .count();
+        if roots > 1 {
+            vertices.push(v as u32);
+        }
+    }
+    NonManifold {
+        edges: edges_out,
+        vertices,
+    }
+}
+
+/// True when every edge has exactly two faces and every used vertex has a single fan: a
+/// closed 2-manifold (watertight). Orientation is not checked: see
+/// [`is_consistently_oriented`].
+pub fn is_closed_manifold(mesh: &TriMesh) -> bool {
+    let e = edges(mesh);
+    (0..e.len()).all(|id| e.faces_of(id).len() == 2) && non_manifold(mesh).vertices.is_empty()
+}
+
+/// True when every edge with two faces is traversed in opposite directions by them (the
+/// winding agrees across every manifold edge). Edges with one or more than two faces are not
+/// judged.
+pub fn is_consistently_oriented(mesh: &TriMesh) -> bool {
+    let e = edges(mesh);
+    let t = mesh.triangles();
+    let dir = |f: [u32; 3], a: u32, b: u32| {
+        (f[0] == a && f[1] == b) || (f[1] == a && f[2] == b) || (f[2] == a && f[0] == b)
+    };
+    (0..e.len()).all(|id| {
+        let fs = e.faces_of(id);
+        if fs.len() != 2 {
+            return true;
+        }
+        let [a, b] = e.vertices[id];
+        dir(t[fs[0] as usize], a, b) != dir(t[fs[1] as usize], a, b)
+    })
+}
+
+/// An error of a topology operation on its arguments.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TopologyError {
+    /// A face index is not in the mesh.
+    #[error("face {face} is out of range: the mesh has {face_count} faces")]
+    FaceOutOfRange {
+        /// The offending index.
+        face: usize,
+        /// Number of faces.
+        face_count: usize,
+    },
+    /// The result is not a valid mesh (e.g. no faces left).
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}
+
+/// Gathers per-vertex attributes of `mesh` at `old` indices (texture kept).
+fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
+    fn pick<T: Copy>(v: Option<&[T]>, old: &[u32]) -> Option<Vec<T>> {
+        v.map(|v| old.iter().map(|&i| v[i as usize]).collect())
+    }
+    VertexAttributes {
+        normals: pick(mesh.normals(), old),
+        colors: pick(mesh.colors(), old),
+        uvs: pick(mesh.uvs(), old),
+        texture: mesh.texture().cloned(),
+    }
+}
+
+/// Merges vertices closer than `tolerance` (a hash grid with cells of size `tolerance`; each
+/// vertex, in index order, joins the first earlier representative within the tolerance, so the
+/// merge is not transitive beyond one tolerance). `tolerance <= 0` (or NaN) merges exact
+/// duplicates only.
+///
+/// Returns the welded mesh and `remap`, with `remap[old] = new` for every input vertex. The
+/// representative's attributes (normal, colour, UV) are kept, so welding across UV seams
+/// keeps one side's UVs. Faces that collapse (two corners welded together) are removed: their
+/// number is `mesh.face_count() − welded.face_count()`.
+///
+/// # Units
+/// `tolerance` in metres.
+///
+/// # Errors
+/// [`MeshError::Empty`] if every face collapsed.
+pub fn weld_vertices(mesh: &TriMesh, tolerance: f32) -> Result<(TriMesh, Vec<u32>), MeshError> {
+    let p = mesh.positions();
+    let mut remap = vec![0u32; p.len()];
+    let mut reps: Vec<u32> = Vec::new(); // old index of each new vertex
+    if tolerance > 0.0 {
+        let inv = 1.0 / tolerance as f64;
+        let cell = |q: Vec3| -> [i64; 3] {
+            [
+                (q.x as f64 * inv).floor() as i64,
+                (q.y as f64 * inv).floor() as i64,
+                (q.z as f64 * inv).floor() as i64,
+            ]
+        };
+        let tol2 = tolerance * tolerance;
+        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(p.len());
+        for (i, &q) in p.iter().enumerate() {
+            let c = cell(q);
+            let mut found = None;
+            'search: for dx in -1..=1i64 {
+                for dy in -1..=1i64 {
+                    for dz in -1..=1i64 {
+                        let k = [
+                            c[0].saturating_add(dx),
+                            c[1].saturating_add(dy),
+                            c[2].saturating_add(dz),
+                        ];
+                        if let Some(list) = grid.get(&k) {
+                            for &n in list {
+                                if (p[reps[n as usize] as usize] - q).length_squared() <= tol2 {
+                                    found = Some(n);
+                                    break 'search;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            remap[i] = match found {
+                Some(n) => n,
+                None => {
+                    reps.push(i as u32);
+                    let n = reps.len() as u32 - 1;
+                    grid.entry(c).or_default().push(n);
+                    n
+                }
+            };
+        }
+    } else {
+        let mut exact: HashMap<[u32; 3], u32> = HashMap::with_capacity(p.len());
+        for (i, &q) in p.iter().enumerate() {
+            // +0.0 and -0.0 weld together.
+            let key = (q + Vec3::ZERO).to_array().map(f32::to_bits);
+            let next = reps.len() as u32;
+            let n = *exact.entry(key).or_insert(next);
+            if n == next {
+                reps.push(i as u32);
+            }
+            remap[i] = n;
+        }
+    }
+    let positions = reps.iter().map(|&i| p[i as usize]).collect();
+    let triangles = mesh
+        .triangles()
+        .iter()
+        .map(|t| t.map(|v| remap[v as usize]))
+        .collect();
+    let attributes = gather_attributes(mesh, &reps);
+    let (welded, _) =
+        TriMesh::with_attributes(positions, triangles, attributes, Validation::Clean)?;
+    Ok((welded, remap))
+}
+
+/// The sub-mesh made of `faces` (in the given order; duplicates kept), with only the vertices
+/// they use, renumbered in ascending order of their old index, and their attributes (and the
+/// texture). Also returns `old_vertex[new] = old` for mapping results back.
+///
+/// # Errors
+/// [`TopologyError::FaceOutOfRange`] for a bad face index; [`MeshError::Empty`] (wrapped) for
+/// an empty `faces`.
+pub fn extract_faces(
+    mesh: &TriMesh,
+    faces: &[usize],
+) -> Result<(TriMesh, Vec<u32>), TopologyError> {
+    let t = mesh.triangles();
+    let mut used = vec![false; mesh.vertex_count()];
+    for &f in faces {
+        let tri = t.get(f).ok_or(TopologyError::FaceOutOfRange {
+            face: f,
+            face_count: t.len(),
+        })?;
+        for &v in tri {
+            used[v as usize] = true;
+        }
+    }
+    let mut new_of = vec![u32::MAX; mesh.vertex_count()];
+    let mut old_vertex = Vec::new();
+    for (v, u) in used.iter().enumerate() {
+        if *u {
+            new_of[v] = old_vertex.len() as u32;
+            old_vertex.push(v as u32);
+        }
+    }
+    let positions = old_vertex
+        .iter()
+        .map(|&i| mesh.positions()[i as usize])
+        .collect();
+    let triangles = faces
+        .iter()
+        .map(|&f| t[f].map(|v| new_of[v as usize]))
+        .collect();
+    let attributes = gather_attributes(mesh, &old_vertex);
+    // The faces were valid in `mesh` (and the bounding box only shrinks, so the degeneracy
+    // threshold does too): Strict fails only for an empty list.
+    let (sub, _) = TriMesh::with_attributes(positions, triangles, attributes, Validation::Strict)?;
+    Ok((sub, old_vertex))
+}
