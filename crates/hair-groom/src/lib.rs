@@ -16,6 +16,8 @@
 pub mod alembic;
 pub mod groom;
 pub mod io;
+pub mod modifiers;
+pub mod spatial;
 
 pub use groom::{
     Aabb, DEFAULT_WIDTH, Groom, GroomBuilder, GroomError, GroomParts, MAX_STRANDS, Strand,
