@@ -339,19 +339,19 @@ impl<M: ImageTo3d> ImageTo3d for CachedImageTo3d<M> {
     fn image_to_3d(&self, image: ImageInput<'_>) -> Result<MeshOutput, ClientError> {
         let id = self.inner.id();
         let key = cache_key("mesh", &id, "", image.mime, image.bytes);
-        if let Some((bytes, meta)) = self.cache.get(&key)? {
-            if let Some(format) = MeshFormat::from_extension(&meta.content) {
-                validate_mesh(&bytes, format, &format!("cached {} mesh {key}", id.backend))?;
-                tracing::info!(backend = %id.backend, key = %key, "cache hit");
-                let mut info = crate::CallInfo::new(id);
-                info.cache = CacheStatus::Hit;
-                info.task_id = meta.task_id;
-                return Ok(MeshOutput {
-                    bytes,
-                    format,
-                    info,
-                });
-            }
+        if let Some((bytes, meta)) = self.cache.get(&key)?
+            && let Some(format) = MeshFormat::from_extension(&meta.content)
+        {
+            validate_mesh(&bytes, format, &format!("cached {} mesh {key}", id.backend))?;
+            tracing::info!(backend = %id.backend, key = %key, "cache hit");
+            let mut info = crate::CallInfo::new(id);
+            info.cache = CacheStatus::Hit;
+            info.task_id = meta.task_id;
+            return Ok(MeshOutput {
+                bytes,
+                format,
+                info,
+            });
         }
         let mut out = self.inner.image_to_3d(image)?;
         self.cache.put(

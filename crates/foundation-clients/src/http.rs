@@ -724,8 +724,11 @@ pub(crate) fn provider_message(body: &[u8]) -> String {
 /// boundary; ours is derived from the content, so bodies are byte-identical across runs).
 #[derive(Default)]
 pub(crate) struct Multipart {
-    parts: Vec<(String, Option<(String, String)>, Vec<u8>)>,
+    parts: Vec<Part>,
 }
+
+/// One form field: name, optional (file name, content type), bytes.
+type Part = (String, Option<(String, String)>, Vec<u8>);
 
 impl Multipart {
     /// Adds a text field.

@@ -41,7 +41,7 @@ pub use error::ClientError;
 pub use http::{HttpOptions, RetryOptions};
 pub use manual::{prompts_markdown, write_prompts_md};
 pub use prompts::PromptSet;
-pub use secret::Secret;
+pub use secret::{HTTP_LOG_FILTER, Secret};
 pub use types::{
     BackendId, CacheStatus, CallInfo, EditOutcome, EditRequest, EditedImage, ImageEditor,
     ImageInput, ImageTo3d, LandmarkDetector, Landmarks, MeshFormat, MeshOutput, PromptKind,

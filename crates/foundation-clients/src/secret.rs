@@ -21,6 +21,16 @@ pub const OPENAI_API_KEY_ENV: &str = "OPENAI_API_KEY";
 /// What a redacted key is replaced with, in messages and in `Debug`/`Display`.
 pub const REDACTED: &str = "[REDACTED]";
 
+/// `tracing_subscriber::EnvFilter` directives a binary should append to its filter.
+///
+/// `ureq-proto` dumps the raw request bytes — headers included, so the API key — at TRACE level
+/// through the `log` crate, which reaches `tracing` when a `LogTracer` is installed (the default of
+/// `tracing_subscriber::fmt().init()`). This crate already depends on `log` with
+/// `max_level_debug`, which compiles those records out of any binary that links it; these
+/// directives are a second guard should that feature ever be lost. `ureq`'s own DEBUG lines
+/// redact sensitive headers.
+pub const HTTP_LOG_FILTER: &str = "ureq_proto=debug,rustls=info";
+
 /// Shortest key that [`Secret::redact_in`] searches for; shorter strings would mangle messages.
 pub const MIN_REDACT_LEN: usize = 4;
 

@@ -97,7 +97,7 @@ pub fn validate_glb(bytes: &[u8], what: &str) -> Result<GlbInfo, ClientError> {
                 "JSON chunk of {json_length} bytes runs past the declared length {total}"
             ))
         })?;
-    if json_length % 4 != 0 {
+    if !json_length.is_multiple_of(4) {
         return Err(bad(format!(
             "JSON chunk length {json_length} is not a multiple of 4"
         )));
@@ -281,7 +281,7 @@ pub fn expected_size(check: SizeCheck, input: &[u8]) -> Result<Option<(u32, u32)
 /// tests and mocks.
 pub fn minimal_glb() -> Vec<u8> {
     let mut json = br#"{"asset":{"version":"2.0"}}"#.to_vec();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let bin = [0u8; 4];

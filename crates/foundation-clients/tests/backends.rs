@@ -12,9 +12,9 @@ use std::time::Duration;
 use common::{Mock, Recorded, Reply, b64, fast_http, png, unb64};
 use foundation_clients::validate::minimal_glb;
 use foundation_clients::{
-    CallInfo, ClientError, EditOutcome, EditRequest, GeminiEditor, GeminiOptions, HttpOptions, ImageEditor,
-    ImageInput, ImageTo3d, MeshFormat, OpenAiEditor, OpenAiOptions, PollOptions, Secret, SelfHostedImageTo3d,
-    SelfHostedOptions, TripoImageTo3d, TripoOptions,
+    CallInfo, ClientError, EditOutcome, EditRequest, GeminiEditor, GeminiOptions, HttpOptions,
+    ImageEditor, ImageInput, ImageTo3d, MeshFormat, OpenAiEditor, OpenAiOptions, PollOptions,
+    Secret, SelfHostedImageTo3d, SelfHostedOptions, TripoImageTo3d, TripoOptions,
 };
 use serde_json::{Value, json};
 
@@ -83,12 +83,19 @@ fn gemini_handler() -> Handler {
 
 fn gemini_call(base: &str, http: HttpOptions) -> Result<CallInfo, ClientError> {
     let editor = GeminiEditor::new(
-        GeminiOptions::default().with_base_url(format!("{base}/v1beta")).with_http(http),
+        GeminiOptions::default()
+            .with_base_url(format!("{base}/v1beta"))
+            .with_http(http),
         key(),
     )?;
     let input = input_png();
-    let out = editor.edit_image(&EditRequest::new(ImageInput::new(&input, "image/png"), PROMPT))?;
-    let EditOutcome::Image(img) = out else { panic!("gemini: no image") };
+    let out = editor.edit_image(&EditRequest::new(
+        ImageInput::new(&input, "image/png"),
+        PROMPT,
+    ))?;
+    let EditOutcome::Image(img) = out else {
+        panic!("gemini: no image")
+    };
     assert_eq!((img.width, img.height), (W, H));
     assert_eq!(img.bytes, answer_png());
     assert_eq!(img.mime, "image/png");
@@ -99,17 +106,34 @@ fn gemini_check(reqs: &[Recorded]) {
     assert_eq!(reqs.len(), 1);
     let r = &reqs[0];
     assert_eq!(r.method, "POST");
-    assert_eq!(r.path, "/v1beta/models/gemini-2.5-flash-image:generateContent");
+    assert_eq!(
+        r.path,
+        "/v1beta/models/gemini-2.5-flash-image:generateContent"
+    );
     assert_eq!(r.header("x-goog-api-key"), Some(KEY));
-    assert_eq!(r.header("authorization"), None, "Gemini uses x-goog-api-key only");
+    assert_eq!(
+        r.header("authorization"),
+        None,
+        "Gemini uses x-goog-api-key only"
+    );
     assert!(!r.path.contains("key="), "no key in the URL");
-    assert!(r.header("content-type").unwrap().starts_with("application/json"));
+    assert!(
+        r.header("content-type")
+            .unwrap()
+            .starts_with("application/json")
+    );
     let v = r.json();
     let parts = &v["contents"][0]["parts"];
     assert_eq!(parts[0]["text"], PROMPT);
     assert_eq!(parts[1]["inline_data"]["mime_type"], "image/png");
-    assert_eq!(unb64(parts[1]["inline_data"]["data"].as_str().unwrap()), input_png());
-    assert_eq!(v["generationConfig"]["responseModalities"], json!(["TEXT", "IMAGE"]));
+    assert_eq!(
+        unb64(parts[1]["inline_data"]["data"].as_str().unwrap()),
+        input_png()
+    );
+    assert_eq!(
+        v["generationConfig"]["responseModalities"],
+        json!(["TEXT", "IMAGE"])
+    );
 }
 
 fn google_error(status: u16, msg: &str) -> Value {
@@ -131,7 +155,12 @@ fn gemini_invalid() -> Reply {
 // ---------------------------------------------------------------- OpenAI
 
 fn openai_handler() -> Handler {
-    Box::new(|_req| Reply::json(200, json!({"created": 1_713_833_628, "data": [{"b64_json": b64(&answer_png())}]})))
+    Box::new(|_req| {
+        Reply::json(
+            200,
+            json!({"created": 1_713_833_628, "data": [{"b64_json": b64(&answer_png())}]}),
+        )
+    })
 }
 
 fn openai_call(base: &str, http: HttpOptions) -> Result<CallInfo, ClientError> {
@@ -143,7 +172,10 @@ fn openai_call(base: &str, http: HttpOptions) -> Result<CallInfo, ClientError> {
         key(),
     )?;
     let input = input_png();
-    let out = editor.edit_image(&EditRequest::new(ImageInput::new(&input, "image/png"), PROMPT))?;
+    let out = editor.edit_image(&EditRequest::new(
+        ImageInput::new(&input, "image/png"),
+        PROMPT,
+    ))?;
     let img = out.into_image().expect("openai: image");
     assert_eq!(img.bytes, answer_png());
     Ok(img.info)
@@ -152,9 +184,19 @@ fn openai_call(base: &str, http: HttpOptions) -> Result<CallInfo, ClientError> {
 fn openai_check(reqs: &[Recorded]) {
     assert_eq!(reqs.len(), 1);
     let r = &reqs[0];
-    assert_eq!((r.method.as_str(), r.path.as_str()), ("POST", "/v1/images/edits"));
-    assert_eq!(r.header("authorization"), Some(format!("Bearer {KEY}").as_str()));
-    assert!(r.header("content-type").unwrap().starts_with("multipart/form-data; boundary="));
+    assert_eq!(
+        (r.method.as_str(), r.path.as_str()),
+        ("POST", "/v1/images/edits")
+    );
+    assert_eq!(
+        r.header("authorization"),
+        Some(format!("Bearer {KEY}").as_str())
+    );
+    assert!(
+        r.header("content-type")
+            .unwrap()
+            .starts_with("multipart/form-data; boundary=")
+    );
     let parts = r.multipart();
     let names: Vec<&str> = parts.iter().map(|p| p.0.as_str()).collect();
     assert_eq!(names, ["model", "prompt", "n", "size", "image"]);
@@ -172,7 +214,10 @@ fn openai_error(status: u16, msg: &str) -> Value {
 }
 
 fn openai_invalid() -> Reply {
-    Reply::json(200, json!({"created": 1, "data": [{"b64_json": b64(b"\x89PNG but broken")}]}))
+    Reply::json(
+        200,
+        json!({"created": 1, "data": [{"b64_json": b64(b"\x89PNG but broken")}]}),
+    )
 }
 
 // ---------------------------------------------------------------- Tripo
@@ -182,12 +227,14 @@ fn tripo_handler() -> Handler {
     Box::new(move |req| {
         let host = req.header("host").unwrap_or("127.0.0.1").to_owned();
         match (req.method.as_str(), req.path.as_str()) {
-            ("POST", "/v2/openapi/upload/sts") => {
-                Reply::json(200, json!({"code": 0, "data": {"image_token": "ce85f375-3ccc-440b-b847-571588872ec2"}}))
-            }
-            ("POST", "/v2/openapi/task") => {
-                Reply::json(200, json!({"code": 0, "data": {"task_id": "1ec04ced-4b87-44f6-a296-beee80777941"}}))
-            }
+            ("POST", "/v2/openapi/upload/sts") => Reply::json(
+                200,
+                json!({"code": 0, "data": {"image_token": "ce85f375-3ccc-440b-b847-571588872ec2"}}),
+            ),
+            ("POST", "/v2/openapi/task") => Reply::json(
+                200,
+                json!({"code": 0, "data": {"task_id": "1ec04ced-4b87-44f6-a296-beee80777941"}}),
+            ),
             ("GET", "/v2/openapi/task/1ec04ced-4b87-44f6-a296-beee80777941") => {
                 let n = polls.fetch_add(1, Ordering::SeqCst);
                 let (status, progress, output) = match n {
@@ -211,8 +258,13 @@ fn tripo_handler() -> Handler {
                     }}),
                 )
             }
-            ("GET", "/files/model.glb?X-Amz-Signature=abc") => Reply::bytes(200, "application/octet-stream", minimal_glb()),
-            _ => Reply::json(404, json!({"code": 2001, "message": "not found", "suggestion": "check the path"})),
+            ("GET", "/files/model.glb?X-Amz-Signature=abc") => {
+                Reply::bytes(200, "application/octet-stream", minimal_glb())
+            }
+            _ => Reply::json(
+                404,
+                json!({"code": 2001, "message": "not found", "suggestion": "check the path"}),
+            ),
         }
     })
 }
@@ -221,7 +273,11 @@ fn tripo_opts(base: &str, http: HttpOptions) -> TripoOptions {
     TripoOptions::default()
         .with_base_url(format!("{base}/v2/openapi"))
         .with_model_version("v3.0-20250812")
-        .with_poll(PollOptions::default().with_intervals_ms(1, 2).with_timeout_ms(5_000))
+        .with_poll(
+            PollOptions::default()
+                .with_intervals_ms(1, 2)
+                .with_timeout_ms(5_000),
+        )
         .with_http(http)
 }
 
@@ -231,12 +287,18 @@ fn tripo_call(base: &str, http: HttpOptions) -> Result<CallInfo, ClientError> {
     let out = lrm.image_to_3d(ImageInput::new(&input, "image/png"))?;
     assert_eq!(out.format, MeshFormat::Glb);
     assert_eq!(out.bytes, minimal_glb());
-    assert_eq!(out.info.task_id.as_deref(), Some("1ec04ced-4b87-44f6-a296-beee80777941"));
+    assert_eq!(
+        out.info.task_id.as_deref(),
+        Some("1ec04ced-4b87-44f6-a296-beee80777941")
+    );
     Ok(out.info)
 }
 
 fn tripo_check(reqs: &[Recorded]) {
-    let paths: Vec<String> = reqs.iter().map(|r| format!("{} {}", r.method, r.path)).collect();
+    let paths: Vec<String> = reqs
+        .iter()
+        .map(|r| format!("{} {}", r.method, r.path))
+        .collect();
     assert_eq!(
         paths,
         [
@@ -249,9 +311,18 @@ fn tripo_check(reqs: &[Recorded]) {
         ]
     );
     for r in &reqs[..5] {
-        assert_eq!(r.header("authorization"), Some(format!("Bearer {KEY}").as_str()), "{}", r.path);
+        assert_eq!(
+            r.header("authorization"),
+            Some(format!("Bearer {KEY}").as_str()),
+            "{}",
+            r.path
+        );
     }
-    assert_eq!(reqs[5].header("authorization"), None, "the presigned download carries no key");
+    assert_eq!(
+        reqs[5].header("authorization"),
+        None,
+        "the presigned download carries no key"
+    );
     let upload = reqs[0].multipart();
     assert_eq!(upload.len(), 1);
     assert_eq!(upload[0].0, "file");
@@ -280,7 +351,11 @@ fn tripo_error(status: u16, msg: &str) -> Value {
 }
 
 fn tripo_invalid() -> Reply {
-    Reply::bytes(200, "model/gltf-binary", b"glTF\x02\0\0\0\xff\xff\0\0 this is not really a glb".to_vec())
+    Reply::bytes(
+        200,
+        "model/gltf-binary",
+        b"glTF\x02\0\0\0\xff\xff\0\0 this is not really a glb".to_vec(),
+    )
 }
 
 // ---------------------------------------------------------------- self-hosted
@@ -305,7 +380,10 @@ fn selfhosted_check(reqs: &[Recorded]) {
     assert_eq!(reqs.len(), 1);
     let r = &reqs[0];
     assert_eq!((r.method.as_str(), r.path.as_str()), ("POST", "/generate"));
-    assert_eq!(r.header("authorization"), Some(format!("Bearer {KEY}").as_str()));
+    assert_eq!(
+        r.header("authorization"),
+        Some(format!("Bearer {KEY}").as_str())
+    );
     assert_eq!(r.part("image"), input_png());
 }
 
@@ -314,7 +392,11 @@ fn plain_error(_status: u16, msg: &str) -> Value {
 }
 
 fn selfhosted_invalid() -> Reply {
-    Reply::bytes(200, "model/gltf-binary", b"\0\0\0\0 garbage instead of a mesh".to_vec())
+    Reply::bytes(
+        200,
+        "model/gltf-binary",
+        b"\0\0\0\0 garbage instead of a mesh".to_vec(),
+    )
 }
 
 // ---------------------------------------------------------------- the table
@@ -401,18 +483,27 @@ fn serve(case: &Case, fault: Fault) -> (Mock, Arc<AtomicUsize>) {
         }
         let n = h.fetch_add(1, Ordering::SeqCst);
         let payload_ct = || match inner(req) {
-            Reply::Full { headers, .. } => headers.into_iter().find(|(k, _)| k == "Content-Type").map(|(_, v)| v).unwrap(),
+            Reply::Full { headers, .. } => headers
+                .into_iter()
+                .find(|(k, _)| k == "Content-Type")
+                .map(|(_, v)| v)
+                .unwrap(),
             _ => unreachable!("handlers answer Full"),
         };
         match fault {
             Fault::None => unreachable!(),
             Fault::RateLimitOnce if n == 0 => {
-                Reply::json(429, error_body(429, "Rate limit exceeded, slow down")).with_header("Retry-After", "1")
+                Reply::json(429, error_body(429, "Rate limit exceeded, slow down"))
+                    .with_header("Retry-After", "1")
             }
             Fault::RateLimitOnce => inner(req),
             Fault::Always(s) => Reply::json(s, error_body(s, "upstream exploded")),
             Fault::Unauthorized => Reply::json(401, error_body(401, UNAUTHORIZED_MSG)),
-            Fault::Html => Reply::bytes(200, "text/html; charset=utf-8", b"<html><body>502 Proxy Error</body></html>".to_vec()),
+            Fault::Html => Reply::bytes(
+                200,
+                "text/html; charset=utf-8",
+                b"<html><body>502 Proxy Error</body></html>".to_vec(),
+            ),
             Fault::Stall => Reply::Stall(Duration::from_millis(1500)),
             Fault::Truncated => {
                 let body = match inner(req) {
@@ -453,9 +544,15 @@ fn for_each_case(f: impl Fn(&Case) + Sync) {
 fn success_with_documented_request_shapes() {
     for_each_case(|case| {
         let (mock, _) = serve(case, Fault::None);
-        let info = (case.call)(&mock.url, fast_http()).unwrap_or_else(|e| panic!("{}: {e}", case.name));
+        let info =
+            (case.call)(&mock.url, fast_http()).unwrap_or_else(|e| panic!("{}: {e}", case.name));
         assert!(info.retry_waits_ms.is_empty(), "{}", case.name);
-        assert_eq!(info.attempts as usize, mock.requests().len(), "{}: one attempt per request", case.name);
+        assert_eq!(
+            info.attempts as usize,
+            mock.requests().len(),
+            "{}: one attempt per request",
+            case.name
+        );
         (case.check)(&mock.requests());
     });
 }
@@ -464,10 +561,21 @@ fn success_with_documented_request_shapes() {
 fn rate_limit_then_success_honours_retry_after() {
     for_each_case(|case| {
         let (mock, hits) = serve(case, Fault::RateLimitOnce);
-        let info = (case.call)(&mock.url, fast_http()).unwrap_or_else(|e| panic!("{}: {e}", case.name));
-        assert_eq!(info.retry_waits_ms, vec![1000], "{}: waited Retry-After: 1 s", case.name);
+        let info =
+            (case.call)(&mock.url, fast_http()).unwrap_or_else(|e| panic!("{}: {e}", case.name));
+        assert_eq!(
+            info.retry_waits_ms,
+            vec![1000],
+            "{}: waited Retry-After: 1 s",
+            case.name
+        );
         assert_eq!(hits.load(Ordering::SeqCst), 2, "{}", case.name);
-        assert_eq!(info.attempts as usize, mock.requests().len(), "{}", case.name);
+        assert_eq!(
+            info.attempts as usize,
+            mock.requests().len(),
+            "{}",
+            case.name
+        );
     });
 }
 
@@ -478,7 +586,17 @@ fn retry_after_longer_than_the_limit_fails_fast() {
     let mut http = fast_http();
     http.retry.max_retry_after_ms = 500;
     let err = (case.call)(&mock.url, http).unwrap_err();
-    assert!(matches!(err, ClientError::RateLimited { retry_after_s: 1, limit_ms: 500, .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            ClientError::RateLimited {
+                retry_after_s: 1,
+                limit_ms: 500,
+                ..
+            }
+        ),
+        "{err}"
+    );
     assert_eq!(hits.load(Ordering::SeqCst), 1);
 }
 
@@ -491,12 +609,25 @@ fn server_errors_until_giving_up() {
             match &err {
                 ClientError::RetriesExhausted { attempts, last, .. } => {
                     assert_eq!(*attempts, 3, "{}", case.name);
-                    assert!(last.contains(&format!("HTTP {status}")), "{}: {last}", case.name);
-                    assert!(last.contains("upstream exploded"), "{}: provider message kept: {last}", case.name);
+                    assert!(
+                        last.contains(&format!("HTTP {status}")),
+                        "{}: {last}",
+                        case.name
+                    );
+                    assert!(
+                        last.contains("upstream exploded"),
+                        "{}: provider message kept: {last}",
+                        case.name
+                    );
                 }
                 other => panic!("{}: expected RetriesExhausted, got {other:?}", case.name),
             }
-            assert_eq!(hits.load(Ordering::SeqCst), 3, "{}: exactly max_attempts requests", case.name);
+            assert_eq!(
+                hits.load(Ordering::SeqCst),
+                3,
+                "{}: exactly max_attempts requests",
+                case.name
+            );
         }
     });
 }
@@ -506,16 +637,31 @@ fn unauthorized_carries_the_provider_message_without_the_key() {
     for_each_case(|case| {
         let (mock, hits) = serve(case, Fault::Unauthorized);
         let err = (case.call)(&mock.url, fast_http()).unwrap_err();
-        let ClientError::Rejected { status, message, hint, .. } = &err else {
+        let ClientError::Rejected {
+            status,
+            message,
+            hint,
+            ..
+        } = &err
+        else {
             panic!("{}: expected Rejected, got {err:?}", case.name)
         };
         assert_eq!(*status, 401, "{}", case.name);
-        assert!(message.contains("Incorrect API key provided: [REDACTED]"), "{}: {message}", case.name);
+        assert!(
+            message.contains("Incorrect API key provided: [REDACTED]"),
+            "{}: {message}",
+            case.name
+        );
         assert!(hint.contains("API key"), "{}: {hint}", case.name);
         for text in [err.to_string(), format!("{err:?}")] {
             assert!(!text.contains(KEY), "{}: key leaked into {text}", case.name);
         }
-        assert_eq!(hits.load(Ordering::SeqCst), 1, "{}: 401 is not retried", case.name);
+        assert_eq!(
+            hits.load(Ordering::SeqCst),
+            1,
+            "{}: 401 is not retried",
+            case.name
+        );
     });
 }
 
@@ -526,9 +672,16 @@ fn truncated_body_is_a_transport_failure() {
         let err = (case.call)(&mock.url, fast_http()).unwrap_err();
         match &err {
             ClientError::RetriesExhausted { last, .. } => {
-                assert!(last.contains("connection error") || last.contains("malformed"), "{}: {last}", case.name)
+                assert!(
+                    last.contains("connection error") || last.contains("malformed"),
+                    "{}: {last}",
+                    case.name
+                )
             }
-            other => panic!("{}: expected RetriesExhausted after truncation, got {other:?}", case.name),
+            other => panic!(
+                "{}: expected RetriesExhausted after truncation, got {other:?}",
+                case.name
+            ),
         }
         assert_eq!(hits.load(Ordering::SeqCst), 3, "{}", case.name);
     });
@@ -543,7 +696,11 @@ fn wrong_content_type_is_reported_with_a_snippet() {
             panic!("{}: expected UnexpectedContentType, got {err:?}", case.name)
         };
         assert!(got.starts_with("text/html"), "{}", case.name);
-        assert!(snippet.contains("502 Proxy Error"), "{}: {snippet}", case.name);
+        assert!(
+            snippet.contains("502 Proxy Error"),
+            "{}: {snippet}",
+            case.name
+        );
     });
 }
 
@@ -555,7 +712,13 @@ fn fifty_megabyte_body_is_capped() {
             let http = fast_http().with_max_response_bytes(1024 * 1024);
             let err = (case.call)(&mock.url, http).unwrap_err();
             assert!(
-                matches!(err, ClientError::ResponseTooLarge { limit_bytes: 1_048_576, .. }),
+                matches!(
+                    err,
+                    ClientError::ResponseTooLarge {
+                        limit_bytes: 1_048_576,
+                        ..
+                    }
+                ),
                 "{} (declared length: {declared}): {err:?}",
                 case.name
             );
@@ -569,7 +732,14 @@ fn slow_server_times_out_without_retrying() {
         let (mock, hits) = serve(case, Fault::Stall);
         let err = (case.call)(&mock.url, fast_http()).unwrap_err();
         assert!(
-            matches!(err, ClientError::Timeout { phase: "read", limit_ms: 300, .. }),
+            matches!(
+                err,
+                ClientError::Timeout {
+                    phase: "read",
+                    limit_ms: 300,
+                    ..
+                }
+            ),
             "{}: {err:?}",
             case.name
         );
@@ -593,9 +763,16 @@ fn invalid_payload_is_rejected() {
 #[test]
 fn connection_refused_is_retried_then_reported() {
     // Bind and drop a listener: nothing listens on that port any more.
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let err = gemini_call(&format!("http://127.0.0.1:{port}"), fast_http()).unwrap_err();
-    assert!(matches!(err, ClientError::RetriesExhausted { attempts: 3, .. }), "{err:?}");
+    assert!(
+        matches!(err, ClientError::RetriesExhausted { attempts: 3, .. }),
+        "{err:?}"
+    );
 }
 
 // ---------------------------------------------------------------- backend-specific behaviour
@@ -610,21 +787,41 @@ fn gemini_without_image_reports_why() {
         )
     });
     let err = gemini_call(&mock.url, fast_http()).unwrap_err();
-    let ClientError::NoImage { reason, .. } = &err else { panic!("{err:?}") };
-    assert!(reason.contains("IMAGE_SAFETY") && reason.contains("OTHER") && reason.contains("can't edit"), "{reason}");
+    let ClientError::NoImage { reason, .. } = &err else {
+        panic!("{err:?}")
+    };
+    assert!(
+        reason.contains("IMAGE_SAFETY")
+            && reason.contains("OTHER")
+            && reason.contains("can't edit"),
+        "{reason}"
+    );
 }
 
 #[test]
 fn gemini_answer_of_the_wrong_size_or_black_is_rejected() {
-    for (bytes, want) in [(png(W * 2, H * 2), "size"), (common::black_png(W, H), "black")] {
+    for (bytes, want) in [
+        (png(W * 2, H * 2), "size"),
+        (common::black_png(W, H), "black"),
+    ] {
         let data = b64(&bytes);
         let mock = Mock::start(move |_, _| {
-            Reply::json(200, json!({"candidates": [{"content": {"parts": [{"inline_data": {"mime_type": "image/png", "data": data}}]}}]}))
+            Reply::json(
+                200,
+                json!({"candidates": [{"content": {"parts": [{"inline_data": {"mime_type": "image/png", "data": data}}]}}]}),
+            )
         });
         let err = gemini_call(&mock.url, fast_http()).unwrap_err();
         match want {
             "size" => assert!(
-                matches!(err, ClientError::ImageSizeMismatch { expected_width: W, got_width: 32, .. }),
+                matches!(
+                    err,
+                    ClientError::ImageSizeMismatch {
+                        expected_width: W,
+                        got_width: 32,
+                        ..
+                    }
+                ),
                 "{err:?}"
             ),
             _ => assert!(matches!(err, ClientError::BlackImage { .. }), "{err:?}"),
@@ -634,20 +831,32 @@ fn gemini_answer_of_the_wrong_size_or_black_is_rejected() {
 
 #[test]
 fn openai_url_answer_is_not_an_image() {
-    let mock = Mock::start(|_, _| Reply::json(200, json!({"data": [{"url": "https://example.invalid/x.png"}]})));
+    let mock = Mock::start(|_, _| {
+        Reply::json(
+            200,
+            json!({"data": [{"url": "https://example.invalid/x.png"}]}),
+        )
+    });
     let err = openai_call(&mock.url, fast_http()).unwrap_err();
     assert!(matches!(err, ClientError::NoImage { .. }), "{err:?}");
 }
 
 fn tripo_with_poll_answer(status: &'static str) -> Mock {
-    Mock::start(move |req, _| match (req.method.as_str(), req.path.as_str()) {
-        ("POST", "/v2/openapi/upload/sts") => Reply::json(200, json!({"code": 0, "data": {"file_token": "tok"}})),
-        ("POST", "/v2/openapi/task") => Reply::json(200, json!({"code": 0, "data": {"task_id": "t-1"}})),
-        ("GET", "/v2/openapi/task/t-1") => {
-            Reply::json(200, json!({"code": 0, "data": {"task_id": "t-1", "status": status, "output": {}, "progress": 10}}))
-        }
-        _ => Reply::json(404, json!({"code": 2001, "message": "Task not found."})),
-    })
+    Mock::start(
+        move |req, _| match (req.method.as_str(), req.path.as_str()) {
+            ("POST", "/v2/openapi/upload/sts") => {
+                Reply::json(200, json!({"code": 0, "data": {"file_token": "tok"}}))
+            }
+            ("POST", "/v2/openapi/task") => {
+                Reply::json(200, json!({"code": 0, "data": {"task_id": "t-1"}}))
+            }
+            ("GET", "/v2/openapi/task/t-1") => Reply::json(
+                200,
+                json!({"code": 0, "data": {"task_id": "t-1", "status": status, "output": {}, "progress": 10}}),
+            ),
+            _ => Reply::json(404, json!({"code": 2001, "message": "Task not found."})),
+        },
+    )
 }
 
 #[test]
@@ -656,31 +865,65 @@ fn tripo_failed_task_and_poll_timeout() {
     for status in ["failed", "banned", "expired"] {
         let mock = tripo_with_poll_answer(status);
         let lrm = TripoImageTo3d::new(tripo_opts(&mock.url, fast_http()), key()).unwrap();
-        let err = lrm.image_to_3d(ImageInput::new(&input, "image/png")).unwrap_err();
-        let ClientError::TaskFailed { task_id, status: s, .. } = &err else { panic!("{err:?}") };
+        let err = lrm
+            .image_to_3d(ImageInput::new(&input, "image/png"))
+            .unwrap_err();
+        let ClientError::TaskFailed {
+            task_id, status: s, ..
+        } = &err
+        else {
+            panic!("{err:?}")
+        };
         assert_eq!((task_id.as_str(), s.as_str()), ("t-1", status));
     }
     let mock = tripo_with_poll_answer("running");
-    let opts = tripo_opts(&mock.url, fast_http()).with_poll(PollOptions::default().with_intervals_ms(5, 10).with_timeout_ms(60));
+    let opts = tripo_opts(&mock.url, fast_http()).with_poll(
+        PollOptions::default()
+            .with_intervals_ms(5, 10)
+            .with_timeout_ms(60),
+    );
     let lrm = TripoImageTo3d::new(opts, key()).unwrap();
-    let err = lrm.image_to_3d(ImageInput::new(&input, "image/png")).unwrap_err();
-    let ClientError::PollTimeout { last_status, .. } = &err else { panic!("{err:?}") };
+    let err = lrm
+        .image_to_3d(ImageInput::new(&input, "image/png"))
+        .unwrap_err();
+    let ClientError::PollTimeout { last_status, .. } = &err else {
+        panic!("{err:?}")
+    };
     assert_eq!(last_status, "running");
-    let polls = mock.requests().iter().filter(|r| r.path == "/v2/openapi/task/t-1").count();
-    assert!((2..=20).contains(&polls), "polled {polls} times in 60 ms with 5–10 ms intervals");
+    let polls = mock
+        .requests()
+        .iter()
+        .filter(|r| r.path == "/v2/openapi/task/t-1")
+        .count();
+    assert!(
+        (2..=20).contains(&polls),
+        "polled {polls} times in 60 ms with 5–10 ms intervals"
+    );
 }
 
 #[test]
 fn tripo_error_envelope_with_http_200_is_rejected() {
     let mock = Mock::start(|req, _| match req.path.as_str() {
-        "/v2/openapi/upload/sts" => Reply::json(200, json!({"code": 0, "data": {"image_token": "tok"}})),
-        _ => Reply::json(200, json!({"code": 2010, "message": "You need more credits to start a new task.", "suggestion": "Review your usage at Billing"})),
+        "/v2/openapi/upload/sts" => {
+            Reply::json(200, json!({"code": 0, "data": {"image_token": "tok"}}))
+        }
+        _ => Reply::json(
+            200,
+            json!({"code": 2010, "message": "You need more credits to start a new task.", "suggestion": "Review your usage at Billing"}),
+        ),
     });
     let lrm = TripoImageTo3d::new(tripo_opts(&mock.url, fast_http()), key()).unwrap();
     let input = input_png();
-    let err = lrm.image_to_3d(ImageInput::new(&input, "image/png")).unwrap_err();
-    let ClientError::Rejected { message, .. } = &err else { panic!("{err:?}") };
-    assert!(message.contains("more credits") && message.contains("2010"), "{message}");
+    let err = lrm
+        .image_to_3d(ImageInput::new(&input, "image/png"))
+        .unwrap_err();
+    let ClientError::Rejected { message, .. } = &err else {
+        panic!("{err:?}")
+    };
+    assert!(
+        message.contains("more credits") && message.contains("2010"),
+        "{message}"
+    );
 }
 
 #[test]
@@ -693,7 +936,9 @@ fn selfhosted_raw_upload_and_obj_answer() {
         .with_http(fast_http());
     let lrm = SelfHostedImageTo3d::new(opts, None).unwrap();
     let input = input_png();
-    let out = lrm.image_to_3d(ImageInput::new(&input, "image/png")).unwrap();
+    let out = lrm
+        .image_to_3d(ImageInput::new(&input, "image/png"))
+        .unwrap();
     assert_eq!(out.format, MeshFormat::Obj);
     assert_eq!(out.bytes, obj);
     let reqs = mock.requests();
@@ -706,13 +951,22 @@ fn selfhosted_raw_upload_and_obj_answer() {
 fn redirects_are_not_followed_with_credentials() {
     let mock = Mock::start(|req, _| {
         if req.path.starts_with("/v1beta") {
-            Reply::bytes(307, "text/plain", Vec::new()).with_header("Location", "http://127.0.0.1:9/elsewhere?token=x")
+            Reply::bytes(307, "text/plain", Vec::new())
+                .with_header("Location", "http://127.0.0.1:9/elsewhere?token=x")
         } else {
             Reply::json(500, json!({}))
         }
     });
     let err = gemini_call(&mock.url, fast_http()).unwrap_err();
-    let ClientError::Rejected { status: 307, hint, .. } = &err else { panic!("{err:?}") };
-    assert!(hint.contains("redirect") && !hint.contains("token=x"), "{hint}");
+    let ClientError::Rejected {
+        status: 307, hint, ..
+    } = &err
+    else {
+        panic!("{err:?}")
+    };
+    assert!(
+        hint.contains("redirect") && !hint.contains("token=x"),
+        "{hint}"
+    );
     assert_eq!(mock.requests().len(), 1);
 }

@@ -15,6 +15,9 @@ use std::time::Duration;
 
 use foundation_clients::{HttpOptions, RetryOptions};
 
+/// A multipart field: (name, filename, content type, bytes).
+pub type FormPart = (String, Option<String>, Option<String>, Vec<u8>);
+
 /// A request as the mock saw it.
 #[derive(Debug, Clone)]
 pub struct Recorded {
@@ -39,9 +42,13 @@ impl Recorded {
     }
 
     /// Parts of a multipart body: (name, filename, content type, bytes).
-    pub fn multipart(&self) -> Vec<(String, Option<String>, Option<String>, Vec<u8>)> {
+    pub fn multipart(&self) -> Vec<FormPart> {
         let ct = self.header("content-type").expect("content-type");
-        let boundary = ct.split("boundary=").nth(1).expect("multipart boundary").trim_matches('"');
+        let boundary = ct
+            .split("boundary=")
+            .nth(1)
+            .expect("multipart boundary")
+            .trim_matches('"');
         let delim = format!("--{boundary}");
         let mut parts = Vec::new();
         let body = &self.body;
@@ -131,9 +138,17 @@ impl Reply {
 
     pub fn with_header(self, k: &str, v: &str) -> Reply {
         match self {
-            Reply::Full { status, mut headers, body } => {
+            Reply::Full {
+                status,
+                mut headers,
+                body,
+            } => {
                 headers.push((k.into(), v.into()));
-                Reply::Full { status, headers, body }
+                Reply::Full {
+                    status,
+                    headers,
+                    body,
+                }
             }
             other => other,
         }
@@ -219,12 +234,19 @@ fn read_request(conn: &TcpStream) -> Option<Recorded> {
         .and_then(|(_, v)| v.parse::<usize>().ok())
         .unwrap_or(0);
     assert!(
-        !headers.iter().any(|(k, v)| k == "transfer-encoding" && v.contains("chunked")),
+        !headers
+            .iter()
+            .any(|(k, v)| k == "transfer-encoding" && v.contains("chunked")),
         "the mock expects Content-Length request bodies"
     );
     let mut body = vec![0u8; len];
     reader.read_exact(&mut body).ok()?;
-    Some(Recorded { method, path, headers, body })
+    Some(Recorded {
+        method,
+        path,
+        headers,
+        body,
+    })
 }
 
 fn reason(status: u16) -> &'static str {
@@ -240,9 +262,16 @@ fn reason(status: u16) -> &'static str {
     }
 }
 
-fn serve(mut conn: TcpStream, requests: &Mutex<Vec<Recorded>>, handler: &Handler, counter: &AtomicUsize) {
+fn serve(
+    mut conn: TcpStream,
+    requests: &Mutex<Vec<Recorded>>,
+    handler: &Handler,
+    counter: &AtomicUsize,
+) {
     let _ = conn.set_read_timeout(Some(Duration::from_secs(5)));
-    let Some(req) = read_request(&conn) else { return };
+    let Some(req) = read_request(&conn) else {
+        return;
+    };
     requests.lock().unwrap().push(req.clone());
     let index = counter.fetch_add(1, Ordering::SeqCst);
     let reply = handler(&req, index);
@@ -253,8 +282,16 @@ fn serve(mut conn: TcpStream, requests: &Mutex<Vec<Recorded>>, handler: &Handler
 
 fn write_reply(conn: &mut TcpStream, reply: Reply) -> std::io::Result<()> {
     match reply {
-        Reply::Full { status, headers, body } => {
-            let mut head = format!("HTTP/1.1 {status} {}\r\nConnection: close\r\nContent-Length: {}\r\n", reason(status), body.len());
+        Reply::Full {
+            status,
+            headers,
+            body,
+        } => {
+            let mut head = format!(
+                "HTTP/1.1 {status} {}\r\nConnection: close\r\nContent-Length: {}\r\n",
+                reason(status),
+                body.len()
+            );
             for (k, v) in headers {
                 head.push_str(&format!("{k}: {v}\r\n"));
             }
@@ -262,8 +299,13 @@ fn write_reply(conn: &mut TcpStream, reply: Reply) -> std::io::Result<()> {
             conn.write_all(head.as_bytes())?;
             conn.write_all(&body)
         }
-        Reply::Zeros { content_type, len, declare_length } => {
-            let mut head = format!("HTTP/1.1 200 OK\r\nConnection: close\r\nContent-Type: {content_type}\r\n");
+        Reply::Zeros {
+            content_type,
+            len,
+            declare_length,
+        } => {
+            let mut head =
+                format!("HTTP/1.1 200 OK\r\nConnection: close\r\nContent-Type: {content_type}\r\n");
             if declare_length {
                 head.push_str(&format!("Content-Length: {len}\r\n"));
             } else {
@@ -289,7 +331,11 @@ fn write_reply(conn: &mut TcpStream, reply: Reply) -> std::io::Result<()> {
             }
             Ok(())
         }
-        Reply::Truncated { content_type, declared, body } => {
+        Reply::Truncated {
+            content_type,
+            declared,
+            body,
+        } => {
             let head = format!(
                 "HTTP/1.1 200 OK\r\nConnection: close\r\nContent-Type: {content_type}\r\nContent-Length: {declared}\r\n\r\n"
             );
@@ -305,7 +351,9 @@ fn write_reply(conn: &mut TcpStream, reply: Reply) -> std::io::Result<()> {
 
 /// A PNG with a gradient (never black), `w × h` pixels.
 pub fn png(w: u32, h: u32) -> Vec<u8> {
-    let img = image::RgbImage::from_fn(w, h, |x, y| image::Rgb([(x * 7 % 256) as u8, (y * 5 % 256) as u8, 128]));
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        image::Rgb([(x * 7 % 256) as u8, (y * 5 % 256) as u8, 128])
+    });
     encode(image::DynamicImage::ImageRgb8(img))
 }
 
@@ -316,7 +364,8 @@ pub fn black_png(w: u32, h: u32) -> Vec<u8> {
 
 fn encode(img: image::DynamicImage) -> Vec<u8> {
     let mut out = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png).unwrap();
+    img.write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .unwrap();
     out
 }
 
@@ -324,7 +373,11 @@ fn encode(img: image::DynamicImage) -> Vec<u8> {
 pub fn fast_http() -> HttpOptions {
     HttpOptions::default()
         .with_timeouts_ms(500, 300, 3000)
-        .with_retry(RetryOptions::default().with_max_attempts(3).with_backoff_ms(1, 5))
+        .with_retry(
+            RetryOptions::default()
+                .with_max_attempts(3)
+                .with_backoff_ms(1, 5),
+        )
 }
 
 pub fn b64(bytes: &[u8]) -> String {
@@ -334,5 +387,7 @@ pub fn b64(bytes: &[u8]) -> String {
 
 pub fn unb64(s: &str) -> Vec<u8> {
     use base64::Engine as _;
-    base64::engine::general_purpose::STANDARD.decode(s).expect("base64")
+    base64::engine::general_purpose::STANDARD
+        .decode(s)
+        .expect("base64")
 }
