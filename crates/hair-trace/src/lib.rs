@@ -1,3 +1,35 @@
-//! Strand tracing through a volumetric orientation field.
+//! Strand tracing through a volumetric orientation field (paper §"Strand Tracing"; DESIGN.md §5).
 //!
-//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
+//! Input: an [`OrientationField`] (oriented unit vectors at volume, surface and scalp samples —
+//! the output of diffusion Stage III), a [`Domain`] (inside tests of the hair volume Ω and of the
+//! bust) and the [`Scalp`] patch. Output: a [`hair_groom::Groom`] plus a [`TraceReport`].
+//!
+//! - [`field`]: the inverse-distance blend within `r` (the volume samples' mean nearest-neighbour
+//!   distance), sign-aligned to the heading, exact ([`Interpolation::Direct`]) or baked on a grid
+//!   ([`Interpolation::Baked`]).
+//! - [`integrate`]: RK2 streamlines and the stop rules ([`StopReason`]).
+//! - [`domain`]: [`Domain`], [`FnDomain`] (predicates), [`GridDomain`] ([`OccupancyGrid`]s).
+//! - [`scalp`]: root sampling uniform by area, closest points.
+//! - [`trace`]: the stage — forward tracing from the scalp, gap filling from uncovered volume
+//!   samples, guides, coverage.
+//!
+//! # Units
+//! Metres, right-handed, +Y up, the face toward +Z; angles in options are degrees.
+#![warn(missing_docs)]
+
+mod coverage;
+pub mod domain;
+pub mod field;
+pub mod integrate;
+mod options;
+pub mod scalp;
+mod stage;
+
+pub use domain::{Domain, FnDomain, GridDomain, GridError, Lookup, OccupancyGrid};
+pub use field::{FieldError, FieldSampler, OrientationField, SampleKind};
+pub use integrate::{StopCounts, StopReason};
+pub use options::*;
+pub use scalp::{Scalp, ScalpError, ScalpPoint};
+pub use stage::{
+    MAX_STEPS_PER_STRAND, MAX_STRANDS, TraceError, TraceReport, Traced, field_sampler, trace,
+};

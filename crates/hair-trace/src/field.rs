@@ -1,0 +1,602 @@
+//! Orientation samples ([`OrientationField`]) and the interpolated field the tracer follows.
+//!
+//! The paper (§"Strand Tracing") blends the samples `sᵢ` within a ball of radius `r` around the
+//! query point `x`:
+//!
+//! ```text
+//! o(x) = normalize( Σᵢ wᵢ σᵢ oᵢ / Σᵢ wᵢ ),   wᵢ = 1 / max(‖x − sᵢ‖, ε),   σᵢ = sign(oᵢ · h)
+//! ```
+//!
+//! where `r` is the mean nearest-neighbour distance of the **volume** samples, `h` is the current
+//! heading of the strand (each sample is sign-aligned to it, so antiparallel neighbours reinforce
+//! instead of cancelling) and `ε = 10⁻³ r` keeps the weight of a sample under the query finite.
+//! Every sample kind (volume, surface, scalp) takes part in the blend; only the volume samples
+//! define `r`. The normalisation by `Σ wᵢ` does not change the direction and is skipped.
+//!
+//! Two evaluators implement that rule (see [`crate::Interpolation`]):
+//! - [`DirectField`]: the exact blend, from a uniform grid of cell size ≥ `r` over the samples
+//!   (counting-sorted, so the samples of a row of cells are contiguous; no allocation per query).
+//!   Where no sample lies within `r` it falls back to the nearest sample (kiddo), or reports
+//!   "no field" ([`crate::Fallback`]).
+//! - [`BakedField`]: the same blend evaluated once at the nodes of a regular grid of spacing
+//!   `h = bake_spacing_factor · r`, each node sign-aligned to its nearest sample within `r`; a
+//!   query is the trilinear blend of the 8 surrounding node vectors, each sign-aligned to the
+//!   heading, normalised. Nodes with no sample within `r` take the value of the nearest baked node
+//!   (breadth-first over the grid, a city-block approximation of "nearest sample") under
+//!   [`crate::Fallback::Nearest`], or stay empty under [`crate::Fallback::Stop`] (a query whose
+//!   non-empty corners carry less than half the trilinear weight reports "no field").
+
+use std::collections::VecDeque;
+use std::num::NonZero;
+
+use glam::Vec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::Fallback;
+
+/// What a sample of the orientation field stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum SampleKind {
+    /// A sample inside the hair volume Ω (`S^Ω` in the paper): defines the blend radius `r` and is
+    /// a gap-filling seed.
+    Volume,
+    /// A sample on the hair surface ∂Ω.
+    Surface,
+    /// A sample on the scalp.
+    Scalp,
+}
+
+/// Why an [`OrientationField`] could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FieldError {
+    /// The per-sample arrays differ in length.
+    #[error(
+        "positions ({positions}), orientations ({orientations}) and kinds ({kinds}) must have one entry per sample"
+    )]
+    LengthMismatch {
+        /// Number of positions.
+        positions: usize,
+        /// Number of orientations.
+        orientations: usize,
+        /// Number of kinds.
+        kinds: usize,
+    },
+    /// A position has a NaN or infinite coordinate.
+    #[error("sample {index} has a non-finite position {position:?}; remove it")]
+    NonFinitePosition {
+        /// Sample index.
+        index: usize,
+        /// The position as given.
+        position: [f32; 3],
+    },
+    /// An orientation is (near) zero or not finite, so it has no direction.
+    #[error(
+        "sample {index} has orientation {orientation:?}, which cannot be normalised; give a unit vector"
+    )]
+    BadOrientation {
+        /// Sample index.
+        index: usize,
+        /// The orientation as given.
+        orientation: [f32; 3],
+    },
+    /// Fewer than two volume samples: the blend radius (their mean nearest-neighbour distance) is
+    /// undefined.
+    #[error(
+        "the field has {count} volume sample(s); at least 2 are needed to derive the blend radius r"
+    )]
+    TooFewVolumeSamples {
+        /// Number of volume samples.
+        count: usize,
+    },
+    /// The volume samples' mean nearest-neighbour distance is zero (all coincide).
+    #[error(
+        "the volume samples' mean nearest-neighbour distance is {distance}; remove duplicate samples"
+    )]
+    DegenerateSpacing {
+        /// The mean nearest-neighbour distance (metres).
+        distance: f32,
+    },
+}
+
+/// A volumetric orientation field given at scattered samples (the output of diffusion Stage III).
+///
+/// Invariants (checked by [`OrientationField::new`]): one position, one **unit** orientation and
+/// one kind per sample; every position finite.
+///
+/// # Units
+/// Positions in metres; orientations are unit vectors (oriented: root → tip).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OrientationField {
+    positions: Vec<Vec3>,
+    orientations: Vec<Vec3>,
+    kinds: Vec<SampleKind>,
+}
+
+impl OrientationField {
+    /// Validates the arrays and builds a field. Orientations are normalised; one shorter than
+    /// `1e-6` (or non-finite) is an error.
+    pub fn new(
+        positions: Vec<Vec3>,
+        mut orientations: Vec<Vec3>,
+        kinds: Vec<SampleKind>,
+    ) -> Result<Self, FieldError> {
+        if positions.len() != orientations.len() || positions.len() != kinds.len() {
+            return Err(FieldError::LengthMismatch {
+                positions: positions.len(),
+                orientations: orientations.len(),
+                kinds: kinds.len(),
+            });
+        }
+        if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(FieldError::NonFinitePosition {
+                index,
+                position: positions[index].to_array(),
+            });
+        }
+        for (index, o) in orientations.iter_mut().enumerate() {
+            let len = o.length();
+            if !(len.is_finite() && len > 1e-6) {
+                return Err(FieldError::BadOrientation {
+                    index,
+                    orientation: o.to_array(),
+                });
+            }
+            *o /= len;
+        }
+        Ok(Self {
+            positions,
+            orientations,
+            kinds,
+        })
+    }
+
+    /// A field whose samples are all [`SampleKind::Volume`].
+    pub fn from_volume(positions: Vec<Vec3>, orientations: Vec<Vec3>) -> Result<Self, FieldError> {
+        let kinds = vec![SampleKind::Volume; positions.len()];
+        Self::new(positions, orientations, kinds)
+    }
+
+    /// Sample positions, shape `[N]` (metres).
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
+    /// Unit sample orientations, shape `[N]`.
+    pub fn orientations(&self) -> &[Vec3] {
+        &self.orientations
+    }
+
+    /// Sample kinds, shape `[N]`.
+    pub fn kinds(&self) -> &[SampleKind] {
+        &self.kinds
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// True when the field has no samples.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Indices of the volume samples, ascending.
+    pub fn volume_indices(&self) -> Vec<usize> {
+        (0..self.len())
+            .filter(|&i| self.kinds[i] == SampleKind::Volume)
+            .collect()
+    }
+
+    /// Mean distance from each volume sample to its nearest other volume sample (`r` in the
+    /// paper), computed with a kiddo k-d tree and summed in `f64`.
+    ///
+    /// # Units
+    /// Metres.
+    pub fn mean_nearest_neighbour_distance(&self) -> Result<f32, FieldError> {
+        let volume: Vec<[f32; 3]> = self
+            .positions
+            .iter()
+            .zip(&self.kinds)
+            .filter(|(_, k)| **k == SampleKind::Volume)
+            .map(|(p, _)| p.to_array())
+            .collect();
+        if volume.len() < 2 {
+            return Err(FieldError::TooFewVolumeSamples {
+                count: volume.len(),
+            });
+        }
+        let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(&volume)
+            .expect("a k-d tree over a non-empty set of finite points builds");
+        let two = NonZero::new(2usize).expect("2 is non-zero");
+        let sum: f64 = volume
+            .par_iter()
+            .map(|q| {
+                let hits = tree
+                    .query(q)
+                    .nearest_n::<SquaredEuclidean<f32>>(two)
+                    .execute();
+                // The first hit is the sample itself (or a duplicate at distance 0); the largest
+                // of the two squared distances is the nearest *other* sample.
+                let d2 = hits.iter().map(|h| h.distance).fold(0.0f32, f32::max);
+                f64::from(d2.sqrt())
+            })
+            .sum();
+        let distance = (sum / volume.len() as f64) as f32;
+        if distance.is_finite() && distance > 0.0 {
+            Ok(distance)
+        } else {
+            Err(FieldError::DegenerateSpacing { distance })
+        }
+    }
+}
+
+/// Evaluates the interpolated orientation at a point, sign-aligned to a heading.
+pub trait FieldSampler: Sync {
+    /// The unit orientation at `x` with a non-negative dot product with `heading`, or `None` when
+    /// the field is undefined there (no sample within `r` under [`Fallback::Stop`], or a blend
+    /// that cancels exactly).
+    fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3>;
+}
+
+/// Largest number of cells of a [`SampleGrid`]; coarser cells are used beyond it.
+const MAX_GRID_CELLS: usize = 1 << 24;
+
+/// Largest number of nodes of a [`BakedField`]; a coarser spacing is used beyond it.
+pub(crate) const MAX_BAKE_NODES: usize = 1 << 25;
+
+/// A uniform grid over the samples with cell size ≥ `r`: samples counting-sorted by cell, so the
+/// cells `x0..=x1` of one `(y, z)` row are one contiguous range.
+pub(crate) struct SampleGrid {
+    origin: Vec3,
+    inv_cell: f32,
+    dims: [usize; 3],
+    /// `start[c]..start[c + 1]` are the samples of cell `c`; length `cells + 1`.
+    start: Vec<u32>,
+    positions: Vec<Vec3>,
+    orientations: Vec<Vec3>,
+    r: f32,
+    r2: f32,
+    eps: f32,
+}
+
+impl SampleGrid {
+    /// Builds the grid over `positions` (shape `[N]`, `N ≥ 1`) for blend radius `r > 0`.
+    pub(crate) fn new(positions: &[Vec3], orientations: &[Vec3], r: f32) -> Self {
+        let (lo, hi) = bounds(positions);
+        let origin = lo - Vec3::splat(r);
+        let extent = (hi + Vec3::splat(r)) - origin;
+        let cell = grid_spacing(extent, r, MAX_GRID_CELLS);
+        let dims = grid_dims(extent, cell);
+        let inv_cell = 1.0 / cell;
+        let ncells = dims[0] * dims[1] * dims[2];
+        let cell_of = |p: Vec3| {
+            let g = ((p - origin) * inv_cell).as_uvec3();
+            let g = [
+                (g.x as usize).min(dims[0] - 1),
+                (g.y as usize).min(dims[1] - 1),
+                (g.z as usize).min(dims[2] - 1),
+            ];
+            (g[2] * dims[1] + g[1]) * dims[0] + g[0]
+        };
+        let cells: Vec<usize> = positions.iter().map(|&p| cell_of(p)).collect();
+        let mut start = vec![0u32; ncells + 1];
+        for &c in &cells {
+            start[c + 1] += 1;
+        }
+        for c in 0..ncells {
+            start[c + 1] += start[c];
+        }
+        let mut fill: Vec<u32> = start[..ncells].to_vec();
+        let mut sorted_p = vec![Vec3::ZERO; positions.len()];
+        let mut sorted_o = vec![Vec3::ZERO; positions.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            let k = fill[c] as usize;
+            fill[c] += 1;
+            sorted_p[k] = positions[i];
+            sorted_o[k] = orientations[i];
+        }
+        Self {
+            origin,
+            inv_cell,
+            dims,
+            start,
+            positions: sorted_p,
+            orientations: sorted_o,
+            r,
+            r2: r * r,
+            eps: 1e-3 * r,
+        }
+    }
+
+    /// Calls `f(position, orientation)` for every sample whose cell meets the ball of radius `r`
+    /// around `x` (a superset of the samples within `r`).
+    #[inline]
+    fn for_candidates(&self, x: Vec3, mut f: impl FnMut(Vec3, Vec3)) {
+        let lo = (x - Vec3::splat(self.r) - self.origin) * self.inv_cell;
+        let hi = (x + Vec3::splat(self.r) - self.origin) * self.inv_cell;
+        let max = [
+            self.dims[0] as f32 - 1.0,
+            self.dims[1] as f32 - 1.0,
+            self.dims[2] as f32 - 1.0,
+        ];
+        if hi.x < 0.0 || hi.y < 0.0 || hi.z < 0.0 || lo.x > max[0] || lo.y > max[1] || lo.z > max[2]
+        {
+            return;
+        }
+        let clamp = |v: f32, m: f32| v.clamp(0.0, m) as usize;
+        let (x0, x1) = (clamp(lo.x, max[0]), clamp(hi.x, max[0]));
+        let (y0, y1) = (clamp(lo.y, max[1]), clamp(hi.y, max[1]));
+        let (z0, z1) = (clamp(lo.z, max[2]), clamp(hi.z, max[2]));
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                let a = self.start[row + x0] as usize;
+                let b = self.start[row + x1 + 1] as usize;
+                for k in a..b {
+                    f(self.positions[k], self.orientations[k]);
+                }
+            }
+        }
+    }
+
+    /// The paper's blend at `x` (module docs), sign-aligned to `heading`; `None` when no sample
+    /// lies within `r` or the blend cancels.
+    #[inline]
+    pub(crate) fn blend(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
+        let mut acc = Vec3::ZERO;
+        let mut any = false;
+        self.for_candidates(x, |p, o| {
+            let d2 = (p - x).length_squared();
+            if d2 <= self.r2 {
+                let w = 1.0 / d2.sqrt().max(self.eps);
+                let s = if o.dot(heading) < 0.0 { -w } else { w };
+                acc += s * o;
+                any = true;
+            }
+        });
+        if any { acc.try_normalize() } else { None }
+    }
+
+    /// The orientation of the nearest sample within `r` of `x`, if any.
+    pub(crate) fn nearest_within(&self, x: Vec3) -> Option<Vec3> {
+        let mut best = (self.r2, None);
+        self.for_candidates(x, |p, o| {
+            let d2 = (p - x).length_squared();
+            if d2 <= best.0 {
+                best = (d2, Some(o));
+            }
+        });
+        best.1
+    }
+}
+
+/// Component-wise bounds of a non-empty point set.
+pub(crate) fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
+    points.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+/// Spacing `≥ wanted` such that a grid over `extent` has at most `max_cells` cells.
+pub(crate) fn grid_spacing(extent: Vec3, wanted: f32, max_cells: usize) -> f32 {
+    let mut spacing = wanted;
+    while grid_dims(extent, spacing).iter().product::<usize>() > max_cells {
+        spacing *= 1.25;
+    }
+    spacing
+}
+
+/// Number of cells per axis covering `extent` with the given spacing (at least 1).
+pub(crate) fn grid_dims(extent: Vec3, spacing: f32) -> [usize; 3] {
+    let n = |e: f32| ((e / spacing).floor() as usize).saturating_add(1).max(1);
+    [n(extent.x), n(extent.y), n(extent.z)]
+}
+
+/// The exact blend ([`crate::Interpolation::Direct`]); see the module docs.
+pub struct DirectField {
+    grid: SampleGrid,
+    tree: ImmutableKdTree<f32, 3>,
+    orientations: Vec<Vec3>,
+    fallback: Fallback,
+}
+
+impl DirectField {
+    /// Builds the evaluator for `field` (non-empty) with blend radius `r > 0` (metres).
+    pub(crate) fn new(field: &OrientationField, r: f32, fallback: Fallback) -> Self {
+        let pts: Vec<[f32; 3]> = field.positions.iter().map(|p| p.to_array()).collect();
+        Self {
+            grid: SampleGrid::new(&field.positions, &field.orientations, r),
+            tree: ImmutableKdTree::new_from_slice(&pts)
+                .expect("a k-d tree over a non-empty set of finite points builds"),
+            orientations: field.orientations.clone(),
+            fallback,
+        }
+    }
+
+    /// The orientation of the nearest sample (any distance).
+    fn nearest(&self, x: Vec3) -> Vec3 {
+        let hit = self
+            .tree
+            .query(&x.to_array())
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute();
+        self.orientations[hit.item as usize]
+    }
+}
+
+impl FieldSampler for DirectField {
+    #[inline]
+    fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
+        match self.grid.blend(x, heading) {
+            Some(o) => Some(o),
+            None => match self.fallback {
+                Fallback::Nearest => {
+                    let o = self.nearest(x);
+                    Some(if o.dot(heading) < 0.0 { -o } else { o })
+                }
+                Fallback::Stop => None,
+            },
+        }
+    }
+}
+
+/// The blend baked onto a regular grid ([`crate::Interpolation::Baked`]); see the module docs.
+pub struct BakedField {
+    origin: Vec3,
+    inv_spacing: f32,
+    spacing: f32,
+    dims: [usize; 3],
+    /// Node vectors, x fastest; `Vec3::ZERO` marks an empty node.
+    values: Vec<Vec3>,
+}
+
+impl BakedField {
+    /// Bakes `field` (non-empty) with blend radius `r` at node spacing `≈ spacing` (made coarser if
+    /// the grid would exceed [`MAX_BAKE_NODES`] nodes; see [`BakedField::spacing`]).
+    pub(crate) fn new(field: &OrientationField, r: f32, spacing: f32, fallback: Fallback) -> Self {
+        let grid = SampleGrid::new(&field.positions, &field.orientations, r);
+        let (lo, hi) = bounds(&field.positions);
+        // A margin of r + 2 spacings: the outermost nodes are farther than r from every sample,
+        // so a query clamped onto them sees the fallback, not a stretched blend.
+        let mut spacing = spacing;
+        let extent_for = |s: f32| (hi - lo) + Vec3::splat(2.0 * (r + 2.0 * s));
+        while grid_dims(extent_for(spacing), spacing)
+            .iter()
+            .product::<usize>()
+            > MAX_BAKE_NODES
+        {
+            spacing *= 1.25;
+        }
+        let origin = lo - Vec3::splat(r + 2.0 * spacing);
+        let extent = extent_for(spacing);
+        let dims = grid_dims(extent, spacing);
+        let slab = dims[0] * dims[1];
+        let mut values = vec![Vec3::ZERO; slab * dims[2]];
+        values
+            .par_chunks_mut(slab)
+            .enumerate()
+            .for_each(|(z, out)| {
+                for y in 0..dims[1] {
+                    for x in 0..dims[0] {
+                        let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
+                        if let Some(reference) = grid.nearest_within(p) {
+                            out[y * dims[0] + x] = grid.blend(p, reference).unwrap_or(reference);
+                        }
+                    }
+                }
+            });
+        if fallback == Fallback::Nearest {
+            flood_fill_empty(&mut values, dims);
+        }
+        Self {
+            origin,
+            inv_spacing: 1.0 / spacing,
+            spacing,
+            dims,
+            values,
+        }
+    }
+
+    /// The node spacing actually used.
+    ///
+    /// # Units
+    /// Metres.
+    pub fn spacing(&self) -> f32 {
+        self.spacing
+    }
+
+    /// Number of nodes per axis `[nx, ny, nz]`.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+}
+
+/// Gives every empty (zero) node the value of the nearest non-empty node, breadth-first over
+/// 6-connected nodes (ties broken by visiting order, which is deterministic).
+fn flood_fill_empty(values: &mut [Vec3], dims: [usize; 3]) {
+    let mut queue: VecDeque<usize> = (0..values.len())
+        .filter(|&i| values[i] != Vec3::ZERO)
+        .collect();
+    if queue.is_empty() {
+        return;
+    }
+    let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
+    while let Some(i) = queue.pop_front() {
+        let v = values[i];
+        let x = i % nx;
+        let y = (i / nx) % ny;
+        let z = i / (nx * ny);
+        let mut visit = |j: usize| {
+            if values[j] == Vec3::ZERO {
+                values[j] = v;
+                queue.push_back(j);
+            }
+        };
+        if x > 0 {
+            visit(i - 1);
+        }
+        if x + 1 < nx {
+            visit(i + 1);
+        }
+        if y > 0 {
+            visit(i - nx);
+        }
+        if y + 1 < ny {
+            visit(i + nx);
+        }
+        if z > 0 {
+            visit(i - nx * ny);
+        }
+        if z + 1 < nz {
+            visit(i + nx * ny);
+        }
+    }
+}
+
+impl FieldSampler for BakedField {
+    #[inline]
+    fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
+        let g = (x - self.origin) * self.inv_spacing;
+        let max = Vec3::new(
+            self.dims[0] as f32 - 1.0,
+            self.dims[1] as f32 - 1.0,
+            self.dims[2] as f32 - 1.0,
+        );
+        let g = g.clamp(Vec3::ZERO, max);
+        let i = g.floor().min((max - 1.0).max(Vec3::ZERO));
+        let f = g - i;
+        let (ix, iy, iz) = (i.x as usize, i.y as usize, i.z as usize);
+        let sx = usize::from(self.dims[0] > 1);
+        let sy = if self.dims[1] > 1 { self.dims[0] } else { 0 };
+        let sz = if self.dims[2] > 1 {
+            self.dims[0] * self.dims[1]
+        } else {
+            0
+        };
+        let base = (iz * self.dims[1] + iy) * self.dims[0] + ix;
+        let mut acc = Vec3::ZERO;
+        let mut valid_weight = 0.0f32;
+        for (dz, wz) in [(0, 1.0 - f.z), (sz, f.z)] {
+            for (dy, wy) in [(0, 1.0 - f.y), (sy, f.y)] {
+                let row = base + dz + dy;
+                for (dx, wx) in [(0, 1.0 - f.x), (sx, f.x)] {
+                    let v = self.values[row + dx];
+                    let w = wz * wy * wx;
+                    if v != Vec3::ZERO {
+                        valid_weight += w;
+                    }
+                    acc += if v.dot(heading) < 0.0 { -w * v } else { w * v };
+                }
+            }
+        }
+        if valid_weight < 0.5 {
+            return None;
+        }
+        acc.try_normalize()
+    }
+}

@@ -1,0 +1,161 @@
+//! The streamline integrator: RK2 (midpoint) steps through the field with the stop rules.
+//!
+//! One step from `x` with heading `h` and step length `s`:
+//!
+//! ```text
+//! k₁ = o(x, h)            x_m = x + ½ s k₁
+//! k₂ = o(x_m, k₁)         x'  = x + s k₂          h' = k₂
+//! ```
+//!
+//! where `o(·, h)` is the field sign-aligned to `h`. Stops, in the order tested:
+//! the field is undefined at `x` or `x_m` ([`StopReason::NoField`]); `∠(h, k₂)` exceeds the turn
+//! limit ([`StopReason::SharpTurn`]); `x'` is inside the bust ([`StopReason::EnteredBust`]);
+//! `x'` is outside Ω past the root grace length ([`StopReason::LeftHair`]); the arc length reached
+//! the maximum ([`StopReason::MaxLength`], the last step is shortened to land on it exactly).
+//! On a boundary stop the segment `x → x'` is bisected so that the last point lies within
+//! `s / 2ⁿ` of the boundary (inside). Rejected points are never stored.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::{Domain, field::FieldSampler};
+
+/// Why a strand (or one half of a gap-filled strand) stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum StopReason {
+    /// The next point was outside the hair volume Ω.
+    LeftHair,
+    /// The next point was inside the bust.
+    EnteredBust,
+    /// One step turned by more than the limit.
+    SharpTurn,
+    /// The strand reached the maximum length.
+    MaxLength,
+    /// No orientation was defined (no sample within `r` under `Fallback::Stop`, or the blend
+    /// cancelled).
+    NoField,
+}
+
+/// How many strands stopped for each [`StopReason`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct StopCounts {
+    /// [`StopReason::LeftHair`].
+    pub left_hair: usize,
+    /// [`StopReason::EnteredBust`].
+    pub entered_bust: usize,
+    /// [`StopReason::SharpTurn`].
+    pub sharp_turn: usize,
+    /// [`StopReason::MaxLength`].
+    pub max_length: usize,
+    /// [`StopReason::NoField`].
+    pub no_field: usize,
+}
+
+impl StopCounts {
+    /// Counts one stop.
+    pub fn add(&mut self, reason: StopReason) {
+        match reason {
+            StopReason::LeftHair => self.left_hair += 1,
+            StopReason::EnteredBust => self.entered_bust += 1,
+            StopReason::SharpTurn => self.sharp_turn += 1,
+            StopReason::MaxLength => self.max_length += 1,
+            StopReason::NoField => self.no_field += 1,
+        }
+    }
+
+    /// Adds every count of `other`.
+    pub fn merge(&mut self, other: &StopCounts) {
+        self.left_hair += other.left_hair;
+        self.entered_bust += other.entered_bust;
+        self.sharp_turn += other.sharp_turn;
+        self.max_length += other.max_length;
+        self.no_field += other.no_field;
+    }
+
+    /// Sum of all counts.
+    pub fn total(&self) -> usize {
+        self.left_hair + self.entered_bust + self.sharp_turn + self.max_length + self.no_field
+    }
+}
+
+/// The integrator's fixed parameters.
+pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
+    pub field: &'a F,
+    pub domain: &'a D,
+    /// Step length (metres).
+    pub step: f32,
+    /// Longest arc length (metres).
+    pub max_length: f32,
+    /// `cos` of the largest turn per step.
+    pub cos_max_turn: f32,
+    /// Bisection steps on a boundary stop.
+    pub refine: u32,
+}
+
+impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
+    /// Whether `p`, at arc length `len`, may be stored.
+    #[inline]
+    fn check(&self, p: Vec3, len: f32, grace: f32) -> Result<(), StopReason> {
+        if self.domain.inside_bust(p) {
+            Err(StopReason::EnteredBust)
+        } else if len >= grace && !self.domain.inside_hair(p) {
+            Err(StopReason::LeftHair)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Traces from `start` (not stored) with unit `heading`, appending each accepted point to
+    /// `out`. `grace` is the arc length (metres) before which leaving Ω does not stop the strand.
+    /// Returns the stop reason and the arc length traced.
+    pub fn run(
+        &self,
+        start: Vec3,
+        heading: Vec3,
+        grace: f32,
+        out: &mut Vec<Vec3>,
+    ) -> (StopReason, f32) {
+        let mut x = start;
+        let mut h = heading;
+        let mut len = 0.0f32;
+        let min_step = self.step * 1e-4;
+        loop {
+            let s = self.step.min(self.max_length - len);
+            if s <= min_step {
+                return (StopReason::MaxLength, len);
+            }
+            let Some(k1) = self.field.orientation(x, h) else {
+                return (StopReason::NoField, len);
+            };
+            let Some(k2) = self.field.orientation(x + 0.5 * s * k1, k1) else {
+                return (StopReason::NoField, len);
+            };
+            if k2.dot(h) < self.cos_max_turn {
+                return (StopReason::SharpTurn, len);
+            }
+            let next = x + s * k2;
+            if let Err(reason) = self.check(next, len + s, grace) {
+                // Bisect for the farthest storable point on the segment.
+                let (mut lo, mut hi) = (0.0f32, 1.0f32);
+                for _ in 0..self.refine {
+                    let mid = 0.5 * (lo + hi);
+                    if self.check(x + mid * s * k2, len + mid * s, grace).is_ok() {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                if lo > 0.0 {
+                    out.push(x + lo * s * k2);
+                    len += lo * s;
+                }
+                return (reason, len);
+            }
+            out.push(next);
+            len += s;
+            x = next;
+            h = k2;
+        }
+    }
+}

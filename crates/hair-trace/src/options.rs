@@ -1,0 +1,177 @@
+//! [`TraceOptions`] and its documented defaults.
+
+use serde::{Deserialize, Serialize};
+
+/// Default number of roots seeded on the scalp (the paper's 50k strands).
+pub const DEFAULT_STRANDS: usize = 50_000;
+/// Default seed of the root sampler.
+pub const DEFAULT_SEED: u64 = 0;
+/// Default blend radius as a multiple of the volume samples' mean nearest-neighbour distance
+/// (the paper: `r` = that distance).
+pub const DEFAULT_RADIUS_FACTOR: f32 = 1.0;
+/// Default RK2 step as a fraction of `r`.
+pub const DEFAULT_STEP_FACTOR: f32 = 0.25;
+/// Default longest strand.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_MAX_LENGTH: f32 = 1.0;
+/// Default largest turn between consecutive steps before a strand stops.
+///
+/// # Units
+/// Degrees (user-facing).
+pub const DEFAULT_MAX_TURN_DEGREES: f32 = 60.0;
+/// Default node spacing of the baked field as a fraction of `r`.
+pub const DEFAULT_BAKE_SPACING_FACTOR: f32 = 0.5;
+/// Default distance (as a multiple of `r`) within which a gap-filled strand's end counts as
+/// having reached the scalp.
+pub const DEFAULT_SCALP_TOLERANCE_FACTOR: f32 = 1.0;
+/// Default arc length from the root (as a multiple of `r`) over which a forward strand is not
+/// stopped for leaving Ω: the scalp is Ω's inner boundary, and a voxelised Ω is coarse there.
+/// The bust test applies from the first step.
+pub const DEFAULT_ROOT_GRACE_FACTOR: f32 = 1.0;
+/// Default number of bisection steps that place a strand's last point on the boundary it
+/// crossed (Ω or bust): the last point is within `step / 2^n` of that boundary.
+pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
+/// Default strand width: [`hair_groom::DEFAULT_WIDTH`] (80 µm).
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_WIDTH: f32 = hair_groom::DEFAULT_WIDTH;
+/// Default guide selection: every 100th output strand is a guide (1 %; roots are i.i.d. uniform
+/// by area, so every k-th root is a uniform subset).
+pub const DEFAULT_GUIDE_EVERY: usize = 100;
+
+/// How the orientation is evaluated along a strand (see [`crate::field`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum Interpolation {
+    /// The blend baked on a grid of spacing `bake_spacing_factor · r`, trilinear lookups (fast).
+    #[default]
+    Baked,
+    /// The exact blend over the samples within `r` at every evaluation.
+    Direct,
+}
+
+/// What the field is where no sample lies within `r` of the query point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum Fallback {
+    /// The nearest sample's orientation (baked: the nearest baked node's value).
+    #[default]
+    Nearest,
+    /// No field: the strand stops with [`crate::StopReason::NoField`].
+    Stop,
+}
+
+/// Options of [`crate::trace`]. Lengths that depend on the input's scale are given as multiples of
+/// the derived blend radius `r` (reported in [`crate::TraceReport`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct TraceOptions {
+    /// Number of roots sampled uniformly by area on the scalp ([`DEFAULT_STRANDS`]).
+    pub strands: usize,
+    /// Seed of the root sampler; strand `i` draws from its own generator seeded from
+    /// `(seed, i)` ([`DEFAULT_SEED`]).
+    pub seed: u64,
+    /// `r = radius_factor × mean NN distance of the volume samples` ([`DEFAULT_RADIUS_FACTOR`]).
+    pub radius_factor: f32,
+    /// RK2 step `= step_factor × r` ([`DEFAULT_STEP_FACTOR`]).
+    pub step_factor: f32,
+    /// Longest strand, metres ([`DEFAULT_MAX_LENGTH`]).
+    pub max_length: f32,
+    /// A strand stops when one step turns by more than this, degrees ([`DEFAULT_MAX_TURN_DEGREES`]).
+    pub max_turn_degrees: f32,
+    /// Field evaluation ([`Interpolation::Baked`]).
+    pub interpolation: Interpolation,
+    /// Node spacing of the baked field `= bake_spacing_factor × r`
+    /// ([`DEFAULT_BAKE_SPACING_FACTOR`]).
+    pub bake_spacing_factor: f32,
+    /// The field where no sample is within `r` ([`Fallback::Nearest`]).
+    pub fallback: Fallback,
+    /// Whether uncovered volume samples seed gap-filling strands (true).
+    pub gap_fill: bool,
+    /// A gap-filled strand's end within `scalp_tolerance_factor × r` of the scalp reached it
+    /// ([`DEFAULT_SCALP_TOLERANCE_FACTOR`]).
+    pub scalp_tolerance_factor: f32,
+    /// No "left Ω" stop within `root_grace_factor × r` of arc length from a forward root
+    /// ([`DEFAULT_ROOT_GRACE_FACTOR`]).
+    pub root_grace_factor: f32,
+    /// Bisection steps placing the last point on the crossed boundary
+    /// ([`DEFAULT_BOUNDARY_REFINEMENT`]).
+    pub boundary_refinement: u32,
+    /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
+    pub width: f32,
+    /// Every `guide_every`-th output strand is flagged as a guide ([`DEFAULT_GUIDE_EVERY`]).
+    pub guide_every: usize,
+}
+
+impl Default for TraceOptions {
+    fn default() -> Self {
+        Self {
+            strands: DEFAULT_STRANDS,
+            seed: DEFAULT_SEED,
+            radius_factor: DEFAULT_RADIUS_FACTOR,
+            step_factor: DEFAULT_STEP_FACTOR,
+            max_length: DEFAULT_MAX_LENGTH,
+            max_turn_degrees: DEFAULT_MAX_TURN_DEGREES,
+            interpolation: Interpolation::Baked,
+            bake_spacing_factor: DEFAULT_BAKE_SPACING_FACTOR,
+            fallback: Fallback::Nearest,
+            gap_fill: true,
+            scalp_tolerance_factor: DEFAULT_SCALP_TOLERANCE_FACTOR,
+            root_grace_factor: DEFAULT_ROOT_GRACE_FACTOR,
+            boundary_refinement: DEFAULT_BOUNDARY_REFINEMENT,
+            width: DEFAULT_WIDTH,
+            guide_every: DEFAULT_GUIDE_EVERY,
+        }
+    }
+}
+
+macro_rules! setters {
+    ($($(#[$doc:meta])* $name:ident: $field:ident: $ty:ty;)*) => {
+        impl TraceOptions {
+            $(
+                $(#[$doc])*
+                pub fn $name(mut self, value: $ty) -> Self {
+                    self.$field = value;
+                    self
+                }
+            )*
+        }
+    };
+}
+
+setters! {
+    /// Sets [`TraceOptions::strands`].
+    with_strands: strands: usize;
+    /// Sets [`TraceOptions::seed`].
+    with_seed: seed: u64;
+    /// Sets [`TraceOptions::radius_factor`].
+    with_radius_factor: radius_factor: f32;
+    /// Sets [`TraceOptions::step_factor`].
+    with_step_factor: step_factor: f32;
+    /// Sets [`TraceOptions::max_length`] (metres).
+    with_max_length: max_length: f32;
+    /// Sets [`TraceOptions::max_turn_degrees`].
+    with_max_turn_degrees: max_turn_degrees: f32;
+    /// Sets [`TraceOptions::interpolation`].
+    with_interpolation: interpolation: Interpolation;
+    /// Sets [`TraceOptions::bake_spacing_factor`].
+    with_bake_spacing_factor: bake_spacing_factor: f32;
+    /// Sets [`TraceOptions::fallback`].
+    with_fallback: fallback: Fallback;
+    /// Sets [`TraceOptions::gap_fill`].
+    with_gap_fill: gap_fill: bool;
+    /// Sets [`TraceOptions::scalp_tolerance_factor`].
+    with_scalp_tolerance_factor: scalp_tolerance_factor: f32;
+    /// Sets [`TraceOptions::root_grace_factor`].
+    with_root_grace_factor: root_grace_factor: f32;
+    /// Sets [`TraceOptions::boundary_refinement`].
+    with_boundary_refinement: boundary_refinement: u32;
+    /// Sets [`TraceOptions::width`] (metres).
+    with_width: width: f32;
+    /// Sets [`TraceOptions::guide_every`].
+    with_guide_every: guide_every: usize;
+}

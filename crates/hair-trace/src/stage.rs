@@ -1,0 +1,605 @@
+//! The tracing stage: forward tracing from the scalp, gap filling, and the [`Groom`] it yields.
+
+use glam::{Vec2, Vec3};
+use hair_groom::{Groom, GroomError, GroomParts, StrandOrigin};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::coverage::{Cells, PointGrid, PointMap};
+use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
+use crate::integrate::{Integrator, StopCounts, StopReason};
+use crate::{Domain, Interpolation, Scalp, TraceOptions};
+
+/// Most roots one call may seed.
+pub const MAX_STRANDS: usize = 50_000_000;
+/// Most RK2 steps one strand may take (`max_length / step`).
+pub const MAX_STEPS_PER_STRAND: f32 = 1.0e6;
+/// Roots traced per parallel task (fixed, so outputs do not depend on the thread count).
+const ROOT_CHUNK: usize = 256;
+/// Gap seeds traced per round; seeds covered by strands accepted in earlier rounds are skipped
+/// before tracing (fixed, so outputs do not depend on the thread count).
+const GAP_BLOCK: usize = 2048;
+
+/// Why tracing failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TraceError {
+    /// The orientation field is unusable (see [`FieldError`]).
+    #[error(transparent)]
+    Field(#[from] FieldError),
+    /// An option is out of range.
+    #[error("option `{option}` = {value} is invalid: {requirement}")]
+    BadOption {
+        /// Name of the [`TraceOptions`] field.
+        option: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// `max_length / step` is too large.
+    #[error(
+        "max_length / step = {steps:.0} steps per strand exceeds {max:.0}; raise step_factor or lower max_length"
+    )]
+    TooManySteps {
+        /// Steps a strand could take.
+        steps: f32,
+        /// The limit ([`MAX_STEPS_PER_STRAND`]).
+        max: f32,
+    },
+    /// More strand points than 32-bit indices can address.
+    #[error("the strands have {points} points, more than {max}; trace fewer or shorter strands")]
+    TooManyPoints {
+        /// Points traced.
+        points: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// Our bug: the traced strands did not make a valid groom. Please report it.
+    #[error("internal error (please report): traced strands formed an invalid groom: {0}")]
+    Internal(GroomError),
+}
+
+/// Counts and derived parameters of one tracing run (for `report.json`).
+///
+/// # Units
+/// Lengths in metres; coverages are fractions in `[0, 1]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct TraceReport {
+    /// Mean nearest-neighbour distance of the volume samples (metres).
+    pub mean_nn_distance: f32,
+    /// Blend radius `r = radius_factor × mean_nn_distance` (metres).
+    pub r: f32,
+    /// RK2 step (metres).
+    pub step: f32,
+    /// Node spacing of the baked field (metres), `None` for direct interpolation.
+    pub bake_spacing: Option<f32>,
+    /// Number of volume samples.
+    pub volume_samples: usize,
+    /// Roots seeded on the scalp.
+    pub roots: usize,
+    /// Forward strands kept (≥ 2 points).
+    pub traced: usize,
+    /// Forward strands dropped because they stopped before their first step.
+    pub dropped_short: usize,
+    /// Why the forward strands stopped (one count per root).
+    pub forward_stops: StopCounts,
+    /// Fraction of volume samples with a forward strand point within `r`.
+    pub coverage_forward: f64,
+    /// Volume samples uncovered after forward tracing (gap-filling candidates).
+    pub gap_seeds: usize,
+    /// Gap-filled strands kept (one end reached the scalp).
+    pub gap_filled: usize,
+    /// Gap seeds whose strand reached the scalp at neither end (or had < 2 points).
+    pub gap_dropped: usize,
+    /// Gap seeds skipped because an earlier gap-filled strand covered them.
+    pub gap_skipped: usize,
+    /// Why the halves of the traced gap strands stopped (two counts per traced seed).
+    pub gap_stops: StopCounts,
+    /// Fraction of volume samples with any output strand point within `r`.
+    pub coverage: f64,
+    /// Strands in the groom (`traced + gap_filled`).
+    pub strands: usize,
+    /// Points in the groom.
+    pub points: usize,
+    /// Strands flagged as guides.
+    pub guides: usize,
+}
+
+/// The result of [`trace`]: the groom and its report.
+#[derive(Clone, Debug)]
+pub struct Traced {
+    /// Strands root → tip; forward strands first (in root order), then gap-filled strands (in
+    /// seed-sample order). Widths, origins, guide flags and (when the scalp has UVs) root UVs set.
+    pub groom: Groom,
+    /// Counts and derived parameters.
+    pub report: TraceReport,
+}
+
+fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
+    let bad = |option, value: f64, requirement| {
+        Err(TraceError::BadOption {
+            option,
+            value,
+            requirement,
+        })
+    };
+    let positive = |v: f32| v.is_finite() && v > 0.0;
+    let non_negative = |v: f32| v.is_finite() && v >= 0.0;
+    if o.strands > MAX_STRANDS {
+        return bad("strands", o.strands as f64, "at most 50 000 000");
+    }
+    if !positive(o.radius_factor) {
+        return bad("radius_factor", o.radius_factor.into(), "positive");
+    }
+    if !positive(o.step_factor) {
+        return bad("step_factor", o.step_factor.into(), "positive");
+    }
+    if !positive(o.max_length) {
+        return bad("max_length", o.max_length.into(), "positive (metres)");
+    }
+    if !(o.max_turn_degrees > 0.0 && o.max_turn_degrees <= 180.0) {
+        return bad(
+            "max_turn_degrees",
+            o.max_turn_degrees.into(),
+            "in (0, 180] degrees",
+        );
+    }
+    if !positive(o.bake_spacing_factor) {
+        return bad(
+            "bake_spacing_factor",
+            o.bake_spacing_factor.into(),
+            "positive",
+        );
+    }
+    if !non_negative(o.scalp_tolerance_factor) {
+        return bad(
+            "scalp_tolerance_factor",
+            o.scalp_tolerance_factor.into(),
+            "non-negative",
+        );
+    }
+    if !non_negative(o.root_grace_factor) {
+        return bad(
+            "root_grace_factor",
+            o.root_grace_factor.into(),
+            "non-negative",
+        );
+    }
+    if o.boundary_refinement > 30 {
+        return bad(
+            "boundary_refinement",
+            o.boundary_refinement.into(),
+            "at most 30",
+        );
+    }
+    if !non_negative(o.width) {
+        return bad("width", o.width.into(), "non-negative (metres)");
+    }
+    if o.guide_every == 0 {
+        return bad("guide_every", 0.0, "at least 1");
+    }
+    Ok(())
+}
+
+/// The per-strand generator: strand `i` of seed `seed`, independent of scheduling.
+fn strand_rng(seed: u64, i: u64) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(seed ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15).rotate_left(17))
+}
+
+/// Traces strands through `field` inside `domain` from roots on `scalp` (paper §"Strand
+/// Tracing", DESIGN.md §5).
+///
+/// 1. `r = radius_factor × mean NN distance of the volume samples`; `step = step_factor × r`.
+/// 2. **Forward**: `strands` roots uniform by area on the scalp (strand `i` seeded from
+///    `(seed, i)`); the initial heading is the field at the root sign-aligned to the scalp's
+///    outward normal; RK2 until a stop rule fires ([`crate::integrate`]). A root lies exactly on
+///    a scalp triangle (no offset) and is never tested against the domain; a strand that stops
+///    before its first step is dropped (`dropped_short`).
+/// 3. **Gap filling** (if enabled): each volume sample, in index order, with no strand point
+///    within `r` seeds a strand traced both ways (`+o` and `−o`, no root grace). It is kept when
+///    an end lies within `scalp_tolerance_factor × r` of the scalp (both: the nearer, ties to
+///    the `+o` end); that end is snapped to its closest scalp point, which becomes the root, and
+///    the strand is cut at `max_length` of arc length from it. Otherwise the seed is dropped. A
+///    seed already covered by an earlier kept gap strand is skipped, exactly as a sequential
+///    loop would (seeds are traced in fixed-size parallel rounds and accepted in order).
+/// 4. Coverage = fraction of volume samples with an output strand point within `r`.
+///
+/// Parallel (rayon) and deterministic: the same inputs and options give identical grooms on any
+/// number of threads.
+pub fn trace<D: Domain + ?Sized>(
+    field: &OrientationField,
+    domain: &D,
+    scalp: &Scalp,
+    options: &TraceOptions,
+) -> Result<Traced, TraceError> {
+    check_options(options)?;
+    let mean_nn = field.mean_nearest_neighbour_distance()?;
+    let r = options.radius_factor * mean_nn;
+    let step = options.step_factor * r;
+    let steps = options.max_length / step;
+    if steps.is_nan() || steps > MAX_STEPS_PER_STRAND {
+        return Err(TraceError::TooManySteps {
+            steps,
+            max: MAX_STEPS_PER_STRAND,
+        });
+    }
+    match options.interpolation {
+        Interpolation::Baked => {
+            let baked =
+                BakedField::new(field, r, options.bake_spacing_factor * r, options.fallback);
+            let spacing = baked.spacing();
+            let mut out = trace_with(&baked, field, domain, scalp, options, mean_nn, r, step)?;
+            out.report.bake_spacing = Some(spacing);
+            Ok(out)
+        }
+        Interpolation::Direct => {
+            let direct = DirectField::new(field, r, options.fallback);
+            trace_with(&direct, field, domain, scalp, options, mean_nn, r, step)
+        }
+    }
+}
+
+/// A traced strand before assembly into the groom.
+struct Batch {
+    points: Vec<Vec3>,
+    /// Per kept strand: point count and root UV.
+    strands: Vec<(u32, Option<Vec2>)>,
+    stops: StopCounts,
+    dropped_short: usize,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
+    sampler: &F,
+    field: &OrientationField,
+    domain: &D,
+    scalp: &Scalp,
+    options: &TraceOptions,
+    mean_nn: f32,
+    r: f32,
+    step: f32,
+) -> Result<Traced, TraceError> {
+    let integrator = Integrator {
+        field: sampler,
+        domain,
+        step,
+        max_length: options.max_length,
+        cos_max_turn: options.max_turn_degrees.to_radians().cos(),
+        refine: options.boundary_refinement,
+    };
+    let grace = options.root_grace_factor * r;
+
+    // Forward tracing, in fixed chunks of roots.
+    let n = options.strands;
+    let batches: Vec<Batch> = (0..n.div_ceil(ROOT_CHUNK))
+        .into_par_iter()
+        .map(|chunk| {
+            let lo = chunk * ROOT_CHUNK;
+            let hi = (lo + ROOT_CHUNK).min(n);
+            let mut batch = Batch {
+                points: Vec::new(),
+                strands: Vec::with_capacity(hi - lo),
+                stops: StopCounts::default(),
+                dropped_short: 0,
+            };
+            for i in lo..hi {
+                let mut rng = strand_rng(options.seed, i as u64);
+                let u0: f64 = rng.random();
+                let u1: f32 = rng.random();
+                let u2: f32 = rng.random();
+                let root = scalp.sample(u0, u1, u2);
+                let mark = batch.points.len();
+                batch.points.push(root.position);
+                let reason = match sampler.orientation(root.position, root.normal) {
+                    Some(h) => integrator.run(root.position, h, grace, &mut batch.points).0,
+                    None => StopReason::NoField,
+                };
+                batch.stops.add(reason);
+                let count = batch.points.len() - mark;
+                if count >= 2 {
+                    batch.strands.push((count as u32, root.uv));
+                } else {
+                    batch.points.truncate(mark);
+                    batch.dropped_short += 1;
+                }
+            }
+            batch
+        })
+        .collect();
+
+    let total_points: usize = batches.iter().map(|b| b.points.len()).sum();
+    let total_strands: usize = batches.iter().map(|b| b.strands.len()).sum();
+    let mut points = Vec::with_capacity(total_points);
+    let mut offsets = Vec::with_capacity(total_strands + 1);
+    offsets.push(0usize);
+    let mut uvs: Vec<Option<Vec2>> = Vec::with_capacity(total_strands);
+    let mut forward_stops = StopCounts::default();
+    let mut dropped_short = 0;
+    for b in batches {
+        points.extend_from_slice(&b.points);
+        for (count, uv) in b.strands {
+            offsets.push(offsets.last().expect("offsets starts with 0") + count as usize);
+            uvs.push(uv);
+        }
+        forward_stops.merge(&b.stops);
+        dropped_short += b.dropped_short;
+    }
+    let traced = uvs.len();
+    if points.len() >= u32::MAX as usize {
+        return Err(TraceError::TooManyPoints {
+            points: points.len(),
+            max: u32::MAX as usize - 1,
+        });
+    }
+
+    // Coverage after forward tracing.
+    let volume = field.volume_indices();
+    let positions = field.positions();
+    let volume_positions: Vec<Vec3> = volume.iter().map(|&i| positions[i]).collect();
+    let cells = Cells::new(&volume_positions, r);
+    let covered_forward: Vec<bool> = {
+        let grid = PointGrid::new(cells, &points);
+        volume_positions
+            .par_iter()
+            .map(|&p| grid.any_within(p))
+            .collect()
+    };
+    let n_covered_forward = covered_forward.iter().filter(|&&c| c).count();
+    let seeds: Vec<usize> = (0..volume.len()).filter(|&k| !covered_forward[k]).collect();
+
+    // Gap filling.
+    let mut gap = GapTally::default();
+    let mut gap_map = PointMap::new(cells);
+    let mut origins = vec![StrandOrigin::RootTraced; traced];
+    if options.gap_fill {
+        let tolerance = options.scalp_tolerance_factor * r;
+        for block in seeds.chunks(GAP_BLOCK) {
+            let todo: Vec<usize> = block
+                .iter()
+                .copied()
+                .filter(|&k| {
+                    let skip = gap_map.any_within(volume_positions[k]);
+                    gap.skipped += usize::from(skip);
+                    !skip
+                })
+                .collect();
+            let candidates: Vec<GapCandidate> = todo
+                .par_iter()
+                .map(|&k| {
+                    let s = volume[k];
+                    gap_candidate(
+                        &integrator,
+                        scalp,
+                        positions[s],
+                        field.orientations()[s],
+                        tolerance,
+                        options.max_length,
+                    )
+                })
+                .collect();
+            for (&k, cand) in todo.iter().zip(candidates) {
+                // Within one round an earlier acceptance may cover a later seed.
+                if gap_map.any_within(volume_positions[k]) {
+                    gap.skipped += 1;
+                    continue;
+                }
+                gap.stops.merge(&cand.stops);
+                match cand.strand {
+                    Some((strand, uv)) => {
+                        gap_map.extend(&strand);
+                        points.extend_from_slice(&strand);
+                        offsets.push(points.len());
+                        uvs.push(uv);
+                        origins.push(StrandOrigin::GapFilled);
+                        gap.filled += 1;
+                    }
+                    None => gap.dropped += 1,
+                }
+            }
+        }
+    }
+    if points.len() >= u32::MAX as usize {
+        return Err(TraceError::TooManyPoints {
+            points: points.len(),
+            max: u32::MAX as usize - 1,
+        });
+    }
+    let n_covered = n_covered_forward
+        + seeds
+            .iter()
+            .filter(|&&k| gap_map.any_within(volume_positions[k]))
+            .count();
+    let frac = |c: usize| {
+        if volume.is_empty() {
+            0.0
+        } else {
+            c as f64 / volume.len() as f64
+        }
+    };
+
+    let strands = uvs.len();
+    let n_points = points.len();
+    let guide: Vec<bool> = (0..strands).map(|i| i % options.guide_every == 0).collect();
+    let guides = guide.iter().filter(|&&g| g).count();
+    let mut parts = GroomParts::from_points(points, offsets);
+    parts.width = vec![options.width; strands];
+    parts.guide = guide;
+    parts.origin = origins;
+    parts.root_uv = if scalp.has_uvs() {
+        Some(uvs.into_iter().map(|uv| uv.unwrap_or(Vec2::ZERO)).collect())
+    } else {
+        None
+    };
+    let groom = Groom::new(parts).map_err(TraceError::Internal)?;
+
+    let report = TraceReport {
+        mean_nn_distance: mean_nn,
+        r,
+        step,
+        bake_spacing: None,
+        volume_samples: volume.len(),
+        roots: n,
+        traced,
+        dropped_short,
+        forward_stops,
+        coverage_forward: frac(n_covered_forward),
+        gap_seeds: seeds.len(),
+        gap_filled: gap.filled,
+        gap_dropped: gap.dropped,
+        gap_skipped: gap.skipped,
+        gap_stops: gap.stops,
+        coverage: frac(n_covered),
+        strands,
+        points: n_points,
+        guides,
+    };
+    Ok(Traced { groom, report })
+}
+
+#[derive(Default)]
+struct GapTally {
+    filled: usize,
+    dropped: usize,
+    skipped: usize,
+    stops: StopCounts,
+}
+
+struct GapCandidate {
+    /// The strand root → tip with its root UV, when an end reached the scalp.
+    strand: Option<(Vec<Vec3>, Option<Vec2>)>,
+    stops: StopCounts,
+}
+
+/// Traces both ways from a seed sample and assembles the strand (see [`trace`], step 3).
+fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
+    integrator: &Integrator<'_, F, D>,
+    scalp: &Scalp,
+    seed: Vec3,
+    seed_orientation: Vec3,
+    tolerance: f32,
+    max_length: f32,
+) -> GapCandidate {
+    let mut stops = StopCounts::default();
+    let o = integrator
+        .field
+        .orientation(seed, seed_orientation)
+        .unwrap_or(seed_orientation);
+    let mut forward = Vec::new();
+    let mut backward = Vec::new();
+    let (reason_f, _) = integrator.run(seed, o, 0.0, &mut forward);
+    let (reason_b, _) = integrator.run(seed, -o, 0.0, &mut backward);
+    stops.add(reason_f);
+    stops.add(reason_b);
+    let end_f = forward.last().copied().unwrap_or(seed);
+    let end_b = backward.last().copied().unwrap_or(seed);
+    let (root_f, dist_f) = scalp.closest_point(end_f);
+    let (root_b, dist_b) = scalp.closest_point(end_b);
+    let (root, root_half, tip_half) = match (dist_f <= tolerance, dist_b <= tolerance) {
+        (true, true) if dist_b < dist_f => (root_b, &backward, &forward),
+        (true, _) => (root_f, &forward, &backward),
+        (false, true) => (root_b, &backward, &forward),
+        (false, false) => {
+            return GapCandidate {
+                strand: None,
+                stops,
+            };
+        }
+    };
+    // Points closer than 10⁻³ step to the previous one (the snapped root and the end it came
+    // from, when that end was on the scalp already) are merged.
+    let min_sep2 = (1e-3 * integrator.step).powi(2);
+    let mut strand = Vec::with_capacity(root_half.len() + tip_half.len() + 2);
+    strand.push(root.position);
+    for &p in root_half
+        .iter()
+        .rev()
+        .chain(std::iter::once(&seed))
+        .chain(tip_half)
+    {
+        if p.distance_squared(*strand.last().expect("strand starts with the root")) > min_sep2 {
+            strand.push(p);
+        }
+    }
+    truncate_to_length(&mut strand, max_length);
+    if strand.len() < 2 {
+        return GapCandidate {
+            strand: None,
+            stops,
+        };
+    }
+    GapCandidate {
+        strand: Some((strand, root.uv)),
+        stops,
+    }
+}
+
+/// Cuts a polyline at arc length `max_length` from its first point (the last point is moved
+/// onto the cut).
+fn truncate_to_length(points: &mut Vec<Vec3>, max_length: f32) {
+    let mut len = 0.0f32;
+    for i in 1..points.len() {
+        let seg = points[i].distance(points[i - 1]);
+        if len + seg > max_length {
+            let t = ((max_length - len) / seg).clamp(0.0, 1.0);
+            points[i] = points[i - 1].lerp(points[i], t);
+            points.truncate(i + 1);
+            if t <= 1e-6 {
+                points.truncate(i);
+            }
+            return;
+        }
+        len += seg;
+    }
+}
+
+/// The field sampler [`trace`] would build, for evaluating the interpolated field elsewhere (the
+/// facade's diagnostics, tests): returns it with the blend radius `r` (metres).
+pub fn field_sampler(
+    field: &OrientationField,
+    options: &TraceOptions,
+) -> Result<(Box<dyn FieldSampler>, f32), TraceError> {
+    check_options(options)?;
+    let r = options.radius_factor * field.mean_nearest_neighbour_distance()?;
+    let sampler: Box<dyn FieldSampler> = match options.interpolation {
+        Interpolation::Baked => Box::new(BakedField::new(
+            field,
+            r,
+            options.bake_spacing_factor * r,
+            options.fallback,
+        )),
+        Interpolation::Direct => Box::new(DirectField::new(field, r, options.fallback)),
+    };
+    Ok((sampler, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn truncation_lands_on_the_cut() {
+        let mut p = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::X * 3.0];
+        truncate_to_length(&mut p, 1.5);
+        assert_eq!(p, vec![Vec3::ZERO, Vec3::X, Vec3::X * 1.5]);
+        let mut q = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        truncate_to_length(&mut q, 5.0);
+        assert_eq!(q.len(), 3);
+        let mut e = vec![Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        truncate_to_length(&mut e, 1.0);
+        assert_eq!(e, vec![Vec3::ZERO, Vec3::X]);
+    }
+
+    #[test]
+    fn strand_rngs_differ_per_index() {
+        let a: u64 = strand_rng(7, 0).random();
+        let b: u64 = strand_rng(7, 1).random();
+        let c: u64 = strand_rng(8, 0).random();
+        assert_ne!(a, b);
+        assert_ne!(a, c);
+        assert_eq!(a, strand_rng(7, 0).random::<u64>());
+    }
+}
