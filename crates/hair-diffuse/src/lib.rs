@@ -3,7 +3,7 @@
 //! Paper §"Orientation Diffusion" (Hao et al.), with our reading of its open points in
 //! DESIGN.md §5:
 //!
-//! 1. [`graph`]: the sample graph `S^total = V^surface ∪ S^Ω`, a symmetrised kNN graph pruned
+//! 1. [`nodes`] + [`graph`]: the sample graph `S^total = V^surface ∪ S^Ω`, a symmetrised kNN graph pruned
 //!    at parting barriers and where an edge's midpoint leaves Ω.
 //! 2. [`stage1_surface_directions`]: diffuse the sign-invariant tensors `M = d dᵀ` over the
 //!    surface subgraph, anchored at parting and observed nodes.
@@ -17,12 +17,14 @@
 #![warn(missing_docs)]
 
 pub mod graph;
+pub mod nodes;
 pub mod solve;
 pub mod stages;
 
 use glam::Vec3;
 
 pub use graph::{EdgeFilter, GraphOptions, GraphStats, KeepAll, SampleGraph, build_graph};
+pub use nodes::{NodeOptions, Nodes, VertexData, sample_nodes};
 pub use solve::{SolveReport, Solver};
 pub use stages::{
     OrientReport, StageOne, StageThree, StageTwo, SurfaceInputs, stage1_surface_directions,

@@ -24,7 +24,8 @@ pub struct SurfaceInputs {
     pub parting: Vec<bool>,
     /// Semantic region of each node.
     pub regions: Vec<Region>,
-    /// Outward unit normals of the hair surface (used as the Stage III target on the scalp).
+    /// Unit normals: for scalp nodes the outward *scalp* normal, pointing from the head into Ω
+    /// (the Stage III target there); for other nodes Ω's outward normal (unused by the stages).
     pub normals: Vec<Vec3>,
 }
 
