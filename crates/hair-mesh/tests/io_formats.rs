@@ -194,3 +194,52 @@ fn ply_alternative_names_and_float_colours() {
     assert_eq!(m.colors().unwrap()[0], [0.5, 0.5, 0.5, 0.25]);
     assert_eq!(m.uvs().unwrap()[1], glam::Vec2::new(1.0, 0.0));
 }
+
+/// Regressions found by fuzzing the `gltf` crate's `Document` (which we no longer use): a bad
+/// POSITION accessor index and an image without `mimeType` panicked there. Also: POSITION
+/// without `min`/`max` (the crate's validation rejects it; exporters omit it) reads fine.
+#[test]
+fn gltf_edge_cases_from_fuzzing() {
+    let mut doc: serde_json::Value = serde_json::from_slice(&two_node_gltf(4)).unwrap();
+    doc["accessors"][0].as_object_mut().unwrap().remove("min");
+    doc["accessors"][0].as_object_mut().unwrap().remove("max");
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    assert_eq!(
+        io::read_gltf_from_slice(&bytes, Validation::Strict)
+            .unwrap()
+            .0
+            .face_count(),
+        6
+    );
+
+    let mut bad = doc.clone();
+    bad["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    let e = io::read_gltf_from_slice(&serde_json::to_vec(&bad).unwrap(), Validation::Strict)
+        .unwrap_err();
+    assert!(e.to_string().contains("out of range"), "{e}");
+
+    let mut glb = io::write_glb_to_vec(&{
+        let (p, t, _) = hair_mesh::primitives::grid(1.0, 1.0, 2, 2).into_parts();
+        let n = p.len();
+        let attrs = hair_mesh::VertexAttributes {
+            uvs: Some(p.iter().map(|q| glam::Vec2::new(q.x, q.y)).collect()),
+            texture: Some(Texture {
+                width: 1,
+                height: 1,
+                rgba: vec![1, 2, 3, 4],
+            }),
+            ..Default::default()
+        };
+        let _ = n;
+        hair_mesh::TriMesh::with_attributes(p, t, attrs, Validation::Strict)
+            .unwrap()
+            .0
+    })
+    .unwrap();
+    // Blank out `"mimeType":"image/png"` in the JSON chunk (same length, still valid JSON).
+    let needle = b"\"mimeType\":\"image/png\"";
+    let at = glb.windows(needle.len()).position(|w| w == needle).unwrap();
+    glb[at..at + needle.len()].copy_from_slice(b"\"mimeTypX\":\"image/png\"");
+    let (m, _) = io::read_gltf_from_slice(&glb, Validation::Strict).unwrap();
+    assert_eq!(m.texture().unwrap().rgba, vec![1, 2, 3, 4]);
+}

@@ -1,14 +1,21 @@
-//! glTF 2.0 / GLB reading (via the `gltf` crate for JSON, validation and the GLB container;
-//! buffers, accessors and images decoded here with explicit bounds checks) and GLB writing.
+//! glTF 2.0 / GLB reading and GLB writing.
+//!
+//! Reading deserialises the JSON into `gltf::json::Root` (the `gltf` crate's schema types) and
+//! walks it with checked indices. We do not use the crate's `Document` wrapper: its validation
+//! and accessors index arrays without bounds checks (fuzzing found panics on a bad POSITION
+//! accessor index and on an image without `mimeType`), and it rejects POSITION accessors
+//! without `min`/`max`, which real exporters omit. The GLB container, buffers, accessors and
+//! images are decoded here with explicit bounds checks.
 
 use std::borrow::Cow;
 use std::path::Path;
 
-use ::gltf::Semantic;
-use ::gltf::accessor::{DataType, Dimensions};
-use ::gltf::mesh::Mode;
+use ::gltf::json;
 use base64::Engine as _;
-use glam::{Mat3, Mat4, Vec2, Vec3};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use json::accessor::{ComponentType, Type};
+use json::mesh::{Mode, Semantic};
+use json::validation::Checked;
 
 use super::{
     Format, IoError, Location, decode_texture, encode_png, malformed, memory_path, mesh_error,
@@ -28,9 +35,9 @@ use crate::mesh::{MeshDiagnostics, Texture, TriMesh, Validation, VertexAttribute
 /// gets `(0, 0)`, and if any primitive lacks `NORMAL` the merged mesh has no normals.
 ///
 /// # Errors
-/// [`IoError`] naming the file (byte offsets for GLB container errors); non-triangle modes,
-/// sparse accessors, compressed meshes (Draco, meshopt) and several different base-colour
-/// textures are [`IoError::Unsupported`].
+/// [`IoError`] naming the file (byte offsets for GLB container errors, lines for JSON syntax
+/// errors in `.gltf`); non-triangle modes, sparse accessors, compressed meshes (Draco,
+/// meshopt) and several different base-colour textures are [`IoError::Unsupported`].
 pub fn read_gltf(
     path: &Path,
     validation: Validation,
@@ -58,8 +65,8 @@ fn u32_at(b: &[u8], at: usize) -> Option<u32> {
     Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
 }
 
-/// Checks the GLB container (header and chunk bounds) so truncation is reported with an offset.
-fn check_glb(bytes: &[u8]) -> Result<(), IoError> {
+/// Splits a GLB into its JSON chunk and optional BIN chunk, checking every bound.
+fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), IoError> {
     let t =
         |at: usize, what: &str| truncated(Format::Glb, Location::Byte(at as u64), what.to_string());
     if bytes.len() < 12 {
@@ -81,18 +88,12 @@ fn check_glb(bytes: &[u8]) -> Result<(), IoError> {
         ));
     }
     let mut at = 12;
-    let mut first = true;
+    let mut json_chunk = None;
+    let mut bin_chunk = None;
     while at < length {
         let (Some(len), Some(kind)) = (u32_at(bytes, at), u32_at(bytes, at + 4)) else {
             return Err(t(at, "a GLB chunk header"));
         };
-        if first && kind != CHUNK_JSON {
-            return Err(malformed(
-                Format::Glb,
-                Location::Byte(at as u64 + 4),
-                "the first GLB chunk is not JSON",
-            ));
-        }
         let end = (at + 8).checked_add(len as usize).filter(|&e| e <= length);
         let Some(end) = end else {
             return Err(t(
@@ -100,38 +101,24 @@ fn check_glb(bytes: &[u8]) -> Result<(), IoError> {
                 &format!("a GLB chunk of {len} bytes starting at byte {at}"),
             ));
         };
-        first = false;
+        let data = &bytes[at + 8..end];
+        match kind {
+            CHUNK_JSON if json_chunk.is_none() && at == 12 => json_chunk = Some(data),
+            CHUNK_BIN if json_chunk.is_some() && bin_chunk.is_none() => bin_chunk = Some(data),
+            _ if at == 12 => {
+                return Err(malformed(
+                    Format::Glb,
+                    Location::Byte(16),
+                    "the first GLB chunk is not JSON",
+                ));
+            }
+            _ => {} // unknown chunks are skipped, as the spec says
+        }
         at = end;
     }
-    if first {
-        return Err(t(12, "a GLB JSON chunk"));
-    }
-    Ok(())
-}
-
-fn map_gltf_error(e: ::gltf::Error, format: Format) -> IoError {
-    match e {
-        ::gltf::Error::Binary(b) => {
-            malformed(format, Location::File, format!("GLB container: {b}"))
-        }
-        ::gltf::Error::Deserialize(j) => malformed(
-            format,
-            Location::File,
-            format!("JSON at line {} column {}: {j}", j.line(), j.column()),
-        ),
-        ::gltf::Error::Validation(v) => {
-            let list: Vec<String> = v
-                .iter()
-                .take(5)
-                .map(|(p, e)| format!("{}: {e}", p.as_str()))
-                .collect();
-            malformed(
-                format,
-                Location::File,
-                format!("invalid glTF: {}", list.join("; ")),
-            )
-        }
-        other => malformed(format, Location::File, other.to_string()),
+    match json_chunk {
+        Some(j) => Ok((j, bin_chunk)),
+        None => Err(t(12, "a GLB JSON chunk")),
     }
 }
 
@@ -198,94 +185,113 @@ fn read_uri(uri: &str, base: Option<&Path>, format: Format) -> Result<Vec<u8>, I
     })
 }
 
-/// A checked view of one accessor: `count` elements of `elem` bytes every `stride` bytes.
+/// The parsed document and its loaded buffers.
+struct Doc<'a> {
+    root: json::Root,
+    buffers: Vec<Cow<'a, [u8]>>,
+    format: Format,
+}
+
+impl Doc<'_> {
+    fn bad(&self, m: impl Into<String>) -> IoError {
+        malformed(self.format, Location::File, m)
+    }
+    fn unsupported(&self, m: impl Into<String>) -> IoError {
+        unsupported(self.format, Location::File, m)
+    }
+}
+
+/// A checked view of one accessor: `count` elements of `dims` components every `stride` bytes.
 struct View<'a> {
     data: &'a [u8],
     stride: usize,
     count: usize,
-    ty: DataType,
+    ty: ComponentType,
     dims: usize,
     normalized: bool,
 }
 
 fn accessor_view<'a>(
-    acc: &::gltf::Accessor<'_>,
-    buffers: &'a [Cow<'_, [u8]>],
-    format: Format,
+    doc: &'a Doc<'_>,
+    index: &json::Index<json::Accessor>,
     what: &str,
 ) -> Result<View<'a>, IoError> {
-    let bad = |m: String| {
-        malformed(
-            format,
-            Location::File,
-            format!("{what} accessor {}: {m}", acc.index()),
-        )
-    };
-    if acc.sparse().is_some() {
-        return Err(unsupported(
-            format,
-            Location::File,
-            format!("sparse accessor {} ({what})", acc.index()),
-        ));
+    let i = index.value();
+    let acc = doc
+        .root
+        .accessors
+        .get(i)
+        .ok_or_else(|| doc.bad(format!("{what} accessor index {i} out of range")))?;
+    let bad = |m: String| doc.bad(format!("{what} accessor {i}: {m}"));
+    if acc.sparse.is_some() {
+        return Err(doc.unsupported(format!("sparse accessor {i} ({what})")));
     }
-    let Some(view) = acc.view() else {
-        return Err(unsupported(
-            format,
-            Location::File,
-            format!("accessor {} ({what}) without a buffer view", acc.index()),
-        ));
+    let Some(view_index) = acc.buffer_view.as_ref() else {
+        return Err(doc.unsupported(format!("accessor {i} ({what}) without a buffer view")));
     };
-    let ty = acc.data_type();
-    let dims = acc.dimensions().multiplicity();
+    let ty = match acc.component_type {
+        Checked::Valid(t) => t.0,
+        Checked::Invalid => return Err(bad("invalid componentType".into())),
+    };
+    let dims = match acc.type_ {
+        Checked::Valid(t) => t.multiplicity(),
+        Checked::Invalid => return Err(bad("invalid type".into())),
+    };
+    let view = doc
+        .root
+        .buffer_views
+        .get(view_index.value())
+        .ok_or_else(|| bad("buffer view index out of range".into()))?;
     let elem = ty.size() * dims;
-    let stride = view.stride().unwrap_or(elem);
+    let stride = view.byte_stride.map(|s| s.0).unwrap_or(elem);
     if stride < elem {
         return Err(bad(format!("byte stride {stride} < element size {elem}")));
     }
-    let buf = buffers
-        .get(view.buffer().index())
+    let buf = doc
+        .buffers
+        .get(view.buffer.value())
         .ok_or_else(|| bad("buffer index out of range".into()))?;
-    let vstart = view.offset();
-    let vend = vstart
-        .checked_add(view.length())
-        .filter(|&e| e <= buf.len())
-        .ok_or_else(|| {
-            truncated(
-                format,
-                Location::File,
-                format!(
-                    "buffer view {} bytes {vstart}..+{} inside a buffer of {} bytes",
-                    view.index(),
-                    view.length(),
-                    buf.len()
-                ),
-            )
-        })?;
-    let count = acc.count();
+    let to_usize = |x: u64| usize::try_from(x).ok();
+    let vstart = view.byte_offset.map(|o| o.0).unwrap_or(0);
+    let (Some(vstart), Some(vlen)) = (to_usize(vstart), to_usize(view.byte_length.0)) else {
+        return Err(bad("buffer view range overflows".into()));
+    };
+    let Some(vend) = vstart.checked_add(vlen).filter(|&e| e <= buf.len()) else {
+        return Err(truncated(
+            doc.format,
+            Location::File,
+            format!(
+                "buffer view {} (bytes {vstart}..+{vlen}) inside a buffer of {} bytes",
+                view_index.value(),
+                buf.len()
+            ),
+        ));
+    };
+    let offset = acc.byte_offset.map(|o| o.0).unwrap_or(0);
+    let (Some(offset), Some(count)) = (to_usize(offset), to_usize(acc.count.0)) else {
+        return Err(bad("offset or count overflows".into()));
+    };
     let need = if count == 0 {
-        Some(0)
+        Some(offset)
     } else {
         stride
             .checked_mul(count - 1)
             .and_then(|x| x.checked_add(elem))
-            .and_then(|x| x.checked_add(acc.offset()))
+            .and_then(|x| x.checked_add(offset))
     };
     let Some(need) = need.filter(|&n| n <= vend - vstart) else {
         return Err(bad(format!(
-            "{count} elements of {elem} bytes (stride {stride}, offset {}) do not fit in buffer view {} of {} bytes",
-            acc.offset(),
-            view.index(),
-            view.length()
+            "{count} elements of {elem} bytes (stride {stride}, offset {offset}) do not fit in buffer view {} of {vlen} bytes",
+            view_index.value()
         )));
     };
-    let start = vstart + acc.offset();
     Ok(View {
-        data: &buf[start..vstart + need.max(acc.offset())],
+        data: &buf[vstart + offset..vstart + need],
         stride,
         count,
         ty,
         dims,
-        normalized: acc.normalized(),
+        normalized: acc.normalized,
     })
 }
 
@@ -308,7 +314,7 @@ fn decode_floats(v: &View<'_>, force_normalized: bool) -> Vec<f32> {
         }};
     }
     match v.ty {
-        DataType::F32 => {
+        ComponentType::F32 => {
             if v.stride == 4 * v.dims {
                 out.extend(
                     v.data[..v.count * v.stride]
@@ -319,54 +325,44 @@ fn decode_floats(v: &View<'_>, force_normalized: bool) -> Vec<f32> {
                 go!(4, f32::from_le_bytes)
             }
         }
-        DataType::U8 => go!(1, |a: [u8; 1]| if norm {
+        ComponentType::U8 => go!(1, |a: [u8; 1]| if norm {
             a[0] as f32 / 255.0
         } else {
             a[0] as f32
         }),
-        DataType::I8 => go!(1, |a: [u8; 1]| {
+        ComponentType::I8 => go!(1, |a: [u8; 1]| {
             let x = a[0] as i8 as f32;
             if norm { (x / 127.0).max(-1.0) } else { x }
         }),
-        DataType::U16 => go!(2, |a: [u8; 2]| {
+        ComponentType::U16 => go!(2, |a: [u8; 2]| {
             let x = u16::from_le_bytes(a) as f32;
             if norm { x / 65535.0 } else { x }
         }),
-        DataType::I16 => go!(2, |a: [u8; 2]| {
+        ComponentType::I16 => go!(2, |a: [u8; 2]| {
             let x = i16::from_le_bytes(a) as f32;
             if norm { (x / 32767.0).max(-1.0) } else { x }
         }),
-        DataType::U32 => go!(4, |a: [u8; 4]| u32::from_le_bytes(a) as f32),
+        ComponentType::U32 => go!(4, |a: [u8; 4]| u32::from_le_bytes(a) as f32),
     }
     out
 }
 
-fn decode_indices(v: &View<'_>, format: Format) -> Result<Vec<u32>, IoError> {
+fn decode_indices(v: &View<'_>, doc: &Doc<'_>) -> Result<Vec<u32>, IoError> {
     if v.dims != 1 {
-        return Err(malformed(
-            format,
-            Location::File,
-            "an index accessor is not SCALAR",
-        ));
+        return Err(doc.bad("an index accessor is not SCALAR"));
     }
     let mut out = Vec::with_capacity(v.count);
     match v.ty {
-        DataType::U8 => out.extend((0..v.count).map(|i| v.data[i * v.stride] as u32)),
-        DataType::U16 => out.extend((0..v.count).map(|i| {
+        ComponentType::U8 => out.extend((0..v.count).map(|i| v.data[i * v.stride] as u32)),
+        ComponentType::U16 => out.extend((0..v.count).map(|i| {
             let o = i * v.stride;
             u16::from_le_bytes([v.data[o], v.data[o + 1]]) as u32
         })),
-        DataType::U32 => out.extend((0..v.count).map(|i| {
+        ComponentType::U32 => out.extend((0..v.count).map(|i| {
             let o = i * v.stride;
             u32::from_le_bytes([v.data[o], v.data[o + 1], v.data[o + 2], v.data[o + 3]])
         })),
-        other => {
-            return Err(malformed(
-                format,
-                Location::File,
-                format!("index component type {other:?} (must be unsigned)"),
-            ));
-        }
+        other => return Err(doc.bad(format!("index component type {other:?} (must be unsigned)"))),
     }
     Ok(out)
 }
@@ -384,54 +380,48 @@ struct Merged {
     image: Option<usize>,
 }
 
+fn dims_of(doc: &Doc<'_>, index: &json::Index<json::Accessor>) -> Option<Type> {
+    match doc.root.accessors.get(index.value())?.type_ {
+        Checked::Valid(t) => Some(t),
+        Checked::Invalid => None,
+    }
+}
+
 fn add_primitive(
-    prim: &::gltf::Primitive<'_>,
+    doc: &Doc<'_>,
+    prim: &json::mesh::Primitive,
     world: Mat4,
-    buffers: &[Cow<'_, [u8]>],
-    format: Format,
     m: &mut Merged,
 ) -> Result<(), IoError> {
-    if prim.mode() != Mode::Triangles {
-        return Err(unsupported(
-            format,
-            Location::File,
-            format!(
-                "primitive mode {:?} (only TRIANGLES; re-export with triangulation)",
-                prim.mode()
-            ),
-        ));
+    match prim.mode {
+        Checked::Valid(Mode::Triangles) => {}
+        Checked::Valid(mode) => {
+            return Err(doc.unsupported(format!(
+                "primitive mode {mode:?} (only TRIANGLES; re-export with triangulation)"
+            )));
+        }
+        Checked::Invalid => return Err(doc.bad("invalid primitive mode")),
     }
-    let Some(pos_acc) = prim.get(&Semantic::Positions) else {
-        return Err(malformed(
-            format,
-            Location::File,
-            "a primitive has no POSITION attribute",
-        ));
+    let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s));
+    let Some(pos_index) = attr(Semantic::Positions) else {
+        return Err(doc.bad("a primitive has no POSITION attribute"));
     };
-    if pos_acc.dimensions() != Dimensions::Vec3 {
-        return Err(malformed(format, Location::File, "POSITION is not VEC3"));
+    let pv = accessor_view(doc, pos_index, "POSITION")?;
+    if dims_of(doc, pos_index) != Some(Type::Vec3) {
+        return Err(doc.bad("POSITION is not VEC3"));
     }
-    let pv = accessor_view(&pos_acc, buffers, format, "POSITION")?;
     let n = pv.count;
     let pos = decode_floats(&pv, false);
     let check_count = |name: &str, c: usize| {
         if c == n {
             Ok(())
         } else {
-            Err(malformed(
-                format,
-                Location::File,
-                format!("{name} has {c} elements but POSITION has {n}"),
-            ))
+            Err(doc.bad(format!("{name} has {c} elements but POSITION has {n}")))
         }
     };
     let base = m.positions.len();
     if base + n > u32::MAX as usize {
-        return Err(unsupported(
-            format,
-            Location::File,
-            "more than 2^32 vertices",
-        ));
+        return Err(doc.unsupported("more than 2^32 vertices"));
     }
     m.positions.extend(
         pos.chunks_exact(3)
@@ -440,42 +430,35 @@ fn add_primitive(
 
     // Normals.
     let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-    match prim.get(&Semantic::Normals) {
-        Some(acc) if m.all_normals || base == 0 => {
-            if acc.dimensions() != Dimensions::Vec3 {
-                return Err(malformed(format, Location::File, "NORMAL is not VEC3"));
+    match attr(Semantic::Normals) {
+        Some(acc) if m.all_normals => {
+            let v = accessor_view(doc, acc, "NORMAL")?;
+            if dims_of(doc, acc) != Some(Type::Vec3) {
+                return Err(doc.bad("NORMAL is not VEC3"));
             }
-            let v = accessor_view(&acc, buffers, format, "NORMAL")?;
             check_count("NORMAL", v.count)?;
             let f = decode_floats(&v, false);
             m.normals.extend(
                 f.chunks_exact(3)
                     .map(|c| (normal_matrix * Vec3::new(c[0], c[1], c[2])).normalize_or_zero()),
             );
-            m.all_normals = true;
         }
         Some(_) => {}
         None => {
             m.all_normals = false;
-            m.normals.clear();
+            m.normals = Vec::new();
         }
     }
 
     // Colours.
-    match prim.get(&Semantic::Colors(0)) {
+    match attr(Semantic::Colors(0)) {
         Some(acc) => {
-            let dims = match acc.dimensions() {
-                Dimensions::Vec3 => 3,
-                Dimensions::Vec4 => 4,
-                d => {
-                    return Err(malformed(
-                        format,
-                        Location::File,
-                        format!("COLOR_0 is {d:?}, not VEC3/VEC4"),
-                    ));
-                }
+            let v = accessor_view(doc, acc, "COLOR_0")?;
+            let dims = match dims_of(doc, acc) {
+                Some(Type::Vec3) => 3,
+                Some(Type::Vec4) => 4,
+                _ => return Err(doc.bad("COLOR_0 is not VEC3/VEC4")),
             };
-            let v = accessor_view(&acc, buffers, format, "COLOR_0")?;
             check_count("COLOR_0", v.count)?;
             let f = decode_floats(&v, true);
             if !m.any_colors {
@@ -495,12 +478,12 @@ fn add_primitive(
     }
 
     // UVs (glTF v down → v up).
-    match prim.get(&Semantic::TexCoords(0)) {
+    match attr(Semantic::TexCoords(0)) {
         Some(acc) => {
-            if acc.dimensions() != Dimensions::Vec2 {
-                return Err(malformed(format, Location::File, "TEXCOORD_0 is not VEC2"));
+            let v = accessor_view(doc, acc, "TEXCOORD_0")?;
+            if dims_of(doc, acc) != Some(Type::Vec2) {
+                return Err(doc.bad("TEXCOORD_0 is not VEC2"));
             }
-            let v = accessor_view(&acc, buffers, format, "TEXCOORD_0")?;
             check_count("TEXCOORD_0", v.count)?;
             let f = decode_floats(&v, false);
             if !m.any_uvs {
@@ -519,16 +502,12 @@ fn add_primitive(
 
     // Triangles.
     let flip = world.determinant() < 0.0;
-    let idx: Vec<u32> = match prim.indices() {
-        Some(acc) => decode_indices(&accessor_view(&acc, buffers, format, "indices")?, format)?,
+    let idx: Vec<u32> = match &prim.indices {
+        Some(acc) => decode_indices(&accessor_view(doc, acc, "indices")?, doc)?,
         None => (0..n as u32).collect(),
     };
     if idx.len() % 3 != 0 {
-        return Err(malformed(
-            format,
-            Location::File,
-            format!("{} indices is not a multiple of 3", idx.len()),
-        ));
+        return Err(doc.bad(format!("{} indices is not a multiple of 3", idx.len())));
     }
     let b = base as u32;
     m.triangles.extend(idx.chunks_exact(3).map(|c| {
@@ -542,25 +521,45 @@ fn add_primitive(
     }));
 
     // Base-colour texture.
-    if let Some(info) = prim
-        .material()
-        .pbr_metallic_roughness()
-        .base_color_texture()
-    {
-        let img = info.texture().source().index();
-        match m.image {
-            None => m.image = Some(img),
-            Some(i) if i != img => {
-                return Err(unsupported(
-                    format,
-                    Location::File,
-                    "several different base-colour textures; a TriMesh has one texture: bake them into one atlas",
-                ));
+    if let Some(mat) = &prim.material {
+        let mat = doc
+            .root
+            .materials
+            .get(mat.value())
+            .ok_or_else(|| doc.bad("material index out of range"))?;
+        if let Some(info) = &mat.pbr_metallic_roughness.base_color_texture {
+            let tex = doc
+                .root
+                .textures
+                .get(info.index.value())
+                .ok_or_else(|| doc.bad("texture index out of range"))?;
+            let img = tex.source.value();
+            match m.image {
+                None => m.image = Some(img),
+                Some(i) if i != img => {
+                    return Err(doc.unsupported(
+                        "several different base-colour textures; a TriMesh has one texture: bake them into one atlas",
+                    ));
+                }
+                _ => {}
             }
-            _ => {}
         }
     }
     Ok(())
+}
+
+fn node_matrix(node: &json::Node) -> Mat4 {
+    if let Some(m) = node.matrix {
+        return Mat4::from_cols_array(&m);
+    }
+    let t = node.translation.map(Vec3::from).unwrap_or(Vec3::ZERO);
+    let s = node.scale.map(Vec3::from).unwrap_or(Vec3::ONE);
+    let r = node
+        .rotation
+        .map(|q| Quat::from_array(q.0).normalize())
+        .filter(|q| q.is_finite())
+        .unwrap_or(Quat::IDENTITY);
+    Mat4::from_scale_rotation_translation(s, r, t)
 }
 
 fn read_gltf_bytes(
@@ -568,135 +567,170 @@ fn read_gltf_bytes(
     base: Option<&Path>,
     validation: Validation,
 ) -> Result<(TriMesh, MeshDiagnostics), IoError> {
-    let format = if bytes.starts_with(GLB_MAGIC) {
-        check_glb(bytes)?;
-        Format::Glb
+    let (format, json_bytes, bin) = if bytes.starts_with(GLB_MAGIC) {
+        let (j, b) = split_glb(bytes)?;
+        (Format::Glb, j, b)
     } else {
-        Format::Gltf
+        (Format::Gltf, bytes, None)
     };
-    let gltf = ::gltf::Gltf::from_slice(bytes).map_err(|e| map_gltf_error(e, format))?;
-    for ext in gltf.document.extensions_required() {
-        if matches!(
-            ext,
-            "KHR_draco_mesh_compression" | "EXT_meshopt_compression"
-        ) || !(ext.starts_with("KHR_materials_")
+    let root: json::Root = serde_json::from_slice(json_bytes).map_err(|e| {
+        let location = match format {
+            Format::Gltf => Location::Line(e.line()),
+            _ => Location::File,
+        };
+        let kind = if e.is_eof() {
+            "ends early"
+        } else {
+            "is invalid"
+        };
+        malformed(format, location, format!("the glTF JSON {kind}: {e}"))
+    })?;
+    for ext in &root.extensions_required {
+        let ok = ext.starts_with("KHR_materials_")
             || ext == "KHR_texture_transform"
-            || ext == "KHR_mesh_quantization")
-        {
+            || ext == "KHR_mesh_quantization";
+        if !ok {
             return Err(unsupported(
                 format,
                 Location::File,
-                format!("required extension {ext} (re-export without compression)"),
+                format!(
+                    "required extension {ext} (re-export without it, e.g. without mesh compression)"
+                ),
             ));
         }
     }
 
-    // Buffers.
-    let mut buffers: Vec<Cow<'_, [u8]>> = Vec::new();
-    for buffer in gltf.document.buffers() {
-        let data: Cow<'_, [u8]> = match buffer.source() {
-            ::gltf::buffer::Source::Bin => match gltf.blob.as_deref() {
+    // Buffers: the GLB BIN chunk (no uri), data URIs or files.
+    let mut buffers: Vec<Cow<'_, [u8]>> = Vec::with_capacity(root.buffers.len());
+    for (i, buffer) in root.buffers.iter().enumerate() {
+        let data: Cow<'_, [u8]> = match &buffer.uri {
+            None => match bin {
                 Some(b) => Cow::Borrowed(b),
                 None => {
                     return Err(malformed(
                         format,
                         Location::File,
-                        "a buffer refers to a missing GLB BIN chunk",
+                        format!("buffer {i} refers to a missing GLB BIN chunk"),
                     ));
                 }
             },
-            ::gltf::buffer::Source::Uri(uri) => Cow::Owned(read_uri(uri, base, format)?),
+            Some(uri) => Cow::Owned(read_uri(uri, base, format)?),
         };
-        if data.len() < buffer.length() {
+        if (data.len() as u64) < buffer.byte_length.0 {
             return Err(truncated(
                 format,
                 Location::File,
                 format!(
-                    "buffer {} of {} bytes (found {})",
-                    buffer.index(),
-                    buffer.length(),
+                    "buffer {i} of {} bytes (found {})",
+                    buffer.byte_length.0,
                     data.len()
                 ),
             ));
         }
         buffers.push(data);
     }
+    let doc = Doc {
+        root,
+        buffers,
+        format,
+    };
+    let root = &doc.root;
 
     // Nodes to visit, with their world transforms.
-    let doc = &gltf.document;
-    let roots: Vec<::gltf::Node<'_>> = match doc.default_scene().or_else(|| doc.scenes().next()) {
-        Some(scene) => scene.nodes().collect(),
+    let scene = root
+        .scene
+        .as_ref()
+        .map(|s| s.value())
+        .or((!root.scenes.is_empty()).then_some(0));
+    let roots: Vec<usize> = match scene {
+        Some(s) => root
+            .scenes
+            .get(s)
+            .ok_or_else(|| doc.bad(format!("scene {s} does not exist")))?
+            .nodes
+            .iter()
+            .map(|n| n.value())
+            .collect(),
         None => {
-            let mut is_child = vec![false; doc.nodes().len()];
-            for n in doc.nodes() {
-                for c in n.children() {
-                    if let Some(f) = is_child.get_mut(c.index()) {
+            let mut is_child = vec![false; root.nodes.len()];
+            for n in &root.nodes {
+                for c in n.children.iter().flatten() {
+                    if let Some(f) = is_child.get_mut(c.value()) {
                         *f = true;
                     }
                 }
             }
-            doc.nodes().filter(|n| !is_child[n.index()]).collect()
+            (0..root.nodes.len()).filter(|&i| !is_child[i]).collect()
         }
     };
-    let node_count = doc.nodes().len();
-    let mut stack: Vec<(::gltf::Node<'_>, Mat4, usize)> =
+    let node_count = root.nodes.len();
+    let mut stack: Vec<(usize, Mat4, usize)> =
         roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
     let mut merged = Merged {
         all_normals: true,
         ..Default::default()
     };
     let mut visits = 0usize;
-    while let Some((node, parent, depth)) = stack.pop() {
+    while let Some((index, parent, depth)) = stack.pop() {
         visits += 1;
         if depth > node_count || visits > node_count.saturating_mul(64).max(1024) {
-            return Err(malformed(
-                format,
-                Location::File,
-                "the node hierarchy has a cycle",
-            ));
+            return Err(doc.bad("the node hierarchy has a cycle"));
         }
-        let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        let node = root
+            .nodes
+            .get(index)
+            .ok_or_else(|| doc.bad(format!("node index {index} out of range")))?;
+        let world = parent * node_matrix(node);
         if !world.is_finite() {
-            return Err(malformed(
-                format,
-                Location::File,
-                format!("node {} has a non-finite transform", node.index()),
-            ));
+            return Err(doc.bad(format!("node {index} has a non-finite transform")));
         }
-        if let Some(mesh) = node.mesh() {
-            for prim in mesh.primitives() {
-                add_primitive(&prim, world, &buffers, format, &mut merged)?;
+        if let Some(mesh) = &node.mesh {
+            let mesh = root
+                .meshes
+                .get(mesh.value())
+                .ok_or_else(|| doc.bad(format!("node {index}: mesh index out of range")))?;
+            for prim in &mesh.primitives {
+                add_primitive(&doc, prim, world, &mut merged)?;
             }
         }
-        for child in node.children() {
-            stack.push((child, world, depth + 1));
+        for child in node.children.iter().flatten() {
+            stack.push((child.value(), world, depth + 1));
         }
     }
     if merged.positions.is_empty() {
         return Err(mesh_error(crate::mesh::MeshError::Empty));
     }
 
-    let texture: Option<Texture> = match merged.image.and_then(|i| doc.images().nth(i)) {
-        Some(image) => {
-            let encoded: Cow<'_, [u8]> = match image.source() {
-                ::gltf::image::Source::View { view, .. } => {
-                    let buf = buffers.get(view.buffer().index()).ok_or_else(|| {
-                        malformed(format, Location::File, "image buffer index out of range")
-                    })?;
-                    let s = view.offset();
-                    let slice = s
-                        .checked_add(view.length())
-                        .and_then(|e| buf.get(s..e))
+    let texture: Option<Texture> = match merged.image {
+        Some(i) => {
+            let image = root
+                .images
+                .get(i)
+                .ok_or_else(|| doc.bad(format!("image index {i} out of range")))?;
+            let encoded: Cow<'_, [u8]> = match (&image.buffer_view, &image.uri) {
+                (Some(view), _) => {
+                    let view = root
+                        .buffer_views
+                        .get(view.value())
+                        .ok_or_else(|| doc.bad("image buffer view index out of range"))?;
+                    let buf = doc
+                        .buffers
+                        .get(view.buffer.value())
+                        .ok_or_else(|| doc.bad("image buffer index out of range"))?;
+                    let s = view.byte_offset.map(|o| o.0).unwrap_or(0);
+                    let slice = usize::try_from(s)
+                        .ok()
+                        .and_then(|s| {
+                            Some((s, s.checked_add(usize::try_from(view.byte_length.0).ok()?)?))
+                        })
+                        .and_then(|(s, e)| buf.get(s..e))
                         .ok_or_else(|| {
-                            truncated(
-                                format,
-                                Location::File,
-                                format!("image buffer view {} in bounds", view.index()),
-                            )
+                            truncated(format, Location::File, "the image buffer view in bounds")
                         })?;
                     Cow::Borrowed(slice)
                 }
-                ::gltf::image::Source::Uri { uri, .. } => Cow::Owned(read_uri(uri, base, format)?),
+                (None, Some(uri)) => Cow::Owned(read_uri(uri, base, format)?),
+                (None, None) => return Err(doc.bad("an image has neither bufferView nor uri")),
             };
             Some(decode_texture(&encoded, &memory_path())?)
         }
