@@ -140,37 +140,34 @@ impl Cache {
         )
     }
 
-    /// The entry for `key`, when the mode reads and a consistent entry exists.
-    ///
-    /// # Errors
-    /// [`ClientError::Io`] on read failures other than "not found".
-    pub fn get(&self, key: &str) -> Result<Option<(Vec<u8>, CacheMeta)>, ClientError> {
+    /// The entry for `key`, when the mode reads and a consistent entry exists. A cache that
+    /// cannot be read is a miss (logged as a warning), never an error: it must not block a run.
+    pub fn get(&self, key: &str) -> Option<(Vec<u8>, CacheMeta)> {
         if self.opts.mode != CacheMode::ReadWrite {
-            return Ok(None);
+            return None;
         }
         let (bin, json) = self.entry_paths(key);
-        let meta_bytes = match std::fs::read(&json) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(ClientError::io("reading cache entry", json, e)),
+        let read = |path: &Path| match std::fs::read(path) {
+            Ok(b) => Some(b),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => {
+                tracing::warn!(path = %path.display(), error = %e, "cache unreadable, treating as a miss");
+                None
+            }
         };
-        let meta: CacheMeta = match serde_json::from_slice(&meta_bytes) {
+        let meta: CacheMeta = match serde_json::from_slice(&read(&json)?) {
             Ok(m) => m,
             Err(e) => {
                 tracing::warn!(path = %json.display(), error = %e, "ignoring unreadable cache entry");
-                return Ok(None);
+                return None;
             }
         };
-        let bytes = match std::fs::read(&bin) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(ClientError::io("reading cache entry", bin, e)),
-        };
+        let bytes = read(&bin)?;
         if hex(&Sha256::digest(&bytes)) != meta.sha256 {
             tracing::warn!(path = %bin.display(), "ignoring cache entry whose bytes do not match its hash");
-            return Ok(None);
+            return None;
         }
-        Ok(Some((bytes, meta)))
+        Some((bytes, meta))
     }
 
     /// Stores an entry (no-op when the mode is [`CacheMode::Off`]).
@@ -227,7 +224,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ClientError> {
 /// An [`ImageEditor`] that consults a [`Cache`] before calling `inner`.
 ///
 /// Hits are re-validated against the request (size, blackness) before they are returned.
-/// [`EditOutcome::NoEvidence`] is never cached.
+/// [`EditOutcome::NoEvidence`] is never cached. A failure to *write* the cache is logged as a
+/// warning and the (paid-for) answer is still returned.
 #[derive(Debug)]
 pub struct CachedEditor<E> {
     inner: E,
@@ -271,7 +269,7 @@ impl<E: ImageEditor> ImageEditor for CachedEditor<E> {
             request.image.mime,
             request.image.bytes,
         );
-        if let Some((bytes, meta)) = self.cache.get(&key)? {
+        if let Some((bytes, meta)) = self.cache.get(&key) {
             let expected = expected_size(request.size, request.image.bytes)?;
             let what = format!("cached {} answer {key}", id.backend);
             let (width, height) = validate_image(&bytes, expected, &self.checks, &what)?;
@@ -290,13 +288,17 @@ impl<E: ImageEditor> ImageEditor for CachedEditor<E> {
         let outcome = self.inner.edit_image(request)?;
         match outcome {
             EditOutcome::Image(mut img) => {
-                self.cache.put(
+                let stored = self.cache.put(
                     &key,
                     &img.bytes,
                     &id,
                     &img.mime,
                     img.info.task_id.as_deref(),
-                )?;
+                );
+                if let Err(e) = stored {
+                    // The answer was paid for: keep it, and only warn that it is not cached.
+                    tracing::warn!(error = %e, "could not store the answer in the cache");
+                }
                 img.info.cache = cache_status(self.cache.mode());
                 Ok(EditOutcome::Image(img))
             }
@@ -339,7 +341,7 @@ impl<M: ImageTo3d> ImageTo3d for CachedImageTo3d<M> {
     fn image_to_3d(&self, image: ImageInput<'_>) -> Result<MeshOutput, ClientError> {
         let id = self.inner.id();
         let key = cache_key("mesh", &id, "", image.mime, image.bytes);
-        if let Some((bytes, meta)) = self.cache.get(&key)?
+        if let Some((bytes, meta)) = self.cache.get(&key)
             && let Some(format) = MeshFormat::from_extension(&meta.content)
         {
             validate_mesh(&bytes, format, &format!("cached {} mesh {key}", id.backend))?;
@@ -354,13 +356,16 @@ impl<M: ImageTo3d> ImageTo3d for CachedImageTo3d<M> {
             });
         }
         let mut out = self.inner.image_to_3d(image)?;
-        self.cache.put(
+        let stored = self.cache.put(
             &key,
             &out.bytes,
             &id,
             out.format.extension(),
             out.info.task_id.as_deref(),
-        )?;
+        );
+        if let Err(e) = stored {
+            tracing::warn!(error = %e, "could not store the mesh in the cache");
+        }
         out.info.cache = cache_status(self.cache.mode());
         Ok(out)
     }
@@ -420,20 +425,17 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cache = Cache::new(CacheOptions::default().with_dir(dir.path()));
         let key = cache_key("edit", &id("m"), "p", "image/png", b"x");
-        assert!(cache.get(&key).unwrap().is_none());
+        assert!(cache.get(&key).is_none());
         cache
             .put(&key, b"hello", &id("m"), "image/png", Some("t1"))
             .unwrap();
-        let (bytes, meta) = cache.get(&key).unwrap().unwrap();
+        let (bytes, meta) = cache.get(&key).unwrap();
         assert_eq!(bytes, b"hello");
         assert_eq!(meta.task_id.as_deref(), Some("t1"));
         assert_eq!(meta.len, 5);
         let (bin, _) = cache.entry_paths(&key);
         std::fs::write(&bin, b"HELLO").unwrap();
-        assert!(
-            cache.get(&key).unwrap().is_none(),
-            "hash mismatch is a miss"
-        );
+        assert!(cache.get(&key).is_none(), "hash mismatch is a miss");
         // no temporary files left behind
         let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
             .unwrap()
@@ -465,11 +467,8 @@ mod tests {
         refresh
             .put("abcd", b"x", &id("m"), "image/png", None)
             .unwrap();
-        assert!(
-            refresh.get("abcd").unwrap().is_none(),
-            "Refresh never reads"
-        );
+        assert!(refresh.get("abcd").is_none(), "Refresh never reads");
         let rw = Cache::new(CacheOptions::default().with_dir(dir.path()));
-        assert!(rw.get("abcd").unwrap().is_some(), "Refresh wrote");
+        assert!(rw.get("abcd").is_some(), "Refresh wrote");
     }
 }

@@ -532,7 +532,11 @@ impl HttpClient {
                 provider: self.provider.clone(),
                 status,
                 message,
-                hint: status_hint(status, self.key_env.as_deref(), location.as_deref()),
+                hint: if req.auth == Auth::None && matches!(status, 401 | 403) {
+                    "The download link was refused: provider result links expire after a few minutes, run again".to_owned()
+                } else {
+                    status_hint(status, self.key_env.as_deref(), location.as_deref())
+                },
             });
         }
 

@@ -35,6 +35,16 @@ pub const HTTP_LOG_FILTER: &str = "ureq_proto=debug,rustls=info";
 pub const MIN_REDACT_LEN: usize = 4;
 
 /// An API key. `Debug`/`Display` redact it; it is not serialisable; its bytes are zeroed on drop.
+///
+/// ```compile_fail,E0277
+/// fn needs_serialize<T: serde::Serialize>() {}
+/// needs_serialize::<foundation_clients::Secret>(); // Secret has no Serialize impl
+/// ```
+///
+/// ```
+/// let s = foundation_clients::Secret::new("sk-abc123", "config").unwrap();
+/// assert_eq!(format!("{s:?} {s}"), "Secret([REDACTED]) Secret([REDACTED])");
+/// ```
 #[derive(Clone, PartialEq, Eq)]
 pub struct Secret(String);
 

@@ -624,3 +624,19 @@ fn command_mesh_and_landmarks() {
     assert_eq!(pts.points.len(), 2);
     assert_eq!(pts.points["right_eye"], [3.5, 2.0]);
 }
+
+#[test]
+fn unwritable_cache_does_not_lose_a_paid_answer() {
+    let mock = gemini_mock();
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("not-a-dir");
+    std::fs::write(&blocker, b"a file where the cache folder should be").unwrap();
+    let editor = CachedEditor::new(
+        gemini(&mock),
+        Cache::new(CacheOptions::default().with_dir(&blocker)),
+    );
+    let input = png(W, H);
+    let img = edit(&editor, &input, "p");
+    assert_eq!((img.width, img.height), (W, H));
+    assert_eq!(mock.requests().len(), 1);
+}
