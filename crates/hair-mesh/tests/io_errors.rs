@@ -161,15 +161,12 @@ fn ply_polygons_are_fans_and_bad_indices_are_validated() {
     let bad = quad.replace("4 0 1 2 3", "3 0 1 9");
     let e = io::read_ply_from(bad.as_bytes(), None, Validation::Strict).unwrap_err();
     assert!(matches!(e, IoError::Mesh { .. }), "{e}");
-    let (m, d) = io::read_ply_from(
-        quad.replace("4 0 1 2 3", "4 0 1 2 3")
-            .replace("element face 1", "element face 1")
-            .as_bytes(),
-        None,
-        Validation::Clean,
-    )
-    .unwrap();
-    assert!(d.is_clean());
+    // Clean mode drops the bad face and counts it.
+    let two = quad
+        .replace("4 0 1 2 3", "4 0 1 2 3\n3 0 1 9")
+        .replace("element face 1", "element face 2");
+    let (m, d) = io::read_ply_from(two.as_bytes(), None, Validation::Clean).unwrap();
+    assert_eq!(d.out_of_range_faces, 1);
     assert_eq!(m.face_count(), 2);
 }
 

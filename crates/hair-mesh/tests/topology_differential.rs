@@ -173,9 +173,9 @@ fn torus_curvatures_match_the_analytic_values() {
     let (m, theta) = torus(big, small, 120, 60);
     let c = differential::principal_curvatures(&m);
     let mut worst = 0.0f32;
-    for v in 0..m.vertex_count() {
+    for (v, th) in theta.iter().enumerate() {
         let k_tube = 1.0 / small;
-        let k_ring = theta[v].cos() / (big + small * theta[v].cos());
+        let k_ring = th.cos() / (big + small * th.cos());
         worst = worst
             .max((c.k_max[v] - k_tube).abs() / k_tube)
             .max((c.k_min[v] - k_ring).abs() / k_tube);
@@ -196,7 +196,7 @@ proptest! {
     #[test]
     fn curvature_is_equivariant(
         axis in prop::array::uniform3(-1.0f32..1.0),
-        angle in 0.0f32..6.28,
+        angle in 0.0f32..std::f32::consts::TAU,
         scale in 0.1f32..10.0,
     ) {
         let axis = Vec3::from(axis);

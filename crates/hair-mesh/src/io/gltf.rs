@@ -129,12 +129,13 @@ fn percent_decode(uri: &str) -> String {
     let mut i = 0;
     while i < b.len() {
         let hex = |c: u8| (c as char).to_digit(16);
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
         }
         out.push(b[i]);
         i += 1;
@@ -506,7 +507,7 @@ fn add_primitive(
         Some(acc) => decode_indices(&accessor_view(doc, acc, "indices")?, doc)?,
         None => (0..n as u32).collect(),
     };
-    if idx.len() % 3 != 0 {
+    if !idx.len().is_multiple_of(3) {
         return Err(doc.bad(format!("{} indices is not a multiple of 3", idx.len())));
     }
     let b = base as u32;
@@ -764,7 +765,7 @@ pub fn write_glb(path: &Path, mesh: &TriMesh) -> Result<(), IoError> {
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
-    while v.len() % 4 != 0 {
+    while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
 }

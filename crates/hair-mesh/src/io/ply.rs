@@ -255,10 +255,14 @@ fn find(props: &[Property], names: &[&str]) -> Option<(usize, Scalar)> {
 }
 
 /// Where each vertex attribute lives among the vertex properties.
+/// A vertex property: its index among the element's properties and its type.
+type Slot = (usize, Scalar);
+
 struct VertexLayout {
-    pos: [(usize, Scalar); 3],
-    normal: Option<[(usize, Scalar); 3]>,
-    color: Option<([(usize, Scalar); 3], Option<(usize, Scalar)>)>,
+    pos: [Slot; 3],
+    normal: Option<[Slot; 3]>,
+    /// `red green blue` and optional `alpha`.
+    color: Option<([Slot; 3], Option<Slot>)>,
     uv: Option<[(usize, Scalar); 2]>,
 }
 
