@@ -970,3 +970,48 @@ fn redirects_are_not_followed_with_credentials() {
     );
     assert_eq!(mock.requests().len(), 1);
 }
+
+#[test]
+fn client_errors_carry_message_and_hint_and_are_not_retried() {
+    for (status, msg, hint_part) in [
+        (400, "Invalid value for 'size'", "request was invalid"),
+        (
+            403,
+            "You need more credits to start a new task.",
+            "permission or credits",
+        ),
+        (
+            404,
+            "models/gemini-9 is not found for API version v1beta",
+            "check the base URL",
+        ),
+    ] {
+        let mock = Mock::start(move |_, _| Reply::json(status, google_error(status, msg)));
+        let err = gemini_call(&mock.url, fast_http()).unwrap_err();
+        let ClientError::Rejected {
+            status: s,
+            message,
+            hint,
+            ..
+        } = &err
+        else {
+            panic!("{err:?}")
+        };
+        assert_eq!(*s, status);
+        assert!(message.contains(msg), "{message}");
+        assert!(hint.contains(hint_part), "{hint}");
+        assert_eq!(mock.requests().len(), 1, "HTTP {status} is not retried");
+    }
+}
+
+#[test]
+fn backends_are_send_and_sync() {
+    fn ok<T: Send + Sync>() {}
+    ok::<GeminiEditor>();
+    ok::<OpenAiEditor>();
+    ok::<TripoImageTo3d>();
+    ok::<SelfHostedImageTo3d>();
+    ok::<foundation_clients::CommandEditor>();
+    ok::<foundation_clients::ReplayEditor>();
+    ok::<foundation_clients::CachedEditor<GeminiEditor>>();
+}
