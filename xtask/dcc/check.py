@@ -89,7 +89,8 @@ def main():
                 counts += [c.points_length for c in d.curves]
                 pts += [tuple(v) for v in pos]
                 r = d.attributes.get("radius")
-                radii += [v.value for v in r.data] if r is not None else []
+                k = max(m.to_scale())  # radii are in object space: scale them to the world
+                radii += [v.value * k for v in r.data] if r is not None else []
             else:
                 for s in o.data.splines:
                     sp = s.points if len(s.points) else s.bezier_points
@@ -97,7 +98,7 @@ def main():
                     for p in sp:
                         co = p.co
                         pts.append(tuple(m @ co.to_3d()))
-                        radii.append(p.radius)
+                        radii.append(p.radius * max(m.to_scale()))
         return counts, pts, radii
 
     def compare(tag, scale_to_m):
@@ -111,9 +112,11 @@ def main():
             err = max(math.dist([x * scale_to_m for x in pts[i]], yup_to_blender(p)) for i, p in probes.items())
             check(f"{tag}.points", err <= tol, f"max probe error {err:.3g} m over {len(probes)} probes")
         if len(radii) == exp["points"]:
-            # Blender stores radius = width / 2, in object space (before the import scale).
+            # Blender stores radius = width / 2.
             rel = max(abs(r * 2 * scale_to_m - w) / w for r, w in zip(radii, exp["widths"]))
-            print(f"INFO {tag}: radius*2 vs width, max relative difference {rel:.3g}", flush=True)
+            check(f"{tag}.widths", rel <= 1e-5, f"2 x radius vs width: max relative difference {rel:.3g}")
+        else:
+            check(f"{tag}.widths", False, f"{len(radii)} radii for {exp['points']} points")
         return objs
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -160,7 +163,6 @@ def render(objs, out_png):
                 for v in r.data:
                     v.value = max(v.value, size * 0.0015 / max(o.matrix_world.to_scale()))
         mat = bpy.data.materials.new("hair")
-        mat.use_nodes = True
         nt = mat.node_tree
         nt.nodes.clear()
         out = nt.nodes.new("ShaderNodeOutputMaterial")
