@@ -152,7 +152,7 @@ impl Camera {
             f,
             0.5 * width as f32,
             0.5 * height as f32,
-            Affine3A::from_mat3_translation(rotation.into(), eye),
+            Affine3A::from_mat3_translation(rotation, eye),
         )
     }
 
@@ -253,7 +253,7 @@ impl Camera {
     /// Projects a point given in camera coordinates (`None` when `z ≤ 0`).
     pub fn project_camera_f64(&self, p_in_camera: DVec3) -> Option<(DVec2, f64)> {
         let z = p_in_camera.z;
-        if !(z > 0.0) || !p_in_camera.is_finite() {
+        if z.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !p_in_camera.is_finite() {
             return None;
         }
         let u = self.fx as f64 * p_in_camera.x / z + self.cx as f64;
@@ -408,7 +408,7 @@ fn affine_from_row_major(view: &str, m: &[f32]) -> Result<Affine3A, RenderError>
     if bottom
         .iter()
         .zip(expected)
-        .any(|(a, b)| !((a - b).abs() <= RIGID_TOLERANCE))
+        .any(|(a, b)| (a - b).abs().is_nan() || (a - b).abs() > RIGID_TOLERANCE)
     {
         return Err(invalid(
             view,

@@ -223,14 +223,14 @@ pub fn contact_sheet(
     if images.is_empty() {
         return Err(RenderError::EmptyContactSheet);
     }
-    if let Some(l) = labels {
-        if l.len() != images.len() {
-            return Err(RenderError::BufferSize {
-                what: "contact sheet labels",
-                expected: images.len(),
-                got: l.len(),
-            });
-        }
+    if let Some(l) = labels
+        && l.len() != images.len()
+    {
+        return Err(RenderError::BufferSize {
+            what: "contact sheet labels",
+            expected: images.len(),
+            got: l.len(),
+        });
     }
     let columns = columns.clamp(1, images.len() as u32);
     let rows = (images.len() as u32).div_ceil(columns);

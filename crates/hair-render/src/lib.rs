@@ -35,4 +35,7 @@ pub use error::RenderError;
 pub use raster::{GBuffer, NO_FACE, RasterOptions, rasterize};
 pub use shade::{ShadeOptions, TextureOptions, render_grey, shade_grey, shade_textured};
 pub use strands::{StrandImage, StrandOptions, Strands, rasterize_strands};
-pub use views::{STANDARD_VIEW_NAMES, ViewOptions, frame_view, standard_views};
+pub use views::{
+    STANDARD_VIEW_NAMES, ViewOptions, frame_points, frame_view, standard_views,
+    standard_views_for_points,
+};

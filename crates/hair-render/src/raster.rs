@@ -2,9 +2,9 @@
 //!
 //! # Method
 //! 1. Every vertex is moved to camera space once and snapped to a fixed-point screen grid with
-//!    [`SUBPIXEL_BITS`] bits of sub-pixel precision (when it lies in front of the near plane and
-//!    inside a guard band of ±2²¹ pixels; other triangles are clipped in camera space against the
-//!    near plane and the guard band first).
+//!    [`SUBPIXEL_BITS`] bits of sub-pixel precision, in `f64` (when it lies in front of the near
+//!    plane and inside a guard band of ±2¹⁵ pixels; other triangles are clipped in camera space
+//!    against the near plane and the guard band first).
 //! 2. Triangles are rasterized in parallel (rayon over chunks of faces) with exact integer edge
 //!    functions evaluated at pixel centres `(i + 0.5, j + 0.5)` and the **top-left fill rule**, so
 //!    a pixel centre on an edge shared by two triangles belongs to exactly one. Both windings are
@@ -26,13 +26,15 @@ use serde::{Deserialize, Serialize};
 use crate::camera::Camera;
 use crate::error::RenderError;
 
-/// Sub-pixel precision of the fixed-point screen grid (1/256 pixel).
-pub const SUBPIXEL_BITS: u32 = 8;
+/// Sub-pixel precision of the fixed-point screen grid (1/16384 pixel).
+pub const SUBPIXEL_BITS: u32 = 14;
 const SUB: i64 = 1 << SUBPIXEL_BITS;
 const HALF: i64 = SUB / 2;
-/// Guard band half-width in pixels: vertices farther off-screen are clipped geometrically, which
-/// keeps every edge-function product inside `i64`.
-const GUARD_PX: f32 = (1u32 << 21) as f32;
+/// Guard band half-width in pixels (2¹⁵): vertices farther off-screen are clipped geometrically.
+/// Coordinates stay below 2²⁹ grid units, so every edge-function product fits in `i64`.
+const GUARD_PX: f64 = (1u32 << 15) as f64;
+/// Largest supported image side (pixels must lie inside the guard band).
+pub const MAX_IMAGE_SIZE: u32 = 16384;
 /// The key of an empty pixel.
 const EMPTY_KEY: u64 = u64::MAX;
 /// Face id of a pixel that no face covers.
@@ -164,20 +166,36 @@ pub fn rasterize(
         });
     }
     let (w, h) = (camera.width as usize, camera.height as usize);
-    let cam_from_world = camera.camera_from_world();
+    if camera.width > MAX_IMAGE_SIZE || camera.height > MAX_IMAGE_SIZE {
+        return Err(RenderError::InvalidCamera {
+            view: "camera".into(),
+            field: if camera.width > MAX_IMAGE_SIZE {
+                "width"
+            } else {
+                "height"
+            },
+            reason: format!("must be at most {MAX_IMAGE_SIZE} pixels for the rasterizer"),
+        });
+    }
+    let cam_from_world = camera.camera_from_world_f64();
     let positions = mesh.positions();
-    let cam_pos: Vec<Vec3> = positions
-        .par_iter()
-        .with_min_len(4096)
-        .map(|&p| cam_from_world.transform_point3(p))
-        .collect();
     let (fx, fy, cx, cy) = (camera.fx, camera.fy, camera.cx, camera.cy);
     let near = opts.near;
-    let screen: Vec<Option<ScreenVertex>> = cam_pos
+    let proj = Projection {
+        fx: fx as f64,
+        fy: fy as f64,
+        cx: cx as f64,
+        cy: cy as f64,
+        near: near as f64,
+    };
+    let (cam_pos, screen): (Vec<Vec3>, Vec<Option<ScreenVertex>>) = positions
         .par_iter()
         .with_min_len(4096)
-        .map(|&p| project_fixed(p, fx, fy, cx, cy, near))
-        .collect();
+        .map(|&p| {
+            let c = cam_from_world.transform_point3(p.as_dvec3());
+            (c.as_vec3(), proj.fixed(c))
+        })
+        .unzip();
 
     let keys: Vec<AtomicU64> = (0..w * h).map(|_| AtomicU64::new(EMPTY_KEY)).collect();
     let target = Target {
@@ -185,13 +203,7 @@ pub fn rasterize(
         width: w as i64,
         height: h as i64,
     };
-    let clip = ClipSpace {
-        fx,
-        fy,
-        cx,
-        cy,
-        near,
-    };
+    let clip = ClipSpace { proj };
     let triangles = mesh.triangles();
     const CHUNK: usize = 4096;
     triangles
@@ -274,7 +286,7 @@ fn intersect(d: DVec3, c0: DVec3, c1: DVec3, c2: DVec3) -> Option<(f64, f64, f64
     let p = d.cross(e2);
     let det = e1.dot(p);
     let scale = e1.length() * e2.length() * d.length();
-    if !(det.abs() > 1e-12 * scale) {
+    if det.abs().is_nan() || det.abs() <= 1e-12 * scale {
         return None;
     }
     let inv = 1.0 / det;
@@ -297,21 +309,34 @@ fn intersect(d: DVec3, c0: DVec3, c1: DVec3, c2: DVec3) -> Option<(f64, f64, f64
     Some((t * d.z, b1, b2))
 }
 
-fn project_fixed(p: Vec3, fx: f32, fy: f32, cx: f32, cy: f32, near: f32) -> Option<ScreenVertex> {
-    if !(p.z > near) {
-        return None;
+#[derive(Clone, Copy)]
+struct Projection {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    near: f64,
+}
+
+impl Projection {
+    /// Snaps a camera-space point to the fixed-point grid; `None` behind the near plane or
+    /// outside the guard band.
+    fn fixed(&self, p: DVec3) -> Option<ScreenVertex> {
+        if p.z.is_nan() || p.z <= self.near {
+            return None;
+        }
+        let iz = 1.0 / p.z;
+        let u = self.fx * p.x * iz + self.cx;
+        let v = self.fy * p.y * iz + self.cy;
+        if !(u.abs() < GUARD_PX && v.abs() < GUARD_PX) {
+            return None;
+        }
+        Some(ScreenVertex {
+            x: (u * SUB as f64).round() as i64,
+            y: (v * SUB as f64).round() as i64,
+            inv_z: iz as f32,
+        })
     }
-    let iz = 1.0 / p.z;
-    let u = fx * p.x * iz + cx;
-    let v = fy * p.y * iz + cy;
-    if !(u.abs() < GUARD_PX && v.abs() < GUARD_PX) {
-        return None;
-    }
-    Some(ScreenVertex {
-        x: (u * SUB as f32).round() as i64,
-        y: (v * SUB as f32).round() as i64,
-        inv_z: iz,
-    })
 }
 
 struct Target<'a> {
@@ -374,7 +399,7 @@ impl Target<'_> {
             let base = y as usize * w;
             for x in x0..=x1 {
                 if (e[0] | e[1] | e[2]) >= 0 {
-                    // The biases are at most 1 in 2^16 of a pixel's worth: ignore them here.
+                    // The ±1 biases are negligible next to the edge values: ignore them here.
                     let iz = (e[0] as f32 * za + e[1] as f32 * zb + e[2] as f32 * zc) * inv_area;
                     let z = 1.0 / iz;
                     if z > 0.0 && z.is_finite() {
@@ -407,27 +432,30 @@ impl Target<'_> {
 
 /// Camera-space clipping against the near plane and the guard band.
 struct ClipSpace {
-    fx: f32,
-    fy: f32,
-    cx: f32,
-    cy: f32,
-    near: f32,
+    proj: Projection,
 }
 
 impl ClipSpace {
     fn clip_and_draw(&self, tri: [Vec3; 3], target: &Target<'_>, face: u32) {
+        let Projection {
+            fx,
+            fy,
+            cx,
+            cy,
+            near,
+        } = self.proj;
         // Planes as (normal, offset): keep points with n·p + o ≥ 0.
-        // u ≤ G ⇔ fx·x + (cx − G)·z ≤ 0 (for z > 0), and so on; the guard planes sit slightly
-        // inside the guard band so clipped vertices always project inside it.
+        // u ≤ G ⇔ fx·x + (cx − G)·z ≤ 0 (for z > 0), and so on; the guard planes sit inside the
+        // guard band so clipped vertices always project inside it.
         let g = GUARD_PX * 0.5;
         let planes = [
-            (Vec3::Z, -self.near * 1.0001),
-            (Vec3::new(-self.fx, 0.0, g - self.cx), 0.0),
-            (Vec3::new(self.fx, 0.0, g + self.cx), 0.0),
-            (Vec3::new(0.0, -self.fy, g - self.cy), 0.0),
-            (Vec3::new(0.0, self.fy, g + self.cy), 0.0),
+            (DVec3::Z, -near * 1.0001),
+            (DVec3::new(-fx, 0.0, g - cx), 0.0),
+            (DVec3::new(fx, 0.0, g + cx), 0.0),
+            (DVec3::new(0.0, -fy, g - cy), 0.0),
+            (DVec3::new(0.0, fy, g + cy), 0.0),
         ];
-        let mut poly: Vec<Vec3> = tri.to_vec();
+        let mut poly: Vec<DVec3> = tri.iter().map(|p| p.as_dvec3()).collect();
         let mut next = Vec::with_capacity(8);
         for (n, o) in planes {
             next.clear();
@@ -449,10 +477,7 @@ impl ClipSpace {
                 return;
             }
         }
-        let sv: Vec<Option<ScreenVertex>> = poly
-            .iter()
-            .map(|&p| project_fixed(p, self.fx, self.fy, self.cx, self.cy, self.near))
-            .collect();
+        let sv: Vec<Option<ScreenVertex>> = poly.iter().map(|&p| self.proj.fixed(p)).collect();
         for i in 1..sv.len() - 1 {
             if let (Some(a), Some(b), Some(c)) = (sv[0], sv[i], sv[i + 1]) {
                 target.triangle(a, b, c, face);

@@ -55,7 +55,7 @@ pub struct AoOptions {
 }
 
 /// Default AO strength.
-pub const DEFAULT_AO_STRENGTH: f32 = 1.2;
+pub const DEFAULT_AO_STRENGTH: f32 = 2.0;
 /// Default AO radius: 2.5 % of the image size (≈ 26 px at 1024²).
 pub const DEFAULT_AO_RADIUS: f32 = 0.025;
 /// Default number of AO directions.
@@ -90,13 +90,13 @@ impl AoOptions {
 /// Default background colour of renders (white, linear RGB).
 pub const DEFAULT_BACKGROUND: [f32; 3] = [1.0, 1.0, 1.0];
 /// Default surface albedo of the grey render.
-pub const DEFAULT_ALBEDO: f32 = 0.8;
+pub const DEFAULT_ALBEDO: f32 = 0.6;
 /// Default ambient weight.
-pub const DEFAULT_AMBIENT: f32 = 0.3;
+pub const DEFAULT_AMBIENT: f32 = 0.15;
 /// Default headlight weight.
-pub const DEFAULT_HEADLIGHT: f32 = 0.45;
+pub const DEFAULT_HEADLIGHT: f32 = 0.35;
 /// Default key-light weight.
-pub const DEFAULT_KEY: f32 = 0.45;
+pub const DEFAULT_KEY: f32 = 0.5;
 /// Default key-light direction in camera space (x right, y down, z forward), pointing from the
 /// surface toward the light: upper left, in front.
 pub const DEFAULT_KEY_DIRECTION: [f32; 3] = [-0.5, -0.65, -0.55];

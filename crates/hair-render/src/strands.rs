@@ -20,8 +20,9 @@
 //! # Kajiya–Kay
 //! With unit tangent `T`, light `L`, view `V` (camera space) and `H = (L + V)/‖L + V‖`:
 //! `diffuse = √(1 − (T·L)²)`, `specular = √(1 − (T·H)²)^p`, and
-//! `colour = base · (ambient + k_d · diffuse) + k_s · specular`, with a ±10 % per-strand
-//! brightness variation (hash of the strand index) so neighbouring strands stay distinguishable.
+//! `colour = base · (0.15 + 0.75 · diffuse) + k_s · specular` (diffuse mixes the key light, 0.6, and
+//! the headlight `L = V`, 0.4), with a per-strand
+//! brightness variation (±20 %, hash of the strand index) so neighbouring strands stay distinguishable.
 
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
@@ -174,7 +175,7 @@ impl Default for StrandOptions {
             color: DEFAULT_STRAND_COLOR,
             depth_bias: DEFAULT_DEPTH_BIAS,
             specular_exponent: DEFAULT_SPECULAR_EXPONENT,
-            specular: 0.25,
+            specular: 0.2,
             near: crate::raster::DEFAULT_NEAR,
         }
     }
@@ -361,10 +362,10 @@ impl Targets<'_> {
                 }
                 let z = 1.0 / (iza + (izb - iza) * t);
                 let i = row + x;
-                if let Some(occ) = self.occluder {
-                    if z > occ[i] * (1.0 + self.bias) {
-                        continue;
-                    }
+                if let Some(occ) = self.occluder
+                    && z > occ[i] * (1.0 + self.bias)
+                {
+                    continue;
                 }
                 let key = ((z.to_bits() as u64) << 32) | id as u64;
                 let cell = &self.keys[i];
@@ -402,14 +403,14 @@ pub fn rasterize_strands(
 ) -> Result<StrandImage, RenderError> {
     camera.validate("camera")?;
     let (w, h) = (camera.width as usize, camera.height as usize);
-    if let Some(o) = occluder {
-        if o.len() != w * h {
-            return Err(RenderError::BufferSize {
-                what: "occluder depth",
-                expected: w * h,
-                got: o.len(),
-            });
-        }
+    if let Some(o) = occluder
+        && o.len() != w * h
+    {
+        return Err(RenderError::BufferSize {
+            what: "occluder depth",
+            expected: w * h,
+            got: o.len(),
+        });
     }
     let width_ok = match opts.width {
         StrandWidth::Pixels(v) | StrandWidth::Metres(v) => v.is_finite() && v > 0.0,
@@ -535,7 +536,7 @@ pub fn rasterize_strands(
                         let th = t_cam.dot(hv);
                         let spec = (1.0 - th * th).max(0.0).sqrt().powf(opts.specular_exponent);
                         let s = strands.strand_of_point(seg);
-                        let vary = 0.9 + 0.2 * unit_hash(0x5eed, s as u64);
+                        let vary = 0.8 + 0.4 * unit_hash(0x5eed, s as u64);
                         let c = base * vary * (0.25 + 0.9 * diffuse)
                             + Vec3::splat(opts.specular * spec);
                         c.min(Vec3::ONE).to_array()

@@ -164,16 +164,7 @@ pub fn standard_views(
     opts: &ViewOptions,
 ) -> Result<Vec<View>, RenderError> {
     opts.validate()?;
-    let az = opts.top_azimuth_deg.to_radians();
-    let el = opts.top_elevation_deg.to_radians();
-    let dirs = [
-        Vec3::Z,
-        Vec3::X,
-        Vec3::NEG_Z,
-        Vec3::NEG_X,
-        direction_from_angles(az, el),
-        direction_from_angles(-az, el),
-    ];
+    let dirs = standard_directions(opts);
     STANDARD_VIEW_NAMES
         .iter()
         .zip(dirs)
@@ -194,11 +185,84 @@ pub fn frame_view(
     toward_camera: Vec3,
     opts: &ViewOptions,
 ) -> Result<View, RenderError> {
-    opts.validate()?;
     if !(bbox_min.is_finite() && bbox_max.is_finite() && bbox_min.cmple(bbox_max).all()) {
         return Err(RenderError::InvalidBoundingBox {
             min: bbox_min.to_array(),
             max: bbox_max.to_array(),
+        });
+    }
+    let corners: Vec<Vec3> = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { bbox_min.x } else { bbox_max.x },
+                if k & 2 == 0 { bbox_min.y } else { bbox_max.y },
+                if k & 4 == 0 { bbox_min.z } else { bbox_max.z },
+            )
+        })
+        .collect();
+    frame_points_impl(name, &corners, toward_camera, opts)
+}
+
+/// Like [`frame_view`], but tight around `points` (e.g. a mesh's vertices) instead of their
+/// bounding box's corners: the camera looks at the points' bounding-box centre and the nearest
+/// point to the image border sits exactly at the margin. Diagonal views of round subjects come
+/// out much larger than with box framing. At most 65 536 points are used (an even stride).
+///
+/// # Units
+/// Points in metres.
+pub fn frame_points(
+    name: &str,
+    points: &[Vec3],
+    toward_camera: Vec3,
+    opts: &ViewOptions,
+) -> Result<View, RenderError> {
+    let stride = points.len().div_ceil(1 << 16).max(1);
+    let sample: Vec<Vec3> = points.iter().step_by(stride).copied().collect();
+    frame_points_impl(name, &sample, toward_camera, opts)
+}
+
+/// The six standard views (names and directions of [`standard_views`]) framed tightly around
+/// `points` with [`frame_points`].
+pub fn standard_views_for_points(
+    points: &[Vec3],
+    opts: &ViewOptions,
+) -> Result<Vec<View>, RenderError> {
+    opts.validate()?;
+    STANDARD_VIEW_NAMES
+        .iter()
+        .zip(standard_directions(opts))
+        .map(|(name, d)| frame_points(name, points, d, opts))
+        .collect()
+}
+
+fn standard_directions(opts: &ViewOptions) -> [Vec3; 6] {
+    let az = opts.top_azimuth_deg.to_radians();
+    let el = opts.top_elevation_deg.to_radians();
+    [
+        Vec3::Z,
+        Vec3::X,
+        Vec3::NEG_Z,
+        Vec3::NEG_X,
+        direction_from_angles(az, el),
+        direction_from_angles(-az, el),
+    ]
+}
+
+fn frame_points_impl(
+    name: &str,
+    points: &[Vec3],
+    toward_camera: Vec3,
+    opts: &ViewOptions,
+) -> Result<View, RenderError> {
+    opts.validate()?;
+    let (lo, hi) = points.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(RenderError::InvalidBoundingBox {
+            min: lo.to_array(),
+            max: hi.to_array(),
         });
     }
     let back = toward_camera.normalize_or_zero();
@@ -212,26 +276,22 @@ pub fn frame_view(
     let rot = rotation_from_forward_up(forward, Vec3::Y)
         .or_else(|| rotation_from_forward_up(forward, Vec3::Z))
         .expect("forward is unit and cannot be parallel to both +Y and +Z");
-    let centre = 0.5 * (bbox_min + bbox_max);
+    let centre = 0.5 * (lo + hi);
     let size = opts.size;
     let f = 0.5 * size as f32 / (0.5 * opts.fov_y_deg.to_radians()).tan();
     // Usable half-extent of the image in normalised coordinates (x/z) after the margin.
     let half = (0.5 - opts.margin) * size as f32 / f;
     let (right, down) = (rot.x_axis, rot.y_axis);
-    let extent = (bbox_max - bbox_min).length().max(1e-6);
+    let extent = (hi - lo).length().max(1e-6);
     let mut distance = 0.0f32;
-    for k in 0..8 {
-        let corner = Vec3::new(
-            if k & 1 == 0 { bbox_min.x } else { bbox_max.x },
-            if k & 2 == 0 { bbox_min.y } else { bbox_max.y },
-            if k & 4 == 0 { bbox_min.z } else { bbox_max.z },
-        ) - centre;
-        let along = corner.dot(forward);
-        // Camera z of the corner is distance + along; need |x|/(distance + along) ≤ half.
-        for lateral in [corner.dot(right), corner.dot(down)] {
+    for p in points {
+        let q = *p - centre;
+        let along = q.dot(forward);
+        // Camera z of the point is distance + along; need |x|/(distance + along) ≤ half.
+        for lateral in [q.dot(right), q.dot(down)] {
             distance = distance.max(lateral.abs() / half - along);
         }
-        // Keep every corner in front of the camera.
+        // Keep every point in front of the camera.
         distance = distance.max(0.01 * extent - along);
     }
     let eye = centre + back * distance;
@@ -267,8 +327,8 @@ mod tests {
             Vec3::X,
             Vec3::NEG_Z,
             Vec3::NEG_X,
-            Vec3::new(0.5, 0.7071, 0.5),
-            Vec3::new(-0.5, 0.7071, 0.5),
+            Vec3::new(0.5, std::f32::consts::FRAC_1_SQRT_2, 0.5),
+            Vec3::new(-0.5, std::f32::consts::FRAC_1_SQRT_2, 0.5),
         ];
         let expect_right = [Vec3::X, Vec3::NEG_Z, Vec3::NEG_X, Vec3::Z];
         for (k, v) in views.iter().enumerate() {
@@ -336,5 +396,35 @@ mod tests {
         assert!((top.camera.forward() - Vec3::NEG_Y).length() < 1e-6);
         // A degenerate (flat) box still frames.
         assert!(frame_view("flat", lo, lo, Vec3::Z, &ViewOptions::default()).is_ok());
+        assert!(frame_points("none", &[], Vec3::Z, &ViewOptions::default()).is_err());
+    }
+
+    #[test]
+    fn point_framing_is_tight_and_inside() {
+        // Points on a sphere: the diagonal views frame them larger than the box corners would.
+        let pts: Vec<Vec3> = (0..2000)
+            .map(|i| {
+                let a = i as f32 * 2.399_963;
+                let z = 1.0 - 2.0 * (i as f32 + 0.5) / 2000.0;
+                let r = (1.0 - z * z).sqrt();
+                Vec3::new(r * a.cos(), z, r * a.sin()) * 0.1 + Vec3::Y
+            })
+            .collect();
+        let opts = ViewOptions::default().with_size(400);
+        let tight = standard_views_for_points(&pts, &opts).unwrap();
+        let boxed =
+            standard_views(Vec3::new(-0.1, 0.9, -0.1), Vec3::new(0.1, 1.1, 0.1), &opts).unwrap();
+        for (t, b) in tight.iter().zip(&boxed) {
+            assert_eq!(t.name, b.name);
+            let mut border = f32::MAX;
+            for p in &pts {
+                let (px, _) = t.camera.project(*p).unwrap();
+                border = border.min(px.x.min(px.y).min(400.0 - px.x).min(400.0 - px.y));
+            }
+            assert!((border - 24.0).abs() < 0.5, "{}: {border}", t.name);
+            let dt = (t.camera.position() - Vec3::Y).length();
+            let db = (b.camera.position() - Vec3::Y).length();
+            assert!(dt < db, "{}: tight framing is closer", t.name);
+        }
     }
 }
