@@ -215,7 +215,7 @@ fn fixture_groom() -> Result<Groom, String> {
         );
         let attrs = StrandAttributes::default()
             .with_width(80e-6)
-            .with_guide(n % 25 == 0)
+            .with_guide(n.is_multiple_of(25))
             .with_root_uv(Some(uv));
         b.push_strand_full(&pts, attrs, Some(&widths), None);
         n += 1;
