@@ -1,0 +1,432 @@
+//! 2D orientation per pixel: the structure tensor (paper §"Direction Projection"), and the
+//! classical guidance image (band-pass + local contrast normalisation) for offline use.
+//!
+//! Images here are `f32` buffers, row-major, row 0 at the top, `x` right, `y` down (image
+//! coordinates). A 2D direction is unoriented: `(dx, dy) ≡ (−dx, −dy)`.
+
+use rayon::prelude::*;
+
+use crate::FieldError;
+
+/// The paper's Gaussian kernel size for smoothing the structure tensor.
+pub const DEFAULT_KERNEL_SIZE: usize = 19;
+
+/// A single-channel `f32` image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageF32 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width · height` values, row-major.
+    pub data: Vec<f32>,
+}
+
+impl ImageF32 {
+    /// A zero image.
+    pub fn zeros(width: u32, height: u32) -> ImageF32 {
+        ImageF32 {
+            width,
+            height,
+            data: vec![0.0; width as usize * height as usize],
+        }
+    }
+    /// From an 8-bit grey image, scaled to `[0, 1]`.
+    pub fn from_gray8(img: &image::GrayImage) -> ImageF32 {
+        ImageF32 {
+            width: img.width(),
+            height: img.height(),
+            data: img.as_raw().iter().map(|&v| f32::from(v) / 255.0).collect(),
+        }
+    }
+    /// From any image (converted to 8-bit luma first).
+    pub fn from_dynamic(img: &image::DynamicImage) -> ImageF32 {
+        Self::from_gray8(&img.to_luma8())
+    }
+    /// To an 8-bit grey image (values clamped to `[0, 1]`).
+    pub fn to_gray8(&self) -> image::GrayImage {
+        let raw = self
+            .data
+            .iter()
+            .map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+            .collect();
+        image::GrayImage::from_raw(self.width, self.height, raw)
+            .expect("buffer length is width * height by construction")
+    }
+}
+
+/// Options of [`structure_tensor_orientation`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct StructureTensorOptions {
+    /// Gaussian kernel size (odd; paper: 19). Default [`DEFAULT_KERNEL_SIZE`].
+    pub kernel_size: usize,
+    /// Gaussian σ in pixels; `None` = `kernel_size / 6` (the kernel covers ±3σ).
+    pub sigma: Option<f32>,
+}
+
+impl Default for StructureTensorOptions {
+    fn default() -> Self {
+        StructureTensorOptions {
+            kernel_size: DEFAULT_KERNEL_SIZE,
+            sigma: None,
+        }
+    }
+}
+
+impl StructureTensorOptions {
+    /// Sets the kernel size.
+    pub fn with_kernel_size(mut self, k: usize) -> Self {
+        self.kernel_size = k;
+        self
+    }
+    /// Sets σ explicitly.
+    pub fn with_sigma(mut self, sigma: f32) -> Self {
+        self.sigma = Some(sigma);
+        self
+    }
+}
+
+/// Per-pixel unoriented 2D direction and its coherence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Orientation2d {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Unit direction `(dx, dy)` in image coordinates (x right, y down), canonical sign
+    /// (`dy ≥ 0`, or `dx > 0` when `dy = 0`); zero where undefined.
+    pub direction: Vec<[f32; 2]>,
+    /// Coherence `(λ₁ − λ₂)/(λ₁ + λ₂)` in `[0, 1]` (0 where undefined or isotropic).
+    pub coherence: Vec<f32>,
+}
+
+fn gaussian_kernel(size: usize, sigma: f32) -> Vec<f32> {
+    let r = (size / 2) as i32;
+    let mut k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let s: f32 = k.iter().sum();
+    for v in &mut k {
+        *v /= s;
+    }
+    k
+}
+
+/// Separable convolution with clamp-to-edge borders. Written here (not imageproc) because the
+/// paper fixes the kernel *size* (19) independently of σ, and we blur several channels at once.
+fn blur_separable<const C: usize>(
+    data: &[[f32; C]],
+    w: usize,
+    h: usize,
+    k: &[f32],
+) -> Vec<[f32; C]> {
+    let r = (k.len() / 2) as isize;
+    let mut tmp = vec![[0.0f32; C]; w * h];
+    tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let src = &data[y * w..(y + 1) * w];
+        for (x, out) in row.iter_mut().enumerate() {
+            let mut acc = [0.0f32; C];
+            for (t, kv) in k.iter().enumerate() {
+                let xx = (x as isize + t as isize - r).clamp(0, w as isize - 1) as usize;
+                for c in 0..C {
+                    acc[c] += kv * src[xx][c];
+                }
+            }
+            *out = acc;
+        }
+    });
+    let mut out = vec![[0.0f32; C]; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, o) in row.iter_mut().enumerate() {
+            let mut acc = [0.0f32; C];
+            for (t, kv) in k.iter().enumerate() {
+                let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
+                let s = &tmp[yy * w + x];
+                for c in 0..C {
+                    acc[c] += kv * s[c];
+                }
+            }
+            *o = acc;
+        }
+    });
+    out
+}
+
+/// The structure tensor `J = ⟨[Iₓ², IₓI_y; IₓI_y, I_y²]⟩` (Scharr gradients, Gaussian of
+/// `kernel_size`), and per pixel the eigenvector of its **smaller** eigenvalue (the direction
+/// along which intensity varies least: along the strands) with coherence
+/// `(λ₁ − λ₂)/(λ₁ + λ₂) = √((a−c)² + 4b²)/(a+c)`.
+///
+/// `mask` (optional, `width · height`) restricts evidence to hair pixels: gradients are taken
+/// only where the pixel and its four neighbours are in the mask (corner neighbours are
+/// read as they are), so the silhouette edge does not
+/// leak into the tensor; outputs outside the mask are zero.
+pub fn structure_tensor_orientation(
+    image: &ImageF32,
+    mask: Option<&[bool]>,
+    opts: &StructureTensorOptions,
+) -> Result<Orientation2d, FieldError> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    if w < 3 || h < 3 || image.data.len() != w * h {
+        return Err(FieldError::InvalidImage(format!(
+            "image is {}x{} with {} values (need at least 3x3 and width*height values)",
+            image.width,
+            image.height,
+            image.data.len()
+        )));
+    }
+    if let Some(m) = mask
+        && m.len() != w * h
+    {
+        return Err(FieldError::InvalidImage(format!(
+            "mask has {} entries, the image has {}",
+            m.len(),
+            w * h
+        )));
+    }
+    let k = opts.kernel_size;
+    if k < 3 || k.is_multiple_of(2) || k > 255 {
+        return Err(FieldError::InvalidOption(format!(
+            "kernel_size must be odd and in 3..=255, got {k}"
+        )));
+    }
+    let sigma = opts.sigma.unwrap_or(k as f32 / 6.0);
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return Err(FieldError::InvalidOption(format!(
+            "sigma must be positive, got {sigma}"
+        )));
+    }
+    let inside = |x: usize, y: usize| mask.is_none_or(|m| m[y * w + x]);
+    let img = &image.data;
+    let mut prod = vec![[0.0f32; 3]; w * h];
+    prod.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        if y == 0 || y + 1 == h {
+            return;
+        }
+        for (x, out) in row.iter_mut().enumerate().take(w - 1).skip(1) {
+            if !(inside(x, y)
+                && inside(x - 1, y)
+                && inside(x + 1, y)
+                && inside(x, y - 1)
+                && inside(x, y + 1))
+            {
+                continue;
+            }
+            // Scharr's 3×3 derivative (optimised for rotation invariance; plain central
+            // differences bias thin-stripe angles by > 1° at a 6-pixel period).
+            let at = |xx: usize, yy: usize| img[yy * w + xx];
+            let gx = (3.0 * (at(x + 1, y - 1) - at(x - 1, y - 1))
+                + 10.0 * (at(x + 1, y) - at(x - 1, y))
+                + 3.0 * (at(x + 1, y + 1) - at(x - 1, y + 1)))
+                / 32.0;
+            let gy = (3.0 * (at(x - 1, y + 1) - at(x - 1, y - 1))
+                + 10.0 * (at(x, y + 1) - at(x, y - 1))
+                + 3.0 * (at(x + 1, y + 1) - at(x + 1, y - 1)))
+                / 32.0;
+            *out = [gx * gx, gx * gy, gy * gy];
+        }
+    });
+    let kernel = gaussian_kernel(k, sigma);
+    let j = blur_separable(&prod, w, h, &kernel);
+    let mut direction = vec![[0.0f32; 2]; w * h];
+    let mut coherence = vec![0.0f32; w * h];
+    direction
+        .par_iter_mut()
+        .zip(coherence.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (d, c))| {
+            if !inside(i % w, i / w) {
+                return;
+            }
+            let [a, b, cc] = j[i].map(f64::from);
+            let tr = a + cc;
+            if tr <= 1e-20 {
+                return;
+            }
+            let disc = ((a - cc).powi(2) + 4.0 * b * b).sqrt();
+            // Gradient (major) direction angle; the hair runs perpendicular to it.
+            let theta = 0.5 * (2.0 * b).atan2(a - cc) + std::f64::consts::FRAC_PI_2;
+            let (mut dx, mut dy) = (theta.cos() as f32, theta.sin() as f32);
+            if dy < 0.0 || (dy == 0.0 && dx < 0.0) {
+                dx = -dx;
+                dy = -dy;
+            }
+            *d = [dx, dy];
+            *c = (disc / tr).clamp(0.0, 1.0) as f32;
+        });
+    Ok(Orientation2d {
+        width: image.width,
+        height: image.height,
+        direction,
+        coherence,
+    })
+}
+
+/// Options of [`classical_guidance`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct GuidanceOptions {
+    /// Inner σ of the difference of Gaussians (pixels).
+    pub sigma_fine: f32,
+    /// Outer σ of the difference of Gaussians (pixels).
+    pub sigma_coarse: f32,
+    /// σ of the local contrast window (pixels).
+    pub sigma_contrast: f32,
+}
+
+impl Default for GuidanceOptions {
+    fn default() -> Self {
+        GuidanceOptions {
+            sigma_fine: 1.0,
+            sigma_coarse: 4.0,
+            sigma_contrast: 8.0,
+        }
+    }
+}
+
+fn blur1(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+    let size = (2.0 * (3.0 * sigma).ceil() + 1.0) as usize;
+    let k = gaussian_kernel(size.max(3), sigma);
+    let packed: Vec<[f32; 1]> = data.iter().map(|v| [*v]).collect();
+    blur_separable(&packed, w, h, &k)
+        .into_iter()
+        .map(|v| v[0])
+        .collect()
+}
+
+/// Classical grayscale guidance from an untextured render, for use without an LMM: a band-pass
+/// (difference of Gaussians `G_fine − G_coarse`) that keeps the sculpted strand grooves and drops
+/// the broad shading, divided by the local RMS contrast (`√G_contrast(b²)`), mapped to `[0, 1]`
+/// with 0.5 = no structure; zero outside `mask`. The same estimator then reads it as it reads an
+/// LMM's grayscale image.
+pub fn classical_guidance(
+    render: &ImageF32,
+    mask: Option<&[bool]>,
+    opts: &GuidanceOptions,
+) -> Result<ImageF32, FieldError> {
+    let (w, h) = (render.width as usize, render.height as usize);
+    if render.data.len() != w * h || w == 0 || h == 0 {
+        return Err(FieldError::InvalidImage(
+            "render size and buffer disagree".into(),
+        ));
+    }
+    for (name, s) in [
+        ("sigma_fine", opts.sigma_fine),
+        ("sigma_coarse", opts.sigma_coarse),
+        ("sigma_contrast", opts.sigma_contrast),
+    ] {
+        if !(s.is_finite() && s > 0.0 && s < 64.0) {
+            return Err(FieldError::InvalidOption(format!(
+                "{name} must be in (0, 64), got {s}"
+            )));
+        }
+    }
+    let fine = blur1(&render.data, w, h, opts.sigma_fine);
+    let coarse = blur1(&render.data, w, h, opts.sigma_coarse);
+    let band: Vec<f32> = fine.iter().zip(&coarse).map(|(a, b)| a - b).collect();
+    let sq: Vec<f32> = band.iter().map(|v| v * v).collect();
+    let energy = blur1(&sq, w, h, opts.sigma_contrast);
+    let data = band
+        .iter()
+        .zip(&energy)
+        .enumerate()
+        .map(|(i, (b, e))| {
+            if mask.is_some_and(|m| !m[i]) {
+                0.0
+            } else {
+                (0.5 + 0.25 * b / (e.sqrt() + 1e-4)).clamp(0.0, 1.0)
+            }
+        })
+        .collect();
+    Ok(ImageF32 {
+        width: render.width,
+        height: render.height,
+        data,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Stripes `I = ½ + ½ sin(2π (x, y)·n / λ)` run along the direction perpendicular to `n`.
+    fn stripes(angle_deg: f32, size: u32, period: f32) -> ImageF32 {
+        let (s, c) = angle_deg.to_radians().sin_cos();
+        // Hair direction (c, s); the intensity varies along its normal (−s, c).
+        let mut img = ImageF32::zeros(size, size);
+        for y in 0..size {
+            for x in 0..size {
+                let t = -s * x as f32 + c * y as f32;
+                img.data[(y * size + x) as usize] =
+                    0.5 + 0.5 * (2.0 * std::f32::consts::PI * t / period).sin();
+            }
+        }
+        img
+    }
+
+    #[test]
+    fn stripes_recover_their_angle_within_one_degree() {
+        for step in 0..36 {
+            let angle = step as f32 * 5.0;
+            let img = stripes(angle, 64, 6.0);
+            let o = structure_tensor_orientation(&img, None, &StructureTensorOptions::default())
+                .unwrap();
+            let i = (32 * 64 + 32) as usize;
+            let [dx, dy] = o.direction[i];
+            let got = dy.atan2(dx).to_degrees().rem_euclid(180.0);
+            let err = (got - angle).rem_euclid(180.0);
+            let err = err.min(180.0 - err);
+            assert!(err < 1.0, "angle {angle}: got {got} (err {err})");
+            assert!(o.coherence[i] > 0.9, "coherence {}", o.coherence[i]);
+        }
+    }
+
+    #[test]
+    fn flat_image_has_no_direction_and_bad_options_are_errors() {
+        let img = ImageF32 {
+            width: 16,
+            height: 16,
+            data: vec![0.3; 256],
+        };
+        let o =
+            structure_tensor_orientation(&img, None, &StructureTensorOptions::default()).unwrap();
+        assert!(o.coherence.iter().all(|c| *c == 0.0));
+        let even = StructureTensorOptions::default().with_kernel_size(18);
+        assert!(structure_tensor_orientation(&img, None, &even).is_err());
+        assert!(
+            structure_tensor_orientation(
+                &img,
+                Some(&[true; 3]),
+                &StructureTensorOptions::default()
+            )
+            .is_err()
+        );
+    }
+
+    #[test]
+    fn guidance_keeps_stripes_and_drops_shading() {
+        // Stripes on a strong horizontal shading ramp: the guidance image has the stripes'
+        // orientation and no ramp.
+        let mut img = stripes(30.0, 96, 5.0);
+        for y in 0..96 {
+            for x in 0..96 {
+                let v = &mut img.data[y * 96 + x];
+                *v = 0.2 * *v + 0.7 * x as f32 / 96.0;
+            }
+        }
+        let g = classical_guidance(&img, None, &GuidanceOptions::default()).unwrap();
+        let left: f32 = (20..40).map(|y| g.data[y * 96 + 20]).sum::<f32>() / 20.0;
+        let right: f32 = (20..40).map(|y| g.data[y * 96 + 76]).sum::<f32>() / 20.0;
+        assert!(
+            (left - right).abs() < 0.1,
+            "ramp survived: {left} vs {right}"
+        );
+        let o = structure_tensor_orientation(&g, None, &StructureTensorOptions::default()).unwrap();
+        let [dx, dy] = o.direction[48 * 96 + 48];
+        let got = dy.atan2(dx).to_degrees().rem_euclid(180.0);
+        assert!((got - 30.0).abs() < 2.0, "got {got}");
+    }
+}
