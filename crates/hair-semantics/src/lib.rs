@@ -3,6 +3,11 @@
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
 #![warn(missing_docs)]
 
+pub mod error;
+pub mod options;
+pub mod overlay;
 pub mod region;
 
+pub use error::{Diagnostic, DiagnosticCode, SemanticsError};
+pub use options::SemanticsOptions;
 pub use region::Region;

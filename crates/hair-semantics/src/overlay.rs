@@ -1,0 +1,416 @@
+//! Parsing the red parting / blue constrained overlays an image model draws over a render.
+//!
+//! A pixel is a **parting** pixel when its red excess `r − max(g, b)` reaches
+//! [`SemanticsOptions::red_min_excess`], a **constrained** pixel when its blue excess
+//! `b − max(r, g)` reaches [`SemanticsOptions::blue_min_excess`]. The renders are grey, so
+//! excess is ≈ 0 on the render and ≈ `255·a` on an anti-aliased stroke of coverage `a`: the
+//! test survives JPEG-like colour drift of tens of levels. Then:
+//!
+//! - parting: 8-connected components with fewer than `speck_px` pixels are removed, the rest is
+//!   thinned to a one-pixel skeleton (Zhang–Suen), and skeleton components shorter than
+//!   `min_parting_length_fraction · diagonal` are removed;
+//! - constrained: components smaller than `speck_px` or `min_constrained_area_fraction` of the
+//!   covered pixels are removed.
+//!
+//! A view is **dropped** (its overlay gives no evidence, with a diagnostic) when the image is
+//! blank (mean `max(r,g,b)` over covered pixels below `blank_max_level`), when too many
+//! covered pixels carry the colour (`max_parting_fraction`, `max_constrained_fraction`), or when
+//! most covered pixels are strongly coloured in the *other* colour (`max_foreign_fraction`).
+//! A tiny shift or rescale of the drawing is tolerated: labels are looked up per pixel in the
+//! G-buffer, so a stroke shifted by a few pixels still lands on nearby faces. A different image
+//! size is an error naming the view (DESIGN.md §4).
+
+use image::{GrayImage, Luma, RgbImage};
+use imageproc::region_labelling::{Connectivity, connected_components};
+
+use crate::error::{Diagnostic, DiagnosticCode, SemanticsError};
+use crate::options::SemanticsOptions;
+
+/// Which overlay an image is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OverlayKind {
+    /// Red `#FF0000` parting lines.
+    Parting,
+    /// Blue `#0000FF` bound-hair masks.
+    Constrained,
+}
+
+impl OverlayKind {
+    fn name(self) -> &'static str {
+        match self {
+            OverlayKind::Parting => "parting",
+            OverlayKind::Constrained => "constrained",
+        }
+    }
+}
+
+/// A parsed overlay: a row-major label mask of shape `[width · height]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OverlayMask {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `true` at labelled pixels (parting: the one-pixel skeleton; constrained: the cleaned
+    /// mask). Shape `[width · height]`.
+    pub mask: Vec<bool>,
+}
+
+impl OverlayMask {
+    /// Number of labelled pixels.
+    pub fn count(&self) -> usize {
+        self.mask.iter().filter(|&&m| m).count()
+    }
+}
+
+/// Red excess `r − max(g, b)` and blue excess `b − max(r, g)` of a pixel, in levels.
+pub fn colour_excess(px: [u8; 3]) -> (f32, f32) {
+    let [r, g, b] = px.map(f32::from);
+    (r - g.max(b), b - r.max(g))
+}
+
+/// Parses one overlay image of view `view` with `(width, height)` camera size.
+///
+/// `coverage` (shape `[width · height]`, `true` where the hair mesh covers the pixel) is used for
+/// the plausibility fractions; without it the whole image counts as covered.
+///
+/// Returns `Ok(None)` when the overlay is implausible (dropped, with a diagnostic pushed),
+/// `Ok(Some(mask))` otherwise (possibly empty: "nothing drawn" is evidence too).
+///
+/// # Errors
+/// [`SemanticsError::ImageSize`] when the image size differs from the camera's.
+pub fn parse_overlay(
+    view: &str,
+    kind: OverlayKind,
+    image: &RgbImage,
+    camera_size: (u32, u32),
+    coverage: Option<&[bool]>,
+    opts: &SemanticsOptions,
+    diagnostics: &mut Vec<Diagnostic>,
+) -> Result<Option<OverlayMask>, SemanticsError> {
+    let (w, h) = image.dimensions();
+    if (w, h) != camera_size {
+        return Err(SemanticsError::ImageSize {
+            view: view.to_string(),
+            overlay: kind.name(),
+            expected: camera_size,
+            got: (w, h),
+        });
+    }
+    let n = (w as usize) * (h as usize);
+    let covered = |i: usize| coverage.is_none_or(|c| c.get(i).copied().unwrap_or(false));
+    let (mut n_cov, mut level_sum, mut own, mut foreign) = (0usize, 0f64, 0usize, 0usize);
+    let mut raw = vec![false; n];
+    for (i, px) in image.pixels().enumerate() {
+        let (red, blue) = colour_excess(px.0);
+        let (mine, other, thr) = match kind {
+            OverlayKind::Parting => (red, blue, opts.red_min_excess),
+            OverlayKind::Constrained => (blue, red, opts.blue_min_excess),
+        };
+        let is_own = mine >= thr;
+        raw[i] = is_own;
+        if covered(i) {
+            n_cov += 1;
+            level_sum += f64::from(*px.0.iter().max().expect("3 channels"));
+            own += usize::from(is_own);
+            foreign += usize::from(other >= thr);
+        }
+    }
+    let code = match kind {
+        OverlayKind::Parting => DiagnosticCode::PartingDropped,
+        OverlayKind::Constrained => DiagnosticCode::ConstrainedDropped,
+    };
+    if n_cov == 0 {
+        diagnostics.push(Diagnostic::view(
+            view,
+            DiagnosticCode::NoCoverage,
+            format!("{} overlay ignored: the hair mesh covers no pixel of this view", kind.name()),
+        ));
+        return Ok(None);
+    }
+    let mean_level = level_sum / n_cov as f64;
+    if mean_level < f64::from(opts.blank_max_level) {
+        diagnostics.push(Diagnostic::view(
+            view,
+            code,
+            format!(
+                "{} overlay dropped: the image is blank (mean level {mean_level:.1} < {} over the hair)",
+                kind.name(),
+                opts.blank_max_level
+            ),
+        ));
+        return Ok(None);
+    }
+    let own_frac = own as f32 / n_cov as f32;
+    let max_frac = match kind {
+        OverlayKind::Parting => opts.max_parting_fraction,
+        OverlayKind::Constrained => opts.max_constrained_fraction,
+    };
+    if own_frac > max_frac {
+        diagnostics.push(Diagnostic::view(
+            view,
+            code,
+            format!(
+                "{} overlay dropped: {:.1}% of the hair pixels carry its colour (plausible ≤ {:.1}%)",
+                kind.name(),
+                own_frac * 100.0,
+                max_frac * 100.0
+            ),
+        ));
+        return Ok(None);
+    }
+    let foreign_frac = foreign as f32 / n_cov as f32;
+    if foreign_frac > opts.max_foreign_fraction {
+        diagnostics.push(Diagnostic::view(
+            view,
+            code,
+            format!(
+                "{} overlay dropped: {:.1}% of the hair pixels carry the other overlay's colour \
+                 (plausible ≤ {:.1}%); wrong file?",
+                kind.name(),
+                foreign_frac * 100.0,
+                opts.max_foreign_fraction * 100.0
+            ),
+        ));
+        return Ok(None);
+    }
+    let raw_count = raw.iter().filter(|&&m| m).count();
+    let min_area = match kind {
+        OverlayKind::Parting => opts.speck_px as usize,
+        OverlayKind::Constrained => (opts.speck_px as usize)
+            .max((opts.min_constrained_area_fraction * n_cov as f32).ceil() as usize),
+    };
+    let (mut mask, removed) = remove_small_components(&raw, w, h, min_area);
+    if kind == OverlayKind::Parting {
+        zhang_suen_thin(&mut mask, w as usize, h as usize);
+        let diag = ((w as f32).hypot(h as f32) * opts.min_parting_length_fraction).ceil() as usize;
+        let (m2, removed2) = remove_small_components(&mask, w, h, diag.max(1));
+        mask = m2;
+        if removed2 > 0 && removed == 0 {
+            diagnostics.push(Diagnostic::view(
+                view,
+                DiagnosticCode::SpecksRemoved,
+                format!("parting: {removed2} skeleton pixels in strokes shorter than {diag} px removed"),
+            ));
+        }
+    }
+    let kept = mask.iter().filter(|&&m| m).count();
+    if raw_count > 0 && kept == 0 {
+        diagnostics.push(Diagnostic::view(
+            view,
+            DiagnosticCode::OnlySpecks,
+            format!(
+                "{} overlay: only specks ({raw_count} px in small components); read as nothing drawn",
+                kind.name()
+            ),
+        ));
+    } else if removed > 0 {
+        diagnostics.push(Diagnostic::view(
+            view,
+            DiagnosticCode::SpecksRemoved,
+            format!("{} overlay: {removed} px in components under {min_area} px removed", kind.name()),
+        ));
+    }
+    Ok(Some(OverlayMask {
+        width: w,
+        height: h,
+        mask,
+    }))
+}
+
+/// Removes 8-connected components of fewer than `min_pixels` pixels; returns the cleaned mask
+/// and the number of pixels removed.
+pub fn remove_small_components(
+    mask: &[bool],
+    width: u32,
+    height: u32,
+    min_pixels: usize,
+) -> (Vec<bool>, usize) {
+    let img = GrayImage::from_fn(width, height, |x, y| {
+        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
+    });
+    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
+    let mut sizes: Vec<usize> = Vec::new();
+    for l in labels.pixels() {
+        let l = l.0[0] as usize;
+        if l > 0 {
+            if sizes.len() <= l {
+                sizes.resize(l + 1, 0);
+            }
+            sizes[l] += 1;
+        }
+    }
+    let mut removed = 0;
+    let out = labels
+        .pixels()
+        .map(|l| {
+            let l = l.0[0] as usize;
+            if l == 0 {
+                false
+            } else if sizes[l] < min_pixels {
+                removed += 1;
+                false
+            } else {
+                true
+            }
+        })
+        .collect();
+    (out, removed)
+}
+
+/// Zhang–Suen thinning (Zhang & Suen 1984, CACM 27(3)) of a row-major mask in place: reduces
+/// strokes to 8-connected one-pixel skeletons, preserving their connectivity and end points.
+/// Written here because imageproc has no thinning.
+pub fn zhang_suen_thin(mask: &mut [bool], w: usize, h: usize) {
+    if w < 3 || h < 3 {
+        return;
+    }
+    let mut to_clear = Vec::new();
+    loop {
+        let mut changed = false;
+        for pass in 0..2 {
+            to_clear.clear();
+            for y in 1..h - 1 {
+                for x in 1..w - 1 {
+                    if !mask[y * w + x] {
+                        continue;
+                    }
+                    let at = |dx: isize, dy: isize| {
+                        mask[(y as isize + dy) as usize * w + (x as isize + dx) as usize]
+                    };
+                    // P2..P9 clockwise from north.
+                    let p = [
+                        at(0, -1),
+                        at(1, -1),
+                        at(1, 0),
+                        at(1, 1),
+                        at(0, 1),
+                        at(-1, 1),
+                        at(-1, 0),
+                        at(-1, -1),
+                    ];
+                    let b = p.iter().filter(|&&v| v).count();
+                    if !(2..=6).contains(&b) {
+                        continue;
+                    }
+                    let a = (0..8).filter(|&k| !p[k] && p[(k + 1) % 8]).count();
+                    if a != 1 {
+                        continue;
+                    }
+                    let (p2, p4, p6, p8) = (p[0], p[2], p[4], p[6]);
+                    let ok = if pass == 0 {
+                        !(p2 && p4 && p6) && !(p4 && p6 && p8)
+                    } else {
+                        !(p2 && p4 && p8) && !(p2 && p6 && p8)
+                    };
+                    if ok {
+                        to_clear.push(y * w + x);
+                    }
+                }
+            }
+            for &i in &to_clear {
+                mask[i] = false;
+            }
+            changed |= !to_clear.is_empty();
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use image::Rgb;
+
+    fn grey(w: u32, h: u32) -> RgbImage {
+        RgbImage::from_pixel(w, h, Rgb([128, 128, 128]))
+    }
+
+    #[test]
+    fn thick_anti_aliased_line_thins_to_one_pixel() {
+        let mut img = grey(64, 64);
+        for y in 10..54 {
+            for x in 28..35 {
+                // Core pure red, fringe blended half-way and JPEG-drifted.
+                let px = if (30..33).contains(&x) {
+                    Rgb([240, 20, 15])
+                } else {
+                    Rgb([190, 70, 60])
+                };
+                img.put_pixel(x, y, px);
+            }
+        }
+        let mut diags = vec![];
+        let m = parse_overlay("v", OverlayKind::Parting, &img, (64, 64), None, &SemanticsOptions::default(), &mut diags)
+            .unwrap()
+            .unwrap();
+        // One pixel per row (± the end rows).
+        for y in 14..50 {
+            let row = (0..64).filter(|&x| m.mask[y * 64 + x]).count();
+            assert_eq!(row, 1, "row {y}");
+        }
+        assert!(m.count() >= 36 && m.count() <= 46, "{}", m.count());
+    }
+
+    #[test]
+    fn all_red_black_all_blue_and_wrong_size() {
+        let o = SemanticsOptions::default();
+        let mut d = vec![];
+        let red = RgbImage::from_pixel(32, 32, Rgb([255, 0, 0]));
+        assert!(parse_overlay("front", OverlayKind::Parting, &red, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert_eq!(d.last().unwrap().code, DiagnosticCode::PartingDropped);
+        assert!(d.last().unwrap().message.contains("100.0%"));
+        // All red drawn as a constrained mask: the other colour → dropped too.
+        assert!(parse_overlay("front", OverlayKind::Constrained, &red, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert_eq!(d.last().unwrap().code, DiagnosticCode::ConstrainedDropped);
+        let blue = RgbImage::from_pixel(32, 32, Rgb([0, 0, 255]));
+        assert!(parse_overlay("back", OverlayKind::Constrained, &blue, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert_eq!(d.last().unwrap().view.as_deref(), Some("back"));
+        let black = RgbImage::new(32, 32);
+        assert!(parse_overlay("left", OverlayKind::Constrained, &black, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert!(d.last().unwrap().message.contains("blank"));
+        let e = parse_overlay("top", OverlayKind::Parting, &red, (64, 32), None, &o, &mut d).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("top") && msg.contains("(32, 32)") && msg.contains("(64, 32)"), "{msg}");
+    }
+
+    #[test]
+    fn specks_only_and_blue_blob_kept() {
+        let o = SemanticsOptions::default();
+        let mut d = vec![];
+        let mut img = grey(100, 100);
+        for k in 0..10 {
+            img.put_pixel(5 + 9 * k, 50, Rgb([255, 0, 0]));
+            img.put_pixel(5 + 9 * k, 30, Rgb([0, 0, 255]));
+        }
+        let m = parse_overlay("v", OverlayKind::Parting, &img, (100, 100), None, &o, &mut d).unwrap().unwrap();
+        assert_eq!(m.count(), 0);
+        assert_eq!(d.last().unwrap().code, DiagnosticCode::OnlySpecks);
+        for y in 60..80 {
+            for x in 40..70 {
+                img.put_pixel(x, y, Rgb([30, 40, 220]));
+            }
+        }
+        let m = parse_overlay("v", OverlayKind::Constrained, &img, (100, 100), None, &o, &mut d).unwrap().unwrap();
+        assert_eq!(m.count(), 600);
+        assert_eq!(d.last().unwrap().code, DiagnosticCode::SpecksRemoved);
+    }
+
+    #[test]
+    fn coverage_restricts_fractions() {
+        // Red covers 10% of the image but 100% of the (tiny) covered area → dropped.
+        let o = SemanticsOptions::default();
+        let mut img = grey(10, 10);
+        let mut cov = vec![false; 100];
+        for x in 0..10 {
+            img.put_pixel(x, 0, Rgb([255, 0, 0]));
+            cov[x as usize] = true;
+        }
+        let mut d = vec![];
+        assert!(parse_overlay("v", OverlayKind::Parting, &img, (10, 10), Some(&cov), &o, &mut d).unwrap().is_none());
+        let m = parse_overlay("v", OverlayKind::Parting, &img, (10, 10), None, &o, &mut d).unwrap();
+        assert!(m.is_some());
+    }
+}
