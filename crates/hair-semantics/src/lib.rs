@@ -3,11 +3,13 @@
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
 #![warn(missing_docs)]
 
+pub mod barrier;
 pub mod error;
 pub mod options;
 pub mod overlay;
 pub mod region;
 
+pub use barrier::BarrierSet;
 pub use error::{Diagnostic, DiagnosticCode, SemanticsError};
 pub use options::SemanticsOptions;
 pub use region::Region;
