@@ -1,3 +1,27 @@
-//! Metrics of a reconstructed groom against a reference groom or images.
+//! Metrics of a reconstructed groom against a reference groom or images (DESIGN.md §7).
 //!
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
+//!
+//! - [`f1`]: 3D precision / recall / F1 of strand points at `(r, θ)` thresholds.
+//! - [`points`]: [`OrientedPoints`], points + unit tangents + k-d tree, shared by the metrics.
+//!
+//! # Units
+//! Metres and radians in code and options; millimetres and degrees in the report structs
+//! (their field names say so).
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod f1;
+pub mod points;
+
+pub use error::EvalError;
+pub use f1::{
+    F1Score, Threshold, default_thresholds, precision_recall_f1, precision_recall_f1_points,
+};
+pub use points::OrientedPoints;
+
+/// Default resampling spacing of both grooms before the point metrics: 1 mm.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_RESAMPLE_SPACING: f32 = 1e-3;
