@@ -12,8 +12,10 @@
 //! lines thinner than one pixel are drawn one pixel wide with `c` scaled by the width) and the
 //! depth `z` of the closest point of the segment (perspective-correct: `1/z` is linear along the
 //! projected segment). Fragments behind the optional occluder depth buffer are dropped. Per
-//! pixel, an atomic `min` on `(z bits << 32) | i` keeps the nearest segment and an atomic `max`
-//! keeps the largest coverage, so the result is independent of thread timing. A resolve pass
+//! pixel, a `min` on `(z bits << 32) | i` keeps the nearest segment and a `max` keeps the largest
+//! coverage; both are order-independent, so the result does not depend on thread timing.
+//! Segments are first binned into 64×64 tiles, and each tile is drawn by one thread into
+//! tile-local buffers (the fragment traffic stays in cache). A resolve pass
 //! shades the nearest segment at each pixel: `colour` (linear) and `alpha` = max coverage;
 //! composite with `alpha · colour + (1 − alpha) · background`.
 //!
@@ -23,8 +25,6 @@
 //! `colour = base · (0.15 + 0.75 · diffuse) + k_s · specular` (diffuse mixes the key light, 0.6, and
 //! the headlight `L = V`, 0.4), with a per-strand
 //! brightness variation (±20 %, hash of the strand index) so neighbouring strands stay distinguishable.
-
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 use glam::{Vec2, Vec3};
 use image::RgbImage;
@@ -295,36 +295,112 @@ impl StrandImage {
     }
 }
 
-struct Targets<'a> {
-    keys: &'a [AtomicU64],
-    cover: &'a [AtomicU32],
-    occluder: Option<&'a [f32]>,
-    bias: f32,
-    w: usize,
-    h: usize,
+/// Side of the square screen tiles segments are binned into.
+const TILE: usize = 64;
+
+/// A projected segment ready to draw.
+#[derive(Clone, Copy)]
+struct Seg {
+    a: Vec2,
+    b: Vec2,
+    za: f32,
+    zb: f32,
+    r: f32,
+    intensity: f32,
 }
 
-impl Targets<'_> {
-    /// Draws the projected segment `a → b` (screen, continuous pixels) with depths `za, zb`,
-    /// half-width `r` and coverage scale `intensity`.
-    #[allow(clippy::too_many_arguments)]
+/// Projection, near clipping and width of segments.
+struct Setup<'a> {
+    points: &'a [Vec3],
+    cfw: glam::Affine3A,
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    near: f32,
+    width: StrandWidth,
+}
+
+impl Setup<'_> {
+    /// Segment `points[i] → points[i + 1]` on screen; `None` when entirely behind the near
+    /// plane.
     #[inline]
-    fn segment(&self, a: Vec2, b: Vec2, za: f32, zb: f32, r: f32, intensity: f32, id: u32) {
+    fn segment(&self, i: usize) -> Option<Seg> {
+        let mut a = self.cfw.transform_point3(self.points[i]);
+        let mut b = self.cfw.transform_point3(self.points[i + 1]);
+        let near = self.near;
+        if a.z <= near && b.z <= near {
+            return None;
+        }
+        if a.z <= near {
+            a = b + (a - b) * ((b.z - near) / (b.z - a.z));
+            a.z = near;
+        } else if b.z <= near {
+            b = a + (b - a) * ((a.z - near) / (a.z - b.z));
+            b.z = near;
+        }
+        let width_px = match self.width {
+            StrandWidth::Pixels(v) => v,
+            StrandWidth::Metres(m) => 0.5 * self.fx * m * (1.0 / a.z + 1.0 / b.z),
+        };
+        let (r, intensity) = if width_px >= 1.0 {
+            (0.5 * width_px, 1.0)
+        } else {
+            (0.5, width_px)
+        };
+        let project =
+            |p: Vec3| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy);
+        Some(Seg {
+            a: project(a),
+            b: project(b),
+            za: a.z,
+            zb: b.z,
+            r,
+            intensity,
+        })
+    }
+}
+
+/// The fragments of one screen tile: nearest key `(z bits << 32) | id` and max coverage.
+struct Tile {
+    x0: usize,
+    y0: usize,
+    w: usize,
+    h: usize,
+    keys: Vec<u64>,
+    cover: Vec<f32>,
+}
+
+impl Tile {
+    /// Draws `seg` (id `id`) clipped to this tile. `occluder` is the full-image depth buffer
+    /// (row stride `stride`).
+    #[inline]
+    fn draw(&mut self, seg: &Seg, id: u32, occluder: Option<&[f32]>, stride: usize, bias: f32) {
+        let Seg {
+            a,
+            b,
+            za,
+            zb,
+            r,
+            intensity,
+        } = *seg;
         let reach = r + 0.5;
         let lo = a.min(b) - Vec2::splat(reach);
         let hi = a.max(b) + Vec2::splat(reach);
-        if hi.x < 0.0 || hi.y < 0.0 || lo.x > self.w as f32 || lo.y > self.h as f32 {
+        let (tx0, ty0) = (self.x0 as f32, self.y0 as f32);
+        let (tx1, ty1) = (
+            (self.x0 + self.w) as f32 - 1.0,
+            (self.y0 + self.h) as f32 - 1.0,
+        );
+        // Pixel rows/columns (absolute) whose centres lie in [lo, hi], within the tile.
+        let y0 = (lo.y - 0.5).ceil().max(ty0);
+        let y1 = (hi.y - 0.5).floor().min(ty1);
+        let x_min = (lo.x - 0.5).ceil().max(tx0);
+        let x_max = (hi.x - 0.5).floor().min(tx1);
+        if y1 < y0 || x_max < x_min {
             return;
         }
-        // Pixel rows/columns whose centres lie in [lo, hi].
-        let y0 = ((lo.y - 0.5).ceil().max(0.0)) as usize;
-        let y1 = ((hi.y - 0.5).floor().min(self.h as f32 - 1.0)) as isize;
-        let x_min = ((lo.x - 0.5).ceil().max(0.0)) as usize;
-        let x_max = ((hi.x - 0.5).floor().min(self.w as f32 - 1.0)) as isize;
-        if y1 < y0 as isize || x_max < x_min as isize {
-            return;
-        }
-        let (y1, x_max) = (y1 as usize, x_max as usize);
+        let (y0, y1, x_min, x_max) = (y0 as usize, y1 as usize, x_min as usize, x_max as usize);
         let d = b - a;
         let len2 = d.length_squared();
         let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
@@ -343,16 +419,17 @@ impl Targets<'_> {
                 // |n.x (qx − a.x) + n.y (qy − a.y)| ≤ reach.
                 let c = a.x - n.y * (qy - a.y) / n.x;
                 let half = reach / n.x.abs();
-                let s = ((c - half - 0.5).ceil().max(0.0)) as usize;
+                let s = (c - half - 0.5).ceil();
                 let e = (c + half - 0.5).floor();
-                if e < 0.0 {
+                if e < x_min as f32 || s > x_max as f32 {
                     continue;
                 }
-                xs = xs.max(s);
+                xs = xs.max(s.max(0.0) as usize);
                 xe = xe.min(e as usize);
             }
-            let row = y * self.w;
-            for x in xs..=xe.min(self.w - 1) {
+            let local_row = (y - self.y0) * self.w;
+            let occ_row = y * stride;
+            for x in xs..=xe {
                 let q = Vec2::new(x as f32 + 0.5, qy);
                 let t = ((q - a).dot(d) * inv_len2).clamp(0.0, 1.0);
                 let dist = (q - (a + d * t)).length();
@@ -361,31 +438,18 @@ impl Targets<'_> {
                     continue;
                 }
                 let z = 1.0 / (iza + (izb - iza) * t);
-                let i = row + x;
-                if let Some(occ) = self.occluder
-                    && z > occ[i] * (1.0 + self.bias)
+                if let Some(occ) = occluder
+                    && z > occ[occ_row + x] * (1.0 + bias)
                 {
                     continue;
                 }
+                let k = local_row + x - self.x0;
                 let key = ((z.to_bits() as u64) << 32) | id as u64;
-                let cell = &self.keys[i];
-                let mut cur = cell.load(Ordering::Relaxed);
-                while key < cur {
-                    match cell.compare_exchange_weak(cur, key, Ordering::Relaxed, Ordering::Relaxed)
-                    {
-                        Ok(_) => break,
-                        Err(now) => cur = now,
-                    }
+                if key < self.keys[k] {
+                    self.keys[k] = key;
                 }
-                let cb = c.to_bits();
-                let cell = &self.cover[i];
-                let mut cur = cell.load(Ordering::Relaxed);
-                while cb > cur {
-                    match cell.compare_exchange_weak(cur, cb, Ordering::Relaxed, Ordering::Relaxed)
-                    {
-                        Ok(_) => break,
-                        Err(now) => cur = now,
-                    }
+                if c > self.cover[k] {
+                    self.cover[k] = c;
                 }
             }
         }
@@ -395,6 +459,10 @@ impl Targets<'_> {
 /// Rasterizes strands seen by `camera`. `occluder`, when given, is a depth buffer of the same
 /// size (camera z, `+inf` where empty; e.g. [`crate::GBuffer::depth`] of the bust) that hides
 /// strands behind it. See the module docs.
+///
+/// Segments are binned into 64×64-pixel tiles (in parallel over strands), then each tile is
+/// drawn by one thread into tile-local buffers (in parallel over tiles), so all fragment
+/// traffic stays in cache.
 pub fn rasterize_strands(
     strands: &Strands<'_>,
     camera: &Camera,
@@ -427,57 +495,83 @@ pub fn rasterize_strands(
             reason: format!("must be positive, got {}", opts.near),
         });
     }
-    let keys: Vec<AtomicU64> = (0..w * h).map(|_| AtomicU64::new(EMPTY_KEY)).collect();
-    let cover: Vec<AtomicU32> = (0..w * h).map(|_| AtomicU32::new(0)).collect();
-    let targets = Targets {
-        keys: &keys,
-        cover: &cover,
-        occluder,
-        bias: opts.depth_bias.max(0.0),
-        w,
-        h,
-    };
     let cfw = camera.camera_from_world();
     let (fx, fy, cx, cy) = (camera.fx, camera.fy, camera.cx, camera.cy);
-    let near = opts.near;
     let points = strands.points;
-    let project = |p: Vec3| Vec2::new(fx * p.x / p.z + cx, fy * p.y / p.z + cy);
     let offsets = strands.offsets;
-    (0..strands.strand_count())
+    let setup = Setup {
+        points,
+        cfw,
+        fx,
+        fy,
+        cx,
+        cy,
+        near: opts.near,
+        width: opts.width,
+    };
+    let (ntx, nty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    let n_tiles = ntx * nty;
+
+    // Pass 1: bin segment ids by tile, per chunk of strands (chunk order = strand order).
+    let n_strands = strands.strand_count();
+    let chunk = (n_strands / (8 * rayon::current_num_threads()).max(1)).clamp(64, 4096);
+    let bins: Vec<Vec<Vec<u32>>> = (0..n_strands.div_ceil(chunk))
         .into_par_iter()
-        .with_min_len(64)
-        .for_each(|s| {
-            let (start, end) = (offsets[s], offsets[s + 1]);
-            if end < start + 2 {
-                return;
-            }
-            let mut prev = cfw.transform_point3(points[start]);
-            for i in start..end - 1 {
-                let next = cfw.transform_point3(points[i + 1]);
-                let (mut a, mut b) = (prev, next);
-                prev = next;
-                if a.z <= near && b.z <= near {
-                    continue;
+        .map(|c| {
+            let mut bins: Vec<Vec<u32>> = vec![Vec::new(); n_tiles];
+            for s in c * chunk..((c + 1) * chunk).min(n_strands) {
+                let (start, end) = (offsets[s], offsets[s + 1]);
+                for i in start..end.saturating_sub(1) {
+                    let Some(seg) = setup.segment(i) else {
+                        continue;
+                    };
+                    let reach = seg.r + 0.5;
+                    let lo = seg.a.min(seg.b) - Vec2::splat(reach + 0.5);
+                    let hi = seg.a.max(seg.b) + Vec2::splat(reach + 0.5);
+                    if !(hi.x >= 0.0 && hi.y >= 0.0 && lo.x < w as f32 && lo.y < h as f32) {
+                        continue;
+                    }
+                    let tx0 = (lo.x.max(0.0) as usize / TILE).min(ntx - 1);
+                    let tx1 = (hi.x.min(w as f32 - 1.0) as usize / TILE).min(ntx - 1);
+                    let ty0 = (lo.y.max(0.0) as usize / TILE).min(nty - 1);
+                    let ty1 = (hi.y.min(h as f32 - 1.0) as usize / TILE).min(nty - 1);
+                    for ty in ty0..=ty1 {
+                        for tx in tx0..=tx1 {
+                            bins[ty * ntx + tx].push(i as u32);
+                        }
+                    }
                 }
-                if a.z <= near {
-                    a = b + (a - b) * ((b.z - near) / (b.z - a.z));
-                    a.z = near;
-                } else if b.z <= near {
-                    b = a + (b - a) * ((a.z - near) / (a.z - b.z));
-                    b.z = near;
-                }
-                let width_px = match opts.width {
-                    StrandWidth::Pixels(v) => v,
-                    StrandWidth::Metres(m) => 0.5 * fx * m * (1.0 / a.z + 1.0 / b.z),
-                };
-                let (r, intensity) = if width_px >= 1.0 {
-                    (0.5 * width_px, 1.0)
-                } else {
-                    (0.5, width_px)
-                };
-                targets.segment(project(a), project(b), a.z, b.z, r, intensity, i as u32);
             }
-        });
+            bins
+        })
+        .collect();
+
+    // Pass 2: draw each tile from its bins.
+    let bias = opts.depth_bias.max(0.0);
+    let tiles: Vec<Tile> = (0..n_tiles)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t % ntx) * TILE, (t / ntx) * TILE);
+            let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
+            let mut tile = Tile {
+                x0,
+                y0,
+                w: tw,
+                h: th,
+                keys: vec![EMPTY_KEY; tw * th],
+                cover: vec![0.0; tw * th],
+            };
+            for chunk_bins in &bins {
+                for &i in &chunk_bins[t] {
+                    if let Some(seg) = setup.segment(i as usize) {
+                        tile.draw(&seg, i, occluder, w, bias);
+                    }
+                }
+            }
+            tile
+        })
+        .collect();
+    drop(bins);
 
     // Resolve.
     let mut out = StrandImage {
@@ -501,8 +595,9 @@ pub fn rasterize_strands(
         .enumerate()
         .for_each(|(y, ((((color, alpha), depth), segment), orientation))| {
             for x in 0..w {
-                let i = y * w + x;
-                let key = keys[i].load(Ordering::Relaxed);
+                let tile = &tiles[(y / TILE) * ntx + x / TILE];
+                let k = (y - tile.y0) * tile.w + (x - tile.x0);
+                let key = tile.keys[k];
                 if key == EMPTY_KEY {
                     continue;
                 }
@@ -521,7 +616,7 @@ pub fn rasterize_strands(
                 orientation[x] = Vec2::new(du, dv).normalize_or_zero();
                 segment[x] = seg as u32;
                 depth[x] = z;
-                alpha[x] = f32::from_bits(cover[i].load(Ordering::Relaxed)).min(1.0);
+                alpha[x] = tile.cover[k].min(1.0);
                 color[x] = match opts.shading {
                     StrandShading::TangentAbs => t_world.abs().to_array(),
                     StrandShading::Oriented => (t_world * 0.5 + Vec3::splat(0.5)).to_array(),
@@ -634,6 +729,11 @@ mod tests {
         // The line spans u ∈ [20, 80] plus round caps.
         assert!(img.alpha[(50 * 100 + 10) as usize] == 0.0);
         assert!(img.alpha[(50 * 100 + 21) as usize] == 1.0);
+        // Continuous across the 64-px tile boundary.
+        for y in 47..53 {
+            let (l, r) = (img.alpha[y * 100 + 63], img.alpha[y * 100 + 64]);
+            assert_eq!(l, r, "row {y}");
+        }
         let covered = img.mask(0.0).iter().filter(|&&m| m).count();
         assert!((240..=260).contains(&covered), "{covered}");
     }
