@@ -7,6 +7,7 @@ pub mod barrier;
 pub mod error;
 pub mod options;
 pub mod overlay;
+pub mod parting;
 pub mod region;
 
 pub use barrier::BarrierSet;
