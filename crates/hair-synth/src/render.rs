@@ -1,0 +1,374 @@
+//! The six standard views of a case and the "perfect LMM" guidance images, plus degraded
+//! variants.
+//!
+//! Per view: `render` (untextured grey render of `full.glb`), `gray` (GT strands as thin bright
+//! ridges on black, hair region only, bust-occluded), `parting` (render + 1-px #FF0000 line on the
+//! visible GT parting), `constrained` (render + solid #0000FF where the visible hair surface is
+//! nearest to constrained GT points). Degraded kinds (written by [`write_views`] under
+//! `degraded/<kind>/`): `blur_noise` (Gaussian blur σ = 1.5 px + uniform noise ±20 on `gray`),
+//! `wrong_orientation` (square patches covering ~15% of the hair area rotated by 90° in
+//! `gray`), `missing_view` (the `back` view left out), `parting_offset` (the red line drawn
+//! 3 px to the right), `mask_spill` (the blue mask dilated until it grows by ≥ 5% of the hair
+//! area).
+
+use std::path::Path;
+
+use glam::Vec3;
+use hair_render::strands::{StrandShading, StrandWidth};
+use hair_render::{
+    Camera, GBuffer, NO_FACE, RasterOptions, ShadeOptions, StrandOptions, Strands, View,
+    ViewOptions, rasterize, rasterize_strands, shade_grey, standard_views_for_points,
+};
+use image::{Rgb, RgbImage};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use crate::envelope::Envelope;
+use crate::{Bust, Region, SynthCase, SynthError, SynthOptions};
+
+/// Depth tolerance of the parting visibility test (the parting lies under the envelope).
+///
+/// # Units
+/// Metres.
+pub const PARTING_DEPTH_TOLERANCE: f32 = 0.02;
+/// Pixel offset of the `parting_offset` degradation.
+///
+/// # Units
+/// Pixels.
+pub const PARTING_OFFSET_PX: i64 = 3;
+
+/// The images of one view.
+#[derive(Clone, Debug)]
+pub struct ViewImages {
+    /// The view (name and camera).
+    pub view: View,
+    /// Grey render of `full`.
+    pub render: RgbImage,
+    /// GT strand ridges on black.
+    pub gray: RgbImage,
+    /// Render + red parting line.
+    pub parting: RgbImage,
+    /// Render + blue constrained mask.
+    pub constrained: RgbImage,
+    /// Hair mask of the full mesh (row-major).
+    pub hair_mask: Vec<bool>,
+    /// Constrained mask (row-major).
+    pub constrained_mask: Vec<bool>,
+    /// Visible parting pixels `(x, y)`.
+    pub parting_pixels: Vec<(i64, i64)>,
+}
+
+fn rerr(e: impl std::fmt::Display) -> SynthError {
+    SynthError::Render(e.to_string())
+}
+
+/// Renders the six standard views of `case` (framed on the hair vertices of `env.mesh`).
+pub fn render_views(
+    case: &SynthCase,
+    env: &Envelope,
+    bust: &Bust,
+    options: &SynthOptions,
+) -> Result<Vec<ViewImages>, SynthError> {
+    let mesh = &env.mesh;
+    let mut frame: Vec<Vec3> = mesh
+        .positions()
+        .iter()
+        .zip(&env.hair_vertex)
+        .filter(|(p, h)| **h && p.y > bust.chin.y - 0.12)
+        .map(|(p, _)| *p)
+        .collect();
+    frame.push(bust.chin);
+    let views =
+        standard_views_for_points(&frame, &ViewOptions::default().with_size(options.view_size))
+            .map_err(rerr)?;
+    let strands = Strands::new(case.groom.points(), case.groom.offsets()).map_err(rerr)?;
+    views
+        .into_iter()
+        .map(|view| {
+            let cam = view.camera;
+            let g = rasterize(mesh, &cam, &RasterOptions::default()).map_err(rerr)?;
+            let render = shade_grey(mesh, &cam, &g, &ShadeOptions::default()).map_err(rerr)?;
+            let hair_mask = hair_mask(&g, mesh, &env.hair_vertex);
+            let gb = rasterize(&bust.mesh, &cam, &RasterOptions::default()).map_err(rerr)?;
+            let si = rasterize_strands(
+                &strands,
+                &cam,
+                Some(&gb.depth),
+                &StrandOptions::default()
+                    .with_shading(StrandShading::Flat)
+                    .with_color([1.0, 1.0, 1.0])
+                    .with_width(StrandWidth::Pixels(1.0)),
+            )
+            .map_err(rerr)?;
+            let mut gray = si.to_rgb([0.0, 0.0, 0.0]);
+            for (i, px) in gray.pixels_mut().enumerate() {
+                if !hair_mask[i] {
+                    *px = Rgb([0, 0, 0]);
+                }
+            }
+            let parting_pixels = match &case.parting {
+                Some(curve) => parting_pixels(curve, &cam, &g),
+                None => Vec::new(),
+            };
+            let mut parting = render.clone();
+            draw_pixels(&mut parting, &parting_pixels, 0);
+            let constrained_mask: Vec<bool> = (0..g.depth.len())
+                .map(|i| {
+                    hair_mask[i]
+                        && g.surface_point(mesh, i)
+                            .and_then(|p| env.nearest_point_at(p))
+                            .is_some_and(|pi| case.regions[pi] == Region::Constrained)
+                })
+                .collect();
+            let mut constrained = render.clone();
+            paint_mask(&mut constrained, &constrained_mask);
+            Ok(ViewImages {
+                view,
+                render,
+                gray,
+                parting,
+                constrained,
+                hair_mask,
+                constrained_mask,
+                parting_pixels,
+            })
+        })
+        .collect()
+}
+
+fn hair_mask(g: &GBuffer, mesh: &hair_mesh::TriMesh, hair_vertex: &[bool]) -> Vec<bool> {
+    g.face_id
+        .iter()
+        .map(|&f| {
+            f != NO_FACE && {
+                let t = mesh.triangles()[f as usize];
+                t.iter().filter(|&&v| hair_vertex[v as usize]).count() >= 2
+            }
+        })
+        .collect()
+}
+
+fn parting_pixels(curve: &[Vec3], cam: &Camera, g: &GBuffer) -> Vec<(i64, i64)> {
+    let mut out: Vec<(i64, i64)> = Vec::new();
+    let (w, h) = (g.width as i64, g.height as i64);
+    for s in curve.windows(2) {
+        let (a, b) = (s[0], s[1]);
+        let (Some((pa, _)), Some((pb, _))) = (cam.project(a), cam.project(b)) else {
+            continue;
+        };
+        let n = ((pb - pa).length().ceil() as usize * 2).max(1);
+        for k in 0..=n {
+            let t = k as f32 / n as f32;
+            let p = a + (b - a) * t;
+            let Some((px, z)) = cam.project(p) else {
+                continue;
+            };
+            let (x, y) = (px.x.floor() as i64, px.y.floor() as i64);
+            if x < 0 || y < 0 || x >= w || y >= h {
+                continue;
+            }
+            let d = g.depth[(y * w + x) as usize];
+            if d.is_finite() && z <= d + PARTING_DEPTH_TOLERANCE && out.last() != Some(&(x, y)) {
+                out.push((x, y));
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+fn draw_pixels(img: &mut RgbImage, pixels: &[(i64, i64)], dx: i64) {
+    for &(x, y) in pixels {
+        let x = x + dx;
+        if x >= 0 && (x as u32) < img.width() && y >= 0 && (y as u32) < img.height() {
+            img.put_pixel(x as u32, y as u32, Rgb([255, 0, 0]));
+        }
+    }
+}
+
+fn paint_mask(img: &mut RgbImage, mask: &[bool]) {
+    for (i, px) in img.pixels_mut().enumerate() {
+        if mask[i] {
+            *px = Rgb([0, 0, 255]);
+        }
+    }
+}
+
+fn write_png(path: &Path, img: &RgbImage) -> Result<(), SynthError> {
+    hair_render::io::write_png_rgb8(path, img).map_err(|e| SynthError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Writes `views/` (cameras.json and the four images per view) and `degraded/<kind>/` (the same
+/// layout, with the degradation listed in the module docs applied; images not degraded by a
+/// kind are copied unchanged so that each kind is a complete input set).
+pub fn write_views(
+    views_dir: &Path,
+    degraded_dir: &Path,
+    case: &SynthCase,
+) -> Result<(), SynthError> {
+    let write_set = |dir: &Path, sets: &[ViewImages]| -> Result<(), SynthError> {
+        std::fs::create_dir_all(dir).map_err(|e| SynthError::Write {
+            path: dir.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let cams: Vec<View> = sets.iter().map(|v| v.view.clone()).collect();
+        let cj = dir.join("cameras.json");
+        hair_render::write_cameras_json(&cj, &cams).map_err(|e| SynthError::Write {
+            path: cj.clone(),
+            message: e.to_string(),
+        })?;
+        for v in sets {
+            let n = &v.view.name;
+            write_png(&dir.join(format!("{n}.render.png")), &v.render)?;
+            write_png(&dir.join(format!("{n}.gray.png")), &v.gray)?;
+            write_png(&dir.join(format!("{n}.parting.png")), &v.parting)?;
+            write_png(&dir.join(format!("{n}.constrained.png")), &v.constrained)?;
+        }
+        Ok(())
+    };
+    write_set(views_dir, &case.views)?;
+    for (kind, sets) in degraded_sets(case) {
+        write_set(&degraded_dir.join(kind), &sets)?;
+    }
+    Ok(())
+}
+
+/// The degraded view sets `(kind, views)` of a case (see the module docs), seeded by the case's
+/// seed.
+pub fn degraded_sets(case: &SynthCase) -> Vec<(&'static str, Vec<ViewImages>)> {
+    let mut rng = Pcg64Mcg::seed_from_u64(case.seed ^ 0xde9a_ded0);
+    let mut out = Vec::new();
+    // blur + noise
+    let mut set = case.views.clone();
+    for v in &mut set {
+        let mut g = image::imageops::blur(&v.gray, 1.5);
+        for px in g.pixels_mut() {
+            let n: i32 = rng.random_range(-20..=20);
+            for c in px.0.iter_mut() {
+                *c = (*c as i32 + n).clamp(0, 255) as u8;
+            }
+        }
+        v.gray = g;
+    }
+    out.push(("blur_noise", set));
+    // wrong orientation
+    let mut set = case.views.clone();
+    for v in &mut set {
+        rotate_patches(v, 0.15, &mut rng);
+    }
+    out.push(("wrong_orientation", set));
+    // missing view
+    let set: Vec<ViewImages> = case
+        .views
+        .iter()
+        .filter(|v| v.view.name != "back")
+        .cloned()
+        .collect();
+    out.push(("missing_view", set));
+    // parting offset
+    let mut set = case.views.clone();
+    for v in &mut set {
+        let mut p = v.render.clone();
+        draw_pixels(&mut p, &v.parting_pixels, PARTING_OFFSET_PX);
+        v.parting = p;
+    }
+    out.push(("parting_offset", set));
+    // mask spill
+    let mut set = case.views.clone();
+    for v in &mut set {
+        let spilled = spill_mask(&v.constrained_mask, &v.hair_mask, v.render.width(), 0.05);
+        let mut c = v.render.clone();
+        paint_mask(&mut c, &spilled);
+        v.constrained = c;
+        v.constrained_mask = spilled;
+    }
+    out.push(("mask_spill", set));
+    out
+}
+
+/// Rotates random square patches of `v.gray` by 90° until they cover `fraction` of the hair
+/// pixels.
+fn rotate_patches(v: &mut ViewImages, fraction: f32, rng: &mut Pcg64Mcg) {
+    let (w, h) = (v.gray.width(), v.gray.height());
+    let hair: usize = v.hair_mask.iter().filter(|&&m| m).count();
+    if hair == 0 {
+        return;
+    }
+    let side = (w / 16).max(4);
+    let target = (fraction * hair as f32) as usize;
+    let mut covered = vec![false; (w * h) as usize];
+    let mut count = 0usize;
+    let src = v.gray.clone();
+    let hair_px: Vec<usize> = (0..v.hair_mask.len()).filter(|&i| v.hair_mask[i]).collect();
+    for _ in 0..10_000 {
+        if count >= target {
+            break;
+        }
+        let c = hair_px[rng.random_range(0..hair_px.len())];
+        let (cx, cy) = ((c as u32 % w) as i64, (c as u32 / w) as i64);
+        let x0 = (cx - side as i64 / 2).clamp(0, (w - side) as i64) as u32;
+        let y0 = (cy - side as i64 / 2).clamp(0, (h - side) as i64) as u32;
+        for dy in 0..side {
+            for dx in 0..side {
+                let i = ((y0 + dy) * w + x0 + dx) as usize;
+                if covered[i] {
+                    continue;
+                }
+                // 90° rotation inside the patch: (dx, dy) <- (dy, side-1-dx).
+                let (sx, sy) = (x0 + dy, y0 + side - 1 - dx);
+                v.gray.put_pixel(x0 + dx, y0 + dy, *src.get_pixel(sx, sy));
+                covered[i] = true;
+                if v.hair_mask[i] {
+                    count += 1;
+                }
+            }
+        }
+    }
+}
+
+/// Dilates `mask` (4-neighbourhood, restricted to the hair) until it has grown by `fraction` of
+/// the hair area (or cannot grow).
+fn spill_mask(mask: &[bool], hair: &[bool], w: u32, fraction: f32) -> Vec<bool> {
+    let w = w as usize;
+    let h = mask.len() / w.max(1);
+    let hair_n = hair.iter().filter(|&&m| m).count();
+    let base = mask.iter().filter(|&&m| m).count();
+    let target = base + (fraction * hair_n as f32).ceil() as usize;
+    let mut m = mask.to_vec();
+    if base == 0 {
+        return m;
+    }
+    let mut n = base;
+    while n < target {
+        let prev = m.clone();
+        let mut grew = false;
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if prev[i] || !hair[i] {
+                    continue;
+                }
+                let nb = (x > 0 && prev[i - 1])
+                    || (x + 1 < w && prev[i + 1])
+                    || (y > 0 && prev[i - w])
+                    || (y + 1 < h && prev[i + w]);
+                if nb {
+                    m[i] = true;
+                    n += 1;
+                    grew = true;
+                    if n >= target {
+                        return m;
+                    }
+                }
+            }
+        }
+        if !grew {
+            break;
+        }
+    }
+    m
+}
