@@ -20,4 +20,5 @@ pub mod topology;
 pub mod volume;
 
 pub use mesh::{MeshDiagnostics, MeshError, Texture, TriMesh, Validation, VertexAttributes};
+pub use query::MeshQuery;
 pub use tensor::Sym3;

@@ -87,6 +87,10 @@ fn holes_winding_number_agrees_with_closed_mesh_and_parity_does_not() {
     let dir = Vec3::new(1.0, 0.013, 0.007).normalize();
     let parity: Vec<bool> = pts.iter().map(|&p| parity_inside(&qh, p, dir)).collect();
     let parity_agreement = agree(&parity);
+    eprintln!(
+        "removed {:.1}% of faces; agreement with the closed mesh: winding {wn_agreement}, parity {parity_agreement}",
+        removed * 100.0
+    );
     assert!(wn_agreement >= 0.995, "winding agreement {wn_agreement}");
     assert!(
         parity_agreement < 0.99 && parity_agreement < wn_agreement,
@@ -109,56 +113,55 @@ fn bust_fixture_with_holes_if_present() {
         eprintln!("{} not present yet; skipped", path.display());
         return;
     }
-    let text = std::fs::read_to_string(&path).unwrap();
-    let (mut pos, mut tris) = (Vec::new(), Vec::new());
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("v") => {
-                let c: Vec<f32> = it.take(3).map(|x| x.parse().unwrap()).collect();
-                pos.push(Vec3::new(c[0], c[1], c[2]));
-            }
-            Some("f") => {
-                let idx: Vec<u32> = it
-                    .map(|t| t.split('/').next().unwrap().parse::<u32>().unwrap() - 1)
-                    .collect();
-                for k in 1..idx.len() - 1 {
-                    tris.push([idx[0], idx[k], idx[k + 1]]);
-                }
-            }
-            _ => {}
-        }
-    }
-    let closed = TriMesh::new(pos, tris, Validation::Clean).unwrap().0;
+    let closed = hair_mesh::io::read_mesh(&path, Validation::Clean)
+        .unwrap()
+        .0;
     let (lo, hi) = closed.bounding_box();
-    let c = (lo + hi) * 0.5;
-    // Holes: faces within 1.5 cm of three surface points.
-    let picks = [
-        0usize,
-        closed.vertex_count() / 3,
-        2 * closed.vertex_count() / 3,
-    ];
-    let centres: Vec<Vec3> = picks.iter().map(|&i| closed.positions()[i]).collect();
-    let tris: Vec<[u32; 3]> = (0..closed.face_count())
-        .filter(|&f| {
-            let [a, b, cc] = closed.face_positions(f);
-            let m = (a + b + cc) / 3.0;
-            centres.iter().all(|h| h.distance(m) > 0.015)
-        })
-        .map(|f| closed.triangles()[f])
+    // Holes: faces within ρ of four surface points spread over the vertex list, with the
+    // smallest ρ (in 2.5 mm steps) that removes at least 3% of the faces.
+    let n = closed.vertex_count();
+    let centres: Vec<Vec3> = [0, n / 4, n / 2, 3 * n / 4]
+        .iter()
+        .map(|&i| closed.positions()[i])
         .collect();
+    let punch = |rho: f32| -> Vec<[u32; 3]> {
+        (0..closed.face_count())
+            .filter(|&f| {
+                let [a, b, c] = closed.face_positions(f);
+                let m = (a + b + c) / 3.0;
+                centres.iter().all(|h| h.distance(m) > rho)
+            })
+            .map(|f| closed.triangles()[f])
+            .collect()
+    };
+    let mut rho = 0.0025;
+    let mut tris = punch(rho);
+    while (tris.len() as f64) > 0.97 * closed.face_count() as f64 {
+        rho += 0.0025;
+        tris = punch(rho);
+    }
     let holed = TriMesh::new(closed.positions().to_vec(), tris, Validation::Strict)
         .unwrap()
         .0;
-    assert!(holed.face_count() < closed.face_count());
+    let removed = 1.0 - holed.face_count() as f64 / closed.face_count() as f64;
+    assert!((0.03..0.08).contains(&removed), "removed {removed}");
     let qc = MeshQuery::new(&closed);
     let qh = MeshQuery::new(&holed);
     let pts = random_points(lo, hi, 10_000, 3);
-    let a = qc.are_inside(&pts);
-    let b = qh.are_inside(&pts);
-    let agreement = a.iter().zip(&b).filter(|(x, y)| x == y).count() as f64 / 1e4;
+    let truth = qc.are_inside(&pts);
+    let got = qh.are_inside(&pts);
+    let agree = |a: &[bool]| a.iter().zip(&truth).filter(|(x, y)| x == y).count() as f64 / 1e4;
+    let agreement = agree(&got);
+    let dir = Vec3::new(1.0, 0.013, 0.007).normalize();
+    let parity: Vec<bool> = pts.iter().map(|&p| parity_inside(&qh, p, dir)).collect();
+    eprintln!(
+        "bust: removed {:.1}% of faces (holes of radius {rho} m); agreement winding {agreement}, parity {}",
+        removed * 100.0,
+        agree(&parity)
+    );
     assert!(agreement >= 0.995, "bust agreement {agreement}");
-    assert!(qc.is_inside(c) || a.iter().any(|&x| x));
+    let inside = truth.iter().filter(|&&b| b).count();
+    assert!(inside > 500, "{inside} of 10k inside the bust's box");
 }
 
 #[test]

@@ -131,6 +131,19 @@ fn difference_of_overlapping_spheres_is_closed_manifold_with_lens_volume() {
 }
 
 #[test]
+fn difference_margin_grows_the_subtrahend() {
+    let (ra, rb, d, m) = (0.1f32, 0.08f32, 0.1f32, 0.008f32);
+    let a = sphere(Vec3::ZERO, ra, 4);
+    let b = sphere(Vec3::new(d, 0.0, 0.0), rb, 4);
+    let o = BooleanOptions::default().with_difference_margin_m(m);
+    let out = volume::difference(&a, &b, 0.004, &o).unwrap();
+    assert_eq!(closed_manifold(&out), (2, 1));
+    let expected = ball(ra as f64) - lens(ra as f64, (rb + m) as f64, d as f64);
+    let got = volume_of(&out);
+    assert!((got / expected - 1.0).abs() < 0.03, "{got} vs {expected}");
+}
+
+#[test]
 fn union_and_intersection_volumes() {
     let (ra, rb, d) = (0.1f32, 0.08f32, 0.1f32);
     let a = sphere(Vec3::ZERO, ra, 4);
@@ -361,4 +374,38 @@ fn boolean_on_prebuilt_queries_matches_mesh_version() {
     let y = volume::difference(&a, &b, 0.005, &o).unwrap();
     assert_eq!(x.positions(), y.positions());
     assert_eq!(x.triangles(), y.triangles());
+}
+
+#[test]
+fn bust_with_hair_envelope_minus_bust() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/bust/bust.obj");
+    if !path.exists() {
+        // The bust lands with the assets issue; until then the sphere tests above stand in.
+        eprintln!("{} not present yet; skipped", path.display());
+        return;
+    }
+    let bust = hair_mesh::io::read_mesh(&path, hair_mesh::Validation::Clean)
+        .unwrap()
+        .0;
+    let (lo, hi) = bust.bounding_box();
+    // A hair-like envelope: an ellipsoid around the top of the head.
+    let top = Vec3::new((lo.x + hi.x) * 0.5, hi.y - 0.09, (lo.z + hi.z) * 0.5);
+    let mut envelope = icosphere(1.0, 4);
+    envelope.transform(|p| top + p * Vec3::new(0.1, 0.11, 0.12), None);
+    let o = BooleanOptions::default();
+    let hair_and_bust = volume::union(&bust, &envelope, 0.004, &o).unwrap();
+    let hair = volume::difference(&hair_and_bust, &bust, 0.004, &o).unwrap();
+    let (chi, comps) = closed_manifold(&hair);
+    assert!(
+        comps >= 1 && chi <= 2 * comps as i64,
+        "χ = {chi}, {comps} components"
+    );
+    // Its volume is vol(U) − vol(bust ∩ U) = vol(U) − vol(bust) (the bust is inside U).
+    let expected = volume_of(&hair_and_bust) - volume_of(&bust);
+    let got = volume_of(&hair);
+    eprintln!(
+        "bust envelope: hair volume {got} m³ vs {expected} m³, χ = {chi}, {comps} components"
+    );
+    assert!((got / expected - 1.0).abs() < 0.03, "{got} vs {expected}");
 }

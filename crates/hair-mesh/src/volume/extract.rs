@@ -1,19 +1,6 @@
 //! Surface extraction by marching tetrahedra, and Taubin smoothing.
 //!
-//! Every grid cube is split into the six Kuhn (Freudenthal) tetrahedra that share its main
-//! diagonal: for each permutation `(a, b, c)` of the axes, the path
-//! `v₀ → v₀+e_a → v₀+e_a+e_b → v₀+(1,1,1)`. The split is translation invariant, so neighbouring
-//! cubes split their shared faces along the same diagonal and the tetrahedra form a conforming
-//! triangulation of the grid box. The field is the piecewise-linear interpolant of the node
-//! values; a node is *inside* when its value is `< 0` (zero counts as outside, so no vertex lies
-//! on the level set). Its zero set restricted to a tetrahedron is a triangle or a planar quad
-//! with corners on distinct edges; the union over the triangulation is therefore a closed
-//! 2-manifold (the level set of a PL function at a regular value), provided the grid boundary is
-//! outside, which is enforced here by treating boundary nodes as outside. Surface vertices are
-//! merged by grid-edge id, so the output is watertight; each polygon is oriented by the
-//! gradient of the linear field on its tetrahedron (outward = toward larger values), so the
-//! orientation is consistent. Vertices are kept at least `1e-3` edge lengths away from nodes to
-//! avoid zero-area faces.
+//! See [`extract_surface`] for the construction and its guarantees.
 
 use super::{Grid3, SdfGrid, VolumeError};
 use crate::mesh::{TriMesh, Validation};
@@ -35,7 +22,8 @@ const EDGE_T_MARGIN: f32 = 1e-3;
 #[serde(default)]
 pub struct SurfaceOptions {
     /// Taubin iterations (each a `λ` step and a `μ` step of the umbrella Laplacian). The
-    /// connectivity is untouched, so the result stays closed and manifold. Default
+    /// connectivity is untouched, so the result stays closed and manifold (should smoothing
+    /// produce a degenerate face, the unsmoothed surface is returned). Default
     /// [`DEFAULT_SMOOTHING_ITERATIONS`].
     pub smoothing_iterations: usize,
     /// `λ`. Default [`DEFAULT_TAUBIN_LAMBDA`].
@@ -129,8 +117,23 @@ impl Field<'_> {
 }
 
 /// The surface `{sdf = 0}` separating inside (`< 0`) from outside (`≥ 0`), as a closed,
-/// manifold, consistently outward-oriented mesh (see the module docs), optionally smoothed.
-/// Nodes on the grid boundary count as outside.
+/// manifold, consistently outward-oriented mesh, optionally smoothed. Nodes on the grid
+/// boundary count as outside.
+///
+/// Every grid cube is split into the six Kuhn (Freudenthal) tetrahedra that share its main
+/// diagonal: for each permutation `(a, b, c)` of the axes, the path
+/// `v₀ → v₀+e_a → v₀+e_a+e_b → v₀+(1,1,1)`. The split is translation invariant, so neighbouring
+/// cubes split their shared faces along the same diagonal and the tetrahedra form a conforming
+/// triangulation of the grid box. The field is the piecewise-linear interpolant of the node
+/// values; a node is *inside* when its value is `< 0` (zero counts as outside, so no vertex lies
+/// on the level set). Its zero set restricted to a tetrahedron is a triangle or a planar quad
+/// with corners on distinct edges; the union over the triangulation is therefore a closed
+/// 2-manifold (the level set of a PL function at a regular value), provided the grid boundary is
+/// outside, which is enforced here by treating boundary nodes as outside. Surface vertices are
+/// merged by grid-edge id, so the output is watertight; each polygon is oriented by the
+/// gradient of the linear field on its tetrahedron (outward = toward larger values), so the
+/// orientation is consistent. Vertices are kept at least `1e-3` edge lengths away from nodes to
+/// avoid zero-area faces.
 pub fn extract_surface(sdf: &SdfGrid, options: &SurfaceOptions) -> Result<TriMesh, VolumeError> {
     let grid = sdf.grid();
     let field = Field {

@@ -11,7 +11,7 @@
 //!   `max(d_A, −d_B) < 0`, `A ∪ B` of `min(d_A, d_B)`, `A ∩ B` of `max(d_A, d_B)`.
 //! * [`extract_surface`]: marching tetrahedra on the Kuhn (Freudenthal) 6-tetrahedra split of
 //!   each cube; the result is **closed, manifold and consistently oriented** by construction
-//!   (see [`extract`] docs), optionally Taubin-smoothed.
+//!   (see [`extract_surface`]), optionally Taubin-smoothed.
 //!
 //! # Sign algorithm of [`sdf_grid`]
 //! 1. Mark every node inside the band-expanded bounding box of some triangle, and compute the
@@ -815,6 +815,9 @@ pub enum BooleanOp {
     Difference,
 }
 
+/// Default [`BooleanOptions::difference_margin_m`]: none.
+pub const DEFAULT_DIFFERENCE_MARGIN_M: f32 = 0.0;
+
 /// Options of [`boolean`] and friends.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
@@ -824,6 +827,14 @@ pub struct BooleanOptions {
     pub sdf: SdfOptions,
     /// How the surface is extracted.
     pub surface: SurfaceOptions,
+    /// For [`BooleanOp::Difference`]: `B` is grown by this distance before it is subtracted,
+    /// `max(d_A, −(d_B − margin))`. Where `A`'s and `B`'s surfaces (nearly) coincide, e.g.
+    /// `(bust ∪ hair) \ bust`, a margin of about one voxel removes the paper-thin slivers that
+    /// the two discretisations leave. Default [`DEFAULT_DIFFERENCE_MARGIN_M`].
+    ///
+    /// # Units
+    /// Metres.
+    pub difference_margin_m: f32,
 }
 
 impl BooleanOptions {
@@ -835,6 +846,14 @@ impl BooleanOptions {
     /// Sets [`BooleanOptions::surface`].
     pub fn with_surface(mut self, surface: SurfaceOptions) -> Self {
         self.surface = surface;
+        self
+    }
+    /// Sets [`BooleanOptions::difference_margin_m`] (non-finite values count as 0).
+    ///
+    /// # Units
+    /// Metres.
+    pub fn with_difference_margin_m(mut self, margin_m: f32) -> Self {
+        self.difference_margin_m = if margin_m.is_finite() { margin_m } else { 0.0 };
         self
     }
 }
@@ -850,6 +869,17 @@ pub fn boolean_sdf(
     b: &MeshQuery,
     voxel_m: f32,
     options: &SdfOptions,
+) -> Result<SdfGrid, VolumeError> {
+    boolean_sdf_with_margin(op, a, b, voxel_m, options, 0.0)
+}
+
+fn boolean_sdf_with_margin(
+    op: BooleanOp,
+    a: &MeshQuery,
+    b: &MeshQuery,
+    voxel_m: f32,
+    options: &SdfOptions,
+    margin: f32,
 ) -> Result<SdfGrid, VolumeError> {
     let (alo, ahi) = a.bounding_box();
     let (blo, bhi) = b.bounding_box();
@@ -871,14 +901,23 @@ pub fn boolean_sdf(
         options.padding_voxels.max(1),
         options.max_nodes,
     )?;
+    // B's values must stay exact a voxel beyond the margin, or the clamp would hide the offset.
+    let b_options = if margin > 0.0 {
+        let needed = margin / grid.voxel + 1.0;
+        options
+            .clone()
+            .with_band_voxels(options.band_voxels_clamped().max(needed))
+    } else {
+        options.clone()
+    };
     let (da, db) = rayon::join(
         || sdf_on_grid(a, &grid, options),
-        || sdf_on_grid(b, &grid, options),
+        || sdf_on_grid(b, &grid, &b_options),
     );
     match op {
         BooleanOp::Union => da.combine(&db, f32::min),
         BooleanOp::Intersection => da.combine(&db, f32::max),
-        BooleanOp::Difference => da.combine(&db, |x, y| x.max(-y)),
+        BooleanOp::Difference => da.combine(&db, |x, y| x.max(margin - y)),
     }
 }
 
@@ -893,7 +932,12 @@ pub fn boolean(
     voxel_m: f32,
     options: &BooleanOptions,
 ) -> Result<TriMesh, VolumeError> {
-    let sdf = boolean_sdf(op, a, b, voxel_m, &options.sdf)?;
+    let margin = if options.difference_margin_m.is_finite() {
+        options.difference_margin_m
+    } else {
+        0.0
+    };
+    let sdf = boolean_sdf_with_margin(op, a, b, voxel_m, &options.sdf, margin)?;
     extract_surface(&sdf, &options.surface)
 }
 
