@@ -4,6 +4,9 @@
 //!
 //! - [`f1`]: 3D precision / recall / F1 of strand points at `(r, θ)` thresholds.
 //! - [`points`]: [`OrientedPoints`], points + unit tangents + k-d tree, shared by the metrics.
+//! - [`orientation`]: oriented / unoriented error of a volume field against a reference.
+//! - [`physical`]: roots on the scalp, bust penetration, volume coverage, strand lengths.
+//! - [`stats`]: mean and nearest-rank percentiles.
 //!
 //! # Units
 //! Metres and radians in code and options; millimetres and degrees in the report structs
@@ -12,13 +15,22 @@
 
 pub mod error;
 pub mod f1;
+pub mod orientation;
+pub mod physical;
 pub mod points;
+pub mod stats;
 
 pub use error::EvalError;
 pub use f1::{
     F1Score, Threshold, default_thresholds, precision_recall_f1, precision_recall_f1_points,
 };
+pub use orientation::{OrientationError, field_orientation_error};
+pub use physical::{
+    CoverageReport, LengthStats, PenetrationReport, RootReport, bust_penetration,
+    bust_penetration_mesh, length_stats, roots_on_scalp, volume_coverage,
+};
 pub use points::OrientedPoints;
+pub use stats::MeanP90;
 
 /// Default resampling spacing of both grooms before the point metrics: 1 mm.
 ///
