@@ -8,6 +8,8 @@ pub mod error;
 pub mod options;
 pub mod overlay;
 pub mod parting;
+pub mod project;
+pub mod regions;
 pub mod region;
 
 pub use barrier::BarrierSet;

@@ -1,0 +1,221 @@
+//! Projection of overlay labels onto the hair mesh through the views' G-buffers, and multi-view
+//! voting for constrained vertices.
+//!
+//! A labelled pixel is mapped to the face visible there (`GBuffer::face_id`) and its surface
+//! point (barycentrics). **Parting** skeleton pixels give points on the outer hair surface.
+//! **Constrained** voting: in each view with a usable constrained overlay, a vertex is *seen*
+//! when some covered pixel shows one of its faces, and *called blue* when at least half of those
+//! pixels are blue. A vertex is constrained when
+//! `blue_views / seen_views ≥ constrained_vote_threshold`; vertices no such view sees are
+//! `None` (filled later from their neighbours).
+
+use glam::Vec3;
+use hair_mesh::TriMesh;
+use hair_render::{GBuffer, NO_FACE, RasterOptions, View, rasterize};
+use image::RgbImage;
+use rayon::prelude::*;
+
+use crate::error::{Diagnostic, DiagnosticCode, SemanticsError};
+use crate::options::SemanticsOptions;
+use crate::overlay::{OverlayKind, parse_overlay};
+
+/// One view's evidence. Missing overlays mean "no evidence from that view".
+#[derive(Clone, Copy, Debug)]
+pub struct ViewInput<'a> {
+    /// The view (name and camera).
+    pub view: &'a View,
+    /// The hair mesh's G-buffer for this view; rasterized here when `None`.
+    pub gbuffer: Option<&'a GBuffer>,
+    /// `views/<name>.parting.png`: render + red parting lines.
+    pub parting: Option<&'a RgbImage>,
+    /// `views/<name>.constrained.png`: render + blue bound-hair mask.
+    pub constrained: Option<&'a RgbImage>,
+}
+
+/// Labels of all views projected onto the mesh.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Projection {
+    /// Outer-surface points under parting skeleton pixels, all views together.
+    ///
+    /// # Units
+    /// Metres.
+    pub parting_points: Vec<Vec3>,
+    /// Views whose parting overlay was used.
+    pub parting_views: usize,
+    /// Views whose constrained overlay was used.
+    pub constrained_views: usize,
+    /// Per vertex: number of used constrained views that see it. Shape `[vertices]`.
+    pub seen_views: Vec<u16>,
+    /// Per vertex: number of those that call it blue. Shape `[vertices]`.
+    pub blue_views: Vec<u16>,
+}
+
+impl Projection {
+    /// Per-vertex vote: `Some(true)` constrained, `Some(false)` not, `None` unseen.
+    pub fn constrained_votes(&self, threshold: f32) -> Vec<Option<bool>> {
+        self.seen_views
+            .iter()
+            .zip(&self.blue_views)
+            .map(|(&s, &b)| (s > 0).then(|| f32::from(b) >= threshold * f32::from(s)))
+            .collect()
+    }
+}
+
+struct ViewResult {
+    diagnostics: Vec<Diagnostic>,
+    parting: Option<Vec<Vec3>>,
+    /// (seen, blue) flags per vertex.
+    votes: Option<(Vec<bool>, Vec<bool>)>,
+}
+
+fn project_one(
+    mesh: &TriMesh,
+    input: &ViewInput<'_>,
+    opts: &SemanticsOptions,
+) -> Result<ViewResult, SemanticsError> {
+    let name = input.view.name.as_str();
+    let cam = &input.view.camera;
+    let mut diagnostics = Vec::new();
+    if input.parting.is_none() && input.constrained.is_none() {
+        return Ok(ViewResult {
+            diagnostics,
+            parting: None,
+            votes: None,
+        });
+    }
+    let owned;
+    let g = match input.gbuffer {
+        Some(g) => g,
+        None => {
+            owned = rasterize(mesh, cam, &RasterOptions::default()).map_err(|source| {
+                SemanticsError::Render {
+                    view: name.to_string(),
+                    source,
+                }
+            })?;
+            &owned
+        }
+    };
+    if (g.width, g.height) != (cam.width, cam.height) {
+        return Err(SemanticsError::GBufferSize {
+            view: name.to_string(),
+            expected: (cam.width, cam.height),
+            got: (g.width, g.height),
+        });
+    }
+    let nf = mesh.face_count();
+    if let Some(&face) = g.face_id.iter().find(|&&f| f != NO_FACE && f as usize >= nf) {
+        return Err(SemanticsError::FaceOutOfRange {
+            view: name.to_string(),
+            face,
+            face_count: nf,
+        });
+    }
+    let coverage = g.mask();
+    let size = (cam.width, cam.height);
+    let mut parting = None;
+    if let Some(img) = input.parting
+        && let Some(m) = parse_overlay(
+            name,
+            OverlayKind::Parting,
+            img,
+            size,
+            Some(&coverage),
+            opts,
+            &mut diagnostics,
+        )?
+    {
+        parting = Some(
+            m.mask
+                .iter()
+                .enumerate()
+                .filter(|&(_, &on)| on)
+                .filter_map(|(i, _)| g.surface_point(mesh, i))
+                .collect(),
+        );
+    }
+    let mut votes = None;
+    if let Some(img) = input.constrained
+        && let Some(m) = parse_overlay(
+            name,
+            OverlayKind::Constrained,
+            img,
+            size,
+            Some(&coverage),
+            opts,
+            &mut diagnostics,
+        )?
+    {
+        let nv = mesh.vertex_count();
+        let (mut seen_px, mut blue_px) = (vec![0u32; nv], vec![0u32; nv]);
+        let tris = mesh.triangles();
+        for (i, &f) in g.face_id.iter().enumerate() {
+            if f == NO_FACE {
+                continue;
+            }
+            let b = u32::from(m.mask[i]);
+            for &v in &tris[f as usize] {
+                seen_px[v as usize] += 1;
+                blue_px[v as usize] += b;
+            }
+        }
+        votes = Some((
+            seen_px.iter().map(|&s| s > 0).collect(),
+            seen_px
+                .iter()
+                .zip(&blue_px)
+                .map(|(&s, &b)| s > 0 && 2 * b >= s)
+                .collect(),
+        ));
+    }
+    Ok(ViewResult {
+        diagnostics,
+        parting,
+        votes,
+    })
+}
+
+/// Parses and projects every view's overlays (views in parallel). Diagnostics are appended in
+/// view order.
+///
+/// # Errors
+/// Wrong image or G-buffer size, G-buffer face ids out of range, rasterization failure.
+pub fn project_views(
+    mesh: &TriMesh,
+    views: &[ViewInput<'_>],
+    opts: &SemanticsOptions,
+    diagnostics: &mut Vec<Diagnostic>,
+) -> Result<Projection, SemanticsError> {
+    let results: Vec<Result<ViewResult, SemanticsError>> = views
+        .par_iter()
+        .map(|v| project_one(mesh, v, opts))
+        .collect();
+    let nv = mesh.vertex_count();
+    let mut out = Projection {
+        seen_views: vec![0; nv],
+        blue_views: vec![0; nv],
+        ..Projection::default()
+    };
+    for r in results {
+        let r = r?;
+        diagnostics.extend(r.diagnostics);
+        if let Some(p) = r.parting {
+            out.parting_views += 1;
+            out.parting_points.extend(p);
+        }
+        if let Some((seen, blue)) = r.votes {
+            out.constrained_views += 1;
+            for v in 0..nv {
+                out.seen_views[v] += u16::from(seen[v]);
+                out.blue_views[v] += u16::from(blue[v]);
+            }
+        }
+    }
+    if out.parting_views + out.constrained_views == 0 && !views.is_empty() {
+        diagnostics.push(Diagnostic::global(
+            DiagnosticCode::Source,
+            "no usable overlay in any view",
+        ));
+    }
+    Ok(out)
+}

@@ -1,0 +1,249 @@
+//! Region labelling on the hair mesh's vertex graph: constrained groups, gathering regions,
+//! their interfaces, and flood-fill cleanup.
+//!
+//! Definitions (documented choices; the paper describes them in words only):
+//!
+//! - **Scalp**: the vertices flagged as scalp (from the aligned bust); they always win.
+//! - **Constrained**: the voted (or detected) vertices, cleaned: connected components with fewer
+//!   than `min_constrained_vertex_fraction · V` vertices are removed, and *holes* (connected
+//!   components of non-constrained, non-scalp vertices all of whose neighbours are constrained,
+//!   with at most `max_hole_fraction · V` vertices) are filled. Each remaining component is one
+//!   group, numbered by decreasing size.
+//! - **Gathering** of group `g`: the non-scalp, non-constrained vertices reached by a
+//!   breadth-first flood from all constrained groups at once over mesh edges that do **not
+//!   cross a parting barrier**; a vertex joins the group whose flood reaches it first (fewest
+//!   edges; ties to the lower group). So hair belongs to a tie unless a parting separates it
+//!   from every tie. Loose holes enclosed by one gathering region are filled the same way as
+//!   above, so each gathering region is one component without small islands.
+//! - **Loose**: everything else.
+//! - **Interface** of group `g`: the constrained vertices of `g` with a neighbour in gathering
+//!   `g` (or, without gathering, in any non-constrained non-scalp vertex), ascending.
+
+use std::collections::VecDeque;
+
+use hair_mesh::topology::Csr;
+
+use crate::barrier::BarrierSet;
+use crate::region::Region;
+
+/// Connected components of the vertices where `mask` holds; returns per-vertex component id
+/// (`u32::MAX` outside the mask) and component sizes.
+pub fn masked_components(nbr: &Csr, mask: &[bool]) -> (Vec<u32>, Vec<usize>) {
+    let n = mask.len();
+    let mut comp = vec![u32::MAX; n];
+    let mut sizes = Vec::new();
+    let mut queue = VecDeque::new();
+    for s in 0..n {
+        if !mask[s] || comp[s] != u32::MAX {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        comp[s] = id;
+        queue.push_back(s as u32);
+        let mut size = 0;
+        while let Some(u) = queue.pop_front() {
+            size += 1;
+            for &v in nbr.row(u as usize) {
+                if mask[v as usize] && comp[v as usize] == u32::MAX {
+                    comp[v as usize] = id;
+                    queue.push_back(v);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    (comp, sizes)
+}
+
+/// Fills holes of `inside`: components of `candidate && !inside` vertices whose every neighbour
+/// outside the component is `inside`, with at most `max_size` vertices. Returns the number of
+/// vertices filled.
+pub fn fill_holes(nbr: &Csr, inside: &mut [bool], candidate: &[bool], max_size: usize) -> usize {
+    let mask: Vec<bool> = (0..inside.len())
+        .map(|v| candidate[v] && !inside[v])
+        .collect();
+    let (comp, sizes) = masked_components(nbr, &mask);
+    let mut enclosed = vec![true; sizes.len()];
+    for v in 0..inside.len() {
+        let c = comp[v];
+        if c == u32::MAX {
+            continue;
+        }
+        if nbr.row(v).iter().any(|&u| comp[u as usize] != c && !inside[u as usize]) {
+            enclosed[c as usize] = false;
+        }
+    }
+    let mut filled = 0;
+    for v in 0..inside.len() {
+        let c = comp[v];
+        if c != u32::MAX && enclosed[c as usize] && sizes[c as usize] <= max_size {
+            inside[v] = true;
+            filled += 1;
+        }
+    }
+    filled
+}
+
+/// Cleans constrained flags and numbers the groups (see the module docs). Returns per-vertex
+/// group (`u32::MAX` = not constrained), the group count, and (removed, filled) vertex counts.
+pub fn constrained_groups(
+    nbr: &Csr,
+    constrained: &[bool],
+    scalp: &[bool],
+    min_size: usize,
+    max_hole: usize,
+) -> (Vec<u32>, u32, usize, usize) {
+    let n = constrained.len();
+    let mut flags: Vec<bool> = (0..n).map(|v| constrained[v] && !scalp[v]).collect();
+    let (comp, sizes) = masked_components(nbr, &flags);
+    let mut removed = 0;
+    for v in 0..n {
+        if comp[v] != u32::MAX && sizes[comp[v] as usize] < min_size {
+            flags[v] = false;
+            removed += 1;
+        }
+    }
+    let candidate: Vec<bool> = scalp.iter().map(|s| !s).collect();
+    let filled = fill_holes(nbr, &mut flags, &candidate, max_hole);
+    let (comp, sizes) = masked_components(nbr, &flags);
+    let mut order: Vec<usize> = (0..sizes.len()).collect();
+    order.sort_by_key(|&c| std::cmp::Reverse(sizes[c]));
+    let mut rank = vec![0u32; sizes.len()];
+    for (r, &c) in order.iter().enumerate() {
+        rank[c] = r as u32;
+    }
+    let groups = comp
+        .iter()
+        .map(|&c| if c == u32::MAX { u32::MAX } else { rank[c as usize] })
+        .collect();
+    (groups, sizes.len() as u32, removed, filled)
+}
+
+/// Labels every vertex (see the module docs) and returns the regions and the interfaces.
+pub fn label_regions(
+    nbr: &Csr,
+    positions: &[glam::Vec3],
+    scalp: &[bool],
+    groups: &[u32],
+    n_groups: u32,
+    barriers: &BarrierSet,
+    max_hole: usize,
+) -> (Vec<Region>, Vec<(u32, Vec<u32>)>) {
+    let n = scalp.len();
+    let mut region: Vec<Region> = (0..n)
+        .map(|v| {
+            if scalp[v] {
+                Region::Scalp
+            } else if groups[v] != u32::MAX {
+                Region::Constrained { group: groups[v] }
+            } else {
+                Region::Loose
+            }
+        })
+        .collect();
+    // Multi-source BFS flood of gathering, blocked by barriers.
+    let mut queue: VecDeque<u32> = (0..n as u32)
+        .filter(|&v| groups[v as usize] != u32::MAX)
+        .collect();
+    let mut owner = groups.to_vec();
+    while let Some(u) = queue.pop_front() {
+        let g = owner[u as usize];
+        for &v in nbr.row(u as usize) {
+            let vi = v as usize;
+            if owner[vi] != u32::MAX || scalp[vi] {
+                continue;
+            }
+            if barriers.crosses(positions[u as usize], positions[vi]) {
+                continue;
+            }
+            owner[vi] = g;
+            region[vi] = Region::Gathering { group: g };
+            queue.push_back(v);
+        }
+    }
+    // Fill loose islands inside each gathering region.
+    for g in 0..n_groups {
+        let mut inside: Vec<bool> = region.iter().map(|r| r.group() == Some(g)).collect();
+        let candidate: Vec<bool> = region.iter().map(|r| *r == Region::Loose).collect();
+        if fill_holes(nbr, &mut inside, &candidate, max_hole) > 0 {
+            for v in 0..n {
+                if inside[v] && region[v] == Region::Loose {
+                    region[v] = Region::Gathering { group: g };
+                }
+            }
+        }
+    }
+    let mut interfaces = Vec::with_capacity(n_groups as usize);
+    for g in 0..n_groups {
+        let has_gathering = region.contains(&Region::Gathering { group: g });
+        let iface: Vec<u32> = (0..n as u32)
+            .filter(|&v| region[v as usize] == Region::Constrained { group: g })
+            .filter(|&v| {
+                nbr.row(v as usize).iter().any(|&u| match region[u as usize] {
+                    Region::Gathering { group } => group == g,
+                    Region::Loose => !has_gathering,
+                    _ => false,
+                })
+            })
+            .collect();
+        interfaces.push((g, iface));
+    }
+    (region, interfaces)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+    use hair_mesh::primitives::grid;
+    use hair_mesh::topology::vertex_neighbors;
+
+    #[test]
+    fn groups_holes_gathering_and_interface_on_a_grid() {
+        // 21×21 vertex grid over [-0.1, 0.1]² (z = 0); constrained square in one corner with a
+        // one-vertex hole and a speck; a barrier wall x = 0.0 through the grid.
+        let mesh = grid(0.2, 0.2, 20, 20);
+        let nbr = vertex_neighbors(&mesh);
+        let p: Vec<Vec3> = mesh.positions().iter().map(|q| *q - Vec3::new(0.1, 0.1, 0.0)).collect();
+        let p = &p[..];
+        let n = p.len();
+        assert_eq!(n, 441);
+        let mut c = vec![false; n];
+        for (v, q) in p.iter().enumerate() {
+            if q.x > 0.05 && q.y > 0.05 {
+                c[v] = true;
+            }
+        }
+        let hole = p.iter().position(|q| (q.x - 0.08).abs() < 1e-4 && (q.y - 0.08).abs() < 1e-4).unwrap();
+        c[hole] = false;
+        let speck = p.iter().position(|q| (q.x + 0.08).abs() < 1e-4 && (q.y + 0.08).abs() < 1e-4).unwrap();
+        c[speck] = true;
+        let scalp = vec![false; n];
+        let (groups, ng, removed, filled) = constrained_groups(&nbr, &c, &scalp, 3, 10);
+        assert_eq!((ng, removed, filled), (1, 1, 1));
+        assert_eq!(groups[hole], 0);
+        assert_eq!(groups[speck], u32::MAX);
+        let wall = BarrierSet::new(crate::barrier::strip_triangles(
+            &[Vec3::new(-0.001, -0.2, 0.05), Vec3::new(-0.001, 0.2, 0.05)],
+            &[Vec3::new(-0.001, -0.2, -0.05), Vec3::new(-0.001, 0.2, -0.05)],
+        ));
+        let (region, ifaces) = label_regions(&nbr, p, &scalp, &groups, ng, &wall, 10);
+        for (v, q) in p.iter().enumerate() {
+            let r = region[v];
+            if q.x > 0.05 && q.y > 0.05 {
+                assert_eq!(r, Region::Constrained { group: 0 });
+            } else if q.x > -0.0005 {
+                assert_eq!(r, Region::Gathering { group: 0 }, "{q}");
+            } else {
+                assert_eq!(r, Region::Loose, "{q}");
+            }
+        }
+        // Interface: the constrained square's boundary vertices facing the gathering side.
+        assert_eq!(ifaces.len(), 1);
+        let iface = &ifaces[0].1;
+        assert!(iface.iter().all(|&v| p[v as usize].x < 0.065 || p[v as usize].y < 0.065));
+        let k = (groups.iter().filter(|&&g| g == 0).count() as f64).sqrt() as usize;
+        assert!(k == 5 || k == 6, "{k}");
+        assert_eq!(iface.len(), 2 * k - 1);
+    }
+}
