@@ -390,7 +390,7 @@ fn grow_one(
         p = q;
         pts.push(p);
         s += ds;
-        if slot.is_none() && p.y < stop_y {
+        if slot.is_none() && s >= MIN_LENGTH && p.y < stop_y {
             break;
         }
     }
@@ -527,3 +527,9 @@ pub fn parting_curve(bust: &Bust, xp: f32, samples: usize) -> Vec<Vec3> {
         })
         .collect()
 }
+
+/// Loose strands are at least this long before the height stop applies.
+///
+/// # Units
+/// Metres.
+pub const MIN_LENGTH: f32 = 0.02;
