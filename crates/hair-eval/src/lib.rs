@@ -2,8 +2,10 @@
 //!
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
 //!
+//! - [`evaluate()`]: every metric in one call ([`EvalContext`], [`EvalOptions`], [`EvalReport`]).
 //! - [`f1`]: 3D precision / recall / F1 of strand points at `(r, θ)` thresholds.
 //! - [`points`]: [`OrientedPoints`], points + unit tangents + k-d tree, shared by the metrics.
+//! - [`image`]: silhouette IoU and 2D orientation error from a view.
 //! - [`orientation`]: oriented / unoriented error of a volume field against a reference.
 //! - [`physical`]: roots on the scalp, bust penetration, volume coverage, strand lengths.
 //! - [`stats`]: mean and nearest-rank percentiles.
@@ -14,16 +16,23 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod evaluate;
 pub mod f1;
+pub mod image;
 pub mod orientation;
 pub mod physical;
 pub mod points;
 pub mod stats;
 
 pub use error::EvalError;
+pub use evaluate::{
+    DEFAULT_COVERAGE_RADIUS, DEFAULT_RENDER_WIDTH, DEFAULT_ROOT_TOLERANCE, EvalContext,
+    EvalOptions, EvalReport, ViewMetrics, evaluate,
+};
 pub use f1::{
     F1Score, Threshold, default_thresholds, precision_recall_f1, precision_recall_f1_points,
 };
+pub use image::{DEFAULT_MASK_THRESHOLD, ImageMetrics, image_metrics};
 pub use orientation::{OrientationError, field_orientation_error};
 pub use physical::{
     CoverageReport, LengthStats, PenetrationReport, RootReport, bust_penetration,
