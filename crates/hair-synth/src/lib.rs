@@ -200,6 +200,8 @@ pub struct SynthOptions {
     pub build_inputs: bool,
     /// Directory of the bust template ([`bust::DEFAULT_BUST_DIR`]).
     pub bust_dir: PathBuf,
+    /// [`write_case`] also writes the degraded guidance sets (default `true`).
+    pub degraded: bool,
 }
 
 impl Default for SynthOptions {
@@ -217,19 +219,23 @@ impl Default for SynthOptions {
             view_size: DEFAULT_VIEW_SIZE,
             build_inputs: true,
             bust_dir: PathBuf::from(bust::DEFAULT_BUST_DIR),
+            degraded: true,
         }
     }
 }
 
 impl SynthOptions {
-    /// The reduced size of the committed fixtures: 3000 strands, 6 mm steps, 4 mm envelope
-    /// voxels, 256² views.
+    /// The reduced size of the committed fixtures: 2000 strands, 8 mm steps, 9 mm envelope
+    /// voxels (16 mm grooves), 256² views, no degraded sets.
     pub fn small() -> Self {
         SynthOptions {
-            strands: 3000,
-            step: 0.006,
-            envelope_voxel: 0.004,
-            dilation: 0.005,
+            strands: 2000,
+            step: 0.008,
+            envelope_voxel: 0.009,
+            degraded: false,
+            dilation: 0.006,
+            groove_period: 0.016,
+            groove_depth: 0.002,
             view_size: 256,
             ..SynthOptions::default()
         }
@@ -262,6 +268,11 @@ impl SynthOptions {
     /// Sets [`SynthOptions::build_inputs`].
     pub fn with_build_inputs(mut self, build: bool) -> Self {
         self.build_inputs = build;
+        self
+    }
+    /// Sets [`SynthOptions::degraded`].
+    pub fn with_degraded(mut self, degraded: bool) -> Self {
+        self.degraded = degraded;
         self
     }
     /// Sets [`SynthOptions::bust_dir`].
@@ -338,6 +349,8 @@ pub struct SynthCase {
     pub envelope: Option<Envelope>,
     /// The six standard views and their images (empty when inputs were not built).
     pub views: Vec<ViewImages>,
+    /// Whether [`write_case`] writes the degraded sets (from [`SynthOptions::degraded`]).
+    pub write_degraded: bool,
 }
 
 impl SynthCase {
@@ -397,6 +410,7 @@ pub fn generate_with_bust(
         full: bust.mesh.clone(),
         envelope: None,
         views: Vec::new(),
+        write_degraded: options.degraded,
     };
     if options.build_inputs {
         let env = envelope::build(&case, bust, options)?;

@@ -231,6 +231,9 @@ pub fn write_views(
         Ok(())
     };
     write_set(views_dir, &case.views)?;
+    if !case.write_degraded {
+        return Ok(());
+    }
     for (kind, sets) in degraded_sets(case) {
         write_set(&degraded_dir.join(kind), &sets)?;
     }
