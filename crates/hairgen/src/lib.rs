@@ -1,3 +1,25 @@
-//! Strand-based hairstyles from one portrait: the pipeline facade and the hairgen CLI.
+//! hairgen: strand-based hairstyles from one portrait, assembled from the stage crates.
 //!
-//! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
+//! This crate only assembles (docs/ARCHITECTURE.md): [`Config`] gathers every stage's options,
+//! [`pipeline`] runs them in order and [`output`] writes the output folder atomically. The stage
+//! crates are re-exported so a library user needs one dependency.
+#![warn(missing_docs)]
+
+pub use foundation_clients as clients;
+pub use hair_align as align;
+pub use hair_diffuse as diffuse;
+pub use hair_field as field;
+pub use hair_groom as groom;
+pub use hair_mesh as mesh;
+pub use hair_render as render;
+pub use hair_semantics as semantics;
+pub use hair_trace as trace;
+
+pub mod bust;
+pub mod config;
+pub mod output;
+pub mod pipeline;
+
+pub use bust::BustTemplate;
+pub use config::Config;
+pub use pipeline::{PipelineError, Reconstruction, Report, reconstruct_cards};

@@ -1,0 +1,85 @@
+//! [`Config`]: every stage's options in one serde document (TOML file + CLI overrides).
+
+use hair_align::SubtractOptions;
+use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
+use hair_field::{LiftOptions, StructureTensorOptions};
+use hair_trace::TraceOptions;
+
+/// Default size of the rendered views (pixels; paper: 1024).
+pub const DEFAULT_VIEW_SIZE: u32 = 1024;
+/// Default thickness of the envelope around hair cards (metres).
+pub const DEFAULT_CARD_THICKNESS: f32 = 0.006;
+
+/// The whole pipeline's configuration. Every field has a documented default; units are in each
+/// stage's option docs (metres; angles in degrees in this file).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct Config {
+    /// Master seed: every stage's seed derives from it.
+    pub seed: u64,
+    /// Side of the square views in pixels (default [`DEFAULT_VIEW_SIZE`]).
+    pub view_size: u32,
+    /// Envelope thickness around hair cards (metres; default [`DEFAULT_CARD_THICKNESS`]).
+    pub card_thickness: f32,
+    /// `full \ bust` options.
+    pub subtract: SubtractOptions,
+    /// Structure tensor options.
+    pub structure_tensor: StructureTensorOptions,
+    /// Lifting/aggregation options.
+    pub lift: LiftOptions,
+    /// Node sampling (target sample count).
+    pub nodes: NodeOptions,
+    /// kNN graph options.
+    pub graph: GraphOptions,
+    /// Stage I–III options.
+    pub diffusion: DiffusionOptions,
+    /// Tracing options (strand count).
+    pub trace: TraceOptions,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            seed: 0,
+            view_size: DEFAULT_VIEW_SIZE,
+            card_thickness: DEFAULT_CARD_THICKNESS,
+            subtract: SubtractOptions::default(),
+            structure_tensor: StructureTensorOptions::default(),
+            lift: LiftOptions::default(),
+            nodes: NodeOptions::default(),
+            graph: GraphOptions::default(),
+            diffusion: DiffusionOptions::default(),
+            trace: TraceOptions::default(),
+        }
+    }
+}
+
+impl Config {
+    /// Parses a TOML configuration; unknown keys are errors naming the key.
+    pub fn from_toml(text: &str) -> Result<Config, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+    /// Checks ranges the stages would otherwise report late.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(64..=8192).contains(&self.view_size) {
+            return Err(format!(
+                "view_size must be in 64..=8192 pixels, got {}",
+                self.view_size
+            ));
+        }
+        if !(100..=2_000_000).contains(&self.nodes.target_samples) {
+            return Err(format!(
+                "samples must be in 100..=2000000, got {}",
+                self.nodes.target_samples
+            ));
+        }
+        if !(1..=2_000_000).contains(&self.trace.strands) {
+            return Err(format!(
+                "strands must be in 1..=2000000, got {}",
+                self.trace.strands
+            ));
+        }
+        Ok(())
+    }
+}

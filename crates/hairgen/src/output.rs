@@ -1,0 +1,122 @@
+//! The output folder (DESIGN.md §4), written atomically: everything goes into a temporary
+//! sibling folder that is renamed into place at the end, so a failure leaves no half-written
+//! folder behind.
+
+use std::path::{Path, PathBuf};
+
+use hair_groom::Groom;
+use hair_render::{StrandOptions, Strands, View, rasterize_strands};
+use image::RgbImage;
+
+use crate::pipeline::{PipelineError, Reconstruction};
+
+/// What to do when the output folder exists.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse (the default: inputs and earlier results are never overwritten silently).
+    Refuse,
+    /// Replace it.
+    Replace,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
+    move |e| PipelineError::Input(format!("{}: {e}", path.display()))
+}
+
+/// Renders the strands from every view over the bust's depth (Kajiya–Kay shading) and lays the
+/// pictures out in a labelled contact sheet.
+pub fn strand_contact_sheet(
+    groom: &Groom,
+    views: &[View],
+    occluders: Option<&[Vec<f32>]>,
+) -> Result<RgbImage, PipelineError> {
+    let strands = Strands::new(groom.points(), groom.offsets())
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let mut images = Vec::new();
+    for (k, v) in views.iter().enumerate() {
+        let occ = occluders.and_then(|o| o.get(k)).map(Vec::as_slice);
+        let img = rasterize_strands(&strands, &v.camera, occ, &StrandOptions::default())
+            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+        images.push(img.to_rgb([0.95, 0.95, 0.95]));
+    }
+    let refs: Vec<&RgbImage> = images.iter().collect();
+    let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
+    hair_render::io::contact_sheet(&refs, Some(&names), 3)
+        .map_err(|e| PipelineError::Internal(e.to_string()))
+}
+
+/// Writes a reconstruction into `out`: `strands.hair`, `strands.usda`, `strands.abc`,
+/// `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
+/// `preview/renders.png`, `report.json`. Returns the final folder.
+pub fn write_output(
+    out: &Path,
+    rec: &Reconstruction,
+    existing: Existing,
+) -> Result<PathBuf, PipelineError> {
+    if out.exists() && existing == Existing::Refuse {
+        return Err(PipelineError::Input(format!(
+            "{} already exists; choose another --out or pass --force to replace it",
+            out.display()
+        )));
+    }
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(io_err(parent))?;
+    let name = out
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io_err(&tmp))?;
+    }
+    let result = write_into(&tmp, rec);
+    if let Err(e) = result {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(out).map_err(io_err(out))?;
+    }
+    std::fs::rename(&tmp, out).map_err(io_err(out))?;
+    Ok(out.to_path_buf())
+}
+
+fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
+    let views_dir = dir.join("views");
+    let preview = dir.join("preview");
+    std::fs::create_dir_all(&views_dir).map_err(io_err(&views_dir))?;
+    std::fs::create_dir_all(&preview).map_err(io_err(&preview))?;
+    let fmt = |e: hair_groom::FormatError| PipelineError::Internal(e.to_string());
+    hair_groom::write_groom(dir.join("strands.hair"), &rec.groom).map_err(fmt)?;
+    hair_groom::write_groom(dir.join("strands.usda"), &rec.groom).map_err(fmt)?;
+    hair_groom::alembic::write_abc(
+        dir.join("strands.abc"),
+        &rec.groom,
+        &hair_groom::alembic::AbcOptions::default(),
+    )
+    .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    hair_mesh::io::write_mesh(&dir.join("hair_mesh.ply"), &rec.hair_mesh)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    hair_render::write_cameras_json(&views_dir.join("cameras.json"), &rec.views)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    for (v, img) in rec.views.iter().zip(&rec.renders) {
+        hair_render::io::write_png_rgb8(&views_dir.join(format!("{}.render.png", v.name)), img)
+            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    }
+    let refs: Vec<&RgbImage> = rec.renders.iter().collect();
+    let names: Vec<&str> = rec.views.iter().map(|v| v.name.as_str()).collect();
+    let sheet = hair_render::io::contact_sheet(&refs, Some(&names), 3)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    hair_render::io::write_png_rgb8(&preview.join("renders.png"), &sheet)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let strands = strand_contact_sheet(&rec.groom, &rec.views, Some(&rec.bust_depth))?;
+    hair_render::io::write_png_rgb8(&preview.join("strands.png"), &strands)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let report = serde_json::to_string_pretty(&rec.report)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    std::fs::write(dir.join("report.json"), report).map_err(io_err(dir))?;
+    Ok(())
+}
