@@ -232,7 +232,10 @@ impl BarrierSet {
         }
         let lo = p.min(q);
         let hi = p.max(q);
-        if lo.cmpgt(self.max).any() || hi.cmplt(self.min).any() || !(lo.is_finite() && hi.is_finite()) {
+        if lo.cmpgt(self.max).any()
+            || hi.cmplt(self.min).any()
+            || !(lo.is_finite() && hi.is_finite())
+        {
             return false;
         }
         self.for_cells_in(lo, hi, |t| {
@@ -305,7 +308,9 @@ mod tests {
         assert!(!b.crosses(Vec3::new(0.0, 0.02, 0.001), Vec3::new(0.0, 0.02, 0.01)));
         assert!(!b.crosses(Vec3::new(0.2, 0.02, -0.01), Vec3::new(0.2, 0.02, 0.01)));
         assert!(!BarrierSet::empty().crosses(Vec3::ZERO, Vec3::ONE));
-        let d = b.distance_within(Vec3::new(0.0, 0.02, 0.003), 0.01).unwrap();
+        let d = b
+            .distance_within(Vec3::new(0.0, 0.02, 0.003), 0.01)
+            .unwrap();
         // Wall slope 0.4 at x = 0: perpendicular distance 0.003·cos(atan 0.4) ≈ 0.00279.
         assert!((d - 0.002785).abs() < 5e-5, "{d}");
         assert!(b.distance_within(Vec3::new(0.0, 0.2, 0.0), 0.01).is_none());
@@ -314,9 +319,19 @@ mod tests {
     #[test]
     fn closest_point_regions() {
         let t = [Vec3::ZERO, Vec3::X, Vec3::Y];
-        assert!((closest_point_on_triangle(Vec3::new(0.2, 0.2, 1.0), &t) - Vec3::new(0.2, 0.2, 0.0)).length() < 1e-6);
-        assert_eq!(closest_point_on_triangle(Vec3::new(-1.0, -1.0, 0.0), &t), Vec3::ZERO);
-        assert_eq!(closest_point_on_triangle(Vec3::new(0.5, -1.0, 0.0), &t), Vec3::new(0.5, 0.0, 0.0));
+        assert!(
+            (closest_point_on_triangle(Vec3::new(0.2, 0.2, 1.0), &t) - Vec3::new(0.2, 0.2, 0.0))
+                .length()
+                < 1e-6
+        );
+        assert_eq!(
+            closest_point_on_triangle(Vec3::new(-1.0, -1.0, 0.0), &t),
+            Vec3::ZERO
+        );
+        assert_eq!(
+            closest_point_on_triangle(Vec3::new(0.5, -1.0, 0.0), &t),
+            Vec3::new(0.5, 0.0, 0.0)
+        );
         let c = closest_point_on_triangle(Vec3::new(1.0, 1.0, 0.0), &t);
         assert!((c - Vec3::new(0.5, 0.5, 0.0)).length() < 1e-6);
     }

@@ -22,7 +22,9 @@ pub enum SemanticsError {
         got: (u32, u32),
     },
     /// A G-buffer does not have its camera's size.
-    #[error("view `{view}`: G-buffer is {got:?} but the camera is {expected:?}; rasterize with this view's camera")]
+    #[error(
+        "view `{view}`: G-buffer is {got:?} but the camera is {expected:?}; rasterize with this view's camera"
+    )]
     GBufferSize {
         /// View name.
         view: String,
@@ -32,7 +34,9 @@ pub enum SemanticsError {
         got: (u32, u32),
     },
     /// A G-buffer references a face the mesh does not have.
-    #[error("view `{view}`: G-buffer face id {face} but the mesh has {face_count} faces; rasterize this mesh")]
+    #[error(
+        "view `{view}`: G-buffer face id {face} but the mesh has {face_count} faces; rasterize this mesh"
+    )]
     FaceOutOfRange {
         /// View name.
         view: String,
@@ -60,7 +64,9 @@ pub enum SemanticsError {
         reason: String,
     },
     /// A parting polyline JSON could not be read.
-    #[error("parting polyline JSON: {reason}; expected {{\"points\": [[x,y,z], ...]}} or [[x,y,z], ...] in metres")]
+    #[error(
+        "parting polyline JSON: {reason}; expected {{\"points\": [[x,y,z], ...]}} or [[x,y,z], ...] in metres"
+    )]
     PartingJson {
         /// Parse error.
         reason: String,

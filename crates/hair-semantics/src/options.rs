@@ -293,7 +293,10 @@ impl SemanticsOptions {
             ("detector_band", self.detector_band),
             ("detector_max_neck_ratio", self.detector_max_neck_ratio),
             ("default_hair_thickness", self.default_hair_thickness),
-            ("merge_distance_edge_factor", self.merge_distance_edge_factor),
+            (
+                "merge_distance_edge_factor",
+                self.merge_distance_edge_factor,
+            ),
         ];
         for (option, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -304,13 +307,25 @@ impl SemanticsOptions {
             }
         }
         let fractions: [(&'static str, f32); 8] = [
-            ("min_parting_length_fraction", self.min_parting_length_fraction),
-            ("min_constrained_area_fraction", self.min_constrained_area_fraction),
+            (
+                "min_parting_length_fraction",
+                self.min_parting_length_fraction,
+            ),
+            (
+                "min_constrained_area_fraction",
+                self.min_constrained_area_fraction,
+            ),
             ("max_parting_fraction", self.max_parting_fraction),
             ("max_constrained_fraction", self.max_constrained_fraction),
             ("max_foreign_fraction", self.max_foreign_fraction),
-            ("constrained_vote_threshold", self.constrained_vote_threshold),
-            ("min_constrained_vertex_fraction", self.min_constrained_vertex_fraction),
+            (
+                "constrained_vote_threshold",
+                self.constrained_vote_threshold,
+            ),
+            (
+                "min_constrained_vertex_fraction",
+                self.min_constrained_vertex_fraction,
+            ),
             ("max_hole_fraction", self.max_hole_fraction),
         ];
         for (option, v) in fractions {
@@ -366,7 +381,10 @@ impl SemanticsOptions {
         if !self.hint_side_angle_deg.is_finite() || self.hint_side_angle_deg.abs() >= 90.0 {
             return Err(SemanticsError::InvalidOption {
                 option: "hint_side_angle_deg",
-                reason: format!("must be in (-90, 90) degrees, got {}", self.hint_side_angle_deg),
+                reason: format!(
+                    "must be in (-90, 90) degrees, got {}",
+                    self.hint_side_angle_deg
+                ),
             });
         }
         Ok(())

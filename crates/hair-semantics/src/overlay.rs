@@ -124,7 +124,10 @@ pub fn parse_overlay(
         diagnostics.push(Diagnostic::view(
             view,
             DiagnosticCode::NoCoverage,
-            format!("{} overlay ignored: the hair mesh covers no pixel of this view", kind.name()),
+            format!(
+                "{} overlay ignored: the hair mesh covers no pixel of this view",
+                kind.name()
+            ),
         ));
         return Ok(None);
     }
@@ -190,7 +193,9 @@ pub fn parse_overlay(
             diagnostics.push(Diagnostic::view(
                 view,
                 DiagnosticCode::SpecksRemoved,
-                format!("parting: {removed2} skeleton pixels in strokes shorter than {diag} px removed"),
+                format!(
+                    "parting: {removed2} skeleton pixels in strokes shorter than {diag} px removed"
+                ),
             ));
         }
     }
@@ -208,7 +213,10 @@ pub fn parse_overlay(
         diagnostics.push(Diagnostic::view(
             view,
             DiagnosticCode::SpecksRemoved,
-            format!("{} overlay: {removed} px in components under {min_area} px removed", kind.name()),
+            format!(
+                "{} overlay: {removed} px in components under {min_area} px removed",
+                kind.name()
+            ),
         ));
     }
     Ok(Some(OverlayMask {
@@ -299,9 +307,11 @@ pub fn zhang_suen_thin(mask: &mut [bool], w: usize, h: usize) {
                     }
                     let (p2, p4, p6, p8) = (p[0], p[2], p[4], p[6]);
                     let ok = if pass == 0 {
-                        !(p2 && p4 && p6) && !(p4 && p6 && p8)
+                        // P2·P4·P6 = 0 and P4·P6·P8 = 0.
+                        !(p4 && p6 && (p2 || p8))
                     } else {
-                        !(p2 && p4 && p8) && !(p2 && p6 && p8)
+                        // P2·P4·P8 = 0 and P2·P6·P8 = 0.
+                        !(p2 && p8 && (p4 || p6))
                     };
                     if ok {
                         to_clear.push(y * w + x);
@@ -343,9 +353,17 @@ mod tests {
             }
         }
         let mut diags = vec![];
-        let m = parse_overlay("v", OverlayKind::Parting, &img, (64, 64), None, &SemanticsOptions::default(), &mut diags)
-            .unwrap()
-            .unwrap();
+        let m = parse_overlay(
+            "v",
+            OverlayKind::Parting,
+            &img,
+            (64, 64),
+            None,
+            &SemanticsOptions::default(),
+            &mut diags,
+        )
+        .unwrap()
+        .unwrap();
         // One pixel per row (± the end rows).
         for y in 14..50 {
             let row = (0..64).filter(|&x| m.mask[y * 64 + x]).count();
@@ -359,21 +377,81 @@ mod tests {
         let o = SemanticsOptions::default();
         let mut d = vec![];
         let red = RgbImage::from_pixel(32, 32, Rgb([255, 0, 0]));
-        assert!(parse_overlay("front", OverlayKind::Parting, &red, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert!(
+            parse_overlay(
+                "front",
+                OverlayKind::Parting,
+                &red,
+                (32, 32),
+                None,
+                &o,
+                &mut d
+            )
+            .unwrap()
+            .is_none()
+        );
         assert_eq!(d.last().unwrap().code, DiagnosticCode::PartingDropped);
         assert!(d.last().unwrap().message.contains("100.0%"));
         // All red drawn as a constrained mask: the other colour → dropped too.
-        assert!(parse_overlay("front", OverlayKind::Constrained, &red, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert!(
+            parse_overlay(
+                "front",
+                OverlayKind::Constrained,
+                &red,
+                (32, 32),
+                None,
+                &o,
+                &mut d
+            )
+            .unwrap()
+            .is_none()
+        );
         assert_eq!(d.last().unwrap().code, DiagnosticCode::ConstrainedDropped);
         let blue = RgbImage::from_pixel(32, 32, Rgb([0, 0, 255]));
-        assert!(parse_overlay("back", OverlayKind::Constrained, &blue, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert!(
+            parse_overlay(
+                "back",
+                OverlayKind::Constrained,
+                &blue,
+                (32, 32),
+                None,
+                &o,
+                &mut d
+            )
+            .unwrap()
+            .is_none()
+        );
         assert_eq!(d.last().unwrap().view.as_deref(), Some("back"));
         let black = RgbImage::new(32, 32);
-        assert!(parse_overlay("left", OverlayKind::Constrained, &black, (32, 32), None, &o, &mut d).unwrap().is_none());
+        assert!(
+            parse_overlay(
+                "left",
+                OverlayKind::Constrained,
+                &black,
+                (32, 32),
+                None,
+                &o,
+                &mut d
+            )
+            .unwrap()
+            .is_none()
+        );
         assert!(d.last().unwrap().message.contains("blank"));
-        let e = parse_overlay("top", OverlayKind::Parting, &red, (64, 32), None, &o, &mut d).unwrap_err();
+        let e = parse_overlay(
+            "top",
+            OverlayKind::Parting,
+            &red,
+            (64, 32),
+            None,
+            &o,
+            &mut d,
+        )
+        .unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("top") && msg.contains("(32, 32)") && msg.contains("(64, 32)"), "{msg}");
+        assert!(
+            msg.contains("top") && msg.contains("(32, 32)") && msg.contains("(64, 32)"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -385,7 +463,17 @@ mod tests {
             img.put_pixel(5 + 9 * k, 50, Rgb([255, 0, 0]));
             img.put_pixel(5 + 9 * k, 30, Rgb([0, 0, 255]));
         }
-        let m = parse_overlay("v", OverlayKind::Parting, &img, (100, 100), None, &o, &mut d).unwrap().unwrap();
+        let m = parse_overlay(
+            "v",
+            OverlayKind::Parting,
+            &img,
+            (100, 100),
+            None,
+            &o,
+            &mut d,
+        )
+        .unwrap()
+        .unwrap();
         assert_eq!(m.count(), 0);
         assert_eq!(d.last().unwrap().code, DiagnosticCode::OnlySpecks);
         for y in 60..80 {
@@ -393,7 +481,17 @@ mod tests {
                 img.put_pixel(x, y, Rgb([30, 40, 220]));
             }
         }
-        let m = parse_overlay("v", OverlayKind::Constrained, &img, (100, 100), None, &o, &mut d).unwrap().unwrap();
+        let m = parse_overlay(
+            "v",
+            OverlayKind::Constrained,
+            &img,
+            (100, 100),
+            None,
+            &o,
+            &mut d,
+        )
+        .unwrap()
+        .unwrap();
         assert_eq!(m.count(), 600);
         assert_eq!(d.last().unwrap().code, DiagnosticCode::SpecksRemoved);
     }
@@ -409,7 +507,19 @@ mod tests {
             cov[x as usize] = true;
         }
         let mut d = vec![];
-        assert!(parse_overlay("v", OverlayKind::Parting, &img, (10, 10), Some(&cov), &o, &mut d).unwrap().is_none());
+        assert!(
+            parse_overlay(
+                "v",
+                OverlayKind::Parting,
+                &img,
+                (10, 10),
+                Some(&cov),
+                &o,
+                &mut d
+            )
+            .unwrap()
+            .is_none()
+        );
         let m = parse_overlay("v", OverlayKind::Parting, &img, (10, 10), None, &o, &mut d).unwrap();
         assert!(m.is_some());
     }

@@ -334,7 +334,9 @@ mod tests {
     use super::*;
 
     fn line(from: Vec3, to: Vec3, n: usize) -> Vec<Vec3> {
-        (0..n).map(|i| from.lerp(to, i as f32 / (n - 1) as f32)).collect()
+        (0..n)
+            .map(|i| from.lerp(to, i as f32 / (n - 1) as f32))
+            .collect()
     }
 
     fn parting(p: Vec<Vec3>) -> Parting {
@@ -349,7 +351,11 @@ mod tests {
     fn collinear_pieces_merge_perpendicular_do_not() {
         let a = parting(line(Vec3::ZERO, Vec3::new(0.05, 0.0, 0.0), 11));
         // Gap 3 mm, reversed order: must be flipped to join.
-        let b = parting(line(Vec3::new(0.10, 0.0, 0.0), Vec3::new(0.053, 0.0, 0.0), 11));
+        let b = parting(line(
+            Vec3::new(0.10, 0.0, 0.0),
+            Vec3::new(0.053, 0.0, 0.0),
+            11,
+        ));
         let (m, n) = merge_partings(vec![a.clone(), b], 15.0, 0.004);
         assert_eq!((m.len(), n), (1, 1));
         assert_eq!(m[0].scalp.len(), 22);
@@ -359,7 +365,11 @@ mod tests {
         let xs: Vec<f32> = m[0].scalp.iter().map(|p| p.x).collect();
         assert!(xs.windows(2).all(|w| w[1] > w[0]) || xs.windows(2).all(|w| w[1] < w[0]));
         // Perpendicular piece starting at the end of `a`: no merge.
-        let c = parting(line(Vec3::new(0.052, 0.0, 0.0), Vec3::new(0.052, 0.0, 0.05), 11));
+        let c = parting(line(
+            Vec3::new(0.052, 0.0, 0.0),
+            Vec3::new(0.052, 0.0, 0.05),
+            11,
+        ));
         let (m, n) = merge_partings(vec![a.clone(), c], 15.0, 0.004);
         assert_eq!((m.len(), n), (2, 0));
         // 10° bend merges, 20° does not.
@@ -371,7 +381,11 @@ mod tests {
             assert_eq!(m.len(), expect, "{deg}°");
         }
         // Too far apart: no merge.
-        let e = parting(line(Vec3::new(0.06, 0.0, 0.0), Vec3::new(0.1, 0.0, 0.0), 11));
+        let e = parting(line(
+            Vec3::new(0.06, 0.0, 0.0),
+            Vec3::new(0.1, 0.0, 0.0),
+            11,
+        ));
         assert_eq!(merge_partings(vec![a, e], 15.0, 0.004).0.len(), 2);
     }
 
@@ -387,16 +401,21 @@ mod tests {
         }
         // A second, separate short speck cluster (dropped: shorter than 2 cm).
         for k in 0..50u64 {
-            pts.push(Vec3::new(0.3, 0.3, 0.0) + Vec3::X * 0.005 * hair_render::procedural::unit_hash(9, k));
+            pts.push(
+                Vec3::new(0.3, 0.3, 0.0)
+                    + Vec3::X * 0.005 * hair_render::procedural::unit_hash(9, k),
+            );
         }
         let o = SemanticsOptions::default();
         let (lines, dropped) = fit_polylines(&pts, &o);
         assert_eq!((lines.len(), dropped), (1, 1));
         let l = &lines[0];
-        let gt: Vec<Vec3> = (0..=90).map(|d| {
-            let a = (d as f32).to_radians();
-            Vec3::new(a.cos(), a.sin(), 0.0) * 0.1
-        }).collect();
+        let gt: Vec<Vec3> = (0..=90)
+            .map(|d| {
+                let a = (d as f32).to_radians();
+                Vec3::new(a.cos(), a.sin(), 0.0) * 0.1
+            })
+            .collect();
         let h = polyline_hausdorff(l, &gt);
         assert!(h < 0.004, "hausdorff {h}");
         let len = polyline_length(l);

@@ -104,7 +104,11 @@ fn project_one(
         });
     }
     let nf = mesh.face_count();
-    if let Some(&face) = g.face_id.iter().find(|&&f| f != NO_FACE && f as usize >= nf) {
+    if let Some(&face) = g
+        .face_id
+        .iter()
+        .find(|&&f| f != NO_FACE && f as usize >= nf)
+    {
         return Err(SemanticsError::FaceOutOfRange {
             view: name.to_string(),
             face,

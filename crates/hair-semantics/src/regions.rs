@@ -69,7 +69,11 @@ pub fn fill_holes(nbr: &Csr, inside: &mut [bool], candidate: &[bool], max_size: 
         if c == u32::MAX {
             continue;
         }
-        if nbr.row(v).iter().any(|&u| comp[u as usize] != c && !inside[u as usize]) {
+        if nbr
+            .row(v)
+            .iter()
+            .any(|&u| comp[u as usize] != c && !inside[u as usize])
+        {
             enclosed[c as usize] = false;
         }
     }
@@ -114,7 +118,13 @@ pub fn constrained_groups(
     }
     let groups = comp
         .iter()
-        .map(|&c| if c == u32::MAX { u32::MAX } else { rank[c as usize] })
+        .map(|&c| {
+            if c == u32::MAX {
+                u32::MAX
+            } else {
+                rank[c as usize]
+            }
+        })
         .collect();
     (groups, sizes.len() as u32, removed, filled)
 }
@@ -179,11 +189,13 @@ pub fn label_regions(
         let iface: Vec<u32> = (0..n as u32)
             .filter(|&v| region[v as usize] == Region::Constrained { group: g })
             .filter(|&v| {
-                nbr.row(v as usize).iter().any(|&u| match region[u as usize] {
-                    Region::Gathering { group } => group == g,
-                    Region::Loose => !has_gathering,
-                    _ => false,
-                })
+                nbr.row(v as usize)
+                    .iter()
+                    .any(|&u| match region[u as usize] {
+                        Region::Gathering { group } => group == g,
+                        Region::Loose => !has_gathering,
+                        _ => false,
+                    })
             })
             .collect();
         interfaces.push((g, iface));
@@ -204,7 +216,11 @@ mod tests {
         // one-vertex hole and a speck; a barrier wall x = 0.0 through the grid.
         let mesh = grid(0.2, 0.2, 20, 20);
         let nbr = vertex_neighbors(&mesh);
-        let p: Vec<Vec3> = mesh.positions().iter().map(|q| *q - Vec3::new(0.1, 0.1, 0.0)).collect();
+        let p: Vec<Vec3> = mesh
+            .positions()
+            .iter()
+            .map(|q| *q - Vec3::new(0.1, 0.1, 0.0))
+            .collect();
         let p = &p[..];
         let n = p.len();
         assert_eq!(n, 441);
@@ -214,9 +230,15 @@ mod tests {
                 c[v] = true;
             }
         }
-        let hole = p.iter().position(|q| (q.x - 0.08).abs() < 1e-4 && (q.y - 0.08).abs() < 1e-4).unwrap();
+        let hole = p
+            .iter()
+            .position(|q| (q.x - 0.08).abs() < 1e-4 && (q.y - 0.08).abs() < 1e-4)
+            .unwrap();
         c[hole] = false;
-        let speck = p.iter().position(|q| (q.x + 0.08).abs() < 1e-4 && (q.y + 0.08).abs() < 1e-4).unwrap();
+        let speck = p
+            .iter()
+            .position(|q| (q.x + 0.08).abs() < 1e-4 && (q.y + 0.08).abs() < 1e-4)
+            .unwrap();
         c[speck] = true;
         let scalp = vec![false; n];
         let (groups, ng, removed, filled) = constrained_groups(&nbr, &c, &scalp, 3, 10);
@@ -225,7 +247,10 @@ mod tests {
         assert_eq!(groups[speck], u32::MAX);
         let wall = BarrierSet::new(crate::barrier::strip_triangles(
             &[Vec3::new(-0.001, -0.2, 0.05), Vec3::new(-0.001, 0.2, 0.05)],
-            &[Vec3::new(-0.001, -0.2, -0.05), Vec3::new(-0.001, 0.2, -0.05)],
+            &[
+                Vec3::new(-0.001, -0.2, -0.05),
+                Vec3::new(-0.001, 0.2, -0.05),
+            ],
         ));
         let (region, ifaces) = label_regions(&nbr, p, &scalp, &groups, ng, &wall, 10);
         for (v, q) in p.iter().enumerate() {
@@ -241,7 +266,11 @@ mod tests {
         // Interface: the constrained square's boundary vertices facing the gathering side.
         assert_eq!(ifaces.len(), 1);
         let iface = &ifaces[0].1;
-        assert!(iface.iter().all(|&v| p[v as usize].x < 0.065 || p[v as usize].y < 0.065));
+        assert!(
+            iface
+                .iter()
+                .all(|&v| p[v as usize].x < 0.065 || p[v as usize].y < 0.065)
+        );
         let k = (groups.iter().filter(|&&g| g == 0).count() as f64).sqrt() as usize;
         assert!(k == 5 || k == 6, "{k}");
         assert_eq!(iface.len(), 2 * k - 1);

@@ -1,0 +1,382 @@
+//! The semantic stage: [`partition`] turns views + overlays (or hints) into a
+//! [`SurfacePartition`] of the hair mesh.
+//!
+//! Sources, in order of precedence:
+//! - partings: an explicit [`PartingHint`] (including `None` = "no parting") wins over the
+//!   overlays; without a hint, the red overlays of the views; without either, no parting;
+//! - constrained regions: the blue overlays' multi-view vote when at least one view has a usable
+//!   constrained overlay; otherwise, with [`ConstrainedFallback::Detect`], the geometric
+//!   detector ([`crate::fallback::detect_constrained`]); otherwise none.
+//!
+//! Each source used is reported in the diagnostics.
+
+use std::collections::VecDeque;
+
+use glam::Vec3;
+use hair_mesh::topology::{extract_faces, vertex_neighbors};
+use hair_mesh::{MeshQuery, TriMesh};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::barrier::{BarrierSet, strip_triangles};
+use crate::error::{Diagnostic, DiagnosticCode, SemanticsError};
+use crate::fallback::{Detection, PartingHint, detect_constrained, fit_sphere, hint_partings};
+use crate::options::SemanticsOptions;
+use crate::parting::{Parting, PartingSource, fit_polylines, merge_partings};
+use crate::project::{ViewInput, project_views};
+use crate::region::Region;
+use crate::regions::{constrained_groups, label_regions};
+
+/// Head radius assumed by the detector when neither a scalp nor a head mesh gives one.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_HEAD_RADIUS: f32 = 0.1;
+
+/// What to do for constrained regions when no view has a usable constrained overlay.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstrainedFallback {
+    /// No constrained regions.
+    #[default]
+    Off,
+    /// Run the geometric ponytail/bun detector.
+    Detect,
+}
+
+/// Everything [`partition`] reads besides the mesh and its scalp flags.
+#[derive(Clone, Debug, Default)]
+pub struct SemanticsInput<'a> {
+    /// Views with their overlays (any subset; a view without overlays gives no evidence).
+    pub views: Vec<ViewInput<'a>>,
+    /// A user parting hint; overrides the red overlays when set.
+    pub parting_hint: Option<PartingHint>,
+    /// The scalp as its own mesh (e.g. the bust's scalp patch); default: the hair mesh's faces
+    /// whose three corners are scalp-flagged.
+    pub scalp_mesh: Option<&'a TriMesh>,
+    /// The head/bust mesh for the detector's distances; default: the scalp mesh.
+    pub head: Option<&'a TriMesh>,
+    /// Constrained-region fallback without overlays.
+    pub constrained_fallback: ConstrainedFallback,
+}
+
+/// The stage output: per-vertex regions, parting flags, parting curves, interfaces, barriers.
+#[derive(Clone, Debug)]
+pub struct SurfacePartition {
+    /// Region of each hair-mesh vertex. Shape `[vertices]`.
+    pub regions: Vec<Region>,
+    /// True for vertices within [`SemanticsOptions::parting_band`] of a barrier (Stage I
+    /// anchors them). Shape `[vertices]`.
+    pub parting_vertices: Vec<bool>,
+    /// Parting curves (scalp + outer), merged.
+    pub partings: Vec<Parting>,
+    /// `(group, constrained vertices on the gathering interface)`, one entry per group, in group
+    /// order.
+    pub interfaces: Vec<(u32, Vec<u32>)>,
+    /// Barrier strips of the partings, for [`BarrierSet::crosses`].
+    pub barriers: BarrierSet,
+    /// Number of constrained groups (`group` ids are `0..group_count`).
+    pub group_count: u32,
+    /// Geometric detections (empty unless the detector ran).
+    pub detections: Vec<Detection>,
+    /// The merge distance used.
+    ///
+    /// # Units
+    /// Metres.
+    pub merge_distance: f32,
+    /// What was dropped, cleaned, merged and which sources were used.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Median edge length of `mesh` (0 for an empty mesh).
+///
+/// # Units
+/// Metres.
+pub fn median_edge_length(mesh: &TriMesh) -> f32 {
+    let p = mesh.positions();
+    let mut e: Vec<f32> = mesh
+        .triangles()
+        .iter()
+        .flat_map(|t| {
+            [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
+                .map(|(a, b)| p[a as usize].distance(p[b as usize]))
+        })
+        .collect();
+    if e.is_empty() {
+        return 0.0;
+    }
+    let mid = e.len() / 2;
+    *e.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
+/// The hair mesh's scalp faces (all three corners flagged) as a mesh, if any.
+pub fn scalp_submesh(mesh: &TriMesh, scalp: &[bool]) -> Option<TriMesh> {
+    let faces: Vec<usize> = mesh
+        .triangles()
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.iter().all(|&v| scalp[v as usize]))
+        .map(|(f, _)| f)
+        .collect();
+    extract_faces(mesh, &faces).ok().map(|(m, _)| m)
+}
+
+/// Barrier triangles of one parting: the strip between `outer` prolonged outward by
+/// `extension` (along `outer − scalp`) and `scalp`.
+///
+/// # Units
+/// `extension` in metres.
+pub fn parting_barrier(parting: &Parting, extension: f32) -> Vec<[Vec3; 3]> {
+    let top: Vec<Vec3> = parting
+        .outer
+        .iter()
+        .zip(&parting.scalp)
+        .map(|(&o, &s)| o + (o - s).normalize_or_zero() * extension)
+        .collect();
+    strip_triangles(&top, &parting.scalp)
+}
+
+/// Runs the semantic partition (see the module docs).
+///
+/// `scalp_flags[v]` marks the hair-mesh vertices lying on the scalp (shape `[vertices]`).
+///
+/// # Errors
+/// Bad options, wrong per-vertex lengths, overlay/G-buffer size mismatches naming the view.
+/// Implausible overlays are not errors: they are dropped with a diagnostic.
+pub fn partition(
+    mesh: &TriMesh,
+    scalp_flags: &[bool],
+    input: &SemanticsInput<'_>,
+    opts: &SemanticsOptions,
+) -> Result<SurfacePartition, SemanticsError> {
+    opts.validate()?;
+    let nv = mesh.vertex_count();
+    if scalp_flags.len() != nv {
+        return Err(SemanticsError::VertexCount {
+            what: "scalp_flags",
+            expected: nv,
+            got: scalp_flags.len(),
+        });
+    }
+    let mut diagnostics = Vec::new();
+    let nbr = vertex_neighbors(mesh);
+    let positions = mesh.positions();
+
+    let own_scalp;
+    let scalp_mesh = match input.scalp_mesh {
+        Some(m) => Some(m),
+        None => {
+            own_scalp = scalp_submesh(mesh, scalp_flags);
+            own_scalp.as_ref()
+        }
+    };
+    let scalp_query = scalp_mesh.map(MeshQuery::new);
+    let median_edge = scalp_mesh.map(median_edge_length).unwrap_or(0.0);
+    let merge_distance = opts
+        .merge_distance
+        .unwrap_or(opts.merge_distance_edge_factor * median_edge);
+
+    let projection = project_views(mesh, &input.views, opts, &mut diagnostics)?;
+
+    // Partings.
+    let mut partings: Vec<Parting> = Vec::new();
+    match (&input.parting_hint, &scalp_query) {
+        (Some(hint), Some(sq)) => {
+            diagnostics.push(Diagnostic::global(
+                DiagnosticCode::Source,
+                format!("partings from the user hint {hint:?}"),
+            ));
+            partings = hint_partings(hint, mesh, scalp_flags, sq, opts, &mut diagnostics)?;
+        }
+        (None, Some(sq)) if projection.parting_views > 0 => {
+            diagnostics.push(Diagnostic::global(
+                DiagnosticCode::Source,
+                format!(
+                    "partings from the red overlays of {} view(s), {} surface points",
+                    projection.parting_views,
+                    projection.parting_points.len()
+                ),
+            ));
+            let (lines, dropped) = fit_polylines(&projection.parting_points, opts);
+            if dropped > 0 {
+                diagnostics.push(Diagnostic::global(
+                    DiagnosticCode::PartingComponentDropped,
+                    format!(
+                        "{dropped} parting component(s) shorter than {} m dropped",
+                        opts.min_parting_length
+                    ),
+                ));
+            }
+            partings = lines
+                .into_iter()
+                .map(|outer| Parting {
+                    scalp: outer.iter().map(|&p| sq.closest_point(p).point).collect(),
+                    outer,
+                    source: PartingSource::Overlay,
+                })
+                .collect();
+        }
+        (Some(_), None) | (None, None)
+            if input.parting_hint.is_some() || projection.parting_views > 0 =>
+        {
+            diagnostics.push(Diagnostic::global(
+                DiagnosticCode::NoScalp,
+                "parting evidence ignored: no scalp (flag scalp vertices or pass a scalp mesh)",
+            ));
+        }
+        _ => {}
+    }
+    let before = partings.len();
+    let (partings, merges) = merge_partings(partings, opts.merge_max_angle_deg, merge_distance);
+    if merges > 0 {
+        diagnostics.push(Diagnostic::global(
+            DiagnosticCode::PartingsMerged,
+            format!(
+                "{merges} merge(s): {before} parting pieces → {} (distance ≤ {merge_distance:.4} m, angle < {}°)",
+                partings.len(),
+                opts.merge_max_angle_deg
+            ),
+        ));
+    }
+    let barriers = BarrierSet::new(
+        partings
+            .iter()
+            .flat_map(|p| parting_barrier(p, opts.barrier_extension))
+            .collect(),
+    );
+
+    // Constrained flags.
+    let mut detections = Vec::new();
+    let constrained: Vec<bool> = if projection.constrained_views > 0 {
+        diagnostics.push(Diagnostic::global(
+            DiagnosticCode::Source,
+            format!(
+                "constrained regions from the blue overlays of {} view(s)",
+                projection.constrained_views
+            ),
+        ));
+        let votes = projection.constrained_votes(opts.constrained_vote_threshold);
+        fill_unseen(&nbr, &votes, scalp_flags, &mut diagnostics)
+    } else if input.constrained_fallback == ConstrainedFallback::Detect {
+        let own_head;
+        let head_query = match (input.head, scalp_mesh) {
+            (Some(h), _) => Some(MeshQuery::new(h)),
+            (None, Some(s)) => {
+                own_head = MeshQuery::new(s);
+                Some(own_head)
+            }
+            (None, None) => None,
+        };
+        match head_query {
+            Some(hq) => {
+                // Head radius from the scalp's sphere (a bust's sphere would be far too big).
+                let head_radius = scalp_query
+                    .as_ref()
+                    .and_then(|q| fit_sphere(q.positions()))
+                    .or_else(|| fit_sphere(hq.positions()))
+                    .map(|(_, r)| r)
+                    .unwrap_or(DEFAULT_HEAD_RADIUS);
+                detections = detect_constrained(mesh, scalp_flags, &hq, head_radius, opts);
+                let mut flags = vec![false; nv];
+                for d in &detections {
+                    diagnostics.push(Diagnostic::global(
+                        DiagnosticCode::Detection,
+                        format!(
+                            "detected a constrained structure: {} vertices, neck at {:.3} m from the head, neck radius {:.3} m, length {:.3} m, confidence {:.2}{}",
+                            d.vertices.len(),
+                            d.neck_distance,
+                            d.neck_radius,
+                            d.length,
+                            d.confidence,
+                            if d.confidence >= opts.detector_min_confidence { "" } else { " (below the minimum; not used)" }
+                        ),
+                    ));
+                    if d.confidence >= opts.detector_min_confidence {
+                        for &v in &d.vertices {
+                            flags[v as usize] = true;
+                        }
+                    }
+                }
+                flags
+            }
+            None => {
+                diagnostics.push(Diagnostic::global(
+                    DiagnosticCode::NoScalp,
+                    "constrained detector skipped: no head or scalp mesh",
+                ));
+                vec![false; nv]
+            }
+        }
+    } else {
+        vec![false; nv]
+    };
+
+    let min_size = (opts.min_constrained_vertex_fraction * nv as f32).ceil() as usize;
+    let max_hole = (opts.max_hole_fraction * nv as f32).floor() as usize;
+    let (groups, group_count, removed, filled) =
+        constrained_groups(&nbr, &constrained, scalp_flags, min_size.max(1), max_hole);
+    if removed + filled > 0 {
+        diagnostics.push(Diagnostic::global(
+            DiagnosticCode::RegionCleanup,
+            format!(
+                "constrained cleanup: {removed} vertices in components under {min_size} removed, {filled} hole vertices filled; {group_count} group(s)"
+            ),
+        ));
+    }
+    let (regions, interfaces) = label_regions(
+        &nbr,
+        positions,
+        scalp_flags,
+        &groups,
+        group_count,
+        &barriers,
+        max_hole,
+    );
+    let parting_vertices: Vec<bool> = positions
+        .par_iter()
+        .map(|&p| barriers.distance_within(p, opts.parting_band).is_some())
+        .collect();
+    Ok(SurfacePartition {
+        regions,
+        parting_vertices,
+        partings,
+        interfaces,
+        barriers,
+        group_count,
+        detections,
+        merge_distance,
+        diagnostics,
+    })
+}
+
+/// Unseen non-scalp vertices take the vote of the nearest (in edges) seen vertex.
+fn fill_unseen(
+    nbr: &hair_mesh::topology::Csr,
+    votes: &[Option<bool>],
+    scalp: &[bool],
+    diagnostics: &mut Vec<Diagnostic>,
+) -> Vec<bool> {
+    let n = votes.len();
+    let mut out: Vec<Option<bool>> = votes.to_vec();
+    let mut queue: VecDeque<u32> = (0..n as u32)
+        .filter(|&v| out[v as usize].is_some())
+        .collect();
+    let mut filled = 0usize;
+    while let Some(u) = queue.pop_front() {
+        let val = out[u as usize];
+        for &v in nbr.row(u as usize) {
+            if out[v as usize].is_none() && !scalp[v as usize] {
+                out[v as usize] = val;
+                filled += 1;
+                queue.push_back(v);
+            }
+        }
+    }
+    if filled > 0 {
+        diagnostics.push(Diagnostic::global(
+            DiagnosticCode::UnseenFilled,
+            format!("{filled} vertices no constrained view saw took their nearest seen neighbour's label"),
+        ));
+    }
+    out.into_iter().map(|v| v.unwrap_or(false)).collect()
+}
