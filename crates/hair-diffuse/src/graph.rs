@@ -241,7 +241,7 @@ pub fn build_graph(
                 .execute();
             found
                 .into_iter()
-                .map(|r| r.item as u32)
+                .map(|r| r.item)
                 .filter(move |&j| j as usize != i)
                 .take(k)
                 .map(move |j| ((i as u32).min(j), (i as u32).max(j)))

@@ -141,7 +141,7 @@ impl<'g> AnchoredLaplacian<'g> {
                 max_iterations,
                 tolerance,
             } => {
-                if !(tolerance > 0.0) || max_iterations == 0 {
+                if tolerance.is_nan() || tolerance <= 0.0 || max_iterations == 0 {
                     return Err(DiffuseError::InvalidInput(format!(
                         "Jacobi-CG needs max_iterations > 0 and tolerance > 0, got {max_iterations} and {tolerance}"
                     )));

@@ -210,7 +210,7 @@ pub fn stage2_orient_surface(
         let mut dist = vec![f32::INFINITY; m];
         let mut pred = vec![u32::MAX; m];
         let mut heap = BinaryHeap::new();
-        for i in 0..m {
+        for (i, di) in dist.iter_mut().enumerate() {
             if !in_group(i) {
                 continue;
             }
@@ -219,7 +219,7 @@ pub fn stage2_orient_surface(
                 j < m && in_group(j) && is_gathering(j) != is_gathering(i)
             });
             if on_interface {
-                dist[i] = 0.0;
+                *di = 0.0;
                 heap.push(Candidate {
                     priority: 0.0,
                     node: i as u32,

@@ -89,7 +89,7 @@ struct OutsideShell;
 impl EdgeFilter for OutsideShell {
     fn inside_volume(&self, p: Vec3) -> bool {
         let l = p.length();
-        l >= R0 - 1e-3 && l <= R1 + 1e-3
+        (R0 - 1e-3..=R1 + 1e-3).contains(&l)
     }
 }
 
@@ -130,9 +130,9 @@ fn shell_field_is_oriented_down_and_roots_point_out() {
         let mean = errs.iter().sum::<f32>() / errs.len() as f32;
         assert!(mean < 10.0, "{solver:?}: mean outer error {mean}°");
         // Scalp nodes point along their outward normal.
-        for i in 0..g.surface_count() {
+        for (i, oi) in o.iter().enumerate().take(g.surface_count()) {
             if s.inputs.regions[i] == Region::Scalp {
-                assert!(angle_deg(o[i], s.inputs.normals[i]) < 2.0);
+                assert!(angle_deg(*oi, s.inputs.normals[i]) < 2.0);
             }
         }
         // Stage II oriented every non-scalp node and agrees with gravity on the sides.
