@@ -169,14 +169,18 @@ proptest! {
         assert_same(&g, &h, EVERYTHING);
     }
 
-    /// Every strict prefix of a file whose counts are declared up front is an error.
+    /// Every strict prefix of a file whose counts are declared up front (binary formats, PLY) or
+    /// whose structure is closed at the end (USDA) is an error. OBJ has neither: a prefix can be a
+    /// valid smaller file.
     #[test]
     fn truncated_files_are_errors(g in groom_strategy(), cut in 0.0f64..1.0) {
         prop_assume!(g.strand_count() > 0);
         for format in [Format::Hair, Format::UscData, Format::Ct2HairBin, Format::Ply, Format::Usda] {
             let bytes = encode(format, &g);
-            let len = ((bytes.len() as f64) * cut) as usize;
-            let len = len.min(bytes.len() - 1);
+            // A text prefix that only drops trailing whitespace is still the whole file.
+            let meaningful = bytes.iter().rposition(|b| !b.is_ascii_whitespace()).unwrap();
+            let limit = if format == Format::Usda { meaningful } else { bytes.len() - 1 };
+            let len = (((bytes.len() as f64) * cut) as usize).min(limit);
             let r = decode(format, &bytes[..len]);
             prop_assert!(r.is_err(), "{format:?} prefix {len}/{} parsed", bytes.len());
         }
@@ -488,4 +492,16 @@ fn files_on_disk_dispatch_by_extension() {
     ));
     // Nothing but the outputs is left behind (no temporary files).
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 6);
+}
+
+#[test]
+fn usda_deep_nesting_is_an_error_not_a_stack_overflow() {
+    let mut text = String::from("#usda 1.0\n");
+    for _ in 0..100_000 {
+        text.push_str("def Xform \"x\" {\n");
+    }
+    assert!(matches!(
+        decode(Format::Usda, text.as_bytes()),
+        Err(FormatError::Parse { .. })
+    ));
 }

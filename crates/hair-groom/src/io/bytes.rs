@@ -153,10 +153,6 @@ impl<W: Write> ChunkWriter<W> {
         self.buf.extend_from_slice(b);
         self.maybe_flush()
     }
-    pub fn u16(&mut self, v: u16) -> std::io::Result<()> {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-        self.maybe_flush()
-    }
     pub fn u32(&mut self, v: u32) -> std::io::Result<()> {
         self.buf.extend_from_slice(&v.to_le_bytes());
         self.maybe_flush()
@@ -175,9 +171,30 @@ impl<W: Write> ChunkWriter<W> {
         self.buf.extend_from_slice(&v.z.to_le_bytes());
         self.maybe_flush()
     }
+    /// Writes many triples in blocks (one bounds check per block, not per float).
     pub fn vec3s(&mut self, vs: &[Vec3]) -> std::io::Result<()> {
-        for v in vs {
-            self.vec3(*v)?;
+        for block in vs.chunks(CHUNK / 12) {
+            let start = self.buf.len();
+            self.buf.resize(start + block.len() * 12, 0);
+            for (dst, v) in self.buf[start..].chunks_exact_mut(12).zip(block) {
+                dst[0..4].copy_from_slice(&v.x.to_le_bytes());
+                dst[4..8].copy_from_slice(&v.y.to_le_bytes());
+                dst[8..12].copy_from_slice(&v.z.to_le_bytes());
+            }
+            self.maybe_flush()?;
+        }
+        Ok(())
+    }
+
+    /// Writes many f32 in blocks.
+    pub fn f32s(&mut self, vs: &[f32]) -> std::io::Result<()> {
+        for block in vs.chunks(CHUNK / 4) {
+            let start = self.buf.len();
+            self.buf.resize(start + block.len() * 4, 0);
+            for (dst, v) in self.buf[start..].chunks_exact_mut(4).zip(block) {
+                dst.copy_from_slice(&v.to_le_bytes());
+            }
+            self.maybe_flush()?;
         }
         Ok(())
     }

@@ -200,18 +200,16 @@ pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
     let mut info = [0u8; 88];
     info[..INFO.len()].copy_from_slice(INFO);
     w.bytes(&info)?;
-    for s in groom.strands() {
+    let mut segments = Vec::with_capacity(2 * groom.strand_count());
+    for win in groom.offsets().windows(2) {
         // Proven above: len ≤ 65536, so len − 1 fits in u16.
-        w.u16((s.len() - 1) as u16)?;
+        segments.extend_from_slice(&((win[1] - win[0] - 1) as u16).to_le_bytes());
     }
+    w.bytes(&segments)?;
     w.vec3s(groom.points())?;
     if constant.is_none() {
         match groom.point_widths() {
-            Some(pw) => {
-                for &x in pw {
-                    w.f32(x)?;
-                }
-            }
+            Some(pw) => w.f32s(pw)?,
             None => {
                 for s in groom.strands() {
                     for _ in 0..s.len() {

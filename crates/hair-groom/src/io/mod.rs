@@ -326,7 +326,8 @@ pub fn write_groom_to<W: std::io::Write>(
 }
 
 /// Writes a groom to `path`, choosing the format from the extension. The file is written to a
-/// temporary sibling and renamed into place, so a reader never sees a half-written file.
+/// temporary sibling and renamed into place, so a reader never sees a half-written file (the file
+/// is not fsynced).
 pub fn write_groom(path: impl AsRef<Path>, groom: &Groom) -> Result<(), FormatError> {
     let path = path.as_ref();
     let format = Format::from_path(path)?;
@@ -345,7 +346,9 @@ pub fn write_groom(path: impl AsRef<Path>, groom: &Groom) -> Result<(), FormatEr
             path: tmp.clone(),
             source: e.into_error(),
         })?;
-        file.sync_all().map_err(file_err(&tmp))?;
+        // No fsync: the rename makes the file appear whole to readers; durability across a
+        // power cut is the caller's business (fsync costs more than the write for 100 MB).
+        drop(file);
         std::fs::rename(&tmp, path).map_err(file_err(path))
     })();
     if result.is_err() {

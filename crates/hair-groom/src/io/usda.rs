@@ -10,7 +10,7 @@
 //!     int[] curveVertexCounts = [n0, n1, …]
 //!     point3f[] points = [(x, y, z), …]
 //!     float[] widths = […] (interpolation = "constant" | "vertex")
-//!     float3[] extent = [(min), (max)]
+//!     float3[] extent = [(min − w/2), (max + w/2)]   # w: widest width
 //!     texCoord2f[] primvars:rootUV = […] (interpolation = "uniform")      # when the groom has UVs
 //!     int[] primvars:guide = […] (interpolation = "uniform")              # 0/1
 //!     int[] primvars:origin = […] (interpolation = "uniform")             # StrandOrigin::code
@@ -22,7 +22,8 @@
 //! precision, so every value round-trips exactly.
 //!
 //! The reader accepts any layer made of `def`/`over`/`class` prims with attributes and metadata:
-//! every `BasisCurves` prim found (depth first) is read and they are concatenated. It honours
+//! every `BasisCurves` prim found (depth first) is read and they are concatenated; a layer without
+//! one is an error. It honours
 //! `metersPerUnit` (points and widths scaled to metres) and `upAxis = "Z"` (rotated to +Y up:
 //! `(x, y, z) ↦ (x, z, −y)`). It refuses, with [`FormatError::Unsupported`], what it cannot map
 //! faithfully: non-linear curve types (USD's default `type` is cubic), periodic curves, indexed
@@ -130,8 +131,15 @@ pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
         }
     }
     if let Some(bb) = groom.bounding_box() {
+        // USD's curve extent includes half the widest width around the points.
+        let half = 0.5
+            * groom
+                .point_widths()
+                .unwrap_or(groom.widths())
+                .iter()
+                .fold(0.0f32, |a, &b| a.max(b));
         open_attr(&mut w, "float3[] extent")?;
-        write_vec3s(&mut w, [bb.min, bb.max].into_iter())?;
+        write_vec3s(&mut w, [bb.min - half, bb.max + half].into_iter())?;
         close_attr(&mut w, None)?;
     }
     if let Some(uv) = groom.root_uvs() {
@@ -603,7 +611,7 @@ fn parse_prims<'a>(
             }
             Tok::Ident("def" | "over" | "class") => {
                 lx.next()?;
-                parse_prim(lx, under_xform, out)?;
+                parse_prim(lx, under_xform, 0, out)?;
             }
             _ if top => return Err(perr(line, "expected a prim (def, over or class)")),
             _ => return Err(perr(line, "unexpected token in a prim body")),
@@ -611,13 +619,23 @@ fn parse_prims<'a>(
     }
 }
 
+/// Deepest prim nesting accepted (guards the recursion against hostile files).
+const MAX_PRIM_DEPTH: usize = 128;
+
 fn parse_prim<'a>(
     lx: &mut Lexer<'a>,
     under_xform: bool,
+    depth: usize,
     out: &mut Vec<Curves<'a>>,
 ) -> Result<(), FormatError> {
     // Specifier consumed.
     let line = lx.line();
+    if depth >= MAX_PRIM_DEPTH {
+        return Err(perr(
+            line,
+            format!("prims nested deeper than {MAX_PRIM_DEPTH}"),
+        ));
+    }
     let mut type_name = None;
     if let Tok::Ident(t) = lx.peek()? {
         lx.next()?;
@@ -656,7 +674,7 @@ fn parse_prim<'a>(
                 lx.next()?;
                 // Children are parsed after this prim's own attributes are known.
                 let mut sub = Vec::new();
-                parse_prim(lx, under_xform, &mut sub)?;
+                parse_prim(lx, under_xform, depth + 1, &mut sub)?;
                 children.push(sub);
             }
             Tok::Ident("variantSet") => {
@@ -877,6 +895,11 @@ pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, For
     }
     let mut all = Vec::new();
     parse_prims(&mut lx, true, false, &mut all)?;
+    if all.is_empty() {
+        return Err(unsupported(
+            "the layer has no BasisCurves prim (an empty groom is written as one with no curves)",
+        ));
+    }
     let mut raw = RawStrands::default();
     let (mut any_uv, mut any_color) = (None, None);
     let mut any_pw = false;
