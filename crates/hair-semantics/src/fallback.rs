@@ -13,16 +13,22 @@
 //! `default_hair_thickness` above the scalp when it does not.
 //!
 //! **Detector** ([`detect_constrained`]): every hair vertex gets its distance `d` to the head.
-//! Vertices are binned in voxels of `detector_band / 2`, linked 26-connected (robust to card
-//! soups). For thresholds `t = detector_min_start, + band, …` the voxels with `d > t` split into
-//! components; a component is a **ponytail/bun candidate** when its *neck* (voxels with
-//! `d ∈ (t, t + band]`) has RMS radius `ρ` below `detector_max_neck_ratio · head_radius`, it is
-//! at least as long as its neck is wide (`max d − t ≥ ρ`), and it lies past a **narrowing**: `ρ`
-//! is at most 0.7 of the cross-section radius of the component containing it one band closer
-//! to the head. Thresholds are scanned upward and the first acceptance of a structure wins (its
-//! neck ≈ the tie). Confidence
-//! `= clamp(1 − (ρ/r_head)/max_ratio, 0, 1)^½ · clamp(1 − narrowing/0.7, 0, 1)^½ ·
-//! clamp(length / (2ρ), 0, 1)`.
+//! Vertices are binned in voxels of `detector_band`, linked 26-connected (robust to card soups:
+//! cards need not share vertices). For thresholds `t = detector_min_start, + band, …,
+//! detector_max_start` (a tie sits near the head) the voxels with `d > t` split into
+//! components. A component `C` is a **ponytail/bun** when
+//! - it holds ≥ `detector_min_fraction` and ≤ ½ of the hair vertices;
+//! - it is thin: its width `w = √λ₂` (second principal standard deviation of its points) is
+//!   below `detector_max_neck_ratio · head_radius`;
+//! - it reaches far relative to its width: `max d − t ≥ 1.5 w`;
+//! - it lies past a narrowing: `w ≤` [`DETECTOR_MAX_NARROWING`] `·` the width of the whole
+//!   connected hair mass it belongs to (a piece that is its own island is rejected).
+//!
+//! Thresholds are scanned upward and the first acceptance of a structure wins (its separation
+//! level ≈ the tie). Confidence `= clamp(1 − (w/r_head)/max_ratio)^½ ·
+//! clamp(1 − narrowing/0.7)^½ · clamp(reach / 3w)`, each clamp to `[0, 1]`. Measured on the
+//! bundled MakeHuman proxies: `ponytail01` gives one structure (confidence ≈ 0.39), `bob01`,
+//! `long01`, `short02` none.
 
 use std::collections::HashMap;
 
@@ -254,6 +260,10 @@ pub fn hint_partings(
     }])
 }
 
+/// Largest width ratio (structure width / width of the part one band closer to the head) that
+/// still counts as past a narrowing.
+pub const DETECTOR_MAX_NARROWING: f32 = 0.7;
+
 /// A constrained structure (ponytail, bun) found by [`detect_constrained`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
@@ -280,15 +290,33 @@ pub struct Detection {
     pub confidence: f32,
 }
 
-fn rms_radius(points: impl Iterator<Item = Vec3> + Clone) -> f32 {
+/// `√λ₂`: the second-largest standard deviation of weighted points (the width of an elongated
+/// cloud, across its long axis).
+fn width(points: impl Iterator<Item = (Vec3, f32)> + Clone) -> f32 {
     let (s, n) = points
         .clone()
-        .fold((Vec3::ZERO, 0u32), |(s, n), p| (s + p, n + 1));
-    if n == 0 {
+        .fold((glam::DVec3::ZERO, 0f64), |(s, n), (p, w)| {
+            (s + p.as_dvec3() * f64::from(w), n + f64::from(w))
+        });
+    if n <= 0.0 {
         return 0.0;
     }
-    let c = s / n as f32;
-    (points.map(|p| p.distance_squared(c)).sum::<f32>() / n as f32).sqrt()
+    let c = s / n;
+    let mut m = glam::DMat3::ZERO;
+    for (p, w) in points {
+        let d = p.as_dvec3() - c;
+        m += glam::DMat3::from_cols(d * d.x, d * d.y, d * d.z) * f64::from(w);
+    }
+    m *= 1.0 / n;
+    let sym = hair_mesh::Sym3([
+        m.x_axis.x as f32,
+        m.y_axis.y as f32,
+        m.z_axis.z as f32,
+        m.y_axis.x as f32,
+        m.z_axis.x as f32,
+        m.z_axis.y as f32,
+    ]);
+    sym.eigen().0[1].max(0.0).sqrt() as f32
 }
 
 /// The geometric ponytail/bun detector (see the module docs). `head` gives distances;
@@ -312,8 +340,8 @@ pub fn detect_constrained(
         .par_iter()
         .map(|&v| head.closest_point(pos[v as usize]).distance)
         .collect();
-    // Voxels.
-    let size = opts.detector_band * 0.5;
+    // Voxels of one band, 26-connected.
+    let size = opts.detector_band;
     let key = |p: Vec3| {
         let c = (p / size).floor();
         (c.x as i32, c.y as i32, c.z as i32)
@@ -361,101 +389,90 @@ pub fn detect_constrained(
         })
         .collect();
     let total: u32 = vcount.iter().sum();
-    let min_size = ((opts.min_constrained_vertex_fraction * pos.len() as f32).ceil() as u32).max(1);
-    let max_d = vd.iter().copied().fold(0.0, f32::max);
+    let min_size = ((opts.detector_min_fraction * total as f32).ceil() as u32).max(1);
     let band = opts.detector_band;
-    let components = |t: f32| -> Vec<u32> {
+    let components = |t: f32| -> (Vec<u32>, Vec<Vec<u32>>) {
         let mut comp = vec![u32::MAX; nvox];
-        let mut next = 0;
+        let mut members: Vec<Vec<u32>> = Vec::new();
         let mut stack = Vec::new();
         for s in 0..nvox {
             if vd[s] <= t || comp[s] != u32::MAX {
                 continue;
             }
-            comp[s] = next;
+            let id = members.len() as u32;
+            let mut m = vec![s as u32];
+            comp[s] = id;
             stack.push(s as u32);
             while let Some(u) = stack.pop() {
                 for &v in &adj[u as usize] {
                     if vd[v as usize] > t && comp[v as usize] == u32::MAX {
-                        comp[v as usize] = next;
+                        comp[v as usize] = id;
+                        m.push(v);
                         stack.push(v);
                     }
                 }
             }
-            next += 1;
+            members.push(m);
         }
-        comp
+        (comp, members)
+    };
+    let cloud_width = |m: &[u32]| {
+        width(
+            m.iter()
+                .map(|&x| (centre[x as usize], vcount[x as usize] as f32)),
+        )
     };
     let mut taken = vec![false; nvox];
     let mut accepted: Vec<(Vec<u32>, Detection)> = Vec::new();
     let mut t = opts.detector_min_start;
-    let mut prev = components(t - band);
-    while t + band < max_d {
-        let comp = components(t);
-        let ncomp = comp
-            .iter()
-            .filter(|&&c| c != u32::MAX)
-            .map(|&c| c + 1)
-            .max()
-            .unwrap_or(0) as usize;
-        let mut members: Vec<Vec<u32>> = vec![vec![]; ncomp];
-        for x in 0..nvox {
-            if comp[x] != u32::MAX {
-                members[comp[x] as usize].push(x as u32);
-            }
-        }
-        for m in members {
+    // The hair mass each structure separates from: the components of all hair voxels.
+    let (root_comp, root_members) = components(f32::NEG_INFINITY);
+    let root_width: Vec<f32> = root_members.iter().map(|m| cloud_width(m)).collect();
+    while t <= opts.detector_max_start + 1e-6 {
+        let (_, members) = components(t);
+        for m in &members {
             let size: u32 = m.iter().map(|&x| vcount[x as usize]).sum();
             if size < min_size || 2 * size > total || m.iter().any(|&x| taken[x as usize]) {
                 continue;
             }
-            let ring = m
-                .iter()
-                .filter(|&&x| vd[x as usize] <= t + band)
-                .map(|&x| centre[x as usize]);
-            let rho = rms_radius(ring);
-            let length = m.iter().map(|&x| vd[x as usize]).fold(0.0, f32::max) - t;
-            // Parent: the component one band closer containing these voxels; its cross-section
-            // in (t − band, t].
-            let pid = prev[m[0] as usize];
-            let parent_ring = (0..nvox)
-                .filter(|&x| prev[x] == pid && vd[x] <= t)
-                .map(|x| centre[x]);
-            let parent_rho = rms_radius(parent_ring);
-            let narrowing = if parent_rho > 0.0 {
-                rho / parent_rho
+            let w = cloud_width(m);
+            let reach = m.iter().map(|&x| vd[x as usize]).fold(0.0, f32::max) - t;
+            let parent_w = root_width[root_comp[m[0] as usize] as usize];
+            let narrowing = if parent_w > 0.0 {
+                (w / parent_w).min(1.0)
             } else {
                 1.0
             };
-            let ratio = rho / head_radius;
-            if rho <= 0.0
+            let ratio = w / head_radius;
+            if w <= 0.0
                 || ratio >= opts.detector_max_neck_ratio
-                || length < rho
-                || narrowing > 0.7
+                || reach < 1.5 * w
+                || narrowing > DETECTOR_MAX_NARROWING
             {
                 continue;
             }
             let confidence = (1.0 - ratio / opts.detector_max_neck_ratio)
                 .clamp(0.0, 1.0)
                 .sqrt()
-                * (1.0 - narrowing / 0.7).clamp(0.0, 1.0).sqrt()
-                * (length / (2.0 * rho)).clamp(0.0, 1.0);
-            for &x in &m {
+                * (1.0 - narrowing / DETECTOR_MAX_NARROWING)
+                    .clamp(0.0, 1.0)
+                    .sqrt()
+                * (reach / (3.0 * w)).clamp(0.0, 1.0);
+            for &x in m {
                 taken[x as usize] = true;
             }
             accepted.push((
-                m,
+                m.clone(),
                 Detection {
                     vertices: vec![],
                     neck_distance: t,
-                    neck_radius: rho,
-                    length,
+                    neck_radius: w,
+                    length: reach,
                     narrowing,
                     confidence,
                 },
             ));
         }
-        prev = comp;
         t += band;
     }
     let mut out: Vec<Detection> = accepted
@@ -468,7 +485,7 @@ pub fn detect_constrained(
             det.vertices = verts
                 .iter()
                 .enumerate()
-                .filter(|&(i, _)| inside[vox_of[i] as usize] && d[i] > det.neck_distance)
+                .filter(|&(i, _)| inside[vox_of[i] as usize])
                 .map(|(_, &v)| v)
                 .collect();
             det

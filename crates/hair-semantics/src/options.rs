@@ -55,11 +55,15 @@ pub const DEFAULT_DEFAULT_HAIR_THICKNESS: f32 = 0.03;
 /// Default [`SemanticsOptions::detector_band`] (metres).
 pub const DEFAULT_DETECTOR_BAND: f32 = 0.01;
 /// Default [`SemanticsOptions::detector_max_neck_ratio`].
-pub const DEFAULT_DETECTOR_MAX_NECK_RATIO: f32 = 0.45;
+pub const DEFAULT_DETECTOR_MAX_NECK_RATIO: f32 = 0.3;
 /// Default [`SemanticsOptions::detector_min_confidence`].
 pub const DEFAULT_DETECTOR_MIN_CONFIDENCE: f32 = 0.3;
+/// Default [`SemanticsOptions::detector_max_start`] (metres).
+pub const DEFAULT_DETECTOR_MAX_START: f32 = 0.06;
+/// Default [`SemanticsOptions::detector_min_fraction`].
+pub const DEFAULT_DETECTOR_MIN_FRACTION: f32 = 0.03;
 /// Default [`SemanticsOptions::detector_min_start`] (metres).
-pub const DEFAULT_DETECTOR_MIN_START: f32 = 0.03;
+pub const DEFAULT_DETECTOR_MIN_START: f32 = 0.02;
 
 /// Thresholds of overlay parsing, projection, parting fitting, regions, hints and the detector.
 ///
@@ -182,7 +186,8 @@ pub struct SemanticsOptions {
     /// # Units
     /// Metres.
     pub detector_band: f32,
-    /// A detected structure's neck radius must be below this multiple of the head radius
+    /// A detected structure's width (`√λ₂` of its points) must be below this multiple of the
+    /// head radius
     /// (default [`DEFAULT_DETECTOR_MAX_NECK_RATIO`]).
     pub detector_max_neck_ratio: f32,
     /// Detections below this confidence are reported but not used
@@ -194,6 +199,15 @@ pub struct SemanticsOptions {
     /// # Units
     /// Metres.
     pub detector_min_start: f32,
+    /// Largest head distance at which a structure may separate from the hair mass: a tie sits
+    /// near the head (default [`DEFAULT_DETECTOR_MAX_START`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub detector_max_start: f32,
+    /// Detected structures need at least this fraction of the hair vertices
+    /// (default [`DEFAULT_DETECTOR_MIN_FRACTION`]).
+    pub detector_min_fraction: f32,
 }
 
 impl Default for SemanticsOptions {
@@ -228,6 +242,8 @@ impl Default for SemanticsOptions {
             detector_max_neck_ratio: DEFAULT_DETECTOR_MAX_NECK_RATIO,
             detector_min_confidence: DEFAULT_DETECTOR_MIN_CONFIDENCE,
             detector_min_start: DEFAULT_DETECTOR_MIN_START,
+            detector_max_start: DEFAULT_DETECTOR_MAX_START,
+            detector_min_fraction: DEFAULT_DETECTOR_MIN_FRACTION,
         }
     }
 }
@@ -276,6 +292,8 @@ setters! {
     with_detector_max_neck_ratio: detector_max_neck_ratio: f32,
     with_detector_min_confidence: detector_min_confidence: f32,
     with_detector_min_start: detector_min_start: f32,
+    with_detector_max_start: detector_max_start: f32,
+    with_detector_min_fraction: detector_min_fraction: f32,
 }
 
 impl SemanticsOptions {
@@ -306,7 +324,8 @@ impl SemanticsOptions {
                 });
             }
         }
-        let fractions: [(&'static str, f32); 8] = [
+        let fractions: [(&'static str, f32); 9] = [
+            ("detector_min_fraction", self.detector_min_fraction),
             (
                 "min_parting_length_fraction",
                 self.min_parting_length_fraction,
@@ -349,7 +368,8 @@ impl SemanticsOptions {
                 });
             }
         }
-        let nonneg: [(&'static str, f32); 4] = [
+        let nonneg: [(&'static str, f32); 5] = [
+            ("detector_max_start", self.detector_max_start),
             ("min_parting_length", self.min_parting_length),
             ("barrier_extension", self.barrier_extension),
             ("detector_min_start", self.detector_min_start),

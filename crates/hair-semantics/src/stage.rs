@@ -247,6 +247,8 @@ pub fn partition(
 
     // Constrained flags.
     let mut detections = Vec::new();
+    // Detections are one group each even when their vertices are not mesh-connected (cards).
+    let mut detected_groups: Option<(Vec<u32>, u32)> = None;
     let constrained: Vec<bool> = if projection.constrained_views > 0 {
         diagnostics.push(Diagnostic::global(
             DiagnosticCode::Source,
@@ -277,7 +279,8 @@ pub fn partition(
                     .map(|(_, r)| r)
                     .unwrap_or(DEFAULT_HEAD_RADIUS);
                 detections = detect_constrained(mesh, scalp_flags, &hq, head_radius, opts);
-                let mut flags = vec![false; nv];
+                let mut groups = vec![u32::MAX; nv];
+                let mut count = 0;
                 for d in &detections {
                     diagnostics.push(Diagnostic::global(
                         DiagnosticCode::Detection,
@@ -293,11 +296,15 @@ pub fn partition(
                     ));
                     if d.confidence >= opts.detector_min_confidence {
                         for &v in &d.vertices {
-                            flags[v as usize] = true;
+                            if !scalp_flags[v as usize] {
+                                groups[v as usize] = count;
+                            }
                         }
+                        count += 1;
                     }
                 }
-                flags
+                detected_groups = Some((groups, count));
+                vec![false; nv]
             }
             None => {
                 diagnostics.push(Diagnostic::global(
@@ -313,8 +320,10 @@ pub fn partition(
 
     let min_size = (opts.min_constrained_vertex_fraction * nv as f32).ceil() as usize;
     let max_hole = (opts.max_hole_fraction * nv as f32).floor() as usize;
-    let (groups, group_count, removed, filled) =
-        constrained_groups(&nbr, &constrained, scalp_flags, min_size.max(1), max_hole);
+    let (groups, group_count, removed, filled) = match detected_groups {
+        Some((g, n)) => (g, n, 0, 0),
+        None => constrained_groups(&nbr, &constrained, scalp_flags, min_size.max(1), max_hole),
+    };
     if removed + filled > 0 {
         diagnostics.push(Diagnostic::global(
             DiagnosticCode::RegionCleanup,
