@@ -8,7 +8,7 @@ use hair_trace::TraceOptions;
 /// Default size of the rendered views (pixels; paper: 1024).
 pub const DEFAULT_VIEW_SIZE: u32 = 1024;
 /// Default thickness of the envelope around hair cards (metres).
-pub const DEFAULT_CARD_THICKNESS: f32 = 0.006;
+pub const DEFAULT_CARD_THICKNESS: f32 = 0.010;
 
 /// The whole pipeline's configuration. Every field has a documented default; units are in each
 /// stage's option docs (metres; angles in degrees in this file).
