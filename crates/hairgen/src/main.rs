@@ -190,17 +190,9 @@ fn run_cards(
     Ok(())
 }
 
-fn is_abc(p: &Path) -> bool {
-    p.extension().is_some_and(|e| e.eq_ignore_ascii_case("abc"))
-}
-
-/// Reads any groom format; `.abc` through the Alembic reader.
+/// Reads any groom format (the extension picks it).
 fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, String> {
-    if is_abc(p) {
-        hair_groom::alembic::read_abc(p).map_err(|e| format!("{}: {e}", p.display()))
-    } else {
-        hair_groom::read_groom(p).map_err(|e| e.to_string())
-    }
+    hair_groom::read_groom(p).map_err(|e| e.to_string())
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -241,13 +233,7 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Export { input, to } => {
             let g = read_any_groom(&input)?;
-            if is_abc(&to) {
-                let opts = hair_groom::alembic::AbcOptions::default();
-                hair_groom::alembic::write_abc(&to, &g, &opts)
-                    .map_err(|e| format!("{}: {e}", to.display()))?;
-            } else {
-                hair_groom::write_groom(&to, &g).map_err(|e| e.to_string())?;
-            }
+            hair_groom::write_groom(&to, &g).map_err(|e| e.to_string())?;
             println!(
                 "hairgen: wrote {} strands to {}",
                 g.strand_count(),

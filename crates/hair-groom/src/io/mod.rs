@@ -8,7 +8,7 @@
 //! | `.ply` | PLY line set (`vertex` + `edge` elements), ascii or binary | [`ply`] | points, widths, colours, strand attributes |
 //! | `.obj` | Wavefront OBJ `v` + `l` lines | [`obj`] | points |
 //! | `.usda` | USD text layer, `BasisCurves` (linear) | [`usda`] | everything |
-//! | `.abc` | Alembic (Ogawa) curves | [`crate::alembic`] (issue 13) | — |
+//! | `.abc` | Alembic (Ogawa) curves with Unreal groom attributes (cm, +Y up) | [`crate::alembic`] | points, widths, guides, origins, root UVs |
 //!
 //! Readers take the whole file as bytes (`&[u8]`) so they can be fuzzed and never allocate more than
 //! the file can hold: every count read from a file is checked against the bytes that remain before
@@ -296,11 +296,13 @@ pub fn read_groom_bytes(
         Format::Ply => ply::read_with(bytes, options),
         Format::Obj => obj::read_with(bytes, options),
         Format::Usda => usda::read_with(bytes, options),
-        // Alembic (issue 13): dispatch to `crate::alembic`'s reader here once it exists.
-        Format::Alembic => Err(FormatError::Unsupported {
-            format: Format::Alembic.name(),
-            feature: "reading Alembic is not available in this build".into(),
-        }),
+        Format::Alembic => {
+            let groom = crate::alembic::groom_from_abc_bytes(bytes).map_err(alembic_error)?;
+            Ok(ReadOutcome {
+                groom,
+                dropped_short_strands: 0,
+            })
+        }
     }
 }
 
@@ -317,11 +319,21 @@ pub fn write_groom_to<W: std::io::Write>(
         Format::Ply => ply::write(groom, writer, ply::PlyEncoding::BinaryLittleEndian),
         Format::Obj => obj::write(groom, writer),
         Format::Usda => usda::write(groom, writer),
-        // Alembic (issue 13): dispatch to `crate::alembic`'s writer here once it exists.
-        Format::Alembic => Err(FormatError::Unsupported {
-            format: Format::Alembic.name(),
-            feature: "writing Alembic is not available in this build".into(),
-        }),
+        Format::Alembic => {
+            let bytes =
+                crate::alembic::groom_to_abc_bytes(groom, &crate::alembic::AbcOptions::default())
+                    .map_err(alembic_error)?;
+            let mut writer = writer;
+            writer.write_all(&bytes).map_err(FormatError::Io)
+        }
+    }
+}
+
+/// Alembic errors carry their own byte-level detail; they are reported as an inconsistent file.
+fn alembic_error(e: crate::alembic::AlembicError) -> FormatError {
+    FormatError::Inconsistent {
+        format: Format::Alembic.name(),
+        message: e.to_string(),
     }
 }
 
