@@ -312,6 +312,8 @@ struct Seg {
 /// Projection, near clipping and width of segments.
 struct Setup<'a> {
     points: &'a [Vec3],
+    /// Per point: `(u, v, z)`, continuous pixel coordinates and camera depth (computed once).
+    screen: &'a [Vec3],
     cfw: glam::Affine3A,
     fx: f32,
     fy: f32,
@@ -326,39 +328,61 @@ impl Setup<'_> {
     /// plane.
     #[inline]
     fn segment(&self, i: usize) -> Option<Seg> {
-        let mut a = self.cfw.transform_point3(self.points[i]);
-        let mut b = self.cfw.transform_point3(self.points[i + 1]);
+        let (sa, sb) = (self.screen[i], self.screen[i + 1]);
         let near = self.near;
-        if a.z <= near && b.z <= near {
-            return None;
-        }
-        if a.z <= near {
-            a = b + (a - b) * ((b.z - near) / (b.z - a.z));
-            a.z = near;
-        } else if b.z <= near {
-            b = a + (b - a) * ((a.z - near) / (a.z - b.z));
-            b.z = near;
-        }
+        let (a, b, za, zb) = if sa.z > near && sb.z > near {
+            (sa.truncate(), sb.truncate(), sa.z, sb.z)
+        } else {
+            // Near-plane clipping in camera space (rare).
+            let mut a = self.cfw.transform_point3(self.points[i]);
+            let mut b = self.cfw.transform_point3(self.points[i + 1]);
+            if a.z <= near && b.z <= near {
+                return None;
+            }
+            if a.z <= near {
+                a = b + (a - b) * ((b.z - near) / (b.z - a.z));
+                a.z = near;
+            } else if b.z <= near {
+                b = a + (b - a) * ((a.z - near) / (a.z - b.z));
+                b.z = near;
+            }
+            let project =
+                |p: Vec3| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy);
+            (project(a), project(b), a.z, b.z)
+        };
         let width_px = match self.width {
             StrandWidth::Pixels(v) => v,
-            StrandWidth::Metres(m) => 0.5 * self.fx * m * (1.0 / a.z + 1.0 / b.z),
+            StrandWidth::Metres(m) => 0.5 * self.fx * m * (1.0 / za + 1.0 / zb),
         };
         let (r, intensity) = if width_px >= 1.0 {
             (0.5 * width_px, 1.0)
         } else {
             (0.5, width_px)
         };
-        let project =
-            |p: Vec3| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy);
         Some(Seg {
-            a: project(a),
-            b: project(b),
-            za: a.z,
-            zb: b.z,
+            a,
+            b,
+            za,
+            zb,
             r,
             intensity,
         })
     }
+}
+
+/// `floor` without a libm call (x86-64's baseline has no SSE4.1 `roundss`); exact for
+/// |x| < 2²³, saturating beyond (callers clamp to the image anyway).
+#[inline(always)]
+fn floor_f(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if x < i { i - 1.0 } else { i }
+}
+
+/// `ceil` without a libm call; see [`floor_f`].
+#[inline(always)]
+fn ceil_f(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if x > i { i + 1.0 } else { i }
 }
 
 /// The fragments of one screen tile: nearest key `(z bits << 32) | id` and max coverage.
@@ -393,10 +417,10 @@ impl Tile {
             (self.y0 + self.h) as f32 - 1.0,
         );
         // Pixel rows/columns (absolute) whose centres lie in [lo, hi], within the tile.
-        let y0 = (lo.y - 0.5).ceil().max(ty0);
-        let y1 = (hi.y - 0.5).floor().min(ty1);
-        let x_min = (lo.x - 0.5).ceil().max(tx0);
-        let x_max = (hi.x - 0.5).floor().min(tx1);
+        let y0 = ceil_f(lo.y - 0.5).max(ty0);
+        let y1 = floor_f(hi.y - 0.5).min(ty1);
+        let x_min = ceil_f(lo.x - 0.5).max(tx0);
+        let x_max = floor_f(hi.x - 0.5).min(tx1);
         if y1 < y0 || x_max < x_min {
             return;
         }
@@ -412,15 +436,19 @@ impl Tile {
             Vec2::ZERO
         };
         let (iza, izb) = (1.0 / za, 1.0 / zb);
+        // The strip |n.x (qx − a.x) + n.y (qy − a.y)| ≤ reach is, per row, the interval
+        // [c(qy) − half, c(qy) + half] with c affine in qy.
+        let strip = n.x.abs() > 1e-3;
+        let inv_nx = if strip { 1.0 / n.x } else { 0.0 };
+        let half = reach * inv_nx.abs();
+        let dc = -n.y * inv_nx;
         for y in y0..=y1 {
             let qy = y as f32 + 0.5;
             let (mut xs, mut xe) = (x_min, x_max);
-            if n.x.abs() > 1e-3 {
-                // |n.x (qx − a.x) + n.y (qy − a.y)| ≤ reach.
-                let c = a.x - n.y * (qy - a.y) / n.x;
-                let half = reach / n.x.abs();
-                let s = (c - half - 0.5).ceil();
-                let e = (c + half - 0.5).floor();
+            if strip {
+                let c = a.x + dc * (qy - a.y);
+                let s = ceil_f(c - half - 0.5);
+                let e = floor_f(c + half - 0.5);
                 if e < x_min as f32 || s > x_max as f32 {
                     continue;
                 }
@@ -429,10 +457,21 @@ impl Tile {
             }
             let local_row = (y - self.y0) * self.w;
             let occ_row = y * stride;
+            // Along the row, the segment parameter t and the signed distance to the line are
+            // affine in x: t = t0 + dt·x, perp = p0 + dp·x (q = (x + ½, qy)).
+            let qa = Vec2::new(xs as f32 + 0.5, qy) - a;
+            let (mut t_lin, dt) = (qa.dot(d) * inv_len2, d.x * inv_len2);
+            let (mut perp, dp) = (qa.dot(n), n.x);
             for x in xs..=xe {
-                let q = Vec2::new(x as f32 + 0.5, qy);
-                let t = ((q - a).dot(d) * inv_len2).clamp(0.0, 1.0);
-                let dist = (q - (a + d * t)).length();
+                let (t, dist) = if (0.0..=1.0).contains(&t_lin) && n != Vec2::ZERO {
+                    (t_lin, perp.abs())
+                } else {
+                    let t = t_lin.clamp(0.0, 1.0);
+                    let q = Vec2::new(x as f32 + 0.5, qy);
+                    (t, (q - (a + d * t)).length())
+                };
+                t_lin += dt;
+                perp += dp;
                 let c = (reach - dist).min(1.0) * intensity;
                 if c <= 0.0 {
                     continue;
@@ -460,9 +499,9 @@ impl Tile {
 /// size (camera z, `+inf` where empty; e.g. [`crate::GBuffer::depth`] of the bust) that hides
 /// strands behind it. See the module docs.
 ///
-/// Segments are binned into 64×64-pixel tiles (in parallel over strands), then each tile is
-/// drawn by one thread into tile-local buffers (in parallel over tiles), so all fragment
-/// traffic stays in cache.
+/// Points are projected once; segment ids are binned into 64×64-pixel tiles (in parallel over
+/// strands; 4 bytes per segment and tile it overlaps), then each tile is drawn by one thread
+/// into tile-local buffers (in parallel over tiles), so the fragment traffic stays in cache.
 pub fn rasterize_strands(
     strands: &Strands<'_>,
     camera: &Camera,
@@ -499,8 +538,17 @@ pub fn rasterize_strands(
     let (fx, fy, cx, cy) = (camera.fx, camera.fy, camera.cx, camera.cy);
     let points = strands.points;
     let offsets = strands.offsets;
+    let screen: Vec<Vec3> = points
+        .par_iter()
+        .with_min_len(4096)
+        .map(|&p| {
+            let c = cfw.transform_point3(p);
+            Vec3::new(fx * c.x / c.z + cx, fy * c.y / c.z + cy, c.z)
+        })
+        .collect();
     let setup = Setup {
         points,
+        screen: &screen,
         cfw,
         fx,
         fy,
@@ -662,6 +710,19 @@ mod tests {
             ),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn fast_floor_and_ceil_match_std() {
+        for k in -2000..2000 {
+            let x = k as f32 * 0.37 - 3.0;
+            assert_eq!(floor_f(x), x.floor(), "{x}");
+            assert_eq!(ceil_f(x), x.ceil(), "{x}");
+        }
+        assert_eq!(
+            (floor_f(-0.0), ceil_f(2.0), floor_f(-2.0)),
+            (0.0, 2.0, -2.0)
+        );
     }
 
     #[test]
