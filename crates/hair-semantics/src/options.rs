@@ -27,7 +27,7 @@ pub const DEFAULT_CONSTRAINED_VOTE_THRESHOLD: f32 = 0.5;
 /// Default [`SemanticsOptions::downsample_spacing`] (metres).
 pub const DEFAULT_DOWNSAMPLE_SPACING: f32 = 0.002;
 /// Default [`SemanticsOptions::link_distance`] (metres).
-pub const DEFAULT_LINK_DISTANCE: f32 = 0.01;
+pub const DEFAULT_LINK_DISTANCE: f32 = 0.02;
 /// Default [`SemanticsOptions::resample_spacing`] (metres).
 pub const DEFAULT_RESAMPLE_SPACING: f32 = 0.005;
 /// Default [`SemanticsOptions::smoothing_iterations`].

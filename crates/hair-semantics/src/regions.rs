@@ -63,19 +63,25 @@ pub fn fill_holes(nbr: &Csr, inside: &mut [bool], candidate: &[bool], max_size: 
         .map(|v| candidate[v] && !inside[v])
         .collect();
     let (comp, sizes) = masked_components(nbr, &mask);
+    // Enclosed: touches `inside` and nothing else outside itself (an isolated piece of a soup,
+    // touching nothing, is not a hole).
     let mut enclosed = vec![true; sizes.len()];
+    let mut touches = vec![false; sizes.len()];
     for v in 0..inside.len() {
         let c = comp[v];
         if c == u32::MAX {
             continue;
         }
-        if nbr
-            .row(v)
-            .iter()
-            .any(|&u| comp[u as usize] != c && !inside[u as usize])
-        {
-            enclosed[c as usize] = false;
+        for &u in nbr.row(v) {
+            if inside[u as usize] {
+                touches[c as usize] = true;
+            } else if comp[u as usize] != c {
+                enclosed[c as usize] = false;
+            }
         }
+    }
+    for (e, t) in enclosed.iter_mut().zip(&touches) {
+        *e &= *t;
     }
     let mut filled = 0;
     for v in 0..inside.len() {
