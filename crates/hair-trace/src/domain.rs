@@ -288,6 +288,12 @@ impl OccupancyGrid {
 }
 
 /// A domain made of two occupancy grids (they need not share bounds or voxel size).
+///
+/// Bake the bust **conservatively** — from an eroded inside test such as `sdf(p) < −√3·voxel`
+/// — so that no bust voxel reaches above the scalp. Roots lie on the scalp and the first RK2
+/// step is `r/4` long; a voxel staircase standing above the scalp by more than that stops the
+/// strand at once (it is counted in `TraceReport::dropped_short`). Ω needs no erosion: leaving Ω
+/// is not tested within the root grace length.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridDomain {
     /// Occupancy of Ω.

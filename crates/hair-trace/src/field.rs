@@ -29,7 +29,7 @@
 use std::collections::VecDeque;
 use std::num::NonZero;
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -245,6 +245,9 @@ pub trait FieldSampler: Sync {
 /// Largest number of cells of a [`SampleGrid`]; coarser cells are used beyond it.
 const MAX_GRID_CELLS: usize = 1 << 24;
 
+/// Samples within `r` of a bake node handled in one pass (more take a second pass).
+const BAKE_NEIGHBOURS: usize = 48;
+
 /// Largest number of nodes of a [`BakedField`]; a coarser spacing is used beyond it.
 pub(crate) const MAX_BAKE_NODES: usize = 1 << 25;
 
@@ -361,6 +364,43 @@ impl SampleGrid {
         if any { acc.try_normalize() } else { None }
     }
 
+    /// The blend at `x` sign-aligned to the nearest sample within `r` (the baked node value), or
+    /// `None` when no sample is within `r`. One scan of the cells; a neighbourhood of more than
+    /// [`BAKE_NEIGHBOURS`] samples falls back to two.
+    pub(crate) fn blend_self_aligned(&self, x: Vec3) -> Option<Vec3> {
+        let mut near = [(0.0f32, Vec3::ZERO); BAKE_NEIGHBOURS];
+        let mut count = 0usize;
+        self.for_candidates(x, |p, o| {
+            let d2 = (p - x).length_squared();
+            if d2 <= self.r2 {
+                if count < BAKE_NEIGHBOURS {
+                    near[count] = (d2, o);
+                }
+                count += 1;
+            }
+        });
+        if count == 0 {
+            return None;
+        }
+        if count > BAKE_NEIGHBOURS {
+            let reference = self.nearest_within(x)?;
+            return Some(self.blend(x, reference).unwrap_or(reference));
+        }
+        let near = &near[..count];
+        let reference = near
+            .iter()
+            .fold((f32::INFINITY, Vec3::ZERO), |best, &(d2, o)| {
+                if d2 <= best.0 { (d2, o) } else { best }
+            })
+            .1;
+        let mut acc = Vec3::ZERO;
+        for &(d2, o) in near {
+            let w = 1.0 / d2.sqrt().max(self.eps);
+            acc += if o.dot(reference) < 0.0 { -w } else { w } * o;
+        }
+        Some(acc.try_normalize().unwrap_or(reference))
+    }
+
     /// The orientation of the nearest sample within `r` of `x`, if any.
     pub(crate) fn nearest_within(&self, x: Vec3) -> Option<Vec3> {
         let mut best = (self.r2, None);
@@ -450,9 +490,12 @@ pub struct BakedField {
     origin: Vec3,
     inv_spacing: f32,
     spacing: f32,
+    /// Nodes per axis, each ≥ 2.
     dims: [usize; 3],
-    /// Node vectors, x fastest; `Vec3::ZERO` marks an empty node.
-    values: Vec<Vec3>,
+    /// Node vectors, x fastest; zero marks an empty node.
+    values: Vec<Vec3A>,
+    /// Whether any node is empty (only under [`Fallback::Stop`]).
+    has_empty: bool,
 }
 
 impl BakedField {
@@ -474,9 +517,9 @@ impl BakedField {
         }
         let origin = lo - Vec3::splat(r + 2.0 * spacing);
         let extent = extent_for(spacing);
-        let dims = grid_dims(extent, spacing);
+        let dims = grid_dims(extent, spacing).map(|d| d.max(2));
         let slab = dims[0] * dims[1];
-        let mut values = vec![Vec3::ZERO; slab * dims[2]];
+        let mut values = vec![Vec3A::ZERO; slab * dims[2]];
         values
             .par_chunks_mut(slab)
             .enumerate()
@@ -484,8 +527,8 @@ impl BakedField {
                 for y in 0..dims[1] {
                     for x in 0..dims[0] {
                         let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
-                        if let Some(reference) = grid.nearest_within(p) {
-                            out[y * dims[0] + x] = grid.blend(p, reference).unwrap_or(reference);
+                        if let Some(v) = grid.blend_self_aligned(p) {
+                            out[y * dims[0] + x] = v.into();
                         }
                     }
                 }
@@ -493,12 +536,14 @@ impl BakedField {
         if fallback == Fallback::Nearest {
             flood_fill_empty(&mut values, dims);
         }
+        let has_empty = values.contains(&Vec3A::ZERO);
         Self {
             origin,
             inv_spacing: 1.0 / spacing,
             spacing,
             dims,
             values,
+            has_empty,
         }
     }
 
@@ -518,9 +563,9 @@ impl BakedField {
 
 /// Gives every empty (zero) node the value of the nearest non-empty node, breadth-first over
 /// 6-connected nodes (ties broken by visiting order, which is deterministic).
-fn flood_fill_empty(values: &mut [Vec3], dims: [usize; 3]) {
+fn flood_fill_empty(values: &mut [Vec3A], dims: [usize; 3]) {
     let mut queue: VecDeque<usize> = (0..values.len())
-        .filter(|&i| values[i] != Vec3::ZERO)
+        .filter(|&i| values[i] != Vec3A::ZERO)
         .collect();
     if queue.is_empty() {
         return;
@@ -532,7 +577,7 @@ fn flood_fill_empty(values: &mut [Vec3], dims: [usize; 3]) {
         let y = (i / nx) % ny;
         let z = i / (nx * ny);
         let mut visit = |j: usize| {
-            if values[j] == Vec3::ZERO {
+            if values[j] == Vec3A::ZERO {
                 values[j] = v;
                 queue.push_back(j);
             }
@@ -561,42 +606,39 @@ fn flood_fill_empty(values: &mut [Vec3], dims: [usize; 3]) {
 impl FieldSampler for BakedField {
     #[inline]
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
-        let g = (x - self.origin) * self.inv_spacing;
-        let max = Vec3::new(
-            self.dims[0] as f32 - 1.0,
-            self.dims[1] as f32 - 1.0,
-            self.dims[2] as f32 - 1.0,
+        let [nx, ny, nz] = self.dims;
+        let max = Vec3::new(nx as f32 - 1.0, ny as f32 - 1.0, nz as f32 - 1.0);
+        let g = ((x - self.origin) * self.inv_spacing).clamp(Vec3::ZERO, max);
+        // g ≥ 0, so truncation is the floor (no libm call on baseline x86-64); every axis has
+        // ≥ 2 nodes, so the cell's far corner exists.
+        let (ix, iy, iz) = (
+            (g.x as usize).min(nx - 2),
+            (g.y as usize).min(ny - 2),
+            (g.z as usize).min(nz - 2),
         );
-        let g = g.clamp(Vec3::ZERO, max);
-        let i = g.floor().min((max - 1.0).max(Vec3::ZERO));
-        let f = g - i;
-        let (ix, iy, iz) = (i.x as usize, i.y as usize, i.z as usize);
-        let sx = usize::from(self.dims[0] > 1);
-        let sy = if self.dims[1] > 1 { self.dims[0] } else { 0 };
-        let sz = if self.dims[2] > 1 {
-            self.dims[0] * self.dims[1]
-        } else {
-            0
-        };
-        let base = (iz * self.dims[1] + iy) * self.dims[0] + ix;
-        let mut acc = Vec3::ZERO;
+        let f = g - Vec3::new(ix as f32, iy as f32, iz as f32);
+        let h = Vec3A::from(heading);
+        let base = (iz * ny + iy) * nx + ix;
+        let mut acc = Vec3A::ZERO;
         let mut valid_weight = 0.0f32;
-        for (dz, wz) in [(0, 1.0 - f.z), (sz, f.z)] {
-            for (dy, wy) in [(0, 1.0 - f.y), (sy, f.y)] {
+        for (dz, wz) in [(0, 1.0 - f.z), (nx * ny, f.z)] {
+            for (dy, wy) in [(0, 1.0 - f.y), (nx, f.y)] {
                 let row = base + dz + dy;
-                for (dx, wx) in [(0, 1.0 - f.x), (sx, f.x)] {
-                    let v = self.values[row + dx];
-                    let w = wz * wy * wx;
-                    if v != Vec3::ZERO {
-                        valid_weight += w;
+                let pair = &self.values[row..row + 2];
+                let wyz = wy * wz;
+                for (v, wx) in pair.iter().zip([1.0 - f.x, f.x]) {
+                    // Sign-aligned to the heading, branch-free.
+                    let w = (wyz * wx).copysign(v.dot(h));
+                    acc += *v * w;
+                    if self.has_empty && *v != Vec3A::ZERO {
+                        valid_weight += wyz * wx;
                     }
-                    acc += if v.dot(heading) < 0.0 { -w * v } else { w * v };
                 }
             }
         }
-        if valid_weight < 0.5 {
+        if self.has_empty && valid_weight < 0.5 {
             return None;
         }
-        acc.try_normalize()
+        acc.try_normalize().map(Vec3::from)
     }
 }

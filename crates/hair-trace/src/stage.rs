@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::coverage::{Cells, PointGrid, PointMap};
 use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
 use crate::integrate::{Integrator, StopCounts, StopReason};
-use crate::{Domain, Interpolation, Scalp, TraceOptions};
+use crate::{Domain, Interpolation, Scalp, ScalpPoint, TraceOptions};
 
 /// Most roots one call may seed.
 pub const MAX_STRANDS: usize = 50_000_000;
@@ -246,8 +246,8 @@ pub fn trace<D: Domain + ?Sized>(
 /// A traced strand before assembly into the groom.
 struct Batch {
     points: Vec<Vec3>,
-    /// Per kept strand: point count and root UV.
-    strands: Vec<(u32, Option<Vec2>)>,
+    /// Per kept strand: root index, first point in `points`, point count.
+    strands: Vec<(u32, u32, u32)>,
     stops: StopCounts,
     dropped_short: usize,
 }
@@ -275,23 +275,31 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
 
     // Forward tracing, in fixed chunks of roots.
     let n = options.strands;
-    let batches: Vec<Batch> = (0..n.div_ceil(ROOT_CHUNK))
+    // Roots by index (strand i from its own generator), traced in Morton order of the roots so
+    // that neighbouring strands share cache lines of the field and domain grids; results are
+    // gathered back into index order.
+    let roots: Vec<ScalpPoint> = (0..n)
         .into_par_iter()
+        .map(|i| {
+            let mut rng = strand_rng(options.seed, i as u64);
+            let u0: f64 = rng.random();
+            let u1: f32 = rng.random();
+            let u2: f32 = rng.random();
+            scalp.sample(u0, u1, u2)
+        })
+        .collect();
+    let order = morton_order(roots.iter().map(|r| r.position));
+    let batches: Vec<Batch> = order
+        .par_chunks(ROOT_CHUNK)
         .map(|chunk| {
-            let lo = chunk * ROOT_CHUNK;
-            let hi = (lo + ROOT_CHUNK).min(n);
             let mut batch = Batch {
                 points: Vec::new(),
-                strands: Vec::with_capacity(hi - lo),
+                strands: Vec::with_capacity(chunk.len()),
                 stops: StopCounts::default(),
                 dropped_short: 0,
             };
-            for i in lo..hi {
-                let mut rng = strand_rng(options.seed, i as u64);
-                let u0: f64 = rng.random();
-                let u1: f32 = rng.random();
-                let u2: f32 = rng.random();
-                let root = scalp.sample(u0, u1, u2);
+            for &i in chunk {
+                let root = &roots[i as usize];
                 let mark = batch.points.len();
                 batch.points.push(root.position);
                 let reason = match sampler.orientation(root.position, root.normal) {
@@ -301,7 +309,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 batch.stops.add(reason);
                 let count = batch.points.len() - mark;
                 if count >= 2 {
-                    batch.strands.push((count as u32, root.uv));
+                    batch.strands.push((i, mark as u32, count as u32));
                 } else {
                     batch.points.truncate(mark);
                     batch.dropped_short += 1;
@@ -311,23 +319,32 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         })
         .collect();
 
-    let total_points: usize = batches.iter().map(|b| b.points.len()).sum();
-    let total_strands: usize = batches.iter().map(|b| b.strands.len()).sum();
-    let mut points = Vec::with_capacity(total_points);
-    let mut offsets = Vec::with_capacity(total_strands + 1);
-    offsets.push(0usize);
-    let mut uvs: Vec<Option<Vec2>> = Vec::with_capacity(total_strands);
+    // Where each kept strand's points are: (batch, start, count), by root index.
+    let mut located: Vec<Option<(u32, u32, u32)>> = vec![None; n];
     let mut forward_stops = StopCounts::default();
     let mut dropped_short = 0;
-    for b in batches {
-        points.extend_from_slice(&b.points);
-        for (count, uv) in b.strands {
-            offsets.push(offsets.last().expect("offsets starts with 0") + count as usize);
-            uvs.push(uv);
+    let mut total_points = 0usize;
+    for (b, batch) in batches.iter().enumerate() {
+        for &(i, start, count) in &batch.strands {
+            located[i as usize] = Some((b as u32, start, count));
         }
-        forward_stops.merge(&b.stops);
-        dropped_short += b.dropped_short;
+        forward_stops.merge(&batch.stops);
+        dropped_short += batch.dropped_short;
+        total_points += batch.points.len();
     }
+    let mut points = Vec::with_capacity(total_points);
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    let mut uvs: Vec<Option<Vec2>> = Vec::with_capacity(n);
+    for (i, loc) in located.iter().enumerate() {
+        if let Some((b, start, count)) = *loc {
+            let (start, count) = (start as usize, count as usize);
+            points.extend_from_slice(&batches[b as usize].points[start..start + count]);
+            offsets.push(points.len());
+            uvs.push(roots[i].uv);
+        }
+    }
+    drop(batches);
     let traced = uvs.len();
     if points.len() >= u32::MAX as usize {
         return Err(TraceError::TooManyPoints {
@@ -367,10 +384,12 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                     !skip
                 })
                 .collect();
-            let candidates: Vec<GapCandidate> = todo
+            // Traced in Morton order of the seeds (cache locality), accepted in index order.
+            let trace_order = morton_order(todo.iter().map(|&k| volume_positions[k]));
+            let traced_in_order: Vec<GapCandidate> = trace_order
                 .par_iter()
-                .map(|&k| {
-                    let s = volume[k];
+                .map(|&t| {
+                    let s = volume[todo[t as usize]];
                     gap_candidate(
                         &integrator,
                         scalp,
@@ -381,6 +400,13 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                     )
                 })
                 .collect();
+            let mut slots: Vec<Option<GapCandidate>> = (0..todo.len()).map(|_| None).collect();
+            for (&t, cand) in trace_order.iter().zip(traced_in_order) {
+                slots[t as usize] = Some(cand);
+            }
+            let candidates = slots
+                .into_iter()
+                .map(|c| c.expect("every seed of the round was traced"));
             for (&k, cand) in todo.iter().zip(candidates) {
                 // Within one round an earlier acceptance may cover a later seed.
                 if gap_map.any_within(volume_positions[k]) {
@@ -535,6 +561,34 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
         strand: Some((strand, root.uv)),
         stops,
     }
+}
+
+/// Indices `0..n` of `points` sorted by their Morton (Z-order) code in the points' bounding box
+/// (10 bits per axis), ties by index: deterministic.
+fn morton_order(points: impl ExactSizeIterator<Item = Vec3> + Clone) -> Vec<u32> {
+    let (lo, hi) = points.clone().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
+    );
+    let scale = 1023.0 / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    let spread = |v: u32| {
+        // Inserts two zero bits between each of the 10 low bits.
+        let mut x = v & 0x3ff;
+        x = (x | (x << 16)) & 0x0300_00ff;
+        x = (x | (x << 8)) & 0x0300_f00f;
+        x = (x | (x << 4)) & 0x030c_30c3;
+        (x | (x << 2)) & 0x0924_9249
+    };
+    let mut keyed: Vec<(u32, u32)> = points
+        .enumerate()
+        .map(|(i, p)| {
+            let q = ((p - lo) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0));
+            let key = spread(q.x as u32) | (spread(q.y as u32) << 1) | (spread(q.z as u32) << 2);
+            (key, i as u32)
+        })
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// Cuts a polyline at arc length `max_length` from its first point (the last point is moved
