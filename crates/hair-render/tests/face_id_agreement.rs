@@ -2,7 +2,8 @@
 //!
 //! Done-when criterion of the render issue: ≥ 99.9 % of covered pixels agree; the rest are at
 //! triangle edges (the ray hits a face sharing the pixel's surface point at the same depth, or
-//! slips through the crack between two faces to a farther surface: never a nearer one).
+//! slips through the crack between two faces to a farther surface: never a nearer one), or
+//! at depth ties between coincident faces.
 
 use glam::Vec3;
 use hair_mesh::{TriMesh, Validation};
@@ -79,7 +80,9 @@ fn check(mesh: &TriMesh, size: u32) -> Agreement {
                         // At an edge the f32 ray test may also slip through the crack between
                         // two faces and hit a farther surface; the raster must never be farther.
                         let crack = t_ras < h.time_of_impact;
-                        if min_bary < 0.02 && (same_point || crack) {
+                        // Coincident faces (duplicated card geometry) tie in depth anywhere.
+                        let coincident = (p_hit - p_ras).length() < 1e-5 * scale;
+                        if coincident || (min_bary < 0.02 && (same_point || crack)) {
                             a.edge_disagree += 1;
                         } else {
                             eprintln!(
@@ -99,7 +102,7 @@ fn check(mesh: &TriMesh, size: u32) -> Agreement {
 fn assert_agreement(name: &str, a: &Agreement) {
     let frac = a.agree as f64 / a.covered as f64;
     eprintln!(
-        "{name}: covered {}, agree {} ({:.4} %), edge ties {}, other {}, empty-but-hit {}",
+        "{name}: covered {}, agree {} ({:.4} %), edge/depth ties {}, other {}, empty-but-hit {}",
         a.covered,
         a.agree,
         100.0 * frac,
@@ -164,4 +167,33 @@ fn agrees_on_a_soup() {
     let mesh = TriMesh::new(p, t, Validation::Clean).unwrap().0;
     let a = check(&mesh, 160);
     assert_agreement("soup", &a);
+}
+
+fn fixture(rel: &str) -> TriMesh {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures")
+        .join(rel);
+    hair_mesh::io::read_mesh(&path, Validation::Clean)
+        .unwrap_or_else(|e| panic!("fixture {rel}: {e}"))
+        .0
+}
+
+/// Bust + hair as one scene (the hair's faces come after the bust's), framed on the hair.
+fn bust_with(hair: &str) -> TriMesh {
+    let bust = fixture("bust/bust.obj");
+    let hair = fixture(&format!("hair/{hair}/hair.obj"));
+    let (mut p, mut t, _) = bust.into_parts();
+    let n = p.len() as u32;
+    p.extend_from_slice(hair.positions());
+    t.extend(hair.triangles().iter().map(|f| f.map(|i| i + n)));
+    TriMesh::new(p, t, Validation::Clean).unwrap().0
+}
+
+#[test]
+fn agrees_on_the_bust_and_hair_fixtures() {
+    for hair in ["long01", "ponytail01"] {
+        let mesh = bust_with(hair);
+        let a = check(&mesh, 256);
+        assert_agreement(hair, &a);
+    }
 }
