@@ -8,8 +8,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use hair_render::procedural::{grooved_head, strands_on_head};
 use hair_render::{
-    RasterOptions, ShadeOptions, StrandOptions, Strands, ViewOptions, rasterize,
-    rasterize_strands, shade_grey, standard_views,
+    RasterOptions, ShadeOptions, StrandOptions, Strands, ViewOptions, rasterize, rasterize_strands,
+    shade_grey, standard_views,
 };
 use std::hint::black_box;
 

@@ -19,7 +19,14 @@ impl Sym3 {
     /// `d dᵀ` of a direction (normalised first; a zero vector gives [`Sym3::ZERO`]).
     pub fn from_direction(d: Vec3) -> Sym3 {
         let d = d.normalize_or_zero();
-        Sym3([d.x * d.x, d.y * d.y, d.z * d.z, d.x * d.y, d.x * d.z, d.y * d.z])
+        Sym3([
+            d.x * d.x,
+            d.y * d.y,
+            d.z * d.z,
+            d.x * d.y,
+            d.x * d.z,
+            d.y * d.z,
+        ])
     }
 
     /// `self + w·other`.
@@ -50,7 +57,11 @@ impl Sym3 {
     /// The tensor divided by its trace (trace 1), or zero when the trace is not positive.
     pub fn normalized_trace(&self) -> Sym3 {
         let t = self.trace();
-        if t > 0.0 { self.scaled(1.0 / t) } else { Sym3::ZERO }
+        if t > 0.0 {
+            self.scaled(1.0 / t)
+        } else {
+            Sym3::ZERO
+        }
     }
 
     /// `M v`.
@@ -85,7 +96,11 @@ impl Sym3 {
         let (vals, vecs) = self.eigen();
         let d = canonical_sign(vecs[0]);
         let (l1, l2) = (vals[0].max(0.0), vals[1].max(0.0));
-        let conf = if l1 + l2 > 0.0 { ((l1 - l2) / (l1 + l2)) as f32 } else { 0.0 };
+        let conf = if l1 + l2 > 0.0 {
+            ((l1 - l2) / (l1 + l2)) as f32
+        } else {
+            0.0
+        };
         (d, conf.clamp(0.0, 1.0))
     }
 }
