@@ -15,6 +15,8 @@
 //! possible, has square pixels, the principal point at the image centre and the vertical field
 //! of view of [`ViewOptions::fov_y_deg`]; its distance is the smallest at which all eight box
 //! corners project inside the image with a margin of [`ViewOptions::margin`] on each side.
+//! [`standard_views_for_points`] / [`frame_points`] frame actual points (e.g. the mesh's vertices)
+//! instead, which makes the diagonal top views of round subjects much larger.
 
 use glam::{Affine3A, Vec3};
 use serde::{Deserialize, Serialize};
