@@ -97,16 +97,23 @@ fn angle_deg(a: Vec3, b: Vec3) -> f32 {
     a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
 }
 
+/// The shell's kNN graph (default options) pruned by `filter`.
+fn shell_graph(s: &Shell, filter: &dyn EdgeFilter) -> SampleGraph {
+    build_graph(&s.surface, &s.volume, &GraphOptions::default(), filter).unwrap()
+}
+
+/// Largest angle (degrees) between `map(a[i])` and `b[i]`.
+fn worst_angle(a: &[Vec3], b: &[Vec3], map: impl Fn(Vec3) -> Vec3) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| angle_deg(map(*x), *y))
+        .fold(0.0f32, f32::max)
+}
+
 #[test]
 fn shell_field_is_oriented_down_and_roots_point_out() {
     let s = shell(1);
-    let g = build_graph(
-        &s.surface,
-        &s.volume,
-        &GraphOptions::default(),
-        &OutsideShell,
-    )
-    .unwrap();
+    let g = shell_graph(&s, &OutsideShell);
     for solver in [Solver::Cholesky, Solver::default()] {
         let d = diffuse(
             &g,
@@ -157,13 +164,7 @@ fn shell_field_is_oriented_down_and_roots_point_out() {
 #[test]
 fn cholesky_and_cg_agree() {
     let s = shell(2);
-    let g = build_graph(
-        &s.surface,
-        &s.volume,
-        &GraphOptions::default(),
-        &OutsideShell,
-    )
-    .unwrap();
+    let g = shell_graph(&s, &OutsideShell);
     let a = diffuse(
         &g,
         &s.inputs,
@@ -171,13 +172,7 @@ fn cholesky_and_cg_agree() {
     )
     .unwrap();
     let b = diffuse(&g, &s.inputs, &DiffusionOptions::default()).unwrap();
-    let worst = a
-        .stage3
-        .orientations
-        .iter()
-        .zip(&b.stage3.orientations)
-        .map(|(x, y)| angle_deg(*x, *y))
-        .fold(0.0f32, f32::max);
+    let worst = worst_angle(&a.stage3.orientations, &b.stage3.orientations, |x| x);
     assert!(worst < 0.5, "worst disagreement {worst}°");
     assert!(
         b.stage3.solve.iterations.iter().all(|&it| it < 2000),
@@ -198,7 +193,7 @@ fn constant_field_is_a_fixed_point() {
         inputs.confidence[i] = 1.0;
         inputs.regions[i] = Region::Loose;
     }
-    let g = build_graph(&s.surface, &s.volume, &GraphOptions::default(), &KeepAll).unwrap();
+    let g = shell_graph(&s, &KeepAll);
     let d = diffuse(&g, &inputs, &DiffusionOptions::default()).unwrap();
     for v in &d.stage1.directions {
         assert!(v.dot(d0).abs() > 0.99999);
@@ -216,13 +211,7 @@ fn stage2_flips_nothing_on_a_consistent_field() {
     // must propagate. The pole itself (polar angle < 18°) is excluded: meridians converge there,
     // so the reference field is singular.
     let s = shell(4);
-    let g = build_graph(
-        &s.surface,
-        &s.volume,
-        &GraphOptions::default(),
-        &OutsideShell,
-    )
-    .unwrap();
+    let g = shell_graph(&s, &OutsideShell);
     let d = diffuse(&g, &s.inputs, &DiffusionOptions::default()).unwrap();
     for i in 0..g.surface_count() {
         if s.inputs.regions[i] != Region::Loose {
@@ -277,7 +266,7 @@ fn barrier_edges_are_absent() {
         }
     }
     let s = shell(5);
-    let g = build_graph(&s.surface, &s.volume, &GraphOptions::default(), &Plane).unwrap();
+    let g = shell_graph(&s, &Plane);
     assert!(g.stats().cut_by_barrier > 0);
     for (i, j) in g.edges() {
         assert_eq!(g.positions()[i].x.signum(), g.positions()[j].x.signum());
@@ -304,25 +293,19 @@ fn rotating_the_inputs_rotates_the_outputs() {
     let s = shell(6);
     let q = Quat::from_euler(glam::EulerRot::XYZ, 0.3, -0.7, 0.2);
     let opts = DiffusionOptions::default().with_solver(Solver::Cholesky);
-    let g = build_graph(&s.surface, &s.volume, &GraphOptions::default(), &KeepAll).unwrap();
+    let g = shell_graph(&s, &KeepAll);
     let a = diffuse(&g, &s.inputs, &opts).unwrap();
     let (surf, vol, inputs) = rotate_inputs(&s, q);
     let g2 = build_graph(&surf, &vol, &GraphOptions::default(), &KeepAll).unwrap();
     let b = diffuse(&g2, &inputs, &opts.clone().with_gravity(q * Vec3::NEG_Y)).unwrap();
-    let worst = a
-        .stage3
-        .orientations
-        .iter()
-        .zip(&b.stage3.orientations)
-        .map(|(x, y)| angle_deg(q * *x, *y))
-        .fold(0.0f32, f32::max);
+    let worst = worst_angle(&a.stage3.orientations, &b.stage3.orientations, |x| q * x);
     assert!(worst < 0.5, "worst {worst}°");
 }
 
 #[test]
 fn bad_inputs_are_errors_not_panics() {
     let s = shell(7);
-    let g = build_graph(&s.surface, &s.volume, &GraphOptions::default(), &KeepAll).unwrap();
+    let g = shell_graph(&s, &KeepAll);
     let mut short = s.inputs.clone();
     short.regions.pop();
     assert!(diffuse(&g, &short, &DiffusionOptions::default()).is_err());
