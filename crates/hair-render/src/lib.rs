@@ -6,6 +6,7 @@
 //! - [`camera`]: [`Camera`] (pinhole, OpenCV axes, `world_from_camera`, pixel centres at
 //!   `+0.5`), [`View`], `cameras.json` read/write with validation (DESIGN.md §4).
 //! - [`views`]: the paper's six standard views framing a bounding box, and user views.
+//! - [`views_dir`]: the views folder (`cameras.json` + per-view render/guidance images).
 //! - [`raster`]: the triangle rasterizer → [`GBuffer`] (depth, face id, barycentrics, normals).
 //! - [`shade`]: the untextured grey render for the LMM (headlight + soft key + screen-space
 //!   AO) and the textured / vertex-colour render.
@@ -27,6 +28,7 @@ pub mod raster;
 pub mod shade;
 pub mod strands;
 pub mod views;
+pub mod views_dir;
 
 pub use camera::{
     Camera, View, parse_cameras_json, read_cameras_json, to_cameras_json, write_cameras_json,
@@ -39,3 +41,4 @@ pub use views::{
     STANDARD_VIEW_NAMES, ViewOptions, frame_points, frame_view, standard_views,
     standard_views_for_points,
 };
+pub use views_dir::{ViewImageKind, ViewsDir, write_views_dir};
