@@ -11,6 +11,7 @@
 pub mod bust;
 pub mod envelope;
 pub mod grow;
+pub mod reference;
 pub mod render;
 
 use std::path::{Path, PathBuf};
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 pub use bust::Bust;
 pub use envelope::Envelope;
 pub use grow::{StyleParams, polyline_tangents};
+pub use reference::{GtSample, Reference};
 pub use render::ViewImages;
 
 /// Errors of the generator.
@@ -57,6 +59,14 @@ pub enum SynthError {
         value: f64,
         /// What is allowed.
         hint: &'static str,
+    },
+    /// Reading a case folder failed (missing file, bad JSON, gt.json not matching gt.hair).
+    #[error("cannot read {path}: {message}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
     },
     /// Writing an output failed.
     #[error("cannot write {path}: {message}")]
