@@ -1,16 +1,33 @@
 //! From an LRM mesh to a hair volume Ω (paper §"Image-to-Mesh").
 //!
-//! This crate will own the hair region from texture cues, the bust alignment (bounding box,
-//! landmarks with IPD scale, ICP) and the subtraction. What exists now is the last step, for
-//! inputs already in the bust frame:
+//! Stages (each a free function with an options struct):
 //!
+//! - [`hair_region`] ([`region`]): hair vs skin/clothes from vertex colours or the base-colour
+//!   texture, largest connected hair component;
+//! - [`align_to_bust`] ([`align`]): similarity (scale, rotation, translation) from the mesh's own
+//!   frame to the bust frame: bounding box / landmarks (user 3D points, or 2D points per view
+//!   back-projected through face ids; IPD scale), then a trimmed point-to-plane ICP of the
+//!   non-hair part onto the bust;
 //! - [`subtract_bust`]: `Ω = M_full \ M_bust` by signed distance fields (`max(d_full, −d_bust)`)
 //!   and a watertight surface extraction (hair-mesh's marching tetrahedra);
 //! - [`envelope_minus_bust`]: for hair given as open *cards* (e.g. MakeHuman hair proxies), the
 //!   envelope `{d_cards < thickness}` minus the bust;
+//! - [`hair_volume_from_full`]: region → align → subtract in one call.
 //!
-//! both label the vertices of Ω that lie on the bust's scalp patch ([`HairVolume::scalp`]).
+//! The subtractions label the vertices of Ω that lie on the bust's scalp patch
+//! ([`HairVolume::scalp`]) and measure the scalp coverage.
 #![warn(missing_docs)]
+
+pub mod align;
+pub mod region;
+pub mod similarity;
+
+pub use align::{
+    AlignOptions, AlignReport, Alignment, BustRef, LandmarkInput, LandmarkSource, Landmarks,
+    ViewLandmarks, align_to_bust, back_project,
+};
+pub use region::{ColourSource, HairRegion, HairRegionOptions, hair_region};
+pub use similarity::Similarity;
 
 use glam::Vec3;
 use hair_mesh::TriMesh;
@@ -79,6 +96,44 @@ pub enum AlignError {
         /// The tolerance used (metres).
         tolerance_m: f32,
     },
+    /// The mesh carries neither vertex colours nor a texture with UVs.
+    #[error(
+        "the mesh has no colours (uvs: {has_uvs}, texture: {has_texture}): pass a mesh with vertex colours or a base-colour texture with UVs (e.g. the LRM's textured GLB)"
+    )]
+    NoColours {
+        /// The mesh has UVs.
+        has_uvs: bool,
+        /// The mesh has a texture.
+        has_texture: bool,
+    },
+    /// No hair region could be told apart.
+    #[error("no hair found: {reason}")]
+    NoHair {
+        /// Why.
+        reason: String,
+    },
+    /// The mesh does not align to the bust like a head.
+    #[error("not a head: {reason}")]
+    NotAHead {
+        /// Why.
+        reason: String,
+    },
+    /// Unusable landmarks.
+    #[error("invalid landmarks: {0}")]
+    Landmarks(String),
+    /// The hair region was computed on another mesh.
+    #[error(
+        "the hair region has {region_vertices} vertices but the mesh {mesh_vertices}: compute hair_region on this mesh"
+    )]
+    Mismatch {
+        /// Vertices of the region.
+        region_vertices: usize,
+        /// Vertices of the mesh.
+        mesh_vertices: usize,
+    },
+    /// The mesh could not be processed (welding left no faces).
+    #[error("mesh: {0}")]
+    Mesh(String),
 }
 
 /// The hair volume Ω with what later stages need.
@@ -94,6 +149,8 @@ pub struct HairVolume {
     pub scalp: Vec<bool>,
     /// Volume of Ω (cubic metres).
     pub volume_m3: f64,
+    /// Share of the scalp patch's vertices within the scalp tolerance of Ω, in `[0, 1]`.
+    pub scalp_coverage: f64,
 }
 
 fn grid_around(lo: Vec3, hi: Vec3, opts: &SubtractOptions) -> Result<Grid3, AlignError> {
@@ -138,12 +195,20 @@ fn finish(
             tolerance_m: tol,
         });
     }
+    let omega_q = MeshQuery::new(&mesh);
+    let covered = scalp_patch
+        .positions()
+        .par_iter()
+        .filter(|p| omega_q.closest_point_within(**p, tol).is_some())
+        .count();
+    let scalp_coverage = covered as f64 / scalp_patch.vertex_count().max(1) as f64;
     Ok(HairVolume {
         mesh,
         sdf: hair_sdf,
         bust_sdf,
         scalp,
         volume_m3,
+        scalp_coverage,
     })
 }
 
@@ -202,4 +267,73 @@ pub fn envelope_minus_bust(
         .combine(&db, |a, b| a.max(-b))
         .map_err(|e| AlignError::Grid(e.to_string()))?;
     finish(hair, db, scalp_patch, opts)
+}
+
+/// Options of [`hair_volume_from_full`].
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct FromFullOptions {
+    /// Hair region options.
+    pub region: HairRegionOptions,
+    /// Alignment options.
+    pub align: AlignOptions,
+    /// Subtraction options.
+    pub subtract: SubtractOptions,
+}
+
+impl FromFullOptions {
+    /// Sets [`FromFullOptions::region`].
+    pub fn with_region(mut self, v: HairRegionOptions) -> Self {
+        self.region = v;
+        self
+    }
+    /// Sets [`FromFullOptions::align`].
+    pub fn with_align(mut self, v: AlignOptions) -> Self {
+        self.align = v;
+        self
+    }
+    /// Sets [`FromFullOptions::subtract`].
+    pub fn with_subtract(mut self, v: SubtractOptions) -> Self {
+        self.subtract = v;
+        self
+    }
+}
+
+/// What [`hair_volume_from_full`] produced.
+#[derive(Clone, Debug)]
+pub struct FromFull {
+    /// Ω in the bust frame, its scalp labels, volume and scalp coverage.
+    pub volume: HairVolume,
+    /// The hair region on the input mesh.
+    pub region: HairRegion,
+    /// The alignment input → bust frame.
+    pub alignment: Alignment,
+    /// The input mesh moved into the bust frame.
+    pub aligned: TriMesh,
+}
+
+/// The whole stage: [`hair_region`] → [`align_to_bust`] → `Ω = aligned full \ bust`
+/// ([`subtract_bust`]), Ω's scalp labels, volume and scalp coverage.
+///
+/// # Errors
+/// [`AlignError::NoColours`], [`AlignError::NoHair`] (no hair told apart),
+/// [`AlignError::NotAHead`] (e.g. a cube), [`AlignError::EmptyHair`] /
+/// [`AlignError::NoScalpContact`] (the hair does not reach the scalp), [`AlignError::Grid`].
+pub fn hair_volume_from_full(
+    full: &TriMesh,
+    bust: &BustRef,
+    landmarks: LandmarkInput,
+    opts: &FromFullOptions,
+) -> Result<FromFull, AlignError> {
+    let region = hair_region(full, &opts.region)?;
+    let alignment = align_to_bust(full, &region, bust, landmarks, &opts.align)?;
+    let aligned = alignment.similarity.apply_mesh(full);
+    let volume = subtract_bust(&aligned, &bust.mesh, &bust.scalp_patch, &opts.subtract)?;
+    Ok(FromFull {
+        volume,
+        region,
+        alignment,
+        aligned,
+    })
 }

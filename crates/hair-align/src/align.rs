@@ -1,0 +1,670 @@
+//! Similarity alignment of a head+hair mesh to the bust template.
+//!
+//! Input: the full mesh in its own frame and scale (roughly upright: +Y up, face toward +Z,
+//! within about ±30° per axis), its [`HairRegion`], a [`BustRef`] and optional landmarks.
+//!
+//! 1. **Non-hair points**: the welded non-hair vertices (face, neck, shoulders), subsampled
+//!    deterministically to at most `max_points`.
+//! 2. **Initial guesses**, by landmark source ([`LandmarkSource`]):
+//!    - `points` / `views`: the landmarks on the full mesh (3D points given by the user, or 2D
+//!      points per rendered view back-projected through the view's face-id buffer) are matched
+//!      to the bust's: scale = bust IPD / mesh IPD (inter-pupillary distance), rotation and
+//!      translation by Umeyama with that scale (with only the eyes the roll about the eye axis
+//!      stays the smallest rotation). One start.
+//!    - `geometric` (no landmarks, no model): **no landmark is detected**. The coarse guess
+//!      matches the bounding box of the non-hair part to the bust's (scale from the width
+//!      and height ratios' geometric mean, x centre, bottom, z centre), tried under a grid of
+//!      start rotations (`start_angles_deg` about X, Y, Z: 27 starts by default), each refined by
+//!      a short ICP; the start with the most inliers wins.
+//!    A landmark start whose ICP ends with too few inliers falls back to the geometric starts
+//!    (noted in [`AlignReport::warnings`]).
+//! 3. **ICP** (point-to-plane, similarity): closest points on the bust (hair-mesh
+//!    [`MeshQuery`]); pairs farther than `max(trim_factor · median, min_trim)` are dropped;
+//!    the linearised 7-parameter update `(ω, τ, σ)` minimising
+//!    `Σ ((p − q)·n + σ (p − c)·n + ω·((p − c)×n) + τ·n)²` (c = centroid) is solved in f64
+//!    (nalgebra Cholesky) and applied exactly (`p ↦ c + (1+σ) R(ω)(p − c) + τ`).
+//! 4. **Check**: the share of points within `inlier_distance` of the bust must reach
+//!    `min_inlier_fraction`, else [`AlignError::NotAHead`].
+
+use glam::{DQuat, DVec3, Vec2, Vec3};
+use hair_mesh::{MeshQuery, TriMesh};
+use hair_render::{NO_FACE, RasterOptions, View, rasterize};
+use rayon::prelude::*;
+
+use crate::region::HairRegion;
+use crate::similarity::Similarity;
+use crate::{AlignError, region::centroid};
+
+/// Facial landmarks (metres): eyes required, nose tip and chin optional (DESIGN.md §4).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Landmarks {
+    /// The subject's left eye centre (+X side in the bust frame).
+    pub left_eye: Vec3,
+    /// The subject's right eye centre.
+    pub right_eye: Vec3,
+    /// Nose tip.
+    #[serde(default)]
+    pub nose_tip: Option<Vec3>,
+    /// Chin.
+    #[serde(default)]
+    pub chin: Option<Vec3>,
+}
+
+/// Landmark names in the order of [`ViewLandmarks::points`].
+pub const LANDMARK_NAMES: [&str; 4] = ["left_eye", "right_eye", "nose_tip", "chin"];
+
+impl Landmarks {
+    /// Parses the landmarks JSON `{"left_eye":[x,y,z],"right_eye":[..],"nose_tip":[..],"chin":[..]}`
+    /// (metres; nose tip and chin optional).
+    pub fn from_json(text: &str) -> Result<Landmarks, AlignError> {
+        let l: Landmarks = serde_json::from_str(text).map_err(|e| {
+            AlignError::Landmarks(format!(
+                "landmarks JSON: {e} (expected {{\"left_eye\":[x,y,z],\"right_eye\":[x,y,z],\"nose_tip\":[x,y,z],\"chin\":[x,y,z]}}, metres)"
+            ))
+        })?;
+        let all = l.as_array();
+        if all.iter().flatten().any(|p| !p.is_finite()) {
+            return Err(AlignError::Landmarks(
+                "landmarks must be finite numbers".into(),
+            ));
+        }
+        Ok(l)
+    }
+    /// The four landmarks as options, in [`LANDMARK_NAMES`] order.
+    pub fn as_array(&self) -> [Option<Vec3>; 4] {
+        [
+            Some(self.left_eye),
+            Some(self.right_eye),
+            self.nose_tip,
+            self.chin,
+        ]
+    }
+    /// Inter-pupillary distance.
+    ///
+    /// # Units
+    /// Metres.
+    pub fn ipd(&self) -> f32 {
+        (self.left_eye - self.right_eye).length()
+    }
+}
+
+/// The bust template the mesh is aligned to, with its query structure.
+#[derive(Clone, Debug)]
+pub struct BustRef {
+    /// The closed bust mesh (bust frame: metres, +Y up, face toward +Z).
+    pub mesh: TriMesh,
+    /// The scalp patch (bust faces where hair grows).
+    pub scalp_patch: TriMesh,
+    /// The bust's landmarks.
+    pub landmarks: Landmarks,
+    query: MeshQuery,
+}
+
+/// Radius of the bust's "face" region around the nose tip (or the eyes' midpoint), in IPDs.
+pub const FACE_RADIUS_IPD: f32 = 1.5;
+
+impl BustRef {
+    /// A bust from its mesh, scalp patch and landmarks.
+    pub fn new(mesh: TriMesh, scalp_patch: TriMesh, landmarks: Landmarks) -> BustRef {
+        let query = MeshQuery::new(&mesh);
+        BustRef {
+            mesh,
+            scalp_patch,
+            landmarks,
+            query,
+        }
+    }
+    /// Closest points on the bust.
+    pub fn query(&self) -> &MeshQuery {
+        &self.query
+    }
+    /// Indices of the bust's face vertices: within [`FACE_RADIUS_IPD`] IPDs of the nose tip (the
+    /// eyes' midpoint when no nose tip is given) and in front of `eye z − IPD/2`. The accuracy
+    /// tests measure alignment errors on these.
+    pub fn face_vertices(&self) -> Vec<u32> {
+        let l = &self.landmarks;
+        let ipd = l.ipd();
+        let mid = 0.5 * (l.left_eye + l.right_eye);
+        let c = l.nose_tip.unwrap_or(mid);
+        self.mesh
+            .positions()
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| (**p - c).length() < FACE_RADIUS_IPD * ipd && p.z > mid.z - 0.5 * ipd)
+            .map(|(i, _)| i as u32)
+            .collect()
+    }
+}
+
+/// 2D landmarks seen in one rendered view of the full mesh (its own frame), e.g. from an LMM.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewLandmarks {
+    /// The view (camera in the full mesh's frame).
+    pub view: View,
+    /// Pixel positions (continuous pixel coordinates, x right, y down) in [`LANDMARK_NAMES`]
+    /// order; `None` = not seen.
+    pub points: [Option<Vec2>; 4],
+}
+
+/// Where the landmarks on the full mesh come from.
+#[derive(Clone, Debug, Default)]
+pub enum LandmarkInput {
+    /// None: the geometric fallback (see the module docs).
+    #[default]
+    None,
+    /// 3D points on the full mesh, in its frame (e.g. a user JSON).
+    Points(Landmarks),
+    /// 2D points per rendered view, back-projected through the views' face ids.
+    Views(Vec<ViewLandmarks>),
+}
+
+/// Which landmark source the alignment used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LandmarkSource {
+    /// User 3D points.
+    Points,
+    /// 2D points per view, back-projected.
+    Views,
+    /// No landmarks: bounding box + multi-start ICP.
+    Geometric,
+}
+
+impl LandmarkSource {
+    /// The snake_case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            LandmarkSource::Points => "points",
+            LandmarkSource::Views => "views",
+            LandmarkSource::Geometric => "geometric",
+        }
+    }
+}
+
+/// Default cap on ICP points.
+pub const DEFAULT_MAX_POINTS: usize = 4000;
+/// Default cap on ICP points of each geometric start.
+pub const DEFAULT_START_POINTS: usize = 600;
+/// Default ICP iterations of the final refinement.
+pub const DEFAULT_ITERATIONS: usize = 40;
+/// Default ICP iterations of each start.
+pub const DEFAULT_START_ITERATIONS: usize = 12;
+/// Default trim factor (pairs beyond `factor · median distance` are dropped).
+pub const DEFAULT_TRIM_FACTOR: f32 = 2.5;
+/// Default smallest trim distance (metres, bust frame).
+pub const DEFAULT_MIN_TRIM: f32 = 0.002;
+/// Default inlier distance of the final check (metres, bust frame).
+pub const DEFAULT_INLIER_DISTANCE: f32 = 0.004;
+/// Default smallest inlier share of the final check.
+pub const DEFAULT_MIN_INLIER_FRACTION: f32 = 0.6;
+/// Default start angles about each axis (degrees).
+pub const DEFAULT_START_ANGLES_DEG: [f32; 3] = [-20.0, 0.0, 20.0];
+
+/// Options of [`align_to_bust`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct AlignOptions {
+    /// Cap on non-hair points in the final ICP ([`DEFAULT_MAX_POINTS`]).
+    pub max_points: usize,
+    /// Cap on points per geometric start ([`DEFAULT_START_POINTS`]).
+    pub start_points: usize,
+    /// Final ICP iterations ([`DEFAULT_ITERATIONS`]).
+    pub iterations: usize,
+    /// ICP iterations per start ([`DEFAULT_START_ITERATIONS`]).
+    pub start_iterations: usize,
+    /// Trim factor on the median distance ([`DEFAULT_TRIM_FACTOR`]).
+    pub trim_factor: f32,
+    /// Smallest trim distance ([`DEFAULT_MIN_TRIM`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub min_trim: f32,
+    /// Inlier distance of the final check ([`DEFAULT_INLIER_DISTANCE`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub inlier_distance: f32,
+    /// Smallest inlier share ([`DEFAULT_MIN_INLIER_FRACTION`]).
+    pub min_inlier_fraction: f32,
+    /// Start rotation angles about each of X, Y, Z ([`DEFAULT_START_ANGLES_DEG`]).
+    ///
+    /// # Units
+    /// Degrees.
+    pub start_angles_deg: Vec<f32>,
+}
+
+impl Default for AlignOptions {
+    fn default() -> Self {
+        AlignOptions {
+            max_points: DEFAULT_MAX_POINTS,
+            start_points: DEFAULT_START_POINTS,
+            iterations: DEFAULT_ITERATIONS,
+            start_iterations: DEFAULT_START_ITERATIONS,
+            trim_factor: DEFAULT_TRIM_FACTOR,
+            min_trim: DEFAULT_MIN_TRIM,
+            inlier_distance: DEFAULT_INLIER_DISTANCE,
+            min_inlier_fraction: DEFAULT_MIN_INLIER_FRACTION,
+            start_angles_deg: DEFAULT_START_ANGLES_DEG.to_vec(),
+        }
+    }
+}
+
+impl AlignOptions {
+    /// Sets [`AlignOptions::max_points`].
+    pub fn with_max_points(mut self, v: usize) -> Self {
+        self.max_points = v;
+        self
+    }
+    /// Sets [`AlignOptions::iterations`].
+    pub fn with_iterations(mut self, v: usize) -> Self {
+        self.iterations = v;
+        self
+    }
+    /// Sets [`AlignOptions::start_angles_deg`] (degrees).
+    pub fn with_start_angles_deg(mut self, v: Vec<f32>) -> Self {
+        self.start_angles_deg = v;
+        self
+    }
+    /// Sets [`AlignOptions::min_inlier_fraction`].
+    pub fn with_min_inlier_fraction(mut self, v: f32) -> Self {
+        self.min_inlier_fraction = v;
+        self
+    }
+}
+
+/// What the alignment did.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AlignReport {
+    /// Non-hair points used by the final ICP.
+    pub points: usize,
+    /// Starts tried.
+    pub starts: usize,
+    /// Share of final points within `inlier_distance` of the bust.
+    pub inlier_fraction: f64,
+    /// Scale of the initial guess that won.
+    pub initial_scale: f64,
+    /// Per landmark (in [`LANDMARK_NAMES`] order): distance after alignment between the mapped
+    /// input landmark and the bust's, when both exist (metres).
+    pub landmark_residuals_m: [Option<f64>; 4],
+    /// Human-readable notes (fallbacks taken).
+    pub warnings: Vec<String>,
+}
+
+/// The alignment of a full mesh to the bust.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Alignment {
+    /// Full-mesh frame → bust frame.
+    pub similarity: Similarity,
+    /// RMS of the trimmed ICP distances at the end.
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub rms_m: f64,
+    /// The landmark source that ran.
+    pub landmark_source: LandmarkSource,
+    /// ICP iterations of the final refinement.
+    pub iterations: usize,
+    /// Details.
+    pub report: AlignReport,
+}
+
+struct IcpResult {
+    sim: Similarity,
+    rms: f64,
+    inliers: usize,
+    iterations: usize,
+}
+
+fn subsample(points: &[Vec3], cap: usize) -> Vec<Vec3> {
+    if points.len() <= cap || cap == 0 {
+        return points.to_vec();
+    }
+    // Deterministic stride with a golden-ratio offset walk (no RNG needed, spreads evenly).
+    let n = points.len();
+    (0..cap).map(|k| points[(k * n) / cap]).collect()
+}
+
+fn face_normal(q: &MeshQuery, f: u32) -> Vec3 {
+    let t = q.triangles()[f as usize];
+    let p = q.positions();
+    let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
+    (b - a).cross(c - a).normalize_or_zero()
+}
+
+fn icp(
+    src: &[Vec3],
+    bust: &MeshQuery,
+    init: Similarity,
+    iterations: usize,
+    opts: &AlignOptions,
+) -> IcpResult {
+    let mut sim = init;
+    let mut it_done = 0;
+    for _ in 0..iterations {
+        it_done += 1;
+        let pairs: Vec<(DVec3, DVec3, DVec3, f64)> = src
+            .par_iter()
+            .map(|p| {
+                let x = sim.apply(*p);
+                let c = bust.closest_point(x);
+                let n = face_normal(bust, c.face);
+                (
+                    x.as_dvec3(),
+                    c.point.as_dvec3(),
+                    n.as_dvec3(),
+                    c.distance as f64,
+                )
+            })
+            .collect();
+        let mut ds: Vec<f64> = pairs.iter().map(|p| p.3).collect();
+        ds.sort_by(f64::total_cmp);
+        let med = ds.get(ds.len() / 2).copied().unwrap_or(0.0);
+        let trim = (opts.trim_factor as f64 * med).max(opts.min_trim as f64);
+        let kept: Vec<&(DVec3, DVec3, DVec3, f64)> = pairs
+            .iter()
+            .filter(|p| p.3 <= trim && p.2 != DVec3::ZERO)
+            .collect();
+        if kept.len() < 7 {
+            break;
+        }
+        let c = kept.iter().map(|p| p.0).sum::<DVec3>() / kept.len() as f64;
+        let mut ata = nalgebra::SMatrix::<f64, 7, 7>::zeros();
+        let mut atb = nalgebra::SVector::<f64, 7>::zeros();
+        let mut ext2 = 0.0;
+        for (x, q, n, _) in &kept {
+            let r = *x - c;
+            ext2 += r.length_squared();
+            let cr = r.cross(*n);
+            let j = nalgebra::SVector::<f64, 7>::from([cr.x, cr.y, cr.z, n.x, n.y, n.z, r.dot(*n)]);
+            let b = -(*x - *q).dot(*n);
+            ata += j * j.transpose();
+            atb += j * b;
+        }
+        // Tikhonov on the scale and rotation terms, relative to the data's extent.
+        let reg = 1e-9 * ext2.max(1e-12);
+        for k in 0..7 {
+            ata[(k, k)] += reg;
+        }
+        let Some(ch) = ata.cholesky() else { break };
+        let x = ch.solve(&atb);
+        let omega = DVec3::new(x[0], x[1], x[2]);
+        let tau = DVec3::new(x[3], x[4], x[5]);
+        let sigma = x[6].clamp(-0.2, 0.2);
+        let rot = DQuat::from_scaled_axis(omega);
+        let s1 = 1.0 + sigma;
+        let upd = Similarity::new(s1, rot, c - rot * c * s1 + tau);
+        sim = upd.after(&sim);
+        let extent = (ext2 / kept.len() as f64).sqrt().max(1e-9);
+        if omega.length() < 1e-6 && tau.length() < 1e-6 * extent && sigma.abs() < 1e-6 {
+            break;
+        }
+    }
+    // Final score.
+    let ds: Vec<f64> = src
+        .par_iter()
+        .map(|p| bust.closest_point(sim.apply(*p)).distance as f64)
+        .collect();
+    let inl: Vec<f64> = ds
+        .iter()
+        .copied()
+        .filter(|d| *d <= opts.inlier_distance as f64)
+        .collect();
+    let rms = if inl.is_empty() {
+        f64::INFINITY
+    } else {
+        (inl.iter().map(|d| d * d).sum::<f64>() / inl.len() as f64).sqrt()
+    };
+    IcpResult {
+        sim,
+        rms,
+        inliers: inl.len(),
+        iterations: it_done,
+    }
+}
+
+fn bbox(points: &[Vec3]) -> (Vec3, Vec3) {
+    points.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    )
+}
+
+/// Coarse guess under a start rotation `r`: the non-hair bbox (after rotating about its
+/// centroid) matched to the bust's.
+fn bbox_guess(src: &[Vec3], bust_lo: Vec3, bust_hi: Vec3, r: DQuat) -> Similarity {
+    let c = centroid(src.iter().copied())
+        .unwrap_or(Vec3::ZERO)
+        .as_dvec3();
+    let rot0 = Similarity::new(1.0, r, c - r * c);
+    let moved: Vec<Vec3> = src.iter().map(|p| rot0.apply(*p)).collect();
+    let (lo, hi) = bbox(&moved);
+    let (e, be) = ((hi - lo).as_dvec3(), (bust_hi - bust_lo).as_dvec3());
+    let s = ((be.x / e.x.max(1e-12)) * (be.y / e.y.max(1e-12))).sqrt();
+    let s = if s.is_finite() && s > 0.0 { s } else { 1.0 };
+    let src_anchor = DVec3::new(
+        0.5 * (lo.x + hi.x) as f64,
+        lo.y as f64,
+        0.5 * (lo.z + hi.z) as f64,
+    );
+    let dst_anchor = DVec3::new(
+        0.5 * (bust_lo.x + bust_hi.x) as f64,
+        bust_lo.y as f64,
+        0.5 * (bust_lo.z + bust_hi.z) as f64,
+    );
+    let scale = Similarity::new(s, DQuat::IDENTITY, dst_anchor - src_anchor * s);
+    scale.after(&rot0)
+}
+
+/// Back-projects per-view 2D landmarks onto `full` (its frame): for each view the mesh is
+/// rasterised, the landmark pixel (or the nearest covered pixel within 3 px) gives a face and
+/// barycentrics, hence a surface point; the points of one landmark over views are averaged.
+pub fn back_project(
+    full: &TriMesh,
+    views: &[ViewLandmarks],
+) -> Result<[Option<Vec3>; 4], AlignError> {
+    let mut acc = [(DVec3::ZERO, 0usize); 4];
+    for vl in views {
+        if vl.points.iter().all(|p| p.is_none()) {
+            continue;
+        }
+        let g = rasterize(full, &vl.view.camera, &RasterOptions::default())
+            .map_err(|e| AlignError::Landmarks(format!("view {}: {e}", vl.view.name)))?;
+        for (k, p) in vl.points.iter().enumerate() {
+            let Some(px) = p else { continue };
+            if !px.is_finite() {
+                return Err(AlignError::Landmarks(format!(
+                    "view {}: {} pixel is not finite",
+                    vl.view.name, LANDMARK_NAMES[k]
+                )));
+            }
+            let (x0, y0) = (px.x.floor() as i64, px.y.floor() as i64);
+            let mut best: Option<(i64, usize)> = None;
+            for dy in -3i64..=3 {
+                for dx in -3i64..=3 {
+                    let (x, y) = (x0 + dx, y0 + dy);
+                    if x < 0 || y < 0 || x >= g.width as i64 || y >= g.height as i64 {
+                        continue;
+                    }
+                    let i = g.index(x as u32, y as u32);
+                    if g.face_id[i] != NO_FACE {
+                        let d = dx * dx + dy * dy;
+                        if best.is_none_or(|(bd, _)| d < bd) {
+                            best = Some((d, i));
+                        }
+                    }
+                }
+            }
+            if let Some((_, i)) = best
+                && let Some(sp) = g.surface_point(full, i)
+            {
+                acc[k].0 += sp.as_dvec3();
+                acc[k].1 += 1;
+            }
+        }
+    }
+    Ok(acc.map(|(s, n)| (n > 0).then(|| (s / n as f64).as_vec3())))
+}
+
+fn landmark_guess(src: [Option<Vec3>; 4], bust: &Landmarks) -> Option<Similarity> {
+    let (Some(le), Some(re)) = (src[0], src[1]) else {
+        return None;
+    };
+    let ipd = (le - re).length() as f64;
+    if !(ipd > 0.0) {
+        return None;
+    }
+    let scale = bust.ipd() as f64 / ipd;
+    let dst = bust.as_array();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for k in 0..4 {
+        if let (Some(s), Some(d)) = (src[k], dst[k]) {
+            a.push(s.as_dvec3());
+            b.push(d.as_dvec3());
+        }
+    }
+    Similarity::umeyama(&a, &b, None, Some(scale))
+}
+
+/// Aligns `full` (its own frame) to `bust`. See the module docs for the method.
+///
+/// # Errors
+/// [`AlignError::NoHair`]-free inputs only: `hair` must come from [`crate::hair_region`] on
+/// `full`. [`AlignError::NotAHead`] when too few non-hair points, or when the best alignment
+/// leaves fewer than `min_inlier_fraction` of them on the bust; [`AlignError::Landmarks`] for
+/// unusable landmark input.
+pub fn align_to_bust(
+    full: &TriMesh,
+    hair: &HairRegion,
+    bust: &BustRef,
+    landmarks: LandmarkInput,
+    opts: &AlignOptions,
+) -> Result<Alignment, AlignError> {
+    if hair.hair.len() != full.vertex_count() {
+        return Err(AlignError::Mismatch {
+            region_vertices: hair.hair.len(),
+            mesh_vertices: full.vertex_count(),
+        });
+    }
+    let wp = hair.welded.positions();
+    let mut used = vec![false; wp.len()];
+    for t in hair.welded.triangles() {
+        for &i in t {
+            used[i as usize] = true;
+        }
+    }
+    let skin: Vec<Vec3> = (0..wp.len())
+        .filter(|&i| used[i] && !hair.welded_hair[i])
+        .map(|i| wp[i])
+        .collect();
+    if skin.len() < 50 {
+        return Err(AlignError::NotAHead {
+            reason: format!(
+                "only {} non-hair vertices: the face/neck must be visible to align to the bust",
+                skin.len()
+            ),
+        });
+    }
+    let mut report = AlignReport::default();
+    let (src_lm, source) = match &landmarks {
+        LandmarkInput::None => (None, LandmarkSource::Geometric),
+        LandmarkInput::Points(l) => (Some(l.as_array()), LandmarkSource::Points),
+        LandmarkInput::Views(v) => (Some(back_project(full, v)?), LandmarkSource::Views),
+    };
+    let q = bust.query();
+    let small = subsample(&skin, opts.start_points.max(50));
+    let big = subsample(&skin, opts.max_points.max(50));
+    let mut candidates: Vec<(Similarity, f64)> = Vec::new();
+    let mut landmark_start = None;
+    if let Some(lm) = src_lm {
+        match landmark_guess(lm, &bust.landmarks) {
+            Some(g) => landmark_start = Some(g),
+            None => report.warnings.push(format!(
+                "landmarks from {} lack both eyes on the mesh; geometric starts used",
+                source.name()
+            )),
+        }
+    }
+    let mut best: Option<IcpResult> = None;
+    let mut initial_scale = 1.0;
+    if let Some(g) = landmark_start {
+        initial_scale = g.scale;
+        let r = icp(&small, q, g, opts.start_iterations, opts);
+        candidates.push((g, r.rms));
+        best = Some(r);
+        let ok = best.as_ref().is_some_and(|b| {
+            b.inliers as f64 >= opts.min_inlier_fraction as f64 * small.len() as f64
+        });
+        if !ok {
+            report.warnings.push(format!(
+                "the {} landmarks gave a poor start; geometric starts used",
+                source.name()
+            ));
+            best = None;
+        }
+    }
+    if best.is_none() {
+        let (blo, bhi) = bust.mesh.bounding_box();
+        let angles: Vec<f64> = if opts.start_angles_deg.is_empty() {
+            vec![0.0]
+        } else {
+            opts.start_angles_deg
+                .iter()
+                .map(|a| (*a as f64).to_radians())
+                .collect()
+        };
+        let mut results: Vec<(Similarity, IcpResult)> = Vec::new();
+        for &ax in &angles {
+            for &ay in &angles {
+                for &az in &angles {
+                    let r = DQuat::from_euler(glam::EulerRot::XYZ, ax, ay, az);
+                    let init = bbox_guess(&small, blo, bhi, r);
+                    results.push((init, icp(&small, q, init, opts.start_iterations, opts)));
+                }
+            }
+        }
+        for (init, r) in results {
+            let better = match &best {
+                None => true,
+                Some(b) => (r.inliers, -r.rms) > (b.inliers, -b.rms),
+            };
+            candidates.push((init, r.rms));
+            if better {
+                initial_scale = init.scale;
+                best = Some(r);
+            }
+        }
+    }
+    let start = best.map(|b| b.sim).unwrap_or(Similarity::IDENTITY);
+    let fin = icp(&big, q, start, opts.iterations, opts);
+    report.points = big.len();
+    report.starts = candidates.len();
+    report.initial_scale = initial_scale;
+    report.inlier_fraction = fin.inliers as f64 / big.len().max(1) as f64;
+    if let Some(lm) = src_lm {
+        let dst = bust.landmarks.as_array();
+        for k in 0..4 {
+            if let (Some(s), Some(d)) = (lm[k], dst[k]) {
+                report.landmark_residuals_m[k] = Some((fin.sim.apply(s) - d).length() as f64);
+            }
+        }
+    }
+    if report.inlier_fraction < opts.min_inlier_fraction as f64 {
+        return Err(AlignError::NotAHead {
+            reason: format!(
+                "after alignment only {:.0}% of the {} non-hair points lie within {} m of the bust (need {:.0}%): the mesh does not look like a head on a bust",
+                100.0 * report.inlier_fraction,
+                big.len(),
+                opts.inlier_distance,
+                100.0 * opts.min_inlier_fraction
+            ),
+        });
+    }
+    Ok(Alignment {
+        similarity: fin.sim,
+        rms_m: fin.rms,
+        landmark_source: source,
+        iterations: fin.iterations,
+        report,
+    })
+}

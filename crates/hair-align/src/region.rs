@@ -1,0 +1,302 @@
+//! The hair region of a coloured head+hair mesh, from colour cues only.
+//!
+//! 1. **Colour per vertex**: the vertex colours, else the base-colour texture sampled at the
+//!    vertex UVs (nearest pixel); neither → [`AlignError::NoColours`].
+//! 2. **Weld** vertices closer than `weld_relative · diag` (bounding-box diagonal), so soups
+//!    (duplicated vertices) have connectivity; a welded vertex takes the mean colour of its
+//!    copies.
+//! 3. **Seeds** in the mesh's own frame, assumed roughly upright (+Y up, face toward +Z, as
+//!    LRMs emit and as the bust frame is; tilts of a few tens of degrees are fine): the hair
+//!    seed is the mean colour of the vertices in the top [`DEFAULT_TOP_FRACTION`] of the
+//!    height (the crown); the skin seed the mean colour of the most frontal vertices (largest z,
+//!    top [`DEFAULT_FRONT_FRACTION`]) of a central slab at face height (55–80 % of the height,
+//!    `|x − x_c| < 15 %` of the width). A mesh of another orientation must be turned first.
+//! 4. **2-means** in RGB from those seeds (10 Lloyd iterations); a vertex is hair when it is
+//!    closer to the hair centroid. Clothes of any colour fall in whichever cluster is nearer;
+//!    step 5 removes them when they do not touch the hair. Centroids closer than
+//!    `min_separation` → [`AlignError::NoHair`] (one colour everywhere: nothing to tell apart).
+//! 5. **Largest connected component** of the hair-labelled vertices (edges with both ends hair,
+//!    on the welded mesh); the rest is relabelled non-hair.
+
+use glam::Vec3;
+use hair_mesh::TriMesh;
+use hair_mesh::topology::weld_vertices;
+
+use crate::AlignError;
+
+/// Default share of the height, from the top, whose vertices seed the hair colour.
+pub const DEFAULT_TOP_FRACTION: f32 = 0.05;
+/// Default share of the face-height slab's vertices, most frontal first, that seed the skin colour.
+pub const DEFAULT_FRONT_FRACTION: f32 = 0.05;
+/// Default smallest RGB distance between the hair and skin centroids.
+pub const DEFAULT_MIN_SEPARATION: f32 = 0.08;
+/// Default weld tolerance relative to the bounding-box diagonal.
+pub const DEFAULT_WELD_RELATIVE: f32 = 1e-5;
+
+/// Options of [`hair_region`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+#[non_exhaustive]
+pub struct HairRegionOptions {
+    /// Share of the height (from the top) seeding the hair colour ([`DEFAULT_TOP_FRACTION`]).
+    pub top_fraction: f32,
+    /// Share of the face slab's most frontal vertices seeding the skin colour
+    /// ([`DEFAULT_FRONT_FRACTION`]).
+    pub front_fraction: f32,
+    /// Smallest RGB distance (colours in `[0, 1]`) between the two centroids
+    /// ([`DEFAULT_MIN_SEPARATION`]).
+    pub min_separation: f32,
+    /// Weld tolerance relative to the bounding-box diagonal ([`DEFAULT_WELD_RELATIVE`]).
+    pub weld_relative: f32,
+}
+
+impl Default for HairRegionOptions {
+    fn default() -> Self {
+        HairRegionOptions {
+            top_fraction: DEFAULT_TOP_FRACTION,
+            front_fraction: DEFAULT_FRONT_FRACTION,
+            min_separation: DEFAULT_MIN_SEPARATION,
+            weld_relative: DEFAULT_WELD_RELATIVE,
+        }
+    }
+}
+
+impl HairRegionOptions {
+    /// Sets [`HairRegionOptions::min_separation`].
+    pub fn with_min_separation(mut self, v: f32) -> Self {
+        self.min_separation = v;
+        self
+    }
+    /// Sets [`HairRegionOptions::top_fraction`].
+    pub fn with_top_fraction(mut self, v: f32) -> Self {
+        self.top_fraction = v;
+        self
+    }
+    /// Sets [`HairRegionOptions::front_fraction`].
+    pub fn with_front_fraction(mut self, v: f32) -> Self {
+        self.front_fraction = v;
+        self
+    }
+    /// Sets [`HairRegionOptions::weld_relative`].
+    pub fn with_weld_relative(mut self, v: f32) -> Self {
+        self.weld_relative = v;
+        self
+    }
+}
+
+/// Where the colours came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ColourSource {
+    /// Per-vertex colours.
+    VertexColours,
+    /// The base-colour texture sampled at the vertex UVs.
+    Texture,
+}
+
+/// The hair region of a mesh.
+#[derive(Clone, Debug)]
+pub struct HairRegion {
+    /// Per input vertex: part of the hair region. Shape `[full.vertex_count()]`.
+    pub hair: Vec<bool>,
+    /// Per input vertex: its welded vertex (`remap[old] = new`). Shape `[full.vertex_count()]`.
+    pub weld_remap: Vec<u32>,
+    /// The welded mesh the components were computed on.
+    pub welded: TriMesh,
+    /// Per welded vertex: part of the hair region. Shape `[welded.vertex_count()]`.
+    pub welded_hair: Vec<bool>,
+    /// The colour source used.
+    pub source: ColourSource,
+    /// Final hair centroid (RGB in `[0, 1]`).
+    pub hair_colour: [f32; 3],
+    /// Final skin/other centroid (RGB in `[0, 1]`).
+    pub skin_colour: [f32; 3],
+    /// Hair-labelled components before keeping the largest.
+    pub components: usize,
+    /// Share of input vertices in the hair region, in `[0, 1]`.
+    pub share: f64,
+}
+
+fn colour_of(mesh: &TriMesh) -> Result<(Vec<[f32; 3]>, ColourSource), AlignError> {
+    if let Some(c) = mesh.colors() {
+        return Ok((
+            c.iter().map(|c| [c[0], c[1], c[2]]).collect(),
+            ColourSource::VertexColours,
+        ));
+    }
+    if let (Some(uv), Some(tex)) = (mesh.uvs(), mesh.texture()) {
+        return Ok((
+            uv.iter()
+                .map(|uv| {
+                    let c = tex.sample(*uv);
+                    [c[0], c[1], c[2]]
+                })
+                .collect(),
+            ColourSource::Texture,
+        ));
+    }
+    Err(AlignError::NoColours {
+        has_uvs: mesh.uvs().is_some(),
+        has_texture: mesh.texture().is_some(),
+    })
+}
+
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
+}
+
+fn mean(cols: impl Iterator<Item = [f32; 3]>) -> Option<[f32; 3]> {
+    let (mut s, mut n) = ([0f64; 3], 0usize);
+    for c in cols {
+        for k in 0..3 {
+            s[k] += c[k] as f64;
+        }
+        n += 1;
+    }
+    (n > 0).then(|| s.map(|v| (v / n as f64) as f32))
+}
+
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let p = parent[x as usize];
+        parent[x as usize] = parent[p as usize];
+        x = p;
+    }
+    x
+}
+
+/// The hair region of `mesh` (see the module docs for the method).
+///
+/// # Errors
+/// [`AlignError::NoColours`] without vertex colours or a texture with UVs;
+/// [`AlignError::NoHair`] when the crown and the face have the same colour or nothing is hair.
+pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegion, AlignError> {
+    let (colours, source) = colour_of(mesh)?;
+    let (lo, hi) = mesh.bounding_box();
+    let diag = (hi - lo).length();
+    let (welded, remap) = weld_vertices(mesh, opts.weld_relative.max(0.0) * diag)
+        .map_err(|e| AlignError::Mesh(e.to_string()))?;
+    let nw = welded.vertex_count();
+    let mut acc = vec![([0f32; 3], 0u32); nw];
+    for (i, &r) in remap.iter().enumerate() {
+        let a = &mut acc[r as usize];
+        for k in 0..3 {
+            a.0[k] += colours[i][k];
+        }
+        a.1 += 1;
+    }
+    let wc: Vec<[f32; 3]> = acc
+        .iter()
+        .map(|(s, n)| s.map(|v| v / (*n).max(1) as f32))
+        .collect();
+    let wp = welded.positions();
+    // Only vertices used by faces count (a soup may carry unused ones).
+    let mut used = vec![false; nw];
+    for t in welded.triangles() {
+        for &i in t {
+            used[i as usize] = true;
+        }
+    }
+    let (lo, hi) = welded.bounding_box();
+    let h = (hi.y - lo.y).max(f32::MIN_POSITIVE);
+    let w = (hi.x - lo.x).max(f32::MIN_POSITIVE);
+    let top_y = hi.y - opts.top_fraction.clamp(1e-4, 1.0) * h;
+    let hair_seed = mean(
+        (0..nw)
+            .filter(|&i| used[i] && wp[i].y >= top_y)
+            .map(|i| wc[i]),
+    );
+    let xc = 0.5 * (lo.x + hi.x);
+    let mut slab: Vec<usize> = (0..nw)
+        .filter(|&i| {
+            let p = wp[i];
+            let fy = (p.y - lo.y) / h;
+            used[i] && (0.55..=0.80).contains(&fy) && (p.x - xc).abs() < 0.15 * w
+        })
+        .collect();
+    slab.sort_by(|&a, &b| wp[b].z.total_cmp(&wp[a].z));
+    let take = ((slab.len() as f32 * opts.front_fraction.clamp(1e-4, 1.0)).ceil() as usize)
+        .clamp(1.min(slab.len()), slab.len());
+    let skin_seed = mean(slab[..take].iter().map(|&i| wc[i]));
+    let (Some(mut ch), Some(mut cs)) = (hair_seed, skin_seed) else {
+        return Err(AlignError::NoHair {
+            reason: "the mesh has no vertices at the crown or at face height".into(),
+        });
+    };
+    let mut label = vec![false; nw];
+    for _ in 0..10 {
+        for i in 0..nw {
+            label[i] = d2(wc[i], ch) < d2(wc[i], cs);
+        }
+        let nh = mean((0..nw).filter(|&i| used[i] && label[i]).map(|i| wc[i]));
+        let ns = mean((0..nw).filter(|&i| used[i] && !label[i]).map(|i| wc[i]));
+        match (nh, ns) {
+            (Some(a), Some(b)) => {
+                ch = a;
+                cs = b;
+            }
+            _ => break,
+        }
+    }
+    let sep = d2(ch, cs).sqrt();
+    if !(sep >= opts.min_separation) {
+        return Err(AlignError::NoHair {
+            reason: format!(
+                "the crown colour {ch:.2?} and the face colour {cs:.2?} differ by {sep:.3} < min_separation {}; is the hair a different colour from the skin, and is the mesh upright (+Y up, face +Z)?",
+                opts.min_separation
+            ),
+        });
+    }
+    // Components of hair vertices over hair-hair edges.
+    let mut parent: Vec<u32> = (0..nw as u32).collect();
+    for t in welded.triangles() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if label[a as usize] && label[b as usize] {
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra != rb {
+                    parent[ra.max(rb) as usize] = ra.min(rb);
+                }
+            }
+        }
+    }
+    let mut size = vec![0usize; nw];
+    for i in 0..nw {
+        if used[i] && label[i] {
+            let r = find(&mut parent, i as u32);
+            size[r as usize] += 1;
+        }
+    }
+    let components = size.iter().filter(|s| **s > 0).count();
+    let best = (0..nw).max_by_key(|&i| (size[i], std::cmp::Reverse(i)));
+    let Some(best) = best.filter(|&b| size[b] > 0) else {
+        return Err(AlignError::NoHair {
+            reason: "no vertex has the crown's colour".into(),
+        });
+    };
+    let welded_hair: Vec<bool> = (0..nw)
+        .map(|i| used[i] && label[i] && find(&mut parent, i as u32) == best as u32)
+        .collect();
+    let hair: Vec<bool> = remap.iter().map(|&r| welded_hair[r as usize]).collect();
+    let share = hair.iter().filter(|h| **h).count() as f64 / hair.len().max(1) as f64;
+    Ok(HairRegion {
+        hair,
+        weld_remap: remap,
+        welded,
+        welded_hair,
+        source,
+        hair_colour: ch,
+        skin_colour: cs,
+        components,
+        share,
+    })
+}
+
+/// Unused helper kept private: the centroid of points (f64 sum).
+pub(crate) fn centroid(points: impl Iterator<Item = Vec3>) -> Option<Vec3> {
+    let (mut s, mut n) = (glam::DVec3::ZERO, 0usize);
+    for p in points {
+        s += p.as_dvec3();
+        n += 1;
+    }
+    (n > 0).then(|| (s / n as f64).as_vec3())
+}
