@@ -6,6 +6,9 @@
 //!   untextured render) for use without an LMM.
 //! - [`lift`]: lifting pixel directions onto the hair mesh's tangent planes along the camera
 //!   rays and the per-vertex inverse-distance aggregation of `d dᵀ` across views.
+//! - [`gabor`]: the Gabor filter bank estimator (180 orientations), selectable next to the
+//!   structure tensor with [`OrientationOptions`].
+//! - [`views`]: guidance images from a views folder ([`read_guidance`]).
 //! - [`curvature_field`]: a purely geometric cue, the minimum principal curvature direction of
 //!   the grooved hair surface.
 //!
@@ -13,9 +16,14 @@
 //! observed flags: what the diffusion stage anchors to.
 #![warn(missing_docs)]
 
+pub mod gabor;
 pub mod lift;
 pub mod orient2d;
+pub mod views;
 
+pub use gabor::{
+    GaborOptions, OrientationMethod, OrientationOptions, estimate_orientation, gabor_orientation,
+};
 pub use lift::{
     LiftDiagnostics, LiftOptions, VertexField, ViewEvidence, ViewStats, aggregate_views,
     lift_direction,
@@ -24,6 +32,7 @@ pub use orient2d::{
     GuidanceOptions, ImageF32, Orientation2d, StructureTensorOptions, classical_guidance,
     structure_tensor_orientation,
 };
+pub use views::read_guidance;
 
 use hair_mesh::{Sym3, TriMesh};
 
@@ -43,6 +52,14 @@ pub enum FieldError {
         expected: (u32, u32),
         /// The image's `(width, height)`.
         got: (u32, u32),
+    },
+    /// A view's image could not be read or decoded.
+    #[error("view `{view}`: cannot read its image: {message}")]
+    ReadImage {
+        /// View name (or `#index` when the index is out of range).
+        view: String,
+        /// What went wrong (file and cause).
+        message: String,
     },
     /// An option is out of range.
     #[error("invalid field option: {0}")]
