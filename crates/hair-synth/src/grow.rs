@@ -313,6 +313,7 @@ fn grow_one(
     rng: &mut Pcg64Mcg,
 ) -> GrownStrand {
     let c = bust.head_centre;
+    let r = bust.head_radius;
     let clearance = prm.clearance[0] + (prm.clearance[1] - prm.clearance[0]) * rng.random::<f32>();
     let length = prm.length[0] + (prm.length[1] - prm.length[0]) * rng.random::<f32>();
     let stop_y = prm.stop_y + (rng.random::<f32>() - 0.5) * 0.02;
@@ -371,7 +372,10 @@ fn grow_one(
             let top_w = smoothstep(c.y - 0.05, c.y + 0.02, p.y);
             let front_w = smoothstep(c.z - 0.02, c.z + 0.06, p.z);
             let mut f = Vec3::NEG_Y;
-            f.x += sigma * prm.sweep * top_w * part_w;
+            // The sweep away from the parting fades once the strand has passed the side of
+            // the head, so the hair falls there instead of flaring out sideways.
+            let side_w = 1.0 - smoothstep(0.55 * r, 0.95 * r, (p.x - c.x).abs());
+            f.x += sigma * prm.sweep * top_w * part_w * side_w;
             f.z -= prm.back * (0.3 + front_w);
             // Hair in front of the ears is kept off the face.
             if p.z > c.z + 0.02 && p.y < c.y + 0.02 {
@@ -450,6 +454,12 @@ fn grow_one(
         regions.resize(pts.len(), Region::Constrained);
     }
     if prm.curl_amplitude > 0.0 {
+        // Helices need ≥ CURL_SAMPLES points per turn: resample the untied base finer.
+        let fine = prm.curl_period / CURL_SAMPLES;
+        if prm.helical && tie_index.is_none() && fine < ds {
+            pts = resample_polyline(&pts, fine);
+            regions = vec![regions[0]; pts.len()];
+        }
         add_curl(&mut pts, &regions, prm, bust, rng);
     }
     // Phase: root coordinate across the local flow.
@@ -475,8 +485,19 @@ fn add_curl(
     rng: &mut Pcg64Mcg,
 ) {
     let (e1, e2) = transport_frames(pts, Vec3::X);
-    let phase0 = rng.random::<f32>() * std::f32::consts::TAU;
-    let period = prm.curl_period * (0.85 + 0.3 * rng.random::<f32>());
+    // Curls: independent phase per strand. Waves: neighbouring strands wave together (a
+    // phase jitter of ±0.35 rad and ±4% period), so the waves read as waves, not frizz.
+    let (phase0, period) = if prm.helical {
+        (
+            rng.random::<f32>() * std::f32::consts::TAU,
+            prm.curl_period * (0.85 + 0.3 * rng.random::<f32>()),
+        )
+    } else {
+        (
+            (rng.random::<f32>() - 0.5) * 0.7,
+            prm.curl_period * (0.96 + 0.08 * rng.random::<f32>()),
+        )
+    };
     let amp = prm.curl_amplitude * (0.7 + 0.6 * rng.random::<f32>());
     let mut s = 0.0f32;
     let base: Vec<Vec3> = pts.to_vec();
@@ -495,6 +516,42 @@ fn add_curl(
         let q = base[j] + off * (amp * ramp);
         pts[j] = bust.exact_out(bust.push_out(q, 0.001), 0.0005);
     }
+}
+
+/// Samples per helix turn of curly strands (the base polyline is resampled to
+/// `curl_period / CURL_SAMPLES` before the helix is added).
+pub const CURL_SAMPLES: f32 = 8.0;
+
+/// `points` resampled at arc-length spacing `step` (first and last points kept).
+///
+/// # Units
+/// `step` in metres (> 0).
+pub fn resample_polyline(points: &[Vec3], step: f32) -> Vec<Vec3> {
+    if points.len() < 2 || step.is_nan() || step <= 0.0 {
+        return points.to_vec();
+    }
+    let mut out = vec![points[0]];
+    let mut carry = 0.0f32;
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = (b - a).length();
+        let mut t = step - carry;
+        while t < len {
+            out.push(a + (b - a) * (t / len));
+            t += step;
+        }
+        carry = len - (t - step);
+    }
+    let last = *points.last().expect("len >= 2");
+    if out
+        .last()
+        .is_some_and(|q| (*q - last).length() > 0.25 * step)
+    {
+        out.push(last);
+    } else if let Some(q) = out.last_mut() {
+        *q = last;
+    }
+    out
 }
 
 /// Per-point tangents of a polyline (central differences, one-sided at the ends; unit length).
@@ -533,3 +590,30 @@ pub fn parting_curve(bust: &Bust, xp: f32, samples: usize) -> Vec<Vec3> {
 /// # Units
 /// Metres.
 pub const MIN_LENGTH: f32 = 0.02;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resample_keeps_ends_and_spacing() {
+        let pts: Vec<Vec3> = (0..7)
+            .map(|i| Vec3::new(i as f32 * 0.01, (i as f32 * 0.7).sin() * 0.004, 0.0))
+            .collect();
+        let out = resample_polyline(&pts, 0.002);
+        assert_eq!(out[0], pts[0]);
+        assert_eq!(*out.last().expect("non-empty"), pts[6]);
+        // Interior chords are at most the step (chords of a polyline resampled by arc length).
+        for w in out.windows(2) {
+            assert!((w[1] - w[0]).length() <= 0.002 * 1.26 + 1e-6);
+        }
+        let arc: f32 = pts.windows(2).map(|w| (w[1] - w[0]).length()).sum();
+        assert!(
+            (out.len() as f32 - (arc / 0.002 + 1.0)).abs() <= 1.5,
+            "{}",
+            out.len()
+        );
+        assert_eq!(resample_polyline(&pts[..1], 0.002).len(), 1);
+        assert_eq!(resample_polyline(&pts, f32::NAN), pts);
+    }
+}
