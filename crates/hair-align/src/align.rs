@@ -309,6 +309,21 @@ pub struct Alignment {
     pub report: AlignReport,
 }
 
+/// ICP iterations of every geometric start before pruning.
+const ROUND1_ITERATIONS: usize = 5;
+/// Geometric starts kept after the first round.
+const KEEP: usize = 4;
+
+/// Total order on f64 (NaN last) for sorting.
+#[derive(PartialEq, PartialOrd)]
+struct OrdF64(f64);
+impl Eq for OrdF64 {}
+impl Ord for OrdF64 {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
+}
+
 struct IcpResult {
     sim: Similarity,
     rms: f64,
@@ -613,22 +628,30 @@ pub fn align_to_bust(
                 .map(|a| (*a as f64).to_radians())
                 .collect()
         };
+        // Round 1: every start, a few iterations on half the start points; round 2: the best
+        // `KEEP` continue on all start points.
+        let tiny = subsample(&small, small.len() / 2);
         let mut results: Vec<(Similarity, IcpResult)> = Vec::new();
         for &ax in &angles {
             for &ay in &angles {
                 for &az in &angles {
                     let r = DQuat::from_euler(glam::EulerRot::XYZ, ax, ay, az);
                     let init = bbox_guess(&small, blo, bhi, r);
-                    results.push((init, icp(&small, q, init, opts.start_iterations, opts)));
+                    let res = icp(&tiny, q, init, ROUND1_ITERATIONS, opts);
+                    candidates.push((init, res.rms));
+                    results.push((init, res));
                 }
             }
         }
-        for (init, r) in results {
+        let key = |r: &IcpResult| (std::cmp::Reverse(r.inliers), OrdF64(r.rms));
+        results.sort_by(|a, b| key(&a.1).cmp(&key(&b.1)));
+        results.truncate(KEEP);
+        for (init, r0) in results {
+            let r = icp(&small, q, r0.sim, opts.start_iterations, opts);
             let better = match &best {
                 None => true,
                 Some(b) => (r.inliers, -r.rms) > (b.inliers, -b.rms),
             };
-            candidates.push((init, r.rms));
             if better {
                 initial_scale = init.scale;
                 best = Some(r);
