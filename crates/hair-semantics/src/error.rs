@@ -71,6 +71,12 @@ pub enum SemanticsError {
         /// Parse error.
         reason: String,
     },
+    /// The hair mesh and its occluder cannot be assembled into one scene.
+    #[error("occluded G-buffer: {reason}; pass a valid occluder mesh (e.g. the bust)")]
+    Occluder {
+        /// What is wrong.
+        reason: String,
+    },
     /// Rasterizing a view failed.
     #[error("view `{view}`: rasterization failed: {source}")]
     Render {

@@ -65,6 +65,16 @@ pub const DEFAULT_DETECTOR_MIN_FRACTION: f32 = 0.03;
 /// Default [`SemanticsOptions::detector_min_start`] (metres).
 pub const DEFAULT_DETECTOR_MIN_START: f32 = 0.02;
 
+/// Default [`SemanticsOptions::gathering_max_scalp_distance`] (metres).
+pub const DEFAULT_GATHERING_MAX_SCALP_DISTANCE: f32 = 0.04;
+/// Default [`SemanticsOptions::gathering_footprint_tolerance`] (metres).
+pub const DEFAULT_GATHERING_FOOTPRINT_TOLERANCE: f32 = 0.003;
+/// Default [`SemanticsOptions::loose_seed_min_scalp_distance`] (metres).
+pub const DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE: f32 = 0.05;
+
+/// Default [`SemanticsOptions::loose_flood_delay`] (metres).
+pub const DEFAULT_LOOSE_FLOOD_DELAY: f32 = 0.1;
+
 /// Thresholds of overlay parsing, projection, parting fitting, regions, hints and the detector.
 ///
 /// Colour thresholds are in 8-bit levels (0–255). "Excess" of a pixel is
@@ -208,6 +218,32 @@ pub struct SemanticsOptions {
     /// Detected structures need at least this fraction of the hair vertices
     /// (default [`DEFAULT_DETECTOR_MIN_FRACTION`]).
     pub detector_min_fraction: f32,
+    /// Gathering hair is combed over the scalp: a vertex can be gathering only when it lies
+    /// within this distance of the scalp (default [`DEFAULT_GATHERING_MAX_SCALP_DISTANCE`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub gathering_max_scalp_distance: f32,
+    /// ... and when the scalp is (up to this tolerance) its closest part of the head, i.e. it
+    /// lies inside the hairline's footprint (default
+    /// [`DEFAULT_GATHERING_FOOTPRINT_TOLERANCE`]; only with a head mesh).
+    ///
+    /// # Units
+    /// Metres.
+    pub gathering_footprint_tolerance: f32,
+    /// Hair outside the footprint that reaches this far from the scalp is *hanging* loose hair;
+    /// it floods back over the footprint in competition with the gathering flood (default
+    /// [`DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub loose_seed_min_scalp_distance: f32,
+    /// Head start of the gathering flood over the hanging-hair flood: the loose front starts at
+    /// this geodesic distance (default [`DEFAULT_LOOSE_FLOOD_DELAY`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub loose_flood_delay: f32,
 }
 
 impl Default for SemanticsOptions {
@@ -244,6 +280,10 @@ impl Default for SemanticsOptions {
             detector_min_start: DEFAULT_DETECTOR_MIN_START,
             detector_max_start: DEFAULT_DETECTOR_MAX_START,
             detector_min_fraction: DEFAULT_DETECTOR_MIN_FRACTION,
+            gathering_max_scalp_distance: DEFAULT_GATHERING_MAX_SCALP_DISTANCE,
+            gathering_footprint_tolerance: DEFAULT_GATHERING_FOOTPRINT_TOLERANCE,
+            loose_seed_min_scalp_distance: DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE,
+            loose_flood_delay: DEFAULT_LOOSE_FLOOD_DELAY,
         }
     }
 }
@@ -294,6 +334,10 @@ setters! {
     with_detector_min_start: detector_min_start: f32,
     with_detector_max_start: detector_max_start: f32,
     with_detector_min_fraction: detector_min_fraction: f32,
+    with_gathering_max_scalp_distance: gathering_max_scalp_distance: f32,
+    with_gathering_footprint_tolerance: gathering_footprint_tolerance: f32,
+    with_loose_seed_min_scalp_distance: loose_seed_min_scalp_distance: f32,
+    with_loose_flood_delay: loose_flood_delay: f32,
 }
 
 impl SemanticsOptions {
@@ -302,7 +346,15 @@ impl SemanticsOptions {
     /// # Errors
     /// [`SemanticsError::InvalidOption`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SemanticsError> {
-        let positive: [(&'static str, f32); 9] = [
+        let positive: [(&'static str, f32); 11] = [
+            (
+                "gathering_max_scalp_distance",
+                self.gathering_max_scalp_distance,
+            ),
+            (
+                "loose_seed_min_scalp_distance",
+                self.loose_seed_min_scalp_distance,
+            ),
             ("downsample_spacing", self.downsample_spacing),
             ("link_distance", self.link_distance),
             ("resample_spacing", self.resample_spacing),
@@ -368,7 +420,12 @@ impl SemanticsOptions {
                 });
             }
         }
-        let nonneg: [(&'static str, f32); 5] = [
+        let nonneg: [(&'static str, f32); 7] = [
+            ("loose_flood_delay", self.loose_flood_delay),
+            (
+                "gathering_footprint_tolerance",
+                self.gathering_footprint_tolerance,
+            ),
             ("detector_max_start", self.detector_max_start),
             ("min_parting_length", self.min_parting_length),
             ("barrier_extension", self.barrier_extension),

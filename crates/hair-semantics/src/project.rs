@@ -11,7 +11,8 @@
 
 use glam::Vec3;
 use hair_mesh::TriMesh;
-use hair_render::{GBuffer, NO_FACE, RasterOptions, View, rasterize};
+use hair_mesh::Validation;
+use hair_render::{Camera, GBuffer, NO_FACE, RasterOptions, View, rasterize};
 use image::RgbImage;
 use rayon::prelude::*;
 
@@ -30,6 +31,50 @@ pub struct ViewInput<'a> {
     pub parting: Option<&'a RgbImage>,
     /// `views/<name>.constrained.png`: render + blue bound-hair mask.
     pub constrained: Option<&'a RgbImage>,
+}
+
+/// The G-buffer of `mesh` as seen with `occluder` (e.g. the bust) in the scene: `mesh ∪
+/// occluder` is rasterized, and pixels where the occluder is in front become empty
+/// ([`NO_FACE`], infinite depth), so face ids index `mesh` only. Overlays drawn on a render of
+/// hair ∪ bust must be projected through this buffer, else hair hidden behind the head would
+/// take the labels of the head's silhouette.
+///
+/// # Errors
+/// [`SemanticsError::Occluder`] when the two meshes cannot be joined, [`SemanticsError::Render`]
+/// when rasterization fails (`view` names the camera in the message).
+pub fn occluded_gbuffer(
+    mesh: &TriMesh,
+    occluder: &TriMesh,
+    camera: &Camera,
+    view: &str,
+    opts: &RasterOptions,
+) -> Result<GBuffer, SemanticsError> {
+    let off = u32::try_from(mesh.vertex_count()).map_err(|_| SemanticsError::Occluder {
+        reason: "more than u32::MAX vertices".into(),
+    })?;
+    let mut p = mesh.positions().to_vec();
+    p.extend_from_slice(occluder.positions());
+    let mut t = mesh.triangles().to_vec();
+    t.extend(occluder.triangles().iter().map(|f| f.map(|i| i + off)));
+    // Both meshes are valid, so their disjoint union is too: Strict keeps the face order.
+    let (scene, _) =
+        TriMesh::new(p, t, Validation::Strict).map_err(|e| SemanticsError::Occluder {
+            reason: e.to_string(),
+        })?;
+    let mut g = rasterize(&scene, camera, opts).map_err(|source| SemanticsError::Render {
+        view: view.to_string(),
+        source,
+    })?;
+    let nf = mesh.face_count() as u32;
+    for i in 0..g.face_id.len() {
+        if g.face_id[i] != NO_FACE && g.face_id[i] >= nf {
+            g.face_id[i] = NO_FACE;
+            g.depth[i] = f32::INFINITY;
+            g.bary[i] = [0.0, 0.0];
+            g.normal[i] = Vec3::ZERO;
+        }
+    }
+    Ok(g)
 }
 
 /// Labels of all views projected onto the mesh.

@@ -11,9 +11,13 @@
 //!   group, numbered by decreasing size.
 //! - **Gathering** of group `g`: the non-scalp, non-constrained vertices reached by a
 //!   breadth-first flood from all constrained groups at once over mesh edges that do **not
-//!   cross a parting barrier**; a vertex joins the group whose flood reaches it first (fewest
-//!   edges; ties to the lower group). So hair belongs to a tie unless a parting separates it
-//!   from every tie. Loose holes enclosed by one gathering region are filled the same way as
+//!   cross a parting barrier**, through *allowed* vertices only (the stage allows the hair over
+//!   the scalp's footprint: within `gathering_max_scalp_distance` of the scalp, with the scalp as
+//!   the closest part of the head), in competition with a flood of *hanging* loose hair (hair
+//!   outside the footprint reaching `loose_seed_min_scalp_distance` from the scalp); a vertex
+//!   joins the front that reaches it first (geodesic distance over edges; the loose front starts
+//!   `loose_flood_delay` late).
+//!   So gathering is the surface between the partings / hairline / loose hair and its tie. Loose holes enclosed by one gathering region are filled the same way as
 //!   above, so each gathering region is one component without small islands.
 //! - **Loose**: everything else.
 //! - **Interface** of group `g`: the constrained vertices of `g` with a neighbour in gathering
@@ -135,7 +139,9 @@ pub fn constrained_groups(
     (groups, sizes.len() as u32, removed, filled)
 }
 
-/// Labels every vertex (see the module docs) and returns the regions and the interfaces.
+/// Labels every vertex (see the module docs) and returns the regions and the interfaces; every
+/// non-scalp vertex may be gathering and no hanging hair competes (see
+/// [`label_regions_within`]).
 pub fn label_regions(
     nbr: &Csr,
     positions: &[glam::Vec3],
@@ -144,6 +150,49 @@ pub fn label_regions(
     n_groups: u32,
     barriers: &BarrierSet,
     max_hole: usize,
+) -> (Vec<Region>, Vec<(u32, Vec<u32>)>) {
+    let n = scalp.len();
+    label_regions_within(
+        nbr,
+        positions,
+        scalp,
+        groups,
+        n_groups,
+        barriers,
+        max_hole,
+        &vec![true; n],
+        &vec![false; n],
+        0.0,
+    )
+}
+
+/// Owner id of the loose flood in [`label_regions_within`].
+const LOOSE_OWNER: u32 = u32::MAX - 1;
+
+/// Labels every vertex (see the module docs) and returns the regions and the interfaces.
+///
+/// `allowed[v]` (shape `[vertices]`): `v` may become gathering. `loose_seeds[v]` (shape
+/// `[vertices]`): `v` is hanging loose hair whose flood competes with the gathering flood over
+/// the allowed vertices: geodesic (Dijkstra over edge lengths) fronts from both at once, the
+/// gathering front from distance 0 at the constrained vertices, the loose front from
+/// `loose_delay` at the seeds, over edges that do not cross a barrier; a vertex goes to the
+/// front that reaches it first. So gathering ends where a parting, the hairline (the end of
+/// `allowed`) or the loose hair stops it.
+///
+/// # Units
+/// `loose_delay` in metres.
+#[allow(clippy::too_many_arguments)]
+pub fn label_regions_within(
+    nbr: &Csr,
+    positions: &[glam::Vec3],
+    scalp: &[bool],
+    groups: &[u32],
+    n_groups: u32,
+    barriers: &BarrierSet,
+    max_hole: usize,
+    allowed: &[bool],
+    loose_seeds: &[bool],
+    loose_delay: f32,
 ) -> (Vec<Region>, Vec<(u32, Vec<u32>)>) {
     let n = scalp.len();
     let mut region: Vec<Region> = (0..n)
@@ -157,24 +206,54 @@ pub fn label_regions(
             }
         })
         .collect();
-    // Multi-source BFS flood of gathering, blocked by barriers.
-    let mut queue: VecDeque<u32> = (0..n as u32)
-        .filter(|&v| groups[v as usize] != u32::MAX)
-        .collect();
-    let mut owner = groups.to_vec();
-    while let Some(u) = queue.pop_front() {
-        let g = owner[u as usize];
-        for &v in nbr.row(u as usize) {
+    // Multi-source geodesic flood of gathering (and of hanging loose hair), blocked by barriers.
+    // Keys: (distance bits, owner); non-negative f32 bits order like the floats.
+    let mut owner = vec![u32::MAX; n];
+    let mut dist = vec![f32::INFINITY; n];
+    let mut heap = std::collections::BinaryHeap::new();
+    for v in 0..n {
+        if scalp[v] {
+            continue;
+        }
+        let (o, d) = if groups[v] != u32::MAX {
+            (groups[v], 0.0f32)
+        } else if loose_seeds[v] {
+            (LOOSE_OWNER, loose_delay.max(0.0))
+        } else {
+            continue;
+        };
+        dist[v] = d;
+        owner[v] = o;
+        heap.push(std::cmp::Reverse((d.to_bits(), o, v as u32)));
+    }
+    let mut done = vec![false; n];
+    while let Some(std::cmp::Reverse((dbits, o, u))) = heap.pop() {
+        let ui = u as usize;
+        if done[ui] || f32::from_bits(dbits) > dist[ui] || owner[ui] != o {
+            continue;
+        }
+        done[ui] = true;
+        for &v in nbr.row(ui) {
             let vi = v as usize;
-            if owner[vi] != u32::MAX || scalp[vi] {
+            if done[vi] || scalp[vi] || groups[vi] != u32::MAX || loose_seeds[vi] || !allowed[vi]
+            {
                 continue;
             }
-            if barriers.crosses(positions[u as usize], positions[vi]) {
+            let nd = dist[ui] + positions[ui].distance(positions[vi]);
+            if nd >= dist[vi] {
                 continue;
             }
-            owner[vi] = g;
-            region[vi] = Region::Gathering { group: g };
-            queue.push_back(v);
+            if barriers.crosses(positions[ui], positions[vi]) {
+                continue;
+            }
+            dist[vi] = nd;
+            owner[vi] = o;
+            heap.push(std::cmp::Reverse((nd.to_bits(), o, v)));
+        }
+    }
+    for v in 0..n {
+        if !scalp[v] && groups[v] == u32::MAX && owner[v] != u32::MAX && owner[v] != LOOSE_OWNER {
+            region[v] = Region::Gathering { group: owner[v] };
         }
     }
     // Fill loose islands inside each gathering region.

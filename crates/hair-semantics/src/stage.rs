@@ -25,7 +25,7 @@ use crate::options::SemanticsOptions;
 use crate::parting::{Parting, PartingSource, fit_polylines, merge_partings};
 use crate::project::{ViewInput, project_views};
 use crate::region::Region;
-use crate::regions::{constrained_groups, label_regions};
+use crate::regions::{constrained_groups, label_regions_within, masked_components};
 
 /// Head radius assumed by the detector when neither a scalp nor a head mesh gives one.
 ///
@@ -332,7 +332,16 @@ pub fn partition(
             ),
         ));
     }
-    let (regions, interfaces) = label_regions(
+    let (allowed, hanging) = gathering_domain(
+        &nbr,
+        positions,
+        scalp_flags,
+        &groups,
+        scalp_query.as_ref(),
+        input.head.map(MeshQuery::new).as_ref(),
+        opts,
+    );
+    let (regions, interfaces) = label_regions_within(
         &nbr,
         positions,
         scalp_flags,
@@ -340,6 +349,9 @@ pub fn partition(
         group_count,
         &barriers,
         max_hole,
+        &allowed,
+        &hanging,
+        opts.loose_flood_delay,
     );
     let parting_vertices: Vec<bool> = positions
         .par_iter()
@@ -356,6 +368,61 @@ pub fn partition(
         merge_distance,
         diagnostics,
     })
+}
+
+/// Where gathering may lie and where hanging loose hair starts (see [`crate::regions`]):
+/// `allowed[v]` = not hanging; `hanging[v]` = `v` is in a connected component of non-scalp,
+/// non-constrained vertices outside the scalp's footprint (farther than
+/// `gathering_max_scalp_distance` from the scalp, or — with a head mesh — closer to the head
+/// than to the scalp by more than `gathering_footprint_tolerance`) that reaches
+/// `loose_seed_min_scalp_distance` from the scalp. Without a scalp nothing is hanging.
+fn gathering_domain(
+    nbr: &hair_mesh::topology::Csr,
+    positions: &[Vec3],
+    scalp: &[bool],
+    groups: &[u32],
+    scalp_query: Option<&MeshQuery>,
+    head_query: Option<&MeshQuery>,
+    opts: &SemanticsOptions,
+) -> (Vec<bool>, Vec<bool>) {
+    let n = positions.len();
+    let Some(sq) = scalp_query else {
+        return (vec![true; n], vec![false; n]);
+    };
+    if groups.iter().all(|&g| g == u32::MAX) {
+        return (vec![true; n], vec![false; n]);
+    }
+    // Per vertex: scalp distance, and outside the footprint?
+    let info: Vec<(f32, bool)> = (0..n)
+        .into_par_iter()
+        .map(|v| {
+            if scalp[v] || groups[v] != u32::MAX {
+                return (0.0, false);
+            }
+            let p = positions[v];
+            let ds = sq.closest_point(p).distance;
+            let outside = ds > opts.gathering_max_scalp_distance
+                || head_query.is_some_and(|hq| {
+                    hq.closest_point(p).distance + opts.gathering_footprint_tolerance < ds
+                });
+            (ds, outside)
+        })
+        .collect();
+    let outside: Vec<bool> = info.iter().map(|i| i.1).collect();
+    let (comp, sizes) = masked_components(nbr, &outside);
+    let mut reach = vec![0.0f32; sizes.len()];
+    for v in 0..n {
+        if comp[v] != u32::MAX {
+            let r = &mut reach[comp[v] as usize];
+            *r = r.max(info[v].0);
+        }
+    }
+    let hanging: Vec<bool> = (0..n)
+        .map(|v| {
+            comp[v] != u32::MAX && reach[comp[v] as usize] >= opts.loose_seed_min_scalp_distance
+        })
+        .collect();
+    (hanging.iter().map(|h| !h).collect(), hanging)
 }
 
 /// Unseen non-scalp vertices take the vote of the nearest (in edges) seen vertex.
