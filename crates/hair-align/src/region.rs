@@ -15,8 +15,13 @@
 //!    closer to the hair centroid. Clothes of any colour fall in whichever cluster is nearer;
 //!    step 5 removes them when they do not touch the hair. Centroids closer than
 //!    `min_separation` → [`AlignError::NoHair`] (one colour everywhere: nothing to tell apart).
-//! 5. **Largest connected component** of the hair-labelled vertices (edges with both ends hair,
-//!    on the welded mesh); the rest is relabelled non-hair.
+//! 5. **Connected components** of the hair-labelled vertices (edges with both ends hair, on the
+//!    welded mesh): the largest is kept, and with it every component of at least
+//!    `min_component_share` of the largest's vertices (a centre parting splits the hair into two
+//!    halves joined only by skin), and every component that is a whole piece of the mesh (a
+//!    floating hair blob, common in LRM outputs and in the synth envelopes); smaller components
+//!    embedded in non-hair surface (speckles on the face, small clothes patches) are relabelled
+//!    non-hair.
 
 use glam::Vec3;
 use hair_mesh::TriMesh;
@@ -30,6 +35,8 @@ pub const DEFAULT_TOP_FRACTION: f32 = 0.05;
 pub const DEFAULT_FRONT_FRACTION: f32 = 0.05;
 /// Default smallest RGB distance between the hair and skin centroids.
 pub const DEFAULT_MIN_SEPARATION: f32 = 0.08;
+/// Default smallest size of a kept hair component, relative to the largest.
+pub const DEFAULT_MIN_COMPONENT_SHARE: f32 = 0.1;
 /// Default weld tolerance relative to the bounding-box diagonal.
 pub const DEFAULT_WELD_RELATIVE: f32 = 1e-5;
 
@@ -48,6 +55,9 @@ pub struct HairRegionOptions {
     pub min_separation: f32,
     /// Weld tolerance relative to the bounding-box diagonal ([`DEFAULT_WELD_RELATIVE`]).
     pub weld_relative: f32,
+    /// Smallest kept component relative to the largest, in vertices
+    /// ([`DEFAULT_MIN_COMPONENT_SHARE`]; 1 keeps only the largest).
+    pub min_component_share: f32,
 }
 
 impl Default for HairRegionOptions {
@@ -57,6 +67,7 @@ impl Default for HairRegionOptions {
             front_fraction: DEFAULT_FRONT_FRACTION,
             min_separation: DEFAULT_MIN_SEPARATION,
             weld_relative: DEFAULT_WELD_RELATIVE,
+            min_component_share: DEFAULT_MIN_COMPONENT_SHARE,
         }
     }
 }
@@ -75,6 +86,11 @@ impl HairRegionOptions {
     /// Sets [`HairRegionOptions::front_fraction`].
     pub fn with_front_fraction(mut self, v: f32) -> Self {
         self.front_fraction = v;
+        self
+    }
+    /// Sets [`HairRegionOptions::min_component_share`].
+    pub fn with_min_component_share(mut self, v: f32) -> Self {
+        self.min_component_share = v;
         self
     }
     /// Sets [`HairRegionOptions::weld_relative`].
@@ -111,8 +127,10 @@ pub struct HairRegion {
     pub hair_colour: [f32; 3],
     /// Final skin/other centroid (RGB in `[0, 1]`).
     pub skin_colour: [f32; 3],
-    /// Hair-labelled components before keeping the largest.
+    /// Hair-labelled components before the size filter.
     pub components: usize,
+    /// Components kept.
+    pub kept_components: usize,
     /// Share of input vertices in the hair region, in `[0, 1]`.
     pub share: f64,
 }
@@ -273,8 +291,40 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
             reason: "no vertex has the crown's colour".into(),
         });
     };
+    let min_size = ((size[best] as f64 * opts.min_component_share.clamp(0.0, 1.0) as f64).ceil()
+        as usize)
+        .max(1);
+    // Mesh components (all edges): a hair component alone in its mesh piece is kept whatever
+    // its size.
+    let mut piece: Vec<u32> = (0..nw as u32).collect();
+    for t in welded.triangles() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2])] {
+            let (ra, rb) = (find(&mut piece, a), find(&mut piece, b));
+            if ra != rb {
+                piece[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    let mut piece_non_hair = vec![0usize; nw];
+    for i in 0..nw {
+        if used[i] && !label[i] {
+            let r = find(&mut piece, i as u32);
+            piece_non_hair[r as usize] += 1;
+        }
+    }
+    let mut keep = vec![false; nw];
+    for i in 0..nw {
+        if used[i] && label[i] {
+            let r = find(&mut parent, i as u32) as usize;
+            let alone = piece_non_hair[find(&mut piece, i as u32) as usize] == 0;
+            if size[r] >= min_size || alone {
+                keep[r] = true;
+            }
+        }
+    }
+    let kept_components = keep.iter().filter(|k| **k).count();
     let welded_hair: Vec<bool> = (0..nw)
-        .map(|i| used[i] && label[i] && find(&mut parent, i as u32) == best as u32)
+        .map(|i| used[i] && label[i] && keep[find(&mut parent, i as u32) as usize])
         .collect();
     let hair: Vec<bool> = remap.iter().map(|&r| welded_hair[r as usize]).collect();
     let share = hair.iter().filter(|h| **h).count() as f64 / hair.len().max(1) as f64;
@@ -287,11 +337,12 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
         hair_colour: ch,
         skin_colour: cs,
         components,
+        kept_components,
         share,
     })
 }
 
-/// Unused helper kept private: the centroid of points (f64 sum).
+/// The centroid of points (f64 sum); `None` when empty.
 pub(crate) fn centroid(points: impl Iterator<Item = Vec3>) -> Option<Vec3> {
     let (mut s, mut n) = (glam::DVec3::ZERO, 0usize);
     for p in points {

@@ -78,3 +78,86 @@ pub fn face_rms(bust: &BustRef, moved_by: &Similarity, aligned_by: &Similarity) 
         .sum();
     (s / face.len().max(1) as f64).sqrt()
 }
+
+/// The same mesh with its vertex colours baked into a UV texture (one texel per vertex, UVs at
+/// texel centres) and the vertex colours removed.
+pub fn bake_texture(mesh: &TriMesh) -> TriMesh {
+    let n = mesh.vertex_count();
+    let w = (n as f64).sqrt().ceil() as u32;
+    let h = (n as u32).div_ceil(w);
+    let mut rgba = vec![0u8; (w * h * 4) as usize];
+    let cols = mesh.colors().expect("vertex colours");
+    let mut uvs = Vec::with_capacity(n);
+    for (i, c) in cols.iter().enumerate() {
+        let (x, y) = (i as u32 % w, i as u32 / w);
+        for k in 0..4 {
+            rgba[((y * w + x) * 4 + k) as usize] =
+                (c[k as usize].clamp(0.0, 1.0) * 255.0).round() as u8;
+        }
+        // Row 0 is the top: v = 1 − (y + ½)/h.
+        uvs.push(glam::Vec2::new(
+            (x as f32 + 0.5) / w as f32,
+            1.0 - (y as f32 + 0.5) / h as f32,
+        ));
+    }
+    let attrs = hair_mesh::VertexAttributes {
+        uvs: Some(uvs),
+        texture: Some(hair_mesh::Texture {
+            width: w,
+            height: h,
+            rgba,
+        }),
+        ..Default::default()
+    };
+    TriMesh::with_attributes(
+        mesh.positions().to_vec(),
+        mesh.triangles().to_vec(),
+        attrs,
+        Validation::Strict,
+    )
+    .expect("textured")
+    .0
+}
+
+/// A soup of `mesh`: every face with its own three vertices (colours copied), every third face
+/// flipped, and the faces within `hole_radius` of `holes` random vertices removed.
+pub fn soup(mesh: &TriMesh, seed: u64, holes: usize, hole_radius: f32) -> TriMesh {
+    let mut rng = Pcg64::seed_from_u64(seed);
+    let p = mesh.positions();
+    let centres: Vec<glam::Vec3> = (0..holes)
+        .map(|_| p[rng.random_range(0..p.len())])
+        .collect();
+    let cols = mesh.colors();
+    let (mut pos, mut tri, mut col) = (Vec::new(), Vec::new(), Vec::new());
+    for (f, t) in mesh.triangles().iter().enumerate() {
+        let c = (p[t[0] as usize] + p[t[1] as usize] + p[t[2] as usize]) / 3.0;
+        if centres.iter().any(|h| (c - *h).length() < hole_radius) {
+            continue;
+        }
+        let b = pos.len() as u32;
+        for &i in t {
+            pos.push(p[i as usize]);
+            if let Some(cs) = cols {
+                col.push(cs[i as usize]);
+            }
+        }
+        tri.push(if f % 3 == 0 {
+            [b, b + 2, b + 1]
+        } else {
+            [b, b + 1, b + 2]
+        });
+    }
+    let attrs = hair_mesh::VertexAttributes {
+        colors: cols.map(|_| col),
+        ..Default::default()
+    };
+    TriMesh::with_attributes(pos, tri, attrs, Validation::Strict)
+        .expect("soup")
+        .0
+}
+
+/// Share of vertices where `a` and `b` agree.
+pub fn agreement(a: &[bool], b: &[bool]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).filter(|(x, y)| x == y).count() as f64 / a.len().max(1) as f64
+}
