@@ -485,18 +485,15 @@ fn add_curl(
     rng: &mut Pcg64Mcg,
 ) {
     let (e1, e2) = transport_frames(pts, Vec3::X);
-    // Curls: independent phase per strand. Waves: neighbouring strands wave together (a
-    // phase jitter of ±0.35 rad and ±4% period), so the waves read as waves, not frizz.
+    // Curls: independent phase per strand. Waves: neighbouring strands wave together (one
+    // period, a phase jitter of ±0.35 rad), so the waves read as waves, not frizz.
     let (phase0, period) = if prm.helical {
         (
             rng.random::<f32>() * std::f32::consts::TAU,
             prm.curl_period * (0.85 + 0.3 * rng.random::<f32>()),
         )
     } else {
-        (
-            (rng.random::<f32>() - 0.5) * 0.7,
-            prm.curl_period * (0.96 + 0.08 * rng.random::<f32>()),
-        )
+        ((rng.random::<f32>() - 0.5) * 0.7, prm.curl_period)
     };
     let amp = prm.curl_amplitude * (0.7 + 0.6 * rng.random::<f32>());
     let mut s = 0.0f32;
@@ -507,11 +504,22 @@ fn add_curl(
             continue;
         }
         let ramp = smoothstep(0.03, 0.07, s);
-        let ph = phase0 + std::f32::consts::TAU * s / period;
+        // Curls advance with arc length; waves with height, so that neighbouring strands of
+        // different lengths above a point are in phase there (waves read as bands).
+        let ph = if prm.helical {
+            phase0 + std::f32::consts::TAU * s / period
+        } else {
+            phase0 - std::f32::consts::TAU * (base[j].y - bust.head_centre.y) / period
+        };
         let off = if prm.helical {
             e1[j] * ph.cos() + e2[j] * ph.sin()
         } else {
-            e1[j] * ph.sin()
+            // Waves sway along the head's horizontal circumference (the same sense for all
+            // neighbouring strands), without a component along the strand.
+            let rel = base[j] - bust.head_centre;
+            let around = Vec3::new(-rel.z, 0.0, rel.x).normalize_or(Vec3::X);
+            let t = (base[(j + 1).min(base.len() - 1)] - base[j - 1]).normalize_or(Vec3::NEG_Y);
+            (around - t * around.dot(t)).normalize_or(e1[j]) * ph.sin()
         };
         let q = base[j] + off * (amp * ramp);
         pts[j] = bust.exact_out(bust.push_out(q, 0.001), 0.0005);

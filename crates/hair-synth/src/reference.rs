@@ -223,7 +223,11 @@ impl Reference {
     /// `max_distance` in metres.
     pub fn orientation_at(&self, p: Vec3, k: usize, max_distance: f32) -> Option<Vec3> {
         let k = NonZeroUsize::new(k)?;
-        if self.groom.point_count() == 0 || !p.is_finite() || max_distance.is_nan() || max_distance < 0.0 {
+        if self.groom.point_count() == 0
+            || !p.is_finite()
+            || max_distance.is_nan()
+            || max_distance < 0.0
+        {
             return None;
         }
         let found = self

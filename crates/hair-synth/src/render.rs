@@ -1,8 +1,9 @@
 //! The six standard views of a case and the "perfect LMM" guidance images, plus degraded
 //! variants.
 //!
-//! Per view: `render` (untextured grey render of `full.glb`), `gray` (GT strands as thin bright
-//! ridges on black, hair region only, bust-occluded), `parting` (render + 1-px #FF0000 line on the
+//! Per view: `render` (untextured grey render of `full.glb`), `gray` (a seeded subset of the GT
+//! strands as 1-px anti-aliased bright ridges on black with dark gaps, the top layer only, hair
+//! region only: [`gray_image`]), `parting` (render + 1-px #FF0000 line on the
 //! visible GT parting), `constrained` (render + solid #0000FF where the visible hair surface is
 //! nearest to constrained GT points). Degraded kinds (written by [`write_views`] under
 //! `degraded/<kind>/`): `blur_noise` (Gaussian blur σ = 1.5 px + uniform noise ±20 on `gray`),
@@ -81,7 +82,7 @@ pub fn render_views(
     let views =
         standard_views_for_points(&frame, &ViewOptions::default().with_size(options.view_size))
             .map_err(rerr)?;
-    let strands = Strands::new(case.groom.points(), case.groom.offsets()).map_err(rerr)?;
+    let strands = (case.groom.points(), case.groom.offsets());
     views
         .into_iter()
         .map(|view| {
@@ -89,23 +90,7 @@ pub fn render_views(
             let g = rasterize(mesh, &cam, &RasterOptions::default()).map_err(rerr)?;
             let render = shade_grey(mesh, &cam, &g, &ShadeOptions::default()).map_err(rerr)?;
             let hair_mask = hair_mask(&g, mesh, &env.hair_vertex);
-            let gb = rasterize(&bust.mesh, &cam, &RasterOptions::default()).map_err(rerr)?;
-            let si = rasterize_strands(
-                &strands,
-                &cam,
-                Some(&gb.depth),
-                &StrandOptions::default()
-                    .with_shading(StrandShading::Flat)
-                    .with_color([1.0, 1.0, 1.0])
-                    .with_width(StrandWidth::Pixels(1.0)),
-            )
-            .map_err(rerr)?;
-            let mut gray = si.to_rgb([0.0, 0.0, 0.0]);
-            for (i, px) in gray.pixels_mut().enumerate() {
-                if !hair_mask[i] {
-                    *px = Rgb([0, 0, 0]);
-                }
-            }
+            let gray = gray_image(&strands, &cam, &g, &hair_mask, case.seed)?;
             let parting_pixels = match &case.parting {
                 Some(curve) => parting_pixels(curve, &cam, &g),
                 None => Vec::new(),
@@ -134,6 +119,84 @@ pub fn render_views(
             })
         })
         .collect()
+}
+
+/// `gray` keeps the strands within this depth below the visible hair surface (the top layer).
+///
+/// # Units
+/// Metres.
+pub const GRAY_DEPTH_TOLERANCE: f32 = 0.012;
+/// Target fraction of the hair pixels lit (coverage > 0.5) in `gray`: the drawn strand subset
+/// is chosen per view so that the ridges keep dark gaps between them.
+pub const GRAY_COVERAGE: f32 = 0.35;
+
+/// The "perfect LMM" guidance of one view: a seeded subset of the GT strands drawn as 1-px
+/// anti-aliased white lines (intensity = coverage) on black, only where they lie within
+/// [`GRAY_DEPTH_TOLERANCE`] of the visible surface of `g`, masked to the hair region.
+///
+/// The subset is the first `m` strands of a seeded permutation; `m` starts at all strands and
+/// is lowered (at most 5 times) under the coverage model `lit = 1 − exp(−λ·m)` until the lit
+/// fraction of the hair is ≤ [`GRAY_COVERAGE`] + 0.05.
+pub fn gray_image(
+    strands: &(&[Vec3], &[usize]),
+    cam: &Camera,
+    g: &GBuffer,
+    hair_mask: &[bool],
+    seed: u64,
+) -> Result<RgbImage, SynthError> {
+    let (points, offsets) = *strands;
+    let n = offsets.len().saturating_sub(1);
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x6a7_5eed);
+    for i in (1..n).rev() {
+        order.swap(i, rng.random_range(0..=i));
+    }
+    let occluder: Vec<f32> = g.depth.iter().map(|d| d + GRAY_DEPTH_TOLERANCE).collect();
+    let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
+    let opts = StrandOptions::default()
+        .with_shading(StrandShading::Flat)
+        .with_color([1.0, 1.0, 1.0])
+        .with_width(StrandWidth::Pixels(1.0))
+        .with_depth_bias(0.0);
+    let mut m = n;
+    let mut last = None;
+    for _ in 0..6 {
+        let mut pts = Vec::new();
+        let mut offs = vec![0usize];
+        for &i in &order[..m] {
+            pts.extend_from_slice(&points[offsets[i]..offsets[i + 1]]);
+            offs.push(pts.len());
+        }
+        let sub = Strands::new(&pts, &offs).map_err(rerr)?;
+        let si = rasterize_strands(&sub, cam, Some(&occluder), &opts).map_err(rerr)?;
+        let lit = si
+            .alpha
+            .iter()
+            .zip(hair_mask)
+            .filter(|(a, h)| **h && **a > 0.5)
+            .count() as f32
+            / hair_n as f32;
+        last = Some(si);
+        if lit <= GRAY_COVERAGE + 0.05 || m <= 1 {
+            break;
+        }
+        let factor = if lit >= 0.995 {
+            0.125
+        } else {
+            ((1.0 - GRAY_COVERAGE).ln() / (1.0 - lit).ln()).clamp(0.05, 0.95)
+        };
+        m = ((m as f32 * factor) as usize).max(1);
+    }
+    let mut gray = RgbImage::new(cam.width, cam.height);
+    if let Some(si) = last {
+        for (i, px) in gray.pixels_mut().enumerate() {
+            if hair_mask[i] {
+                let v = (si.alpha[i].clamp(0.0, 1.0) * 255.0).round() as u8;
+                *px = Rgb([v, v, v]);
+            }
+        }
+    }
+    Ok(gray)
 }
 
 fn hair_mask(g: &GBuffer, mesh: &hair_mesh::TriMesh, hair_vertex: &[bool]) -> Vec<bool> {
