@@ -24,7 +24,9 @@
 //!    `Σ ((p − q)·n + σ (p − c)·n + ω·((p − c)×n) + τ·n)²` (c = centroid) is solved in f64
 //!    (nalgebra Cholesky) and applied exactly (`p ↦ c + (1+σ) R(ω)(p − c) + τ`).
 //! 4. **Check**: the share of points within `inlier_distance` of the bust must reach
-//!    `min_inlier_fraction`, else [`AlignError::NotAHead`].
+//!    `min_inlier_fraction`, and the share of the bust's face vertices
+//!    ([`BustRef::face_vertices`]) within `face_radius` of an aligned non-hair point must reach
+//!    `min_face_coverage`, else [`AlignError::NotAHead`] (a cube, or a head whose face is hidden).
 
 use glam::{DQuat, DVec3, Vec2, Vec3};
 use hair_mesh::{MeshQuery, TriMesh};
@@ -197,6 +199,11 @@ pub const DEFAULT_MIN_TRIM: f32 = 0.002;
 pub const DEFAULT_INLIER_DISTANCE: f32 = 0.004;
 /// Default smallest inlier share of the final check.
 pub const DEFAULT_MIN_INLIER_FRACTION: f32 = 0.6;
+/// Default radius within which a bust face vertex counts as covered by an aligned non-hair point
+/// (metres, bust frame).
+pub const DEFAULT_FACE_RADIUS: f32 = 0.015;
+/// Default smallest share of the bust's face vertices covered after alignment.
+pub const DEFAULT_MIN_FACE_COVERAGE: f32 = 0.8;
 /// Default start angles about each axis (degrees).
 pub const DEFAULT_START_ANGLES_DEG: [f32; 3] = [-20.0, 0.0, 20.0];
 
@@ -227,6 +234,14 @@ pub struct AlignOptions {
     pub inlier_distance: f32,
     /// Smallest inlier share ([`DEFAULT_MIN_INLIER_FRACTION`]).
     pub min_inlier_fraction: f32,
+    /// Coverage radius of the face check ([`DEFAULT_FACE_RADIUS`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub face_radius: f32,
+    /// Smallest share of [`BustRef::face_vertices`] within `face_radius` of an aligned non-hair
+    /// point ([`DEFAULT_MIN_FACE_COVERAGE`]): a head shows its face.
+    pub min_face_coverage: f32,
     /// Start rotation angles about each of X, Y, Z ([`DEFAULT_START_ANGLES_DEG`]).
     ///
     /// # Units
@@ -245,6 +260,8 @@ impl Default for AlignOptions {
             min_trim: DEFAULT_MIN_TRIM,
             inlier_distance: DEFAULT_INLIER_DISTANCE,
             min_inlier_fraction: DEFAULT_MIN_INLIER_FRACTION,
+            face_radius: DEFAULT_FACE_RADIUS,
+            min_face_coverage: DEFAULT_MIN_FACE_COVERAGE,
             start_angles_deg: DEFAULT_START_ANGLES_DEG.to_vec(),
         }
     }
@@ -282,6 +299,8 @@ pub struct AlignReport {
     pub starts: usize,
     /// Share of final points within `inlier_distance` of the bust.
     pub inlier_fraction: f64,
+    /// Share of the bust's face vertices within `face_radius` of an aligned non-hair point.
+    pub face_coverage: f64,
     /// Scale of the initial guess that won.
     pub initial_scale: f64,
     /// Per landmark (in [`LANDMARK_NAMES`] order): distance after alignment between the mapped
@@ -438,6 +457,17 @@ fn icp(
     }
 }
 
+/// Share of `face` points within `radius` of some `sim(pts[i])` (brute force, parallel).
+fn face_coverage(face: &[Vec3], pts: &[Vec3], sim: &Similarity, radius: f32) -> f64 {
+    let aligned: Vec<Vec3> = pts.iter().map(|p| sim.apply(*p)).collect();
+    let r2 = radius * radius;
+    let covered = face
+        .par_iter()
+        .filter(|v| aligned.iter().any(|a| (*a - **v).length_squared() <= r2))
+        .count();
+    covered as f64 / face.len().max(1) as f64
+}
+
 fn bbox(points: &[Vec3]) -> (Vec3, Vec3) {
     points.iter().fold(
         (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
@@ -587,6 +617,11 @@ pub fn align_to_bust(
         LandmarkInput::Views(v) => (Some(back_project(full, v)?), LandmarkSource::Views),
     };
     let q = bust.query();
+    let face_pts: Vec<Vec3> = bust
+        .face_vertices()
+        .iter()
+        .map(|&i| bust.mesh.positions()[i as usize])
+        .collect();
     let small = subsample(&skin, opts.start_points.max(50));
     let big = subsample(&skin, opts.max_points.max(50));
     let mut candidates: Vec<(Similarity, f64)> = Vec::new();
@@ -609,6 +644,8 @@ pub fn align_to_bust(
         best = Some(r);
         let ok = best.as_ref().is_some_and(|b| {
             b.inliers as f64 >= opts.min_inlier_fraction as f64 * small.len() as f64
+                && face_coverage(&face_pts, &big, &b.sim, opts.face_radius)
+                    >= opts.min_face_coverage as f64
         });
         if !ok {
             report.warnings.push(format!(
@@ -671,6 +708,18 @@ pub fn align_to_bust(
                 report.landmark_residuals_m[k] = Some((fin.sim.apply(s) - d).length() as f64);
             }
         }
+    }
+    report.face_coverage = face_coverage(&face_pts, &big, &fin.sim, opts.face_radius);
+    if report.face_coverage < opts.min_face_coverage as f64 {
+        return Err(AlignError::NotAHead {
+            reason: format!(
+                "after alignment only {:.0}% of the bust's {} face vertices have a non-hair point within {} m (need {:.0}%): is the face visible and the mesh a head?",
+                100.0 * report.face_coverage,
+                face_pts.len(),
+                opts.face_radius,
+                100.0 * opts.min_face_coverage
+            ),
+        });
     }
     if report.inlier_fraction < opts.min_inlier_fraction as f64 {
         return Err(AlignError::NotAHead {

@@ -20,6 +20,7 @@
 
 pub mod align;
 pub mod region;
+pub mod repair;
 pub mod similarity;
 
 pub use align::{
@@ -309,8 +310,11 @@ pub struct FromFull {
     pub region: HairRegion,
     /// The alignment input → bust frame.
     pub alignment: Alignment,
-    /// The input mesh moved into the bust frame.
+    /// What was subtracted: the input welded ([`HairRegion::welded`]), consistently re-oriented
+    /// ([`repair::orient_outward`]) and moved into the bust frame.
     pub aligned: TriMesh,
+    /// Faces the orientation repair flipped.
+    pub flipped_faces: usize,
 }
 
 /// The whole stage: [`hair_region`] → [`align_to_bust`] → `Ω = aligned full \ bust`
@@ -328,12 +332,15 @@ pub fn hair_volume_from_full(
 ) -> Result<FromFull, AlignError> {
     let region = hair_region(full, &opts.region)?;
     let alignment = align_to_bust(full, &region, bust, landmarks, &opts.align)?;
-    let aligned = alignment.similarity.apply_mesh(full);
+    let (oriented, flipped_faces) = repair::orient_outward(&region.welded)?;
+    let aligned = alignment.similarity.apply_mesh(&oriented);
+    drop(oriented);
     let volume = subtract_bust(&aligned, &bust.mesh, &bust.scalp_patch, &opts.subtract)?;
     Ok(FromFull {
         volume,
         region,
         alignment,
         aligned,
+        flipped_faces,
     })
 }

@@ -34,6 +34,14 @@ fn sweep(name: &str, full: &TriMesh, seeds: std::ops::Range<u64>) -> f64 {
         let (e, a) = align_one(full, &bust, &t, |_| LandmarkInput::None);
         assert_eq!(a.landmark_source, LandmarkSource::Geometric);
         assert!(
+            a.report.face_coverage > 0.95,
+            "{name} seed {seed}: {:?}",
+            a.report
+        );
+        if seed == 0 || seed == 100 {
+            eprintln!("{name}: report {:?}", a.report);
+        }
+        assert!(
             (a.similarity.scale * t.scale - 1.0).abs() < 0.01,
             "{name} seed {seed}: scale {} vs true {}",
             a.similarity.scale,

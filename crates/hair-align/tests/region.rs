@@ -72,3 +72,47 @@ fn invariant_under_random_similarities() {
         assert!(a > 0.995, "seed {seed}: {a}");
     }
 }
+
+#[test]
+fn hair_coloured_speckles_on_the_face_are_dropped() {
+    let full = fixture_full("ponytail");
+    let truth = truth(&full);
+    // Paint a 1 cm patch on the cheek hair-coloured: a small hair component inside skin.
+    let cheek = glam::Vec3::new(0.05, 0.69, 0.11);
+    let p = full.positions();
+    let mut cols = full.colors().expect("colours").to_vec();
+    let mut painted = 0;
+    for (i, c) in cols.iter_mut().enumerate() {
+        if (p[i] - cheek).length() < 0.01 && !truth[i] {
+            *c = hair_synth::envelope::HAIR_COLOR;
+            painted += 1;
+        }
+    }
+    assert!(painted > 0, "the patch lies on the skin");
+    let mut m = full.clone();
+    m.set_colors(cols).expect("colours");
+    let r = hair_region(&m, &HairRegionOptions::default()).expect("region");
+    assert!(agreement(&r.hair, &truth) >= 0.999, "speckle kept");
+    assert!(r.components > r.kept_components);
+    // With every component kept the speckle comes back.
+    let all = hair_region(
+        &m,
+        &HairRegionOptions::default().with_min_component_share(0.0),
+    )
+    .expect("region");
+    let wrong = all.hair.iter().zip(&truth).filter(|(a, b)| a != b).count();
+    assert!(wrong >= painted, "{wrong} < {painted}");
+}
+
+#[test]
+fn garbage_options_do_not_panic() {
+    let full = fixture_full("bob");
+    for o in [
+        HairRegionOptions::default().with_top_fraction(f32::NAN),
+        HairRegionOptions::default().with_front_fraction(-1.0),
+        HairRegionOptions::default().with_weld_relative(f32::INFINITY),
+        HairRegionOptions::default().with_min_separation(10.0),
+    ] {
+        let _ = hair_region(&full, &o);
+    }
+}

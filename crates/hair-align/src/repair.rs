@@ -1,0 +1,159 @@
+//! Consistent face orientation of a (welded) soup, so that winding numbers and signed distances
+//! work on meshes with flipped faces.
+//!
+//! Faces are visited breadth-first across *manifold* edges (exactly two faces); a neighbour that
+//! runs along the shared edge in the same direction as the current face is flipped. Each
+//! connected piece is then flipped as a whole when its signed volume
+//! `Σ (a − c)·((b − c)×(d − c)) / 6` (c = the piece's centroid, so holes matter little) is
+//! negative, making closed pieces outward-oriented. Non-manifold edges do not propagate: pieces
+//! joined only through them are oriented independently.
+//!
+//! Written here because hair-mesh has no orientation repair and no crate of the workspace offers
+//! one; cost `O(F log F)` (one parallel sort of the half-edges).
+
+use glam::DVec3;
+use hair_mesh::{TriMesh, Validation, VertexAttributes};
+use rayon::prelude::*;
+
+use crate::AlignError;
+
+/// Returns `mesh` with consistently oriented, outward faces (see the module docs) and the number
+/// of faces flipped. Vertices and attributes are unchanged.
+pub fn orient_outward(mesh: &TriMesh) -> Result<(TriMesh, usize), AlignError> {
+    let tris = mesh.triangles();
+    let nf = tris.len();
+    // Half-edges keyed by their undirected edge: (min, max, face, forward?)
+    let mut he: Vec<(u32, u32, u32, bool)> = Vec::with_capacity(3 * nf);
+    for (f, t) in tris.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            he.push((a.min(b), a.max(b), f as u32, a < b));
+        }
+    }
+    he.par_sort_unstable();
+    // Adjacency: per face up to 3 (neighbour, same_direction) across manifold edges.
+    let mut adj: Vec<[(u32, bool); 3]> = vec![[(u32::MAX, false); 3]; nf];
+    let mut fill = vec![0u8; nf];
+    let mut i = 0;
+    while i < he.len() {
+        let mut j = i + 1;
+        while j < he.len() && he[j].0 == he[i].0 && he[j].1 == he[i].1 {
+            j += 1;
+        }
+        if j - i == 2 {
+            let (x, y) = (he[i], he[i + 1]);
+            let same = x.3 == y.3;
+            for (f, g) in [(x.2, y.2), (y.2, x.2)] {
+                let s = &mut fill[f as usize];
+                if (*s as usize) < 3 {
+                    adj[f as usize][*s as usize] = (g, same);
+                    *s += 1;
+                }
+            }
+        }
+        i = j;
+    }
+    let mut flip = vec![false; nf];
+    let mut seen = vec![false; nf];
+    let p = mesh.positions();
+    let mut flipped = 0usize;
+    let mut queue = std::collections::VecDeque::new();
+    let mut piece = Vec::new();
+    for start in 0..nf {
+        if seen[start] {
+            continue;
+        }
+        piece.clear();
+        seen[start] = true;
+        queue.push_back(start as u32);
+        while let Some(f) = queue.pop_front() {
+            piece.push(f);
+            for &(g, same) in &adj[f as usize][..fill[f as usize] as usize] {
+                if !seen[g as usize] {
+                    seen[g as usize] = true;
+                    // Same direction on the shared edge → inconsistent → flip relative to f.
+                    flip[g as usize] = flip[f as usize] ^ same;
+                    queue.push_back(g);
+                }
+            }
+        }
+        let corners = |f: u32| {
+            let t = tris[f as usize];
+            let [a, b, c] = t.map(|i| p[i as usize].as_dvec3());
+            if flip[f as usize] {
+                [a, c, b]
+            } else {
+                [a, b, c]
+            }
+        };
+        let mut c = DVec3::ZERO;
+        for &f in &piece {
+            let [a, b, d] = corners(f);
+            c += (a + b + d) / 3.0;
+        }
+        c /= piece.len() as f64;
+        let vol: f64 = piece
+            .iter()
+            .map(|&f| {
+                let [a, b, d] = corners(f);
+                (a - c).dot((b - c).cross(d - c))
+            })
+            .sum();
+        if vol < 0.0 {
+            for &f in &piece {
+                flip[f as usize] = !flip[f as usize];
+            }
+        }
+    }
+    let out: Vec<[u32; 3]> = tris
+        .iter()
+        .zip(&flip)
+        .map(|(t, &fl)| {
+            if fl {
+                flipped += 1;
+                [t[0], t[2], t[1]]
+            } else {
+                *t
+            }
+        })
+        .collect();
+    let attrs = VertexAttributes {
+        normals: mesh.normals().map(<[_]>::to_vec),
+        colors: mesh.colors().map(<[_]>::to_vec),
+        uvs: mesh.uvs().map(<[_]>::to_vec),
+        texture: mesh.texture().cloned(),
+    };
+    let (m, _) = TriMesh::with_attributes(p.to_vec(), out, attrs, Validation::Clean)
+        .map_err(|e| AlignError::Mesh(e.to_string()))?;
+    Ok((m, flipped))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flipped_faces_of_a_sphere_are_restored_and_inside_out_is_turned() {
+        let s = hair_mesh::primitives::icosphere(1.0, 2);
+        let (p, t, _) = s.clone().into_parts();
+        let bad: Vec<[u32; 3]> = t
+            .iter()
+            .enumerate()
+            .map(|(i, f)| if i % 3 == 0 { [f[0], f[2], f[1]] } else { *f })
+            .collect();
+        let m = TriMesh::new(p.clone(), bad, Validation::Strict)
+            .expect("m")
+            .0;
+        assert!(!hair_mesh::topology::is_consistently_oriented(&m));
+        let (o, n) = orient_outward(&m).expect("orient");
+        assert_eq!(o.triangles(), s.triangles());
+        assert_eq!(n, t.len().div_ceil(3));
+        let inside_out: Vec<[u32; 3]> = t.iter().map(|f| [f[0], f[2], f[1]]).collect();
+        let m = TriMesh::new(p, inside_out, Validation::Strict)
+            .expect("m")
+            .0;
+        let (o, n) = orient_outward(&m).expect("orient");
+        assert_eq!(o.triangles(), s.triangles());
+        assert_eq!(n, t.len());
+    }
+}

@@ -1,0 +1,151 @@
+//! The one-call stage (region → align → subtract) on moved fixtures and soups, and its errors.
+
+mod common;
+
+use common::*;
+use glam::Vec3;
+use hair_align::{
+    AlignError, FromFullOptions, LandmarkInput, SubtractOptions, hair_volume_from_full,
+    subtract_bust,
+};
+use hair_mesh::{TriMesh, Validation, VertexAttributes};
+
+fn opts() -> FromFullOptions {
+    // 6 mm voxels keep the test short (the default is 3 mm).
+    FromFullOptions::default().with_subtract(SubtractOptions::default().with_voxel(0.006))
+}
+
+#[test]
+fn moved_fixture_gives_the_volume_of_the_unmoved_one() {
+    let bust = bust();
+    let full = fixture_full("ponytail");
+    let o = opts();
+    let reference = subtract_bust(&full, &bust.mesh, &bust.scalp_patch, &o.subtract).expect("ref");
+    for seed in [1u64] {
+        let t = random_similarity(seed);
+        let out = hair_volume_from_full(&t.apply_mesh(&full), &bust, LandmarkInput::None, &o)
+            .expect("stage");
+        let v = &out.volume;
+        let rel = (v.volume_m3 - reference.volume_m3).abs() / reference.volume_m3;
+        eprintln!(
+            "seed {seed}: volume {:.4} L (unmoved {:.4} L, rel {rel:.4}), scalp coverage {:.3} (unmoved {:.3}), scalp vertices {}, face rms {:.3} mm",
+            v.volume_m3 * 1e3,
+            reference.volume_m3 * 1e3,
+            v.scalp_coverage,
+            reference.scalp_coverage,
+            v.scalp.iter().filter(|s| **s).count(),
+            face_rms(&bust, &t, &out.alignment.similarity) * 1e3
+        );
+        assert!(rel < 0.02, "volume differs by {rel}");
+        assert!((v.scalp_coverage - reference.scalp_coverage).abs() < 0.03);
+        assert!(v.scalp_coverage > 0.5, "ponytail covers most of the scalp");
+        assert!(hair_mesh::topology::is_closed_manifold(&v.mesh));
+    }
+}
+
+#[test]
+fn soups_give_the_same_alignment_and_volume() {
+    let bust = bust();
+    let o = opts();
+    for style in ["ponytail", "bob"] {
+        let full = fixture_full(style);
+        let t = random_similarity(7);
+        let clean = hair_volume_from_full(&t.apply_mesh(&full), &bust, LandmarkInput::None, &o)
+            .expect("clean");
+        let s = soup(&t.apply_mesh(&full), 11, 6, 0.01 * t.scale as f32);
+        let out = hair_volume_from_full(&s, &bust, LandmarkInput::None, &o).expect("soup");
+        let e_clean = face_rms(&bust, &t, &clean.alignment.similarity);
+        let e = face_rms(&bust, &t, &out.alignment.similarity);
+        let rel = (out.volume.volume_m3 - clean.volume.volume_m3).abs() / clean.volume.volume_m3;
+        eprintln!(
+            "{style} soup: face rms {:.3} mm (clean {:.3}), volume rel diff {rel:.4}, coverage {:.3} vs {:.3}",
+            e * 1e3,
+            e_clean * 1e3,
+            out.volume.scalp_coverage,
+            clean.volume.scalp_coverage
+        );
+        assert!(e <= 0.003);
+        assert!(rel < 0.03, "{style}: volume differs by {rel}");
+        assert!((out.volume.scalp_coverage - clean.volume.scalp_coverage).abs() < 0.05);
+    }
+}
+
+fn recolour(mesh: &TriMesh, f: impl Fn(Vec3) -> [f32; 4]) -> TriMesh {
+    let cols = mesh.positions().iter().map(|p| f(*p)).collect();
+    TriMesh::with_attributes(
+        mesh.positions().to_vec(),
+        mesh.triangles().to_vec(),
+        VertexAttributes {
+            colors: Some(cols),
+            ..Default::default()
+        },
+        Validation::Strict,
+    )
+    .expect("mesh")
+    .0
+}
+
+const HAIR: [f32; 4] = hair_synth::envelope::HAIR_COLOR;
+const SKIN: [f32; 4] = hair_synth::envelope::SKIN_COLOR;
+
+#[test]
+fn no_colours_is_an_error() {
+    let bust = bust();
+    let e = hair_volume_from_full(&bust.mesh, &bust, LandmarkInput::None, &opts())
+        .expect_err("no colours");
+    assert!(
+        matches!(
+            e,
+            AlignError::NoColours {
+                has_uvs: false,
+                has_texture: false
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("vertex colours"));
+}
+
+#[test]
+fn one_colour_everywhere_is_no_hair() {
+    let bust = bust();
+    let m = recolour(&bust.mesh, |_| SKIN);
+    let e = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect_err("no hair");
+    assert!(matches!(e, AlignError::NoHair { .. }), "{e}");
+    eprintln!("{e}");
+}
+
+#[test]
+fn a_cube_is_not_a_head() {
+    let bust = bust();
+    // A cube of side 0.4 m (an icosphere pushed onto the cube), hair-coloured on top.
+    let s = hair_mesh::primitives::icosphere(1.0, 5);
+    let (p, t, _) = s.into_parts();
+    let p: Vec<Vec3> = p.iter().map(|v| *v / v.abs().max_element() * 0.2).collect();
+    let cube = TriMesh::new(p, t, Validation::Clean).expect("cube").0;
+    let cube = recolour(&cube, |p| if p.y > 0.15 { HAIR } else { SKIN });
+    let e = hair_volume_from_full(&cube, &bust, LandmarkInput::None, &opts()).expect_err("cube");
+    eprintln!("{e}");
+    assert!(matches!(e, AlignError::NotAHead { .. }), "{e}");
+}
+
+#[test]
+fn hair_off_the_scalp_is_an_error() {
+    let bust = bust();
+    // The bust (skin) plus a hair-coloured ball floating 10 cm above the head.
+    let (lo, hi) = bust.mesh.bounding_box();
+    let c = Vec3::new(0.5 * (lo.x + hi.x), hi.y + 0.15, 0.0);
+    let ball = hair_mesh::primitives::icosphere(0.05, 3);
+    let (bp, bt, _) = bust.mesh.clone().into_parts();
+    let (sp, st, _) = ball.into_parts();
+    let n = bp.len() as u32;
+    let mut p = bp;
+    p.extend(sp.iter().map(|v| *v + c));
+    let mut t = bt;
+    t.extend(st.iter().map(|f| f.map(|i| i + n)));
+    let m = TriMesh::new(p, t, Validation::Strict).expect("mesh").0;
+    let m = recolour(&m, |p| if p.y > hi.y + 0.05 { HAIR } else { SKIN });
+    let e = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect_err("off scalp");
+    eprintln!("{e}");
+    assert!(matches!(e, AlignError::NoScalpContact { .. }), "{e}");
+}
