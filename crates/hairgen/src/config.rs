@@ -2,7 +2,8 @@
 
 use hair_align::SubtractOptions;
 use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
-use hair_field::{LiftOptions, StructureTensorOptions};
+use hair_field::{GuidanceOptions, LiftOptions, StructureTensorOptions};
+use hair_semantics::{PartingHint, SemanticsOptions};
 use hair_trace::TraceOptions;
 
 /// Default size of the rendered views (pixels; paper: 1024).
@@ -10,10 +11,29 @@ pub const DEFAULT_VIEW_SIZE: u32 = 1024;
 /// Default thickness of the envelope around hair cards (metres).
 pub const DEFAULT_CARD_THICKNESS: f32 = 0.010;
 
+/// Default erosion of the bust for the tracer's "entered the bust" stop (grid voxels; √3 keeps
+/// roots on the scalp surface from stopping at once).
+pub const DEFAULT_BUST_EROSION_VOXELS: f32 = 1.75;
+
+/// Where the surface direction evidence comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guidance {
+    /// The LMM's `gray.png` where a view has one, the classical cue elsewhere (default).
+    #[default]
+    Auto,
+    /// Only the LMM's `gray.png`; views without one give no evidence.
+    Lmm,
+    /// The classical cue only: difference of Gaussians + local contrast of the grey render.
+    Classical,
+    /// The surface's minimum principal curvature direction (no images).
+    Curvature,
+}
+
 /// The whole pipeline's configuration. Every field has a documented default; units are in each
 /// stage's option docs (metres; angles in degrees in this file).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct Config {
     /// Master seed: every stage's seed derives from it.
@@ -22,6 +42,21 @@ pub struct Config {
     pub view_size: u32,
     /// Envelope thickness around hair cards (metres; default [`DEFAULT_CARD_THICKNESS`]).
     pub card_thickness: f32,
+    /// Direction evidence source (default [`Guidance::Auto`]).
+    pub guidance: Guidance,
+    /// Classical guidance (DoG) options.
+    pub classical: GuidanceOptions,
+    /// Semantic partition options.
+    pub semantics: SemanticsOptions,
+    /// A parting given without an LMM (`none`, `centre`, `left`, `right` or a polyline);
+    /// overrides red overlays when set.
+    pub parting_hint: Option<PartingHint>,
+    /// Run the geometric ponytail/bun detector when no view has a constrained overlay
+    /// (default true).
+    pub detect_constrained: bool,
+    /// Bust erosion for the tracer, in subtraction-grid voxels
+    /// (default [`DEFAULT_BUST_EROSION_VOXELS`]).
+    pub bust_erosion_voxels: f32,
     /// `full \ bust` options.
     pub subtract: SubtractOptions,
     /// Structure tensor options.
@@ -44,6 +79,12 @@ impl Default for Config {
             seed: 0,
             view_size: DEFAULT_VIEW_SIZE,
             card_thickness: DEFAULT_CARD_THICKNESS,
+            guidance: Guidance::Auto,
+            classical: GuidanceOptions::default(),
+            semantics: SemanticsOptions::default(),
+            parting_hint: None,
+            detect_constrained: true,
+            bust_erosion_voxels: DEFAULT_BUST_EROSION_VOXELS,
             subtract: SubtractOptions::default(),
             structure_tensor: StructureTensorOptions::default(),
             lift: LiftOptions::default(),
@@ -78,6 +119,12 @@ impl Config {
             return Err(format!(
                 "strands must be in 1..=2000000, got {}",
                 self.trace.strands
+            ));
+        }
+        if !(0.0..=10.0).contains(&self.bust_erosion_voxels) {
+            return Err(format!(
+                "bust_erosion_voxels must be in 0..=10, got {}",
+                self.bust_erosion_voxels
             ));
         }
         Ok(())

@@ -8,6 +8,7 @@
 pub use foundation_clients as clients;
 pub use hair_align as align;
 pub use hair_diffuse as diffuse;
+pub use hair_eval as eval;
 pub use hair_field as field;
 pub use hair_groom as groom;
 pub use hair_mesh as mesh;
@@ -17,9 +18,13 @@ pub use hair_trace as trace;
 
 pub mod bust;
 pub mod config;
+pub mod models;
 pub mod output;
 pub mod pipeline;
 
 pub use bust::BustTemplate;
-pub use config::Config;
-pub use pipeline::{PipelineError, Reconstruction, Report, reconstruct_cards};
+pub use config::{Config, Guidance};
+pub use pipeline::{
+    PipelineError, Progress, Reconstruction, Report, Silent, reconstruct, reconstruct_cards,
+    reconstruct_cards_with, reconstruct_with,
+};

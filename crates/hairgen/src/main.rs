@@ -2,38 +2,52 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use clap::{Parser, Subcommand};
-use hairgen::output::{Existing, strand_contact_sheet, write_output};
-use hairgen::{BustTemplate, Config, reconstruct_cards};
+use clap::{Args, Parser, Subcommand};
+use hairgen::output::{
+    Existing, strand_contact_sheet, write_dir_atomically, write_output, write_reconstruction,
+    write_views_folder,
+};
+use hairgen::pipeline::{Progress, Reconstruction};
+use hairgen::{BustTemplate, Config, Guidance, PipelineError};
+use indicatif::{ProgressBar, ProgressStyle};
 
 #[derive(Parser)]
 #[command(
     name = "hairgen",
     version,
-    about = "Strand-based 3D hairstyles from one portrait (or a head+hair mesh)"
+    about = "Strand-based 3D hairstyles from one portrait (or a head+hair mesh)",
+    after_help = "Start with `hairgen demo`. Outputs: strands.hair/.usda/.abc, preview/*.png, report.json."
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
-#[derive(clap::Args, Clone)]
+/// Options shared by every reconstructing command.
+#[derive(Args, Clone, Default)]
 struct Common {
-    /// Number of strands to trace.
+    /// Number of strands to trace (paper: 50000).
     #[arg(long)]
     strands: Option<usize>,
-    /// Number of graph samples (volume + surface).
+    /// Number of graph samples, volume + surface (paper: ~10000).
     #[arg(long)]
     samples: Option<usize>,
     /// Master seed (same inputs + seed ⇒ identical output).
     #[arg(long)]
     seed: Option<u64>,
-    /// Size of the rendered views in pixels.
+    /// Size of the rendered views in pixels (paper: 1024).
     #[arg(long)]
     view_size: Option<u32>,
-    /// A TOML configuration file (CLI flags override it).
+    /// Direction evidence: auto (gray.png where present, else classical), lmm, classical, curvature.
+    #[arg(long, value_parser = parse_guidance)]
+    guidance: Option<Guidance>,
+    /// Parting without an LMM: none, centre, left, right, or a JSON file with a polyline
+    /// `[[x,y,z],…]` in metres.
+    #[arg(long)]
+    parting: Option<String>,
+    /// A TOML configuration file (flags override it; see `Config` in the docs).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Replace the output folder if it exists.
@@ -41,17 +55,80 @@ struct Common {
     force: bool,
 }
 
+/// A user's own bust template (DESIGN.md §4); all three or none.
+#[derive(Args, Clone, Default)]
+struct BustArgs {
+    /// Bust mesh (closed; OBJ/PLY/glTF in our frame). Default: the bundled MakeHuman bust.
+    #[arg(long, requires_all = ["scalp", "landmarks"])]
+    bust: Option<PathBuf>,
+    /// Scalp vertex list JSON `{"vertices":[...]}` of the bust.
+    #[arg(long, requires = "bust")]
+    scalp: Option<PathBuf>,
+    /// Landmarks JSON `{"left_eye":[x,y,z],"right_eye":[x,y,z],...}`.
+    #[arg(long, requires = "bust")]
+    landmarks: Option<PathBuf>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Runs the whole pipeline offline on the bundled default (a MakeHuman ponytail proxy on the
-    /// bundled bust, with its strand texture as classical guidance).
+    /// Runs the whole pipeline offline on the bundled defaults: a ground-truth ponytail with its
+    /// perfect LMM guidance, and a MakeHuman ponytail proxy with classical guidance.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        /// Which bundled hair proxy: ponytail01, long01, bob01, short02.
-        #[arg(long, default_value = "ponytail01")]
-        hair: String,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Portrait (via an LRM) or head+hair mesh → strands, with an LMM or the classical cues.
+    Run {
+        /// Portrait image (PNG/JPEG); needs --lrm.
+        #[arg(long, conflicts_with = "mesh", required_unless_present = "mesh")]
+        image: Option<PathBuf>,
+        /// Head+hair mesh in the bust frame (GLB/glTF/OBJ/PLY); skips the LRM.
+        #[arg(long)]
+        mesh: Option<PathBuf>,
+        /// LRM backend: tripo, http:URL, command:PROGRAM, replay:PATH.
+        #[arg(long, default_value = "tripo")]
+        lrm: String,
+        /// LMM backend: classical (no model), gemini, openai, command:PROGRAM, replay:DIR.
+        #[arg(long, default_value = "classical")]
+        lmm: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        bust: BustArgs,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Renders the views an LMM (or a person) should annotate: cameras.json, <view>.render.png,
+    /// PROMPTS.md. Fill in <view>.gray/.parting/.constrained.png, then run `reconstruct`.
+    Views {
+        /// Head+hair mesh in the bust frame.
+        #[arg(long)]
+        mesh: PathBuf,
+        /// Views folder to create.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        bust: BustArgs,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Reconstructs strands from a mesh and a views folder (cameras + any guidance images).
+    Reconstruct {
+        /// Head+hair mesh in the bust frame.
+        #[arg(long)]
+        mesh: PathBuf,
+        /// Views folder (cameras.json, optional <view>.gray/.parting/.constrained.png).
+        #[arg(long)]
+        views: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        bust: BustArgs,
         #[command(flatten)]
         common: Common,
     },
@@ -63,15 +140,8 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
-        /// Bust mesh (default: the bundled MakeHuman bust).
-        #[arg(long, requires_all = ["scalp", "landmarks"])]
-        bust: Option<PathBuf>,
-        /// Scalp vertex list JSON `{"vertices":[...]}`.
-        #[arg(long)]
-        scalp: Option<PathBuf>,
-        /// Landmarks JSON.
-        #[arg(long)]
-        landmarks: Option<PathBuf>,
+        #[command(flatten)]
+        bust: BustArgs,
         #[command(flatten)]
         common: Common,
     },
@@ -82,6 +152,38 @@ enum Command {
         /// Output groom.
         #[arg(long)]
         to: PathBuf,
+    },
+    /// Applies artist modifiers (in this order: scale, curl, clump, fuzz, densify, guides).
+    Groom {
+        /// Input groom.
+        input: PathBuf,
+        /// Output groom (format by extension).
+        #[arg(long)]
+        out: PathBuf,
+        /// Length factor (0.5 halves every strand, roots fixed).
+        #[arg(long)]
+        scale: Option<f32>,
+        /// Fuzz amplitude in metres, growing toward the tips.
+        #[arg(long)]
+        fuzz: Option<f32>,
+        /// Curl radius in metres.
+        #[arg(long)]
+        curl: Option<f32>,
+        /// Clump amount in [0, 1] toward guide strands.
+        #[arg(long)]
+        clump: Option<f32>,
+        /// Children interpolated per strand.
+        #[arg(long)]
+        densify: Option<usize>,
+        /// Mark this many strands as guides (farthest-point sampling of the roots).
+        #[arg(long)]
+        guides: Option<usize>,
+        /// Seed of the random modifiers.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Replace the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Renders a six-view contact sheet PNG of any groom file.
     Preview {
@@ -94,6 +196,74 @@ enum Command {
         #[arg(long, default_value_t = 512)]
         size: u32,
     },
+    /// Scores a groom against a reference groom (F1 at several radii/angles, lengths, roots on
+    /// the bundled scalp, bust penetration); prints JSON.
+    Eval {
+        /// Predicted groom.
+        #[arg(long)]
+        pred: PathBuf,
+        /// Reference groom.
+        #[arg(long)]
+        gt: PathBuf,
+        /// Also write the JSON here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Times every stage on the bundled ground-truth fixture at 10k/100k samples and 10k/50k
+    /// strands; prints a table (medians of --runs).
+    Bench {
+        /// Repetitions per configuration.
+        #[arg(long, default_value_t = 1)]
+        runs: usize,
+        /// Only the 10k-sample / 10k-strand configuration.
+        #[arg(long)]
+        quick: bool,
+        /// Custom configurations `SAMPLESxSTRANDS` (repeatable), e.g. `--size 10000x50000`.
+        #[arg(long, value_parser = parse_size)]
+        size: Vec<(usize, usize)>,
+    },
+}
+
+fn parse_size(s: &str) -> Result<(usize, usize), String> {
+    let err = || format!("{s:?}: expected SAMPLESxSTRANDS, e.g. 10000x50000");
+    let (a, b) = s.split_once('x').ok_or_else(err)?;
+    Ok((a.parse().map_err(|_| err())?, b.parse().map_err(|_| err())?))
+}
+
+fn parse_guidance(s: &str) -> Result<Guidance, String> {
+    match s {
+        "auto" => Ok(Guidance::Auto),
+        "lmm" => Ok(Guidance::Lmm),
+        "classical" => Ok(Guidance::Classical),
+        "curvature" => Ok(Guidance::Curvature),
+        _ => Err(format!("{s:?}: expected auto, lmm, classical or curvature")),
+    }
+}
+
+fn parse_parting(s: &str) -> Result<hairgen::semantics::PartingHint, String> {
+    use hairgen::semantics::PartingHint;
+    Ok(match s {
+        "none" => PartingHint::None,
+        "centre" | "center" => PartingHint::Centre,
+        "left" => PartingHint::Left,
+        "right" => PartingHint::Right,
+        path => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                format!(
+                    "--parting {path:?}: not none/centre/left/right and not a readable file: {e}"
+                )
+            })?;
+            let pts: Vec<[f32; 3]> = serde_json::from_str(&text).map_err(|e| {
+                format!("--parting {path}: expected a JSON list of [x,y,z] points in metres: {e}")
+            })?;
+            if pts.len() < 2 || pts.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(format!(
+                    "--parting {path}: a polyline needs at least 2 finite points"
+                ));
+            }
+            PartingHint::Polyline(pts)
+        }
+    })
 }
 
 fn config_from(common: &Common, base: Config) -> Result<Config, String> {
@@ -116,47 +286,90 @@ fn config_from(common: &Common, base: Config) -> Result<Config, String> {
     if let Some(s) = common.view_size {
         cfg.view_size = s;
     }
+    if let Some(g) = common.guidance {
+        cfg.guidance = g;
+    }
+    if let Some(p) = &common.parting {
+        cfg.parting_hint = Some(parse_parting(p)?);
+    }
     cfg.validate()?;
     Ok(cfg)
 }
 
-fn read_cards(path: &Path) -> Result<hair_mesh::TriMesh, String> {
+fn load_bust(b: &BustArgs) -> Result<BustTemplate, String> {
+    match (&b.bust, &b.scalp, &b.landmarks) {
+        (Some(m), Some(s), Some(l)) => BustTemplate::load(m, s, l),
+        _ => BustTemplate::bundled(),
+    }
+    .map_err(|e| e.to_string())
+}
+
+fn read_mesh(path: &Path) -> Result<hair_mesh::TriMesh, String> {
+    if !path.is_file() {
+        return Err(format!("{}: no such file", path.display()));
+    }
     hair_mesh::io::read_mesh(path, hair_mesh::Validation::Clean)
         .map(|(m, _)| m)
         .map_err(|e| e.to_string())
 }
 
-fn run_cards(
-    cards: &Path,
-    bust: BustTemplate,
-    out: &Path,
-    cfg: &Config,
-    force: bool,
-) -> Result<(), String> {
+fn sha256_file(path: &Path) -> Result<String, String> {
+    use sha2::Digest;
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(format!("{:x}", sha2::Sha256::digest(&bytes)))
+}
+
+fn existing(force: bool) -> Existing {
+    if force {
+        Existing::Replace
+    } else {
+        Existing::Refuse
+    }
+}
+
+fn refuse_existing(out: &Path, force: bool) -> Result<(), String> {
     if out.exists() && !force {
         return Err(format!(
             "{} already exists; choose another --out or pass --force to replace it",
             out.display()
         ));
     }
-    let t = Instant::now();
-    let cards = read_cards(cards)?;
-    eprintln!(
-        "hairgen: reconstructing ({} strands, {} samples, {}² views)…",
-        cfg.trace.strands, cfg.nodes.target_samples, cfg.view_size
-    );
-    let rec = reconstruct_cards(&cards, &bust, cfg).map_err(|e| e.to_string())?;
-    let existing = if force {
-        Existing::Replace
-    } else {
-        Existing::Refuse
-    };
-    let dir = write_output(out, &rec, existing).map_err(|e| e.to_string())?;
-    let r = &rec.report;
-    println!("hairgen: done in {:.1} s", t.elapsed().as_secs_f64());
-    for (name, s) in &r.stage_seconds {
-        println!("  {name:<16} {s:>7.2} s");
+    Ok(())
+}
+
+/// Spinners per stage on stderr (hidden when stderr is not a terminal).
+struct Spinner {
+    bar: ProgressBar,
+}
+
+impl Spinner {
+    fn new(title: &str) -> Spinner {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {prefix} {wide_msg} {elapsed}")
+                .expect("static template"),
+        );
+        bar.set_prefix(title.to_string());
+        bar.enable_steady_tick(Duration::from_millis(120));
+        Spinner { bar }
     }
+    fn done(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Progress for Spinner {
+    fn begin(&self, stage: &str) {
+        self.bar.set_message(stage.to_string());
+    }
+    fn end(&self, stage: &str, seconds: f64) {
+        self.bar.println(format!("  {stage:<12} {seconds:>7.2} s"));
+    }
+}
+
+fn summary(title: &str, rec: &Reconstruction, dir: &Path, seconds: f64) {
+    let r = &rec.report;
+    println!("hairgen: {title} done in {seconds:.1} s");
     println!(
         "  hair volume {:.2} L, {} faces, {} scalp vertices; {} of {} vertices observed",
         r.hair_volume_m3 * 1000.0,
@@ -165,12 +378,21 @@ fn run_cards(
         r.observed_vertices,
         rec.hair_mesh.vertex_count()
     );
+    let cues: Vec<String> = r.guidance.iter().map(|(v, c)| format!("{v}={c}")).collect();
+    println!("  guidance: {}", cues.join(" "));
+    let s = &r.semantics;
     println!(
-        "  {} surface + {} volume samples (r = {:.1} mm), {} edges",
+        "  regions: {} scalp / {} loose / {} gathering / {} constrained vertices; {} tied structure(s), {} parting(s)",
+        s.vertices[0], s.vertices[1], s.vertices[2], s.vertices[3], s.groups, s.partings
+    );
+    println!(
+        "  {} surface + {} volume samples (r = {:.1} mm), {} edges ({} cut by barriers, {} outside Ω)",
         r.surface_nodes,
         r.volume_nodes,
         r.sample_radius * 1000.0,
-        r.graph.edges
+        r.graph.edges,
+        r.graph.cut_by_barrier,
+        r.graph.cut_outside
     );
     if let Some(t) = &r.trace {
         println!(
@@ -185,51 +407,440 @@ fn run_cards(
     for w in &r.warnings {
         println!("  warning: {w}");
     }
-    println!("  output: {}", dir.display());
+    println!("  output:  {}", dir.display());
     println!("  preview: {}", dir.join("preview/strands.png").display());
+}
+
+fn run_reconstruct(
+    title: &str,
+    out: &Path,
+    force: bool,
+    inputs: &[&Path],
+    f: impl FnOnce(&dyn Progress) -> Result<Reconstruction, PipelineError>,
+) -> Result<(), String> {
+    refuse_existing(out, force)?;
+    let t = Instant::now();
+    let spin = Spinner::new(title);
+    let rec = f(&spin);
+    spin.done();
+    let mut rec = rec.map_err(|e| e.to_string())?;
+    for p in inputs {
+        rec.report
+            .inputs
+            .push((p.display().to_string(), sha256_file(p)?));
+    }
+    let dir = write_output(out, &rec, existing(force)).map_err(|e| e.to_string())?;
+    summary(title, &rec, &dir, t.elapsed().as_secs_f64());
     Ok(())
 }
 
-/// Reads any groom format (the extension picks it).
 fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, String> {
+    if !p.is_file() {
+        return Err(format!("{}: no such file", p.display()));
+    }
     hair_groom::read_groom(p).map_err(|e| e.to_string())
+}
+
+fn demo(out: &Path, common: &Common) -> Result<(), String> {
+    refuse_existing(out, common.force)?;
+    let mut base = Config::default();
+    // The demo favours speed: 512² views, 20k strands (flags override).
+    base.view_size = 512;
+    base.trace.strands = 20_000;
+    let cfg = config_from(common, base)?;
+    let fixtures = hairgen::bust::bundled_fixtures_dir();
+    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let t = Instant::now();
+
+    // 1. Ground-truth ponytail: its LRM-like mesh + perfect LMM guidance (hair-synth fixture).
+    let case = fixtures.join("synth").join("ponytail");
+    let full = read_mesh(&case.join("full.glb"))?;
+    let views = hairgen::render::ViewsDir::open(&case.join("views")).map_err(|e| e.to_string())?;
+    let spin = Spinner::new("ponytail (GT fixture, LMM guidance)");
+    let gt_rec = hairgen::reconstruct_with(&full, Some(&views), &bust, &cfg, &spin);
+    spin.done();
+    let gt_rec = gt_rec.map_err(|e| e.to_string())?;
+    let gt = read_any_groom(&case.join("gt.hair"))?;
+    let scalp_q = &bust.scalp_patch;
+    let ctx = hairgen::eval::EvalContext::new()
+        .with_bust(&bust.mesh)
+        .with_scalp(scalp_q);
+    let eval = hairgen::eval::evaluate(
+        &gt_rec.groom,
+        &gt,
+        &ctx,
+        &hairgen::eval::EvalOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+
+    // 2. MakeHuman ponytail proxy (hair cards), classical guidance from its strand texture.
+    let cards = read_mesh(&fixtures.join("hair").join("ponytail01").join("hair.obj"))?;
+    let spin = Spinner::new("ponytail01 (MakeHuman cards, classical)");
+    let mh_rec = hairgen::reconstruct_cards_with(&cards, &bust, &cfg, &spin);
+    spin.done();
+    let mh_rec = mh_rec.map_err(|e| e.to_string())?;
+
+    let dir = write_dir_atomically(out, existing(common.force), |tmp| {
+        let a = tmp.join("ponytail_gt");
+        let b = tmp.join("ponytail01_cards");
+        for d in [&a, &b] {
+            std::fs::create_dir_all(d)
+                .map_err(|e| PipelineError::Input(format!("{}: {e}", d.display())))?;
+        }
+        write_reconstruction(&a, &gt_rec)?;
+        std::fs::write(a.join("eval.json"), eval.to_json())
+            .map_err(|e| PipelineError::Input(format!("{}: {e}", a.display())))?;
+        write_reconstruction(&b, &mh_rec)
+    })
+    .map_err(|e| e.to_string())?;
+    let secs = t.elapsed().as_secs_f64();
+    summary(
+        "ponytail (GT fixture)",
+        &gt_rec,
+        &dir.join("ponytail_gt"),
+        secs,
+    );
+    for f in &eval.f1 {
+        println!(
+            "  vs ground truth: F1@{:.0}mm/{:.0}° = {:.3} (precision {:.3}, recall {:.3})",
+            f.radius_mm, f.angle_deg, f.f1, f.precision, f.recall
+        );
+    }
+    summary(
+        "ponytail01 (MakeHuman cards)",
+        &mh_rec,
+        &dir.join("ponytail01_cards"),
+        secs,
+    );
+    println!(
+        "hairgen: demo finished in {secs:.1} s; open {}",
+        dir.display()
+    );
+    Ok(())
+}
+
+fn run_cmd(
+    image: Option<PathBuf>,
+    mesh: Option<PathBuf>,
+    lrm: &str,
+    lmm: &str,
+    out: &Path,
+    bust: &BustArgs,
+    common: &Common,
+) -> Result<(), String> {
+    refuse_existing(out, common.force)?;
+    let cfg = config_from(common, Config::default())?;
+    let lmm_cfg = hairgen::models::parse_lmm(lmm).map_err(|e| e.to_string())?;
+    let lrm_cfg = match &image {
+        Some(_) => Some(hairgen::models::parse_lrm(lrm).map_err(|e| e.to_string())?),
+        None => None,
+    };
+    let bust_t = load_bust(bust)?;
+    let t = Instant::now();
+    let (full, input) = match (&image, &mesh) {
+        (Some(img), _) => {
+            let backend =
+                hairgen::models::build_lrm(lrm_cfg.as_ref().expect("parsed with --image"))
+                    .map_err(|e| e.to_string())?;
+            eprintln!(
+                "hairgen: asking the LRM ({lrm}) for a mesh of {}…",
+                img.display()
+            );
+            let m =
+                hairgen::models::mesh_from_portrait(img, &backend).map_err(|e| e.to_string())?;
+            (m, img.clone())
+        }
+        (None, Some(m)) => (read_mesh(m)?, m.clone()),
+        (None, None) => return Err("give --image PORTRAIT or --mesh MESH".into()),
+    };
+    let Some(lmm_cfg) = lmm_cfg else {
+        return run_reconstruct("run (classical)", out, common.force, &[&input], |p| {
+            hairgen::reconstruct_with(&full, None, &bust_t, &cfg, p)
+        });
+    };
+    // LMM: render the views, ask the model, then reconstruct from the filled views folder.
+    let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
+    let vol = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let views =
+        hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
+    let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
+        .map_err(|e| e.to_string())?;
+    let renders: Vec<_> = scene.iter().map(|s| s.render.clone()).collect();
+    let staging = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let vdir = staging.path().join("views");
+    write_views_folder(&vdir, &views, &renders).map_err(|e| e.to_string())?;
+    eprintln!(
+        "hairgen: asking the LMM ({lmm}) for guidance on {} views…",
+        views.len()
+    );
+    let lmm_report = hairgen::models::fill_views_with_lmm(
+        &vdir,
+        &views,
+        &renders,
+        &editor,
+        &hairgen::clients::PromptSet::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;
+    let spin = Spinner::new("run (LMM)");
+    let rec = hairgen::reconstruct_with(&full, Some(&vd), &bust_t, &cfg, &spin);
+    spin.done();
+    let mut rec = rec.map_err(|e| e.to_string())?;
+    rec.report
+        .inputs
+        .push((input.display().to_string(), sha256_file(&input)?));
+    for (v, k, o) in &lmm_report.answers {
+        if o != "image" {
+            rec.report.warnings.push(format!("LMM {v}.{k}: {o}"));
+        }
+    }
+    let dir = write_dir_atomically(out, existing(common.force), |tmp| {
+        write_reconstruction(tmp, &rec)?;
+        // Keep the LMM's answers next to the renders.
+        for entry in std::fs::read_dir(&vdir).map_err(|e| PipelineError::Internal(e.to_string()))? {
+            let entry = entry.map_err(|e| PipelineError::Internal(e.to_string()))?;
+            let to = tmp.join("views").join(entry.file_name());
+            std::fs::copy(entry.path(), &to)
+                .map_err(|e| PipelineError::Internal(format!("{}: {e}", to.display())))?;
+        }
+        Ok(())
+    })
+    .map_err(|e| e.to_string())?;
+    summary("run (LMM)", &rec, &dir, t.elapsed().as_secs_f64());
+    Ok(())
+}
+
+fn views_cmd(mesh: &Path, out: &Path, bust: &BustArgs, common: &Common) -> Result<(), String> {
+    refuse_existing(out, common.force)?;
+    let cfg = config_from(common, Config::default())?;
+    let bust_t = load_bust(bust)?;
+    let full = read_mesh(mesh)?;
+    let vol = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let views =
+        hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
+    let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
+        .map_err(|e| e.to_string())?;
+    let renders: Vec<_> = scene.into_iter().map(|s| s.render).collect();
+    let dir = write_dir_atomically(out, existing(common.force), |tmp| {
+        write_views_folder(tmp, &views, &renders)
+    })
+    .map_err(|e| e.to_string())?;
+    println!(
+        "hairgen: wrote {} views to {}; see {} for what to fill in, then run\n  hairgen reconstruct --mesh {} --views {} --out OUT",
+        views.len(),
+        dir.display(),
+        dir.join("PROMPTS.md").display(),
+        mesh.display(),
+        dir.display()
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn groom_cmd(
+    input: &Path,
+    out: &Path,
+    scale: Option<f32>,
+    fuzz: Option<f32>,
+    curl: Option<f32>,
+    clump: Option<f32>,
+    densify: Option<usize>,
+    guides: Option<usize>,
+    seed: u64,
+    force: bool,
+) -> Result<(), String> {
+    use hair_groom::modifiers as m;
+    if out.exists() && !force {
+        return Err(format!(
+            "{} already exists; choose another --out or pass --force to replace it",
+            out.display()
+        ));
+    }
+    let mut g = read_any_groom(input)?;
+    let e = |e: hair_groom::modifiers::ModifierError| e.to_string();
+    if let Some(f) = scale {
+        g = m::scale_length(
+            &g,
+            &m::LengthScaleOptions::default()
+                .with_factor(f)
+                .with_seed(seed),
+        )
+        .map_err(e)?;
+    }
+    if let Some(r) = curl {
+        g = m::curl(
+            &g,
+            &m::CurlOptions::default().with_radius(r).with_seed(seed),
+        )
+        .map_err(e)?;
+    }
+    if let Some(a) = clump {
+        g = m::clump(&g, &m::ClumpOptions::default().with_amount(a)).map_err(e)?;
+    }
+    if let Some(a) = fuzz {
+        g = m::fuzz(
+            &g,
+            &m::FuzzOptions::default().with_amplitude(a).with_seed(seed),
+        )
+        .map_err(e)?;
+    }
+    if let Some(n) = densify {
+        g = m::densify(
+            &g,
+            &m::DensifyOptions::default()
+                .with_children_per_source(n)
+                .with_seed(seed),
+        )
+        .map_err(e)?;
+    }
+    if let Some(n) = guides {
+        g = m::select_guides(
+            &g,
+            &m::GuideSelectionOptions::default()
+                .with_count(m::GuideCount::Count(n))
+                .with_seed(seed),
+        )
+        .map_err(e)?;
+    }
+    hair_groom::write_groom(out, &g).map_err(|e| e.to_string())?;
+    println!(
+        "hairgen: wrote {} strands ({} points) to {}",
+        g.strand_count(),
+        g.point_count(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn eval_cmd(pred: &Path, gt: &Path, out: Option<&Path>) -> Result<(), String> {
+    let p = read_any_groom(pred)?;
+    let g = read_any_groom(gt)?;
+    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let ctx = hairgen::eval::EvalContext::new()
+        .with_bust(&bust.mesh)
+        .with_scalp(&bust.scalp_patch);
+    let r = hairgen::eval::evaluate(&p, &g, &ctx, &hairgen::eval::EvalOptions::default())
+        .map_err(|e| e.to_string())?;
+    let json = r.to_json();
+    println!("{json}");
+    if let Some(o) = out {
+        std::fs::write(o, &json).map_err(|e| format!("{}: {e}", o.display()))?;
+    }
+    Ok(())
+}
+
+fn bench_cmd(runs: usize, quick: bool, sizes: &[(usize, usize)]) -> Result<(), String> {
+    if runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    let fixtures = hairgen::bust::bundled_fixtures_dir();
+    let case = fixtures.join("synth").join("ponytail");
+    let full = read_mesh(&case.join("full.glb"))?;
+    let views = hairgen::render::ViewsDir::open(&case.join("views")).map_err(|e| e.to_string())?;
+    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let configs: &[(usize, usize)] = if !sizes.is_empty() {
+        sizes
+    } else if quick {
+        &[(10_000, 10_000)]
+    } else {
+        &[
+            (10_000, 10_000),
+            (10_000, 50_000),
+            (100_000, 10_000),
+            (100_000, 50_000),
+        ]
+    };
+    println!(
+        "hairgen bench: fixture synth/ponytail ({} faces), {} view(s) of {}², {} core(s), median of {runs} run(s)",
+        full.face_count(),
+        views.views().len(),
+        views.views()[0].camera.width,
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
+    let mut header = false;
+    for &(samples, strands) in configs {
+        let mut cfg = Config::default();
+        cfg.nodes.target_samples = samples;
+        cfg.trace.strands = strands;
+        cfg.validate()?;
+        let mut all: Vec<Vec<(String, f64)>> = Vec::new();
+        for _ in 0..runs {
+            let rec = hairgen::reconstruct(&full, Some(&views), &bust, &cfg)
+                .map_err(|e| e.to_string())?;
+            all.push(rec.report.stage_seconds.clone());
+        }
+        let names: Vec<String> = all[0].iter().map(|(n, _)| n.clone()).collect();
+        if !header {
+            print!("{:>8} {:>8}", "samples", "strands");
+            for n in &names {
+                print!(" {n:>10}");
+            }
+            println!(" {:>10}", "total");
+            header = true;
+        }
+        print!("{samples:>8} {strands:>8}");
+        let mut total = 0.0;
+        for (i, _) in names.iter().enumerate() {
+            let mut v: Vec<f64> = all.iter().map(|r| r[i].1).collect();
+            v.sort_by(f64::total_cmp);
+            let med = v[v.len() / 2];
+            total += med;
+            print!(" {med:>10.3}");
+        }
+        println!(" {total:>10.3}");
+    }
+    Ok(())
 }
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Demo { out, hair, common } => {
-            let mut base = Config::default();
-            // The demo favours speed: 512² views, 20k strands (flags override).
-            base.view_size = 512;
-            base.trace.strands = 20_000;
-            let cfg = config_from(&common, base)?;
-            let cards = hairgen::bust::bundled_fixtures_dir()
-                .join("hair")
-                .join(&hair)
-                .join("hair.obj");
-            if !cards.exists() {
-                return Err(format!(
-                    "no bundled hair proxy `{hair}` (try ponytail01, long01, bob01, short02)"
-                ));
-            }
-            let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
-            run_cards(&cards, bust, &out, &cfg, common.force)
+        Command::Demo { out, common } => demo(&out, &common),
+        Command::Run {
+            image,
+            mesh,
+            lrm,
+            lmm,
+            out,
+            bust,
+            common,
+        } => run_cmd(image, mesh, &lrm, &lmm, &out, &bust, &common),
+        Command::Views {
+            mesh,
+            out,
+            bust,
+            common,
+        } => views_cmd(&mesh, &out, &bust, &common),
+        Command::Reconstruct {
+            mesh,
+            views,
+            out,
+            bust,
+            common,
+        } => {
+            refuse_existing(&out, common.force)?;
+            let cfg = config_from(&common, Config::default())?;
+            let bust_t = load_bust(&bust)?;
+            let full = read_mesh(&mesh)?;
+            let vd = hairgen::render::ViewsDir::open(&views).map_err(|e| e.to_string())?;
+            run_reconstruct("reconstruct", &out, common.force, &[&mesh], |p| {
+                hairgen::reconstruct_with(&full, Some(&vd), &bust_t, &cfg, p)
+            })
         }
         Command::Cards {
             cards,
             out,
             bust,
-            scalp,
-            landmarks,
             common,
         } => {
+            refuse_existing(&out, common.force)?;
             let cfg = config_from(&common, Config::default())?;
-            let bust = match (bust, scalp, landmarks) {
-                (Some(b), Some(s), Some(l)) => BustTemplate::load(&b, &s, &l),
-                _ => BustTemplate::bundled(),
-            }
-            .map_err(|e| e.to_string())?;
-            run_cards(&cards, bust, &out, &cfg, common.force)
+            let bust_t = load_bust(&bust)?;
+            let m = read_mesh(&cards)?;
+            run_reconstruct("cards", &out, common.force, &[&cards], |p| {
+                hairgen::reconstruct_cards_with(&m, &bust_t, &cfg, p)
+            })
         }
         Command::Export { input, to } => {
             let g = read_any_groom(&input)?;
@@ -241,13 +852,29 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             Ok(())
         }
+        Command::Groom {
+            input,
+            out,
+            scale,
+            fuzz,
+            curl,
+            clump,
+            densify,
+            guides,
+            seed,
+            force,
+        } => groom_cmd(
+            &input, &out, scale, fuzz, curl, clump, densify, guides, seed, force,
+        ),
         Command::Preview { input, out, size } => {
             let g = read_any_groom(&input)?;
             if g.strand_count() == 0 {
                 return Err(format!("{}: the groom has no strands", input.display()));
             }
-            let mut vopts = hair_render::ViewOptions::default();
-            vopts.size = size;
+            if !(16..=4096).contains(&size) {
+                return Err(format!("--size must be in 16..=4096 pixels, got {size}"));
+            }
+            let vopts = hair_render::ViewOptions::default().with_size(size);
             let views = hair_render::standard_views_for_points(g.points(), &vopts)
                 .map_err(|e| e.to_string())?;
             let sheet = strand_contact_sheet(&g, &views, None).map_err(|e| e.to_string())?;
@@ -255,6 +882,8 @@ fn run(cli: Cli) -> Result<(), String> {
             println!("hairgen: wrote {}", out.display());
             Ok(())
         }
+        Command::Eval { pred, gt, out } => eval_cmd(&pred, &gt, out.as_deref()),
+        Command::Bench { runs, quick, size } => bench_cmd(runs, quick, &size),
     }
 }
 

@@ -53,6 +53,16 @@ pub fn write_output(
     rec: &Reconstruction,
     existing: Existing,
 ) -> Result<PathBuf, PipelineError> {
+    write_dir_atomically(out, existing, |tmp| write_reconstruction(tmp, rec))
+}
+
+/// Runs `fill` on a temporary sibling folder of `out` and renames it to `out` when `fill`
+/// succeeds; on failure the temporary folder is removed and `out` is untouched.
+pub fn write_dir_atomically(
+    out: &Path,
+    existing: Existing,
+    fill: impl FnOnce(&Path) -> Result<(), PipelineError>,
+) -> Result<PathBuf, PipelineError> {
     if out.exists() && existing == Existing::Refuse {
         return Err(PipelineError::Input(format!(
             "{} already exists; choose another --out or pass --force to replace it",
@@ -72,8 +82,8 @@ pub fn write_output(
     if tmp.exists() {
         std::fs::remove_dir_all(&tmp).map_err(io_err(&tmp))?;
     }
-    let result = write_into(&tmp, rec);
-    if let Err(e) = result {
+    std::fs::create_dir_all(&tmp).map_err(io_err(&tmp))?;
+    if let Err(e) = fill(&tmp) {
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
@@ -82,6 +92,36 @@ pub fn write_output(
     }
     std::fs::rename(&tmp, out).map_err(io_err(out))?;
     Ok(out.to_path_buf())
+}
+
+/// Writes a views folder for an LMM or a person: `cameras.json`, `<name>.render.png` per view
+/// and `PROMPTS.md` (the three prompts and the file names to fill in).
+pub fn write_views_folder(
+    dir: &Path,
+    views: &[View],
+    renders: &[RgbImage],
+) -> Result<(), PipelineError> {
+    hair_render::write_views_dir(dir, views, renders)
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
+    let (w, h) = views
+        .first()
+        .map(|v| (v.camera.width, v.camera.height))
+        .unwrap_or((0, 0));
+    foundation_clients::write_prompts_md(
+        dir,
+        &names,
+        &foundation_clients::PromptSet::default(),
+        w,
+        h,
+    )
+    .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    Ok(())
+}
+
+/// Writes a reconstruction's files into an existing folder `dir` (see [`write_output`]).
+pub fn write_reconstruction(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
+    write_into(dir, rec)
 }
 
 fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {

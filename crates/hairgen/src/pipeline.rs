@@ -1,19 +1,34 @@
 //! The pipeline: stage calls in order, timings and counts into a [`Report`].
+//!
+//! Two entry points share one back half:
+//!
+//! - [`reconstruct`]: a head+hair mesh (an LRM's output, in the bust frame) plus an optional
+//!   views folder (cameras + LMM guidance, DESIGN.md §4) → Ω = full \ bust → G-buffers →
+//!   direction field (the folder's `gray.png` where present, else the classical cue) →
+//!   semantic partition (the folder's red/blue overlays, else the user's parting hint and the
+//!   geometric ponytail/bun detector) → sample graph with barrier cuts → Stages I–III → strands.
+//! - [`reconstruct_cards`]: hair given as textured cards (a MakeHuman proxy): Ω = envelope of
+//!   the cards \ bust, guidance = the structure tensor of the cards' textured render.
+//!
+//! Each step is a public function ([`hair_volume`], [`render_views`], [`direction_field`],
+//! [`semantic_partition`], [`orientation_field`], [`trace_strands`]) so a library user can run
+//! one stage or all. Nothing algorithmic lives here: every step calls a stage crate.
 
 use std::time::Instant;
 
 use glam::Vec3;
+use hair_align::HairVolume;
 use hair_diffuse::{EdgeFilter, VertexData, build_graph, diffuse, sample_nodes};
-use hair_field::{ImageF32, ViewEvidence, aggregate_views, structure_tensor_orientation};
+use hair_field::{ImageF32, Orientation2d, ViewEvidence, aggregate_views};
 use hair_groom::Groom;
 use hair_mesh::{TriMesh, Validation};
-use hair_render::{GBuffer, RasterOptions, View, rasterize};
-use hair_semantics::Region;
+use hair_render::{GBuffer, NO_FACE, RasterOptions, View, ViewImageKind, ViewsDir, rasterize};
+use hair_semantics::{BarrierSet, ConstrainedFallback, Region, SemanticsInput, SurfacePartition};
 use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp};
 use image::RgbImage;
 
 use crate::bust::BustTemplate;
-use crate::config::Config;
+use crate::config::{Config, Guidance};
 
 /// Errors of the pipeline; each names the stage or input.
 #[derive(Debug, thiserror::Error)]
@@ -42,24 +57,54 @@ fn stage<E: std::fmt::Display>(stage: &'static str) -> impl Fn(E) -> PipelineErr
     }
 }
 
+/// What the semantic stage found, for the report.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct SemanticsReport {
+    /// Vertices per region kind: scalp, loose, gathering, constrained.
+    pub vertices: [usize; 4],
+    /// Constrained structures (ponytails, buns).
+    pub groups: u32,
+    /// Parting curves after merging.
+    pub partings: usize,
+    /// Barrier triangles.
+    pub barrier_triangles: usize,
+    /// Views whose parting / constrained overlays were given.
+    pub overlay_views: [usize; 2],
+    /// Geometric detections `(confidence)`, when the detector ran.
+    pub detections: Vec<f32>,
+    /// The stage's diagnostics, one line each.
+    pub diagnostics: Vec<String>,
+}
+
 /// Timings, counts and parameters of one run (`report.json`).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Report {
+    /// hairgen version.
+    pub version: String,
+    /// The configuration used (every parameter).
+    pub config: Option<Config>,
+    /// Input files and their SHA-256 (filled by the caller, e.g. the CLI).
+    pub inputs: Vec<(String, String)>,
     /// Seconds per stage, in order.
     pub stage_seconds: Vec<(String, f64)>,
-    /// Hair volume (cubic metres) and its mesh size.
+    /// Hair volume (cubic metres).
     pub hair_volume_m3: f64,
     /// Faces of Ω.
     pub hair_faces: usize,
     /// Ω vertices on the scalp.
     pub scalp_vertices: usize,
+    /// Where the direction evidence came from, per view (`gray.png`, `classical`, `texture`,
+    /// `none`).
+    pub guidance: Vec<(String, String)>,
     /// Views used and their lifting statistics.
     pub views: Vec<hair_field::ViewStats>,
     /// Ω vertices with direction evidence.
     pub observed_vertices: usize,
+    /// Semantic partition summary.
+    pub semantics: SemanticsReport,
     /// Poisson radius of the graph nodes (metres).
     pub sample_radius: f32,
-    /// Surface and volume nodes.
+    /// Surface nodes.
     pub surface_nodes: usize,
     /// Volume nodes.
     pub volume_nodes: usize,
@@ -75,13 +120,33 @@ pub struct Report {
     pub warnings: Vec<String>,
 }
 
+/// Receives stage start/end events (the CLI draws progress spinners from them).
+pub trait Progress: Sync {
+    /// A stage starts.
+    fn begin(&self, _stage: &str) {}
+    /// A stage ended after `seconds`.
+    fn end(&self, _stage: &str, _seconds: f64) {}
+}
+
+/// A [`Progress`] that ignores everything.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Silent;
+impl Progress for Silent {}
+
 impl Report {
-    fn time<T>(&mut self, name: &str, f: impl FnOnce() -> T) -> T {
+    fn time<T>(&mut self, p: &dyn Progress, name: &str, f: impl FnOnce() -> T) -> T {
+        p.begin(name);
         let t = Instant::now();
         let out = f();
-        self.stage_seconds
-            .push((name.to_string(), t.elapsed().as_secs_f64()));
+        let s = t.elapsed().as_secs_f64();
+        p.end(name, s);
+        self.stage_seconds.push((name.to_string(), s));
         out
+    }
+
+    /// Total seconds over all stages.
+    pub fn total_seconds(&self) -> f64 {
+        self.stage_seconds.iter().map(|(_, s)| s).sum()
     }
 }
 
@@ -102,6 +167,42 @@ pub struct Reconstruction {
     pub report: Report,
 }
 
+/// One rendered view of the scene Ω ∪ bust.
+#[derive(Clone, Debug)]
+pub struct SceneView {
+    /// The view.
+    pub view: View,
+    /// G-buffer of Ω ∪ bust: face ids `< Ω.face_count()` are hair, larger ones the bust.
+    pub gbuffer: GBuffer,
+    /// Untextured grey render of Ω ∪ bust (the LMM's input).
+    pub render: RgbImage,
+    /// Depth of the bust alone (strand previews are occluded by it).
+    pub bust_depth: Vec<f32>,
+}
+
+impl SceneView {
+    /// `true` on pixels where Ω is the visible surface. Shape `[width · height]`.
+    pub fn hair_mask(&self, hair_faces: usize) -> Vec<bool> {
+        self.gbuffer
+            .face_id
+            .iter()
+            .map(|&f| f != NO_FACE && (f as usize) < hair_faces)
+            .collect()
+    }
+
+    /// The G-buffer restricted to Ω (bust pixels become empty): what the semantic stage reads.
+    pub fn hair_gbuffer(&self, hair_faces: usize) -> GBuffer {
+        let mut g = self.gbuffer.clone();
+        for f in &mut g.face_id {
+            if *f != NO_FACE && (*f as usize) >= hair_faces {
+                *f = NO_FACE;
+            }
+        }
+        g
+    }
+}
+
+/// Concatenates meshes (vertex indices offset), as one scene for rendering.
 fn concat(a: &TriMesh, b: &TriMesh) -> Result<TriMesh, PipelineError> {
     let off = a.vertex_count() as u32;
     let mut p = a.positions().to_vec();
@@ -113,27 +214,507 @@ fn concat(a: &TriMesh, b: &TriMesh) -> Result<TriMesh, PipelineError> {
         .map_err(|e| PipelineError::Internal(format!("scene assembly: {e}")))
 }
 
-struct InsideOmega<'a>(&'a hair_mesh::volume::SdfGrid);
-impl EdgeFilter for InsideOmega<'_> {
-    fn inside_volume(&self, p: Vec3) -> bool {
-        self.0.sample(p) < 0.5 * self.0.grid().voxel
+/// Step 1: Ω = full \ bust (hair-align), with scalp labels.
+///
+/// `full` is the LRM's head+hair mesh already in the bust frame (the fixtures' `full.glb`).
+pub fn hair_volume(
+    full: &TriMesh,
+    bust: &BustTemplate,
+    cfg: &Config,
+) -> Result<HairVolume, PipelineError> {
+    hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
+        .map_err(stage("subtract"))
+}
+
+/// The six standard views framing Ω (DESIGN.md §5), at `cfg.view_size`.
+pub fn standard_views_for(omega: &TriMesh, cfg: &Config) -> Result<Vec<View>, PipelineError> {
+    let (lo, hi) = omega.bounding_box();
+    let vopts = hair_render::ViewOptions::default().with_size(cfg.view_size);
+    hair_render::standard_views(lo, hi, &vopts).map_err(stage("views"))
+}
+
+/// Step 2: G-buffers and grey renders of Ω ∪ bust for every view.
+pub fn render_views(
+    omega: &TriMesh,
+    bust: &TriMesh,
+    views: &[View],
+) -> Result<Vec<SceneView>, PipelineError> {
+    let scene = concat(omega, bust)?;
+    let raster = RasterOptions::default();
+    views
+        .iter()
+        .map(|v| {
+            let g = rasterize(&scene, &v.camera, &raster).map_err(stage("render"))?;
+            let render = hair_render::shade_grey(
+                &scene,
+                &v.camera,
+                &g,
+                &hair_render::ShadeOptions::default(),
+            )
+            .map_err(stage("render"))?;
+            let gb = rasterize(bust, &v.camera, &raster).map_err(stage("render"))?;
+            Ok(SceneView {
+                view: v.clone(),
+                gbuffer: g,
+                render,
+                bust_depth: gb.depth,
+            })
+        })
+        .collect()
+}
+
+/// Per-view guidance images handed to [`direction_field`] and [`semantic_partition`].
+#[derive(Clone, Debug, Default)]
+pub struct ViewGuidance {
+    /// Grayscale strand guidance (`gray.png`), if the LMM / the user gave one.
+    pub gray: Option<ImageF32>,
+    /// `parting.png`.
+    pub parting: Option<RgbImage>,
+    /// `constrained.png`.
+    pub constrained: Option<RgbImage>,
+}
+
+/// Reads the guidance of every view from a views folder (missing files = no evidence).
+pub fn read_guidance(dir: &ViewsDir) -> Result<Vec<ViewGuidance>, PipelineError> {
+    (0..dir.views().len())
+        .map(|i| {
+            let read = |k| {
+                dir.read(i, k)
+                    .map_err(|e| PipelineError::Input(e.to_string()))
+            };
+            Ok(ViewGuidance {
+                gray: read(ViewImageKind::Gray)?.map(|g| ImageF32::from_dynamic(&g)),
+                parting: read(ViewImageKind::Parting)?.map(|g| g.to_rgb8()),
+                constrained: read(ViewImageKind::Constrained)?.map(|g| g.to_rgb8()),
+            })
+        })
+        .collect()
+}
+
+/// The per-vertex direction field with its lifting statistics and, per view, the cue used.
+#[derive(Clone, Debug)]
+pub struct DirectionField {
+    /// Per-vertex tensors, directions, confidences.
+    pub field: hair_field::VertexField,
+    /// Lifting statistics.
+    pub diagnostics: hair_field::LiftDiagnostics,
+    /// `(view, cue)`: `gray.png`, `classical`, `texture`, `curvature` or `none`.
+    pub cues: Vec<(String, String)>,
+}
+
+/// Step 3: the per-vertex direction field of Ω from the views' guidance, per `cfg.guidance`
+/// ([`Guidance`]): the LMM's `gray.png`, the classical DoG of the grey render, or the surface
+/// curvature. Returns the field and, per view, which cue was used.
+pub fn direction_field(
+    omega: &TriMesh,
+    scene: &[SceneView],
+    guidance: &[ViewGuidance],
+    cfg: &Config,
+) -> Result<DirectionField, PipelineError> {
+    if cfg.guidance == Guidance::Curvature {
+        let f = hair_field::curvature_field(omega);
+        let d = hair_field::LiftDiagnostics {
+            observed_vertices: f.observed_count(),
+            ..Default::default()
+        };
+        let used = scene
+            .iter()
+            .map(|s| (s.view.name.clone(), "curvature".to_string()))
+            .collect();
+        return Ok(DirectionField {
+            field: f,
+            diagnostics: d,
+            cues: used,
+        });
     }
+    let nf = omega.face_count();
+    let per_view: Vec<(Option<Orientation2d>, String)> = scene
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let mask = s.hair_mask(nf);
+            let gray = guidance.get(i).and_then(|g| g.gray.as_ref());
+            let source = match (cfg.guidance, gray) {
+                (Guidance::Auto | Guidance::Lmm, Some(g)) => Some((g.clone(), "gray.png")),
+                (Guidance::Lmm, None) => None,
+                _ => {
+                    let r =
+                        ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(s.render.clone()));
+                    let g = hair_field::classical_guidance(&r, Some(&mask), &cfg.classical)
+                        .map_err(stage("field"))?;
+                    Some((g, "classical"))
+                }
+            };
+            match source {
+                None => Ok((None, "none".to_string())),
+                Some((g, name)) => {
+                    let o = hair_field::structure_tensor_orientation(
+                        &g,
+                        Some(&mask),
+                        &cfg.structure_tensor,
+                    )
+                    .map_err(stage("field"))?;
+                    Ok((Some(o), name.to_string()))
+                }
+            }
+        })
+        .collect::<Result<_, PipelineError>>()?;
+    let evidence: Vec<ViewEvidence> = scene
+        .iter()
+        .zip(&per_view)
+        .filter_map(|(s, (o, _))| {
+            o.as_ref().map(|o| ViewEvidence {
+                name: &s.view.name,
+                camera: &s.view.camera,
+                gbuffer: &s.gbuffer,
+                orientation: o,
+            })
+        })
+        .collect();
+    let (field, diag) = aggregate_views(omega, &evidence, &cfg.lift).map_err(stage("field"))?;
+    let used = scene
+        .iter()
+        .zip(per_view)
+        .map(|(s, (_, n))| (s.view.name.clone(), n))
+        .collect();
+    Ok(DirectionField {
+        field,
+        diagnostics: diag,
+        cues: used,
+    })
+}
+
+/// Step 4: the semantic partition of Ω (hair-semantics): overlays where given, else the
+/// configured parting hint and (if enabled) the geometric ponytail/bun detector.
+pub fn semantic_partition(
+    vol: &HairVolume,
+    bust: &BustTemplate,
+    scene: &[SceneView],
+    guidance: &[ViewGuidance],
+    cfg: &Config,
+) -> Result<SurfacePartition, PipelineError> {
+    let nf = vol.mesh.face_count();
+    let gbuffers: Vec<GBuffer> = scene
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let g = guidance.get(i);
+            if g.is_some_and(|g| g.parting.is_some() || g.constrained.is_some()) {
+                s.hair_gbuffer(nf)
+            } else {
+                GBuffer {
+                    width: 0,
+                    height: 0,
+                    depth: Vec::new(),
+                    face_id: Vec::new(),
+                    bary: Vec::new(),
+                    normal: Vec::new(),
+                }
+            }
+        })
+        .collect();
+    let mut views = Vec::new();
+    let mut any_constrained = false;
+    for (i, s) in scene.iter().enumerate() {
+        let Some(g) = guidance.get(i) else { continue };
+        if g.parting.is_none() && g.constrained.is_none() {
+            continue;
+        }
+        any_constrained |= g.constrained.is_some();
+        views.push(hair_semantics::ViewInput {
+            view: &s.view,
+            gbuffer: Some(&gbuffers[i]),
+            parting: g.parting.as_ref(),
+            constrained: g.constrained.as_ref(),
+        });
+    }
+    let fallback = if !any_constrained && cfg.detect_constrained {
+        ConstrainedFallback::Detect
+    } else {
+        ConstrainedFallback::Off
+    };
+    let input = SemanticsInput {
+        views,
+        parting_hint: cfg.parting_hint.clone(),
+        scalp_mesh: Some(&bust.scalp_patch),
+        head: Some(&bust.mesh),
+        constrained_fallback: fallback,
+    };
+    hair_semantics::partition(&vol.mesh, &vol.scalp, &input, &cfg.semantics)
+        .map_err(stage("semantics"))
+}
+
+/// Graph edge filter: cut edges that cross a parting barrier or whose midpoint leaves Ω.
+struct Filter<'a> {
+    sdf: &'a hair_mesh::volume::SdfGrid,
+    barriers: &'a BarrierSet,
+}
+
+impl EdgeFilter for Filter<'_> {
+    fn crosses_barrier(&self, p: Vec3, q: Vec3) -> bool {
+        self.barriers.crosses(p, q)
+    }
+    fn inside_volume(&self, p: Vec3) -> bool {
+        self.sdf.sample(p) < 0.5 * self.sdf.grid().voxel
+    }
+}
+
+/// The diffused orientation field on the sample graph (step 5's output).
+#[derive(Clone, Debug)]
+pub struct OrientationSamples {
+    /// Node positions (metres).
+    pub positions: Vec<Vec3>,
+    /// Unit orientations.
+    pub orientations: Vec<Vec3>,
+    /// Node kinds for tracing.
+    pub kinds: Vec<SampleKind>,
+}
+
+/// Step 5: sample graph + Stages I–III (hair-diffuse) from the surface field and partition.
+pub fn orientation_field(
+    vol: &HairVolume,
+    field: &hair_field::VertexField,
+    part: &SurfacePartition,
+    cfg: &Config,
+    report: &mut Report,
+    p: &dyn Progress,
+) -> Result<OrientationSamples, PipelineError> {
+    let nodes = report
+        .time(p, "samples", || {
+            sample_nodes(
+                &vol.mesh,
+                &vol.sdf,
+                VertexData {
+                    tensors: &field.tensors,
+                    confidence: &field.confidence,
+                    parting: &part.parting_vertices,
+                    regions: &part.regions,
+                },
+                &cfg.nodes.clone().with_seed(cfg.seed),
+            )
+        })
+        .map_err(stage("samples"))?;
+    report.sample_radius = nodes.radius;
+    report.surface_nodes = nodes.surface.len();
+    report.volume_nodes = nodes.volume.len();
+    let filter = Filter {
+        sdf: &vol.sdf,
+        barriers: &part.barriers,
+    };
+    let graph = report
+        .time(p, "graph", || {
+            build_graph(&nodes.surface, &nodes.volume, &cfg.graph, &filter)
+        })
+        .map_err(stage("graph"))?;
+    report.graph = graph.stats().clone();
+    let d = report
+        .time(p, "diffuse", || {
+            diffuse(&graph, &nodes.inputs, &cfg.diffusion)
+        })
+        .map_err(stage("diffuse"))?;
+    report.solves = vec![d.stage1.solve.clone(), d.stage3.solve.clone()];
+    report.orientation = d.stage2.report.clone();
+    let mut out = OrientationSamples {
+        positions: Vec::new(),
+        orientations: Vec::new(),
+        kinds: Vec::new(),
+    };
+    for (i, o) in d.stage3.orientations.iter().enumerate() {
+        if *o == Vec3::ZERO {
+            continue;
+        }
+        out.positions.push(graph.positions()[i]);
+        out.orientations.push(*o);
+        out.kinds.push(if !graph.is_surface(i) {
+            SampleKind::Volume
+        } else if nodes.inputs.regions[i] == Region::Scalp {
+            SampleKind::Scalp
+        } else {
+            SampleKind::Surface
+        });
+    }
+    Ok(out)
+}
+
+/// Step 6: strands traced from the bust's scalp through the field (hair-trace). The bust is
+/// eroded by `cfg.bust_erosion_voxels` grid voxels for the "entered the bust" stop, so roots
+/// that start on the scalp surface are not stopped at once.
+pub fn trace_strands(
+    vol: &HairVolume,
+    bust: &BustTemplate,
+    samples: OrientationSamples,
+    cfg: &Config,
+) -> Result<hair_trace::Traced, PipelineError> {
+    let of = OrientationField::new(samples.positions, samples.orientations, samples.kinds)
+        .map_err(stage("trace"))?;
+    let scalp = Scalp::from_mesh(&bust.scalp_patch).map_err(stage("trace"))?;
+    let erosion = cfg.bust_erosion_voxels * vol.bust_sdf.grid().voxel;
+    let domain = FnDomain {
+        hair: |p: Vec3| vol.sdf.sample(p) < 0.0,
+        bust: |p: Vec3| vol.bust_sdf.sample(p) < -erosion,
+    };
+    let topts = cfg.trace.clone().with_seed(cfg.seed);
+    hair_trace::trace(&of, &domain, &scalp, &topts).map_err(stage("trace"))
+}
+
+fn summarise_semantics(part: &SurfacePartition, guidance: &[ViewGuidance]) -> SemanticsReport {
+    let mut vertices = [0usize; 4];
+    for r in &part.regions {
+        let k = match r {
+            Region::Scalp => 0,
+            Region::Loose => 1,
+            Region::Gathering { .. } => 2,
+            Region::Constrained { .. } => 3,
+        };
+        vertices[k] += 1;
+    }
+    SemanticsReport {
+        vertices,
+        groups: part.group_count,
+        partings: part.partings.len(),
+        barrier_triangles: part.barriers.triangles().len(),
+        overlay_views: [
+            guidance.iter().filter(|g| g.parting.is_some()).count(),
+            guidance.iter().filter(|g| g.constrained.is_some()).count(),
+        ],
+        detections: part.detections.iter().map(|d| d.confidence).collect(),
+        diagnostics: part
+            .diagnostics
+            .iter()
+            .map(|d| match &d.view {
+                Some(v) => format!("{v}: {}", d.message),
+                None => d.message.clone(),
+            })
+            .collect(),
+    }
+}
+
+/// The back half shared by both entry points: field → semantics → diffusion → tracing.
+#[allow(clippy::too_many_arguments)] // private: the two entry points' state, passed once
+fn from_volume(
+    vol: HairVolume,
+    bust: &BustTemplate,
+    scene: Vec<SceneView>,
+    guidance: &[ViewGuidance],
+    field: Option<DirectionField>,
+    cfg: &Config,
+    mut report: Report,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
+    let omega = &vol.mesh;
+    let DirectionField {
+        field,
+        diagnostics: diag,
+        cues: used,
+    } = match field {
+        Some(f) => f,
+        None => report.time(p, "field", || direction_field(omega, &scene, guidance, cfg))?,
+    };
+    report.views = diag.views;
+    report.observed_vertices = diag.observed_vertices;
+    report.guidance = used;
+    if report.observed_vertices == 0 {
+        report.warnings.push(
+            "no view gave direction evidence: the field is gravity + scalp normals only".into(),
+        );
+    }
+    let part = report.time(p, "semantics", || {
+        semantic_partition(&vol, bust, &scene, guidance, cfg)
+    })?;
+    report.semantics = summarise_semantics(&part, guidance);
+    let samples = orientation_field(&vol, &field, &part, cfg, &mut report, p)?;
+    let traced = report.time(p, "trace", || trace_strands(&vol, bust, samples, cfg))?;
+    report.trace = Some(traced.report.clone());
+    if traced.groom.strand_count() == 0 {
+        report.warnings.push("tracing produced no strands".into());
+    }
+    let mut views = Vec::with_capacity(scene.len());
+    let mut renders = Vec::with_capacity(scene.len());
+    let mut bust_depth = Vec::with_capacity(scene.len());
+    for s in scene {
+        views.push(s.view);
+        renders.push(s.render);
+        bust_depth.push(s.bust_depth);
+    }
+    Ok(Reconstruction {
+        groom: traced.groom,
+        hair_mesh: vol.mesh,
+        views,
+        renders,
+        bust_depth,
+        report,
+    })
+}
+
+/// Reconstructs strands from a head+hair mesh in the bust frame and, optionally, a views
+/// folder with the LMM's guidance (any subset of views and images; DESIGN.md §4). Without a
+/// folder the six standard views are rendered and the classical cues are used.
+pub fn reconstruct(
+    full: &TriMesh,
+    views_dir: Option<&ViewsDir>,
+    bust: &BustTemplate,
+    cfg: &Config,
+) -> Result<Reconstruction, PipelineError> {
+    reconstruct_with(full, views_dir, bust, cfg, &Silent)
+}
+
+/// [`reconstruct`] reporting stage starts/ends to `p`.
+pub fn reconstruct_with(
+    full: &TriMesh,
+    views_dir: Option<&ViewsDir>,
+    bust: &BustTemplate,
+    cfg: &Config,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
+    cfg.validate().map_err(PipelineError::Input)?;
+    let mut report = Report {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        config: Some(cfg.clone()),
+        ..Report::default()
+    };
+    let vol = report.time(p, "subtract", || hair_volume(full, bust, cfg))?;
+    report.hair_volume_m3 = vol.volume_m3;
+    report.hair_faces = vol.mesh.face_count();
+    report.scalp_vertices = vol.scalp.iter().filter(|s| **s).count();
+    let views = match views_dir {
+        Some(d) => d.views().to_vec(),
+        None => standard_views_for(&vol.mesh, cfg)?,
+    };
+    let scene = report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?;
+    let guidance = match views_dir {
+        Some(d) => report.time(p, "read views", || read_guidance(d))?,
+        None => vec![ViewGuidance::default(); scene.len()],
+    };
+    from_volume(vol, bust, scene, &guidance, None, cfg, report, p)
 }
 
 /// Reconstructs strands from hair given as textured **cards** (e.g. a MakeHuman proxy) on the
 /// bust: Ω = envelope(cards) \ bust; guidance = the structure tensor of the cards' textured
-/// render in each of the six standard views (the strand texture is the classical cue); the
-/// diffusion and tracing stages as in the paper. No semantics yet: every non-scalp vertex is
-/// loose (gravity rule) — the semantic partition lands with hair-semantics.
+/// render in each of the six standard views (the strand texture is the classical cue); then the
+/// semantic partition (parting hint + geometric detector), diffusion and tracing.
 pub fn reconstruct_cards(
     cards: &TriMesh,
     bust: &BustTemplate,
     cfg: &Config,
 ) -> Result<Reconstruction, PipelineError> {
+    reconstruct_cards_with(cards, bust, cfg, &Silent)
+}
+
+/// [`reconstruct_cards`] reporting stage starts/ends to `p`.
+pub fn reconstruct_cards_with(
+    cards: &TriMesh,
+    bust: &BustTemplate,
+    cfg: &Config,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
-    let mut report = Report::default();
+    let mut report = Report {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        config: Some(cfg.clone()),
+        ..Report::default()
+    };
     let vol = report
-        .time("subtract", || {
+        .time(p, "subtract", || {
             hair_align::envelope_minus_bust(
                 cards,
                 cfg.card_thickness,
@@ -143,162 +724,57 @@ pub fn reconstruct_cards(
             )
         })
         .map_err(stage("subtract"))?;
-    let omega = &vol.mesh;
     report.hair_volume_m3 = vol.volume_m3;
-    report.hair_faces = omega.face_count();
+    report.hair_faces = vol.mesh.face_count();
     report.scalp_vertices = vol.scalp.iter().filter(|s| **s).count();
-
-    // Views, G-buffers of Ω ∪ bust, grey renders, card textures as guidance.
-    let (lo, hi) = omega.bounding_box();
-    let mut vopts = hair_render::views::ViewOptions::default();
-    vopts.size = cfg.view_size;
-    let views = hair_render::standard_views(lo, hi, &vopts).map_err(stage("views"))?;
-    let scene = concat(omega, &bust.mesh)?;
+    let views = standard_views_for(&vol.mesh, cfg)?;
+    let scene = report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?;
+    let nf = vol.mesh.face_count();
     let raster = RasterOptions::default();
-    struct PerView {
-        g: GBuffer,
-        render: RgbImage,
-        orientation: hair_field::Orientation2d,
-        bust_depth: Vec<f32>,
-    }
-    let per_view: Vec<PerView> = report.time("render+field2d", || {
-        views
+    let field = report.time(p, "field", || -> Result<_, PipelineError> {
+        let orientations = scene
             .iter()
-            .map(|v| -> Result<PerView, PipelineError> {
-                let g = rasterize(&scene, &v.camera, &raster).map_err(stage("render"))?;
-                let render = hair_render::shade_grey(
-                    &scene,
-                    &v.camera,
-                    &g,
-                    &hair_render::ShadeOptions::default(),
-                )
-                .map_err(stage("render"))?;
-                let gc = rasterize(cards, &v.camera, &raster).map_err(stage("render"))?;
+            .map(|s| {
+                let gc = rasterize(cards, &s.view.camera, &raster).map_err(stage("render"))?;
                 let tex = hair_render::shade_textured(
                     cards,
-                    &v.camera,
+                    &s.view.camera,
                     &gc,
                     &hair_render::TextureOptions::default(),
                 )
                 .map_err(stage("render"))?;
-                let gb = rasterize(&bust.mesh, &v.camera, &raster).map_err(stage("render"))?;
                 let gray = ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(tex));
-                let nf = omega.face_count() as u32;
-                let mask: Vec<bool> = (0..g.face_id.len())
-                    .map(|i| g.face_id[i] < nf && gc.face_id[i] != hair_render::NO_FACE)
+                let mask: Vec<bool> = s
+                    .hair_mask(nf)
+                    .iter()
+                    .zip(&gc.face_id)
+                    .map(|(h, c)| *h && *c != NO_FACE)
                     .collect();
-                let orientation =
-                    structure_tensor_orientation(&gray, Some(&mask), &cfg.structure_tensor)
-                        .map_err(stage("field"))?;
-                Ok(PerView {
-                    g,
-                    render,
-                    orientation,
-                    bust_depth: gb.depth,
-                })
+                hair_field::structure_tensor_orientation(&gray, Some(&mask), &cfg.structure_tensor)
+                    .map_err(stage("field"))
             })
-            .collect::<Result<Vec<_>, _>>()
+            .collect::<Result<Vec<_>, _>>()?;
+        let evidence: Vec<ViewEvidence> = scene
+            .iter()
+            .zip(&orientations)
+            .map(|(s, o)| ViewEvidence {
+                name: &s.view.name,
+                camera: &s.view.camera,
+                gbuffer: &s.gbuffer,
+                orientation: o,
+            })
+            .collect();
+        let (f, d) = aggregate_views(&vol.mesh, &evidence, &cfg.lift).map_err(stage("field"))?;
+        let used = scene
+            .iter()
+            .map(|s| (s.view.name.clone(), "texture".to_string()))
+            .collect();
+        Ok(DirectionField {
+            field: f,
+            diagnostics: d,
+            cues: used,
+        })
     })?;
-    let evidence: Vec<ViewEvidence> = views
-        .iter()
-        .zip(&per_view)
-        .map(|(v, p)| ViewEvidence {
-            name: &v.name,
-            camera: &v.camera,
-            gbuffer: &p.g,
-            orientation: &p.orientation,
-        })
-        .collect();
-    let (field, diag) = report
-        .time("lift", || aggregate_views(omega, &evidence, &cfg.lift))
-        .map_err(stage("field"))?;
-    report.views = diag.views;
-    report.observed_vertices = diag.observed_vertices;
-
-    // Semantics (scalp from the bust; the rest loose until hair-semantics lands).
-    let regions: Vec<Region> = vol
-        .scalp
-        .iter()
-        .map(|&s| if s { Region::Scalp } else { Region::Loose })
-        .collect();
-    let parting = vec![false; omega.vertex_count()];
-    let nodes = report
-        .time("samples", || {
-            sample_nodes(
-                omega,
-                &vol.sdf,
-                VertexData {
-                    tensors: &field.tensors,
-                    confidence: &field.confidence,
-                    parting: &parting,
-                    regions: &regions,
-                },
-                &cfg.nodes.clone().with_seed(cfg.seed),
-            )
-        })
-        .map_err(stage("samples"))?;
-    report.sample_radius = nodes.radius;
-    report.surface_nodes = nodes.surface.len();
-    report.volume_nodes = nodes.volume.len();
-    let graph = report
-        .time("graph", || {
-            build_graph(
-                &nodes.surface,
-                &nodes.volume,
-                &cfg.graph,
-                &InsideOmega(&vol.sdf),
-            )
-        })
-        .map_err(stage("graph"))?;
-    report.graph = graph.stats().clone();
-    let d = report
-        .time("diffuse", || diffuse(&graph, &nodes.inputs, &cfg.diffusion))
-        .map_err(stage("diffuse"))?;
-    report.solves = vec![d.stage1.solve.clone(), d.stage3.solve.clone()];
-    report.orientation = d.stage2.report.clone();
-
-    // Tracing.
-    let mut pos = Vec::new();
-    let mut ori = Vec::new();
-    let mut kinds = Vec::new();
-    for (i, o) in d.stage3.orientations.iter().enumerate() {
-        if *o == Vec3::ZERO {
-            continue;
-        }
-        pos.push(graph.positions()[i]);
-        ori.push(*o);
-        kinds.push(if !graph.is_surface(i) {
-            SampleKind::Volume
-        } else if nodes.inputs.regions[i] == Region::Scalp {
-            SampleKind::Scalp
-        } else {
-            SampleKind::Surface
-        });
-    }
-    let of = OrientationField::new(pos, ori, kinds).map_err(stage("trace"))?;
-    let scalp = Scalp::from_mesh(&bust.scalp_patch).map_err(stage("trace"))?;
-    let domain = FnDomain {
-        hair: |p: Vec3| vol.sdf.sample(p) < 0.0,
-        bust: |p: Vec3| vol.bust_sdf.sample(p) < 0.0,
-    };
-    let topts = cfg.trace.clone().with_seed(cfg.seed);
-    let traced = report
-        .time("trace", || hair_trace::trace(&of, &domain, &scalp, &topts))
-        .map_err(stage("trace"))?;
-    report.trace = Some(traced.report.clone());
-    if traced.groom.strand_count() == 0 {
-        report.warnings.push("tracing produced no strands".into());
-    }
-    let (renders, bust_depth) = per_view
-        .into_iter()
-        .map(|p| (p.render, p.bust_depth))
-        .unzip();
-    Ok(Reconstruction {
-        groom: traced.groom,
-        hair_mesh: vol.mesh.clone(),
-        views,
-        renders,
-        bust_depth,
-        report,
-    })
+    let guidance = vec![ViewGuidance::default(); scene.len()];
+    from_volume(vol, bust, scene, &guidance, Some(field), cfg, report, p)
 }

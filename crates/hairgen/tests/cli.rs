@@ -1,11 +1,25 @@
-//! The `hairgen` binary end to end: the demo, determinism, and clear errors on bad input.
+//! The `hairgen` binary end to end: every subcommand, determinism, and one clear line + a
+//! non-zero exit on bad input, with nothing half-written.
+
+use std::path::{Path, PathBuf};
 
 use assert_cmd::Command;
+use predicates::prelude::*;
+use predicates::str::contains;
 
 fn hairgen() -> Command {
     Command::cargo_bin("hairgen").expect("the hairgen binary is built for integration tests")
 }
 
+fn fixtures() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
+}
+
+fn case() -> PathBuf {
+    fixtures().join("synth/ponytail")
+}
+
+/// Small sizes so the dev-profile test run stays short.
 const SMALL: [&str; 6] = [
     "--strands",
     "1500",
@@ -14,20 +28,21 @@ const SMALL: [&str; 6] = [
     "--view-size",
     "128",
 ];
+const SMALL_NO_VIEW: [&str; 4] = ["--strands", "1500", "--samples", "2500"];
 
-#[test]
-fn demo_writes_a_complete_folder_and_is_deterministic() {
-    let tmp = tempfile::tempdir().unwrap();
-    let a = tmp.path().join("a");
-    let b = tmp.path().join("b");
-    for out in [&a, &b] {
-        hairgen()
-            .args(["demo", "--out"])
-            .arg(out)
-            .args(SMALL)
-            .assert()
-            .success();
-    }
+fn no_leftovers(dir: &Path) {
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(
+        leftovers.is_empty(),
+        "temporary folders left: {leftovers:?}"
+    );
+}
+
+fn assert_output_folder(dir: &Path) -> hair_groom::Groom {
     for f in [
         "strands.hair",
         "strands.usda",
@@ -37,85 +52,350 @@ fn demo_writes_a_complete_folder_and_is_deterministic() {
         "views/cameras.json",
         "views/front.render.png",
         "preview/strands.png",
+        "preview/renders.png",
     ] {
-        assert!(a.join(f).is_file(), "missing {f}");
+        assert!(dir.join(f).is_file(), "missing {}", dir.join(f).display());
     }
-    let ga = std::fs::read(a.join("strands.hair")).unwrap();
-    let gb = std::fs::read(b.join("strands.hair")).unwrap();
-    assert_eq!(ga, gb, "same inputs + seed must give identical strands");
-    let groom = hair_groom::read_groom(a.join("strands.hair")).unwrap();
+    let groom = hair_groom::read_groom(dir.join("strands.hair")).unwrap();
     assert!(
         groom.strand_count() > 1000,
         "{} strands",
         groom.strand_count()
     );
-    // The report names the stages and their counts.
     let report: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read(dir.join("report.json")).unwrap()).unwrap();
     assert!(report["surface_nodes"].as_u64().unwrap() > 100);
     assert!(report["trace"]["traced"].as_u64().unwrap() > 1000);
-    // No temporary folder is left behind.
-    let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
-        .collect();
-    assert!(leftovers.is_empty());
+    assert!(!report["stage_seconds"].as_array().unwrap().is_empty());
+    assert_eq!(report["config"]["trace"]["strands"].as_u64(), Some(1500));
+    groom
+}
 
-    // The existing folder is refused without --force, accepted with it.
+#[test]
+fn demo_writes_both_halves_and_is_deterministic() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    for out in [&a, &b] {
+        hairgen()
+            .args(["demo", "--out"])
+            .arg(out)
+            .args(SMALL)
+            .assert()
+            .success()
+            .stdout(contains("vs ground truth: F1@"));
+    }
+    for half in ["ponytail_gt", "ponytail01_cards"] {
+        assert_output_folder(&a.join(half));
+        let ga = std::fs::read(a.join(half).join("strands.hair")).unwrap();
+        let gb = std::fs::read(b.join(half).join("strands.hair")).unwrap();
+        assert_eq!(
+            ga, gb,
+            "{half}: same inputs + seed must give identical strands"
+        );
+    }
+    // The GT half used the fixture's perfect guidance and found the ponytail.
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("ponytail_gt/report.json")).unwrap()).unwrap();
+    assert!(
+        report["guidance"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v[1] == "gray.png"),
+        "{}",
+        report["guidance"]
+    );
+    assert_eq!(report["semantics"]["groups"].as_u64(), Some(1));
+    let eval: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("ponytail_gt/eval.json")).unwrap()).unwrap();
+    assert!(eval["f1"].as_array().is_some_and(|f| !f.is_empty()));
+    no_leftovers(tmp.path());
+
+    // The existing folder is refused without --force, replaced with it.
     hairgen()
         .args(["demo", "--out"])
         .arg(&a)
         .args(SMALL)
         .assert()
         .failure()
-        .stderr(predicates::str::contains("already exists"));
+        .stderr(contains("already exists"));
+}
 
-    // export and preview work on the result.
-    let usda = tmp.path().join("g.data");
+#[test]
+fn views_then_reconstruct_is_the_manual_lmm_workflow() {
+    let tmp = tempfile::tempdir().unwrap();
+    let views = tmp.path().join("views");
+    let mesh = case().join("full.glb");
+    hairgen()
+        .args(["views", "--mesh"])
+        .arg(&mesh)
+        .arg("--out")
+        .arg(&views)
+        .args(["--view-size", "128"])
+        .assert()
+        .success()
+        .stdout(contains("PROMPTS.md"));
+    assert!(views.join("cameras.json").is_file());
+    assert!(views.join("PROMPTS.md").is_file());
+    assert!(views.join("top_left.render.png").is_file());
+    // Nothing filled in: the views give no LMM evidence; reconstruct falls back per view.
+    let out = tmp.path().join("rec");
+    hairgen()
+        .args(["reconstruct", "--mesh"])
+        .arg(&mesh)
+        .arg("--views")
+        .arg(&views)
+        .arg("--out")
+        .arg(&out)
+        .args(SMALL_NO_VIEW)
+        .assert()
+        .success();
+    assert_output_folder(&out);
+    // A guidance image of the wrong size is an error naming the view; nothing is written.
+    image::RgbImage::new(64, 64)
+        .save(views.join("front.gray.png"))
+        .unwrap();
+    let out2 = tmp.path().join("rec2");
+    hairgen()
+        .args(["reconstruct", "--mesh"])
+        .arg(&mesh)
+        .arg("--views")
+        .arg(&views)
+        .arg("--out")
+        .arg(&out2)
+        .args(SMALL_NO_VIEW)
+        .assert()
+        .failure()
+        .stderr(contains("front").and(contains("64")));
+    assert!(!out2.exists());
+    no_leftovers(tmp.path());
+}
+
+#[test]
+fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mesh = case().join("full.glb");
+    // Classical cues, no model.
+    let out = tmp.path().join("classical");
+    hairgen()
+        .args(["run", "--mesh"])
+        .arg(&mesh)
+        .arg("--out")
+        .arg(&out)
+        .args(SMALL)
+        .assert()
+        .success();
+    assert_output_folder(&out);
+    // A portrait through a replay LRM (the fixture mesh) and a replay LMM (the fixture's
+    // guidance images): the whole model path without a network.
+    let out = tmp.path().join("replay");
+    hairgen()
+        .args(["run", "--image"])
+        .arg(fixtures().join("portrait/astronaut.png"))
+        .arg(format!("--lrm=replay:{}", mesh.display()))
+        .arg(format!("--lmm=replay:{}", case().join("views").display()))
+        .arg("--out")
+        .arg(&out)
+        .args(SMALL_NO_VIEW)
+        .args(["--view-size", "512"])
+        .assert()
+        .success();
+    assert_output_folder(&out);
+    assert!(out.join("views/front.gray.png").is_file());
+    // A portrait that is not an image is refused before any model is called.
+    let txt = tmp.path().join("portrait.txt");
+    std::fs::write(&txt, "hello").unwrap();
+    hairgen()
+        .args(["run", "--image"])
+        .arg(&txt)
+        .arg(format!("--lrm=replay:{}", mesh.display()))
+        .arg("--out")
+        .arg(tmp.path().join("bad"))
+        .assert()
+        .failure()
+        .stderr(contains("portrait.txt"));
+    let fake_png = tmp.path().join("fake.png");
+    std::fs::write(&fake_png, "not a png").unwrap();
+    hairgen()
+        .args(["run", "--image"])
+        .arg(&fake_png)
+        .arg(format!("--lrm=replay:{}", mesh.display()))
+        .arg("--out")
+        .arg(tmp.path().join("bad"))
+        .assert()
+        .failure()
+        .stderr(contains("not a readable image"));
+    hairgen()
+        .args(["run", "--mesh"])
+        .arg(&mesh)
+        .args(["--lmm", "dalle", "--out"])
+        .arg(tmp.path().join("bad"))
+        .assert()
+        .failure()
+        .stderr(contains("--lmm"));
+    assert!(!tmp.path().join("bad").exists());
+    no_leftovers(tmp.path());
+}
+
+#[test]
+fn cards_export_groom_preview_eval() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("cards");
+    hairgen()
+        .args(["cards", "--cards"])
+        .arg(fixtures().join("hair/bob01/hair.obj"))
+        .arg("--out")
+        .arg(&out)
+        .args(SMALL)
+        .assert()
+        .success();
+    let groom = assert_output_folder(&out);
+    let hair = out.join("strands.hair");
+
+    let data = tmp.path().join("g.data");
     hairgen()
         .arg("export")
-        .arg(a.join("strands.hair"))
+        .arg(&hair)
         .arg("--to")
-        .arg(&usda)
+        .arg(&data)
         .assert()
         .success();
     assert_eq!(
-        hair_groom::read_groom(&usda).unwrap().strand_count(),
+        hair_groom::read_groom(&data).unwrap().strand_count(),
         groom.strand_count()
     );
+
+    // Scale 0.5 halves the total length; same seed ⇒ same bytes.
+    let g1 = tmp.path().join("g1.hair");
+    let g2 = tmp.path().join("g2.hair");
+    for g in [&g1, &g2] {
+        hairgen()
+            .arg("groom")
+            .arg(&hair)
+            .args(["--scale", "0.5", "--fuzz", "0.002", "--seed", "3", "--out"])
+            .arg(g)
+            .assert()
+            .success();
+    }
+    assert_eq!(std::fs::read(&g1).unwrap(), std::fs::read(&g2).unwrap());
+    let len = |g: &hair_groom::Groom| -> f64 {
+        g.points()
+            .windows(2)
+            .zip(0..)
+            .filter(|(_, i)| !g.offsets().contains(&(i + 1)))
+            .map(|(w, _)| f64::from((w[1] - w[0]).length()))
+            .sum()
+    };
+    let scaled = hair_groom::read_groom(&g1).unwrap();
+    let ratio = len(&scaled) / len(&groom);
+    assert!((0.45..0.6).contains(&ratio), "length ratio {ratio}");
+    hairgen()
+        .arg("groom")
+        .arg(&hair)
+        .args(["--scale", "0.5", "--out"])
+        .arg(&g1)
+        .assert()
+        .failure()
+        .stderr(contains("already exists"));
+
     let png = tmp.path().join("p.png");
     hairgen()
         .arg("preview")
-        .arg(a.join("strands.hair"))
+        .arg(&hair)
         .args(["--size", "96", "--out"])
         .arg(&png)
         .assert()
         .success();
     assert!(png.is_file());
+
+    // A groom against itself scores perfectly.
+    let json = tmp.path().join("eval.json");
+    hairgen()
+        .args(["eval", "--pred"])
+        .arg(&hair)
+        .arg("--gt")
+        .arg(&hair)
+        .arg("--out")
+        .arg(&json)
+        .assert()
+        .success();
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for f in r["f1"].as_array().unwrap() {
+        assert!(f["f1"].as_f64().unwrap() > 0.999, "{f}");
+    }
+}
+
+#[test]
+fn bench_prints_a_table() {
+    hairgen()
+        .args(["bench", "--size", "2500x1500"])
+        .assert()
+        .success()
+        .stdout(
+            contains("samples")
+                .and(contains("trace"))
+                .and(contains("2500")),
+        );
 }
 
 #[test]
 fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
     let tmp = tempfile::tempdir().unwrap();
-    hairgen()
-        .args(["demo", "--samples", "5", "--out"])
-        .arg(tmp.path().join("x"))
-        .assert()
-        .failure()
-        .stderr(predicates::str::contains("samples must be in"));
-    hairgen()
-        .args(["demo", "--hair", "afro99", "--out"])
-        .arg(tmp.path().join("y"))
-        .assert()
-        .failure()
-        .stderr(predicates::str::contains("no bundled hair proxy"));
+    let x = tmp.path().join("x");
+    let fail = |args: &[&str], needle: &str| {
+        hairgen()
+            .args(args)
+            .arg("--out")
+            .arg(&x)
+            .assert()
+            .failure()
+            .stderr(contains(needle));
+    };
+    fail(&["demo", "--samples", "5"], "samples must be in");
+    fail(&["demo", "--strands", "0"], "strands must be in");
+    fail(&["demo", "--view-size", "9"], "view_size must be in");
+    fail(&["demo", "--guidance", "magic"], "expected auto, lmm");
+    fail(&["demo", "--parting", "zigzag"], "--parting");
+    fail(&["run", "--mesh", "missing.glb"], "missing.glb");
+    fail(&["views", "--mesh", "missing.glb"], "missing.glb");
+    let empty_views = tmp.path().join("empty_views");
+    std::fs::create_dir_all(&empty_views).unwrap();
+    let mesh = case().join("full.glb");
+    fail(
+        &[
+            "reconstruct",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--views",
+            empty_views.to_str().unwrap(),
+        ],
+        "cameras.json",
+    );
+    std::fs::write(
+        empty_views.join("cameras.json"),
+        r#"{"convention":"opencv","views":[{"name":"front","width":64}]}"#,
+    )
+    .unwrap();
+    fail(
+        &[
+            "reconstruct",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--views",
+            empty_views.to_str().unwrap(),
+        ],
+        "height",
+    );
+    let cfg = tmp.path().join("bad.toml");
+    std::fs::write(&cfg, "seed = 1\nno_such_key = 2\n").unwrap();
+    fail(&["demo", "--config", cfg.to_str().unwrap()], "no_such_key");
     hairgen()
         .args(["export", "missing.hair", "--to"])
         .arg(tmp.path().join("z.usda"))
         .assert()
         .failure()
-        .stderr(predicates::str::contains("missing.hair"));
+        .stderr(contains("missing.hair"));
     let garbage = tmp.path().join("garbage.hair");
     std::fs::write(&garbage, b"HAIRnot really").unwrap();
     hairgen()
@@ -124,6 +404,8 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
         .arg("--out")
         .arg(tmp.path().join("p.png"))
         .assert()
-        .failure();
-    assert!(!tmp.path().join("x").exists() && !tmp.path().join("y").exists());
+        .failure()
+        .stderr(contains("garbage.hair"));
+    assert!(!x.exists());
+    no_leftovers(tmp.path());
 }

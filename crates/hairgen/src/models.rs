@@ -1,0 +1,256 @@
+//! The two foundation models, assembled: the LRM (portrait → head+hair mesh) and the LMM (each
+//! view's render → grayscale guidance, parting overlay, constrained overlay), through the
+//! backends of `foundation-clients`. Backends are named on the command line as:
+//!
+//! - LRM: `tripo`, `http:URL` (self-hosted server), `command:PROGRAM ARGS…`, `replay:PATH`
+//!   (a mesh file, or a folder holding `mesh.glb`/`mesh.obj`/…);
+//! - LMM: `gemini`, `openai`, `command:PROGRAM ARGS…`, `replay:DIR` (answers saved as
+//!   `DIR/<view>.<gray|parting|constrained>.png`), or `classical` (no model: the pipeline's
+//!   classical cues).
+
+use std::path::{Path, PathBuf};
+
+use foundation_clients::{
+    CommandOptions, DynImageEditor, DynImageTo3d, EditOutcome, EditRequest, ImageInput, LmmConfig,
+    LrmConfig, MeshFormat, PromptKind, PromptSet, SelfHostedOptions,
+};
+use hair_mesh::{TriMesh, Validation};
+use hair_render::View;
+use image::RgbImage;
+
+use crate::pipeline::PipelineError;
+
+/// Parses an LRM spec (`tripo`, `http:URL`, `command:CMD`, `replay:PATH`).
+pub fn parse_lrm(spec: &str) -> Result<LrmConfig, PipelineError> {
+    let bad = || {
+        PipelineError::Input(format!(
+            "--lrm {spec:?}: expected tripo, http:URL, command:PROGRAM or replay:PATH"
+        ))
+    };
+    if spec == "tripo" {
+        return Ok(LrmConfig::Tripo(Default::default()));
+    }
+    let (kind, rest) = spec.split_once(':').ok_or_else(bad)?;
+    if rest.is_empty() {
+        return Err(bad());
+    }
+    Ok(match kind {
+        "http" | "https" => {
+            let mut o = SelfHostedOptions::default();
+            o.url = if rest.starts_with("//") {
+                format!("{kind}:{rest}")
+            } else {
+                rest.to_string()
+            };
+            LrmConfig::SelfHosted(o)
+        }
+        "command" => LrmConfig::Command(command_options(rest, "glb")),
+        "replay" => LrmConfig::Replay {
+            path: PathBuf::from(rest),
+        },
+        _ => return Err(bad()),
+    })
+}
+
+/// Parses an LMM spec (`gemini`, `openai`, `command:CMD`, `replay:DIR`); `classical` → `None`.
+pub fn parse_lmm(spec: &str) -> Result<Option<LmmConfig>, PipelineError> {
+    let bad = || {
+        PipelineError::Input(format!(
+            "--lmm {spec:?}: expected classical, gemini, openai, command:PROGRAM or replay:DIR"
+        ))
+    };
+    Ok(Some(match spec {
+        "classical" => return Ok(None),
+        "gemini" => LmmConfig::Gemini(Default::default()),
+        "openai" => LmmConfig::OpenAi(Default::default()),
+        _ => {
+            let (kind, rest) = spec.split_once(':').ok_or_else(bad)?;
+            if rest.is_empty() {
+                return Err(bad());
+            }
+            match kind {
+                "command" => LmmConfig::Command(command_options(rest, "png")),
+                "replay" => LmmConfig::Replay {
+                    dir: PathBuf::from(rest),
+                },
+                _ => return Err(bad()),
+            }
+        }
+    }))
+}
+
+fn command_options(cmd: &str, ext: &str) -> CommandOptions {
+    let mut o = CommandOptions::default();
+    o.argv = cmd.split_whitespace().map(str::to_string).collect();
+    o.output_extension = ext.to_string();
+    o
+}
+
+/// Builds the LRM backend (API keys from the environment variables the backend names).
+pub fn build_lrm(cfg: &LrmConfig) -> Result<DynImageTo3d, PipelineError> {
+    foundation_clients::build_lrm(cfg, None).map_err(|e| PipelineError::Stage {
+        stage: "lrm",
+        message: e.to_string(),
+    })
+}
+
+/// Builds the LMM backend (API keys from the environment variables the backend names).
+pub fn build_lmm(cfg: &LmmConfig) -> Result<DynImageEditor, PipelineError> {
+    foundation_clients::build_lmm(cfg, None).map_err(|e| PipelineError::Stage {
+        stage: "lmm",
+        message: e.to_string(),
+    })
+}
+
+fn mime_of(path: &Path) -> Result<&'static str, PipelineError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => Ok("image/png"),
+        Some("jpg" | "jpeg") => Ok("image/jpeg"),
+        Some("webp") => Ok("image/webp"),
+        _ => Err(PipelineError::Input(format!(
+            "{}: the portrait must be a .png, .jpg or .webp image",
+            path.display()
+        ))),
+    }
+}
+
+/// Runs the LRM on a portrait file and reads the returned mesh (triangle soups are cleaned).
+///
+/// # Errors
+/// Unreadable or non-image portraits (naming the file), backend errors, meshes hair-mesh
+/// cannot read (e.g. FBX).
+pub fn mesh_from_portrait(portrait: &Path, lrm: &DynImageTo3d) -> Result<TriMesh, PipelineError> {
+    let mime = mime_of(portrait)?;
+    let bytes = std::fs::read(portrait)
+        .map_err(|e| PipelineError::Input(format!("{}: {e}", portrait.display())))?;
+    image::load_from_memory(&bytes).map_err(|e| {
+        PipelineError::Input(format!("{}: not a readable image: {e}", portrait.display()))
+    })?;
+    let out = lrm
+        .image_to_3d(ImageInput::new(&bytes, mime))
+        .map_err(|e| PipelineError::Stage {
+            stage: "lrm",
+            message: e.to_string(),
+        })?;
+    let ext = match out.format {
+        MeshFormat::Glb => "glb",
+        MeshFormat::Gltf => "gltf",
+        MeshFormat::Obj => "obj",
+        MeshFormat::Ply => "ply",
+        other => {
+            return Err(PipelineError::Stage {
+                stage: "lrm",
+                message: format!(
+                    "the LRM returned {other:?}, which hairgen cannot read; ask the backend for GLB"
+                ),
+            });
+        }
+    };
+    let tmp = tempfile::Builder::new()
+        .suffix(&format!(".{ext}"))
+        .tempfile()
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    std::fs::write(tmp.path(), &out.bytes).map_err(|e| PipelineError::Internal(e.to_string()))?;
+    hair_mesh::io::read_mesh(tmp.path(), Validation::Clean)
+        .map(|(m, _)| m)
+        .map_err(|e| PipelineError::Stage {
+            stage: "lrm",
+            message: format!("the returned mesh: {e}"),
+        })
+}
+
+/// What the LMM answered, per view and prompt.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct LmmReport {
+    /// Backend identity.
+    pub backend: String,
+    /// `(view, kind, outcome)`: `image`, `no evidence: …` or `error: …`.
+    pub answers: Vec<(String, String, String)>,
+}
+
+/// Sends every view's render with each of the three prompts to `editor` and writes the answers
+/// into the views folder `dir` as `<view>.<gray|parting|constrained>.png`. A view or prompt that
+/// fails is recorded in the report (no evidence from it), not fatal.
+pub fn fill_views_with_lmm(
+    dir: &Path,
+    views: &[View],
+    renders: &[RgbImage],
+    editor: &DynImageEditor,
+    prompts: &PromptSet,
+) -> Result<LmmReport, PipelineError> {
+    let mut report = LmmReport {
+        backend: format!("{:?}", editor.id()),
+        answers: Vec::new(),
+    };
+    for (v, r) in views.iter().zip(renders) {
+        let png = hair_render::io::encode_png(&image::DynamicImage::ImageRgb8(r.clone()))
+            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+        for kind in PromptKind::ALL {
+            let prompt = match kind {
+                PromptKind::Grayscale => &prompts.grayscale,
+                PromptKind::Parting => &prompts.parting,
+                PromptKind::Constrained => &prompts.constrained,
+            };
+            let req = EditRequest::new(ImageInput::new(&png, "image/png"), prompt)
+                .with_target(&v.name, kind);
+            let outcome = match editor.edit_image(&req) {
+                Ok(EditOutcome::Image(img)) => {
+                    let decoded =
+                        image::load_from_memory(&img.bytes).map_err(|e| PipelineError::Stage {
+                            stage: "lmm",
+                            message: format!("view {}: {}: {e}", v.name, kind.title()),
+                        })?;
+                    let path = dir.join(kind.file_name(&v.name));
+                    hair_render::io::write_png_rgb8(&path, &decoded.to_rgb8())
+                        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+                    "image".to_string()
+                }
+                Ok(EditOutcome::NoEvidence { reason }) => format!("no evidence: {reason}"),
+                Err(e) => format!("error: {e}"),
+            };
+            report
+                .answers
+                .push((v.name.clone(), kind.file_suffix().to_string(), outcome));
+        }
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn specs_parse_and_bad_ones_name_the_flag() {
+        assert!(matches!(parse_lrm("tripo"), Ok(LrmConfig::Tripo(_))));
+        assert!(matches!(
+            parse_lrm("http://127.0.0.1:9/x"),
+            Ok(LrmConfig::SelfHosted(o)) if o.url == "http://127.0.0.1:9/x"
+        ));
+        assert!(matches!(
+            parse_lrm("replay:a.glb"),
+            Ok(LrmConfig::Replay { .. })
+        ));
+        assert!(parse_lrm("nope").unwrap_err().to_string().contains("--lrm"));
+        assert!(parse_lrm("replay:").is_err());
+        assert!(matches!(parse_lmm("classical"), Ok(None)));
+        assert!(matches!(
+            parse_lmm("replay:v"),
+            Ok(Some(LmmConfig::Replay { .. }))
+        ));
+        assert!(
+            matches!(parse_lmm("command:echo x"), Ok(Some(LmmConfig::Command(o))) if o.argv == ["echo", "x"])
+        );
+        assert!(
+            parse_lmm("dalle")
+                .unwrap_err()
+                .to_string()
+                .contains("--lmm")
+        );
+    }
+}
