@@ -20,13 +20,16 @@
 //! - it holds ≥ `detector_min_fraction` and ≤ ½ of the hair vertices;
 //! - it is thin: its width `w = √λ₂` (second principal standard deviation of its points) is
 //!   below `detector_max_neck_ratio · head_radius`;
-//! - it reaches far relative to its width: `max d − t ≥ 1.5 w`;
-//! - it lies past a narrowing: `w ≤` [`DETECTOR_MAX_NARROWING`] `·` the width of the whole
-//!   connected hair mass it belongs to (a piece that is its own island is rejected).
+//! - it is a **tail**: `reach = max d − t ≥ 1.5 w` past a narrowing `w ≤`
+//!   [`DETECTOR_MAX_NARROWING`] `·` the width of the whole connected hair mass it belongs to
+//!   (a piece that is its own island is rejected); or a **bun**: a compact blob,
+//!   `reach ≥` [`DETECTOR_BUN_MIN_REACH`] `· w`, past a strong narrowing
+//!   (`≤` [`DETECTOR_BUN_MAX_NARROWING`]).
 //!
 //! Thresholds are scanned upward and the first acceptance of a structure wins (its separation
 //! level ≈ the tie). Confidence `= clamp(1 − (w/r_head)/max_ratio)^½ ·
-//! clamp(1 − narrowing/0.7)^½ · clamp(reach / 3w)`, each clamp to `[0, 1]`. Measured on the
+//! clamp(1 − narrowing/0.7)^½ · clamp(reach / 3w)` for a tail, `clamp(1 − narrowing/0.7)^½ · clamp(reach / w)` for a bun, each
+//! clamp to `[0, 1]`. Measured on the
 //! bundled MakeHuman proxies: `ponytail01` gives one structure (confidence ≈ 0.39), `bob01`,
 //! `long01`, `short02` none.
 
@@ -263,6 +266,11 @@ pub fn hint_partings(
 /// Largest width ratio (structure width / width of the part one band closer to the head) that
 /// still counts as past a narrowing.
 pub const DETECTOR_MAX_NARROWING: f32 = 0.7;
+/// A compact structure (bun) must narrow to at most this fraction of its hair mass's width
+/// ([`detect_constrained`]).
+pub const DETECTOR_BUN_MAX_NARROWING: f32 = 0.4;
+/// ... and reach at least this multiple of its own width past the narrowing.
+pub const DETECTOR_BUN_MIN_REACH: f32 = 0.75;
 
 /// A constrained structure (ponytail, bun) found by [`detect_constrained`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -444,20 +452,25 @@ pub fn detect_constrained(
                 1.0
             };
             let ratio = w / head_radius;
-            if w <= 0.0
-                || ratio >= opts.detector_max_neck_ratio
-                || reach < 1.5 * w
-                || narrowing > DETECTOR_MAX_NARROWING
-            {
+            // A tail (ponytail) is long for its width; a bun is a compact blob that protrudes
+            // past a strong narrowing.
+            let tail = reach >= 1.5 * w && narrowing <= DETECTOR_MAX_NARROWING;
+            let bun = reach >= DETECTOR_BUN_MIN_REACH * w && narrowing <= DETECTOR_BUN_MAX_NARROWING;
+            if w <= 0.0 || ratio >= opts.detector_max_neck_ratio || !(tail || bun) {
                 continue;
             }
-            let confidence = (1.0 - ratio / opts.detector_max_neck_ratio)
+            let narrow_score = (1.0 - narrowing / DETECTOR_MAX_NARROWING)
                 .clamp(0.0, 1.0)
-                .sqrt()
-                * (1.0 - narrowing / DETECTOR_MAX_NARROWING)
+                .sqrt();
+            let confidence = if tail {
+                (1.0 - ratio / opts.detector_max_neck_ratio)
                     .clamp(0.0, 1.0)
                     .sqrt()
-                * (reach / (3.0 * w)).clamp(0.0, 1.0);
+                    * narrow_score
+                    * (reach / (3.0 * w)).clamp(0.0, 1.0)
+            } else {
+                narrow_score * (reach / w).clamp(0.0, 1.0)
+            };
             for &x in m {
                 taken[x as usize] = true;
             }

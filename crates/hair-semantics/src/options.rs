@@ -75,6 +75,9 @@ pub const DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE: f32 = 0.05;
 /// Default [`SemanticsOptions::loose_flood_delay`] (metres).
 pub const DEFAULT_LOOSE_FLOOD_DELAY: f32 = 0.1;
 
+/// Default [`SemanticsOptions::min_group_relative_size`].
+pub const DEFAULT_MIN_GROUP_RELATIVE_SIZE: f32 = 0.2;
+
 /// Thresholds of overlay parsing, projection, parting fitting, regions, hints and the detector.
 ///
 /// Colour thresholds are in 8-bit levels (0–255). "Excess" of a pixel is
@@ -244,6 +247,9 @@ pub struct SemanticsOptions {
     /// # Units
     /// Metres.
     pub loose_flood_delay: f32,
+    /// Constrained groups with fewer vertices than this fraction of the largest group are
+    /// dropped (mask spill, stray blobs; default [`DEFAULT_MIN_GROUP_RELATIVE_SIZE`]).
+    pub min_group_relative_size: f32,
 }
 
 impl Default for SemanticsOptions {
@@ -284,6 +290,7 @@ impl Default for SemanticsOptions {
             gathering_footprint_tolerance: DEFAULT_GATHERING_FOOTPRINT_TOLERANCE,
             loose_seed_min_scalp_distance: DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE,
             loose_flood_delay: DEFAULT_LOOSE_FLOOD_DELAY,
+            min_group_relative_size: DEFAULT_MIN_GROUP_RELATIVE_SIZE,
         }
     }
 }
@@ -338,6 +345,7 @@ setters! {
     with_gathering_footprint_tolerance: gathering_footprint_tolerance: f32,
     with_loose_seed_min_scalp_distance: loose_seed_min_scalp_distance: f32,
     with_loose_flood_delay: loose_flood_delay: f32,
+    with_min_group_relative_size: min_group_relative_size: f32,
 }
 
 impl SemanticsOptions {
@@ -376,7 +384,8 @@ impl SemanticsOptions {
                 });
             }
         }
-        let fractions: [(&'static str, f32); 9] = [
+        let fractions: [(&'static str, f32); 10] = [
+            ("min_group_relative_size", self.min_group_relative_size),
             ("detector_min_fraction", self.detector_min_fraction),
             (
                 "min_parting_length_fraction",

@@ -122,6 +122,11 @@ fn project_one(
     let cam = &input.view.camera;
     let mut diagnostics = Vec::new();
     if input.parting.is_none() && input.constrained.is_none() {
+        diagnostics.push(Diagnostic::view(
+            name,
+            DiagnosticCode::Source,
+            "no overlays given for this view: no evidence from it",
+        ));
         return Ok(ViewResult {
             diagnostics,
             parting: None,

@@ -17,7 +17,10 @@
 //!   outside the footprint reaching `loose_seed_min_scalp_distance` from the scalp); a vertex
 //!   joins the front that reaches it first (geodesic distance over edges; the loose front starts
 //!   `loose_flood_delay` late).
-//!   So gathering is the surface between the partings / hairline / loose hair and its tie. Loose holes enclosed by one gathering region are filled the same way as
+//!   So gathering is the surface between the partings / hairline / loose hair and its tie.
+//!   Cleanup: only the largest connected piece of each gathering region stays gathering (the
+//!   rest becomes loose), then loose islands it encloses are filled, so each gathering region
+//!   is one piece without holes (bounded by its interface and its outer edge). Loose holes enclosed by one gathering region are filled the same way as
 //!   above, so each gathering region is one component without small islands.
 //! - **Loose**: everything else.
 //! - **Interface** of group `g`: the constrained vertices of `g` with a neighbour in gathering
@@ -254,6 +257,25 @@ pub fn label_regions_within(
     for v in 0..n {
         if !scalp[v] && groups[v] == u32::MAX && owner[v] != u32::MAX && owner[v] != LOOSE_OWNER {
             region[v] = Region::Gathering { group: owner[v] };
+        }
+    }
+    // One piece per gathering region: smaller pieces (reached only through the constrained
+    // region, around a barrier's end) become loose.
+    for g in 0..n_groups {
+        let mask: Vec<bool> = region
+            .iter()
+            .map(|r| *r == Region::Gathering { group: g })
+            .collect();
+        let (comp, sizes) = masked_components(nbr, &mask);
+        if sizes.len() > 1 {
+            let keep = (0..sizes.len())
+                .max_by_key(|&c| sizes[c])
+                .expect("several pieces") as u32;
+            for v in 0..n {
+                if comp[v] != u32::MAX && comp[v] != keep {
+                    region[v] = Region::Loose;
+                }
+            }
         }
     }
     // Fill loose islands inside each gathering region.

@@ -320,10 +320,41 @@ pub fn partition(
 
     let min_size = (opts.min_constrained_vertex_fraction * nv as f32).ceil() as usize;
     let max_hole = (opts.max_hole_fraction * nv as f32).floor() as usize;
-    let (groups, group_count, removed, filled) = match detected_groups {
+    let (mut groups, mut group_count, mut removed, filled) = match detected_groups {
         Some((g, n)) => (g, n, 0, 0),
         None => constrained_groups(&nbr, &constrained, scalp_flags, min_size.max(1), max_hole),
     };
+    // Groups are numbered by decreasing size: drop the tail of those far smaller than the
+    // largest (mask spill, stray blobs).
+    if group_count > 1 {
+        let mut sizes = vec![0usize; group_count as usize];
+        for &g in &groups {
+            if g != u32::MAX {
+                sizes[g as usize] += 1;
+            }
+        }
+        let keep = sizes
+            .iter()
+            .take_while(|&&s| s as f32 >= opts.min_group_relative_size * sizes[0] as f32)
+            .count() as u32;
+        if keep < group_count {
+            for g in groups.iter_mut() {
+                if *g != u32::MAX && *g >= keep {
+                    *g = u32::MAX;
+                    removed += 1;
+                }
+            }
+            diagnostics.push(Diagnostic::global(
+                DiagnosticCode::RegionCleanup,
+                format!(
+                    "{} constrained group(s) smaller than {} × the largest dropped",
+                    group_count - keep,
+                    opts.min_group_relative_size
+                ),
+            ));
+            group_count = keep;
+        }
+    }
     if removed + filled > 0 {
         diagnostics.push(Diagnostic::global(
             DiagnosticCode::RegionCleanup,
@@ -400,7 +431,13 @@ fn gathering_domain(
                 return (0.0, false);
             }
             let p = positions[v];
-            let ds = sq.closest_point(p).distance;
+            // Bounded query: beyond `radius` only "far" matters.
+            let radius = opts
+                .gathering_max_scalp_distance
+                .max(opts.loose_seed_min_scalp_distance);
+            let ds = sq
+                .closest_point_within(p, radius)
+                .map_or(f32::INFINITY, |c| c.distance);
             let outside = ds > opts.gathering_max_scalp_distance
                 || head_query.is_some_and(|hq| {
                     hq.closest_point(p).distance + opts.gathering_footprint_tolerance < ds

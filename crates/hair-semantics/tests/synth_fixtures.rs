@@ -2,9 +2,8 @@
 //! `full.glb`, six views with "perfect LMM" overlays, `gt.json`). The bust's scalp patch is the
 //! scalp mesh; the surface has no scalp flags (full.glb is one surface).
 //!
-//! Per-vertex label accuracy needs per-vertex ground truth on the hair mesh, which the fixtures
-//! do not carry; these tests check the parting curve against `gt.json`'s parting (Hausdorff)
-//! and the constrained region against the GT tie.
+//! These tests run on `full.glb` directly (no Ω); per-vertex accuracy on Ω = full \ bust with
+//! per-vertex ground truth is in `gt_accuracy.rs`.
 
 use std::path::{Path, PathBuf};
 

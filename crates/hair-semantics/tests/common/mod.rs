@@ -67,6 +67,9 @@ pub struct GtCase {
     pub gt_parting: Option<Vec<Vec3>>,
     pub visible_parting: Vec<Vec3>,
     pub tie: Option<Vec3>,
+    /// hair-synth's degraded overlay sets `(kind, per-view overlays)` (generated cases only;
+    /// a view missing from a set has no overlays).
+    pub degraded: Vec<(String, Vec<Overlays>)>,
 }
 
 /// Region kind (groups ignored).
@@ -189,7 +192,29 @@ pub fn generated_case(style: hair_synth::Style) -> GtCase {
             constrained: Some(v.constrained.clone()),
         })
         .collect();
-    build(
+    let degraded: Vec<(String, Vec<Overlays>)> = hair_synth::render::degraded_sets(&case)
+        .into_iter()
+        .filter(|(kind, _)| matches!(*kind, "missing_view" | "parting_offset" | "mask_spill"))
+        .map(|(kind, set)| {
+            let per_view = views_of(&case)
+                .iter()
+                .map(|name| {
+                    set.iter()
+                        .find(|v| &v.view.name == name)
+                        .map(|v| Overlays {
+                            parting: Some(v.parting.clone()),
+                            constrained: Some(v.constrained.clone()),
+                        })
+                        .unwrap_or(Overlays {
+                            parting: None,
+                            constrained: None,
+                        })
+                })
+                .collect();
+            (kind.to_string(), per_view)
+        })
+        .collect();
+    let mut out = build(
         style.name(),
         case.full.clone(),
         bust,
@@ -200,7 +225,13 @@ pub fn generated_case(style: hair_synth::Style) -> GtCase {
         &case.regions,
         case.parting.clone(),
         case.params.tie,
-    )
+    );
+    out.degraded = degraded;
+    out
+}
+
+fn views_of(case: &hair_synth::SynthCase) -> Vec<String> {
+    case.views.iter().map(|v| v.view.name.clone()).collect()
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -271,6 +302,7 @@ fn build(
         gt_parting,
         visible_parting,
         tie,
+        degraded: Vec::new(),
     }
 }
 
@@ -309,6 +341,15 @@ fn visible_samples(curve: &[Vec3], full: &TriMesh, views: &[View]) -> Vec<Vec3> 
 impl GtCase {
     /// Runs the stage with this case's (possibly replaced) overlays.
     pub fn run_with(&self, overlays: &[Overlays], opts: &SemanticsOptions) -> SurfacePartition {
+        self.try_run_with(overlays, opts).expect("partition")
+    }
+
+    /// [`GtCase::run_with`] returning the stage's error.
+    pub fn try_run_with(
+        &self,
+        overlays: &[Overlays],
+        opts: &SemanticsOptions,
+    ) -> Result<SurfacePartition, hair_semantics::SemanticsError> {
         let input = SemanticsInput {
             views: self
                 .views
@@ -326,7 +367,24 @@ impl GtCase {
             head: Some(&self.bust),
             ..SemanticsInput::default()
         };
-        partition(&self.omega, &self.scalp_flags, &input, opts).expect("partition")
+        partition(&self.omega, &self.scalp_flags, &input, opts)
+    }
+
+    /// Runs the stage without overlays, with the geometric detector.
+    pub fn run_detector(&self) -> SurfacePartition {
+        let input = SemanticsInput {
+            scalp_mesh: Some(&self.scalp_patch),
+            head: Some(&self.bust),
+            constrained_fallback: hair_semantics::ConstrainedFallback::Detect,
+            ..SemanticsInput::default()
+        };
+        partition(
+            &self.omega,
+            &self.scalp_flags,
+            &input,
+            &SemanticsOptions::default(),
+        )
+        .expect("partition")
     }
 
     pub fn run(&self) -> SurfacePartition {
