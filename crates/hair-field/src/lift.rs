@@ -328,4 +328,58 @@ mod tests {
         let n = l.any_orthonormal_vector(); // perpendicular to the ray: fully grazing
         assert!(lift_direction(&cam, x, n, [1.0, 0.0], 0.15).is_none());
     }
+
+    mod sign_invariance {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// A 0.2 m plane grid seen obliquely, rasterized at 48².
+        fn setup() -> (TriMesh, Camera, GBuffer) {
+            let mesh = hair_mesh::primitives::grid(0.2, 0.2, 8, 8);
+            let eye = Vec3::new(0.18, 0.28, 0.4);
+            let cam = Camera::look_at(eye, Vec3::new(0.1, 0.1, 0.0), Vec3::Y, 48, 48, 0.9).unwrap();
+            let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
+                .unwrap();
+            (mesh, cam, g)
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(24))]
+            /// Flipping the sign of any pixel's 2D direction changes nothing in the field.
+            #[test]
+            fn flipping_signs_changes_nothing(
+                angles in proptest::collection::vec(0.0f32..std::f32::consts::PI, 48 * 48),
+                flips in proptest::collection::vec(any::<bool>(), 48 * 48),
+            ) {
+                let (mesh, cam, g) = setup();
+                prop_assume!(g.covered_count() > 100);
+                let dir: Vec<[f32; 2]> = angles.iter().map(|a| [a.cos(), a.sin()]).collect();
+                let flipped: Vec<[f32; 2]> = dir
+                    .iter()
+                    .zip(&flips)
+                    .map(|(d, f)| if *f { [-d[0], -d[1]] } else { *d })
+                    .collect();
+                let o = |direction: Vec<[f32; 2]>| Orientation2d {
+                    width: 48,
+                    height: 48,
+                    direction,
+                    coherence: vec![0.8; 48 * 48],
+                };
+                let (a, b) = (o(dir), o(flipped));
+                let ev = |o| ViewEvidence { name: "v", camera: &cam, gbuffer: &g, orientation: o };
+                let (fa, _) = aggregate_views(&mesh, &[ev(&a)], &LiftOptions::default()).unwrap();
+                let (fb, _) = aggregate_views(&mesh, &[ev(&b)], &LiftOptions::default()).unwrap();
+                prop_assert!(fa.observed_count() > 0);
+                prop_assert_eq!(&fa.observed, &fb.observed);
+                for (ta, tb) in fa.tensors.iter().zip(&fb.tensors) {
+                    for (x, y) in ta.0.iter().zip(tb.0) {
+                        prop_assert!((x - y).abs() <= 1e-6, "{:?} vs {:?}", ta, tb);
+                    }
+                }
+                for (da, db) in fa.directions.iter().zip(&fb.directions) {
+                    prop_assert!(da.dot(*db).abs() >= 1.0 - 1e-5 || *da == Vec3::ZERO);
+                }
+            }
+        }
+    }
 }

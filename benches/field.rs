@@ -1,0 +1,105 @@
+//! Benchmark of the direction-field stage (hair-field) at the size: a procedural
+//! grooved head of ~1M faces seen by the six standard views at 1024² (and ~250k faces at 512²),
+//! guidance = stripes along the meridians (the grooves' direction) on the hair pixels. G-buffers
+//! are rasterized in setup (the pipeline has them from the render step).
+//!
+//! Timed: `st+lift/6views` = six structure tensors (kernel 19) + lifting + per-vertex
+//! aggregation; `lift/6views` = lifting + aggregation alone; `gabor/1view` = one 1024² Gabor
+//! bank (180 and 36 orientations) on its hair pixels.
+
+#![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hair_field::{
+    GaborOptions, ImageF32, LiftOptions, Orientation2d, StructureTensorOptions, ViewEvidence,
+    aggregate_views, gabor_orientation, structure_tensor_orientation,
+};
+use hair_render::procedural::grooved_head;
+use hair_render::{GBuffer, RasterOptions, ViewOptions, rasterize, standard_views};
+use std::hint::black_box;
+
+fn guidance(mesh: &hair_mesh::TriMesh, g: &GBuffer) -> (ImageF32, Vec<bool>) {
+    let mut img = ImageF32::zeros(g.width, g.height);
+    let mut mask = vec![false; g.face_id.len()];
+    for i in 0..g.face_id.len() {
+        if let Some(p) = g.surface_point(mesh, i) {
+            let phi = p.z.atan2(p.x);
+            img.data[i] = 0.5 + 0.5 * (phi * 180.0).sin();
+            mask[i] = true;
+        }
+    }
+    (img, mask)
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("field");
+    group.sample_size(10);
+    let st = StructureTensorOptions::default();
+    let lift = LiftOptions::default();
+    // Faces: 2·n_lon·(n_lat − 1).
+    for ((n_lat, n_lon), size) in [((355u32, 354u32), 512u32), ((708, 707), 1024)] {
+        let mesh = grooved_head(n_lat, n_lon, 36, 0.02);
+        let (lo, hi) = mesh.bounding_box();
+        let views = standard_views(lo, hi, &ViewOptions::default().with_size(size)).expect("views");
+        let gbufs: Vec<GBuffer> = views
+            .iter()
+            .map(|v| rasterize(&mesh, &v.camera, &RasterOptions::default()).expect("raster"))
+            .collect();
+        let inputs: Vec<(ImageF32, Vec<bool>)> = gbufs.iter().map(|g| guidance(&mesh, g)).collect();
+        let label = format!("{}k_faces_{size}px", mesh.face_count() / 1000);
+        group.bench_function(format!("st+lift/6views/{label}"), |b| {
+            b.iter(|| {
+                let orient: Vec<Orientation2d> = inputs
+                    .iter()
+                    .map(|(img, m)| structure_tensor_orientation(img, Some(m), &st).expect("st"))
+                    .collect();
+                let ev: Vec<ViewEvidence> = views
+                    .iter()
+                    .zip(gbufs.iter().zip(&orient))
+                    .map(|(v, (g, o))| ViewEvidence {
+                        name: &v.name,
+                        camera: &v.camera,
+                        gbuffer: g,
+                        orientation: o,
+                    })
+                    .collect();
+                black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate"))
+            })
+        });
+        let orient: Vec<Orientation2d> = inputs
+            .iter()
+            .map(|(img, m)| structure_tensor_orientation(img, Some(m), &st).expect("st"))
+            .collect();
+        let ev: Vec<ViewEvidence> = views
+            .iter()
+            .zip(gbufs.iter().zip(&orient))
+            .map(|(v, (g, o))| ViewEvidence {
+                name: &v.name,
+                camera: &v.camera,
+                gbuffer: g,
+                orientation: o,
+            })
+            .collect();
+        group.bench_function(format!("lift/6views/{label}"), |b| {
+            b.iter(|| black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate")))
+        });
+        if size == 1024 {
+            let (img, m) = &inputs[0];
+            eprintln!(
+                "gabor view: {} hair pixels of {}",
+                m.iter().filter(|v| **v).count(),
+                m.len()
+            );
+            for n in [180usize, 36] {
+                let g = GaborOptions::default().with_orientations(n);
+                group.bench_function(format!("gabor{n}/1view/{size}px"), |b| {
+                    b.iter(|| black_box(gabor_orientation(img, Some(m), &g).expect("gabor")))
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,177 @@
+//! Accuracy of the textured-render cue on the MakeHuman hair proxies (`fixtures/hair/*`), as
+//! the facade's `reconstruct_cards` builds it: Ω = envelope(cards, 10 mm) \ bust
+//! (`hair_align::envelope_minus_bust`), six standard views of Ω's bounding box, G-buffers of
+//! Ω ∪ bust, guidance = the luma of the cards' textured render, mask = Ω pixels covered by a
+//! card, structure tensor (or Gabor), lifting and aggregation. GT per card face: the direction
+//! of the texture's v axis, `∂p/∂v` (the strands run along v in the MakeHuman textures); per
+//! observed Ω vertex, the GT of the nearest card face. Columns: mean unoriented angle
+//! `raw / plane` (plane: GT projected onto Ω's tangent plane) in degrees, observed vertices.
+//!
+//! Run: `cargo run -p hair-field --example cards_table [view_size] [proxy ...]`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::Vec3;
+use hair_field::{
+    GaborOptions, ImageF32, LiftOptions, OrientationMethod, OrientationOptions, ViewEvidence,
+    aggregate_views, estimate_orientation,
+};
+use hair_mesh::query::MeshQuery;
+use hair_mesh::{TriMesh, Validation};
+use hair_render::{NO_FACE, RasterOptions, TextureOptions, rasterize, shade_textured};
+
+fn concat(a: &TriMesh, b: &TriMesh) -> TriMesh {
+    let off = a.vertex_count() as u32;
+    let mut p = a.positions().to_vec();
+    p.extend_from_slice(b.positions());
+    let mut t = a.triangles().to_vec();
+    t.extend(b.triangles().iter().map(|f| f.map(|i| i + off)));
+    TriMesh::new(p, t, Validation::Strict).expect("scene").0
+}
+
+/// Per card face: the unit 3D direction of the texture's v axis (zero when the UVs are
+/// degenerate).
+fn v_axis(cards: &TriMesh) -> Vec<Vec3> {
+    let uv = cards.uvs().expect("cards have UVs");
+    let p = cards.positions();
+    cards
+        .triangles()
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (e1, e2) = (p[b] - p[a], p[c] - p[a]);
+            let (d1, d2) = (uv[b] - uv[a], uv[c] - uv[a]);
+            let det = d1.x * d2.y - d2.x * d1.y;
+            if det.abs() < 1e-12 {
+                return Vec3::ZERO;
+            }
+            // p(u, v): [e1 e2] = J [d1 d2]  ⇒  ∂p/∂v = (−d2.x e1 + d1.x e2) / det.
+            ((-d2.x * e1 + d1.x * e2) / det).normalize_or_zero()
+        })
+        .collect()
+}
+
+fn main() {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let size: u32 = match args.first().and_then(|a| a.parse().ok()) {
+        Some(s) => {
+            args.remove(0);
+            s
+        }
+        None => 512,
+    };
+    let names: Vec<String> = if args.is_empty() {
+        ["short02", "bob01", "long01", "ponytail01"]
+            .map(String::from)
+            .to_vec()
+    } else {
+        args
+    };
+    let fx = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let bust = hair_mesh::io::read_mesh(&fx.join("bust/bust.obj"), Validation::Strict)
+        .expect("bust")
+        .0;
+    let scalp = hair_mesh::io::read_mesh(&fx.join("bust/scalp.obj"), Validation::Clean)
+        .expect("scalp")
+        .0;
+    println!("views {size}²");
+    println!("| proxy | structure tensor | gabor | observed / Ω vertices |");
+    println!("|---|---|---|---|");
+    for name in names {
+        let t0 = Instant::now();
+        let cards = hair_mesh::io::read_mesh(
+            &fx.join("hair").join(&name).join("hair.obj"),
+            Validation::Clean,
+        )
+        .expect("cards")
+        .0;
+        let vol = hair_align::envelope_minus_bust(
+            &cards,
+            0.010,
+            &bust,
+            &scalp,
+            &hair_align::SubtractOptions::default(),
+        )
+        .expect("envelope minus bust");
+        let omega = &vol.mesh;
+        let (lo, hi) = omega.bounding_box();
+        let views = hair_render::standard_views(
+            lo,
+            hi,
+            &hair_render::views::ViewOptions::default().with_size(size),
+        )
+        .expect("views");
+        let scene = concat(omega, &bust);
+        let nf = omega.face_count() as u32;
+        let raster = RasterOptions::default();
+        let per_view: Vec<_> = views
+            .iter()
+            .map(|v| {
+                let g = rasterize(&scene, &v.camera, &raster).expect("raster");
+                let gc = rasterize(&cards, &v.camera, &raster).expect("raster");
+                let tex = shade_textured(&cards, &v.camera, &gc, &TextureOptions::default())
+                    .expect("textured");
+                let gray = ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(tex));
+                let mask: Vec<bool> = (0..g.face_id.len())
+                    .map(|i| g.face_id[i] < nf && gc.face_id[i] != NO_FACE)
+                    .collect();
+                (g, gray, mask)
+            })
+            .collect();
+        let gt_face = v_axis(&cards);
+        let q = MeshQuery::new(&cards);
+        let nrm = hair_mesh::differential::vertex_normals(omega);
+        let gt: Vec<Vec3> = q
+            .closest_points(omega.positions())
+            .iter()
+            .map(|c| gt_face[c.face as usize])
+            .collect();
+        let mut cells = Vec::new();
+        let mut observed = 0;
+        for method in [OrientationMethod::StructureTensor, OrientationMethod::Gabor] {
+            let opts = OrientationOptions::default()
+                .with_method(method)
+                .with_gabor(GaborOptions::default());
+            let orient: Vec<_> = per_view
+                .iter()
+                .map(|(_, gray, mask)| estimate_orientation(gray, Some(mask), &opts).expect("2d"))
+                .collect();
+            let ev: Vec<ViewEvidence> = views
+                .iter()
+                .zip(per_view.iter().zip(&orient))
+                .map(|(v, ((g, _, _), o))| ViewEvidence {
+                    name: &v.name,
+                    camera: &v.camera,
+                    gbuffer: g,
+                    orientation: o,
+                })
+                .collect();
+            let (field, _) = aggregate_views(omega, &ev, &LiftOptions::default()).expect("lift");
+            let ang = |a: Vec3, b: Vec3| {
+                f64::from(a.normalize_or_zero().dot(b.normalize_or_zero()).abs())
+                    .min(1.0)
+                    .acos()
+                    .to_degrees()
+            };
+            let (mut raw, mut plane, mut n) = (0.0, 0.0, 0usize);
+            for i in 0..omega.vertex_count() {
+                if !field.observed[i] || gt[i] == Vec3::ZERO {
+                    continue;
+                }
+                let d = field.directions[i];
+                raw += ang(d, gt[i]);
+                plane += ang(d, gt[i] - gt[i].dot(nrm[i]) * nrm[i]);
+                n += 1;
+            }
+            observed = n;
+            cells.push(format!("{:.1} / {:.1}", raw / n as f64, plane / n as f64));
+        }
+        println!(
+            "| {name} | {} | {observed} / {} |",
+            cells.join(" | "),
+            omega.vertex_count()
+        );
+        eprintln!("{name}: {:.1} s", t0.elapsed().as_secs_f64());
+    }
+}
