@@ -33,6 +33,10 @@ pub const DEFAULT_ROOT_GRACE_FACTOR: f32 = 1.0;
 /// Default number of bisection steps that place a strand's last point on the boundary it
 /// crossed (Ω or bust): the last point is within `step / 2^n` of that boundary.
 pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
+/// Default radius (as a multiple of `r`) around the path of a dropped gap strand within which
+/// later gap seeds are dropped without tracing: their streamlines follow the dropped one (which
+/// reached the scalp at neither end). `0` traces every seed.
+pub const DEFAULT_GAP_REJECT_FACTOR: f32 = 0.5;
 /// Default strand width: [`hair_groom::DEFAULT_WIDTH`] (80 µm).
 ///
 /// # Units
@@ -101,6 +105,9 @@ pub struct TraceOptions {
     /// Bisection steps placing the last point on the crossed boundary
     /// ([`DEFAULT_BOUNDARY_REFINEMENT`]).
     pub boundary_refinement: u32,
+    /// Gap seeds within `gap_reject_factor × r` of a dropped gap strand's path are dropped
+    /// untraced; `0` disables ([`DEFAULT_GAP_REJECT_FACTOR`]).
+    pub gap_reject_factor: f32,
     /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
     pub width: f32,
     /// Every `guide_every`-th output strand is flagged as a guide ([`DEFAULT_GUIDE_EVERY`]).
@@ -123,6 +130,7 @@ impl Default for TraceOptions {
             scalp_tolerance_factor: DEFAULT_SCALP_TOLERANCE_FACTOR,
             root_grace_factor: DEFAULT_ROOT_GRACE_FACTOR,
             boundary_refinement: DEFAULT_BOUNDARY_REFINEMENT,
+            gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
         }
@@ -170,6 +178,8 @@ setters! {
     with_root_grace_factor: root_grace_factor: f32;
     /// Sets [`TraceOptions::boundary_refinement`].
     with_boundary_refinement: boundary_refinement: u32;
+    /// Sets [`TraceOptions::gap_reject_factor`].
+    with_gap_reject_factor: gap_reject_factor: f32;
     /// Sets [`TraceOptions::width`] (metres).
     with_width: width: f32;
     /// Sets [`TraceOptions::guide_every`].

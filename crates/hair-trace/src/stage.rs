@@ -20,7 +20,7 @@ pub const MAX_STEPS_PER_STRAND: f32 = 1.0e6;
 const ROOT_CHUNK: usize = 256;
 /// Gap seeds traced per round; seeds covered by strands accepted in earlier rounds are skipped
 /// before tracing (fixed, so outputs do not depend on the thread count).
-const GAP_BLOCK: usize = 2048;
+const GAP_BLOCK: usize = 512;
 
 /// Why tracing failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -93,8 +93,12 @@ pub struct TraceReport {
     pub gap_seeds: usize,
     /// Gap-filled strands kept (one end reached the scalp).
     pub gap_filled: usize,
-    /// Gap seeds whose strand reached the scalp at neither end (or had < 2 points).
+    /// Gap seeds whose strand reached the scalp at neither end (or had < 2 points), including
+    /// the `gap_rejected` ones.
     pub gap_dropped: usize,
+    /// Gap seeds dropped without tracing: they lay within `gap_reject_factor × r` of the path of
+    /// an earlier dropped gap strand (a subset of `gap_dropped`).
+    pub gap_rejected: usize,
     /// Gap seeds skipped because an earlier gap-filled strand covered them.
     pub gap_skipped: usize,
     /// Why the halves of the traced gap strands stopped (two counts per traced seed).
@@ -176,6 +180,13 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "at most 30",
         );
     }
+    if !non_negative(o.gap_reject_factor) {
+        return bad(
+            "gap_reject_factor",
+            o.gap_reject_factor.into(),
+            "non-negative (0 disables)",
+        );
+    }
     if !non_negative(o.width) {
         return bad("width", o.width.into(), "non-negative (metres)");
     }
@@ -204,8 +215,11 @@ fn strand_rng(seed: u64, i: u64) -> Pcg64Mcg {
 ///    an end lies within `scalp_tolerance_factor × r` of the scalp (both: the nearer, ties to
 ///    the `+o` end); that end is snapped to its closest scalp point, which becomes the root, and
 ///    the strand is cut at `max_length` of arc length from it. Otherwise the seed is dropped. A
-///    seed already covered by an earlier kept gap strand is skipped, exactly as a sequential
-///    loop would (seeds are traced in fixed-size parallel rounds and accepted in order).
+///    seed already covered by an earlier kept gap strand is skipped, and one within
+///    `gap_reject_factor × r` of the path (seed and both halves) of an earlier dropped gap strand
+///    is dropped without tracing (`gap_rejected`: its streamline follows the dropped one),
+///    exactly as a sequential loop would (seeds are traced in fixed-size parallel rounds and
+///    accepted in order, so the output does not depend on the round size).
 /// 4. Coverage = fraction of volume samples with an output strand point within `r`.
 ///
 /// Parallel (rayon) and deterministic: the same inputs and options give identical grooms on any
@@ -374,15 +388,28 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let mut origins = vec![StrandOrigin::RootTraced; traced];
     if options.gap_fill {
         let tolerance = options.scalp_tolerance_factor * r;
+        let reject_radius = options.gap_reject_factor * r;
+        let mut doomed = (reject_radius > 0.0)
+            .then(|| PointMap::new(Cells::new(&volume_positions, reject_radius)));
+        // Skipped (covered) or rejected (next to a dropped path) before tracing, in order.
+        let settle =
+            |p: Vec3, gap: &mut GapTally, gap_map: &PointMap, doomed: &Option<PointMap>| {
+                if gap_map.any_within(p) {
+                    gap.skipped += 1;
+                    true
+                } else if doomed.as_ref().is_some_and(|d| d.any_within(p)) {
+                    gap.dropped += 1;
+                    gap.rejected += 1;
+                    true
+                } else {
+                    false
+                }
+            };
         for block in seeds.chunks(GAP_BLOCK) {
             let todo: Vec<usize> = block
                 .iter()
                 .copied()
-                .filter(|&k| {
-                    let skip = gap_map.any_within(volume_positions[k]);
-                    gap.skipped += usize::from(skip);
-                    !skip
-                })
+                .filter(|&k| !settle(volume_positions[k], &mut gap, &gap_map, &doomed))
                 .collect();
             // Traced in Morton order of the seeds (cache locality), accepted in index order.
             let trace_order = morton_order(todo.iter().map(|&k| volume_positions[k]));
@@ -408,9 +435,9 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 .into_iter()
                 .map(|c| c.expect("every seed of the round was traced"));
             for (&k, cand) in todo.iter().zip(candidates) {
-                // Within one round an earlier acceptance may cover a later seed.
-                if gap_map.any_within(volume_positions[k]) {
-                    gap.skipped += 1;
+                // Within one round an earlier acceptance may cover a later seed (or an earlier
+                // drop doom it), exactly as in a sequential loop.
+                if settle(volume_positions[k], &mut gap, &gap_map, &doomed) {
                     continue;
                 }
                 gap.stops.merge(&cand.stops);
@@ -423,7 +450,12 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                         origins.push(StrandOrigin::GapFilled);
                         gap.filled += 1;
                     }
-                    None => gap.dropped += 1,
+                    None => {
+                        gap.dropped += 1;
+                        if let Some(d) = doomed.as_mut() {
+                            d.extend(&cand.path);
+                        }
+                    }
                 }
             }
         }
@@ -476,6 +508,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         gap_seeds: seeds.len(),
         gap_filled: gap.filled,
         gap_dropped: gap.dropped,
+        gap_rejected: gap.rejected,
         gap_skipped: gap.skipped,
         gap_stops: gap.stops,
         coverage: frac(n_covered),
@@ -490,6 +523,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
 struct GapTally {
     filled: usize,
     dropped: usize,
+    rejected: usize,
     skipped: usize,
     stops: StopCounts,
 }
@@ -497,6 +531,8 @@ struct GapTally {
 struct GapCandidate {
     /// The strand root → tip with its root UV, when an end reached the scalp.
     strand: Option<(Vec<Vec3>, Option<Vec2>)>,
+    /// The seed and both traced halves, when the strand was dropped (they doom later seeds).
+    path: Vec<Vec3>,
     stops: StopCounts,
 }
 
@@ -529,8 +565,12 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
         (true, _) => (root_f, &forward, &backward),
         (false, true) => (root_b, &backward, &forward),
         (false, false) => {
+            let mut path = forward;
+            path.push(seed);
+            path.extend_from_slice(&backward);
             return GapCandidate {
                 strand: None,
+                path,
                 stops,
             };
         }
@@ -554,11 +594,13 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
     if strand.len() < 2 {
         return GapCandidate {
             strand: None,
+            path: strand,
             stops,
         };
     }
     GapCandidate {
         strand: Some((strand, root.uv)),
+        path: Vec::new(),
         stops,
     }
 }
