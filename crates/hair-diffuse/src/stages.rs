@@ -173,7 +173,7 @@ impl Ord for Candidate {
 /// (`opts.gravity`, −Y); gathering → toward the interface with its constrained region (along
 /// the shortest surface-graph path to the interface); constrained → away from that interface.
 /// Nodes where the rule is clear (`|d·t̂| ≥ opts.seed_threshold` and the Stage I direction is
-/// anisotropic) are seeds and take `sign(d·t)`. Signs then propagate in confidence order (a
+/// anisotropic) and that are not parting nodes are seeds and take `sign(d·t)`. Signs then propagate in confidence order (a
 /// priority flood, i.e. a maximum spanning tree of `|dᵢ·oⱼ|·anisotropyᵢ`): a node takes the sign
 /// that agrees best with the neighbour that reaches it first. Scalp nodes are excluded (they get
 /// their outward normal, Stage III's boundary condition). Edges cut by barriers are absent from
@@ -286,7 +286,12 @@ pub fn stage2_orient_surface(
             continue;
         }
         let s = dirs[i].dot(rule[i]);
-        if s.abs() >= opts.seed_threshold && stage1.anisotropy[i] >= opts.seed_min_anisotropy {
+        // Parting nodes never seed: roots there rise off the scalp before they turn, so the
+        // region rule (e.g. gravity) gives the wrong sign; they are reached by propagation.
+        if !inputs.parting[i]
+            && s.abs() >= opts.seed_threshold
+            && stage1.anisotropy[i] >= opts.seed_min_anisotropy
+        {
             is_seed[i] = true;
             heap.push(Candidate {
                 priority: 2.0 + s.abs() * stage1.anisotropy[i],
