@@ -16,8 +16,9 @@
 //!      and height ratios' geometric mean, x centre, bottom, z centre), tried under a grid of
 //!      start rotations (`start_angles_deg` about X, Y, Z: 27 starts by default), each refined by
 //!      a short ICP; the start with the most inliers wins.
-//!    A landmark start whose ICP ends with too few inliers falls back to the geometric starts
-//!    (noted in [`AlignReport::warnings`]).
+//!
+//!    A landmark start whose ICP ends with too few inliers or too little face coverage falls
+//!    back to the geometric starts (noted in [`AlignReport::warnings`]).
 //! 3. **ICP** (point-to-plane, similarity): closest points on the bust (hair-mesh
 //!    [`MeshQuery`]); pairs farther than `max(trim_factor · median, min_trim)` are dropped;
 //!    the linearised 7-parameter update `(ω, τ, σ)` minimising
@@ -333,10 +334,15 @@ const ROUND1_ITERATIONS: usize = 5;
 /// Geometric starts kept after the first round.
 const KEEP: usize = 4;
 
-/// Total order on f64 (NaN last) for sorting.
-#[derive(PartialEq, PartialOrd)]
+/// Total order on f64 (`f64::total_cmp`) for sorting.
+#[derive(PartialEq)]
 struct OrdF64(f64);
 impl Eq for OrdF64 {}
+impl PartialOrd for OrdF64 {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
 impl Ord for OrdF64 {
     fn cmp(&self, other: &Self) -> std::cmp::Ordering {
         self.0.total_cmp(&other.0)
@@ -556,7 +562,7 @@ fn landmark_guess(src: [Option<Vec3>; 4], bust: &Landmarks) -> Option<Similarity
         return None;
     };
     let ipd = (le - re).length() as f64;
-    if !(ipd > 0.0) {
+    if ipd.is_nan() || ipd <= 0.0 {
         return None;
     }
     let scale = bust.ipd() as f64 / ipd;
@@ -681,7 +687,7 @@ pub fn align_to_bust(
             }
         }
         let key = |r: &IcpResult| (std::cmp::Reverse(r.inliers), OrdF64(r.rms));
-        results.sort_by(|a, b| key(&a.1).cmp(&key(&b.1)));
+        results.sort_by_key(|a| key(&a.1));
         results.truncate(KEEP);
         for (init, r0) in results {
             let r = icp(&small, q, r0.sim, opts.start_iterations, opts);

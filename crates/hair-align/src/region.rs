@@ -198,8 +198,8 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
     let mut acc = vec![([0f32; 3], 0u32); nw];
     for (i, &r) in remap.iter().enumerate() {
         let a = &mut acc[r as usize];
-        for k in 0..3 {
-            a.0[k] += colours[i][k];
+        for (s, c) in a.0.iter_mut().zip(colours[i]) {
+            *s += c;
         }
         a.1 += 1;
     }
@@ -257,7 +257,7 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
         }
     }
     let sep = d2(ch, cs).sqrt();
-    if !(sep >= opts.min_separation) {
+    if sep.is_nan() || sep < opts.min_separation {
         return Err(AlignError::NoHair {
             reason: format!(
                 "the crown colour {ch:.2?} and the face colour {cs:.2?} differ by {sep:.3} < min_separation {}; is the hair a different colour from the skin, and is the mesh upright (+Y up, face +Z)?",

@@ -114,7 +114,7 @@ impl Similarity {
         }
         let w = |i: usize| weights.map_or(1.0, |w| w[i]);
         let wsum: f64 = (0..src.len()).map(w).sum();
-        if !(wsum > 0.0) {
+        if wsum.is_nan() || wsum <= 0.0 {
             return None;
         }
         let mut ms = DVec3::ZERO;
@@ -139,7 +139,7 @@ impl Similarity {
         }
         cov /= wsum;
         var_s /= wsum;
-        if !(var_s > 0.0) {
+        if var_s.is_nan() || var_s <= 0.0 {
             return None;
         }
         let svd = cov.svd(true, true);

@@ -21,7 +21,8 @@ fn moved_fixture_gives_the_volume_of_the_unmoved_one() {
     let full = fixture_full("ponytail");
     let o = opts();
     let reference = subtract_bust(&full, &bust.mesh, &bust.scalp_patch, &o.subtract).expect("ref");
-    for seed in [1u64] {
+    {
+        let seed = 1u64;
         let t = random_similarity(seed);
         let out = hair_volume_from_full(&t.apply_mesh(&full), &bust, LandmarkInput::None, &o)
             .expect("stage");
