@@ -52,6 +52,56 @@ fn v_axis(cards: &TriMesh) -> Vec<Vec3> {
         .collect()
 }
 
+/// Per card face: the strand direction of the texture itself at the face's UV centroid (the
+/// structure tensor of the texture's luma over its opaque texels, kernel 19), mapped to 3D by
+/// the face's UV Jacobian; zero where the texture has no coherent direction or the UVs are
+/// degenerate. For textures whose strands do not follow v (caps, fanned cards).
+fn texture_flow(cards: &TriMesh) -> Vec<Vec3> {
+    let tex = cards.texture().expect("cards have a texture");
+    let (w, h) = (tex.width, tex.height);
+    let mut img = ImageF32::zeros(w, h);
+    let mut mask = vec![false; (w * h) as usize];
+    for i in 0..(w * h) as usize {
+        let p = &tex.rgba[4 * i..4 * i + 4];
+        img.data[i] =
+            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0;
+        mask[i] = p[3] > 127;
+    }
+    let o = hair_field::structure_tensor_orientation(
+        &img,
+        Some(&mask),
+        &hair_field::StructureTensorOptions::default(),
+    )
+    .expect("texture orientation");
+    let uv = cards.uvs().expect("cards have UVs");
+    let p = cards.positions();
+    cards
+        .triangles()
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (e1, e2) = (p[b] - p[a], p[c] - p[a]);
+            let (d1, d2) = (uv[b] - uv[a], uv[c] - uv[a]);
+            let det = d1.x * d2.y - d2.x * d1.y;
+            if det.abs() < 1e-12 {
+                return Vec3::ZERO;
+            }
+            let dpdu = (d2.y * e1 - d1.y * e2) / det;
+            let dpdv = (-d2.x * e1 + d1.x * e2) / det;
+            let m = (uv[a] + uv[b] + uv[c]) / 3.0;
+            let (u, v) = (m.x - m.x.floor(), m.y - m.y.floor());
+            let x = ((u * w as f32) as u32).min(w - 1);
+            let y = (((1.0 - v) * h as f32) as u32).min(h - 1);
+            let i = (y * w + x) as usize;
+            if o.coherence[i] < 0.05 {
+                return Vec3::ZERO;
+            }
+            let [dx, dy] = o.direction[i];
+            (dpdu * (dx / w as f32) - dpdv * (dy / h as f32)).normalize_or_zero()
+        })
+        .collect()
+}
+
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let size: u32 = match args.first().and_then(|a| a.parse().ok()) {
@@ -76,8 +126,10 @@ fn main() {
         .expect("scalp")
         .0;
     println!("views {size}²");
-    println!("| proxy | structure tensor | gabor | observed / Ω vertices |");
-    println!("|---|---|---|---|");
+    println!(
+        "| proxy | ST vs v-axis | Gabor vs v-axis | ST vs texture flow | Gabor vs texture flow | observed / Ω vertices |"
+    );
+    println!("|---|---|---|---|---|---|");
     for name in names {
         let t0 = Instant::now();
         let cards = hair_mesh::io::read_mesh(
@@ -122,12 +174,12 @@ fn main() {
         let gt_face = v_axis(&cards);
         let q = MeshQuery::new(&cards);
         let nrm = hair_mesh::differential::vertex_normals(omega);
-        let gt: Vec<Vec3> = q
-            .closest_points(omega.positions())
-            .iter()
-            .map(|c| gt_face[c.face as usize])
-            .collect();
+        let flow_face = texture_flow(&cards);
+        let nearest = q.closest_points(omega.positions());
+        let gt: Vec<Vec3> = nearest.iter().map(|c| gt_face[c.face as usize]).collect();
+        let flow: Vec<Vec3> = nearest.iter().map(|c| flow_face[c.face as usize]).collect();
         let mut cells = Vec::new();
+        let mut flow_cells = Vec::new();
         let mut observed = 0;
         for method in [OrientationMethod::StructureTensor, OrientationMethod::Gabor] {
             let opts = OrientationOptions::default()
@@ -154,19 +206,28 @@ fn main() {
                     .acos()
                     .to_degrees()
             };
-            let (mut raw, mut plane, mut n) = (0.0, 0.0, 0usize);
-            for i in 0..omega.vertex_count() {
-                if !field.observed[i] || gt[i] == Vec3::ZERO {
-                    continue;
+            let table = |gt: &[Vec3]| {
+                let (mut raw, mut plane, mut n) = (0.0, 0.0, 0usize);
+                for i in 0..omega.vertex_count() {
+                    if !field.observed[i] || gt[i] == Vec3::ZERO {
+                        continue;
+                    }
+                    let d = field.directions[i];
+                    raw += ang(d, gt[i]);
+                    plane += ang(d, gt[i] - gt[i].dot(nrm[i]) * nrm[i]);
+                    n += 1;
                 }
-                let d = field.directions[i];
-                raw += ang(d, gt[i]);
-                plane += ang(d, gt[i] - gt[i].dot(nrm[i]) * nrm[i]);
-                n += 1;
-            }
+                (
+                    format!("{:.1} / {:.1}", raw / n as f64, plane / n as f64),
+                    n,
+                )
+            };
+            let (c, n) = table(&gt);
             observed = n;
-            cells.push(format!("{:.1} / {:.1}", raw / n as f64, plane / n as f64));
+            cells.push(c);
+            flow_cells.push(table(&flow).0);
         }
+        cells.extend(flow_cells);
         println!(
             "| {name} | {} | {observed} / {} |",
             cells.join(" | "),
