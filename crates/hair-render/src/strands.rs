@@ -12,10 +12,13 @@
 //! lines thinner than one pixel are drawn one pixel wide with `c` scaled by the width) and the
 //! depth `z` of the closest point of the segment (perspective-correct: `1/z` is linear along the
 //! projected segment). Fragments behind the optional occluder depth buffer are dropped. Per
-//! pixel, a `min` on `(z bits << 32) | i` keeps the nearest segment and a `max` keeps the largest
-//! coverage; both are order-independent, so the result does not depend on thread timing.
+//! pixel, the fragment with the largest `1/z` wins (ties: the smallest segment id) and a `max`
+//! keeps the largest coverage.
 //! Segments are first binned into 64×64 tiles, and each tile is drawn by one thread into
-//! tile-local buffers (the fragment traffic stays in cache). A resolve pass
+//! tile-local buffers (the fragment traffic stays in cache; segments in increasing id order, so
+//! the result does not depend on thread timing). Pixels are evaluated 4 at a time with SIMD lanes
+//! (glam `Vec4`), branch-free: a narrow segment box is swept as one or two 4-pixel blocks per
+//! row, a wide one along its per-row strip. A resolve pass
 //! shades the nearest segment at each pixel: `colour` (linear) and `alpha` = max coverage;
 //! composite with `alpha · colour + (1 − alpha) · background`.
 //!
@@ -26,7 +29,7 @@
 //! the headlight `L = V`, 0.4), with a per-strand
 //! brightness variation (±20 %, hash of the strand index) so neighbouring strands stay distinguishable.
 
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 use image::RgbImage;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -38,7 +41,6 @@ use crate::shade::linear_to_srgb8;
 
 /// Segment id of a pixel that no strand covers.
 pub const NO_SEGMENT: u32 = u32::MAX;
-const EMPTY_KEY: u64 = u64::MAX;
 
 /// A borrowed set of strands in CSR form: strand `s` is `points[offsets[s]..offsets[s + 1]]`.
 ///
@@ -303,8 +305,9 @@ const TILE: usize = 64;
 struct Seg {
     a: Vec2,
     b: Vec2,
-    za: f32,
-    zb: f32,
+    /// `1/z` at `a` and `b` (camera depth, metres⁻¹).
+    iza: f32,
+    izb: f32,
     r: f32,
     intensity: f32,
 }
@@ -350,9 +353,10 @@ impl Setup<'_> {
                 |p: Vec3| Vec2::new(self.fx * p.x / p.z + self.cx, self.fy * p.y / p.z + self.cy);
             (project(a), project(b), a.z, b.z)
         };
+        let (iza, izb) = (1.0 / za, 1.0 / zb);
         let width_px = match self.width {
             StrandWidth::Pixels(v) => v,
-            StrandWidth::Metres(m) => 0.5 * self.fx * m * (1.0 / za + 1.0 / zb),
+            StrandWidth::Metres(m) => 0.5 * self.fx * m * (iza + izb),
         };
         let (r, intensity) = if width_px >= 1.0 {
             (0.5 * width_px, 1.0)
@@ -362,8 +366,8 @@ impl Setup<'_> {
         Some(Seg {
             a,
             b,
-            za,
-            zb,
+            iza,
+            izb,
             r,
             intensity,
         })
@@ -385,26 +389,88 @@ fn ceil_f(x: f32) -> f32 {
     if x > i { i + 1.0 } else { i }
 }
 
-/// The fragments of one screen tile: nearest key `(z bits << 32) | id` and max coverage.
+/// Pixels per block of the inner loop: a row span is drawn 4 pixels at a time with glam's
+/// [`Vec4`] (SSE2 on x86-64's baseline, NEON on aarch64, scalar elsewhere).
+const LANES: usize = 4;
+/// Row stride of the tile buffers: [`TILE`] plus padding, so that a block that starts at the
+/// tile's last column stays inside the row (padding lanes are masked and never written to).
+const STRIDE: usize = TILE + LANES;
+
+/// The fragments of one screen tile (row stride [`STRIDE`]): inverse depth `1/z` and id of the
+/// nearest fragment, max coverage, and the occluder as an inverse-depth threshold.
 struct Tile {
     x0: usize,
     y0: usize,
     w: usize,
     h: usize,
-    keys: Vec<u64>,
+    /// `1/z` of the nearest fragment; 0 where empty (every fragment has `1/z > 0`).
+    inv_z: Vec<f32>,
+    /// Segment id of the nearest fragment ([`NO_SEGMENT`] where empty).
+    id: Vec<u32>,
+    /// Max coverage.
     cover: Vec<f32>,
+    /// A fragment is hidden when `1/z < hide`: `hide = 1 / (z_occluder · (1 + bias))`, 0 where
+    /// nothing occludes (`+inf` in the padding).
+    hide: Vec<f32>,
 }
 
 impl Tile {
-    /// Draws `seg` (id `id`) clipped to this tile. `occluder` is the full-image depth buffer
-    /// (row stride `stride`).
+    /// An empty tile at pixel `(x0, y0)` of size `w × h`, with the occluder (full-image depth,
+    /// row stride `stride`) turned into inverse-depth thresholds.
+    fn new(
+        (x0, y0, w, h): (usize, usize, usize, usize),
+        occluder: Option<&[f32]>,
+        stride: usize,
+        bias: f32,
+    ) -> Tile {
+        let mut hide = vec![f32::INFINITY; STRIDE * h];
+        for y in 0..h {
+            let row = &mut hide[y * STRIDE..y * STRIDE + w];
+            match occluder {
+                None => row.fill(0.0),
+                Some(occ) => {
+                    let src = &occ[(y0 + y) * stride + x0..][..w];
+                    for (dst, &o) in row.iter_mut().zip(src) {
+                        // Hidden iff z > o·(1 + bias), i.e. 1/z < 1/(o·(1 + bias)) for a
+                        // positive threshold; a threshold ≤ 0 hides everything, NaN nothing.
+                        let t = o * (1.0 + bias);
+                        *dst = if t > 0.0 {
+                            1.0 / t
+                        } else if t.is_nan() {
+                            0.0
+                        } else {
+                            f32::INFINITY
+                        };
+                    }
+                }
+            }
+        }
+        Tile {
+            x0,
+            y0,
+            w,
+            h,
+            inv_z: vec![0.0; STRIDE * h],
+            id: vec![NO_SEGMENT; STRIDE * h],
+            cover: vec![0.0; STRIDE * h],
+            hide,
+        }
+    }
+
+    /// Draws `seg` (id `id`) clipped to this tile. Segments must come in increasing id order:
+    /// of two fragments at the same `1/z`, the first one drawn (the smaller id) stays.
+    ///
+    /// Per pixel centre `q`, with `u` the unit direction and `n` the unit normal of `ab`, `L` its
+    /// length: `s = (q − a)·u`, `p = (q − a)·n` (both affine along a row),
+    /// `dist = √(p² + (s − clamp(s, 0, L))²)` (distance to the segment, caps included),
+    /// `1/z = 1/z_a + (1/z_b − 1/z_a) · clamp(s, 0, L)/L`.
     #[inline]
-    fn draw(&mut self, seg: &Seg, id: u32, occluder: Option<&[f32]>, stride: usize, bias: f32) {
+    fn draw(&mut self, seg: &Seg, id: u32) {
         let Seg {
             a,
             b,
-            za,
-            zb,
+            iza,
+            izb,
             r,
             intensity,
         } = *seg;
@@ -426,18 +492,51 @@ impl Tile {
         }
         let (y0, y1, x_min, x_max) = (y0 as usize, y1 as usize, x_min as usize, x_max as usize);
         let d = b - a;
-        let len2 = d.length_squared();
-        let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
-        let len = len2.sqrt();
-        // Unit normal of the segment's line, for the per-row strip.
-        let n = if len > 1e-6 {
-            Vec2::new(-d.y, d.x) / len
+        let len = d.length();
+        // Degenerate (point-like) segments: any orthonormal pair, length 0.
+        let (u, len, dz) = if len > 1e-6 {
+            let inv_len = 1.0 / len;
+            (d * inv_len, len, (izb - iza) * inv_len)
         } else {
-            Vec2::ZERO
+            (Vec2::X, 0.0, 0.0)
         };
-        let (iza, izb) = (1.0 / za, 1.0 / zb);
-        // The strip |n.x (qx − a.x) + n.y (qy − a.y)| ≤ reach is, per row, the interval
-        // [c(qy) − half, c(qy) + half] with c affine in qy.
+        let n = u.perp();
+        let width = x_max + 1 - x_min;
+        if width <= 2 * LANES {
+            // Narrow box (steep or short segments, most of a groom): every row is the same one
+            // or two blocks from x_min; pixels outside the strip get no coverage by themselves.
+            let qa = Vec2::new(x_min as f32 + 0.5, y0 as f32 + 0.5) - a;
+            let (mut s_row, mut p_row) = (qa.dot(u), qa.dot(n));
+            for y in y0..=y1 {
+                let row = (y - self.y0) * STRIDE + (x_min - self.x0);
+                self.block(
+                    row,
+                    (s_row, p_row),
+                    (u.x, n.x),
+                    width,
+                    (len, reach, intensity),
+                    (iza, dz),
+                    id,
+                );
+                if width > LANES {
+                    let off = LANES as f32;
+                    self.block(
+                        row + LANES,
+                        (s_row + u.x * off, p_row + n.x * off),
+                        (u.x, n.x),
+                        width - LANES,
+                        (len, reach, intensity),
+                        (iza, dz),
+                        id,
+                    );
+                }
+                s_row += u.y;
+                p_row += n.y;
+            }
+            return;
+        }
+        // The strip |n·(q − a)| ≤ reach is, per row, the interval [c(qy) − half, c(qy) + half]
+        // with c affine in qy.
         let strip = n.x.abs() > 1e-3;
         let inv_nx = if strip { 1.0 / n.x } else { 0.0 };
         let half = reach * inv_nx.abs();
@@ -452,43 +551,68 @@ impl Tile {
                 if e < x_min as f32 || s > x_max as f32 {
                     continue;
                 }
-                xs = xs.max(s.max(0.0) as usize);
+                xs = xs.max(s as usize);
                 xe = xe.min(e as usize);
             }
-            let local_row = (y - self.y0) * self.w;
-            let occ_row = y * stride;
-            // Along the row, the segment parameter t and the signed distance to the line are
-            // affine in x: t = t0 + dt·x, perp = p0 + dp·x (q = (x + ½, qy)).
             let qa = Vec2::new(xs as f32 + 0.5, qy) - a;
-            let (mut t_lin, dt) = (qa.dot(d) * inv_len2, d.x * inv_len2);
-            let (mut perp, dp) = (qa.dot(n), n.x);
-            for x in xs..=xe {
-                let (t, dist) = if (0.0..=1.0).contains(&t_lin) && n != Vec2::ZERO {
-                    (t_lin, perp.abs())
-                } else {
-                    let t = t_lin.clamp(0.0, 1.0);
-                    let q = Vec2::new(x as f32 + 0.5, qy);
-                    (t, (q - (a + d * t)).length())
-                };
-                t_lin += dt;
-                perp += dp;
-                let c = (reach - dist).min(1.0) * intensity;
-                if c <= 0.0 {
-                    continue;
-                }
-                let z = 1.0 / (iza + (izb - iza) * t);
-                if let Some(occ) = occluder
-                    && z > occ[occ_row + x] * (1.0 + bias)
-                {
-                    continue;
-                }
-                let k = local_row + x - self.x0;
-                let key = ((z.to_bits() as u64) << 32) | id as u64;
-                if key < self.keys[k] {
-                    self.keys[k] = key;
-                }
-                if c > self.cover[k] {
-                    self.cover[k] = c;
+            let (s_row, p_row) = (qa.dot(u), qa.dot(n));
+            let row = (y - self.y0) * STRIDE + (xs - self.x0);
+            let count = xe + 1 - xs;
+            let mut done = 0;
+            while done < count {
+                let off = done as f32;
+                self.block(
+                    row + done,
+                    (s_row + u.x * off, p_row + n.x * off),
+                    (u.x, n.x),
+                    count - done,
+                    (len, reach, intensity),
+                    (iza, dz),
+                    id,
+                );
+                done += LANES;
+            }
+        }
+    }
+
+    /// Draws one block of [`LANES`] pixels starting at buffer index `k`: `(s, p)` at the first
+    /// pixel and their steps `(ds, dp)` per pixel; only the first `active` lanes count.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn block(
+        &mut self,
+        k: usize,
+        (s0, p0): (f32, f32),
+        (ds, dp): (f32, f32),
+        active: usize,
+        (len, reach, intensity): (f32, f32, f32),
+        (iza, dz): (f32, f32),
+        id: u32,
+    ) {
+        const LANE: Vec4 = Vec4::new(0.0, 1.0, 2.0, 3.0);
+        let s = Vec4::splat(s0) + Vec4::splat(ds) * LANE;
+        let p = Vec4::splat(p0) + Vec4::splat(dp) * LANE;
+        let sc = s.max(Vec4::ZERO).min(Vec4::splat(len));
+        let e = s - sc;
+        let dist = (p * p + e * e).sqrt();
+        let c = (Vec4::splat(reach) - dist).min(Vec4::ONE) * intensity;
+        let iz = Vec4::splat(iza) + Vec4::splat(dz) * sc;
+        let px = k..k + LANES;
+        let hide = Vec4::from_slice(&self.hide[px.clone()]);
+        let visible = LANE.cmplt(Vec4::splat(active as f32)) & c.cmpgt(Vec4::ZERO) & iz.cmpge(hide);
+        if !visible.any() {
+            return;
+        }
+        let cover = Vec4::from_slice(&self.cover[px.clone()]);
+        Vec4::select(visible, cover.max(c), cover).write_to_slice(&mut self.cover[px.clone()]);
+        let inv_z = Vec4::from_slice(&self.inv_z[px.clone()]);
+        let nearer = visible & iz.cmpgt(inv_z);
+        let mask = nearer.bitmask();
+        if mask != 0 {
+            Vec4::select(nearer, iz, inv_z).write_to_slice(&mut self.inv_z[px]);
+            for (l, slot) in self.id[k..k + LANES].iter_mut().enumerate() {
+                if mask & (1 << l) != 0 {
+                    *slot = id;
                 }
             }
         }
@@ -594,25 +718,18 @@ pub fn rasterize_strands(
         })
         .collect();
 
-    // Pass 2: draw each tile from its bins.
+    // Pass 2: draw each tile from its bins (in id order: chunk order, then push order).
     let bias = opts.depth_bias.max(0.0);
     let tiles: Vec<Tile> = (0..n_tiles)
         .into_par_iter()
         .map(|t| {
             let (x0, y0) = ((t % ntx) * TILE, (t / ntx) * TILE);
             let (tw, th) = (TILE.min(w - x0), TILE.min(h - y0));
-            let mut tile = Tile {
-                x0,
-                y0,
-                w: tw,
-                h: th,
-                keys: vec![EMPTY_KEY; tw * th],
-                cover: vec![0.0; tw * th],
-            };
+            let mut tile = Tile::new((x0, y0, tw, th), occluder, w, bias);
             for chunk_bins in &bins {
                 for &i in &chunk_bins[t] {
                     if let Some(seg) = setup.segment(i as usize) {
-                        tile.draw(&seg, i, occluder, w, bias);
+                        tile.draw(&seg, i);
                     }
                 }
             }
@@ -644,13 +761,13 @@ pub fn rasterize_strands(
         .for_each(|(y, ((((color, alpha), depth), segment), orientation))| {
             for x in 0..w {
                 let tile = &tiles[(y / TILE) * ntx + x / TILE];
-                let k = (y - tile.y0) * tile.w + (x - tile.x0);
-                let key = tile.keys[k];
-                if key == EMPTY_KEY {
+                let k = (y - tile.y0) * STRIDE + (x - tile.x0);
+                let id = tile.id[k];
+                if id == NO_SEGMENT {
                     continue;
                 }
-                let seg = (key & 0xffff_ffff) as usize;
-                let z = f32::from_bits((key >> 32) as u32);
+                let seg = id as usize;
+                let z = 1.0 / tile.inv_z[k];
                 let t_world = (points[seg + 1] - points[seg]).normalize_or_zero();
                 let t_cam: Vec3 = r_cw.mul_vec3(t_world);
                 let p = Vec3::new(
@@ -710,6 +827,166 @@ mod tests {
             ),
         )
         .unwrap()
+    }
+
+    /// Brute force of the module's method: every segment against every pixel centre, nearest
+    /// by `(z, id)`, max coverage. Returns `(alpha, segment, depth)`.
+    fn brute_force(
+        strands: &Strands<'_>,
+        camera: &Camera,
+        occluder: Option<&[f32]>,
+        opts: &StrandOptions,
+    ) -> (Vec<f32>, Vec<u32>, Vec<f32>) {
+        let (w, h) = (camera.width as usize, camera.height as usize);
+        let cfw = camera.camera_from_world();
+        let project = |p: Vec3| {
+            let c = cfw.transform_point3(p);
+            (
+                Vec2::new(
+                    camera.fx * c.x / c.z + camera.cx,
+                    camera.fy * c.y / c.z + camera.cy,
+                ),
+                c.z,
+            )
+        };
+        let mut alpha = vec![0.0f32; w * h];
+        let mut best = vec![(f32::INFINITY, NO_SEGMENT); w * h];
+        let offsets = strands.offsets();
+        for s in 0..strands.strand_count() {
+            for i in offsets[s]..offsets[s + 1] - 1 {
+                let (a, za) = project(strands.points()[i]);
+                let (b, zb) = project(strands.points()[i + 1]);
+                let width = match opts.width {
+                    StrandWidth::Pixels(v) => v,
+                    StrandWidth::Metres(m) => 0.5 * camera.fx * m * (1.0 / za + 1.0 / zb),
+                };
+                let (r, intensity) = if width >= 1.0 {
+                    (0.5 * width, 1.0)
+                } else {
+                    (0.5, width)
+                };
+                let d = b - a;
+                for y in 0..h {
+                    for x in 0..w {
+                        let q = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                        let t = if d.length_squared() > 1e-12 {
+                            ((q - a).dot(d) / d.length_squared()).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        let dist = (q - (a + d * t)).length();
+                        let c = (r + 0.5 - dist).min(1.0) * intensity;
+                        if c <= 0.0 {
+                            continue;
+                        }
+                        let z = 1.0 / (1.0 / za + (1.0 / zb - 1.0 / za) * t);
+                        let k = y * w + x;
+                        if let Some(o) = occluder
+                            && z > o[k] * (1.0 + opts.depth_bias)
+                        {
+                            continue;
+                        }
+                        alpha[k] = alpha[k].max(c);
+                        if (z, i as u32) < best[k] {
+                            best[k] = (z, i as u32);
+                        }
+                    }
+                }
+            }
+        }
+        (
+            alpha,
+            best.iter().map(|b| b.1).collect(),
+            best.iter().map(|b| b.0).collect(),
+        )
+    }
+
+    #[test]
+    fn tiled_simd_rasterizer_matches_brute_force() {
+        // 150×130 px: 3×3 tiles, partial at the right and bottom. Random-walk strands with
+        // steps of 0–12 px (narrow and wide segment boxes, every direction), a horizontal and a
+        // vertical strand, a strand with a repeated point, and an occluder that hides part.
+        let c = cam(150, 130);
+        let mut points = Vec::new();
+        let mut offsets = vec![0];
+        for s in 0..120u64 {
+            let mut p = Vec3::new(
+                unit_hash(1, 3 * s) - 0.5,
+                unit_hash(1, 3 * s + 1) - 0.5,
+                0.4 * unit_hash(1, 3 * s + 2) - 0.2,
+            ) * Vec3::new(1.6, 1.4, 1.0);
+            for k in 0..12u64 {
+                points.push(p);
+                let step = 0.12 * unit_hash(2, 16 * s + k);
+                let angle = std::f32::consts::TAU * unit_hash(3, 16 * s + k);
+                p += Vec3::new(
+                    angle.cos() * step,
+                    angle.sin() * step,
+                    0.02 * (k as f32 - 5.0),
+                );
+            }
+            offsets.push(points.len());
+        }
+        for strand in [
+            [
+                Vec3::new(-0.6, 0.1, 0.0),
+                Vec3::new(0.6, 0.1, 0.0),
+                Vec3::new(0.6, 0.1, 0.1),
+            ],
+            [
+                Vec3::new(0.2, -0.6, 0.1),
+                Vec3::new(0.2, 0.6, 0.1),
+                Vec3::new(0.2, 0.6, 0.1),
+            ],
+        ] {
+            points.extend(strand);
+            offsets.push(points.len());
+        }
+        let strands = Strands::new(&points, &offsets).unwrap();
+        let occ: Vec<f32> = (0..150 * 130)
+            .map(|k| if k % 150 < 60 { 1.0 } else { f32::INFINITY })
+            .collect();
+        let mut observed = Vec::new();
+        for (width, occluder) in [
+            (StrandWidth::Pixels(1.0), Some(&occ[..])),
+            (StrandWidth::Pixels(0.4), None),
+            (StrandWidth::Pixels(2.5), Some(&occ[..])),
+            (StrandWidth::Metres(0.02), None),
+        ] {
+            let opts = StrandOptions::default().with_width(width);
+            let fast = rasterize_strands(&strands, &c, occluder, &opts).unwrap();
+            let (alpha, segment, depth) = brute_force(&strands, &c, occluder, &opts);
+            let covered = alpha.iter().filter(|&&a| a > 0.0).count();
+            let max_alpha_error = fast
+                .alpha
+                .iter()
+                .zip(&alpha)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            let id_mismatch = (0..alpha.len())
+                .filter(|&k| fast.segment[k] != segment[k])
+                .count();
+            // Where the winners differ, they are (numerically) tied in depth.
+            let max_depth_error = (0..alpha.len())
+                .filter(|&k| depth[k].is_finite() || fast.depth[k].is_finite())
+                .map(|k| ((fast.depth[k] - depth[k]) / depth[k]).abs())
+                .fold(0.0f32, f32::max);
+            observed.push((covered, max_alpha_error, id_mismatch, max_depth_error));
+            assert!(covered > 2000, "{width:?}: {covered} covered pixels");
+            assert!(
+                max_alpha_error < 1e-4,
+                "{width:?}: alpha error {max_alpha_error}"
+            );
+            assert!(
+                id_mismatch * 1000 <= covered,
+                "{width:?}: {id_mismatch} of {covered} pixels have another nearest segment"
+            );
+            assert!(
+                max_depth_error < 1e-5,
+                "{width:?}: depth error {max_depth_error}"
+            );
+        }
+        eprintln!("(covered, max |Δalpha|, id mismatches, max rel Δdepth): {observed:?}");
     }
 
     #[test]
