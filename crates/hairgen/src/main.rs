@@ -438,7 +438,7 @@ fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, String> {
     if !p.is_file() {
         return Err(format!("{}: no such file", p.display()));
     }
-    hair_groom::read_groom(p).map_err(|e| e.to_string())
+    hair_groom::read_groom(p).map_err(|e| format!("{}: {e}", p.display()))
 }
 
 fn demo(out: &Path, common: &Common) -> Result<(), String> {
@@ -702,7 +702,7 @@ fn groom_cmd(
         )
         .map_err(e)?;
     }
-    hair_groom::write_groom(out, &g).map_err(|e| e.to_string())?;
+    hair_groom::write_groom(out, &g).map_err(|e| format!("{}: {e}", out.display()))?;
     println!(
         "hairgen: wrote {} strands ({} points) to {}",
         g.strand_count(),
@@ -844,7 +844,7 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Export { input, to } => {
             let g = read_any_groom(&input)?;
-            hair_groom::write_groom(&to, &g).map_err(|e| e.to_string())?;
+            hair_groom::write_groom(&to, &g).map_err(|e| format!("{}: {e}", to.display()))?;
             println!(
                 "hairgen: wrote {} strands to {}",
                 g.strand_count(),

@@ -187,22 +187,56 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .assert()
         .success();
     assert_output_folder(&out);
-    // A portrait through a replay LRM (the fixture mesh) and a replay LMM (the fixture's
-    // guidance images): the whole model path without a network.
+    // A portrait through a replay LRM (the fixture mesh) and a replay LMM: answers saved for
+    // the views `hairgen views` renders (the same cameras `run` renders), here the fixture's
+    // perfect guidance re-rendered is not available, so the answers are the renders' own
+    // classical guidance stand-in: any image of the right size is evidence.
+    let answers = tmp.path().join("answers");
+    hairgen()
+        .args(["views", "--mesh"])
+        .arg(&mesh)
+        .arg("--out")
+        .arg(&answers)
+        .args(["--view-size", "128"])
+        .assert()
+        .success();
+    for v in ["front", "left", "back", "right", "top_left", "top_right"] {
+        std::fs::copy(
+            answers.join(format!("{v}.render.png")),
+            answers.join(format!("{v}.gray.png")),
+        )
+        .unwrap();
+    }
     let out = tmp.path().join("replay");
     hairgen()
         .args(["run", "--image"])
         .arg(fixtures().join("portrait/astronaut.png"))
         .arg(format!("--lrm=replay:{}", mesh.display()))
-        .arg(format!("--lmm=replay:{}", case().join("views").display()))
+        .arg(format!("--lmm=replay:{}", answers.display()))
         .arg("--out")
         .arg(&out)
-        .args(SMALL_NO_VIEW)
-        .args(["--view-size", "512"])
+        .args(SMALL)
         .assert()
         .success();
     assert_output_folder(&out);
     assert!(out.join("views/front.gray.png").is_file());
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert!(
+        report["guidance"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v[1] == "gray.png"),
+        "{}",
+        report["guidance"]
+    );
+    assert!(
+        report["inputs"][0][0]
+            .as_str()
+            .unwrap()
+            .ends_with("astronaut.png")
+    );
     // A portrait that is not an image is refused before any model is called.
     let txt = tmp.path().join("portrait.txt");
     std::fs::write(&txt, "hello").unwrap();
