@@ -163,6 +163,8 @@ pub struct Reconstruction {
     pub renders: Vec<RgbImage>,
     /// Bust depth per view (for strand previews).
     pub bust_depth: Vec<Vec<f32>>,
+    /// The diffused orientation field the strands were traced through (graph nodes).
+    pub samples: OrientationSamples,
     /// Timings and counts.
     pub report: Report,
 }
@@ -623,7 +625,9 @@ fn from_volume(
     })?;
     report.semantics = summarise_semantics(&part, guidance);
     let samples = orientation_field(&vol, &field, &part, cfg, &mut report, p)?;
-    let traced = report.time(p, "trace", || trace_strands(&vol, bust, samples, cfg))?;
+    let traced = report.time(p, "trace", || {
+        trace_strands(&vol, bust, samples.clone(), cfg)
+    })?;
     report.trace = Some(traced.report.clone());
     if traced.groom.strand_count() == 0 {
         report.warnings.push("tracing produced no strands".into());
@@ -642,6 +646,7 @@ fn from_volume(
         views,
         renders,
         bust_depth,
+        samples,
         report,
     })
 }

@@ -1,0 +1,305 @@
+//! `cargo xtask eval [--cases DIR] [--styles a,b] [--strands N] [--samples N] [--out FILE]
+//! [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`) on every ground-truth case
+//! (hair-synth; generated with `cargo xtask fixtures` into `target/synth` when DIR has none) in
+//! two modes — the case's perfect LMM guidance (`views/`), and the classical cues only (no
+//! overlays, DoG of the renders) — scores each result against `gt.hair` with hair-eval, prints
+//! one table and writes it to `docs/benchmark.md` with the machine it ran on.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use hairgen::eval::{EvalContext, EvalOptions, Threshold, evaluate};
+use hairgen::render::ViewsDir;
+use hairgen::{BustTemplate, Config, Guidance};
+
+struct Row {
+    case: String,
+    mode: &'static str,
+    f1_2: f64,
+    f1_3: f64,
+    f1_4: f64,
+    ori_mean: f64,
+    ori_p90: f64,
+    iou: f64,
+    ori2d: f64,
+    rooted: f64,
+    penetration: f64,
+    seconds: f64,
+    stages: Vec<(String, f64)>,
+    strands: usize,
+    faces: usize,
+}
+
+/// Runs the command.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let root = crate::workspace_root();
+    let mut cases = root.join("target/synth");
+    let mut out = Some(root.join("docs/benchmark.md"));
+    let mut styles: Option<Vec<String>> = None;
+    let mut cfg = Config::default();
+    cfg.trace.strands = 50_000;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--cases" => cases = val("--cases")?.into(),
+            "--out" => out = Some(val("--out")?.into()),
+            "--no-write" => out = None,
+            "--styles" => {
+                styles = Some(val("--styles")?.split(',').map(str::to_string).collect());
+            }
+            "--strands" => {
+                let v = val("--strands")?;
+                cfg.trace.strands = v.parse().map_err(|e| format!("--strands {v}: {e}"))?;
+            }
+            "--samples" => {
+                let v = val("--samples")?;
+                cfg.nodes.target_samples = v.parse().map_err(|e| format!("--samples {v}: {e}"))?;
+            }
+            other => return Err(format!("unknown option {other}; see xtask/src/eval.rs")),
+        }
+    }
+    cfg.validate()?;
+    if !cases.is_dir() {
+        println!(
+            "xtask eval: no cases in {}; generating them (cargo xtask fixtures)…",
+            cases.display()
+        );
+        crate::fixtures::run(&["--out".into(), cases.display().to_string()])?;
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&cases)
+        .map_err(|e| format!("{}: {e}", cases.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("full.glb").is_file() && p.join("gt.hair").is_file())
+        .filter(|p| {
+            styles.as_ref().is_none_or(|s| {
+                s.iter()
+                    .any(|n| p.file_name().is_some_and(|f| f.to_string_lossy() == *n))
+            })
+        })
+        .collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(format!(
+            "no cases (full.glb + gt.hair) in {}",
+            cases.display()
+        ));
+    }
+    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let mut rows = Vec::new();
+    for dir in &dirs {
+        for mode in ["lmm", "classical"] {
+            let row = run_case(dir, mode, &bust, &cfg)?;
+            println!(
+                "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}%  {:.1} s",
+                row.case,
+                row.mode,
+                row.f1_2,
+                row.f1_3,
+                row.f1_4,
+                row.ori_mean,
+                row.ori_p90,
+                row.iou,
+                row.ori2d,
+                row.rooted,
+                row.penetration,
+                row.seconds
+            );
+            rows.push(row);
+        }
+    }
+    let md = markdown(&rows, &cfg, &cases);
+    if let Some(out) = out {
+        std::fs::write(&out, &md).map_err(|e| format!("{}: {e}", out.display()))?;
+        println!("xtask eval: wrote {}", out.display());
+    }
+    Ok(())
+}
+
+fn run_case(
+    dir: &Path,
+    mode: &'static str,
+    bust: &BustTemplate,
+    base: &Config,
+) -> Result<Row, String> {
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let err = |e: &dyn std::fmt::Display| format!("{name} ({mode}): {e}");
+    let (full, _) = hair_mesh::io::read_mesh(&dir.join("full.glb"), hair_mesh::Validation::Clean)
+        .map_err(|e| err(&e))?;
+    let gt = hair_groom::read_groom(dir.join("gt.hair")).map_err(|e| err(&e))?;
+    let views = ViewsDir::open(&dir.join("views")).map_err(|e| err(&e))?;
+    let mut cfg = base.clone();
+    let t = Instant::now();
+    let rec = match mode {
+        "lmm" => {
+            cfg.guidance = Guidance::Auto;
+            hairgen::reconstruct(&full, Some(&views), bust, &cfg)
+        }
+        _ => {
+            // No LMM: the case's cameras, the classical cue, no overlays.
+            cfg.guidance = Guidance::Classical;
+            cfg.view_size = views.views()[0].camera.width;
+            hairgen::reconstruct(&full, None, bust, &cfg)
+        }
+    }
+    .map_err(|e| err(&e))?;
+    let seconds = t.elapsed().as_secs_f64();
+    let front: Vec<_> = views
+        .views()
+        .iter()
+        .filter(|v| v.name == "front")
+        .cloned()
+        .collect();
+    let ctx = EvalContext::new()
+        .with_bust(&bust.mesh)
+        .with_scalp(&bust.scalp_patch)
+        .with_views(&front)
+        .with_field(&rec.samples.positions, &rec.samples.orientations);
+    let opts = EvalOptions::default().with_thresholds(vec![
+        Threshold::from_mm_deg(2.0, 20.0),
+        Threshold::from_mm_deg(3.0, 30.0),
+        Threshold::from_mm_deg(4.0, 40.0),
+    ]);
+    let r = evaluate(&rec.groom, &gt, &ctx, &opts).map_err(|e| err(&e))?;
+    let f1 = |i: usize| r.f1.get(i).map(|f| f.f1).unwrap_or(f64::NAN);
+    let (ori_mean, ori_p90) = r
+        .field_orientation
+        .as_ref()
+        .map(|o| (o.oriented_deg.mean, o.oriented_deg.p90))
+        .unwrap_or((f64::NAN, f64::NAN));
+    let (iou, ori2d) = r
+        .views
+        .first()
+        .map(|v| (v.metrics.iou, v.metrics.orientation_deg.mean))
+        .unwrap_or((f64::NAN, f64::NAN));
+    Ok(Row {
+        case: name,
+        mode,
+        f1_2: f1(0),
+        f1_3: f1(1),
+        f1_4: f1(2),
+        ori_mean,
+        ori_p90,
+        iou,
+        ori2d,
+        rooted: r
+            .roots
+            .as_ref()
+            .map(|x| 100.0 * x.rooted_fraction)
+            .unwrap_or(f64::NAN),
+        penetration: r
+            .penetration
+            .as_ref()
+            .map(|x| 100.0 * x.inside_fraction)
+            .unwrap_or(f64::NAN),
+        seconds,
+        stages: rec.report.stage_seconds.clone(),
+        strands: rec.groom.strand_count(),
+        faces: full.face_count(),
+    })
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let load = std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().map(str::to_string))
+        .unwrap_or_default();
+    format!("{cpu}, {cores} threads, load average {load} when the run ended")
+}
+
+fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Benchmark: the whole pipeline on the ground-truth cases\n"
+    );
+    let _ = writeln!(
+        s,
+        "Written by `cargo xtask eval` (xtask/src/eval.rs); do not edit by hand. Cases: hair-synth \
+         styles in `{}` (regenerate with `cargo xtask fixtures`). Machine: {}. Pipeline: \
+         `hairgen::reconstruct`, {} samples, {} strands, seed {}, release build.\n",
+        cases.display(),
+        machine(),
+        cfg.nodes.target_samples,
+        cfg.trace.strands,
+        cfg.seed
+    );
+    let _ = writeln!(
+        s,
+        "Modes: **lmm** = the case's perfect LMM guidance (`views/<name>.gray/.parting/.constrained.png`); \
+         **classical** = no model (DoG of the grey renders, no overlays, parting none, geometric \
+         ponytail/bun detector).\n"
+    );
+    let _ = writeln!(
+        s,
+        "Columns: F1 of strand points (1 mm resampling) at radius/angle; oriented angle error of \
+         the diffused volume field vs the GT tangents (mean / p90, degrees); silhouette IoU and \
+         2D orientation error (degrees) in the front view; roots on the scalp; bust penetration \
+         (points inside); wall seconds of `reconstruct`.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| case | mode | faces | strands | F1@2mm/20° | F1@3mm/30° | F1@4mm/40° | ori mean | ori p90 | IoU | 2D ori-err | rooted % | penetration % | seconds |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.1} | {:.1} | {:.2} | {:.1} |",
+            r.case,
+            r.mode,
+            r.faces,
+            r.strands,
+            r.f1_2,
+            r.f1_3,
+            r.f1_4,
+            r.ori_mean,
+            r.ori_p90,
+            r.iou,
+            r.ori2d,
+            r.rooted,
+            r.penetration,
+            r.seconds
+        );
+    }
+    let _ = writeln!(s, "\n## Seconds per stage\n");
+    if let Some(first) = rows.first() {
+        let _ = write!(s, "| case | mode |");
+        for (n, _) in &first.stages {
+            let _ = write!(s, " {n} |");
+        }
+        let _ = writeln!(s);
+        let _ = write!(s, "|---|---|");
+        for _ in &first.stages {
+            let _ = write!(s, "---|");
+        }
+        let _ = writeln!(s);
+        for r in rows {
+            let _ = write!(s, "| {} | {} |", r.case, r.mode);
+            for (_, t) in &r.stages {
+                let _ = write!(s, " {t:.2} |");
+            }
+            let _ = writeln!(s);
+        }
+    }
+    s
+}
