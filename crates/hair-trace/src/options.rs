@@ -42,9 +42,34 @@ pub const DEFAULT_GAP_REJECT_FACTOR: f32 = 0.5;
 /// # Units
 /// Metres.
 pub const DEFAULT_WIDTH: f32 = hair_groom::DEFAULT_WIDTH;
-/// Default guide selection: every 100th output strand is a guide (1 %; roots are i.i.d. uniform
-/// by area, so every k-th root is a uniform subset).
+/// Default stride of [`GuideSelection::Every`]: every 100th output strand (1 %).
 pub const DEFAULT_GUIDE_EVERY: usize = 100;
+/// Default number of guides of [`GuideSelection::Farthest`] (1 % of the default 50k strands).
+pub const DEFAULT_GUIDE_COUNT: usize = 500;
+
+/// Which output strands are flagged as guides (for Unreal's groom guides / simulation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum GuideSelection {
+    /// `count` guides by farthest-point sampling of the roots (the first one drawn from the
+    /// seed), so the guides spread evenly over the scalp: every root is within about the
+    /// largest guide spacing of a guide. `O(count × strands)`.
+    Farthest {
+        /// Number of guides (all strands when there are fewer).
+        count: usize,
+    },
+    /// Every `guide_every`-th output strand ([`TraceOptions::guide_every`]; roots are i.i.d.
+    /// uniform by area, so this is a uniform random subset, with clusters and holes).
+    Every,
+}
+
+impl Default for GuideSelection {
+    fn default() -> Self {
+        GuideSelection::Farthest {
+            count: DEFAULT_GUIDE_COUNT,
+        }
+    }
+}
 
 /// How the orientation is evaluated along a strand (see [`crate::field`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -110,8 +135,10 @@ pub struct TraceOptions {
     pub gap_reject_factor: f32,
     /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
     pub width: f32,
-    /// Every `guide_every`-th output strand is flagged as a guide ([`DEFAULT_GUIDE_EVERY`]).
+    /// The stride of [`GuideSelection::Every`] ([`DEFAULT_GUIDE_EVERY`]).
     pub guide_every: usize,
+    /// How guides are chosen ([`GuideSelection::Farthest`] with [`DEFAULT_GUIDE_COUNT`]).
+    pub guides: GuideSelection,
 }
 
 impl Default for TraceOptions {
@@ -133,6 +160,7 @@ impl Default for TraceOptions {
             gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
+            guides: GuideSelection::default(),
         }
     }
 }
@@ -184,4 +212,6 @@ setters! {
     with_width: width: f32;
     /// Sets [`TraceOptions::guide_every`].
     with_guide_every: guide_every: usize;
+    /// Sets [`TraceOptions::guides`].
+    with_guides: guides: GuideSelection;
 }

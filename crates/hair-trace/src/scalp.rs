@@ -1,17 +1,16 @@
 //! The scalp: the triangle patch roots are sampled on, uniformly by area.
 //!
 //! Closest-point queries (used by gap filling to decide whether a strand end reached the scalp,
-//! and to snap that end onto it) use a kiddo k-d tree over triangle centroids: with `d₀` the exact
-//! distance to the triangle of the nearest centroid and `R` the largest centroid-to-vertex
-//! distance, every triangle closer than `d₀` has its centroid within `d₀ + R`, so testing those
-//! exactly gives the exact closest point. (hair-mesh's parry-based query would serve too; this
-//! keeps the crate's hot path free of a BVH build for a patch of a few thousand triangles.)
+//! and to snap that end onto it) are hair-mesh's exact BVH query ([`MeshQuery`]) over the
+//! scalp's non-degenerate triangles (zero-area triangles are never the unique closest point:
+//! their points lie on their edges, which neighbouring triangles or their own edges' other
+//! faces share; they still take no part in root sampling, having no area).
 
 use std::fmt;
 
 use glam::{Vec2, Vec3};
-use hair_mesh::TriMesh;
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use hair_mesh::query::MeshQuery;
+use hair_mesh::{TriMesh, Validation};
 
 /// Why a [`Scalp`] could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -84,8 +83,10 @@ pub struct Scalp {
     uvs: Option<Vec<Vec2>>,
     /// Cumulative triangle areas, shape `[F]` (`f64`).
     cdf: Vec<f64>,
-    centroids: ImmutableKdTree<f32, 3>,
-    max_radius: f32,
+    /// Closest points over the non-degenerate triangles.
+    query: MeshQuery,
+    /// Scalp triangle index of each triangle of `query`.
+    query_faces: Vec<u32>,
 }
 
 impl fmt::Debug for Scalp {
@@ -165,33 +166,39 @@ impl Scalp {
         };
         let mut cdf = Vec::with_capacity(triangles.len());
         let mut total = 0.0f64;
-        let mut centroids = Vec::with_capacity(triangles.len());
-        let mut max_radius = 0.0f32;
         for t in &triangles {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            let (a64, b64, c64) = (a.as_dvec3(), b.as_dvec3(), c.as_dvec3());
-            total += 0.5 * (b64 - a64).cross(c64 - a64).length();
+            let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
+            total += 0.5 * (b - a).cross(c - a).length();
             cdf.push(total);
-            let centroid = (a + b + c) / 3.0;
-            max_radius = max_radius
-                .max(centroid.distance(a))
-                .max(centroid.distance(b))
-                .max(centroid.distance(c));
-            centroids.push(centroid.to_array());
         }
         if total.is_nan() || total <= 0.0 {
             return Err(ScalpError::ZeroArea);
         }
-        let centroids = ImmutableKdTree::new_from_slice(&centroids)
-            .expect("a k-d tree over a non-empty set of finite points builds");
+        // `Clean` drops degenerate triangles (keeping the others in order) and no vertex (all
+        // are finite): walk both lists to map the kept triangles back.
+        let (mesh, _) = TriMesh::new(positions.clone(), triangles.clone(), Validation::Clean)
+            .map_err(|_| ScalpError::ZeroArea)?;
+        let mut query_faces = Vec::with_capacity(mesh.face_count());
+        let mut next = 0usize;
+        for &kept in mesh.triangles() {
+            while triangles[next] != kept {
+                next += 1;
+            }
+            query_faces.push(next as u32);
+            next += 1;
+        }
+        if query_faces.is_empty() {
+            return Err(ScalpError::ZeroArea);
+        }
+        let query = MeshQuery::new(&mesh);
         Ok(Self {
             positions,
             triangles,
             normals,
             uvs,
             cdf,
-            centroids,
-            max_radius,
+            query,
+            query_faces,
         })
     }
 
@@ -258,129 +265,15 @@ impl Scalp {
         }
     }
 
-    /// The closest point of the scalp to `p` and its distance (metres). Ties go to the lower
-    /// triangle index.
+    /// The closest point of the scalp to `p` and its distance (metres); a non-finite `p` gives
+    /// an infinite distance (and a point of triangle 0).
     pub fn closest_point(&self, p: Vec3) -> (ScalpPoint, f32) {
-        let q = p.to_array();
-        let first = self
-            .centroids
-            .query(&q)
-            .nearest_one::<SquaredEuclidean<f32>>()
-            .execute()
-            .item as usize;
-        let tri = |f: usize| self.triangles[f].map(|i| self.positions[i as usize]);
-        let (mut best_face, mut best_bary) = (first, closest_on_triangle(p, tri(first)).1);
-        let mut best_d2 = p.distance_squared(barycentric_point(tri(first), best_bary));
-        let radius = best_d2.sqrt() + self.max_radius;
-        let hits = self
-            .centroids
-            .query(&q)
-            .within::<SquaredEuclidean<f32>>(radius * radius * (1.0 + 1e-5) + 1e-12)
-            .unsorted()
-            .execute();
-        for h in hits {
-            let f = h.item as usize;
-            let (x, bary) = closest_on_triangle(p, tri(f));
-            let d2 = p.distance_squared(x);
-            if d2 < best_d2 || (d2 == best_d2 && f < best_face) {
-                (best_face, best_bary, best_d2) = (f, bary, d2);
-            }
-        }
-        (self.point_at(best_face, best_bary), best_d2.sqrt())
-    }
-}
-
-fn barycentric_point([a, b, c]: [Vec3; 3], bary: [f32; 3]) -> Vec3 {
-    a * bary[0] + b * bary[1] + c * bary[2]
-}
-
-/// The closest point of triangle `abc` to `p` and its barycentrics (Voronoi-region walk over the
-/// vertices, edges and face; degenerate triangles fall back to their edges).
-fn closest_on_triangle(p: Vec3, [a, b, c]: [Vec3; 3]) -> (Vec3, [f32; 3]) {
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return (a, [1.0, 0.0, 0.0]);
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return (b, [0.0, 1.0, 0.0]);
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return (a + v * ab, [1.0 - v, v, 0.0]);
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return (c, [0.0, 0.0, 1.0]);
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return (a + w * ac, [1.0 - w, 0.0, w]);
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (b + w * (c - b), [0.0, 1.0 - w, w]);
-    }
-    let denom = va + vb + vc;
-    if denom.is_nan() || denom.abs() <= f32::MIN_POSITIVE {
-        return (a, [1.0, 0.0, 0.0]);
-    }
-    let v = vb / denom;
-    let w = vc / denom;
-    (a + ab * v + ac * w, [1.0 - v - w, v, w])
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn brute(p: Vec3, tri: [Vec3; 3]) -> f32 {
-        // Dense barycentric sampling: an upper bound within the grid resolution.
-        let mut best = f32::INFINITY;
-        let n = 200;
-        for i in 0..=n {
-            for j in 0..=(n - i) {
-                let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
-                let x = barycentric_point(tri, [1.0 - u - v, u, v]);
-                best = best.min(p.distance(x));
-            }
-        }
-        best
-    }
-
-    #[test]
-    fn closest_on_triangle_matches_dense_sampling() {
-        let tri = [
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(0.2, 0.0, 1.0),
-        ];
-        let probes = [
-            Vec3::new(0.3, 0.5, 0.3),
-            Vec3::new(-1.0, 0.2, -1.0),
-            Vec3::new(2.0, -0.3, 0.0),
-            Vec3::new(0.5, 0.1, 2.0),
-            Vec3::new(0.8, 0.0, 0.8),
-            Vec3::new(0.5, 0.0, -0.4),
-        ];
-        for p in probes {
-            let (x, bary) = closest_on_triangle(p, tri);
-            let d = p.distance(x);
-            assert!(d <= brute(p, tri) + 1e-6, "{p:?}");
-            assert!(d >= brute(p, tri) - 0.01, "{p:?}");
-            assert!((bary.iter().sum::<f32>() - 1.0).abs() < 1e-5);
-            assert!(x.distance(barycentric_point(tri, bary)) < 1e-5);
-        }
+        let c = self.query.closest_point(p);
+        let face = self
+            .query_faces
+            .get(c.face as usize)
+            .copied()
+            .unwrap_or(self.query_faces[0]) as usize;
+        (self.point_at(face, c.barycentric), c.distance)
     }
 }

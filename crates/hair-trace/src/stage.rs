@@ -1,6 +1,7 @@
 //! The tracing stage: forward tracing from the scalp, gap filling, and the [`Groom`] it yields.
 
 use glam::{Vec2, Vec3};
+use hair_groom::modifiers::farthest_point_sample;
 use hair_groom::{Groom, GroomError, GroomParts, StrandOrigin};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -10,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::coverage::{Cells, PointGrid, PointMap};
 use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
 use crate::integrate::{Integrator, StopCounts, StopReason};
-use crate::{Domain, Interpolation, Scalp, ScalpPoint, TraceOptions};
+use crate::{Domain, GuideSelection, Interpolation, Scalp, ScalpPoint, TraceOptions};
 
 /// Most roots one call may seed.
 pub const MAX_STRANDS: usize = 50_000_000;
@@ -221,6 +222,9 @@ fn strand_rng(seed: u64, i: u64) -> Pcg64Mcg {
 ///    exactly as a sequential loop would (seeds are traced in fixed-size parallel rounds and
 ///    accepted in order, so the output does not depend on the round size).
 /// 4. Coverage = fraction of volume samples with an output strand point within `r`.
+/// 5. Guides: [`GuideSelection::Farthest`] (default) flags `count` strands by farthest-point
+///    sampling of the roots (first one from `seed`), [`GuideSelection::Every`] every
+///    `guide_every`-th strand.
 ///
 /// Parallel (rayon) and deterministic: the same inputs and options give identical grooms on any
 /// number of threads.
@@ -481,7 +485,17 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
 
     let strands = uvs.len();
     let n_points = points.len();
-    let guide: Vec<bool> = (0..strands).map(|i| i % options.guide_every == 0).collect();
+    let guide: Vec<bool> = match options.guides {
+        GuideSelection::Every => (0..strands).map(|i| i % options.guide_every == 0).collect(),
+        GuideSelection::Farthest { count } => {
+            let roots: Vec<Vec3> = offsets[..strands].iter().map(|&o| points[o]).collect();
+            let mut flags = vec![false; strands];
+            for i in farthest_point_sample(&roots, count, options.seed) {
+                flags[i] = true;
+            }
+            flags
+        }
+    };
     let guides = guide.iter().filter(|&&g| g).count();
     let mut parts = GroomParts::from_points(points, offsets);
     parts.width = vec![options.width; strands];

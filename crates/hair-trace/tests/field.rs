@@ -106,6 +106,10 @@ fn bad_options_are_typed_errors() {
         ),
         ("width", base.clone().with_width(-1.0)),
         ("guide_every", base.clone().with_guide_every(0)),
+        (
+            "gap_reject_factor",
+            base.clone().with_gap_reject_factor(-1.0),
+        ),
     ];
     for (name, opts) in cases {
         match hair_trace::trace(&field, &domain, &scalp, &opts) {

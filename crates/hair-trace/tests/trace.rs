@@ -6,7 +6,8 @@ use common::*;
 use glam::{Vec2, Vec3};
 use hair_groom::StrandOrigin;
 use hair_trace::{
-    Fallback, FnDomain, GridDomain, Interpolation, OccupancyGrid, TraceOptions, trace,
+    Fallback, FnDomain, GridDomain, GuideSelection, Interpolation, OccupancyGrid, TraceOptions,
+    trace,
 };
 
 /// Box Ω `[-0.05, 0.05] × [0, 0.3] × [-0.05, 0.05]`, bust `y < 0`.
@@ -217,7 +218,10 @@ fn gap_filling_reaches_the_scalp_or_drops() {
     let dir = Vec3::new(1.0, 1.0, 0.0).normalize();
     let field = field_from(samples.clone(), |_| dir);
     let scalp = square_scalp(Vec2::new(-0.05, -0.02), Vec2::new(0.0, 0.02), 0.0, 6);
-    let opts = TraceOptions::default().with_strands(12).with_guide_every(5);
+    let opts = TraceOptions::default()
+        .with_strands(12)
+        .with_guide_every(5)
+        .with_guides(GuideSelection::Every);
     let out = trace(&field, &domain, &scalp, &opts).unwrap();
     let rep = &out.report;
     let r = rep.r;
@@ -226,6 +230,22 @@ fn gap_filling_reaches_the_scalp_or_drops() {
     assert_eq!(
         rep.gap_seeds,
         rep.gap_filled + rep.gap_dropped + rep.gap_skipped
+    );
+    assert!(rep.gap_rejected <= rep.gap_dropped);
+    // Without rejection every seed is traced; the coverage rejection loses stays small.
+    let all = trace(
+        &field,
+        &domain,
+        &scalp,
+        &opts.clone().with_gap_reject_factor(0.0),
+    )
+    .unwrap();
+    assert_eq!(all.report.gap_rejected, 0);
+    eprintln!("with rejection {rep:?}\nwithout {:?}", all.report);
+    assert!(
+        all.report.coverage >= rep.coverage - 0.02,
+        "{:?}",
+        all.report
     );
     assert_eq!(rep.strands, rep.traced + rep.gap_filled);
     assert_eq!(out.groom.strand_count(), rep.strands);
@@ -426,4 +446,57 @@ fn report_counts_are_consistent_and_serialisable() {
     // Missing fields take their defaults.
     let partial: TraceOptions = serde_json::from_str(r#"{"strands": 7}"#).unwrap();
     assert_eq!(partial, TraceOptions::default().with_strands(7));
+}
+
+#[test]
+fn farthest_guides_spread_over_the_scalp() {
+    // A uniform field in a slab over a square scalp: every root grows one straight strand.
+    let domain = FnDomain {
+        hair: |p: Vec3| p.y > 0.0 && p.y < 0.03,
+        bust: |p: Vec3| p.y < 0.0,
+    };
+    let samples = lattice(
+        Vec3::new(-0.05, 0.0, -0.05),
+        Vec3::new(0.05, 0.03, 0.05),
+        0.005,
+        |_| true,
+    );
+    let field = field_from(samples, |_| Vec3::Y);
+    let scalp = square_scalp(Vec2::new(-0.05, -0.05), Vec2::new(0.05, 0.05), 0.0, 8);
+    let covering = |guides: GuideSelection| {
+        let opts = TraceOptions::default()
+            .with_strands(2000)
+            .with_gap_fill(false)
+            .with_guide_every(100)
+            .with_guides(guides);
+        let out = trace(&field, &domain, &scalp, &opts).unwrap();
+        let roots = out.groom.roots();
+        let flags = out.groom.guides();
+        let g: Vec<Vec3> = (0..roots.len())
+            .filter(|&i| flags[i])
+            .map(|i| roots[i])
+            .collect();
+        assert_eq!(out.report.guides, g.len());
+        // The largest distance from a root to its nearest guide.
+        let radius = roots
+            .iter()
+            .map(|r| {
+                g.iter()
+                    .map(|q| q.distance(*r))
+                    .fold(f32::INFINITY, f32::min)
+            })
+            .fold(0.0f32, f32::max);
+        (g.len(), radius)
+    };
+    let (n_far, r_far) = covering(GuideSelection::Farthest { count: 20 });
+    let (n_every, r_every) = covering(GuideSelection::Every);
+    assert_eq!(n_far, 20);
+    assert_eq!(n_every, 20);
+    // 20 evenly spread guides on a 10 cm square: spacing ≈ 2.2 cm, covering radius ≲ 2 cm;
+    // a random 1 % subset leaves holes about twice as wide.
+    assert!(r_far < 0.02, "farthest {r_far}");
+    assert!(
+        r_far < 0.75 * r_every,
+        "farthest {r_far} vs every-100th {r_every}"
+    );
 }
