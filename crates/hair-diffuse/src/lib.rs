@@ -16,6 +16,7 @@
 //! [`Solver::JacobiCg`] (the paper's setting).
 #![warn(missing_docs)]
 
+pub mod debug;
 pub mod graph;
 pub mod nodes;
 pub mod solve;
@@ -23,6 +24,7 @@ pub mod stages;
 
 use glam::Vec3;
 
+pub use debug::{orientation_colour, write_field_ply};
 pub use graph::{EdgeFilter, GraphOptions, GraphStats, KeepAll, SampleGraph, build_graph};
 pub use nodes::{NodeOptions, Nodes, VertexData, sample_nodes};
 pub use solve::{SolveReport, Solver};
@@ -109,6 +111,14 @@ pub enum DiffuseError {
     /// The caller's inputs are inconsistent (lengths, non-finite values, bad options).
     #[error("invalid diffusion input: {0}")]
     InvalidInput(String),
+    /// A debug file could not be written.
+    #[error("cannot write {path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
     /// A bug of ours (please report).
     #[error("internal error in hair-diffuse (please report): {0}")]
     Internal(String),

@@ -28,6 +28,8 @@ pub const DEFAULT_MAX_ITERATIONS: usize = 2000;
 /// `‖D^{-1/2} r‖ / ‖D^{-1/2} b‖` (`D` = the diagonal): the plain residual is dominated by the
 /// anchored rows, whose weights reach 1e6, and would stop CG while free nodes are still wrong.
 pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+/// Rows per rayon task in the CG passes.
+const CHUNK: usize = 2048;
 
 /// Linear solver of the diffusion systems.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -68,6 +70,16 @@ pub struct SolveReport {
     /// Final relative Jacobi-scaled residual `‖D^{-1/2}(b − A x)‖ / ‖D^{-1/2} b‖` per
     /// right-hand side (see [`DEFAULT_TOLERANCE`]).
     pub relative_residuals: Vec<f64>,
+}
+
+/// Sums per-chunk partial sums in chunk order (deterministic for any thread count).
+fn sum_chunks<const K: usize>(parts: Vec<[f64; K]>) -> [f64; K] {
+    parts.into_iter().fold([0.0; K], |mut a, b| {
+        for c in 0..K {
+            a[c] += b[c];
+        }
+        a
+    })
 }
 
 /// The system `(L + diag(a) + εI)` restricted to nodes `[0, m)` of a graph.
@@ -213,6 +225,11 @@ impl<'g> AnchoredLaplacian<'g> {
         })
     }
 
+    /// Jacobi-preconditioned CG on `K` right-hand sides at once, three fused passes over the
+    /// rows per iteration: (1) `q = A p` with `p·q`; (2) `x += α p`, `r −= α q` with
+    /// `r·D⁻¹r`; (3) `p = D⁻¹r + β p`. The preconditioned residual `z = D⁻¹ r` is never stored.
+    /// Dot products are summed per fixed chunk of rows, then in chunk order, so results do not
+    /// depend on the thread count.
     fn solve_cg<const K: usize>(
         &self,
         b: &[[f64; K]],
@@ -221,45 +238,45 @@ impl<'g> AnchoredLaplacian<'g> {
         tolerance: f64,
     ) -> (Vec<[f64; K]>, SolveReport) {
         let m = self.m;
+        let (offsets, neighbors) = self.graph.csr();
         let mut x: Vec<[f64; K]> = match x0 {
             Some(x0) => x0.to_vec(),
             None => vec![[0.0; K]; m],
         };
-        let mut q = vec![[0.0; K]; m];
-        self.apply(&x, &mut q);
-        let mut r: Vec<[f64; K]> = (0..m)
-            .map(|i| std::array::from_fn(|c| b[i][c] - q[i][c]))
-            .collect();
         let inv_d: Vec<f64> = self.diag.iter().map(|d| 1.0 / d).collect();
-        let mut z: Vec<[f64; K]> = (0..m).map(|i| r[i].map(|v| v * inv_d[i])).collect();
-        let mut p = z.clone();
-        let dot = |u: &[[f64; K]], v: &[[f64; K]]| -> [f64; K] {
-            u.par_iter()
-                .zip(v)
-                .with_min_len(1024)
-                .fold(
-                    || [0.0; K],
-                    |mut acc, (a, b)| {
-                        for c in 0..K {
-                            acc[c] += a[c] * b[c];
-                        }
-                        acc
-                    },
-                )
-                .reduce(
-                    || [0.0; K],
-                    |mut a, b| {
-                        for c in 0..K {
-                            a[c] += b[c];
-                        }
-                        a
-                    },
-                )
+        let add = |mut a: [f64; K], b: [f64; K]| {
+            for c in 0..K {
+                a[c] += b[c];
+            }
+            a
         };
-        let bscaled: Vec<[f64; K]> = (0..m).map(|i| b[i].map(|v| v * inv_d[i])).collect();
-        let bnorm = dot(b, &bscaled).map(|v| if v > 0.0 { v.sqrt() } else { 1.0 });
-        drop(bscaled);
-        let mut rz = dot(&r, &z);
+        // r = b − A x, p = D⁻¹ r, rz = r·D⁻¹r, bb = b·D⁻¹b.
+        let mut r = vec![[0.0; K]; m];
+        self.apply(&x, &mut r);
+        let mut p = vec![[0.0; K]; m];
+        let init: Vec<([f64; K], [f64; K])> = r
+            .par_chunks_mut(CHUNK)
+            .zip(p.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(ci, (rc, pc))| {
+                let (mut rz, mut bb) = ([0.0; K], [0.0; K]);
+                for (k, (ri, pi)) in rc.iter_mut().zip(pc.iter_mut()).enumerate() {
+                    let i = ci * CHUNK + k;
+                    for c in 0..K {
+                        ri[c] = b[i][c] - ri[c];
+                        pi[c] = ri[c] * inv_d[i];
+                        rz[c] += ri[c] * pi[c];
+                        bb[c] += b[i][c] * b[i][c] * inv_d[i];
+                    }
+                }
+                (rz, bb)
+            })
+            .collect();
+        let (mut rz, bb) = init
+            .into_iter()
+            .fold(([0.0; K], [0.0; K]), |a, b| (add(a.0, b.0), add(a.1, b.1)));
+        let bnorm = bb.map(|v| if v > 0.0 { v.sqrt() } else { 1.0 });
+        let mut q = vec![[0.0; K]; m];
         let mut res: [f64; K] = std::array::from_fn(|c| rz[c].max(0.0).sqrt() / bnorm[c]);
         let mut active: [bool; K] = std::array::from_fn(|c| res[c] > tolerance);
         let mut iterations = [0usize; K];
@@ -267,8 +284,34 @@ impl<'g> AnchoredLaplacian<'g> {
             if !active.iter().any(|a| *a) {
                 break;
             }
-            self.apply(&p, &mut q);
-            let pq = dot(&p, &q);
+            // (1) q = A p, p·q.
+            let pq = sum_chunks(
+                q.par_chunks_mut(CHUNK)
+                    .enumerate()
+                    .map(|(ci, qc)| {
+                        let mut acc = [0.0; K];
+                        for (k, qi) in qc.iter_mut().enumerate() {
+                            let i = ci * CHUNK + k;
+                            let pi = p[i];
+                            let mut v = pi.map(|e| e * self.diag[i]);
+                            for &j in &neighbors[offsets[i] as usize..offsets[i + 1] as usize] {
+                                let j = j as usize;
+                                if j < m {
+                                    let pj = &p[j];
+                                    for c in 0..K {
+                                        v[c] -= pj[c];
+                                    }
+                                }
+                            }
+                            for c in 0..K {
+                                acc[c] += pi[c] * v[c];
+                            }
+                            *qi = v;
+                        }
+                        acc
+                    })
+                    .collect(),
+            );
             let alpha: [f64; K] = std::array::from_fn(|c| {
                 if active[c] && pq[c] > 0.0 {
                     rz[c] / pq[c]
@@ -276,22 +319,25 @@ impl<'g> AnchoredLaplacian<'g> {
                     0.0
                 }
             });
-            x.par_iter_mut()
-                .zip(r.par_iter_mut())
-                .zip(p.par_iter().zip(q.par_iter()))
-                .with_min_len(1024)
-                .for_each(|((xi, ri), (pi, qi))| {
-                    for c in 0..K {
-                        xi[c] += alpha[c] * pi[c];
-                        ri[c] -= alpha[c] * qi[c];
-                    }
-                });
-            z.par_iter_mut()
-                .zip(r.par_iter())
-                .zip(inv_d.par_iter())
-                .with_min_len(1024)
-                .for_each(|((zi, ri), d)| *zi = ri.map(|v| v * d));
-            let rz_new = dot(&r, &z);
+            // (2) x += α p, r −= α q, r·D⁻¹r.
+            let rz_new = sum_chunks(
+                x.par_chunks_mut(CHUNK)
+                    .zip(r.par_chunks_mut(CHUNK))
+                    .enumerate()
+                    .map(|(ci, (xc, rc))| {
+                        let mut acc = [0.0; K];
+                        for (k, (xi, ri)) in xc.iter_mut().zip(rc.iter_mut()).enumerate() {
+                            let i = ci * CHUNK + k;
+                            for c in 0..K {
+                                xi[c] += alpha[c] * p[i][c];
+                                ri[c] -= alpha[c] * q[i][c];
+                                acc[c] += ri[c] * ri[c] * inv_d[i];
+                            }
+                        }
+                        acc
+                    })
+                    .collect(),
+            );
             for c in 0..K {
                 if active[c] {
                     iterations[c] += 1;
@@ -309,12 +355,14 @@ impl<'g> AnchoredLaplacian<'g> {
                 }
             });
             rz = rz_new;
+            // (3) p = D⁻¹ r + β p (finished columns keep their p; α = 0 freezes them).
             p.par_iter_mut()
-                .zip(z.par_iter())
-                .with_min_len(1024)
-                .for_each(|(pi, zi)| {
+                .zip(r.par_iter())
+                .zip(inv_d.par_iter())
+                .with_min_len(CHUNK)
+                .for_each(|((pi, ri), d)| {
                     for c in 0..K {
-                        pi[c] = zi[c] + beta[c] * pi[c];
+                        pi[c] = ri[c] * d + beta[c] * pi[c];
                     }
                 });
         }

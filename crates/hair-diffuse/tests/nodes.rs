@@ -79,3 +79,30 @@ fn shell_nodes_hit_the_target_count_and_lie_in_and_on_the_volume() {
     assert_eq!(again.volume, nodes.volume);
     assert_eq!(again.surface, nodes.surface);
 }
+
+#[test]
+fn field_ply_round_trips_header_and_rows() {
+    use glam::Vec3;
+    let dir = std::env::temp_dir().join(format!("hair-diffuse-ply-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("field.ply");
+    let pos = [Vec3::new(0.0, 1.0, 2.0), Vec3::new(-1.0, 0.5, 0.25)];
+    let ori = [Vec3::X, Vec3::new(0.0, -2.0, 0.0)];
+    hair_diffuse::write_field_ply(&path, &pos, &ori).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("ply\nformat ascii 1.0\n"));
+    assert!(text.contains("element vertex 2\n"));
+    let rows: Vec<&str> = text.split("end_header\n").nth(1).unwrap().lines().collect();
+    assert_eq!(
+        rows,
+        ["0 1 2 1 0 0 255 128 128", "-1 0.5 0.25 0 -1 0 128 0 128"]
+    );
+    // Mismatched lengths and NaN are errors, not files.
+    assert!(hair_diffuse::write_field_ply(&path, &pos, &ori[..1]).is_err());
+    assert!(hair_diffuse::write_field_ply(&path, &[Vec3::NAN], &[Vec3::X]).is_err());
+    assert!(matches!(
+        hair_diffuse::write_field_ply(&dir.join("no/such/dir/f.ply"), &pos, &ori),
+        Err(hair_diffuse::DiffuseError::Io { .. })
+    ));
+    std::fs::remove_dir_all(&dir).ok();
+}

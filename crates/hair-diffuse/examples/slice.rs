@@ -1,0 +1,138 @@
+//! Renders a mid-sagittal slice of the diffused orientation field of the ponytail fixture
+//! (perfect surface inputs, as in `tests/gt.rs`) next to the GT orientation, and writes the
+//! whole field as a coloured PLY.
+//!
+//! ```text
+//! cargo run -p hair-diffuse --example slice [out.png] [out.ply]
+//! ```
+//! Defaults: `docs/diffuse/slice.png`, `target/diffuse_field.ply`.
+//!
+//! Picture: side view (+Z, the face, to the right; +Y up) of the slab `|x| < r` (`r` the node
+//! spacing). Head section dark brown, Ω section grey. Each node is an arrow of its orientation
+//! projected onto the slice, coloured by [`hair_diffuse::orientation_colour`]. Panels: GT
+//! orientation | paper weights (`w_t 10, w_n 1e6`) | `w_t 100, w_n 1`.
+
+#[path = "../tests/support/gt_case.rs"]
+mod gt_case;
+
+use std::path::PathBuf;
+
+use glam::{Vec2, Vec3};
+use gt_case::{Ablation, Case, Setup};
+use hair_diffuse::{DiffusionOptions, orientation_colour, write_field_ply};
+use image::{Rgb, RgbImage};
+
+const PANEL_W: u32 = 560;
+const PANEL_H: u32 = 620;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut args = std::env::args().skip(1);
+    let png = args
+        .next()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("docs/diffuse/slice.png"));
+    let ply = args
+        .next()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target/diffuse_field.ply"));
+
+    let setup = Setup::new(&Case::fixture("ponytail"));
+    let (graph, paper) = setup.run(Ablation::None);
+    let mut thin = DiffusionOptions::default();
+    thin.w_surface = 100.0;
+    thin.w_scalp = 1.0;
+    let (_, tuned) = setup.run_with(Ablation::None, &thin);
+    let pos = graph.positions();
+    write_field_ply(&ply, pos, &paper)?;
+    let gt: Vec<Vec3> = pos
+        .iter()
+        .map(|&p| setup.gt.orientation_at(p).unwrap_or(Vec3::ZERO))
+        .collect();
+
+    // Frame: (z, y) bounds of the GT hair in the slab.
+    let r = setup.nodes.radius;
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in pos
+        .iter()
+        .zip(&gt)
+        .filter(|(p, o)| p.x.abs() < r && **o != Vec3::ZERO)
+    {
+        lo = lo.min(*p.0);
+        hi = hi.max(*p.0);
+    }
+    let margin = 0.015;
+    let (z0, z1, y0, y1) = (lo.z - margin, hi.z + margin, lo.y - margin, hi.y + margin);
+    let scale = ((PANEL_W as f32) / (z1 - z0)).min((PANEL_H as f32) / (y1 - y0));
+    let to_px = |z: f32, y: f32| Vec2::new((z - z0) * scale, (y1 - y) * scale);
+    let mut img = RgbImage::from_pixel(PANEL_W * 3, PANEL_H, Rgb([16, 16, 20]));
+    for (k, field) in [&gt, &paper, &tuned].into_iter().enumerate() {
+        let ox = k as u32 * PANEL_W;
+        for py in 0..PANEL_H {
+            for px in 0..PANEL_W {
+                let z = z0 + (px as f32 + 0.5) / scale;
+                let y = y1 - (py as f32 + 0.5) / scale;
+                let p = Vec3::new(0.0, y, z);
+                let c = if setup.vol.sdf.sample(p) < 0.0 {
+                    Rgb([70, 70, 78])
+                } else if setup.vol.bust_sdf.sample(p) < 0.0 {
+                    Rgb([48, 40, 40])
+                } else {
+                    continue;
+                };
+                img.put_pixel(ox + px, py, c);
+            }
+        }
+        for (i, &p) in pos.iter().enumerate() {
+            let o = field[i];
+            if p.x.abs() >= r || o == Vec3::ZERO {
+                continue;
+            }
+            let colour = Rgb(orientation_colour(o));
+            let a = to_px(p.z, p.y);
+            let d = Vec2::new(o.z, -o.y) * (1.6 * r * scale);
+            line(&mut img, ox, a - 0.5 * d, a + 0.5 * d, colour);
+            // Arrow head: a 2×2 dot at the tip.
+            let tip = a + 0.5 * d;
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                put(
+                    &mut img,
+                    ox,
+                    tip.x as i64 + dx,
+                    tip.y as i64 + dy,
+                    Rgb([255, 255, 255]),
+                );
+            }
+        }
+        // Panel separator.
+        for py in 0..PANEL_H {
+            put(&mut img, ox, 0, py as i64, Rgb([200, 200, 200]));
+        }
+    }
+    if let Some(dir) = png.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    img.save(&png)?;
+    println!(
+        "wrote {} ({} nodes in the slab |x| < {:.1} mm) and {}",
+        png.display(),
+        pos.iter().filter(|p| p.x.abs() < r).count(),
+        r * 1e3,
+        ply.display()
+    );
+    Ok(())
+}
+
+fn put(img: &mut RgbImage, ox: u32, x: i64, y: i64, c: Rgb<u8>) {
+    if x >= 0 && y >= 0 && (x as u32) < PANEL_W && (y as u32) < PANEL_H {
+        img.put_pixel(ox + x as u32, y as u32, c);
+    }
+}
+
+fn line(img: &mut RgbImage, ox: u32, a: Vec2, b: Vec2, c: Rgb<u8>) {
+    let n = (b - a).abs().max_element().ceil().max(1.0) as usize;
+    for s in 0..=n {
+        let p = a.lerp(b, s as f32 / n as f32);
+        put(img, ox, p.x.round() as i64, p.y.round() as i64, c);
+    }
+}
