@@ -22,10 +22,11 @@
 //! default 0. Guide flags, origins and root UVs are not stored by this format.
 
 use std::io::Write;
+use std::path::Path;
 
 use glam::Vec3;
 
-use super::bytes::{ChunkWriter, Reader};
+use super::bytes::{ChunkWriter, FileReader, Reader, Source};
 use super::{FormatError, RawStrands, ReadOptions, ReadOutcome, constant_width};
 use crate::groom::Groom;
 
@@ -56,8 +57,18 @@ pub fn read(bytes: &[u8]) -> Result<Groom, FormatError> {
 
 /// Reads a `.hair` file with options.
 pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, FormatError> {
-    let mut r = Reader::new(bytes, FORMAT);
-    let sig = r.take(4, "header")?;
+    parse(&mut Reader::new(bytes, FORMAT), options)
+}
+
+/// Reads a `.hair` file from disk in 1 MiB pieces, decoding the arrays straight into the groom's
+/// (no whole-file buffer). Same checks and errors as [`read_with`].
+pub(crate) fn read_file(path: &Path, options: &ReadOptions) -> Result<ReadOutcome, FormatError> {
+    parse(&mut FileReader::open(path, FORMAT)?, options)
+}
+
+fn parse<S: Source>(r: &mut S, options: &ReadOptions) -> Result<ReadOutcome, FormatError> {
+    let total = r.remaining();
+    let sig = r.bytes(4, "header")?;
     if sig != b"HAIR" && sig != b"hair" {
         return Err(FormatError::BadSignature {
             format: FORMAT,
@@ -65,23 +76,27 @@ pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, For
             expected: "\"HAIR\"",
         });
     }
-    if bytes.len() < HEADER_BYTES {
+    if total < HEADER_BYTES {
         return Err(FormatError::Truncated {
             format: FORMAT,
             what: "header",
             offset: 0,
             needed: HEADER_BYTES,
-            available: bytes.len(),
+            available: total,
         });
     }
-    let hair_count = r.u32("header")?;
-    let point_count = r.u32("header")?;
-    let bits = r.u32("header")?;
-    let default_segments = r.u32("header")?;
-    let default_thickness = r.f32("header")?;
-    let _default_transparency = r.f32("header")?;
-    let default_color = Vec3::new(r.f32("header")?, r.f32("header")?, r.f32("header")?);
-    r.take(88, "header")?;
+    let hair_count = r.read_u32("header")?;
+    let point_count = r.read_u32("header")?;
+    let bits = r.read_u32("header")?;
+    let default_segments = r.read_u32("header")?;
+    let default_thickness = r.read_f32("header")?;
+    let _default_transparency = r.read_f32("header")?;
+    let default_color = Vec3::new(
+        r.read_f32("header")?,
+        r.read_f32("header")?,
+        r.read_f32("header")?,
+    );
+    r.skip(88, "header")?;
     if bits & BIT_POINTS == 0 {
         return Err(FormatError::Unsupported {
             format: FORMAT,
@@ -89,14 +104,14 @@ pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, For
         });
     }
     let strands = if bits & BIT_SEGMENTS != 0 {
-        r.check_count(i64::from(hair_count), 2, "hair count")?
+        r.count(i64::from(hair_count), 2, "hair count")?
     } else {
         // Every strand has the default segment count: each needs ≥ 12 bytes of points.
-        r.check_count(i64::from(hair_count), 12, "hair count")?
+        r.count(i64::from(hair_count), 12, "hair count")?
     };
     let mut counts = Vec::with_capacity(strands);
     if bits & BIT_SEGMENTS != 0 {
-        let seg = r.take(strands * 2, "segments array")?;
+        let seg = r.bytes(strands * 2, "segments array")?;
         counts.extend(
             seg.chunks_exact(2)
                 .map(|c| usize::from(u16::from_le_bytes([c[0], c[1]])) + 1),
@@ -122,20 +137,20 @@ pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, For
             ),
         });
     }
-    let n = r.check_count(i64::from(point_count), 12, "point count")?;
+    let n = r.count(i64::from(point_count), 12, "point count")?;
     let mut points = Vec::new();
-    r.vec3s(n, "points array", &mut points)?;
+    r.read_vec3s(n, "points array", &mut points)?;
     let point_width = if bits & BIT_THICKNESS != 0 {
-        Some(r.f32s(n, "thickness array")?)
+        Some(r.read_f32s(n, "thickness array")?)
     } else {
         None
     };
     if bits & BIT_TRANSPARENCY != 0 {
-        r.take(n * 4, "transparency array")?;
+        r.skip(n * 4, "transparency array")?;
     }
     let point_color = if bits & BIT_COLORS != 0 {
         let mut c = Vec::new();
-        r.vec3s(n, "colors array", &mut c)?;
+        r.read_vec3s(n, "colors array", &mut c)?;
         Some(c)
     } else {
         None
@@ -211,10 +226,8 @@ pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
         match groom.point_widths() {
             Some(pw) => w.f32s(pw)?,
             None => {
-                for s in groom.strands() {
-                    for _ in 0..s.len() {
-                        w.f32(s.attributes.width)?;
-                    }
+                for (win, &width) in groom.offsets().windows(2).zip(groom.widths()) {
+                    w.f32_repeated(width, win[1] - win[0])?;
                 }
             }
         }
@@ -224,4 +237,79 @@ pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
     }
     w.finish()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{GroomBuilder, StrandAttributes};
+
+    /// Strands of 2, 7 and 3 × 40 000 points (1.4 MB of points: more than one 1 MiB read piece),
+    /// per-point widths and colours.
+    fn groom() -> Groom {
+        let mut b = GroomBuilder::new();
+        for (s, n) in [2usize, 7, 40_000, 40_000, 40_000].into_iter().enumerate() {
+            let pts: Vec<Vec3> = (0..n)
+                .map(|k| Vec3::new(s as f32, k as f32 * 1e-4, (k as f32 * 0.01).sin()))
+                .collect();
+            let widths: Vec<f32> = (0..n).map(|k| 1e-4 - (k % 50) as f32 * 1e-6).collect();
+            let colors: Vec<Vec3> = (0..n).map(|k| Vec3::splat((k % 7) as f32 / 7.0)).collect();
+            b.push_strand_full(
+                &pts,
+                StrandAttributes::default(),
+                Some(&widths),
+                Some(&colors),
+            );
+        }
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn file_reader_matches_memory_reader_and_its_errors() {
+        let g = groom();
+        let mut bytes = Vec::new();
+        write(&g, &mut bytes).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("g.hair");
+        std::fs::write(&path, &bytes).unwrap();
+        let from_file = read_file(&path, &ReadOptions::default()).unwrap();
+        assert!(from_file == read_with(&bytes, &ReadOptions::default()).unwrap());
+        // What the format keeps (not guides, origins, root UVs).
+        let same = |h: &Groom| {
+            h.points() == g.points()
+                && h.offsets() == g.offsets()
+                && h.point_widths() == g.point_widths()
+                && h.point_colors() == g.point_colors()
+        };
+        assert!(same(&from_file.groom));
+        // Truncated anywhere (header, segments, points in the first or second piece, widths,
+        // colours): the same error from both readers.
+        let n = bytes.len();
+        for cut in [0, 3, 4, 100, 130, 140, 5000, 1 << 20, (1 << 20) + 5, n - 1] {
+            let short = &bytes[..cut];
+            std::fs::write(&path, short).unwrap();
+            let a = read_file(&path, &ReadOptions::default()).unwrap_err();
+            let b = read_with(short, &ReadOptions::default()).unwrap_err();
+            assert_eq!(a.to_string(), b.to_string(), "cut at {cut}");
+            assert!(
+                matches!(
+                    a,
+                    FormatError::Truncated { .. } | FormatError::BadCount { .. }
+                ),
+                "cut at {cut}: {a}"
+            );
+        }
+        // Bytes after the last array are ignored by both.
+        let mut long = bytes.clone();
+        long.extend_from_slice(b"trailing");
+        std::fs::write(&path, &long).unwrap();
+        assert!(same(
+            &read_file(&path, &ReadOptions::default()).unwrap().groom
+        ));
+        let missing = dir.path().join("missing.hair");
+        assert!(matches!(
+            read_file(&missing, &ReadOptions::default()),
+            Err(FormatError::File { .. })
+        ));
+    }
 }

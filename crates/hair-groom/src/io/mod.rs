@@ -276,6 +276,10 @@ pub fn read_groom_with(
 ) -> Result<ReadOutcome, FormatError> {
     let path = path.as_ref();
     let format = Format::from_path(path)?;
+    if format == Format::Hair {
+        // Streamed: the arrays are decoded from 1 MiB pieces into the groom's own.
+        return hair::read_file(path, options);
+    }
     let bytes = std::fs::read(path).map_err(|source| FormatError::File {
         path: path.to_path_buf(),
         source,
