@@ -31,6 +31,37 @@ fn guidance(mesh: &hair_mesh::TriMesh, g: &GBuffer) -> (ImageF32, Vec<bool>) {
     (img, mask)
 }
 
+/// Process CPU time (user + system, all threads) from `/proc/self/stat`, seconds; `None`
+/// where unavailable. The machine is shared: CPU time / cores estimates the quiet wall time.
+fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let (u, k): (f64, f64) = (f.get(11)?.parse().ok()?, f.get(12)?.parse().ok()?);
+    Some((u + k) / 100.0)
+}
+
+/// Runs `f` `n` times and prints the median wall and CPU seconds per run.
+fn cpu_report(label: &str, n: usize, mut f: impl FnMut()) {
+    let mut wall = Vec::new();
+    let mut cpu = Vec::new();
+    for _ in 0..n {
+        let (t, c) = (std::time::Instant::now(), cpu_seconds());
+        f();
+        wall.push(t.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c, cpu_seconds()) {
+            cpu.push(b - a);
+        }
+    }
+    wall.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
+    eprintln!(
+        "{label}: median wall {:.3} s, median CPU {:.3} s over {n} runs",
+        wall[n / 2],
+        cpu.get(cpu.len() / 2).copied().unwrap_or(f64::NAN)
+    );
+}
+
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("field");
     group.sample_size(10);
@@ -47,6 +78,24 @@ fn bench(c: &mut Criterion) {
             .collect();
         let inputs: Vec<(ImageF32, Vec<bool>)> = gbufs.iter().map(|g| guidance(&mesh, g)).collect();
         let label = format!("{}k_faces_{size}px", mesh.face_count() / 1000);
+        let run_all = || {
+            let orient: Vec<Orientation2d> = inputs
+                .iter()
+                .map(|(img, m)| structure_tensor_orientation(img, Some(m), &st).expect("st"))
+                .collect();
+            let ev: Vec<ViewEvidence> = views
+                .iter()
+                .zip(gbufs.iter().zip(&orient))
+                .map(|(v, (g, o))| ViewEvidence {
+                    name: &v.name,
+                    camera: &v.camera,
+                    gbuffer: g,
+                    orientation: o,
+                })
+                .collect();
+            black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate"));
+        };
+        cpu_report(&format!("st+lift/6views/{label}"), 5, run_all);
         group.bench_function(format!("st+lift/6views/{label}"), |b| {
             b.iter(|| {
                 let orient: Vec<Orientation2d> = inputs
@@ -80,6 +129,9 @@ fn bench(c: &mut Criterion) {
                 orientation: o,
             })
             .collect();
+        cpu_report(&format!("lift/6views/{label}"), 5, || {
+            black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate"));
+        });
         group.bench_function(format!("lift/6views/{label}"), |b| {
             b.iter(|| black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate")))
         });
@@ -92,6 +144,9 @@ fn bench(c: &mut Criterion) {
             );
             for n in [180usize, 36] {
                 let g = GaborOptions::default().with_orientations(n);
+                cpu_report(&format!("gabor{n}/1view/{size}px"), 3, || {
+                    black_box(gabor_orientation(img, Some(m), &g).expect("gabor"));
+                });
                 group.bench_function(format!("gabor{n}/1view/{size}px"), |b| {
                     b.iter(|| black_box(gabor_orientation(img, Some(m), &g).expect("gabor")))
                 });

@@ -88,20 +88,36 @@ pub struct VertexField {
 impl VertexField {
     /// Builds a field from tensors (already normalised or not; they are trace-normalised).
     pub fn from_tensors(tensors: Vec<Sym3>, samples: Vec<u32>) -> VertexField {
-        let mut out = VertexField::default();
-        for (t, n) in tensors.into_iter().zip(samples) {
-            let t = t.normalized_trace();
-            let observed = n > 0 && t != Sym3::ZERO;
-            let (d, c) = if observed {
-                t.principal()
-            } else {
-                (Vec3::ZERO, 0.0)
-            };
-            out.tensors.push(if observed { t } else { Sym3::ZERO });
+        // Per vertex independently (eigen-decompositions in parallel; deterministic).
+        let per: Vec<(Sym3, Vec3, f32, bool)> = tensors
+            .into_par_iter()
+            .zip(samples.par_iter())
+            .with_min_len(4096)
+            .map(|(t, &n)| {
+                let t = t.normalized_trace();
+                let observed = n > 0 && t != Sym3::ZERO;
+                if observed {
+                    let (d, c) = t.principal();
+                    (t, d, c, true)
+                } else {
+                    (Sym3::ZERO, Vec3::ZERO, 0.0, false)
+                }
+            })
+            .collect();
+        let mut samples = samples;
+        samples.truncate(per.len());
+        let mut out = VertexField {
+            tensors: Vec::with_capacity(per.len()),
+            directions: Vec::with_capacity(per.len()),
+            confidence: Vec::with_capacity(per.len()),
+            observed: Vec::with_capacity(per.len()),
+            samples,
+        };
+        for (t, d, c, o) in per {
+            out.tensors.push(t);
             out.directions.push(d);
             out.confidence.push(c);
-            out.observed.push(observed);
-            out.samples.push(n);
+            out.observed.push(o);
         }
         out
     }
