@@ -48,7 +48,17 @@ pub struct EvalOptions {
     pub mask_threshold: f32,
     /// Strand rasterizer options of the image metrics (width [`DEFAULT_RENDER_WIDTH`]).
     pub render: StrandOptions,
+    /// Spacing of the points tested for bust penetration, metres
+    /// ([`DEFAULT_PENETRATION_SPACING`]; the robust inside test costs a winding-number query
+    /// per point, so it runs on a coarser resampling than the F1).
+    pub penetration_spacing: f32,
 }
+
+/// Default [`EvalOptions::penetration_spacing`].
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_PENETRATION_SPACING: f32 = 0.005;
 
 impl Default for EvalOptions {
     fn default() -> Self {
@@ -59,6 +69,7 @@ impl Default for EvalOptions {
             coverage_radius: DEFAULT_COVERAGE_RADIUS,
             mask_threshold: DEFAULT_MASK_THRESHOLD,
             render: StrandOptions::default().with_width(DEFAULT_RENDER_WIDTH),
+            penetration_spacing: DEFAULT_PENETRATION_SPACING,
         }
     }
 }
@@ -87,6 +98,11 @@ impl EvalOptions {
     /// Sets [`EvalOptions::mask_threshold`].
     pub fn with_mask_threshold(mut self, threshold: f32) -> Self {
         self.mask_threshold = threshold;
+        self
+    }
+    /// Sets [`EvalOptions::penetration_spacing`] (metres).
+    pub fn with_penetration_spacing(mut self, spacing: f32) -> Self {
+        self.penetration_spacing = spacing;
         self
     }
     /// Sets [`EvalOptions::render`].
@@ -223,7 +239,10 @@ pub fn evaluate(
         .transpose()?;
     let penetration = ctx
         .bust
-        .map(|b| bust_penetration(&pred_r, &MeshQuery::new(b)))
+        .map(|b| {
+            let coarse = pred.resampled(opts.penetration_spacing)?;
+            bust_penetration(&coarse, &MeshQuery::new(b))
+        })
         .transpose()?;
     let coverage = ctx
         .volume_samples
