@@ -1,8 +1,9 @@
-//! `cargo xtask fixtures [--out DIR] [--small] [--styles a,b] [--seed N]`: generates the
-//! procedural ground-truth cases of hair-synth (every style by default) deterministically,
-//! one directory per style, plus contact sheets (`grooms.png`: GT strands, `inputs.png`: grey
-//! renders of `full.glb`) in DIR. Default DIR: `target/synth` (`fixtures/synth` is the small
-//! committed subset: `--small --styles ponytail,bob,long_straight --out fixtures/synth`).
+//! `cargo xtask fixtures [--out DIR] [--small] [--no-sheets] [--styles a,b] [--seed N]`:
+//! generates the procedural ground-truth cases of hair-synth (every style by default, full
+//! size) deterministically, one directory per style, plus contact sheets (`grooms.png`: GT
+//! strands, `inputs.png`: grey renders of `full.glb`) in DIR unless `--no-sheets`. Default DIR:
+//! `target/synth` (`fixtures/synth` is the small committed subset:
+//! `--small --no-sheets --styles ponytail,bob --out fixtures/synth`).
 
 use hair_synth::{Style, SynthOptions, generate_with_bust, write_case};
 
@@ -11,6 +12,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut out = crate::workspace_root().join("target/synth");
     let mut opts = SynthOptions::default();
     let mut styles: Vec<Style> = Style::ALL.to_vec();
+    let mut sheets = true;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -19,6 +21,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 let seed = opts.seed;
                 opts = SynthOptions::small().with_seed(seed);
             }
+            "--no-sheets" => sheets = false,
             "--seed" => {
                 let s = it.next().ok_or("--seed needs a number")?;
                 opts = opts.with_seed(s.parse().map_err(|e| format!("--seed {s}: {e}"))?);
@@ -50,6 +53,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             case.full.face_count(),
             t.elapsed().as_secs_f32()
         );
+        if !sheets {
+            continue;
+        }
         for name in ["front", "left", "back", "top_left"] {
             if let Some(v) = case.views.iter().find(|v| v.view.name == name) {
                 grooms.push(strand_picture(&case, &v.view.camera)?);
@@ -57,6 +63,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 labels.push(format!("{} {name}", style.name()));
             }
         }
+    }
+    if !sheets {
+        return Ok(());
     }
     let refs: Vec<&str> = labels.iter().map(String::as_str).collect();
     for (file, imgs) in [("grooms.png", &grooms), ("inputs.png", &inputs)] {

@@ -235,17 +235,18 @@ impl Default for SynthOptions {
 }
 
 impl SynthOptions {
-    /// The reduced size of the committed fixtures: 2000 strands, 8 mm steps, 9 mm envelope
-    /// voxels (16 mm grooves), 256² views, no degraded sets.
+    /// The reduced size of the committed fixtures (`fixtures/synth`, ≤ 3.5 MB for two cases):
+    /// 1600 strands, 10 mm steps, 12.5 mm envelope voxels (22 mm grooves, 6 mm dilation),
+    /// 256² views, no degraded sets.
     pub fn small() -> Self {
         SynthOptions {
-            strands: 2000,
-            step: 0.008,
-            envelope_voxel: 0.009,
+            strands: 1600,
+            step: 0.010,
+            envelope_voxel: 0.0125,
             degraded: false,
             dilation: 0.006,
-            groove_period: 0.016,
-            groove_depth: 0.002,
+            groove_period: 0.022,
+            groove_depth: 0.0025,
             view_size: 256,
             ..SynthOptions::default()
         }

@@ -258,11 +258,30 @@ fn paint_mask(img: &mut RgbImage, mask: &[bool]) {
     }
 }
 
+/// Writes `img` as PNG (best compression, adaptive filter): 8-bit grey when every pixel is grey
+/// (`r = g = b`: the renders, `gray`, guidance without marks), 8-bit RGB otherwise. Readers that
+/// convert (`to_rgb8`, `to_luma8`) see the same values either way.
 fn write_png(path: &Path, img: &RgbImage) -> Result<(), SynthError> {
-    hair_render::io::write_png_rgb8(path, img).map_err(|e| SynthError::Write {
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let werr = |e: &dyn std::fmt::Display| SynthError::Write {
         path: path.to_path_buf(),
         message: e.to_string(),
-    })
+    };
+    let grey = img.pixels().all(|p| p[0] == p[1] && p[1] == p[2]);
+    let (raw, colour): (Vec<u8>, _) = if grey {
+        (
+            img.pixels().map(|p| p[0]).collect(),
+            image::ExtendedColorType::L8,
+        )
+    } else {
+        (img.as_raw().clone(), image::ExtendedColorType::Rgb8)
+    };
+    let mut bytes = Vec::new();
+    PngEncoder::new_with_quality(&mut bytes, CompressionType::Best, FilterType::Adaptive)
+        .write_image(&raw, img.width(), img.height(), colour)
+        .map_err(|e| werr(&e))?;
+    std::fs::write(path, bytes).map_err(|e| werr(&e))
 }
 
 /// Writes `views/` (cameras.json and the four images per view) and `degraded/<kind>/` (the same

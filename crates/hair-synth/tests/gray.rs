@@ -10,7 +10,7 @@ use hair_synth::{Style, SynthOptions, generate};
 /// smoothed at the tensor's scale, over hair pixels covered by GT strands; and the lit fraction
 /// of the hair pixels.
 fn gray_errors(style: Style) -> Vec<(String, f32, f32, f32, f32)> {
-    let opts = SynthOptions::small().with_strands(1500);
+    let opts = SynthOptions::small().with_strands(1500).with_step(0.008);
     let case = generate(style, &opts).expect("generate");
     let strands = Strands::new(case.groom.points(), case.groom.offsets()).expect("strands");
     let mut out = Vec::new();
@@ -132,7 +132,7 @@ fn gray_orientation_agrees_with_gt_strands() {
         let mean = errs.iter().map(|e| e.2).sum::<f32>() / n;
         eprintln!("{style:?}: over views raw {raw:.2}°, vs smoothed GT {mean:.2}°");
         assert!(mean <= 8.0, "{style:?}: mean 2D angle error {mean:.2}°");
-        assert!(raw <= 10.0, "{style:?}: raw mean 2D angle error {raw:.2}°");
+        assert!(raw <= 12.0, "{style:?}: raw mean 2D angle error {raw:.2}°");
         for (view, _, _, _, lit) in &errs {
             // Ridges with dark gaps, not a solid white silhouette.
             assert!((0.05..=0.6).contains(lit), "{style:?} {view}: lit {lit}");
