@@ -54,7 +54,11 @@ def main():
         counts += list(c.GetCurveVertexCountsAttr().Get())
         points += [tuple(v) for v in c.GetPointsAttr().Get()]
         w = c.GetWidthsAttr().Get()
-        widths += list(w) if w is not None else []
+        w = list(w) if w is not None else []
+        # A groom of one width is written with constant interpolation (one value): expand it.
+        if c.GetWidthsInterpolation() == UsdGeom.Tokens.constant and len(w) == 1:
+            w = w * len(c.GetPointsAttr().Get())
+        widths += w
     check("usd.curve_count", len(counts) == exp["curves"], f"{len(counts)} vs {exp['curves']}")
     check("usd.point_count", len(points) == exp["points"], f"{len(points)} vs {exp['points']}")
     check("usd.vertex_counts", counts == exp["vertex_counts"])

@@ -11,8 +11,16 @@
 //!    after Blender's Y-up → Z-up conversion) and renders `docs/dcc/blender_groom.png`
 //!    (Cycles, CPU, 256², 16 samples).
 //!
-//! Options: `--python PATH` (interpreter for the venv, default `python3.11` then `python3`),
-//! `--no-render-copy` (leave `docs/` untouched; the picture stays in `target/dcc-check/`).
+//! Options:
+//! - `--groom FILE`: check this groom instead of the fixture (any format `read_groom` reads, e.g.
+//!   the demo's `strands.usda`, `strands.abc` or `strands.hair`). When FILE is a `.usda` or an
+//!   `.abc`, that very file is what usd-core / Blender open for its format; the other format is
+//!   written from the groom read from FILE into `target/dcc-check/`.
+//! - `--picture PATH`: where the render is copied, relative to the workspace root (default
+//!   `docs/dcc/blender_groom.png` for the fixture, `docs/dcc/blender_demo_groom.png` with
+//!   `--groom`).
+//! - `--python PATH` (interpreter for the venv, default `python3.11` then `python3`),
+//! - `--no-render-copy` (leave `docs/` untouched; the picture stays in `target/dcc-check/`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -32,14 +40,26 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let t_all = Instant::now();
     let mut python = None;
     let mut copy_render = true;
+    let mut groom_file: Option<PathBuf> = None;
+    let mut picture: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--python" => python = Some(it.next().ok_or("--python needs a path")?.clone()),
+            "--groom" => {
+                let f = it.next().ok_or("--groom needs a file")?;
+                // Absolute: the Python checks run in target/dcc-check.
+                let f = std::fs::canonicalize(f).map_err(|e| format!("--groom {f}: {e}"))?;
+                groom_file = Some(f);
+            }
+            "--picture" => {
+                picture = Some(PathBuf::from(it.next().ok_or("--picture needs a path")?));
+            }
             "--no-render-copy" => copy_render = false,
             other => {
                 return Err(format!(
-                    "dcc-check: unknown option {other:?} (use --python PATH, --no-render-copy)"
+                    "dcc-check: unknown option {other:?} (use --groom FILE, --picture PATH, \
+                     --python PATH, --no-render-copy)"
                 ));
             }
         }
@@ -55,14 +75,46 @@ pub fn run(args: &[String]) -> Result<(), String> {
         t.elapsed().as_secs_f64()
     );
 
-    let groom = fixture_groom()?;
-    let usda = out.join("fixture.usda");
-    let abc = out.join("fixture.abc");
-    let file = std::fs::File::create(&usda).map_err(|e| format!("{}: {e}", usda.display()))?;
-    hair_groom::io::usda::write(&groom, std::io::BufWriter::new(file))
-        .map_err(|e| format!("writing {}: {e}", usda.display()))?;
+    let (groom, label) = match &groom_file {
+        Some(f) => {
+            let t = Instant::now();
+            let g = hair_groom::io::read_groom(f).map_err(|e| format!("--groom: {e}"))?;
+            println!(
+                "dcc-check: read {} in {:.2} s",
+                f.display(),
+                t.elapsed().as_secs_f64()
+            );
+            (g, "groom")
+        }
+        None => (fixture_groom()?, "fixture"),
+    };
+    let given = |ext: &str| {
+        groom_file
+            .as_ref()
+            .filter(|f| f.extension().and_then(|e| e.to_str()) == Some(ext))
+            .cloned()
+    };
+    let usda = match given("usda") {
+        Some(f) => f,
+        None => {
+            let usda = out.join(format!("{label}.usda"));
+            let file =
+                std::fs::File::create(&usda).map_err(|e| format!("{}: {e}", usda.display()))?;
+            hair_groom::io::usda::write(&groom, std::io::BufWriter::new(file))
+                .map_err(|e| format!("writing {}: {e}", usda.display()))?;
+            usda
+        }
+    };
     let abc_opts = AbcOptions::default();
-    write_abc(&abc, &groom, &abc_opts).map_err(|e| format!("writing {}: {e}", abc.display()))?;
+    let abc = match given("abc") {
+        Some(f) => f,
+        None => {
+            let abc = out.join(format!("{label}.abc"));
+            write_abc(&abc, &groom, &abc_opts)
+                .map_err(|e| format!("writing {}: {e}", abc.display()))?;
+            abc
+        }
+    };
     let expected = out.join("expected.json");
     std::fs::write(
         &expected,
@@ -70,7 +122,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     )
     .map_err(|e| format!("{}: {e}", expected.display()))?;
     println!(
-        "dcc-check: fixture groom {} strands, {} points -> {}, {}",
+        "dcc-check: {label} {} strands, {} points -> {}, {}",
         groom.strand_count(),
         groom.point_count(),
         usda.display(),
@@ -97,11 +149,19 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ));
     }
     if copy_render {
-        let docs = root.join("docs/dcc");
-        std::fs::create_dir_all(&docs).map_err(|e| format!("{}: {e}", docs.display()))?;
-        std::fs::copy(&png, docs.join("blender_groom.png"))
-            .map_err(|e| format!("copying the render: {e}"))?;
-        println!("dcc-check: picture -> docs/dcc/blender_groom.png");
+        let rel = picture.unwrap_or_else(|| {
+            PathBuf::from(if groom_file.is_some() {
+                "docs/dcc/blender_demo_groom.png"
+            } else {
+                "docs/dcc/blender_groom.png"
+            })
+        });
+        let dst = root.join(&rel);
+        if let Some(dir) = dst.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        std::fs::copy(&png, &dst).map_err(|e| format!("copying the render: {e}"))?;
+        println!("dcc-check: picture -> {}", rel.display());
     }
     println!(
         "dcc-check: passed in {:.1} s",
