@@ -47,6 +47,12 @@ pub const DEFAULT_SEED_THRESHOLD: f32 = 0.5;
 pub const DEFAULT_SEED_MIN_ANISOTROPY: f32 = 0.2;
 /// Graph hops along the shortest path to the interface used for the gathering/constrained rule.
 pub const DEFAULT_RULE_HOPS: usize = 4;
+/// Surface-graph distance from a parting within which Stage II orients hair away from the
+/// parting instead of by its region rule.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_PARTING_REACH: f32 = 0.03;
 
 /// Options of the diffusion stages. Weights are dimensionless (edge weights are 1).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -71,6 +77,9 @@ pub struct DiffusionOptions {
     /// Hops toward the interface for the gathering/constrained rule (default
     /// [`DEFAULT_RULE_HOPS`]).
     pub rule_hops: usize,
+    /// Stage II: distance from a parting within which hair points away from it (metres;
+    /// default [`DEFAULT_PARTING_REACH`]; 0 disables the rule).
+    pub parting_reach: f32,
     /// Linear solver for Stages I and III.
     pub solver: Solver,
 }
@@ -86,6 +95,7 @@ impl Default for DiffusionOptions {
             seed_threshold: DEFAULT_SEED_THRESHOLD,
             seed_min_anisotropy: DEFAULT_SEED_MIN_ANISOTROPY,
             rule_hops: DEFAULT_RULE_HOPS,
+            parting_reach: DEFAULT_PARTING_REACH,
             solver: Solver::default(),
         }
     }

@@ -172,8 +172,12 @@ impl Ord for Candidate {
 /// Each non-scalp surface node gets a *rule direction* `t` from its region: loose → gravity
 /// (`opts.gravity`, −Y); gathering → toward the interface with its constrained region (along
 /// the shortest surface-graph path to the interface); constrained → away from that interface.
-/// Nodes where the rule is clear (`|d·t̂| ≥ opts.seed_threshold` and the Stage I direction is
-/// anisotropic) and that are not parting nodes are seeds and take `sign(d·t)`. Signs then propagate in confidence order (a
+/// Parting nodes use the boundary-curve rule instead: along Ω's outward normal (hair rises off
+/// the scalp at a parting before it turns away from it); nodes within `opts.parting_reach`
+/// (surface-graph distance) of a parting node point away from the parting (along the shortest
+/// path from it). Nodes where the rule is clear
+/// (`|d·t̂| ≥ opts.seed_threshold` and the Stage I direction is anisotropic) are seeds and take
+/// `sign(d·t)`. Signs then propagate in confidence order (a
 /// priority flood, i.e. a maximum spanning tree of `|dᵢ·oⱼ|·anisotropyᵢ`): a node takes the sign
 /// that agrees best with the neighbour that reaches it first. Scalp nodes are excluded (they get
 /// their outward normal, Stage III's boundary condition). Edges cut by barriers are absent from
@@ -270,6 +274,66 @@ pub fn stage2_orient_surface(
         }
     }
 
+    // Near a parting, hair flows away from it (the boundary-curve rule): multi-source Dijkstra
+    // from the parting nodes over non-scalp surface edges (barrier-cut edges are absent), and
+    // for nodes within `opts.parting_reach` the rule points away from an ancestor a few hops
+    // closer to the parting.
+    if opts.parting_reach > 0.0 && inputs.parting.iter().any(|&p| p) {
+        let reach = opts.parting_reach;
+        let mut dist = vec![f32::INFINITY; m];
+        let mut pred = vec![u32::MAX; m];
+        let mut heap = BinaryHeap::new();
+        for i in 0..m {
+            if inputs.parting[i] && regions[i] != Region::Scalp {
+                dist[i] = 0.0;
+                heap.push(Candidate {
+                    priority: 0.0,
+                    node: i as u32,
+                    sign: 0.0,
+                });
+            }
+        }
+        while let Some(c) = heap.pop() {
+            let i = c.node as usize;
+            let d = -c.priority;
+            if d > dist[i] {
+                continue;
+            }
+            for &j in graph.neighbors(i) {
+                let j = j as usize;
+                if j >= m || regions[j] == Region::Scalp {
+                    continue;
+                }
+                let nd = d + pos[i].distance(pos[j]);
+                if nd < dist[j] && nd <= reach {
+                    dist[j] = nd;
+                    pred[j] = i as u32;
+                    heap.push(Candidate {
+                        priority: -nd,
+                        node: j as u32,
+                        sign: 0.0,
+                    });
+                }
+            }
+        }
+        for i in 0..m {
+            if inputs.parting[i] || pred[i] == u32::MAX {
+                continue;
+            }
+            let mut a = i;
+            for _ in 0..opts.rule_hops {
+                if pred[a] == u32::MAX {
+                    break;
+                }
+                a = pred[a] as usize;
+            }
+            let away = (pos[i] - pos[a]).normalize_or_zero();
+            if away != Vec3::ZERO {
+                rule[i] = away;
+            }
+        }
+    }
+
     // Priority flood.
     let mut orient = vec![Vec3::ZERO; m];
     let mut done = vec![false; m];
@@ -285,13 +349,16 @@ pub fn stage2_orient_surface(
             done[i] = true; // no direction to orient
             continue;
         }
-        let s = dirs[i].dot(rule[i]);
-        // Parting nodes never seed: roots there rise off the scalp before they turn, so the
-        // region rule (e.g. gravity) gives the wrong sign; they are reached by propagation.
-        if !inputs.parting[i]
-            && s.abs() >= opts.seed_threshold
-            && stage1.anisotropy[i] >= opts.seed_min_anisotropy
-        {
+        // Parting nodes follow the boundary-curve rule instead of their region's: hair rises off
+        // the scalp at a parting before it turns away from it, so it points along Ω's outward
+        // normal there (gravity would give the wrong sign).
+        let t = if inputs.parting[i] {
+            inputs.normals[i]
+        } else {
+            rule[i]
+        };
+        let s = dirs[i].dot(t);
+        if s.abs() >= opts.seed_threshold && stage1.anisotropy[i] >= opts.seed_min_anisotropy {
             is_seed[i] = true;
             heap.push(Candidate {
                 priority: 2.0 + s.abs() * stage1.anisotropy[i],
