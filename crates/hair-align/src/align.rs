@@ -360,7 +360,7 @@ fn subsample(points: &[Vec3], cap: usize) -> Vec<Vec3> {
     if points.len() <= cap || cap == 0 {
         return points.to_vec();
     }
-    // Deterministic stride with a golden-ratio offset walk (no RNG needed, spreads evenly).
+    // Deterministic even stride over the vertex order (no RNG needed).
     let n = points.len();
     (0..cap).map(|k| points[(k * n) / cap]).collect()
 }

@@ -174,6 +174,34 @@ impl Similarity {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn umeyama_inverts_any_similarity(
+            ls in -2.0f64..2.0,
+            ax in -3.1f64..3.1, ay in -1.5f64..1.5, az in -3.1f64..3.1,
+            tx in -100.0f64..100.0, ty in -100.0f64..100.0, tz in -100.0f64..100.0,
+        ) {
+            let t = Similarity::new(
+                ls.exp(),
+                DQuat::from_euler(glam::EulerRot::YXZ, ax, ay, az),
+                DVec3::new(tx, ty, tz),
+            );
+            let src: Vec<DVec3> = (0..6)
+                .map(|i| DVec3::new((i as f64).cos(), (i as f64 * 1.3).sin(), 0.2 * i as f64))
+                .collect();
+            let dst: Vec<DVec3> = src.iter().map(|p| t.apply_f64(*p)).collect();
+            let fit = Similarity::umeyama(&dst, &src, None, None).expect("fit");
+            let id = fit.after(&t);
+            prop_assert!((id.scale - 1.0).abs() < 1e-9);
+            prop_assert!(id.angle() < 1e-6, "angle {}", id.angle());
+            prop_assert!(id.translation.length() < 1e-6 * (1.0 + t.translation.length()));
+            let inv = t.inverse().after(&t);
+            prop_assert!(inv.angle() < 1e-9 && (inv.scale - 1.0).abs() < 1e-12);
+            prop_assert!(inv.translation.length() < 1e-9 * (1.0 + t.translation.length()));
+        }
+    }
 
     #[test]
     fn umeyama_recovers_a_similarity_and_inverse_composes_to_identity() {

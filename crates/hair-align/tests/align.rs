@@ -194,3 +194,28 @@ fn landmarks_from_2d_views_are_back_projected() {
         assert!(e <= 0.003, "face RMS {:.2} mm", e * 1e3);
     }
 }
+
+#[test]
+fn a_user_supplied_bust_works_too() {
+    // Another bust in our frame: the bundled one 12% larger, raised 4 cm and turned 5° about Y,
+    // with its landmarks moved along; the head fitted to it is the fixture moved the same way.
+    let b = bust();
+    let u = Similarity::new(
+        1.12,
+        glam::DQuat::from_rotation_y(5f64.to_radians()),
+        glam::DVec3::new(0.0, 0.04, 0.0),
+    );
+    let user = hair_align::BustRef::new(
+        u.apply_mesh(&b.mesh),
+        u.apply_mesh(&b.scalp_patch),
+        moved_landmarks(&b, &u),
+    );
+    let full = u.apply_mesh(&fixture_full("bob"));
+    for seed in 400..402 {
+        let t = random_similarity(seed);
+        let (e, a) = align_one(&full, &user, &t, |_| LandmarkInput::None);
+        eprintln!("user bust seed {seed}: face RMS {:.3} mm", e * 1e3);
+        assert!(e <= 0.003, "face RMS {:.2} mm", e * 1e3);
+        assert!((a.similarity.scale * t.scale - 1.0).abs() < 0.01);
+    }
+}

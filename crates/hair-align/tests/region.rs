@@ -77,13 +77,23 @@ fn invariant_under_random_similarities() {
 fn hair_coloured_speckles_on_the_face_are_dropped() {
     let full = fixture_full("ponytail");
     let truth = truth(&full);
-    // Paint a 1 cm patch on the cheek hair-coloured: a small hair component inside skin.
-    let cheek = glam::Vec3::new(0.05, 0.69, 0.11);
+    // Paint a patch (1.5 cm radius) on the cheek hair-coloured: a small hair component inside
+    // skin.
     let p = full.positions();
+    let target = glam::Vec3::new(0.05, 0.69, 0.11);
+    let cheek = (0..p.len())
+        .filter(|&i| !truth[i])
+        .min_by(|&a, &b| {
+            (p[a] - target)
+                .length()
+                .total_cmp(&(p[b] - target).length())
+        })
+        .map(|i| p[i])
+        .expect("skin");
     let mut cols = full.colors().expect("colours").to_vec();
     let mut painted = 0;
     for (i, c) in cols.iter_mut().enumerate() {
-        if (p[i] - cheek).length() < 0.01 && !truth[i] {
+        if (p[i] - cheek).length() < 0.015 && !truth[i] {
             *c = hair_synth::envelope::HAIR_COLOR;
             painted += 1;
         }

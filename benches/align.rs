@@ -1,0 +1,148 @@
+//! Benchmark of the whole `hair-align` stage on a ~1M-face GLB: the committed ponytail fixture
+//! (`fixtures/synth/ponytail/full.glb`, ~50k faces, vertex-coloured) moved by a similarity
+//! (scale 1.3, ~15° tilt, 2 m offset) and upsampled by two rounds of midpoint subdivision
+//! (×16) plus centroid splits of every fourth face (×1.5 on those) to ~1.0M faces, encoded as
+//! GLB bytes in setup. Each iteration: GLB decode → hair region → alignment (geometric: 27
+//! starts + ICP) → orientation repair → `Ω = aligned full \ bust` (3 mm voxels) with scalp
+//! labels and coverage. Also the stages alone (region; align) on the decoded mesh.
+
+#![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
+
+use std::collections::HashMap;
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::{DQuat, DVec3, Vec3};
+use hair_align::{
+    AlignOptions, BustRef, FromFullOptions, HairRegionOptions, LandmarkInput, Landmarks,
+    Similarity, align_to_bust, hair_region, hair_volume_from_full,
+};
+use hair_mesh::{TriMesh, Validation, VertexAttributes};
+
+fn fixtures() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures"))
+}
+
+fn bust() -> BustRef {
+    let d = fixtures().join("bust");
+    let (m, _) = hair_mesh::io::read_mesh(&d.join("bust.obj"), Validation::Strict).expect("bust");
+    let (s, _) = hair_mesh::io::read_mesh(&d.join("scalp.obj"), Validation::Strict).expect("scalp");
+    let l = Landmarks::from_json(&std::fs::read_to_string(d.join("landmarks.json")).expect("lm"))
+        .expect("landmarks");
+    BustRef::new(m, s, l)
+}
+
+/// Midpoint subdivision (each face → 4), colours averaged at the midpoints.
+fn subdivide(p: &mut Vec<Vec3>, c: &mut Vec<[f32; 4]>, t: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(t.len() * 2);
+    let mut m = |a: u32, b: u32, p: &mut Vec<Vec3>, c: &mut Vec<[f32; 4]>| {
+        *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+            p.push(0.5 * (p[a as usize] + p[b as usize]));
+            let (ca, cb) = (c[a as usize], c[b as usize]);
+            c.push(std::array::from_fn(|k| 0.5 * (ca[k] + cb[k])));
+            (p.len() - 1) as u32
+        })
+    };
+    let mut out = Vec::with_capacity(t.len() * 4);
+    for &[a, b, d] in t {
+        let (ab, bd, da) = (m(a, b, p, c), m(b, d, p, c), m(d, a, p, c));
+        out.extend([[a, ab, da], [ab, b, bd], [da, bd, d], [ab, bd, da]]);
+    }
+    out
+}
+
+fn big_glb() -> (Vec<u8>, usize) {
+    let (full, _) = hair_mesh::io::read_mesh(
+        &fixtures().join("synth/ponytail/full.glb"),
+        Validation::Clean,
+    )
+    .expect("fixture");
+    let sim = Similarity::new(
+        1.3,
+        DQuat::from_euler(glam::EulerRot::XYZ, 0.2, -0.15, 0.1),
+        DVec3::new(2.0, -1.0, 0.5),
+    );
+    let full = sim.apply_mesh(&full);
+    let mut p = full.positions().to_vec();
+    let mut c = full.colors().expect("vertex colours").to_vec();
+    let mut t = full.triangles().to_vec();
+    for _ in 0..2 {
+        t = subdivide(&mut p, &mut c, &t);
+    }
+    let mut out = Vec::with_capacity(t.len() * 3 / 2);
+    for (i, &[a, b, d]) in t.iter().enumerate() {
+        if i % 4 == 0 {
+            let g = (p[a as usize] + p[b as usize] + p[d as usize]) / 3.0;
+            let cc: [f32; 4] = std::array::from_fn(|k| {
+                (c[a as usize][k] + c[b as usize][k] + c[d as usize][k]) / 3.0
+            });
+            p.push(g);
+            c.push(cc);
+            let e = (p.len() - 1) as u32;
+            out.extend([[a, b, e], [b, d, e], [d, a, e]]);
+        } else {
+            out.push([a, b, d]);
+        }
+    }
+    let faces = out.len();
+    let attrs = VertexAttributes {
+        colors: Some(c),
+        ..Default::default()
+    };
+    let (m, _) = TriMesh::with_attributes(p, out, attrs, Validation::Clean).expect("mesh");
+    (hair_mesh::io::write_glb_to_vec(&m).expect("glb"), faces)
+}
+
+fn bench(c: &mut Criterion) {
+    let bust = bust();
+    let (glb, faces) = big_glb();
+    let decoded = hair_mesh::io::read_glb_from_slice(&glb, Validation::Clean)
+        .expect("decode")
+        .0;
+    eprintln!(
+        "align bench input: {faces} faces, {} vertices, {:.1} MB GLB",
+        decoded.vertex_count(),
+        glb.len() as f64 / 1e6
+    );
+    let mut group = c.benchmark_group("align");
+    group.sample_size(10);
+    let opts = FromFullOptions::default();
+    group.bench_function(format!("whole_stage_glb_{}k_faces", faces / 1000), |b| {
+        b.iter(|| {
+            let (m, _) = hair_mesh::io::read_glb_from_slice(black_box(&glb), Validation::Clean)
+                .expect("decode");
+            let out = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts).expect("stage");
+            black_box(out.volume.volume_m3)
+        })
+    });
+    let region = hair_region(&decoded, &HairRegionOptions::default()).expect("region");
+    group.bench_function("hair_region_1m", |b| {
+        b.iter(|| {
+            black_box(
+                hair_region(&decoded, &HairRegionOptions::default())
+                    .expect("region")
+                    .share,
+            )
+        })
+    });
+    group.bench_function("align_to_bust_1m", |b| {
+        b.iter(|| {
+            black_box(
+                align_to_bust(
+                    &decoded,
+                    &region,
+                    &bust,
+                    LandmarkInput::None,
+                    &AlignOptions::default(),
+                )
+                .expect("align")
+                .rms_m,
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
