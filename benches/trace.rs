@@ -125,10 +125,52 @@ fn domain() -> GridDomain {
     }
 }
 
+/// This process's user + system CPU time (seconds) from `/proc/self/stat` (clock ticks of
+/// 10 ms), or `None` where that file is missing. On a shared, loaded machine the wall-clock
+/// medians of criterion grow with the other load; CPU time divided by the core count is a
+/// steadier estimate of the wall time on an idle machine.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// Mean CPU seconds per call over `reps` calls of `run`.
+fn cpu_per_call(reps: usize, mut run: impl FnMut()) -> Option<f64> {
+    let t0 = cpu_seconds()?;
+    for _ in 0..reps {
+        run();
+    }
+    Some((cpu_seconds()? - t0) / reps as f64)
+}
+
 fn bench_trace(c: &mut Criterion) {
     let domain = domain();
     let scalp = cap(24, 96, 1.6);
     let fields = [("10k", field(10_000)), ("100k", field(100_000))];
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    for (name, f) in &fields {
+        for (what, opts) in [
+            ("50k strands", TraceOptions::default()),
+            ("50k strands, no gap fill", TraceOptions::default().with_gap_fill(false)),
+            (
+                "50k strands, no gap rejection",
+                TraceOptions::default().with_gap_reject_factor(0.0),
+            ),
+        ] {
+            if let Some(cpu) = cpu_per_call(3, || {
+                black_box(trace(f, &domain, &scalp, &opts).expect("trace"));
+            }) {
+                eprintln!(
+                    "cpu {name} field, {what}: {cpu:.3} s CPU per call, {:.3} s / {cores} cores",
+                    cpu / cores
+                );
+            }
+        }
+    }
     let mut group = c.benchmark_group("trace");
     group.sample_size(10);
     for (name, f) in &fields {

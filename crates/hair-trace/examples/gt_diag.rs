@@ -190,6 +190,7 @@ fn main() {
         ),
     )
     .expect("Ω");
+    eprintln!("omega {:?}", t0.elapsed());
     let reference = GtField::new(&gt);
     let nvol: usize = std::env::var("NVOL")
         .ok()
@@ -221,6 +222,7 @@ fn main() {
         }
     }
     let field = OrientationField::new(positions, orientations, kinds).expect("field");
+    eprintln!("field {:?}", t0.elapsed());
     let no_bust = std::env::var("NOBUST").is_ok();
     let domain = FnDomain {
         hair: |p: Vec3| vol.sdf.sample(p) < 0.0,
@@ -242,7 +244,9 @@ fn main() {
     let t = std::time::Instant::now();
     let traced = trace(&field, &domain, &scalp, &options).expect("trace");
     eprintln!("trace {:?}", t.elapsed());
+    let t1 = std::time::Instant::now();
     let s = f1(&traced.groom, &gt);
+    eprintln!("f1 {:?}", t1.elapsed());
     let points = OrientedPoints::from_groom(&traced.groom, 1e-3).expect("traced points");
     let cov = volume_coverage(&volume, &points, traced.report.r)
         .expect("coverage")
