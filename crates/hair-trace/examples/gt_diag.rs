@@ -1,4 +1,12 @@
-//! Diagnostics for tests/gt.rs: tracing the ground-truth orientation field of the hair-synth fixtures reproduces the GT groom.
+//! Diagnostics behind `tests/gt.rs` (how well tracing the GT orientation field of a hair-synth
+//! case reproduces the GT groom), with knobs the test does not have.
+//!
+//! `cargo run -p hair-trace --example gt_diag -- <style> [trace|ceiling|vs]`: `trace` (default)
+//! scores a traced groom and prints precision/recall per 2 cm of arc length; `ceiling` scores
+//! two generated GT instances (seeds 7 vs 8, 9) against each other (the density limit of F1);
+//! `vs` compares the committed `gt.hair` with a freshly generated one. Environment knobs:
+//! `VOXEL` (Ω grid, m), `NVOL` (volume samples), `SCALP=normal|gt|none`, `NOBUST`, `STEP`,
+//! `TURN`, `GRACE`, `NOGAP`, `STRANDS`, `GTN` (generate a GT of that many strands), `GEN`.
 //!
 //! Per style: Ω = `full.glb \ bust` ([`hair_align::subtract_bust`]); volume samples are Poisson
 //! samples inside Ω, each carrying the GT oriented tangent there (the distance-weighted mean of
@@ -15,13 +23,13 @@ use glam::Vec3;
 use hair_align::{SubtractOptions, subtract_bust};
 use hair_eval::{OrientedPoints, Threshold, precision_recall_f1, volume_coverage};
 use hair_groom::Groom;
+use hair_mesh::Validation;
 use hair_mesh::sampling::{
     PoissonOptions, poisson_in_sdf, poisson_surface, radius_for_area_count,
     radius_for_volume_count, surface_area,
 };
-use hair_mesh::{TriMesh, Validation};
 use hair_synth::Bust;
-use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp, TraceOptions, TraceReport, trace};
+use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp, TraceOptions, trace};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 /// GT tangents averaged per volume sample.
