@@ -61,11 +61,14 @@ fn texture_flow(cards: &TriMesh) -> Vec<Vec3> {
     let (w, h) = (tex.width, tex.height);
     let mut img = ImageF32::zeros(w, h);
     let mut mask = vec![false; (w * h) as usize];
-    for i in 0..(w * h) as usize {
-        let p = &tex.rgba[4 * i..4 * i + 4];
-        img.data[i] =
-            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0;
-        mask[i] = p[3] > 127;
+    for ((v, m), p) in img
+        .data
+        .iter_mut()
+        .zip(mask.iter_mut())
+        .zip(tex.rgba.chunks_exact(4))
+    {
+        *v = (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])) / 255.0;
+        *m = p[3] > 127;
     }
     let o = hair_field::structure_tensor_orientation(
         &img,

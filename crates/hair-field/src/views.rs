@@ -54,7 +54,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let cam =
             Camera::look_at(Vec3::new(0.0, 0.0, 1.0), Vec3::ZERO, Vec3::Y, 8, 6, 0.8).unwrap();
-        let views = vec![View::new("front", cam.clone()), View::new("side", cam)];
+        let views = vec![View::new("front", cam), View::new("side", cam)];
         write_cameras_json(&tmp.path().join("cameras.json"), &views).unwrap();
         let dir = ViewsDir::open(tmp.path()).unwrap();
         (tmp, dir)
