@@ -24,7 +24,7 @@
 //!   [`DETECTOR_MAX_NARROWING`] `·` the width of the whole connected hair mass it belongs to
 //!   (a piece that is its own island is rejected); or a **bun**: a compact blob,
 //!   `reach ≥` [`DETECTOR_BUN_MIN_REACH`] `· w`, past a strong narrowing
-//!   (`≤` [`DETECTOR_BUN_MAX_NARROWING`]).
+//!   (`≤` [`DETECTOR_BUN_MAX_NARROWING`]), separating at `t ≤` [`DETECTOR_BUN_MAX_START`].
 //!
 //! Thresholds are scanned upward and the first acceptance of a structure wins (its separation
 //! level ≈ the tie). Confidence `= clamp(1 − (w/r_head)/max_ratio)^½ ·
@@ -269,8 +269,14 @@ pub const DETECTOR_MAX_NARROWING: f32 = 0.7;
 /// A compact structure (bun) must narrow to at most this fraction of its hair mass's width
 /// ([`detect_constrained`]).
 pub const DETECTOR_BUN_MAX_NARROWING: f32 = 0.4;
-/// ... and reach at least this multiple of its own width past the narrowing.
-pub const DETECTOR_BUN_MIN_REACH: f32 = 0.75;
+/// ... reach at least this multiple of its own width past the narrowing ...
+pub const DETECTOR_BUN_MIN_REACH: f32 = 0.8;
+/// ... and separate from the hair mass within this distance of the head (a bun sits on the
+/// head; hair ends hanging away from the neck separate farther out).
+///
+/// # Units
+/// Metres.
+pub const DETECTOR_BUN_MAX_START: f32 = 0.045;
 
 /// A constrained structure (ponytail, bun) found by [`detect_constrained`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -455,7 +461,9 @@ pub fn detect_constrained(
             // A tail (ponytail) is long for its width; a bun is a compact blob that protrudes
             // past a strong narrowing.
             let tail = reach >= 1.5 * w && narrowing <= DETECTOR_MAX_NARROWING;
-            let bun = reach >= DETECTOR_BUN_MIN_REACH * w && narrowing <= DETECTOR_BUN_MAX_NARROWING;
+            let bun = reach >= DETECTOR_BUN_MIN_REACH * w
+                && narrowing <= DETECTOR_BUN_MAX_NARROWING
+                && t <= DETECTOR_BUN_MAX_START + 1e-6;
             if w <= 0.0 || ratio >= opts.detector_max_neck_ratio || !(tail || bun) {
                 continue;
             }

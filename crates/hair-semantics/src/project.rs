@@ -85,6 +85,19 @@ pub struct Projection {
     /// # Units
     /// Metres.
     pub parting_points: Vec<Vec3>,
+    /// Scalp points under parting skeleton pixels (the pixel ray's first hit on the scalp mesh,
+    /// when one was given and the hit lies within [`MAX_PARTING_DEPTH`] behind the outer
+    /// surface), all views together. Aligned with [`Projection::parting_scalp_outer`].
+    ///
+    /// # Units
+    /// Metres.
+    pub parting_scalp_points: Vec<Vec3>,
+    /// The outer-surface point of the same pixel as each [`Projection::parting_scalp_points`]
+    /// entry.
+    ///
+    /// # Units
+    /// Metres.
+    pub parting_scalp_outer: Vec<Vec3>,
     /// Views whose parting overlay was used.
     pub parting_views: usize,
     /// Views whose constrained overlay was used.
@@ -106,15 +119,25 @@ impl Projection {
     }
 }
 
+/// Largest distance between a parting pixel's outer-surface point and its scalp hit for the
+/// pair to count (deeper hits went through a gap in the hair).
+///
+/// # Units
+/// Metres.
+pub const MAX_PARTING_DEPTH: f32 = 0.05;
+
 struct ViewResult {
     diagnostics: Vec<Diagnostic>,
     parting: Option<Vec<Vec3>>,
+    /// (scalp hit, outer point) pairs.
+    parting_scalp: Vec<(Vec3, Vec3)>,
     /// (seen, blue) flags per vertex.
     votes: Option<(Vec<bool>, Vec<bool>)>,
 }
 
 fn project_one(
     mesh: &TriMesh,
+    scalp: Option<&TriMesh>,
     input: &ViewInput<'_>,
     opts: &SemanticsOptions,
 ) -> Result<ViewResult, SemanticsError> {
@@ -130,6 +153,7 @@ fn project_one(
         return Ok(ViewResult {
             diagnostics,
             parting: None,
+            parting_scalp: Vec::new(),
             votes: None,
         });
     }
@@ -168,6 +192,7 @@ fn project_one(
     let coverage = g.mask();
     let size = (cam.width, cam.height);
     let mut parting = None;
+    let mut parting_scalp = Vec::new();
     if let Some(img) = input.parting
         && let Some(m) = parse_overlay(
             name,
@@ -179,14 +204,34 @@ fn project_one(
             &mut diagnostics,
         )?
     {
+        let pixels: Vec<usize> = m
+            .mask
+            .iter()
+            .enumerate()
+            .filter(|&(_, &on)| on)
+            .map(|(i, _)| i)
+            .collect();
         parting = Some(
-            m.mask
+            pixels
                 .iter()
-                .enumerate()
-                .filter(|&(_, &on)| on)
-                .filter_map(|(i, _)| g.surface_point(mesh, i))
+                .filter_map(|&i| g.surface_point(mesh, i))
                 .collect(),
         );
+        if let Some(sm) = scalp
+            && !pixels.is_empty()
+        {
+            let gs = rasterize(sm, cam, &RasterOptions::default()).map_err(|source| {
+                SemanticsError::Render {
+                    view: name.to_string(),
+                    source,
+                }
+            })?;
+            parting_scalp = pixels
+                .iter()
+                .filter_map(|&i| Some((gs.surface_point(sm, i)?, g.surface_point(mesh, i)?)))
+                .filter(|(s, o)| s.distance(*o) <= MAX_PARTING_DEPTH)
+                .collect();
+        }
     }
     let mut votes = None;
     if let Some(img) = input.constrained
@@ -225,6 +270,7 @@ fn project_one(
     Ok(ViewResult {
         diagnostics,
         parting,
+        parting_scalp,
         votes,
     })
 }
@@ -240,9 +286,24 @@ pub fn project_views(
     opts: &SemanticsOptions,
     diagnostics: &mut Vec<Diagnostic>,
 ) -> Result<Projection, SemanticsError> {
+    project_views_with_scalp(mesh, None, views, opts, diagnostics)
+}
+
+/// [`project_views`], also casting the parting pixels onto `scalp` (rasterized per view with a
+/// parting overlay): fills [`Projection::parting_scalp_points`].
+///
+/// # Errors
+/// As [`project_views`].
+pub fn project_views_with_scalp(
+    mesh: &TriMesh,
+    scalp: Option<&TriMesh>,
+    views: &[ViewInput<'_>],
+    opts: &SemanticsOptions,
+    diagnostics: &mut Vec<Diagnostic>,
+) -> Result<Projection, SemanticsError> {
     let results: Vec<Result<ViewResult, SemanticsError>> = views
         .par_iter()
-        .map(|v| project_one(mesh, v, opts))
+        .map(|v| project_one(mesh, scalp, v, opts))
         .collect();
     let nv = mesh.vertex_count();
     let mut out = Projection {
@@ -256,6 +317,10 @@ pub fn project_views(
         if let Some(p) = r.parting {
             out.parting_views += 1;
             out.parting_points.extend(p);
+        }
+        for (sp, op) in r.parting_scalp {
+            out.parting_scalp_points.push(sp);
+            out.parting_scalp_outer.push(op);
         }
         if let Some((seen, blue)) = r.votes {
             out.constrained_views += 1;

@@ -238,8 +238,7 @@ pub fn label_regions_within(
         done[ui] = true;
         for &v in nbr.row(ui) {
             let vi = v as usize;
-            if done[vi] || scalp[vi] || groups[vi] != u32::MAX || loose_seeds[vi] || !allowed[vi]
-            {
+            if done[vi] || scalp[vi] || groups[vi] != u32::MAX || loose_seeds[vi] || !allowed[vi] {
                 continue;
             }
             let nd = dist[ui] + positions[ui].distance(positions[vi]);

@@ -15,6 +15,7 @@ use std::collections::VecDeque;
 use glam::Vec3;
 use hair_mesh::topology::{extract_faces, vertex_neighbors};
 use hair_mesh::{MeshQuery, TriMesh};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -23,7 +24,7 @@ use crate::error::{Diagnostic, DiagnosticCode, SemanticsError};
 use crate::fallback::{Detection, PartingHint, detect_constrained, fit_sphere, hint_partings};
 use crate::options::SemanticsOptions;
 use crate::parting::{Parting, PartingSource, fit_polylines, merge_partings};
-use crate::project::{ViewInput, project_views};
+use crate::project::{Projection, ViewInput, project_views_with_scalp};
 use crate::region::Region;
 use crate::regions::{constrained_groups, label_regions_within, masked_components};
 
@@ -176,7 +177,8 @@ pub fn partition(
         .merge_distance
         .unwrap_or(opts.merge_distance_edge_factor * median_edge);
 
-    let projection = project_views(mesh, &input.views, opts, &mut diagnostics)?;
+    let projection =
+        project_views_with_scalp(mesh, scalp_mesh, &input.views, opts, &mut diagnostics)?;
 
     // Partings.
     let mut partings: Vec<Parting> = Vec::new();
@@ -197,7 +199,7 @@ pub fn partition(
                     projection.parting_points.len()
                 ),
             ));
-            let (lines, dropped) = fit_polylines(&projection.parting_points, opts);
+            let (new_partings, dropped) = overlay_partings(&projection, sq, opts);
             if dropped > 0 {
                 diagnostics.push(Diagnostic::global(
                     DiagnosticCode::PartingComponentDropped,
@@ -207,14 +209,7 @@ pub fn partition(
                     ),
                 ));
             }
-            partings = lines
-                .into_iter()
-                .map(|outer| Parting {
-                    scalp: outer.iter().map(|&p| sq.closest_point(p).point).collect(),
-                    outer,
-                    source: PartingSource::Overlay,
-                })
-                .collect();
+            partings = new_partings;
         }
         (Some(_), None) | (None, None)
             if input.parting_hint.is_some() || projection.parting_views > 0 =>
@@ -401,6 +396,86 @@ pub fn partition(
     })
 }
 
+/// A parting pixel whose outer point lies within this distance of the scalp shows a gap: its
+/// ray's scalp hit is used (see [`partition`]'s parting step).
+///
+/// # Units
+/// Metres.
+pub const PARTING_GAP_DEPTH: f32 = 0.019;
+/// Largest ratio of a parting pixel's outer-to-hit ray length to the outer point's scalp
+/// distance for its scalp hit to be used (`≈ 1/cos 48°`).
+pub const PARTING_RAY_SLACK: f32 = 1.5;
+
+/// Parting curves from the projected red pixels. When at least half of the parting pixels hit
+/// the scalp mesh through a gap ([`PARTING_GAP_DEPTH`]) near-frontally ([`PARTING_RAY_SLACK`]) (pixel ray → scalp, [`Projection::parting_scalp_points`]), the scalp curve is
+/// fitted on those hits (the overlay marks the parting *on the scalp*; the outer surface beside
+/// a parting gap is up to a hair thickness off to the side) and each fitted point's outer
+/// partner is the mean outer point of its 8 nearest hits; otherwise the outer curve is fitted
+/// and projected to the closest scalp points. Returns the partings and the number of dropped
+/// (too short) components.
+fn overlay_partings(
+    projection: &Projection,
+    sq: &MeshQuery,
+    opts: &SemanticsOptions,
+) -> (Vec<Parting>, usize) {
+    // A pixel ray sees the scalp through the parting gap: its scalp hit is the parting point.
+    // A hit counts where the pixel shows a gap (outer point within `PARTING_GAP_DEPTH` of the
+    // scalp) and the ray ran near-frontally (outer → hit at most `PARTING_RAY_SLACK` × the
+    // scalp distance + 3 mm). With hits for at least half of the pixels, the curve is fitted on
+    // them alone; otherwise (closed hair, grazing rays) on the outer points' closest scalp
+    // points.
+    let (hits, hit_outer): (Vec<Vec3>, Vec<Vec3>) = projection
+        .parting_scalp_points
+        .par_iter()
+        .zip(&projection.parting_scalp_outer)
+        .filter(|&(h, o)| {
+            let d = sq.closest_point(*o).distance;
+            d <= PARTING_GAP_DEPTH && h.distance(*o) <= PARTING_RAY_SLACK * d + 0.003
+        })
+        .map(|(&h, &o)| (h, o))
+        .unzip();
+    if hits.len() * 2 >= projection.parting_points.len() && hits.len() >= 2 {
+        let (lines, dropped) = fit_polylines(&hits, opts);
+        let arr: Vec<[f32; 3]> = hits.iter().map(|p| p.to_array()).collect();
+        if let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&arr) {
+            let partings = lines
+                .into_iter()
+                .map(|scalp| {
+                    let outer = scalp
+                        .iter()
+                        .map(|p| {
+                            let nn = tree
+                                .query(&p.to_array())
+                                .nearest_n::<SquaredEuclidean<f32>>(
+                                    std::num::NonZero::new(8).expect("8 > 0"),
+                                )
+                                .execute();
+                            let sum: Vec3 = nn.iter().map(|n| hit_outer[n.item as usize]).sum();
+                            sum / nn.len().max(1) as f32
+                        })
+                        .collect();
+                    Parting {
+                        scalp,
+                        outer,
+                        source: PartingSource::Overlay,
+                    }
+                })
+                .collect();
+            return (partings, dropped);
+        }
+    }
+    let (lines, dropped) = fit_polylines(&projection.parting_points, opts);
+    let partings = lines
+        .into_iter()
+        .map(|outer| Parting {
+            scalp: outer.iter().map(|&p| sq.closest_point(p).point).collect(),
+            outer,
+            source: PartingSource::Overlay,
+        })
+        .collect();
+    (partings, dropped)
+}
+
 /// Where gathering may lie and where hanging loose hair starts (see [`crate::regions`]):
 /// `allowed[v]` = not hanging; `hanging[v]` = `v` is in a connected component of non-scalp,
 /// non-constrained vertices outside the scalp's footprint (farther than
@@ -423,7 +498,29 @@ fn gathering_domain(
     if groups.iter().all(|&g| g == u32::MAX) {
         return (vec![true; n], vec![false; n]);
     }
-    // Per vertex: scalp distance, and outside the footprint?
+    // Per vertex: scalp distance, and outside the footprint? Distances to the nearest *vertex*
+    // of the scalp / head (k-d trees; ≥ the surface distance by at most about half an edge,
+    // the same bias for both, and ~10× cheaper than closest-point queries on 1M faces).
+    let tree = |pts: &[Vec3]| -> Option<ImmutableKdTree<f32, 3>> {
+        let arr: Vec<[f32; 3]> = pts.iter().map(|p| p.to_array()).collect();
+        (!arr.is_empty())
+            .then(|| ImmutableKdTree::new_from_slice(&arr).ok())
+            .flatten()
+    };
+    let (scalp_tree, head_tree) = rayon::join(
+        || tree(sq.positions()),
+        || head_query.and_then(|hq| tree(hq.positions())),
+    );
+    let Some(scalp_tree) = scalp_tree else {
+        return (vec![true; n], vec![false; n]);
+    };
+    let nearest = |t: &ImmutableKdTree<f32, 3>, p: Vec3| {
+        t.query(&p.to_array())
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute()
+            .distance
+            .sqrt()
+    };
     let info: Vec<(f32, bool)> = (0..n)
         .into_par_iter()
         .map(|v| {
@@ -431,17 +528,11 @@ fn gathering_domain(
                 return (0.0, false);
             }
             let p = positions[v];
-            // Bounded query: beyond `radius` only "far" matters.
-            let radius = opts
-                .gathering_max_scalp_distance
-                .max(opts.loose_seed_min_scalp_distance);
-            let ds = sq
-                .closest_point_within(p, radius)
-                .map_or(f32::INFINITY, |c| c.distance);
+            let ds = nearest(&scalp_tree, p);
             let outside = ds > opts.gathering_max_scalp_distance
-                || head_query.is_some_and(|hq| {
-                    hq.closest_point(p).distance + opts.gathering_footprint_tolerance < ds
-                });
+                || head_tree
+                    .as_ref()
+                    .is_some_and(|ht| nearest(ht, p) + opts.gathering_footprint_tolerance < ds);
             (ds, outside)
         })
         .collect();

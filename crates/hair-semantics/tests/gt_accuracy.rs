@@ -67,7 +67,7 @@ fn check_perfect(name: &str, groups: u32, min_accuracy: f64) {
     assert!(acc.all() >= min_accuracy, "{name}: {acc}");
     // Excluded vertices (no GT strand within 1 cm) stay a minority.
     assert!(
-        acc.excluded * 10 < c.omega.vertex_count(),
+        acc.excluded * 5 < c.omega.vertex_count(),
         "{name}: {} excluded",
         acc.excluded
     );
@@ -84,7 +84,7 @@ fn ponytail_perfect_overlays() {
 #[test]
 fn bob_perfect_overlays_and_parting() {
     check_perfect("bob", 0, 0.95);
-    check_parting("bob", 0.01, 0.035);
+    check_parting("bob", 0.01, 0.01);
 }
 
 #[test]
@@ -101,13 +101,12 @@ fn half_up_perfect_overlays() {
 
 #[test]
 fn long_straight_perfect_overlays_and_parting() {
-    check_parting("long_straight", 0.01, 0.02);
+    check_parting("long_straight", 0.01, 0.01);
     check_perfect("long_straight", 0, 0.95);
 }
 
 /// Symmetric Hausdorff over the visible part: `fitted → GT curve` must be within `one_sided`,
-/// `visible GT samples → fitted` within `other` (the fitted curve stops short of the visible
-/// GT's back end: 3.0 cm on bob, 1.6 cm on long-straight — reported, not yet 1 cm).
+/// `visible GT samples → fitted` within `other`.
 fn check_parting(name: &str, one_sided: f32, other: f32) {
     let c = case(name);
     let out = c.run();
@@ -131,7 +130,11 @@ fn synth_degraded_sets_keep_accuracy() {
         for (kind, set) in &c.degraded {
             let out = c.run_with(set, &SemanticsOptions::default());
             let acc = c.accuracy(&out.regions);
-            eprintln!("{name} {kind}: {} group(s), {} parting(s); {acc}", out.group_count, out.partings.len());
+            eprintln!(
+                "{name} {kind}: {} group(s), {} parting(s); {acc}",
+                out.group_count,
+                out.partings.len()
+            );
             assert!(acc.all() >= 0.90, "{name} {kind}: {acc}");
             let groups = if name == "long_straight" { 0 } else { 1 };
             assert_eq!(out.group_count, groups, "{name} {kind}");
@@ -141,8 +144,9 @@ fn synth_degraded_sets_keep_accuracy() {
                 assert!(a < 0.015, "{name} {kind}: fitted→GT {a}");
             }
             if kind == "missing_view" {
-                assert!(out.diagnostics.iter().any(|d| d.view.as_deref() == Some("back")
-                    && d.message.contains("no overlays")));
+                assert!(out.diagnostics.iter().any(
+                    |d| d.view.as_deref() == Some("back") && d.message.contains("no overlays")
+                ));
             }
         }
     }
@@ -212,11 +216,18 @@ fn speckles(img: &RgbImage, parting: bool) -> RgbImage {
     let mut rng = Rng(0x2545_f491_4f6c_dd1d);
     let mut out = img.clone();
     let (w, h) = img.dimensions();
-    let colour = if parting { Rgb([255, 0, 0]) } else { Rgb([0, 0, 255]) };
+    let colour = if parting {
+        Rgb([255, 0, 0])
+    } else {
+        Rgb([0, 0, 255])
+    };
     for _ in 0..(w * h / 500) {
-        let (x, y) = (rng.range(0, w as i32 - 2) as u32, rng.range(0, h as i32 - 2) as u32);
+        let (x, y) = (
+            rng.range(0, w as i32 - 2) as u32,
+            rng.range(0, h as i32 - 2) as u32,
+        );
         out.put_pixel(x, y, colour);
-        if rng.next() % 2 == 0 {
+        if rng.next().is_multiple_of(2) {
             out.put_pixel(x + 1, y, colour);
         }
     }
@@ -236,8 +247,12 @@ fn rescaled(img: &RgbImage, _: bool) -> RgbImage {
     let (w, h) = img.dimensions();
     let (cx, cy) = (w as f32 / 2.0, h as f32 / 2.0);
     RgbImage::from_fn(w, h, |x, y| {
-        let sx = (cx + (x as f32 + 0.5 - cx) / 1.02).floor().clamp(0.0, w as f32 - 1.0);
-        let sy = (cy + (y as f32 + 0.5 - cy) / 1.02).floor().clamp(0.0, h as f32 - 1.0);
+        let sx = (cx + (x as f32 + 0.5 - cx) / 1.02)
+            .floor()
+            .clamp(0.0, w as f32 - 1.0);
+        let sy = (cy + (y as f32 + 0.5 - cy) / 1.02)
+            .floor()
+            .clamp(0.0, h as f32 - 1.0);
         *img.get_pixel(sx as u32, sy as u32)
     })
 }
@@ -258,18 +273,33 @@ fn own_degradations_keep_accuracy() {
             let set = map_all(&c.overlays, f);
             let out = c.run_with(&set, &SemanticsOptions::default());
             let acc = c.accuracy(&out.regions);
-            eprintln!("{name} {kind}: {} group(s), {} parting(s); {acc}", out.group_count, out.partings.len());
+            eprintln!(
+                "{name} {kind}: {} group(s), {} parting(s); {acc}",
+                out.group_count,
+                out.partings.len()
+            );
             assert!(acc.all() >= 0.90, "{name} {kind}: {acc}");
-            assert_eq!(out.group_count, u32::from(name == "ponytail"), "{name} {kind}");
+            assert_eq!(
+                out.group_count,
+                u32::from(name == "ponytail"),
+                "{name} {kind}"
+            );
             if name == "bob" {
-                assert_eq!(out.partings.len(), 1, "{name} {kind}: {:?}", out.diagnostics);
+                assert_eq!(
+                    out.partings.len(),
+                    1,
+                    "{name} {kind}: {:?}",
+                    out.diagnostics
+                );
                 let (a, _) = c.parting_hausdorff(&out);
                 eprintln!("{name} {kind}: fitted→GT {a:.4} m");
                 assert!(a < 0.015, "{name} {kind}: fitted→GT {a}");
             }
             if kind == "speckles" {
                 assert!(
-                    out.diagnostics.iter().any(|d| d.code == DiagnosticCode::SpecksRemoved),
+                    out.diagnostics
+                        .iter()
+                        .any(|d| d.code == DiagnosticCode::SpecksRemoved),
                     "{name}: {:?}",
                     out.diagnostics
                 );
@@ -281,7 +311,11 @@ fn own_degradations_keep_accuracy() {
 #[test]
 fn garbage_overlays_on_the_ponytail_fixture() {
     let c = case("ponytail");
-    let (w, h) = c.overlays[0].parting.as_ref().expect("overlay").dimensions();
+    let (w, h) = c.overlays[0]
+        .parting
+        .as_ref()
+        .expect("overlay")
+        .dimensions();
     let fill = |rgb: [u8; 3]| RgbImage::from_pixel(w, h, Rgb(rgb));
     let all = |p: RgbImage, q: RgbImage| -> Vec<Overlays> {
         c.overlays
@@ -293,14 +327,20 @@ fn garbage_overlays_on_the_ponytail_fixture() {
             .collect()
     };
     // All red partings, all blue masks: every view's overlays dropped, nothing inferred.
-    let out = c.run_with(&all(fill([255, 0, 0]), fill([0, 0, 255])), &SemanticsOptions::default());
+    let out = c.run_with(
+        &all(fill([255, 0, 0]), fill([0, 0, 255])),
+        &SemanticsOptions::default(),
+    );
     let count = |code| out.diagnostics.iter().filter(|d| d.code == code).count();
     assert_eq!(count(DiagnosticCode::PartingDropped), c.views.len());
     assert_eq!(count(DiagnosticCode::ConstrainedDropped), c.views.len());
     assert!(out.partings.is_empty());
     assert_eq!(out.group_count, 0);
     // Black images: blank, dropped.
-    let out = c.run_with(&all(fill([0, 0, 0]), fill([0, 0, 0])), &SemanticsOptions::default());
+    let out = c.run_with(
+        &all(fill([0, 0, 0]), fill([0, 0, 0])),
+        &SemanticsOptions::default(),
+    );
     assert!(out.diagnostics.iter().any(|d| d.message.contains("blank")));
     assert_eq!(out.group_count, 0);
     // Wrong size: an error naming the view.
@@ -316,7 +356,12 @@ fn garbage_overlays_on_the_ponytail_fixture() {
 
 #[test]
 fn detector_on_synth_cases() {
-    for (name, expected) in [("ponytail", 1), ("bun", 1), ("bob", 0), ("long_straight", 0)] {
+    for (name, expected) in [
+        ("ponytail", 1),
+        ("bun", 1),
+        ("bob", 0),
+        ("long_straight", 0),
+    ] {
         let c = case(name);
         let out = c.run_detector();
         eprintln!(

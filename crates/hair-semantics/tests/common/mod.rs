@@ -277,10 +277,12 @@ fn build(
                 .query(&p.to_array())
                 .nearest_one::<SquaredEuclidean<f32>>()
                 .execute();
-            (n.distance <= GT_MAX_DISTANCE * GT_MAX_DISTANCE).then(|| match regions[n.item as usize] {
-                GtRegion::Loose => Kind::Loose,
-                GtRegion::Gathering => Kind::Gathering,
-                GtRegion::Constrained => Kind::Constrained,
+            (n.distance <= GT_MAX_DISTANCE * GT_MAX_DISTANCE).then(|| {
+                match regions[n.item as usize] {
+                    GtRegion::Loose => Kind::Loose,
+                    GtRegion::Gathering => Kind::Gathering,
+                    GtRegion::Constrained => Kind::Constrained,
+                }
             })
         })
         .collect();
@@ -464,7 +466,10 @@ impl Accuracy {
     pub fn hair(&self) -> f64 {
         let rows = [0usize, 2, 3];
         let ok: usize = rows.iter().map(|&k| self.confusion[k][k]).sum();
-        let n: usize = rows.iter().map(|&k| self.confusion[k].iter().sum::<usize>()).sum();
+        let n: usize = rows
+            .iter()
+            .map(|&k| self.confusion[k].iter().sum::<usize>())
+            .sum();
         ok as f64 / n.max(1) as f64
     }
 }
