@@ -58,7 +58,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         }
         for name in ["front", "left", "back", "top_left"] {
             if let Some(v) = case.views.iter().find(|v| v.view.name == name) {
-                grooms.push(strand_picture(&case, &v.view.camera)?);
+                grooms.push(strand_picture(&bust, &case, &v.view.camera)?);
                 inputs.push(v.render.clone());
                 labels.push(format!("{} {name}", style.name()));
             }
@@ -79,11 +79,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
 
 /// The GT strands, Kajiya–Kay shaded over the bare bust's grey render.
 fn strand_picture(
+    bust: &hair_synth::Bust,
     case: &hair_synth::SynthCase,
     cam: &hair_render::Camera,
 ) -> Result<image::RgbImage, String> {
-    let bust = hair_synth::Bust::load(&SynthOptions::default().bust_dir, 0.01)
-        .map_err(|e| e.to_string())?;
     let (g, under) = hair_render::render_grey(
         &bust.mesh,
         cam,
