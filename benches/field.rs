@@ -21,11 +21,11 @@ use std::hint::black_box;
 fn guidance(mesh: &hair_mesh::TriMesh, g: &GBuffer) -> (ImageF32, Vec<bool>) {
     let mut img = ImageF32::zeros(g.width, g.height);
     let mut mask = vec![false; g.face_id.len()];
-    for i in 0..g.face_id.len() {
+    for (i, (v, m)) in img.data.iter_mut().zip(mask.iter_mut()).enumerate() {
         if let Some(p) = g.surface_point(mesh, i) {
             let phi = p.z.atan2(p.x);
-            img.data[i] = 0.5 + 0.5 * (phi * 180.0).sin();
-            mask[i] = true;
+            *v = 0.5 + 0.5 * (phi * 180.0).sin();
+            *m = true;
         }
     }
     (img, mask)
