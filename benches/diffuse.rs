@@ -95,8 +95,37 @@ fn bench(c: &mut Criterion) {
             })
         });
         let g = build_graph(&surface, &volume, &GraphOptions::default(), &Shell).unwrap();
+        // One-shot breakdown (printed once; criterion measures below).
+        {
+            let opts = DiffusionOptions::default();
+            let t = std::time::Instant::now();
+            let s1 = hair_diffuse::stage1_surface_directions(&g, &inputs, &opts).unwrap();
+            let t1 = t.elapsed();
+            let s2 = hair_diffuse::stage2_orient_surface(&g, &inputs, &s1, &opts).unwrap();
+            let t2 = t.elapsed();
+            let s3 = hair_diffuse::stage3_volume_orientations(&g, &inputs, &s2, &opts).unwrap();
+            let t3 = t.elapsed();
+            eprintln!(
+                "{total} nodes ({} surface, {} edges): stage I {:?} ({:?} it), II {:?}, III {:?} ({:?} it, residuals {:.1e?})",
+                g.surface_count(),
+                g.edge_count(),
+                t1,
+                s1.solve.iterations,
+                t2 - t1,
+                t3 - t2,
+                s3.solve.iterations,
+                s3.solve.relative_residuals
+            );
+        }
         for (name, solver) in [
             ("stages_jacobi_cg", Solver::default()),
+            (
+                "stages_jacobi_cg_tol1e-6",
+                Solver::JacobiCg {
+                    max_iterations: 2000,
+                    tolerance: 1e-6,
+                },
+            ),
             ("stages_cholesky", Solver::Cholesky),
         ] {
             let opts = DiffusionOptions::default().with_solver(solver);

@@ -231,25 +231,46 @@ pub fn build_graph(
     let tree = ImmutableKdTree::<f32, 3>::new_from_slice(&points)
         .map_err(|e| DiffuseError::Internal(format!("kd-tree build failed: {e:?}")))?;
     let kk = NonZero::new(k + 1).expect("k + 1 >= 2");
-    let mut pairs: Vec<(u32, u32)> = points
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(i, q)| {
+    // Queries run in Morton order (neighbouring queries touch the same tree leaves, which
+    // keeps them in cache); chunk c of the flat buffer holds the k neighbours of node
+    // order[c]. The pairs are sorted afterwards, so the result does not depend on the order or
+    // the thread count.
+    let order = morton_order(&positions);
+    let mut knn = vec![u32::MAX; n * k];
+    knn.par_chunks_mut(k)
+        .zip(order.par_iter())
+        .with_min_len(256)
+        .for_each(|(out, &i)| {
             let found = tree
-                .query(q)
+                .query(&points[i as usize])
                 .nearest_n::<SquaredEuclidean<f32>>(kk)
                 .execute();
-            found
-                .into_iter()
-                .map(|r| r.item)
-                .filter(move |&j| j as usize != i)
-                .take(k)
-                .map(move |j| ((i as u32).min(j), (i as u32).max(j)))
-                .collect::<Vec<_>>()
+            let mut w = 0;
+            for r in found {
+                if r.item != i && w < k {
+                    out[w] = r.item;
+                    w += 1;
+                }
+            }
+        });
+    // Undirected pairs packed as `min << 32 | max`.
+    let mut keys: Vec<u64> = knn
+        .par_chunks(k)
+        .zip(order.par_iter())
+        .flat_map_iter(|(nb, &i)| {
+            nb.iter()
+                .filter(|&&j| j != u32::MAX)
+                .map(move |&j| (u64::from(i.min(j)) << 32) | u64::from(i.max(j)))
         })
         .collect();
-    pairs.par_sort_unstable();
-    pairs.dedup();
+    drop(knn);
+    keys.par_sort_unstable();
+    keys.dedup();
+    let pairs: Vec<(u32, u32)> = keys
+        .par_iter()
+        .map(|&key| ((key >> 32) as u32, key as u32))
+        .collect();
+    drop(keys);
     let candidate_edges = pairs.len();
     // 0 = keep, 1 = barrier, 2 = outside.
     let verdict: Vec<u8> = pairs
@@ -285,6 +306,38 @@ pub fn build_graph(
         &kept,
         stats,
     ))
+}
+
+/// Node indices sorted by the Morton code of their position (10 bits per axis in the
+/// bounding box), ties by index.
+fn morton_order(positions: &[Vec3]) -> Vec<u32> {
+    let (lo, hi) = positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let scale = 1023.0 / (hi - lo).max_element().max(1e-12);
+    let spread = |v: u32| -> u64 {
+        let mut x = u64::from(v & 0x3ff);
+        x = (x | (x << 16)) & 0x0300_00ff;
+        x = (x | (x << 8)) & 0x0300_f00f;
+        x = (x | (x << 4)) & 0x030c_30c3;
+        (x | (x << 2)) & 0x0924_9249
+    };
+    let mut keyed: Vec<(u64, u32)> = positions
+        .par_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let q = ((*p - lo) * scale)
+                .to_array()
+                .map(|c| c.clamp(0.0, 1023.0) as u32);
+            (
+                spread(q[0]) | (spread(q[1]) << 1) | (spread(q[2]) << 2),
+                i as u32,
+            )
+        })
+        .collect();
+    keyed.par_sort_unstable();
+    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 #[cfg(test)]

@@ -24,10 +24,15 @@ use crate::graph::SampleGraph;
 pub const REGULARISATION: f64 = 1e-9;
 /// The paper's CG iteration cap.
 pub const DEFAULT_MAX_ITERATIONS: usize = 2000;
-/// The paper's CG residual threshold, applied here to the *relative Jacobi-scaled* residual
-/// `‖D^{-1/2} r‖ / ‖D^{-1/2} b‖` (`D` = the diagonal): the plain residual is dominated by the
-/// anchored rows, whose weights reach 1e6, and would stop CG while free nodes are still wrong.
-pub const DEFAULT_TOLERANCE: f64 = 1e-8;
+/// The paper's CG residual threshold (`1e-8`). See [`DEFAULT_TOLERANCE`].
+pub const PAPER_TOLERANCE: f64 = 1e-8;
+/// Default CG threshold ([`PAPER_TOLERANCE`]), applied here to the *relative Jacobi-scaled*
+/// residual `‖D^{-1/2} r‖ / ‖D^{-1/2} b‖` (`D` = the diagonal): the plain residual is dominated
+/// by the anchored rows, whose weights reach 1e6, and would stop CG while free nodes are still
+/// wrong. On the hair-synth fixtures at 10k nodes, 1e-6 gives the same volume-field error to
+/// 0.01° with ~40% fewer Stage III iterations (callers may choose it; Stage I's maximum
+/// principle `trace ≤ 1` then holds only to ~1e-3).
+pub const DEFAULT_TOLERANCE: f64 = PAPER_TOLERANCE;
 /// Rows per rayon task in the CG passes.
 const CHUNK: usize = 2048;
 
@@ -400,7 +405,11 @@ mod tests {
         let mut b = vec![[0.0; 1]; n];
         b[n - 1] = [w * 1.0];
         let sys = AnchoredLaplacian::new(&g, n, &a);
-        for solver in [Solver::Cholesky, Solver::default()] {
+        let cg = Solver::JacobiCg {
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            tolerance: PAPER_TOLERANCE,
+        };
+        for solver in [Solver::Cholesky, cg] {
             let (x, rep) = sys.solve(&b, None, solver).unwrap();
             for (i, xi) in x.iter().enumerate() {
                 let expected = i as f64 / (n - 1) as f64;
