@@ -106,6 +106,13 @@ fn main() {
     let aligned = a.similarity.apply_mesh(&o);
     println!("apply {:?}", t.elapsed());
     let t = Instant::now();
+    let aligned = hair_align::repair::cluster_vertices(&aligned, 0.0015).expect("cluster");
+    println!(
+        "cluster {:?} -> {} faces",
+        t.elapsed(),
+        aligned.face_count()
+    );
+    let t = Instant::now();
     let q = hair_mesh::MeshQuery::new(&aligned);
     println!("query build {:?}", t.elapsed());
     drop(q);

@@ -271,7 +271,7 @@ pub fn envelope_minus_bust(
 }
 
 /// Options of [`hair_volume_from_full`].
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 #[non_exhaustive]
 pub struct FromFullOptions {
@@ -281,6 +281,24 @@ pub struct FromFullOptions {
     pub align: AlignOptions,
     /// Subtraction options.
     pub subtract: SubtractOptions,
+    /// Before the subtraction, vertices of the aligned mesh are clustered in cubes of
+    /// `sdf_cell_voxels · subtract.voxel` ([`repair::cluster_vertices`]; default
+    /// [`DEFAULT_SDF_CELL_VOXELS`], 0 = off): a 1M-face LRM mesh is far finer than the SDF grid.
+    pub sdf_cell_voxels: f32,
+}
+
+/// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
+pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
+
+impl Default for FromFullOptions {
+    fn default() -> Self {
+        FromFullOptions {
+            region: HairRegionOptions::default(),
+            align: AlignOptions::default(),
+            subtract: SubtractOptions::default(),
+            sdf_cell_voxels: DEFAULT_SDF_CELL_VOXELS,
+        }
+    }
 }
 
 impl FromFullOptions {
@@ -292,6 +310,11 @@ impl FromFullOptions {
     /// Sets [`FromFullOptions::align`].
     pub fn with_align(mut self, v: AlignOptions) -> Self {
         self.align = v;
+        self
+    }
+    /// Sets [`FromFullOptions::sdf_cell_voxels`].
+    pub fn with_sdf_cell_voxels(mut self, v: f32) -> Self {
+        self.sdf_cell_voxels = v;
         self
     }
     /// Sets [`FromFullOptions::subtract`].
@@ -335,7 +358,8 @@ pub fn hair_volume_from_full(
     let (oriented, flipped_faces) = repair::orient_outward(&region.welded)?;
     let aligned = alignment.similarity.apply_mesh(&oriented);
     drop(oriented);
-    let volume = subtract_bust(&aligned, &bust.mesh, &bust.scalp_patch, &opts.subtract)?;
+    let thin = repair::cluster_vertices(&aligned, opts.sdf_cell_voxels * opts.subtract.voxel)?;
+    let volume = subtract_bust(&thin, &bust.mesh, &bust.scalp_patch, &opts.subtract)?;
     Ok(FromFull {
         volume,
         region,

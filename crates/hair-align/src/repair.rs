@@ -11,7 +11,7 @@
 //! Written here because hair-mesh has no orientation repair and no crate of the workspace offers
 //! one; cost `O(F log F)` (one parallel sort of the half-edges).
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use hair_mesh::{TriMesh, Validation, VertexAttributes};
 use rayon::prelude::*;
 
@@ -156,4 +156,79 @@ mod tests {
         assert_eq!(o.triangles(), s.triangles());
         assert_eq!(n, t.len());
     }
+}
+
+/// Vertex clustering: vertices in the same cube of side `cell` (a grid anchored at the origin)
+/// merge into their mean; faces that collapse are dropped; orientation is kept. Used to thin
+/// very fine meshes before an SDF on a much coarser grid (the Hausdorff error is below the cell
+/// diagonal `√3·cell`). Returns the mesh unchanged when `cell` is not a positive length.
+///
+/// Written here (hair-mesh has no decimation); a sort by cell key, `O(V log V + F)`.
+///
+/// # Units
+/// `cell` in metres.
+pub fn cluster_vertices(mesh: &TriMesh, cell: f32) -> Result<TriMesh, AlignError> {
+    if !(cell.is_finite() && cell > 0.0) {
+        return Ok(mesh.clone());
+    }
+    let p = mesh.positions();
+    let inv = 1.0 / cell as f64;
+    let key = |q: Vec3| -> (i64, i64, i64) {
+        (
+            (q.x as f64 * inv).floor() as i64,
+            (q.y as f64 * inv).floor() as i64,
+            (q.z as f64 * inv).floor() as i64,
+        )
+    };
+    let keys: Vec<(i64, i64, i64)> = p.par_iter().map(|q| key(*q)).collect();
+    let mut order: Vec<u32> = (0..p.len() as u32).collect();
+    order.par_sort_unstable_by_key(|&i| keys[i as usize]);
+    let mut remap = vec![0u32; p.len()];
+    let mut sums: Vec<(DVec3, u32)> = Vec::new();
+    let mut prev = None;
+    for &i in &order {
+        let k = keys[i as usize];
+        if prev != Some(k) {
+            sums.push((DVec3::ZERO, 0));
+            prev = Some(k);
+        }
+        let s = sums.last_mut().expect("pushed above");
+        s.0 += p[i as usize].as_dvec3();
+        s.1 += 1;
+        remap[i as usize] = (sums.len() - 1) as u32;
+    }
+    let positions: Vec<Vec3> = sums
+        .iter()
+        .map(|(s, n)| (*s / *n as f64).as_vec3())
+        .collect();
+    let tris: Vec<[u32; 3]> = mesh
+        .triangles()
+        .iter()
+        .map(|t| t.map(|i| remap[i as usize]))
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    let (m, _) = TriMesh::new(positions, tris, Validation::Clean)
+        .map_err(|e| AlignError::Mesh(e.to_string()))?;
+    Ok(m)
+}
+
+#[cfg(test)]
+mod cluster_tests {
+    use super::*;
+
+    #[test]
+    fn clustering_thins_a_fine_sphere_and_keeps_its_shape() {
+        let s = hair_mesh::primitives::icosphere(0.1, 5);
+        let same = cluster_vertices(&s, 0.0).expect("off");
+        assert_eq!(same.face_count(), s.face_count());
+        let c = cluster_vertices(&s, 0.01).expect("cluster");
+        assert!(c.face_count() < s.face_count() / 2, "{}", c.face_count());
+        for p in c.positions() {
+            assert!((p.length() - 0.1).abs() < 0.01 * 3f32.sqrt(), "{p}");
+        }
+        let q = MeshQueryAlias::new(&c);
+        assert!(q.is_inside(Vec3::ZERO));
+        assert!(!q.is_inside(Vec3::splat(0.09)));
+    }
+    use hair_mesh::MeshQuery as MeshQueryAlias;
 }

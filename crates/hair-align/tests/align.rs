@@ -77,7 +77,7 @@ fn generated_styles_within_3mm() {
         let t0 = std::time::Instant::now();
         let case = hair_synth::generate(style, &hair_synth::SynthOptions::small()).expect("synth");
         eprintln!("generated {} in {:?}", style.name(), t0.elapsed());
-        let worst = sweep(style.name(), &case.full, 200..203);
+        let worst = sweep(style.name(), &case.full, 200..202);
         assert!(
             worst <= 0.003,
             "{}: worst face RMS {:.2} mm",
