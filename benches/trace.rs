@@ -154,8 +154,16 @@ fn bench_trace(c: &mut Criterion) {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
     for (name, f) in &fields {
         for (what, opts) in [
+            ("10k strands", TraceOptions::default().with_strands(10_000)),
+            (
+                "200k strands",
+                TraceOptions::default().with_strands(200_000),
+            ),
             ("50k strands", TraceOptions::default()),
-            ("50k strands, no gap fill", TraceOptions::default().with_gap_fill(false)),
+            (
+                "50k strands, no gap fill",
+                TraceOptions::default().with_gap_fill(false),
+            ),
             (
                 "50k strands, no gap rejection",
                 TraceOptions::default().with_gap_reject_factor(0.0),
