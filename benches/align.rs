@@ -1,8 +1,8 @@
 //! Benchmark of the whole `hair-align` stage on a ~1M-face GLB: the committed ponytail fixture
 //! (`fixtures/synth/ponytail/full.glb`, ~50k faces, vertex-coloured) moved by a similarity
 //! (scale 1.3, ~15° tilt, 2 m offset) and upsampled by two rounds of midpoint subdivision
-//! (×16) plus centroid splits of every fourth face (×1.5 on those) to ~1.0M faces, encoded as
-//! GLB bytes in setup. Each iteration: GLB decode → hair region → alignment (geometric: 27
+//! (×16) plus centroid splits (1 face → 3) of an even spread of faces to ~1.0M faces, encoded
+//! as GLB bytes in setup. Each iteration: GLB decode → hair region → alignment (geometric: 27
 //! starts + ICP) → orientation repair → `Ω = aligned full \ bust` (3 mm voxels) with scalp
 //! labels and coverage. Also the stages alone (region; align) on the decoded mesh.
 
@@ -70,9 +70,15 @@ fn big_glb() -> (Vec<u8>, usize) {
     for _ in 0..2 {
         t = subdivide(&mut p, &mut c, &t);
     }
-    let mut out = Vec::with_capacity(t.len() * 3 / 2);
-    for (i, &[a, b, d]) in t.iter().enumerate() {
-        if i % 4 == 0 {
+    // Centroid splits (+2 faces each) on an even spread of faces up to ~1.0M faces.
+    const TARGET: usize = 1_000_000;
+    let split = (TARGET.saturating_sub(t.len()) / 2).min(t.len());
+    let mut out = Vec::with_capacity(t.len() + 2 * split);
+    let mut acc = 0usize;
+    for &[a, b, d] in &t {
+        acc += split;
+        if acc >= t.len() {
+            acc -= t.len();
             let g = (p[a as usize] + p[b as usize] + p[d as usize]) / 3.0;
             let cc: [f32; 4] = std::array::from_fn(|k| {
                 (c[a as usize][k] + c[b as usize][k] + c[d as usize][k]) / 3.0
@@ -117,7 +123,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let region = hair_region(&decoded, &HairRegionOptions::default()).expect("region");
-    group.bench_function("hair_region_1m", |b| {
+    group.bench_function("hair_region_1m_faces", |b| {
         b.iter(|| {
             black_box(
                 hair_region(&decoded, &HairRegionOptions::default())
@@ -126,7 +132,7 @@ fn bench(c: &mut Criterion) {
             )
         })
     });
-    group.bench_function("align_to_bust_1m", |b| {
+    group.bench_function("align_to_bust_1m_faces", |b| {
         b.iter(|| {
             black_box(
                 align_to_bust(

@@ -14,8 +14,11 @@
 //!    - `geometric` (no landmarks, no model): **no landmark is detected**. The coarse guess
 //!      matches the bounding box of the non-hair part to the bust's (scale from the width
 //!      and height ratios' geometric mean, x centre, bottom, z centre), tried under a grid of
-//!      start rotations (`start_angles_deg` about X, Y, Z: 27 starts by default), each refined by
-//!      a short ICP; the start with the most inliers wins.
+//!      start rotations (`start_angles_deg` about X, Y, Z: 27 starts by default); every start
+//!      runs 5 ICP iterations on half of the `start_points`, the 4 with the most inliers run
+//!      `start_iterations` more on all of them, and the one with the most inliers wins. The
+//!      bust's nose, eyes and chin enter only through the ICP's shape fit; nothing looks for
+//!      them on the input.
 //!
 //!    A landmark start whose ICP ends with too few inliers or too little face coverage falls
 //!    back to the geometric starts (noted in [`AlignReport::warnings`]).
