@@ -106,7 +106,7 @@ fn bench(c: &mut Criterion) {
             let s3 = hair_diffuse::stage3_volume_orientations(&g, &inputs, &s2, &opts).unwrap();
             let t3 = t.elapsed();
             eprintln!(
-                "{total} nodes ({} surface, {} edges): stage I {:?} ({:?} it), II {:?}, III {:?} ({:?} it, residuals {:.1e?})",
+                "{total} nodes ({} surface, {} edges): stage I {:?} ({:?} it), II {:?}, III {:?} ({:?} it, residuals {:?})",
                 g.surface_count(),
                 g.edge_count(),
                 t1,
@@ -114,7 +114,11 @@ fn bench(c: &mut Criterion) {
                 t2 - t1,
                 t3 - t2,
                 s3.solve.iterations,
-                s3.solve.relative_residuals
+                s3.solve
+                    .relative_residuals
+                    .iter()
+                    .map(|r| format!("{r:.1e}"))
+                    .collect::<Vec<_>>()
             );
         }
         for (name, solver) in [

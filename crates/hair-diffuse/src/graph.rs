@@ -310,7 +310,7 @@ pub fn build_graph(
 
 /// Node indices sorted by the Morton code of their position (10 bits per axis in the
 /// bounding box), ties by index.
-fn morton_order(positions: &[Vec3]) -> Vec<u32> {
+pub(crate) fn morton_order(positions: &[Vec3]) -> Vec<u32> {
     let (lo, hi) = positions.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(lo, hi), p| (lo.min(*p), hi.max(*p)),

@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use crate::DiffuseError;
-use crate::graph::SampleGraph;
+use crate::graph::{SampleGraph, morton_order};
 
 /// Diagonal regularisation added to every system (dimensionless; tiny next to the unit edge
 /// weights, so it only matters for components without anchors).
@@ -243,12 +243,58 @@ impl<'g> AnchoredLaplacian<'g> {
         tolerance: f64,
     ) -> (Vec<[f64; K]>, SolveReport) {
         let m = self.m;
-        let (offsets, neighbors) = self.graph.csr();
+        // Rows are renumbered in Morton order of the node positions so that the neighbours a
+        // row reads are close in memory (node order is the caller's, often random; at 100k
+        // nodes random gathers miss the cache on every edge).
+        let order = morton_order(&self.graph.positions()[..m]);
+        let mut inv = vec![0u32; m];
+        for (new, &old) in order.iter().enumerate() {
+            inv[old as usize] = new as u32;
+        }
+        let mut offsets: Vec<u32> = Vec::with_capacity(m + 1);
+        offsets.push(0);
+        for &old in &order {
+            let deg = self
+                .graph
+                .neighbors(old as usize)
+                .iter()
+                .filter(|&&j| (j as usize) < m)
+                .count() as u32;
+            offsets.push(offsets[offsets.len() - 1] + deg);
+        }
+        let neighbors: Vec<u32> = order
+            .par_iter()
+            .flat_map_iter(|&old| {
+                self.graph
+                    .neighbors(old as usize)
+                    .iter()
+                    .filter(|&&j| (j as usize) < m)
+                    .map(|&j| inv[j as usize])
+            })
+            .collect();
+        let diag: Vec<f64> = order.iter().map(|&o| self.diag[o as usize]).collect();
+        let b: Vec<[f64; K]> = order.iter().map(|&o| b[o as usize]).collect();
+        let b = &b[..];
         let mut x: Vec<[f64; K]> = match x0 {
-            Some(x0) => x0.to_vec(),
+            Some(x0) => order.iter().map(|&o| x0[o as usize]).collect(),
             None => vec![[0.0; K]; m],
         };
-        let inv_d: Vec<f64> = self.diag.iter().map(|d| 1.0 / d).collect();
+        let inv_d: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+        // r = b − A x in the new numbering.
+        let apply = |x: &[[f64; K]], y: &mut [[f64; K]]| {
+            y.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, yc)| {
+                for (k, yi) in yc.iter_mut().enumerate() {
+                    let i = ci * CHUNK + k;
+                    let mut v = x[i].map(|e| e * diag[i]);
+                    for &j in &neighbors[offsets[i] as usize..offsets[i + 1] as usize] {
+                        for c in 0..K {
+                            v[c] -= x[j as usize][c];
+                        }
+                    }
+                    *yi = v;
+                }
+            });
+        };
         let add = |mut a: [f64; K], b: [f64; K]| {
             for c in 0..K {
                 a[c] += b[c];
@@ -257,7 +303,7 @@ impl<'g> AnchoredLaplacian<'g> {
         };
         // r = b − A x, p = D⁻¹ r, rz = r·D⁻¹r, bb = b·D⁻¹b.
         let mut r = vec![[0.0; K]; m];
-        self.apply(&x, &mut r);
+        apply(&x, &mut r);
         let mut p = vec![[0.0; K]; m];
         let init: Vec<([f64; K], [f64; K])> = r
             .par_chunks_mut(CHUNK)
@@ -298,14 +344,11 @@ impl<'g> AnchoredLaplacian<'g> {
                         for (k, qi) in qc.iter_mut().enumerate() {
                             let i = ci * CHUNK + k;
                             let pi = p[i];
-                            let mut v = pi.map(|e| e * self.diag[i]);
+                            let mut v = pi.map(|e| e * diag[i]);
                             for &j in &neighbors[offsets[i] as usize..offsets[i + 1] as usize] {
-                                let j = j as usize;
-                                if j < m {
-                                    let pj = &p[j];
-                                    for c in 0..K {
-                                        v[c] -= pj[c];
-                                    }
+                                let pj = &p[j as usize];
+                                for c in 0..K {
+                                    v[c] -= pj[c];
                                 }
                             }
                             for c in 0..K {
@@ -364,13 +407,14 @@ impl<'g> AnchoredLaplacian<'g> {
             p.par_iter_mut()
                 .zip(r.par_iter())
                 .zip(inv_d.par_iter())
-                .with_min_len(CHUNK)
+                
                 .for_each(|((pi, ri), d)| {
                     for c in 0..K {
                         pi[c] = ri[c] * d + beta[c] * pi[c];
                     }
                 });
         }
+        let x: Vec<[f64; K]> = inv.iter().map(|&n| x[n as usize]).collect();
         let report = SolveReport {
             solver: "jacobi_cg".into(),
             unknowns: m,
