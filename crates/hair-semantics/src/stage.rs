@@ -498,29 +498,11 @@ fn gathering_domain(
     if groups.iter().all(|&g| g == u32::MAX) {
         return (vec![true; n], vec![false; n]);
     }
-    // Per vertex: scalp distance, and outside the footprint? Distances to the nearest *vertex*
-    // of the scalp / head (k-d trees; ≥ the surface distance by at most about half an edge,
-    // the same bias for both, and ~10× cheaper than closest-point queries on 1M faces).
-    let tree = |pts: &[Vec3]| -> Option<ImmutableKdTree<f32, 3>> {
-        let arr: Vec<[f32; 3]> = pts.iter().map(|p| p.to_array()).collect();
-        (!arr.is_empty())
-            .then(|| ImmutableKdTree::new_from_slice(&arr).ok())
-            .flatten()
-    };
-    let (scalp_tree, head_tree) = rayon::join(
-        || tree(sq.positions()),
-        || head_query.and_then(|hq| tree(hq.positions())),
-    );
-    let Some(scalp_tree) = scalp_tree else {
-        return (vec![true; n], vec![false; n]);
-    };
-    let nearest = |t: &ImmutableKdTree<f32, 3>, p: Vec3| {
-        t.query(&p.to_array())
-            .nearest_one::<SquaredEuclidean<f32>>()
-            .execute()
-            .distance
-            .sqrt()
-    };
+    // Per vertex: scalp distance (bounded query: beyond `radius` only "far" matters), and
+    // outside the footprint?
+    let radius = opts
+        .gathering_max_scalp_distance
+        .max(opts.loose_seed_min_scalp_distance);
     let info: Vec<(f32, bool)> = (0..n)
         .into_par_iter()
         .map(|v| {
@@ -528,11 +510,14 @@ fn gathering_domain(
                 return (0.0, false);
             }
             let p = positions[v];
-            let ds = nearest(&scalp_tree, p);
+            let ds = sq
+                .closest_point_within(p, radius)
+                .map_or(f32::INFINITY, |c| c.distance);
             let outside = ds > opts.gathering_max_scalp_distance
-                || head_tree
-                    .as_ref()
-                    .is_some_and(|ht| nearest(ht, p) + opts.gathering_footprint_tolerance < ds);
+                || head_query.is_some_and(|hq| {
+                    hq.closest_point_within(p, ds)
+                        .is_some_and(|c| c.distance + opts.gathering_footprint_tolerance < ds)
+                });
             (ds, outside)
         })
         .collect();
