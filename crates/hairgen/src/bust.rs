@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
+pub use hair_align::Landmarks;
 use hair_mesh::{TriMesh, Validation};
 
 use crate::pipeline::PipelineError;
@@ -18,21 +18,6 @@ pub struct BustTemplate {
     pub scalp_patch: TriMesh,
     /// Eye centres (subject's left = +X) and, when given, nose tip and chin.
     pub landmarks: Landmarks,
-}
-
-/// Facial landmarks of the bust (metres).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Landmarks {
-    /// The subject's left eye centre.
-    pub left_eye: Vec3,
-    /// The subject's right eye centre.
-    pub right_eye: Vec3,
-    /// Nose tip, if known.
-    #[serde(default)]
-    pub nose_tip: Option<Vec3>,
-    /// Chin, if known.
-    #[serde(default)]
-    pub chin: Option<Vec3>,
 }
 
 #[derive(serde::Deserialize)]
@@ -64,12 +49,8 @@ impl BustTemplate {
                 scalp.display()
             ))
         })?;
-        let landmarks: Landmarks = serde_json::from_str(&read(landmarks)?).map_err(|e| {
-            PipelineError::Input(format!(
-                "{}: {e} (expected {{\"left_eye\":[x,y,z],\"right_eye\":[x,y,z]}})",
-                landmarks.display()
-            ))
-        })?;
+        let landmarks = Landmarks::from_json(&read(landmarks)?)
+            .map_err(|e| PipelineError::Input(format!("{}: {e}", landmarks.display())))?;
         let n = mesh_data.vertex_count() as u32;
         if let Some(bad) = scalp_json.vertices.iter().find(|&&v| v >= n) {
             return Err(PipelineError::Input(format!(
@@ -102,6 +83,11 @@ impl BustTemplate {
             scalp_patch,
             landmarks,
         })
+    }
+
+    /// The bust as the alignment stage wants it (builds its spatial index).
+    pub fn align_ref(&self) -> hair_align::BustRef {
+        hair_align::BustRef::new(self.mesh.clone(), self.scalp_patch.clone(), self.landmarks)
     }
 
     /// Loads the bundled MakeHuman hm08 bust (CC0; fixtures/PROVENANCE.md).

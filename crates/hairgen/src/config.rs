@@ -1,8 +1,8 @@
 //! [`Config`]: every stage's options in one serde document (TOML file + CLI overrides).
 
-use hair_align::SubtractOptions;
+use hair_align::{AlignOptions, HairRegionOptions, Landmarks, SubtractOptions};
 use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
-use hair_field::{GuidanceOptions, LiftOptions, StructureTensorOptions};
+use hair_field::{GuidanceOptions, LiftOptions, OrientationOptions};
 use hair_semantics::{PartingHint, SemanticsOptions};
 use hair_trace::TraceOptions;
 
@@ -14,6 +14,18 @@ pub const DEFAULT_CARD_THICKNESS: f32 = 0.010;
 /// Default erosion of the bust for the tracer's "entered the bust" stop (grid voxels; √3 keeps
 /// roots on the scalp surface from stopping at once).
 pub const DEFAULT_BUST_EROSION_VOXELS: f32 = 1.75;
+
+/// Whether the input mesh is aligned to the bust before the subtraction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AlignMode {
+    /// Hair region from colours, similarity alignment to the bust (landmarks if given, else the
+    /// geometric starts + ICP), then `full \ bust` (default; LRM meshes come in their own frame).
+    #[default]
+    Auto,
+    /// The mesh is already in the bust frame: subtract directly (no colours needed).
+    Off,
+}
 
 /// Where the surface direction evidence comes from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -57,10 +69,18 @@ pub struct Config {
     /// Bust erosion for the tracer, in subtraction-grid voxels
     /// (default [`DEFAULT_BUST_EROSION_VOXELS`]).
     pub bust_erosion_voxels: f32,
+    /// Alignment of the input mesh to the bust (default [`AlignMode::Auto`]).
+    pub align_mode: AlignMode,
+    /// Hair-region (colour) options.
+    pub region: HairRegionOptions,
+    /// Alignment options.
+    pub align: AlignOptions,
+    /// Landmarks on the input mesh (its own frame), if known: refine the alignment.
+    pub mesh_landmarks: Option<Landmarks>,
     /// `full \ bust` options.
     pub subtract: SubtractOptions,
-    /// Structure tensor options.
-    pub structure_tensor: StructureTensorOptions,
+    /// 2D orientation estimator: structure tensor (default; kernel 19) or Gabor bank.
+    pub orientation: OrientationOptions,
     /// Lifting/aggregation options.
     pub lift: LiftOptions,
     /// Node sampling (target sample count).
@@ -85,8 +105,12 @@ impl Default for Config {
             parting_hint: None,
             detect_constrained: true,
             bust_erosion_voxels: DEFAULT_BUST_EROSION_VOXELS,
+            align_mode: AlignMode::Auto,
+            region: HairRegionOptions::default(),
+            align: AlignOptions::default(),
+            mesh_landmarks: None,
             subtract: SubtractOptions::default(),
-            structure_tensor: StructureTensorOptions::default(),
+            orientation: OrientationOptions::default(),
             lift: LiftOptions::default(),
             nodes: NodeOptions::default(),
             graph: GraphOptions::default(),

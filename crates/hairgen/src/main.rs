@@ -47,6 +47,13 @@ struct Common {
     /// `[[x,y,z],…]` in metres.
     #[arg(long)]
     parting: Option<String>,
+    /// The input mesh is already in the bust frame: skip the hair-region + alignment stage.
+    #[arg(long)]
+    no_align: bool,
+    /// Landmarks of the input mesh, in its own frame (JSON like the bust's: left_eye, right_eye,
+    /// nose_tip, chin): refine the alignment.
+    #[arg(long)]
+    mesh_landmarks: Option<PathBuf>,
     /// A TOML configuration file (flags override it; see `Config` in the docs).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -288,6 +295,16 @@ fn config_from(common: &Common, base: Config) -> Result<Config, String> {
     }
     if let Some(g) = common.guidance {
         cfg.guidance = g;
+    }
+    if common.no_align {
+        cfg.align_mode = hairgen::config::AlignMode::Off;
+    }
+    if let Some(p) = &common.mesh_landmarks {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+        cfg.mesh_landmarks = Some(
+            hairgen::align::Landmarks::from_json(&text)
+                .map_err(|e| format!("{}: {e}", p.display()))?,
+        );
     }
     if let Some(p) = &common.parting {
         cfg.parting_hint = Some(parse_parting(p)?);
@@ -560,7 +577,8 @@ fn run_cmd(
     };
     // LMM: render the views, ask the model, then reconstruct from the filled views folder.
     let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
-    let vol = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let (vol, _) =
+        hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
     let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
@@ -615,7 +633,8 @@ fn views_cmd(mesh: &Path, out: &Path, bust: &BustArgs, common: &Common) -> Resul
     let cfg = config_from(common, Config::default())?;
     let bust_t = load_bust(bust)?;
     let full = read_mesh(mesh)?;
-    let vol = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let (vol, _) =
+        hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
     let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)

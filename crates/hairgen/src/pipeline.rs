@@ -28,7 +28,7 @@ use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp};
 use image::RgbImage;
 
 use crate::bust::BustTemplate;
-use crate::config::{Config, Guidance};
+use crate::config::{AlignMode, Config, Guidance};
 
 /// Errors of the pipeline; each names the stage or input.
 #[derive(Debug, thiserror::Error)]
@@ -87,6 +87,8 @@ pub struct Report {
     pub inputs: Vec<(String, String)>,
     /// Seconds per stage, in order.
     pub stage_seconds: Vec<(String, f64)>,
+    /// The alignment of the input mesh to the bust.
+    pub alignment: Option<AlignSummary>,
     /// Hair volume (cubic metres).
     pub hair_volume_m3: f64,
     /// Faces of Ω.
@@ -216,16 +218,74 @@ fn concat(a: &TriMesh, b: &TriMesh) -> Result<TriMesh, PipelineError> {
         .map_err(|e| PipelineError::Internal(format!("scene assembly: {e}")))
 }
 
-/// Step 1: Ω = full \ bust (hair-align), with scalp labels.
-///
-/// `full` is the LRM's head+hair mesh already in the bust frame (the fixtures' `full.glb`).
+/// What the alignment stage did, for the report.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct AlignSummary {
+    /// `auto` (region + similarity alignment) or `off` (already in the bust frame).
+    pub mode: String,
+    /// Which landmarks refined the alignment (`points`, `views`, `geometric`).
+    pub landmark_source: String,
+    /// Scale applied to the input.
+    pub scale: f64,
+    /// Translation applied (metres).
+    pub translation_m: [f64; 3],
+    /// RMS of the face/neck ICP residuals (metres).
+    pub rms_m: f64,
+    /// Share of the input's vertices labelled hair.
+    pub hair_share: f64,
+    /// Faces re-oriented by the soup repair.
+    pub flipped_faces: usize,
+    /// The stage's warnings.
+    pub warnings: Vec<String>,
+}
+
+/// Step 1: Ω = the input mesh brought into the bust frame, minus the bust (hair-align), with
+/// scalp labels. With [`AlignMode::Auto`] the hair region is found from the mesh's colours and
+/// the mesh is aligned to the bust by a similarity (landmarks from `cfg.mesh_landmarks` when
+/// given); with [`AlignMode::Off`] the mesh is taken as already in the bust frame.
 pub fn hair_volume(
     full: &TriMesh,
     bust: &BustTemplate,
     cfg: &Config,
-) -> Result<HairVolume, PipelineError> {
-    hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
-        .map_err(stage("subtract"))
+) -> Result<(HairVolume, AlignSummary), PipelineError> {
+    match cfg.align_mode {
+        AlignMode::Off => {
+            let v = hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
+                .map_err(stage("subtract"))?;
+            Ok((
+                v,
+                AlignSummary {
+                    mode: "off".into(),
+                    scale: 1.0,
+                    ..AlignSummary::default()
+                },
+            ))
+        }
+        AlignMode::Auto => {
+            let landmarks = match cfg.mesh_landmarks {
+                Some(l) => hair_align::LandmarkInput::Points(l),
+                None => hair_align::LandmarkInput::None,
+            };
+            let opts = hair_align::FromFullOptions::default()
+                .with_region(cfg.region.clone())
+                .with_align(cfg.align.clone())
+                .with_subtract(cfg.subtract.clone());
+            let f = hair_align::hair_volume_from_full(full, &bust.align_ref(), landmarks, &opts)
+                .map_err(stage("align"))?;
+            let sim = &f.alignment.similarity;
+            let summary = AlignSummary {
+                mode: "auto".into(),
+                landmark_source: format!("{:?}", f.alignment.landmark_source).to_lowercase(),
+                scale: sim.scale,
+                translation_m: sim.translation.to_array(),
+                rms_m: f.alignment.rms_m,
+                hair_share: f.region.share,
+                flipped_faces: f.flipped_faces,
+                warnings: f.alignment.report.warnings.clone(),
+            };
+            Ok((f.volume, summary))
+        }
+    }
 }
 
 /// The six standard views framing Ω (DESIGN.md §5), at `cfg.view_size`.
@@ -350,12 +410,8 @@ pub fn direction_field(
             match source {
                 None => Ok((None, "none".to_string())),
                 Some((g, name)) => {
-                    let o = hair_field::structure_tensor_orientation(
-                        &g,
-                        Some(&mask),
-                        &cfg.structure_tensor,
-                    )
-                    .map_err(stage("field"))?;
+                    let o = hair_field::estimate_orientation(&g, Some(&mask), &cfg.orientation)
+                        .map_err(stage("field"))?;
                     Ok((Some(o), name.to_string()))
                 }
             }
@@ -677,7 +733,11 @@ pub fn reconstruct_with(
         config: Some(cfg.clone()),
         ..Report::default()
     };
-    let vol = report.time(p, "subtract", || hair_volume(full, bust, cfg))?;
+    let (vol, align) = report.time(p, "align+subtract", || hair_volume(full, bust, cfg))?;
+    report
+        .warnings
+        .extend(align.warnings.iter().map(|w| format!("alignment: {w}")));
+    report.alignment = Some(align);
     report.hair_volume_m3 = vol.volume_m3;
     report.hair_faces = vol.mesh.face_count();
     report.scalp_vertices = vol.scalp.iter().filter(|s| **s).count();
@@ -755,7 +815,7 @@ pub fn reconstruct_cards_with(
                     .zip(&gc.face_id)
                     .map(|(h, c)| *h && *c != NO_FACE)
                     .collect();
-                hair_field::structure_tensor_orientation(&gray, Some(&mask), &cfg.structure_tensor)
+                hair_field::estimate_orientation(&gray, Some(&mask), &cfg.orientation)
                     .map_err(stage("field"))
             })
             .collect::<Result<Vec<_>, _>>()?;
