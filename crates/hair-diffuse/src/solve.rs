@@ -407,7 +407,6 @@ impl<'g> AnchoredLaplacian<'g> {
             p.par_iter_mut()
                 .zip(r.par_iter())
                 .zip(inv_d.par_iter())
-                
                 .for_each(|((pi, ri), d)| {
                     for c in 0..K {
                         pi[c] = ri[c] * d + beta[c] * pi[c];
