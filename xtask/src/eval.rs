@@ -1,5 +1,5 @@
-//! `cargo xtask eval [--cases DIR] [--styles a,b] [--strands N] [--samples N] [--out FILE]
-//! [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`) on every ground-truth case
+//! `cargo xtask eval [--cases DIR] [--styles a,b] [--strands N] [--samples N] [--config FILE.toml]
+//! [--out FILE] [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`) on every ground-truth case
 //! (hair-synth; generated with `cargo xtask fixtures` into `target/synth` when DIR has none) in
 //! two modes — the case's perfect LMM guidance (`views/`), and the classical cues only (no
 //! overlays, DoG of the renders) — scores each result against `gt.hair` with hair-eval, prints
@@ -52,6 +52,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--strands" => {
                 let v = val("--strands")?;
                 cfg.trace.strands = v.parse().map_err(|e| format!("--strands {v}: {e}"))?;
+            }
+            "--config" => {
+                let path = val("--config")?;
+                let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
+                let strands = cfg.trace.strands;
+                cfg = Config::from_toml(&text).map_err(|e| format!("{path}: {e}"))?;
+                cfg.trace.strands = strands;
             }
             "--samples" => {
                 let v = val("--samples")?;

@@ -474,6 +474,7 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
     let full = read_mesh(&case.join("full.glb"))?;
     let views = hairgen::render::ViewsDir::open(&case.join("views")).map_err(|e| e.to_string())?;
     let spin = Spinner::new("ponytail (GT fixture, LMM guidance)");
+    let t_gt = Instant::now();
     let gt_rec = hairgen::reconstruct_with(&full, Some(&views), &bust, &cfg, &spin);
     spin.done();
     let gt_rec = gt_rec.map_err(|e| e.to_string())?;
@@ -492,9 +493,12 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
 
     // 2. MakeHuman ponytail proxy (hair cards), classical guidance from its strand texture.
     let cards = read_mesh(&fixtures.join("hair").join("ponytail01").join("hair.obj"))?;
+    let s_gt = t_gt.elapsed().as_secs_f64();
     let spin = Spinner::new("ponytail01 (MakeHuman cards, classical)");
+    let t_mh = Instant::now();
     let mh_rec = hairgen::reconstruct_cards_with(&cards, &bust, &cfg, &spin);
     spin.done();
+    let s_mh = t_mh.elapsed().as_secs_f64();
     let mh_rec = mh_rec.map_err(|e| e.to_string())?;
 
     let dir = write_dir_atomically(out, existing(common.force), |tmp| {
@@ -515,7 +519,7 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
         "ponytail (GT fixture)",
         &gt_rec,
         &dir.join("ponytail_gt"),
-        secs,
+        s_gt,
     );
     for f in &eval.f1 {
         println!(
@@ -527,7 +531,7 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
         "ponytail01 (MakeHuman cards)",
         &mh_rec,
         &dir.join("ponytail01_cards"),
-        secs,
+        s_mh,
     );
     println!(
         "hairgen: demo finished in {secs:.1} s; open {}",
