@@ -146,6 +146,15 @@ impl Report {
         out
     }
 
+    /// An empty report that records this version and `cfg`.
+    pub fn for_config(cfg: &Config) -> Report {
+        Report {
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            config: Some(cfg.clone()),
+            ..Report::default()
+        }
+    }
+
     /// Total seconds over all stages.
     pub fn total_seconds(&self) -> f64 {
         self.stage_seconds.iter().map(|(_, s)| s).sum()
@@ -728,11 +737,7 @@ pub fn reconstruct_with(
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
-    let mut report = Report {
-        version: env!("CARGO_PKG_VERSION").to_string(),
-        config: Some(cfg.clone()),
-        ..Report::default()
-    };
+    let mut report = Report::for_config(cfg);
     let (vol, align) = report.time(p, "align+subtract", || hair_volume(full, bust, cfg))?;
     report
         .warnings
@@ -773,11 +778,7 @@ pub fn reconstruct_cards_with(
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
-    let mut report = Report {
-        version: env!("CARGO_PKG_VERSION").to_string(),
-        config: Some(cfg.clone()),
-        ..Report::default()
-    };
+    let mut report = Report::for_config(cfg);
     let vol = report
         .time(p, "subtract", || {
             hair_align::envelope_minus_bust(
