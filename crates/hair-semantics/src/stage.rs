@@ -59,7 +59,19 @@ pub struct SemanticsInput<'a> {
     pub head: Option<&'a TriMesh>,
     /// Constrained-region fallback without overlays.
     pub constrained_fallback: ConstrainedFallback,
+    /// Run the detector on this mesh instead of the hair mesh (e.g. the hair cards a thick
+    /// envelope Ω was built from: a card ponytail's neck is narrow, the envelope's is not);
+    /// each hair-mesh vertex within [`DETECTOR_TRANSFER_DISTANCE`] of a detected vertex joins
+    /// that detection's group.
+    pub detector_mesh: Option<&'a TriMesh>,
 }
+
+/// How far a hair-mesh vertex may lie from a vertex detected on
+/// [`SemanticsInput::detector_mesh`] to join its group.
+///
+/// # Units
+/// Metres.
+pub const DETECTOR_TRANSFER_DISTANCE: f32 = 0.015;
 
 /// The stage output: per-vertex regions, parting flags, parting curves, interfaces, barriers.
 #[derive(Clone, Debug)]
@@ -87,6 +99,42 @@ pub struct SurfacePartition {
     pub merge_distance: f32,
     /// What was dropped, cleaned, merged and which sources were used.
     pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Gives `group` to every non-scalp vertex of `mesh` within [`DETECTOR_TRANSFER_DISTANCE`] of
+/// one of `detected` (vertex ids of `source`).
+fn transfer_detection(
+    source: &TriMesh,
+    detected: &[u32],
+    mesh: &TriMesh,
+    scalp_flags: &[bool],
+    group: u32,
+    groups: &mut [u32],
+) {
+    let arr: Vec<[f32; 3]> = detected
+        .iter()
+        .map(|&v| source.positions()[v as usize].to_array())
+        .collect();
+    let Ok(tree) = ImmutableKdTree::<f32, 3>::new_from_slice(&arr) else {
+        return;
+    };
+    let r2 = DETECTOR_TRANSFER_DISTANCE * DETECTOR_TRANSFER_DISTANCE;
+    let hit: Vec<bool> = mesh
+        .positions()
+        .par_iter()
+        .map(|p| {
+            let n = tree
+                .query(&p.to_array())
+                .nearest_one::<SquaredEuclidean<f32>>()
+                .execute();
+            n.distance <= r2
+        })
+        .collect();
+    for (v, h) in hit.into_iter().enumerate() {
+        if h && !scalp_flags[v] && groups[v] == u32::MAX {
+            groups[v] = group;
+        }
+    }
 }
 
 /// Median edge length of `mesh` (0 for an empty mesh).
@@ -273,7 +321,15 @@ pub fn partition(
                     .or_else(|| fit_sphere(hq.positions()))
                     .map(|(_, r)| r)
                     .unwrap_or(DEFAULT_HEAD_RADIUS);
-                detections = detect_constrained(mesh, scalp_flags, &hq, head_radius, opts);
+                let own_flags;
+                let (det_mesh, det_flags) = match input.detector_mesh {
+                    Some(m) => {
+                        own_flags = vec![false; m.vertex_count()];
+                        (m, own_flags.as_slice())
+                    }
+                    None => (mesh, scalp_flags),
+                };
+                detections = detect_constrained(det_mesh, det_flags, &hq, head_radius, opts);
                 let mut groups = vec![u32::MAX; nv];
                 let mut count = 0;
                 for d in &detections {
@@ -290,9 +346,20 @@ pub fn partition(
                         ),
                     ));
                     if d.confidence >= opts.detector_min_confidence {
-                        for &v in &d.vertices {
-                            if !scalp_flags[v as usize] {
-                                groups[v as usize] = count;
+                        if input.detector_mesh.is_some() {
+                            transfer_detection(
+                                det_mesh,
+                                &d.vertices,
+                                mesh,
+                                scalp_flags,
+                                count,
+                                &mut groups,
+                            );
+                        } else {
+                            for &v in &d.vertices {
+                                if !scalp_flags[v as usize] {
+                                    groups[v as usize] = count;
+                                }
                             }
                         }
                         count += 1;

@@ -106,3 +106,42 @@ fn partition_with_detector_fallback_on_proxies() {
         );
     }
 }
+
+/// A thick envelope Ω of card hair hides the ponytail's neck from the detector; running the
+/// detector on the cards (`detector_mesh`) and transferring to Ω finds it, behind the head.
+#[test]
+fn detector_on_the_cards_transfers_to_their_envelope() {
+    use hair_semantics::{ConstrainedFallback, Region, SemanticsInput, partition};
+    let bust = fixture("bust/bust.obj");
+    let scalp = fixture("bust/scalp.obj");
+    let cards = fixture("hair/ponytail01/hair.obj");
+    let vol = hair_align::envelope_minus_bust(
+        &cards,
+        0.010,
+        &bust,
+        &scalp,
+        &hair_align::SubtractOptions::default().with_voxel(0.004),
+    )
+    .expect("envelope");
+    let groups_with = |detector_mesh| {
+        let input = SemanticsInput {
+            scalp_mesh: Some(&scalp),
+            head: Some(&bust),
+            constrained_fallback: ConstrainedFallback::Detect,
+            detector_mesh,
+            ..SemanticsInput::default()
+        };
+        partition(&vol.mesh, &vol.scalp, &input, &SemanticsOptions::default()).unwrap()
+    };
+    let on_omega = groups_with(None);
+    let on_cards = groups_with(Some(&cards));
+    assert_eq!(on_omega.group_count, 0, "the envelope's neck is too wide");
+    assert_eq!(on_cards.group_count, 1);
+    let p = vol.mesh.positions();
+    let tied: Vec<usize> = (0..p.len())
+        .filter(|&v| matches!(on_cards.regions[v], Region::Constrained { .. }))
+        .collect();
+    assert!(tied.len() > 500, "{} constrained vertices", tied.len());
+    let behind = tied.iter().filter(|&&v| p[v].z < -0.03).count();
+    assert!(behind * 10 >= tied.len() * 9, "{behind}/{}", tied.len());
+}

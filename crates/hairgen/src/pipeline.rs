@@ -453,11 +453,15 @@ pub fn direction_field(
 
 /// Step 4: the semantic partition of Ω (hair-semantics): overlays where given, else the
 /// configured parting hint and (if enabled) the geometric ponytail/bun detector.
+///
+/// `detector_mesh`: run the geometric detector on this mesh instead of Ω (the hair cards an
+/// envelope Ω was built from).
 pub fn semantic_partition(
     vol: &HairVolume,
     bust: &BustTemplate,
     scene: &[SceneView],
     guidance: &[ViewGuidance],
+    detector_mesh: Option<&TriMesh>,
     cfg: &Config,
 ) -> Result<SurfacePartition, PipelineError> {
     let nf = vol.mesh.face_count();
@@ -506,6 +510,7 @@ pub fn semantic_partition(
         scalp_mesh: Some(&bust.scalp_patch),
         head: Some(&bust.mesh),
         constrained_fallback: fallback,
+        detector_mesh,
     };
     hair_semantics::partition(&vol.mesh, &vol.scalp, &input, &cfg.semantics)
         .map_err(stage("semantics"))
@@ -664,6 +669,7 @@ fn from_volume(
     scene: Vec<SceneView>,
     guidance: &[ViewGuidance],
     field: Option<DirectionField>,
+    detector_mesh: Option<&TriMesh>,
     cfg: &Config,
     mut report: Report,
     p: &dyn Progress,
@@ -686,7 +692,7 @@ fn from_volume(
         );
     }
     let part = report.time(p, "semantics", || {
-        semantic_partition(&vol, bust, &scene, guidance, cfg)
+        semantic_partition(&vol, bust, &scene, guidance, detector_mesh, cfg)
     })?;
     report.semantics = summarise_semantics(&part, guidance);
     let samples = orientation_field(&vol, &field, &part, cfg, &mut report, p)?;
@@ -755,7 +761,7 @@ pub fn reconstruct_with(
         Some(d) => report.time(p, "read views", || read_guidance(d))?,
         None => vec![ViewGuidance::default(); scene.len()],
     };
-    from_volume(vol, bust, scene, &guidance, None, cfg, report, p)
+    from_volume(vol, bust, scene, &guidance, None, None, cfg, report, p)
 }
 
 /// Reconstructs strands from hair given as textured **cards** (e.g. a MakeHuman proxy) on the
@@ -842,5 +848,15 @@ pub fn reconstruct_cards_with(
         })
     })?;
     let guidance = vec![ViewGuidance::default(); scene.len()];
-    from_volume(vol, bust, scene, &guidance, Some(field), cfg, report, p)
+    from_volume(
+        vol,
+        bust,
+        scene,
+        &guidance,
+        Some(field),
+        Some(cards),
+        cfg,
+        report,
+        p,
+    )
 }
