@@ -241,7 +241,10 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
         "Written by `cargo xtask eval` (xtask/src/eval.rs); do not edit by hand. Cases: hair-synth \
          styles in `{}` (regenerate with `cargo xtask fixtures`). Machine: {}. Pipeline: \
          `hairgen::reconstruct`, {} samples, {} strands, seed {}, release build.\n",
-        cases.display(),
+        cases
+            .strip_prefix(crate::workspace_root())
+            .unwrap_or(cases)
+            .display(),
         machine(),
         cfg.nodes.target_samples,
         cfg.trace.strands,
@@ -289,24 +292,38 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
         );
     }
     let _ = writeln!(s, "\n## Seconds per stage\n");
-    if let Some(first) = rows.first() {
-        let _ = write!(s, "| case | mode |");
-        for (n, _) in &first.stages {
-            let _ = write!(s, " {n} |");
-        }
-        let _ = writeln!(s);
-        let _ = write!(s, "|---|---|");
-        for _ in &first.stages {
-            let _ = write!(s, "---|");
-        }
-        let _ = writeln!(s);
-        for r in rows {
-            let _ = write!(s, "| {} | {} |", r.case, r.mode);
-            for (_, t) in &r.stages {
-                let _ = write!(s, " {t:.2} |");
+    // Columns: every stage name in first-seen order (the classical mode has no "read views").
+    let mut names: Vec<&str> = Vec::new();
+    for r in rows {
+        for (n, _) in &r.stages {
+            if !names.contains(&n.as_str()) {
+                names.push(n);
             }
-            let _ = writeln!(s);
         }
+    }
+    let _ = write!(s, "| case | mode |");
+    for n in &names {
+        let _ = write!(s, " {n} |");
+    }
+    let _ = writeln!(s);
+    let _ = write!(s, "|---|---|");
+    for _ in &names {
+        let _ = write!(s, "---|");
+    }
+    let _ = writeln!(s);
+    for r in rows {
+        let _ = write!(s, "| {} | {} |", r.case, r.mode);
+        for n in &names {
+            match r.stages.iter().find(|(m, _)| m == n) {
+                Some((_, t)) => {
+                    let _ = write!(s, " {t:.2} |");
+                }
+                None => {
+                    let _ = write!(s, " – |");
+                }
+            }
+        }
+        let _ = writeln!(s);
     }
     s
 }
