@@ -8,7 +8,7 @@
 
 use glam::Vec3;
 use hair_mesh::sampling::{
-    PoissonOptions, poisson_surface, poisson_volume, radius_for_area_count,
+    DEFAULT_MAX_CELLS, PoissonOptions, poisson_surface, poisson_volume, radius_for_area_count,
     radius_for_volume_count, surface_area,
 };
 use hair_mesh::volume::SdfGrid;
@@ -136,7 +136,12 @@ pub fn sample_nodes(
         }
     }
     let radius = hi as f32;
-    let popts = PoissonOptions::default().with_seed(opts.seed);
+    // The background grid may grow with the target count (~400 cells per sample, capped at
+    // 2^27 cells = 512 MiB of cell heads): it spans the SDF grid, i.e. the whole input mesh.
+    let max_cells = (400 * opts.target_samples).clamp(DEFAULT_MAX_CELLS, 1 << 27);
+    let popts = PoissonOptions::default()
+        .with_seed(opts.seed)
+        .with_max_cells(max_cells);
     let g = sdf.grid();
     let volume = poisson_volume(
         |p| sdf.sample(p) < -0.25 * radius,
