@@ -20,7 +20,7 @@
 use rayon::prelude::*;
 
 use crate::FieldError;
-use crate::orient2d::{ImageF32, Orientation2d};
+use crate::orient2d::{ImageF32, Orientation2d, check_image_and_mask};
 
 /// Default number of orientations in `[0, π)` (1° bins, as in the hair literature).
 pub const DEFAULT_ORIENTATIONS: usize = 180;
@@ -185,24 +185,7 @@ pub fn gabor_orientation(
     mask: Option<&[bool]>,
     opts: &GaborOptions,
 ) -> Result<Orientation2d, FieldError> {
-    let (w, h) = (image.width as usize, image.height as usize);
-    if w < 3 || h < 3 || image.data.len() != w * h {
-        return Err(FieldError::InvalidImage(format!(
-            "image is {}x{} with {} values (need at least 3x3 and width*height values)",
-            image.width,
-            image.height,
-            image.data.len()
-        )));
-    }
-    if let Some(m) = mask
-        && m.len() != w * h
-    {
-        return Err(FieldError::InvalidImage(format!(
-            "mask has {} entries, the image has {}",
-            m.len(),
-            w * h
-        )));
-    }
+    let (w, h) = check_image_and_mask(image, mask)?;
     opts.validate()?;
     let inside = |i: usize| mask.is_none_or(|m| m[i]);
     // Fill the outside with the inside mean.

@@ -168,24 +168,7 @@ pub fn structure_tensor_orientation(
     mask: Option<&[bool]>,
     opts: &StructureTensorOptions,
 ) -> Result<Orientation2d, FieldError> {
-    let (w, h) = (image.width as usize, image.height as usize);
-    if w < 3 || h < 3 || image.data.len() != w * h {
-        return Err(FieldError::InvalidImage(format!(
-            "image is {}x{} with {} values (need at least 3x3 and width*height values)",
-            image.width,
-            image.height,
-            image.data.len()
-        )));
-    }
-    if let Some(m) = mask
-        && m.len() != w * h
-    {
-        return Err(FieldError::InvalidImage(format!(
-            "mask has {} entries, the image has {}",
-            m.len(),
-            w * h
-        )));
-    }
+    let (w, h) = check_image_and_mask(image, mask)?;
     let k = opts.kernel_size;
     if k < 3 || k.is_multiple_of(2) || k > 255 {
         return Err(FieldError::InvalidOption(format!(
@@ -346,6 +329,33 @@ pub fn classical_guidance(
         height: render.height,
         data,
     })
+}
+
+/// Checks that `image` is at least 3×3 with `width · height` values and that `mask`, if any,
+/// has one entry per pixel; returns `(width, height)`.
+pub(crate) fn check_image_and_mask(
+    image: &ImageF32,
+    mask: Option<&[bool]>,
+) -> Result<(usize, usize), FieldError> {
+    let (w, h) = (image.width as usize, image.height as usize);
+    if w < 3 || h < 3 || image.data.len() != w * h {
+        return Err(FieldError::InvalidImage(format!(
+            "image is {}x{} with {} values (need at least 3x3 and width*height values)",
+            image.width,
+            image.height,
+            image.data.len()
+        )));
+    }
+    if let Some(m) = mask
+        && m.len() != w * h
+    {
+        return Err(FieldError::InvalidImage(format!(
+            "mask has {} entries, the image has {}",
+            m.len(),
+            w * h
+        )));
+    }
+    Ok((w, h))
 }
 
 #[cfg(test)]

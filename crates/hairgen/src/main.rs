@@ -581,7 +581,8 @@ fn run_cmd(
     };
     // LMM: render the views, ask the model, then reconstruct from the filled views folder.
     let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
-    let (vol, _) =
+    // Ω once: its renders go to the LMM, then the reconstruction continues from it.
+    let (vol, align) =
         hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
@@ -605,7 +606,8 @@ fn run_cmd(
     .map_err(|e| e.to_string())?;
     let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;
     let spin = Spinner::new("run (LMM)");
-    let rec = hairgen::reconstruct_with(&full, Some(&vd), &bust_t, &cfg, &spin);
+    let rec =
+        hairgen::pipeline::reconstruct_from_volume(vol, align, Some(&vd), &bust_t, &cfg, &spin);
     spin.done();
     let mut rec = rec.map_err(|e| e.to_string())?;
     rec.report

@@ -745,6 +745,33 @@ pub fn reconstruct_with(
     cfg.validate().map_err(PipelineError::Input)?;
     let mut report = Report::for_config(cfg);
     let (vol, align) = report.time(p, "align+subtract", || hair_volume(full, bust, cfg))?;
+    volume_to_strands(vol, align, views_dir, bust, cfg, report, p)
+}
+
+/// The rest of [`reconstruct_with`] for a hair volume the caller already has from
+/// [`hair_volume`] (e.g. after rendering views for an LMM from it): no second alignment or
+/// subtraction.
+pub fn reconstruct_from_volume(
+    vol: HairVolume,
+    align: AlignSummary,
+    views_dir: Option<&ViewsDir>,
+    bust: &BustTemplate,
+    cfg: &Config,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
+    cfg.validate().map_err(PipelineError::Input)?;
+    volume_to_strands(vol, align, views_dir, bust, cfg, Report::for_config(cfg), p)
+}
+
+fn volume_to_strands(
+    vol: HairVolume,
+    align: AlignSummary,
+    views_dir: Option<&ViewsDir>,
+    bust: &BustTemplate,
+    cfg: &Config,
+    mut report: Report,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
     report
         .warnings
         .extend(align.warnings.iter().map(|w| format!("alignment: {w}")));
