@@ -251,6 +251,23 @@ impl SynthOptions {
             ..SynthOptions::default()
         }
     }
+    /// A middle size for accuracy tests that the small fixtures are too coarse for: 6000
+    /// strands, 6 mm steps, 5 mm envelope voxels (9 mm grooves, 4 mm dilation), 384² views, no
+    /// degraded sets. Generates in about 1.5–2.5 s per style in the test profile on 2 cores
+    /// (ponytail 160k, bob 183k faces).
+    pub fn medium() -> Self {
+        SynthOptions {
+            strands: 6000,
+            step: 0.006,
+            envelope_voxel: 0.005,
+            degraded: false,
+            dilation: 0.004,
+            groove_period: 0.009,
+            groove_depth: 0.0015,
+            view_size: 384,
+            ..SynthOptions::default()
+        }
+    }
     /// Sets [`SynthOptions::seed`].
     pub fn with_seed(mut self, seed: u64) -> Self {
         self.seed = seed;
