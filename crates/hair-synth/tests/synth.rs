@@ -267,10 +267,14 @@ fn medium_preset_is_valid_and_finer_than_small() {
     let small = SynthOptions::small();
     assert!(medium.envelope_voxel < small.envelope_voxel);
     assert!(medium.strands > small.strands);
-    let case = generate_with_bust(Style::Bob, &medium, bust()).expect("medium bob generates");
+    let case = generate_with_bust(Style::Bob, bust(), &medium).expect("medium bob generates");
     assert_eq!(case.groom.strand_count(), 6000);
     assert_eq!(case.views.len(), 6);
     assert!(case.views.iter().all(|v| v.view.camera.width == 384));
     // 5 mm voxels give a surface several times denser than the small preset's 12.5 mm.
-    assert!(case.full.face_count() > 100_000, "{} faces", case.full.face_count());
+    assert!(
+        case.full.face_count() > 100_000,
+        "{} faces",
+        case.full.face_count()
+    );
 }
