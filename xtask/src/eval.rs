@@ -25,6 +25,8 @@ struct Row {
     ori2d: f64,
     rooted: f64,
     penetration: f64,
+    deep: f64,
+    depth_p90: f64,
     seconds: f64,
     stages: Vec<(String, f64)>,
     strands: usize,
@@ -99,7 +101,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         for mode in ["lmm", "classical"] {
             let row = run_case(dir, mode, &bust, &cfg)?;
             println!(
-                "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}%  {:.1} s",
+                "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}% (deep {:.2}%, p90 {:.1} mm)  {:.1} s",
                 row.case,
                 row.mode,
                 row.f1_2,
@@ -111,6 +113,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 row.ori2d,
                 row.rooted,
                 row.penetration,
+                row.deep,
+                row.depth_p90,
                 row.seconds
             );
             rows.push(row);
@@ -203,6 +207,16 @@ fn run_case(
             .as_ref()
             .map(|x| 100.0 * x.inside_fraction)
             .unwrap_or(f64::NAN),
+        deep: r
+            .penetration
+            .as_ref()
+            .map(|x| 100.0 * x.deep_fraction)
+            .unwrap_or(f64::NAN),
+        depth_p90: r
+            .penetration
+            .as_ref()
+            .map(|x| x.p90_depth_mm)
+            .unwrap_or(f64::NAN),
         seconds,
         stages: rec.report.stage_seconds.clone(),
         strands: rec.groom.strand_count(),
@@ -261,20 +275,20 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
         "Columns: F1 of strand points (1 mm resampling) at radius/angle; oriented angle error of \
          the diffused volume field vs the GT tangents (mean / p90, degrees); silhouette IoU and \
          2D orientation error (degrees) in the front view; roots on the scalp; bust penetration \
-         (points inside); wall seconds of `reconstruct`.\n"
+         (points inside; deeper than 2 mm; p90 depth of the inside points, mm); wall seconds of `reconstruct`.\n"
     );
     let _ = writeln!(
         s,
-        "| case | mode | faces | strands | F1@2mm/20° | F1@3mm/30° | F1@4mm/40° | ori mean | ori p90 | IoU | 2D ori-err | rooted % | penetration % | seconds |"
+        "| case | mode | faces | strands | F1@2mm/20° | F1@3mm/30° | F1@4mm/40° | ori mean | ori p90 | IoU | 2D ori-err | rooted % | inside % | deep % | p90 depth mm | seconds |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.1} | {:.1} | {:.2} | {:.1} |",
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} |",
             r.case,
             r.mode,
             r.faces,
@@ -288,6 +302,8 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
             r.ori2d,
             r.rooted,
             r.penetration,
+            r.deep,
+            r.depth_p90,
             r.seconds
         );
     }

@@ -35,8 +35,9 @@ pub use f1::{
 pub use image::{DEFAULT_MASK_THRESHOLD, ImageMetrics, image_metrics};
 pub use orientation::{OrientationError, field_orientation_error};
 pub use physical::{
-    CoverageReport, LengthStats, PenetrationReport, RootReport, bust_penetration,
-    bust_penetration_mesh, length_stats, roots_on_scalp, volume_coverage,
+    CoverageReport, DEFAULT_DEPTH_TOLERANCE, LengthStats, PenetrationReport, RootReport,
+    bust_penetration, bust_penetration_mesh, bust_penetration_within, length_stats, roots_on_scalp,
+    volume_coverage,
 };
 pub use points::OrientedPoints;
 pub use stats::MeanP90;

@@ -68,7 +68,15 @@ pub fn roots_on_scalp(
     })
 }
 
-/// Points inside the bust.
+/// Default depth below which an inside point does not count as "deep" in
+/// [`PenetrationReport::deep_fraction`]: roots sit on the scalp and a strand traced on a voxel grid
+/// may graze the surface by a fraction of a voxel.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_DEPTH_TOLERANCE: f32 = 0.002;
+
+/// Points inside the bust, and how deep.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PenetrationReport {
     /// Number of points tested.
@@ -77,26 +85,94 @@ pub struct PenetrationReport {
     pub inside_fraction: f64,
     /// Fraction of strands with at least one point inside, in `[0, 1]`.
     pub strands_inside_fraction: f64,
+    /// Fraction of points inside the bust deeper than [`PenetrationReport::depth_tolerance_mm`],
+    /// in `[0, 1]`.
+    pub deep_fraction: f64,
+    /// Mean depth (distance to the bust surface) of the inside points; 0 when none.
+    ///
+    /// # Units
+    /// Millimetres.
+    pub mean_depth_mm: f64,
+    /// 90th percentile of the inside points' depth; 0 when none.
+    ///
+    /// # Units
+    /// Millimetres.
+    pub p90_depth_mm: f64,
+    /// Largest depth of an inside point; 0 when none.
+    ///
+    /// # Units
+    /// Millimetres.
+    pub max_depth_mm: f64,
+    /// The depth tolerance of [`PenetrationReport::deep_fraction`].
+    ///
+    /// # Units
+    /// Millimetres.
+    pub depth_tolerance_mm: f64,
 }
 
 /// Bust penetration of the points of `groom` (pass a resampled groom for a per-length measure):
-/// the robust inside test of [`MeshQuery::are_inside`].
+/// the robust inside test of [`MeshQuery::are_inside`], then the depth of every inside point
+/// (its distance to the bust surface), with [`DEFAULT_DEPTH_TOLERANCE`].
 ///
 /// # Errors
 /// [`EvalError::Empty`] for a groom without strands.
 pub fn bust_penetration(groom: &Groom, bust: &MeshQuery) -> Result<PenetrationReport, EvalError> {
+    bust_penetration_within(groom, bust, DEFAULT_DEPTH_TOLERANCE)
+}
+
+/// [`bust_penetration`] with an explicit depth tolerance for
+/// [`PenetrationReport::deep_fraction`].
+///
+/// # Units
+/// `tolerance`: metres.
+///
+/// # Errors
+/// [`EvalError::Empty`] for a groom without strands; [`EvalError::BadOption`] for a negative or
+/// non-finite tolerance.
+pub fn bust_penetration_within(
+    groom: &Groom,
+    bust: &MeshQuery,
+    tolerance: f32,
+) -> Result<PenetrationReport, EvalError> {
     if groom.strand_count() == 0 {
         return Err(EvalError::Empty { which: "groom" });
     }
+    check_radius("depth_tolerance", tolerance)?;
     let inside = bust.are_inside(groom.points());
     let off = groom.offsets();
     let strands_in = (0..groom.strand_count())
         .filter(|&s| inside[off[s]..off[s + 1]].iter().any(|&b| b))
         .count();
+    let inside_points: Vec<Vec3> = groom
+        .points()
+        .iter()
+        .zip(&inside)
+        .filter(|(_, b)| **b)
+        .map(|(p, _)| *p)
+        .collect();
+    let mut depth: Vec<f64> = bust
+        .closest_points(&inside_points)
+        .iter()
+        .map(|c| f64::from(c.distance) * 1e3)
+        .collect();
+    depth.sort_by(f64::total_cmp);
+    let tol_mm = f64::from(tolerance) * 1e3;
+    let deep = depth.iter().filter(|&&d| d > tol_mm).count();
+    let n = inside.len() as f64;
+    let p90 = if depth.is_empty() {
+        0.0
+    } else {
+        percentile_sorted(&depth, 0.9)
+    };
     Ok(PenetrationReport {
         points: inside.len(),
-        inside_fraction: inside.iter().filter(|&&b| b).count() as f64 / inside.len() as f64,
+        inside_fraction: depth.len() as f64 / n,
         strands_inside_fraction: strands_in as f64 / groom.strand_count() as f64,
+        deep_fraction: deep as f64 / n,
+        mean_depth_mm: mean(&depth),
+        p90_depth_mm: p90,
+        max_depth_mm: depth.last().copied().unwrap_or(0.0),
+        depth_tolerance_mm: tol_mm,
     })
 }
 

@@ -6,7 +6,8 @@ use common::{flipped, head_groom};
 use glam::Vec3;
 use hair_eval::{
     DEFAULT_RESAMPLE_SPACING, EvalError, OrientedPoints, bust_penetration_mesh,
-    field_orientation_error, length_stats, roots_on_scalp, volume_coverage,
+    bust_penetration_within, field_orientation_error, length_stats, roots_on_scalp,
+    volume_coverage,
 };
 use hair_groom::Groom;
 use hair_mesh::MeshQuery;
@@ -131,6 +132,22 @@ fn roots_and_penetration_on_a_sphere() {
     assert_eq!(p.points, 440);
     assert!((p.inside_fraction - 10.0 / 22.0).abs() < 1e-12, "{p:?}");
     assert_eq!(p.strands_inside_fraction, 0.5);
+    // Inward strands reach depths 4.5, 9.5, …, 49.5 mm below the 100 mm sphere (the icosphere's
+    // flat faces sit up to ~1.2 mm inside the true sphere, so depths read a little smaller).
+    assert!(
+        (p.max_depth_mm - 49.5).abs() < 1.5 && (p.mean_depth_mm - 27.0).abs() < 1.5,
+        "{p:?}"
+    );
+    assert!((p.depth_tolerance_mm - 2.0).abs() < 1e-6);
+    // Every inside point is deeper than 2 mm.
+    assert!((p.deep_fraction - p.inside_fraction).abs() < 1e-12, "{p:?}");
+    let shallow = bust_penetration_within(&g, &q, 0.030).unwrap();
+    // Depths above 30 mm: 34.5 … 49.5 → 4 of the 10 inside points of each inward strand.
+    assert!(
+        (shallow.deep_fraction - 4.0 / 22.0).abs() < 1e-12,
+        "{shallow:?}"
+    );
+    assert!(bust_penetration_within(&g, &q, f32::NAN).is_err());
     let outward = g.select(&(0..40).step_by(2).collect::<Vec<_>>()).unwrap();
     assert_eq!(
         bust_penetration_mesh(&outward, &bust)
