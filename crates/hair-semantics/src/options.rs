@@ -234,15 +234,18 @@ pub struct SemanticsOptions {
     /// # Units
     /// Metres.
     pub gathering_footprint_tolerance: f32,
-    /// Hair outside the footprint that reaches this far from the scalp is *hanging* loose hair;
-    /// it floods back over the footprint in competition with the gathering flood (default
-    /// [`DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE`]).
+    /// Hair below the tie and outside the footprint that reaches this far from the scalp is
+    /// *hanging* loose hair; it claims the below-the-tie hair it connects to (default
+    /// [`DEFAULT_LOOSE_SEED_MIN_SCALP_DISTANCE`]; see [`crate::partition`]'s gathering domain).
     ///
     /// # Units
     /// Metres.
     pub loose_seed_min_scalp_distance: f32,
-    /// Head start of the gathering flood over the hanging-hair flood: the loose front starts at
-    /// this geodesic distance (default [`DEFAULT_LOOSE_FLOOD_DELAY`]).
+    /// Head start of the gathering flood over a competing hanging-hair flood in
+    /// [`crate::regions::label_regions_within`] (default [`DEFAULT_LOOSE_FLOOD_DELAY`]).
+    /// [`crate::partition`] no longer uses it: hanging hair is decided before the gathering
+    /// flood (the below-the-tie rule) and does not compete; the option stays so that existing
+    /// configurations still parse and validate.
     ///
     /// # Units
     /// Metres.

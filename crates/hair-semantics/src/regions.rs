@@ -10,18 +10,18 @@
 //!   with at most `max_hole_fraction · V` vertices) are filled. Each remaining component is one
 //!   group, numbered by decreasing size.
 //! - **Gathering** of group `g`: the non-scalp, non-constrained vertices reached by a
-//!   breadth-first flood from all constrained groups at once over mesh edges that do **not
-//!   cross a parting barrier**, through *allowed* vertices only (the stage allows the hair over
-//!   the scalp's footprint: within `gathering_max_scalp_distance` of the scalp, with the scalp as
-//!   the closest part of the head), in competition with a flood of *hanging* loose hair (hair
-//!   outside the footprint reaching `loose_seed_min_scalp_distance` from the scalp); a vertex
-//!   joins the front that reaches it first (geodesic distance over edges; the loose front starts
-//!   `loose_flood_delay` late).
+//!   geodesic (Dijkstra) flood from all constrained groups at once over mesh edges that do **not
+//!   cross a parting barrier**, through *allowed* vertices only; a vertex joins the group whose
+//!   front reaches it first (geodesic distance over edges). The stage disallows *hanging* hair:
+//!   hair below the lowest tie (the lowest of the groups' median rim heights) that continues,
+//!   below the tie, into hair outside the scalp's footprint reaching
+//!   `loose_seed_min_scalp_distance` from the scalp (see `partition`'s gathering domain).
+//!   [`label_regions_within`] can also let a flood from loose seeds compete (`loose_delay`);
+//!   the stage does not.
 //!   So gathering is the surface between the partings / hairline / loose hair and its tie.
 //!   Cleanup: only the largest connected piece of each gathering region stays gathering (the
 //!   rest becomes loose), then loose islands it encloses are filled, so each gathering region
-//!   is one piece without holes (bounded by its interface and its outer edge). Loose holes enclosed by one gathering region are filled the same way as
-//!   above, so each gathering region is one component without small islands.
+//!   is one piece without holes (bounded by its interface and its outer edge).
 //! - **Loose**: everything else.
 //! - **Interface** of group `g`: the constrained vertices of `g` with a neighbour in gathering
 //!   `g` (or, without gathering, in any non-constrained non-scalp vertex), ascending.

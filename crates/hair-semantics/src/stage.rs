@@ -430,6 +430,7 @@ pub fn partition(
         positions,
         scalp_flags,
         &groups,
+        &barriers,
         scalp_query.as_ref(),
         input.head.map(MeshQuery::new).as_ref(),
         opts,
@@ -444,7 +445,7 @@ pub fn partition(
         max_hole,
         &allowed,
         &hanging,
-        opts.loose_flood_delay,
+        f32::INFINITY,
     );
     let parting_vertices: Vec<bool> = positions
         .par_iter()
@@ -543,37 +544,74 @@ fn overlay_partings(
     (partings, dropped)
 }
 
-/// Where gathering may lie and where hanging loose hair starts (see [`crate::regions`]):
-/// `allowed[v]` = not hanging; `hanging[v]` = `v` is in a connected component of non-scalp,
-/// non-constrained vertices outside the scalp's footprint (farther than
-/// `gathering_max_scalp_distance` from the scalp, or — with a head mesh — closer to the head
-/// than to the scalp by more than `gathering_footprint_tolerance`) that reaches
-/// `loose_seed_min_scalp_distance` from the scalp. Without a scalp nothing is hanging.
+/// Where gathering may lie and which vertices hang loose (see [`crate::regions`]): returns
+/// `(allowed, hanging)` with `allowed[v] = !hanging[v]`.
+///
+/// The rule ("loose hair hangs below its tie"): let `h` be the lowest tie height, a group's tie
+/// height being the median height (y) of its rim (its constrained vertices that touch free
+/// hair; the median, not the minimum, so that a mask spilling down a tail does not drag it). Only
+/// non-scalp, non-constrained vertices **below `h`** can hang. Among them, the hair outside the
+/// scalp's footprint (farther than `gathering_max_scalp_distance` from the scalp, or — with a
+/// head mesh — closer to the head than to the scalp by more than
+/// `gathering_footprint_tolerance`) forms connected components; those reaching
+/// `loose_seed_min_scalp_distance` from the scalp are hanging hair, and every below-`h` vertex
+/// they reach over below-`h` edges that cross no barrier hangs too. So hair lying over the
+/// scalp below a tie is loose when it continues into hair falling off the head (a half-up's
+/// lower hair) and gathering when it does not (a ponytail's nape hair, which ends at the
+/// hairline); hair above the lowest tie is never hanging: it runs up or level into its tie.
+/// Without a scalp or without constrained vertices nothing hangs.
+///
+/// Only the below-`h` vertices get scalp/head distance queries.
+#[allow(clippy::too_many_arguments)]
 fn gathering_domain(
     nbr: &hair_mesh::topology::Csr,
     positions: &[Vec3],
     scalp: &[bool],
     groups: &[u32],
+    barriers: &BarrierSet,
     scalp_query: Option<&MeshQuery>,
     head_query: Option<&MeshQuery>,
     opts: &SemanticsOptions,
 ) -> (Vec<bool>, Vec<bool>) {
     let n = positions.len();
+    let none = || (vec![true; n], vec![false; n]);
     let Some(sq) = scalp_query else {
-        return (vec![true; n], vec![false; n]);
+        return none();
     };
-    if groups.iter().all(|&g| g == u32::MAX) {
-        return (vec![true; n], vec![false; n]);
+    let free = |v: usize| !scalp[v] && groups[v] == u32::MAX;
+    // Rim heights per group (constrained vertices touching free hair); the tie height of a
+    // group is its rim's median height (robust to a mask spilling down a tail).
+    let rim: Vec<(u32, f32)> = (0..n)
+        .into_par_iter()
+        .filter(|&v| groups[v] != u32::MAX && nbr.row(v).iter().any(|&u| free(u as usize)))
+        .map(|v| (groups[v], positions[v].y))
+        .collect();
+    let group_count = rim.iter().map(|r| r.0 + 1).max().unwrap_or(0) as usize;
+    let mut per_group: Vec<Vec<f32>> = vec![Vec::new(); group_count];
+    for (g, y) in rim {
+        per_group[g as usize].push(y);
     }
-    // Per vertex: scalp distance (bounded query: beyond `radius` only "far" matters), and
-    // outside the footprint?
+    let h = per_group
+        .iter_mut()
+        .filter(|ys| !ys.is_empty())
+        .map(|ys| {
+            let mid = ys.len() / 2;
+            *ys.select_nth_unstable_by(mid, f32::total_cmp).1
+        })
+        .min_by(f32::total_cmp);
+    let Some(h) = h else {
+        return none();
+    };
+    let below: Vec<bool> = (0..n).map(|v| free(v) && positions[v].y < h).collect();
+    // Scalp distance (bounded query: beyond `radius` only "far" matters) and "outside the
+    // footprint" of the below-`h` vertices.
     let radius = opts
         .gathering_max_scalp_distance
         .max(opts.loose_seed_min_scalp_distance);
     let info: Vec<(f32, bool)> = (0..n)
         .into_par_iter()
         .map(|v| {
-            if scalp[v] || groups[v] != u32::MAX {
+            if !below[v] {
                 return (0.0, false);
             }
             let p = positions[v];
@@ -597,11 +635,23 @@ fn gathering_domain(
             *r = r.max(info[v].0);
         }
     }
-    let hanging: Vec<bool> = (0..n)
+    let mut hanging: Vec<bool> = (0..n)
         .map(|v| {
             comp[v] != u32::MAX && reach[comp[v] as usize] >= opts.loose_seed_min_scalp_distance
         })
         .collect();
+    // The hanging hair's below-`h` surface: flood from the seeds over below-`h` vertices.
+    let mut queue: VecDeque<u32> = (0..n as u32).filter(|&v| hanging[v as usize]).collect();
+    while let Some(u) = queue.pop_front() {
+        let pu = positions[u as usize];
+        for &v in nbr.row(u as usize) {
+            let vi = v as usize;
+            if below[vi] && !hanging[vi] && !barriers.crosses(pu, positions[vi]) {
+                hanging[vi] = true;
+                queue.push_back(v);
+            }
+        }
+    }
     (hanging.iter().map(|h| !h).collect(), hanging)
 }
 

@@ -93,10 +93,11 @@ fn bun_perfect_overlays() {
 }
 
 /// Half-up: the perfect overlays carry no evidence for the boundary between the gathered upper
-/// hair and the loose lower hair; the competing floods put it at 94.6% (below the 95% target).
+/// hair and the loose lower hair; the below-the-tie rule (hair below the tie height that
+/// continues into hanging hair is loose) puts it there (measured 99.05%).
 #[test]
 fn half_up_perfect_overlays() {
-    check_perfect("half_up", 1, 0.94);
+    check_perfect("half_up", 1, 0.95);
 }
 
 #[test]
