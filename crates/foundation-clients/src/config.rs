@@ -8,15 +8,15 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::backends::command::{CommandEditor, CommandImageTo3d, CommandOptions};
-use crate::backends::gemini::{GeminiEditor, GeminiOptions};
+use crate::backends::command::{CommandEditor, CommandImageTo3d, CommandLandmarks, CommandOptions};
+use crate::backends::gemini::{GeminiEditor, GeminiLandmarks, GeminiOptions};
 use crate::backends::openai::{OpenAiEditor, OpenAiOptions};
-use crate::backends::replay::{ReplayEditor, ReplayImageTo3d};
+use crate::backends::replay::{ReplayEditor, ReplayImageTo3d, ReplayLandmarks};
 use crate::backends::selfhosted::{SelfHostedImageTo3d, SelfHostedOptions};
 use crate::backends::tripo::{TripoImageTo3d, TripoOptions};
 use crate::error::ClientError;
 use crate::secret::Secret;
-use crate::types::{ImageEditor, ImageTo3d};
+use crate::types::{ImageEditor, ImageTo3d, LandmarkDetector};
 
 /// Which LRM (image → mesh) backend to use.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,10 +55,29 @@ pub enum LmmConfig {
     },
 }
 
+/// Which facial-landmark detector to use (the alignment's landmark refinement).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "backend", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum LandmarkConfig {
+    /// A Gemini model prompted for landmark JSON. Built from a config file, `model` defaults to
+    /// the image model (it answers text too); [`GeminiOptions::landmarks`] picks the text model.
+    Gemini(GeminiOptions),
+    /// A local program writing landmark JSON.
+    Command(CommandOptions),
+    /// A landmark JSON file (or `landmarks.json` in a folder).
+    Replay {
+        /// File or folder.
+        path: PathBuf,
+    },
+}
+
 /// A boxed LRM backend.
 pub type DynImageTo3d = Box<dyn ImageTo3d + Send + Sync>;
 /// A boxed LMM backend.
 pub type DynImageEditor = Box<dyn ImageEditor + Send + Sync>;
+/// A boxed landmark detector.
+pub type DynLandmarkDetector = Box<dyn LandmarkDetector + Send + Sync>;
 
 /// Builds the LRM backend of `cfg`; `key` overrides the environment variable.
 ///
@@ -104,6 +123,27 @@ pub fn build_lmm(cfg: &LmmConfig, key: Option<Secret>) -> Result<DynImageEditor,
         }
         LmmConfig::Command(o) => Box::new(CommandEditor::new(o.clone())?),
         LmmConfig::Replay { dir } => Box::new(ReplayEditor::new(dir.clone())),
+    })
+}
+
+/// Builds the landmark detector of `cfg`; `key` overrides the environment variable.
+///
+/// # Errors
+/// [`ClientError::MissingApiKey`] and [`ClientError::InvalidConfig`].
+pub fn build_landmarks(
+    cfg: &LandmarkConfig,
+    key: Option<Secret>,
+) -> Result<DynLandmarkDetector, ClientError> {
+    Ok(match cfg {
+        LandmarkConfig::Gemini(o) => {
+            let key = match key {
+                Some(k) => k,
+                None => Secret::from_env(&o.api_key_env)?,
+            };
+            Box::new(GeminiLandmarks::new(o.clone(), key)?)
+        }
+        LandmarkConfig::Command(o) => Box::new(CommandLandmarks::new(o.clone())?),
+        LandmarkConfig::Replay { path } => Box::new(ReplayLandmarks::new(path.clone())),
     })
 }
 

@@ -28,7 +28,7 @@ pub mod types;
 pub mod validate;
 
 pub use backends::command::{CommandEditor, CommandImageTo3d, CommandLandmarks, CommandOptions};
-pub use backends::gemini::{GeminiEditor, GeminiOptions};
+pub use backends::gemini::{DEFAULT_LANDMARK_PROMPT, GeminiEditor, GeminiLandmarks, GeminiOptions};
 pub use backends::openai::{OpenAiEditor, OpenAiOptions};
 pub use backends::replay::{
     ReplayEditor, ReplayImageTo3d, ReplayLandmarks, ViewEvidence, views_inventory,
@@ -36,7 +36,10 @@ pub use backends::replay::{
 pub use backends::selfhosted::{SelfHostedImageTo3d, SelfHostedOptions, UploadStyle};
 pub use backends::tripo::{PollOptions, TripoImageTo3d, TripoOptions};
 pub use cache::{Cache, CacheMode, CacheOptions, CachedEditor, CachedImageTo3d, cache_key};
-pub use config::{DynImageEditor, DynImageTo3d, LmmConfig, LrmConfig, build_lmm, build_lrm};
+pub use config::{
+    DynImageEditor, DynImageTo3d, DynLandmarkDetector, LandmarkConfig, LmmConfig, LrmConfig,
+    build_landmarks, build_lmm, build_lrm,
+};
 pub use error::ClientError;
 pub use http::{HttpOptions, RetryOptions};
 pub use manual::{prompts_markdown, write_prompts_md};

@@ -4,7 +4,7 @@
 //! | backend | trait(s) | transport |
 //! | --- | --- | --- |
 //! | [`tripo`] | `ImageTo3d` | Tripo 3D API v2: upload → `image_to_model` task → poll → GLB |
-//! | [`gemini`] | `ImageEditor` | Gemini `models/{model}:generateContent`, inline image in and out |
+//! | [`gemini`] | `ImageEditor`, `LandmarkDetector` | Gemini `models/{model}:generateContent`, inline image in, image (edits) or JSON text (landmarks) out |
 //! | [`openai`] | `ImageEditor` | OpenAI `images/edits` (multipart), `b64_json` out |
 //! | [`selfhosted`] | `ImageTo3d` | a user's server: POST the image, get mesh bytes |
 //! | [`command`] | all three | a local program with `{input}`/`{output}`/`{prompt}` placeholders |
