@@ -26,5 +26,5 @@ pub use bust::BustTemplate;
 pub use config::{Config, Guidance};
 pub use pipeline::{
     PipelineError, Progress, Reconstruction, Report, Silent, reconstruct, reconstruct_cards,
-    reconstruct_cards_with, reconstruct_with,
+    reconstruct_cards_with, reconstruct_with, reconstruct_with_landmarks,
 };

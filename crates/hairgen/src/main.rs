@@ -101,6 +101,11 @@ enum Command {
         /// LMM backend: classical (no model), gemini, openai, command:PROGRAM, replay:DIR.
         #[arg(long, default_value = "classical")]
         lmm: String,
+        /// Facial-landmark detector refining the alignment: gemini, command:PROGRAM (writes
+        /// {"left_eye":[x,y],…} for the front view), replay:PATH (such a JSON). Default: none
+        /// (bounding box + ICP).
+        #[arg(long, conflicts_with_all = ["mesh_landmarks", "no_align"])]
+        detect_landmarks: Option<String>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -395,6 +400,22 @@ fn summary(title: &str, rec: &Reconstruction, dir: &Path, seconds: f64) {
         r.observed_vertices,
         rec.hair_mesh.vertex_count()
     );
+    if let Some(a) = &r.alignment
+        && a.mode == "auto"
+    {
+        let detector = r
+            .landmark_detector
+            .as_ref()
+            .map(|d| format!(" ({} of 4 found by the detector)", d.found.len()))
+            .unwrap_or_default();
+        println!(
+            "  alignment: scale {:.3}, face RMS {:.2} mm, landmarks: {}{detector}; hair {:.0}% of the input",
+            a.scale,
+            a.rms_m * 1e3,
+            a.landmark_source,
+            100.0 * a.hair_share
+        );
+    }
     let cues: Vec<String> = r.guidance.iter().map(|(v, c)| format!("{v}={c}")).collect();
     println!("  guidance: {}", cues.join(" "));
     let s = &r.semantics;
@@ -540,11 +561,13 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_cmd(
     image: Option<PathBuf>,
     mesh: Option<PathBuf>,
     lrm: &str,
     lmm: &str,
+    detect_landmarks: Option<&str>,
     out: &Path,
     bust: &BustArgs,
     common: &Common,
@@ -552,6 +575,13 @@ fn run_cmd(
     refuse_existing(out, common.force)?;
     let cfg = config_from(common, Config::default())?;
     let lmm_cfg = hairgen::models::parse_lmm(lmm).map_err(|e| e.to_string())?;
+    let detector = match detect_landmarks {
+        Some(spec) => {
+            let c = hairgen::models::parse_landmarks(spec).map_err(|e| e.to_string())?;
+            Some(hairgen::models::build_landmarks(&c).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
     let lrm_cfg = match &image {
         Some(_) => Some(hairgen::models::parse_lrm(lrm).map_err(|e| e.to_string())?),
         None => None,
@@ -574,16 +604,32 @@ fn run_cmd(
         (None, Some(m)) => (read_mesh(m)?, m.clone()),
         (None, None) => return Err("give --image PORTRAIT or --mesh MESH".into()),
     };
+    let (landmarks, landmark_report) = match &detector {
+        Some(d) => {
+            eprintln!(
+                "hairgen: asking the landmark detector ({}) about the input's front view…",
+                detect_landmarks.unwrap_or_default()
+            );
+            let (l, r) = hairgen::models::detect_mesh_landmarks(&full, d, cfg.view_size)
+                .map_err(|e| e.to_string())?;
+            (l, Some(r))
+        }
+        None => (hairgen::pipeline::config_landmarks(&cfg), None),
+    };
     let Some(lmm_cfg) = lmm_cfg else {
         return run_reconstruct("run (classical)", out, common.force, &[&input], |p| {
-            hairgen::reconstruct_with(&full, None, &bust_t, &cfg, p)
+            let mut rec =
+                hairgen::reconstruct_with_landmarks(&full, None, &bust_t, &cfg, landmarks, p)?;
+            rec.report.landmark_detector = landmark_report;
+            Ok(rec)
         });
     };
     // LMM: render the views, ask the model, then reconstruct from the filled views folder.
     let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
     // Ω once: its renders go to the LMM, then the reconstruction continues from it.
     let (vol, align) =
-        hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+        hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)
+            .map_err(|e| e.to_string())?;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
     let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
@@ -610,6 +656,7 @@ fn run_cmd(
         hairgen::pipeline::reconstruct_from_volume(vol, align, Some(&vd), &bust_t, &cfg, &spin);
     spin.done();
     let mut rec = rec.map_err(|e| e.to_string())?;
+    rec.report.landmark_detector = landmark_report;
     rec.report
         .inputs
         .push((input.display().to_string(), sha256_file(&input)?));
@@ -827,10 +874,20 @@ fn run(cli: Cli) -> Result<(), String> {
             mesh,
             lrm,
             lmm,
+            detect_landmarks,
             out,
             bust,
             common,
-        } => run_cmd(image, mesh, &lrm, &lmm, &out, &bust, &common),
+        } => run_cmd(
+            image,
+            mesh,
+            &lrm,
+            &lmm,
+            detect_landmarks.as_deref(),
+            &out,
+            &bust,
+            &common,
+        ),
         Command::Views {
             mesh,
             out,

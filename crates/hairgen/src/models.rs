@@ -6,14 +6,20 @@
 //!   (a mesh file, or a folder holding `mesh.glb`/`mesh.obj`/…);
 //! - LMM: `gemini`, `openai`, `command:PROGRAM ARGS…`, `replay:DIR` (answers saved as
 //!   `DIR/<view>.<gray|parting|constrained>.png`), or `classical` (no model: the pipeline's
-//!   classical cues).
+//!   classical cues);
+//! - landmark detector (alignment refinement): `gemini`, `command:PROGRAM ARGS…` (writes
+//!   `{"left_eye":[x,y],…}`), `replay:PATH` (a landmark JSON file, or `landmarks.json` in a folder).
 
 use std::path::{Path, PathBuf};
 
 use foundation_clients::{
-    CommandOptions, DynImageEditor, DynImageTo3d, EditOutcome, EditRequest, ImageInput, LmmConfig,
-    LrmConfig, MeshFormat, PromptKind, PromptSet, SelfHostedOptions,
+    CommandOptions, DynImageEditor, DynImageTo3d, DynLandmarkDetector, EditOutcome, EditRequest,
+    GeminiOptions, ImageInput, LandmarkConfig, LmmConfig, LrmConfig, MeshFormat, PromptKind,
+    PromptSet, SelfHostedOptions,
 };
+use glam::Vec2;
+use hair_align::align::LANDMARK_NAMES;
+use hair_align::{LandmarkInput, ViewLandmarks};
 use hair_mesh::{TriMesh, Validation};
 use hair_render::View;
 use image::RgbImage;
@@ -77,6 +83,118 @@ pub fn parse_lmm(spec: &str) -> Result<Option<LmmConfig>, PipelineError> {
             }
         }
     }))
+}
+
+/// Parses a landmark detector spec (`gemini`, `command:CMD`, `replay:PATH`).
+pub fn parse_landmarks(spec: &str) -> Result<LandmarkConfig, PipelineError> {
+    let bad = || {
+        PipelineError::Input(format!(
+            "--detect-landmarks {spec:?}: expected gemini, command:PROGRAM or replay:PATH"
+        ))
+    };
+    if spec == "gemini" {
+        return Ok(LandmarkConfig::Gemini(GeminiOptions::landmarks()));
+    }
+    let (kind, rest) = spec.split_once(':').ok_or_else(bad)?;
+    if rest.is_empty() {
+        return Err(bad());
+    }
+    Ok(match kind {
+        "command" => LandmarkConfig::Command(command_options(rest, "json")),
+        "replay" => LandmarkConfig::Replay {
+            path: PathBuf::from(rest),
+        },
+        _ => return Err(bad()),
+    })
+}
+
+/// Builds the landmark detector (API keys from the environment variables the backend names).
+pub fn build_landmarks(cfg: &LandmarkConfig) -> Result<DynLandmarkDetector, PipelineError> {
+    foundation_clients::build_landmarks(cfg, None).map_err(|e| PipelineError::Stage {
+        stage: "landmarks",
+        message: e.to_string(),
+    })
+}
+
+/// What the landmark detector found.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct LandmarkReport {
+    /// Backend identity.
+    pub backend: String,
+    /// The landmarks used, by name, in pixels of the front view.
+    pub found: Vec<(String, [f32; 2])>,
+    /// Answers not used (unknown names, points outside the image).
+    pub ignored: Vec<String>,
+}
+
+/// Facial landmarks of the input mesh from a detector, for the alignment: the mesh's front view
+/// (the standard `front` view of its own frame, framed on its bounding box, `view_size`² pixels, textured render
+/// with a headlight) goes to `detector`; the points it names ([`LANDMARK_NAMES`]) become
+/// [`LandmarkInput::Views`], back-projected by hair-align through the view's face ids. No point
+/// found → [`LandmarkInput::None`] (the geometric fallback runs).
+///
+/// # Errors
+/// Render failures; a detector error (network, malformed answer) names the backend.
+pub fn detect_mesh_landmarks(
+    full: &TriMesh,
+    detector: &DynLandmarkDetector,
+    view_size: u32,
+) -> Result<(LandmarkInput, LandmarkReport), PipelineError> {
+    let render_err = |e: hair_render::RenderError| PipelineError::Stage {
+        stage: "landmarks",
+        message: format!("front view of the input: {e}"),
+    };
+    let (lo, hi) = full.bounding_box();
+    let vopts = hair_render::ViewOptions::default().with_size(view_size);
+    let view = hair_render::standard_views(lo, hi, &vopts)
+        .map_err(render_err)?
+        .into_iter()
+        .find(|v| v.name == "front")
+        .expect("the standard views include `front`");
+    let g = hair_render::rasterize(full, &view.camera, &hair_render::RasterOptions::default())
+        .map_err(render_err)?;
+    let img = hair_render::shade_textured(
+        full,
+        &view.camera,
+        &g,
+        &hair_render::TextureOptions::default(),
+    )
+    .map_err(render_err)?;
+    let png = hair_render::io::encode_png(&image::DynamicImage::ImageRgb8(img))
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let answer = detector
+        .detect_landmarks(ImageInput::new(&png, "image/png"))
+        .map_err(|e| PipelineError::Stage {
+            stage: "landmarks",
+            message: e.to_string(),
+        })?;
+    let mut report = LandmarkReport {
+        backend: format!("{:?}", detector.id()),
+        ..LandmarkReport::default()
+    };
+    let (w, h) = (view.camera.width as f32, view.camera.height as f32);
+    let mut points: [Option<Vec2>; 4] = [None; 4];
+    for (name, [x, y]) in &answer.points {
+        match LANDMARK_NAMES.iter().position(|n| n == name) {
+            Some(k) if (0.0..w).contains(x) && (0.0..h).contains(y) => {
+                points[k] = Some(Vec2::new(*x, *y));
+                report.found.push((name.clone(), [*x, *y]));
+            }
+            Some(_) => report.ignored.push(format!(
+                "{name} at ({x}, {y}) lies outside the {w}x{h} image"
+            )),
+            None => report
+                .ignored
+                .push(format!("{name}: not a landmark we use")),
+        }
+    }
+    if points.iter().all(Option::is_none) {
+        return Ok((LandmarkInput::None, report));
+    }
+    Ok((
+        LandmarkInput::Views(vec![ViewLandmarks { view, points }]),
+        report,
+    ))
 }
 
 fn command_options(cmd: &str, ext: &str) -> CommandOptions {

@@ -118,6 +118,8 @@ pub struct Report {
     pub orientation: hair_diffuse::OrientReport,
     /// Tracing report.
     pub trace: Option<hair_trace::TraceReport>,
+    /// What the landmark detector found, when one ran (`run --detect-landmarks`).
+    pub landmark_detector: Option<crate::models::LandmarkReport>,
     /// Warnings.
     pub warnings: Vec<String>,
 }
@@ -257,6 +259,26 @@ pub fn hair_volume(
     bust: &BustTemplate,
     cfg: &Config,
 ) -> Result<(HairVolume, AlignSummary), PipelineError> {
+    hair_volume_with_landmarks(full, bust, cfg, config_landmarks(cfg))
+}
+
+/// The landmark evidence of `cfg`: its `mesh_landmarks`, else none (geometric fallback).
+pub fn config_landmarks(cfg: &Config) -> hair_align::LandmarkInput {
+    match cfg.mesh_landmarks {
+        Some(l) => hair_align::LandmarkInput::Points(l),
+        None => hair_align::LandmarkInput::None,
+    }
+}
+
+/// [`hair_volume`] with the landmark evidence given explicitly (e.g. 2D landmarks a detector
+/// found in a view of the input, [`crate::models::detect_mesh_landmarks`]) instead of
+/// `cfg.mesh_landmarks`. Ignored with [`AlignMode::Off`].
+pub fn hair_volume_with_landmarks(
+    full: &TriMesh,
+    bust: &BustTemplate,
+    cfg: &Config,
+    landmarks: hair_align::LandmarkInput,
+) -> Result<(HairVolume, AlignSummary), PipelineError> {
     match cfg.align_mode {
         AlignMode::Off => {
             let v = hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
@@ -271,10 +293,6 @@ pub fn hair_volume(
             ))
         }
         AlignMode::Auto => {
-            let landmarks = match cfg.mesh_landmarks {
-                Some(l) => hair_align::LandmarkInput::Points(l),
-                None => hair_align::LandmarkInput::None,
-            };
             let opts = hair_align::FromFullOptions::default()
                 .with_region(cfg.region.clone())
                 .with_align(cfg.align.clone())
@@ -742,9 +760,24 @@ pub fn reconstruct_with(
     cfg: &Config,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
+    reconstruct_with_landmarks(full, views_dir, bust, cfg, config_landmarks(cfg), p)
+}
+
+/// [`reconstruct_with`] with the alignment's landmark evidence given explicitly (see
+/// [`hair_volume_with_landmarks`]).
+pub fn reconstruct_with_landmarks(
+    full: &TriMesh,
+    views_dir: Option<&ViewsDir>,
+    bust: &BustTemplate,
+    cfg: &Config,
+    landmarks: hair_align::LandmarkInput,
+    p: &dyn Progress,
+) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
     let mut report = Report::for_config(cfg);
-    let (vol, align) = report.time(p, "align+subtract", || hair_volume(full, bust, cfg))?;
+    let (vol, align) = report.time(p, "align+subtract", || {
+        hair_volume_with_landmarks(full, bust, cfg, landmarks)
+    })?;
     volume_to_strands(vol, align, views_dir, bust, cfg, report, p)
 }
 

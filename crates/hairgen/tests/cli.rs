@@ -393,6 +393,21 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
     fail(&["demo", "--parting", "zigzag"], "--parting");
     fail(&["run", "--mesh", "missing.glb"], "missing.glb");
     fail(&["views", "--mesh", "missing.glb"], "missing.glb");
+    fail(
+        &["run", "--mesh", "m.glb", "--detect-landmarks", "nope"],
+        "--detect-landmarks",
+    );
+    fail(
+        &[
+            "run",
+            "--mesh",
+            "m.glb",
+            "--detect-landmarks",
+            "gemini",
+            "--no-align",
+        ],
+        "cannot be used with",
+    );
     let empty_views = tmp.path().join("empty_views");
     std::fs::create_dir_all(&empty_views).unwrap();
     let mesh = case().join("full.glb");
