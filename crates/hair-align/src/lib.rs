@@ -214,7 +214,7 @@ fn finish(
 }
 
 /// `Ω = full \ bust` for a closed (or nearly closed: winding numbers tolerate holes) full mesh
-/// already in the bust frame.
+/// already in the bust frame, on a grid around the full mesh's bounding box.
 pub fn subtract_bust(
     full: &TriMesh,
     bust: &TriMesh,
@@ -224,10 +224,80 @@ pub fn subtract_bust(
     let (qf, qb) = rayon::join(|| MeshQuery::new(full), || MeshQuery::new(bust));
     let (lo, hi) = full.bounding_box();
     let grid = grid_around(lo, hi, opts)?;
+    subtract_on_grid(&qf, &qb, &grid, scalp_patch, opts)
+}
+
+/// `Ω = (full \ bust) ∩ box` like [`subtract_bust`], but on a grid covering only
+/// `bounds ∩ bbox(full)` (plus the usual padding), with the bust given by its query structure
+/// (e.g. [`BustRef::query`], so it is not rebuilt). Ω is closed at the box's faces. Use a box
+/// around the hair region (a few voxels of margin): the SDFs cost in proportion to the grid and
+/// to the surface inside it, and nothing outside the hair is part of the hair volume.
+///
+/// # Units
+/// `bounds` (min corner, max corner) in metres, bust frame.
+///
+/// # Errors
+/// [`AlignError::EmptyHair`] when the box misses the full mesh; else as [`subtract_bust`].
+pub fn subtract_bust_within(
+    full: &TriMesh,
+    bust: &MeshQuery,
+    scalp_patch: &TriMesh,
+    bounds: (Vec3, Vec3),
+    opts: &SubtractOptions,
+) -> Result<HairVolume, AlignError> {
+    let (flo, fhi) = full.bounding_box();
+    let (lo, hi) = (flo.max(bounds.0), fhi.min(bounds.1));
+    if !(lo.cmple(hi).all() && lo.is_finite() && hi.is_finite()) {
+        return Err(AlignError::EmptyHair);
+    }
+    let grid = sub_grid(flo, lo, hi, opts)?;
+    let qf = MeshQuery::new(full);
+    subtract_on_grid(&qf, bust, &grid, scalp_patch, opts)
+}
+
+/// The grid around `[lo, hi]` (plus padding) whose nodes are nodes of the grid that
+/// [`subtract_bust`] uses for a mesh whose bounding box starts at `full_lo`: the same lattice,
+/// so inside the box both give the same node values.
+fn sub_grid(
+    full_lo: Vec3,
+    lo: Vec3,
+    hi: Vec3,
+    opts: &SubtractOptions,
+) -> Result<Grid3, AlignError> {
+    // Validates the voxel size.
+    grid_around(lo, lo, opts)?;
+    let v = opts.voxel;
+    let sdf_opts = SdfOptions::default();
+    let pad = Vec3::splat(sdf_opts.padding_voxels.max(2) as f32 * v);
+    let origin0 = full_lo - pad;
+    let i0 = ((lo - pad - origin0) / v).floor().max(Vec3::ZERO);
+    let i1 = ((hi + pad - origin0) / v).ceil().max(i0 + Vec3::ONE);
+    let dims = [0, 1, 2].map(|a| (i1[a] - i0[a]) as usize + 1);
+    let nodes = dims.iter().fold(1usize, |n, d| n.saturating_mul(*d));
+    if nodes > sdf_opts.max_nodes {
+        return Err(AlignError::Grid(format!(
+            "a grid of {dims:?} nodes exceeds {} nodes: use a larger voxel",
+            sdf_opts.max_nodes
+        )));
+    }
+    Ok(Grid3 {
+        origin: origin0 + i0 * v,
+        voxel: v,
+        dims,
+    })
+}
+
+fn subtract_on_grid(
+    qf: &MeshQuery,
+    qb: &MeshQuery,
+    grid: &Grid3,
+    scalp_patch: &TriMesh,
+    opts: &SubtractOptions,
+) -> Result<HairVolume, AlignError> {
     let sdf_opts = SdfOptions::default();
     let (df, db) = rayon::join(
-        || sdf_on_grid(&qf, &grid, &sdf_opts),
-        || sdf_on_grid(&qb, &grid, &sdf_opts),
+        || sdf_on_grid(qf, grid, &sdf_opts),
+        || sdf_on_grid(qb, grid, &sdf_opts),
     );
     let hair = df
         .combine(&db, |a, b| a.max(-b))
@@ -285,7 +355,16 @@ pub struct FromFullOptions {
     /// `sdf_cell_voxels · subtract.voxel` ([`repair::cluster_vertices`]; default
     /// [`DEFAULT_SDF_CELL_VOXELS`], 0 = off): a 1M-face LRM mesh is far finer than the SDF grid.
     pub sdf_cell_voxels: f32,
+    /// The subtraction grid covers the aligned hair region's bounding box grown by
+    /// `hair_box_margin_voxels · subtract.voxel` on every side ([`subtract_bust_within`];
+    /// default [`DEFAULT_HAIR_BOX_MARGIN_VOXELS`]); `None` = the whole aligned mesh's box
+    /// ([`subtract_bust`]). Parts of `full \ bust` away from the hair (e.g. a torso the bust
+    /// lacks) are then not part of Ω.
+    pub hair_box_margin_voxels: Option<f32>,
 }
+
+/// Default [`FromFullOptions::hair_box_margin_voxels`], in subtraction voxels.
+pub const DEFAULT_HAIR_BOX_MARGIN_VOXELS: f32 = 4.0;
 
 /// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
 pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
@@ -297,6 +376,7 @@ impl Default for FromFullOptions {
             align: AlignOptions::default(),
             subtract: SubtractOptions::default(),
             sdf_cell_voxels: DEFAULT_SDF_CELL_VOXELS,
+            hair_box_margin_voxels: Some(DEFAULT_HAIR_BOX_MARGIN_VOXELS),
         }
     }
 }
@@ -315,6 +395,11 @@ impl FromFullOptions {
     /// Sets [`FromFullOptions::sdf_cell_voxels`].
     pub fn with_sdf_cell_voxels(mut self, v: f32) -> Self {
         self.sdf_cell_voxels = v;
+        self
+    }
+    /// Sets [`FromFullOptions::hair_box_margin_voxels`] (`None` = the whole mesh's box).
+    pub fn with_hair_box_margin_voxels(mut self, v: Option<f32>) -> Self {
+        self.hair_box_margin_voxels = v;
         self
     }
     /// Sets [`FromFullOptions::subtract`].
@@ -340,8 +425,9 @@ pub struct FromFull {
     pub flipped_faces: usize,
 }
 
-/// The whole stage: [`hair_region`] → [`align_to_bust`] → `Ω = aligned full \ bust`
-/// ([`subtract_bust`]), Ω's scalp labels, volume and scalp coverage.
+/// The whole stage: [`hair_region`] → [`align_to_bust`] → `Ω = aligned full \ bust` within
+/// the hair region's box ([`subtract_bust_within`]), Ω's scalp labels, volume and scalp
+/// coverage.
 ///
 /// # Errors
 /// [`AlignError::NoColours`], [`AlignError::NoHair`] (no hair told apart),
@@ -359,7 +445,30 @@ pub fn hair_volume_from_full(
     let aligned = alignment.similarity.apply_mesh(&oriented);
     drop(oriented);
     let thin = repair::cluster_vertices(&aligned, opts.sdf_cell_voxels * opts.subtract.voxel)?;
-    let volume = subtract_bust(&thin, &bust.mesh, &bust.scalp_patch, &opts.subtract)?;
+    let bounds = match opts.hair_box_margin_voxels {
+        Some(m) => {
+            // `aligned` keeps the welded vertex order, so `welded_hair` indexes it.
+            let (lo, hi) = aligned
+                .positions()
+                .iter()
+                .zip(&region.welded_hair)
+                .filter(|(_, h)| **h)
+                .fold(
+                    (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+                    |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)),
+                );
+            let pad = Vec3::splat(m.max(0.0) * opts.subtract.voxel);
+            (lo - pad, hi + pad)
+        }
+        None => thin.bounding_box(),
+    };
+    let volume = subtract_bust_within(
+        &thin,
+        bust.query(),
+        &bust.scalp_patch,
+        bounds,
+        &opts.subtract,
+    )?;
     Ok(FromFull {
         volume,
         region,

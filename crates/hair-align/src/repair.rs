@@ -232,3 +232,208 @@ mod cluster_tests {
     }
     use hair_mesh::MeshQuery as MeshQueryAlias;
 }
+
+/// Cell size of [`weld_vertices`]'s hash grid, in tolerances: a vertex farther than the
+/// tolerance from every face of its cell (most vertices) is only compared within its cell.
+const WELD_CELL_TOLERANCES: f64 = 64.0;
+
+/// Merges vertices closer than `tolerance`, like `hair_mesh::topology::weld_vertices` but
+/// sort-based and parallel (that one walks a `HashMap` grid serially: ~1 s on 500k vertices).
+///
+/// Each vertex `i` points to the smallest index `j` with `|p_j − p_i| ≤ tolerance` (found in
+/// its cell of a grid of [`WELD_CELL_TOLERANCES`]-tolerance cubes, and in the neighbouring
+/// cells only across the faces it lies within `tolerance` of); chains are followed, so a vertex
+/// joins the smallest index of its chain. New vertices are numbered in order of their
+/// representative (first occurrence), whose attributes (normal, colour, UV) they keep; faces
+/// that collapse are removed. For clusters of copies much tighter than `tolerance` and farther
+/// apart than it (a soup's duplicated vertices) this is exactly the hair-mesh result.
+/// `tolerance ≤ 0`, NaN or infinite merges exact duplicates only.
+///
+/// Returns the welded mesh and `remap` (`remap[old] = new`, shape `[mesh.vertex_count()]`).
+///
+/// # Units
+/// `tolerance` in metres.
+///
+/// # Errors
+/// [`AlignError::Mesh`] when every face collapsed.
+pub fn weld_vertices(mesh: &TriMesh, tolerance: f32) -> Result<(TriMesh, Vec<u32>), AlignError> {
+    let p = mesh.positions();
+    let n = p.len();
+    let exact = !(tolerance.is_finite() && tolerance > 0.0);
+    let cell = WELD_CELL_TOLERANCES * tolerance as f64;
+    let inv = if exact { 0.0 } else { 1.0 / cell };
+    let key_of = |q: Vec3| -> [i64; 3] {
+        if exact {
+            // +0.0 and −0.0 weld together.
+            (q + Vec3::ZERO).to_array().map(|c| c.to_bits() as i64)
+        } else {
+            [q.x, q.y, q.z].map(|c| (c as f64 * inv).floor() as i64)
+        }
+    };
+    let mut order: Vec<([i64; 3], u32)> = p
+        .par_iter()
+        .enumerate()
+        .map(|(i, q)| (key_of(*q), i as u32))
+        .collect();
+    order.par_sort_unstable();
+    // The run of `order` holding cell `k` (ascending vertex index within it).
+    let run = |k: [i64; 3]| -> &[([i64; 3], u32)] {
+        let lo = order.partition_point(|e| e.0 < k);
+        let hi = lo + order[lo..].partition_point(|e| e.0 == k);
+        &order[lo..hi]
+    };
+    let tol2 = tolerance * tolerance;
+    // First vertex of a run within the tolerance of q (the run is sorted by index).
+    let first_near = |r: &[([i64; 3], u32)], q: Vec3| -> Option<u32> {
+        r.iter()
+            .map(|e| e.1)
+            .find(|&j| exact || (p[j as usize] - q).length_squared() <= tol2)
+    };
+    let mut rep: Vec<u32> = order
+        .par_iter()
+        .with_min_len(1024)
+        .enumerate()
+        .map(|(s, &(k, i))| {
+            let q = p[i as usize];
+            // This cell's run: from the first entry with key k.
+            let start = s - order[..s].iter().rev().take_while(|e| e.0 == k).count();
+            let end = s + order[s..].iter().take_while(|e| e.0 == k).count();
+            let mut best = first_near(&order[start..end], q).unwrap_or(i).min(i);
+            if !exact {
+                // Neighbour cells across the faces q is within the tolerance of (at most one
+                // face per axis: the cell is much wider than two tolerances).
+                let side: [i64; 3] = std::array::from_fn(|a| {
+                    let (c, lo) = (q[a] as f64, k[a] as f64 * cell);
+                    if c - lo <= tolerance as f64 {
+                        -1
+                    } else if lo + cell - c <= tolerance as f64 {
+                        1
+                    } else {
+                        0
+                    }
+                });
+                for mask in 1..8usize {
+                    if (0..3).any(|a| mask >> a & 1 == 1 && side[a] == 0) {
+                        continue;
+                    }
+                    let nk: [i64; 3] = std::array::from_fn(|a| {
+                        k[a] + if mask >> a & 1 == 1 { side[a] } else { 0 }
+                    });
+                    if let Some(j) = first_near(run(nk), q) {
+                        best = best.min(j);
+                    }
+                }
+            }
+            best
+        })
+        .collect();
+    // `rep` is in `order` order: scatter to vertex order, then follow chains (rep[i] ≤ i, so
+    // one pass in index order resolves them).
+    let mut to_vertex = vec![0u32; n];
+    for (&(_, i), &r) in order.iter().zip(&rep) {
+        to_vertex[i as usize] = r;
+    }
+    rep = to_vertex;
+    let mut remap = vec![0u32; n];
+    let mut reps: Vec<u32> = Vec::new();
+    for i in 0..n {
+        let r = rep[rep[i] as usize];
+        rep[i] = r;
+        remap[i] = if r as usize == i {
+            reps.push(i as u32);
+            (reps.len() - 1) as u32
+        } else {
+            remap[r as usize]
+        };
+    }
+    let positions = reps.iter().map(|&i| p[i as usize]).collect();
+    let triangles = mesh
+        .triangles()
+        .par_iter()
+        .map(|t| t.map(|v| remap[v as usize]))
+        .collect();
+    fn pick<T: Copy + Send + Sync>(v: Option<&[T]>, old: &[u32]) -> Option<Vec<T>> {
+        v.map(|v| old.par_iter().map(|&i| v[i as usize]).collect())
+    }
+    let attrs = VertexAttributes {
+        normals: pick(mesh.normals(), &reps),
+        colors: pick(mesh.colors(), &reps),
+        uvs: pick(mesh.uvs(), &reps),
+        texture: mesh.texture().cloned(),
+    };
+    let (welded, _) = TriMesh::with_attributes(positions, triangles, attrs, Validation::Clean)
+        .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
+    Ok((welded, remap))
+}
+
+#[cfg(test)]
+mod weld_tests {
+    use super::*;
+
+    /// A soup of `mesh` (three own vertices per face) with copies jittered by `jitter`.
+    fn soup(mesh: &TriMesh, jitter: f32) -> TriMesh {
+        let p = mesh.positions();
+        let mut pos = Vec::new();
+        let mut tri = Vec::new();
+        for (f, t) in mesh.triangles().iter().enumerate() {
+            let b = pos.len() as u32;
+            for (c, &i) in t.iter().enumerate() {
+                // Deterministic pseudo-random jitter per copy.
+                let h = ((f * 3 + c) as u32).wrapping_mul(2_654_435_761);
+                let d = Vec3::new(
+                    (h & 0xff) as f32 / 255.0 - 0.5,
+                    (h >> 8 & 0xff) as f32 / 255.0 - 0.5,
+                    (h >> 16 & 0xff) as f32 / 255.0 - 0.5,
+                );
+                pos.push(p[i as usize] + jitter * d);
+            }
+            tri.push([b, b + 1, b + 2]);
+        }
+        TriMesh::new(pos, tri, Validation::Strict).expect("soup").0
+    }
+
+    #[test]
+    fn weld_matches_hair_mesh_on_soups_and_restores_the_indexed_mesh() {
+        let s = hair_mesh::primitives::icosphere(0.1, 4);
+        for (jitter, tol) in [(0.0, 0.0), (0.0, 1e-6), (1e-7, 1e-5), (2e-6, 1e-4)] {
+            let m = soup(&s, jitter);
+            let (a, ra) = weld_vertices(&m, tol).expect("weld");
+            let (b, rb) = hair_mesh::topology::weld_vertices(&m, tol).expect("hair-mesh weld");
+            assert_eq!(ra, rb, "jitter {jitter} tol {tol}");
+            assert_eq!(a.triangles(), b.triangles());
+            assert_eq!(a.positions(), b.positions());
+            assert_eq!(
+                a.vertex_count(),
+                s.vertex_count(),
+                "jitter {jitter} tol {tol}"
+            );
+            assert_eq!(a.face_count(), s.face_count());
+        }
+        // Too small a tolerance for the jitter: nothing welds.
+        let m = soup(&s, 1e-4);
+        let (a, _) = weld_vertices(&m, 1e-7).expect("weld");
+        assert_eq!(a.vertex_count(), m.vertex_count());
+        // Every face collapses into one vertex: an error, not a panic.
+        assert!(weld_vertices(&m, 1.0).is_err());
+        assert!(weld_vertices(&m, f32::INFINITY).is_ok());
+    }
+
+    #[test]
+    fn weld_across_cell_faces() {
+        // Copies straddling a grid cell face (the cell is 64 tolerances) still weld.
+        let tol = 1e-3f32;
+        let face = (WELD_CELL_TOLERANCES as f32) * tol * 3.0;
+        let p = vec![
+            Vec3::new(face - 1e-4, 0.01, 0.02),
+            Vec3::new(0.5, 0.01, 0.02),
+            Vec3::new(0.3, 0.4, 0.02),
+            Vec3::new(face + 1e-4, 0.01, 0.02),
+        ];
+        let m = TriMesh::new(p, vec![[0, 1, 2], [3, 2, 1]], Validation::Strict)
+            .expect("m")
+            .0;
+        let (w, remap) = weld_vertices(&m, tol).expect("weld");
+        assert_eq!(remap, vec![0, 1, 2, 0]);
+        assert_eq!(w.vertex_count(), 3);
+    }
+}
