@@ -652,8 +652,15 @@ fn run_cmd(
     .map_err(|e| e.to_string())?;
     let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;
     let spin = Spinner::new("run (LMM)");
-    let rec =
-        hairgen::pipeline::reconstruct_from_volume(vol, align, Some(&vd), &bust_t, &cfg, &spin);
+    let rec = hairgen::pipeline::reconstruct_from_volume(
+        vol,
+        align,
+        Some(&vd),
+        Some(scene),
+        &bust_t,
+        &cfg,
+        &spin,
+    );
     spin.done();
     let mut rec = rec.map_err(|e| e.to_string())?;
     rec.report.landmark_detector = landmark_report;

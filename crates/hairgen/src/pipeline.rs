@@ -778,28 +778,51 @@ pub fn reconstruct_with_landmarks(
     let (vol, align) = report.time(p, "align+subtract", || {
         hair_volume_with_landmarks(full, bust, cfg, landmarks)
     })?;
-    volume_to_strands(vol, align, views_dir, bust, cfg, report, p)
+    volume_to_strands(vol, align, views_dir, None, bust, cfg, report, p)
 }
 
 /// The rest of [`reconstruct_with`] for a hair volume the caller already has from
 /// [`hair_volume`] (e.g. after rendering views for an LMM from it): no second alignment or
-/// subtraction.
+/// subtraction. `scene`: the renders of those views from [`render_views`], if the caller has
+/// them (one per view of `views_dir`, same cameras), so they are not rendered again.
 pub fn reconstruct_from_volume(
     vol: HairVolume,
     align: AlignSummary,
     views_dir: Option<&ViewsDir>,
+    scene: Option<Vec<SceneView>>,
     bust: &BustTemplate,
     cfg: &Config,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
-    volume_to_strands(vol, align, views_dir, bust, cfg, Report::for_config(cfg), p)
+    let views = match views_dir {
+        Some(d) => d.views().to_vec(),
+        None => standard_views_for(&vol.mesh, cfg)?,
+    };
+    let scene = scene.filter(|s| {
+        s.len() == views.len()
+            && s.iter()
+                .zip(&views)
+                .all(|(sv, v)| sv.view.name == v.name && sv.view.camera == v.camera)
+    });
+    volume_to_strands(
+        vol,
+        align,
+        views_dir,
+        scene,
+        bust,
+        cfg,
+        Report::for_config(cfg),
+        p,
+    )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn volume_to_strands(
     vol: HairVolume,
     align: AlignSummary,
     views_dir: Option<&ViewsDir>,
+    scene: Option<Vec<SceneView>>,
     bust: &BustTemplate,
     cfg: &Config,
     mut report: Report,
@@ -816,7 +839,10 @@ fn volume_to_strands(
         Some(d) => d.views().to_vec(),
         None => standard_views_for(&vol.mesh, cfg)?,
     };
-    let scene = report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?;
+    let scene = match scene {
+        Some(s) => s,
+        None => report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?,
+    };
     let guidance = match views_dir {
         Some(d) => report.time(p, "read views", || read_guidance(d))?,
         None => vec![ViewGuidance::default(); scene.len()],

@@ -237,6 +237,16 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
             .unwrap()
             .ends_with("astronaut.png")
     );
+    // The views rendered for the LMM are reused: no second "render" stage.
+    let stages: Vec<&str> = report["stage_seconds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s[0].as_str().unwrap())
+        .collect();
+    assert!(!stages.contains(&"render"), "{stages:?}");
+    assert!(stages.contains(&"semantics"), "{stages:?}");
+    assert_eq!(report["alignment"]["landmark_source"], "geometric");
     // A portrait that is not an image is refused before any model is called.
     let txt = tmp.path().join("portrait.txt");
     std::fs::write(&txt, "hello").unwrap();
