@@ -26,7 +26,7 @@ use crate::options::SemanticsOptions;
 use crate::parting::{Parting, PartingSource, fit_polylines, merge_partings};
 use crate::project::{Projection, ViewInput, project_views_with_scalp};
 use crate::region::Region;
-use crate::regions::{constrained_groups, label_regions_within, masked_components};
+use crate::regions::{constrained_groups, label_regions_within};
 
 /// Head radius assumed by the detector when neither a scalp nor a head mesh gives one.
 ///
@@ -603,44 +603,70 @@ fn gathering_domain(
         return none();
     };
     let below: Vec<bool> = (0..n).map(|v| free(v) && positions[v].y < h).collect();
-    // Scalp distance (bounded query: beyond `radius` only "far" matters) and "outside the
-    // footprint" of the below-`h` vertices.
-    let radius = opts
-        .gathering_max_scalp_distance
-        .max(opts.loose_seed_min_scalp_distance);
-    let info: Vec<(f32, bool)> = (0..n)
+    let gmax = opts.gathering_max_scalp_distance;
+    let seed_min = opts.loose_seed_min_scalp_distance;
+    // Scalp distances are bounded queries: beyond `radius` only "far" matters.
+    let radius = gmax.max(seed_min);
+    let bounds = ScalpDistanceBounds::new(positions, &below, sq, radius);
+    let exact = |v: usize| {
+        sq.closest_point_within(positions[v], radius)
+            .map_or(f32::INFINITY, |c| c.distance)
+    };
+    // Outside the footprint (see the docs), with the scalp distance when it was needed.
+    let outside = |v: usize| -> bool {
+        let (lo, _) = bounds.at(v);
+        if lo > gmax {
+            return true;
+        }
+        let ds = exact(v);
+        ds > gmax
+            || head_query.is_some_and(|hq| {
+                hq.closest_point_within(positions[v], ds)
+                    .is_some_and(|c| c.distance + opts.gathering_footprint_tolerance < ds)
+            })
+    };
+    // Seeds: below-`h` vertices at least `seed_min` from the scalp that are outside.
+    let seeds: Vec<u32> = (0..n as u32)
         .into_par_iter()
-        .map(|v| {
+        .filter(|&v| {
+            let v = v as usize;
             if !below[v] {
-                return (0.0, false);
+                return false;
             }
-            let p = positions[v];
-            let ds = sq
-                .closest_point_within(p, radius)
-                .map_or(f32::INFINITY, |c| c.distance);
-            let outside = ds > opts.gathering_max_scalp_distance
-                || head_query.is_some_and(|hq| {
-                    hq.closest_point_within(p, ds)
-                        .is_some_and(|c| c.distance + opts.gathering_footprint_tolerance < ds)
-                });
-            (ds, outside)
+            let (lo, hi) = bounds.at(v);
+            let far = lo >= seed_min || (hi >= seed_min && exact(v) >= seed_min);
+            far && outside(v)
         })
         .collect();
-    let outside: Vec<bool> = info.iter().map(|i| i.1).collect();
-    let (comp, sizes) = masked_components(nbr, &outside);
-    let mut reach = vec![0.0f32; sizes.len()];
-    for v in 0..n {
-        if comp[v] != u32::MAX {
-            let r = &mut reach[comp[v] as usize];
-            *r = r.max(info[v].0);
+    // Hanging hair = the outside components holding a seed: a level-synchronous flood over
+    // outside below-`h` vertices, the outside test evaluated (in parallel) only on the front.
+    let mut hanging = vec![false; n];
+    for &v in &seeds {
+        hanging[v as usize] = true;
+    }
+    let mut visited = hanging.clone();
+    let mut front = seeds;
+    while !front.is_empty() {
+        let mut next: Vec<u32> = Vec::new();
+        for &u in &front {
+            for &v in nbr.row(u as usize) {
+                if below[v as usize] && !visited[v as usize] {
+                    visited[v as usize] = true;
+                    next.push(v);
+                }
+            }
+        }
+        let keep: Vec<bool> = next.par_iter().map(|&v| outside(v as usize)).collect();
+        front = next
+            .into_iter()
+            .zip(keep)
+            .filter_map(|(v, k)| k.then_some(v))
+            .collect();
+        for &v in &front {
+            hanging[v as usize] = true;
         }
     }
-    let mut hanging: Vec<bool> = (0..n)
-        .map(|v| {
-            comp[v] != u32::MAX && reach[comp[v] as usize] >= opts.loose_seed_min_scalp_distance
-        })
-        .collect();
-    // The hanging hair's below-`h` surface: flood from the seeds over below-`h` vertices.
+    // The hanging hair's below-`h` surface: flood from it over below-`h` vertices.
     let mut queue: VecDeque<u32> = (0..n as u32).filter(|&v| hanging[v as usize]).collect();
     while let Some(u) = queue.pop_front() {
         let pu = positions[u as usize];
@@ -653,6 +679,77 @@ fn gathering_domain(
         }
     }
     (hanging.iter().map(|h| !h).collect(), hanging)
+}
+
+/// Side of the cells of [`ScalpDistanceBounds`].
+///
+/// # Units
+/// Metres.
+pub const DISTANCE_BOUND_CELL: f32 = 0.005;
+
+/// Lipschitz bounds on the scalp distance of a vertex set: one exact (bounded) query per
+/// occupied [`DISTANCE_BOUND_CELL`] cube, at the cell's first vertex `r`; any vertex `v` of the
+/// cell then has `d(v) ∈ [d(r) − |v − r|, d(r) + |v − r|]` (distance to a set is 1-Lipschitz).
+/// A representative beyond the query radius `R' = radius + √3·cell` gives `[R' − |v − r|, ∞)`.
+struct ScalpDistanceBounds<'a> {
+    positions: &'a [Vec3],
+    /// Per vertex: its cell's representative (`u32::MAX` outside the set).
+    rep: Vec<u32>,
+    /// Exact distance of each representative (`∞` beyond `R'`), indexed by vertex.
+    rep_distance: std::collections::HashMap<u32, f32>,
+    /// `R'`.
+    ///
+    /// # Units
+    /// Metres.
+    reach: f32,
+}
+
+impl<'a> ScalpDistanceBounds<'a> {
+    fn new(positions: &'a [Vec3], set: &[bool], sq: &MeshQuery, radius: f32) -> Self {
+        let mut cells: std::collections::HashMap<[i32; 3], u32> = std::collections::HashMap::new();
+        let mut rep = vec![u32::MAX; positions.len()];
+        for (v, p) in positions.iter().enumerate() {
+            if !set[v] || !p.is_finite() {
+                continue;
+            }
+            let key = (*p / DISTANCE_BOUND_CELL).floor().as_ivec3().to_array();
+            rep[v] = *cells.entry(key).or_insert(v as u32);
+        }
+        let reach = radius + 3f32.sqrt() * DISTANCE_BOUND_CELL;
+        let reps: Vec<u32> = cells.into_values().collect();
+        let rep_distance = reps
+            .par_iter()
+            .map(|&r| {
+                let d = sq
+                    .closest_point_within(positions[r as usize], reach)
+                    .map_or(f32::INFINITY, |c| c.distance);
+                (r, d)
+            })
+            .collect();
+        ScalpDistanceBounds {
+            positions,
+            rep,
+            rep_distance,
+            reach,
+        }
+    }
+
+    /// `(lower, upper)` bound of vertex `v`'s scalp distance (`(0, ∞)` outside the set).
+    ///
+    /// # Units
+    /// Metres.
+    fn at(&self, v: usize) -> (f32, f32) {
+        let r = self.rep[v];
+        let Some(&d) = self.rep_distance.get(&r) else {
+            return (0.0, f32::INFINITY);
+        };
+        let e = self.positions[v].distance(self.positions[r as usize]);
+        if d.is_finite() {
+            ((d - e).max(0.0), d + e)
+        } else {
+            (self.reach - e, f32::INFINITY)
+        }
+    }
 }
 
 /// Unseen non-scalp vertices take the vote of the nearest (in edges) seen vertex.
@@ -685,4 +782,37 @@ fn fill_unseen(
         ));
     }
     out.into_iter().map(|v| v.unwrap_or(false)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hair_mesh::primitives::grid;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(16))]
+        /// The cell bounds contain the exact (bounded) distance of every vertex of the set.
+        #[test]
+        fn distance_bounds_contain_the_exact_distance(
+            pts in proptest::collection::vec((-0.1f32..0.1, -0.1f32..0.1, -0.08f32..0.08), 1..200),
+            radius in 0.01f32..0.06,
+        ) {
+            let scalp = grid(0.1, 0.1, 8, 8);
+            let sq = MeshQuery::new(&scalp);
+            let p: Vec<Vec3> = pts.iter().map(|&(x, y, z)| Vec3::new(x, y, z)).collect();
+            let set: Vec<bool> = (0..p.len()).map(|v| v % 5 != 3).collect();
+            let b = ScalpDistanceBounds::new(&p, &set, &sq, radius);
+            for v in 0..p.len() {
+                let (lo, hi) = b.at(v);
+                if !set[v] {
+                    prop_assert_eq!((lo, hi), (0.0, f32::INFINITY));
+                    continue;
+                }
+                let exact = sq.closest_point(p[v]).distance;
+                prop_assert!(lo <= exact + 1e-5 && exact <= hi + 1e-5, "{} ∉ [{}, {}]", exact, lo, hi);
+                prop_assert!(lo >= radius.min(exact) - 2.0 * 3f32.sqrt() * DISTANCE_BOUND_CELL - 1e-5);
+            }
+        }
+    }
 }

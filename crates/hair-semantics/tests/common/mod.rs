@@ -181,7 +181,12 @@ pub fn fixture_case(style: &str) -> GtCase {
 
 /// Generates a small case of `style` (hair-synth `SynthOptions::small()`).
 pub fn generated_case(style: hair_synth::Style) -> GtCase {
-    let case = hair_synth::generate(style, &hair_synth::SynthOptions::small()).expect("generate");
+    generated_case_with(style, &hair_synth::SynthOptions::small())
+}
+
+/// Generates a case of `style` with the given hair-synth preset.
+pub fn generated_case_with(style: hair_synth::Style, opts: &hair_synth::SynthOptions) -> GtCase {
+    let case = hair_synth::generate(style, opts).expect("generate");
     let (bust, scalp_patch) = bust();
     let views = case.views.iter().map(|v| v.view.clone()).collect();
     let overlays = case
