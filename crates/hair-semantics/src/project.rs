@@ -25,7 +25,10 @@ use crate::overlay::{OverlayKind, parse_overlay};
 pub struct ViewInput<'a> {
     /// The view (name and camera).
     pub view: &'a View,
-    /// The hair mesh's G-buffer for this view; rasterized here when `None`.
+    /// The hair mesh's G-buffer for this view; rasterized here when `None`. Face ids at or
+    /// above the mesh's face count are occluders (e.g. a G-buffer of `hair ∪ bust` with the
+    /// bust's faces numbered after the hair's): their pixels count as not hair, so such a
+    /// buffer needs no filtering (see also [`occluded_gbuffer`]).
     pub gbuffer: Option<&'a GBuffer>,
     /// `views/<name>.parting.png`: render + red parting lines.
     pub parting: Option<&'a RgbImage>,
@@ -177,19 +180,11 @@ fn project_one(
             got: (g.width, g.height),
         });
     }
-    let nf = mesh.face_count();
-    if let Some(&face) = g
-        .face_id
-        .iter()
-        .find(|&&f| f != NO_FACE && f as usize >= nf)
-    {
-        return Err(SemanticsError::FaceOutOfRange {
-            view: name.to_string(),
-            face,
-            face_count: nf,
-        });
-    }
-    let coverage = g.mask();
+    // Face ids ≥ the mesh's face count are occluders (e.g. the bust rasterized with the hair):
+    // such a pixel is not hair and shows nothing of the mesh (like `NO_FACE`).
+    let nf = mesh.face_count() as u32;
+    let own = |i: usize| g.face_id[i] < nf;
+    let coverage: Vec<bool> = g.face_id.iter().map(|&f| f < nf).collect();
     let size = (cam.width, cam.height);
     let mut parting = None;
     let mut parting_scalp = Vec::new();
@@ -214,6 +209,7 @@ fn project_one(
         parting = Some(
             pixels
                 .iter()
+                .filter(|&&i| own(i))
                 .filter_map(|&i| g.surface_point(mesh, i))
                 .collect(),
         );
@@ -228,6 +224,7 @@ fn project_one(
             })?;
             parting_scalp = pixels
                 .iter()
+                .filter(|&&i| own(i))
                 .filter_map(|&i| Some((gs.surface_point(sm, i)?, g.surface_point(mesh, i)?)))
                 .filter(|(s, o)| s.distance(*o) <= MAX_PARTING_DEPTH)
                 .collect();
@@ -249,7 +246,7 @@ fn project_one(
         let (mut seen_px, mut blue_px) = (vec![0u32; nv], vec![0u32; nv]);
         let tris = mesh.triangles();
         for (i, &f) in g.face_id.iter().enumerate() {
-            if f == NO_FACE {
+            if f >= nf {
                 continue;
             }
             let b = u32::from(m.mask[i]);
@@ -279,7 +276,7 @@ fn project_one(
 /// view order.
 ///
 /// # Errors
-/// Wrong image or G-buffer size, G-buffer face ids out of range, rasterization failure.
+/// Wrong image or G-buffer size, rasterization failure.
 pub fn project_views(
     mesh: &TriMesh,
     views: &[ViewInput<'_>],

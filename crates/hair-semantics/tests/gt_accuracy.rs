@@ -396,3 +396,62 @@ fn detector_on_synth_cases() {
         }
     }
 }
+
+/// G-buffers of `Ω ∪ bust` (bust faces numbered after Ω's, not filtered): face ids beyond Ω
+/// are occluders, so the partition equals the one through `occluded_gbuffer`.
+#[test]
+fn unfiltered_union_gbuffers_treat_extra_faces_as_occluders() {
+    use hair_mesh::{TriMesh, Validation};
+    use hair_render::{RasterOptions, rasterize};
+    let c = case("ponytail");
+    let off = c.omega.vertex_count() as u32;
+    let mut p = c.omega.positions().to_vec();
+    p.extend_from_slice(c.bust.positions());
+    let mut t = c.omega.triangles().to_vec();
+    t.extend(c.bust.triangles().iter().map(|f| f.map(|i| i + off)));
+    let (scene, _) = TriMesh::new(p, t, Validation::Strict).expect("union");
+    let raw: Vec<_> = c
+        .views
+        .iter()
+        .map(|v| rasterize(&scene, &v.camera, &RasterOptions::default()).expect("raster"))
+        .collect();
+    let nf = c.omega.face_count() as u32;
+    let occluder_px: usize = raw
+        .iter()
+        .map(|g| {
+            g.face_id
+                .iter()
+                .filter(|&&f| f != hair_render::NO_FACE && f >= nf)
+                .count()
+        })
+        .sum();
+    assert!(occluder_px > 1000, "{occluder_px} bust pixels");
+    let input = hair_semantics::SemanticsInput {
+        views: c
+            .views
+            .iter()
+            .zip(&raw)
+            .zip(&c.overlays)
+            .map(|((v, g), o)| hair_semantics::ViewInput {
+                view: v,
+                gbuffer: Some(g),
+                parting: o.parting.as_ref(),
+                constrained: o.constrained.as_ref(),
+            })
+            .collect(),
+        scalp_mesh: Some(&c.scalp_patch),
+        head: Some(&c.bust),
+        ..hair_semantics::SemanticsInput::default()
+    };
+    let out = hair_semantics::partition(
+        &c.omega,
+        &c.scalp_flags,
+        &input,
+        &SemanticsOptions::default(),
+    )
+    .expect("partition");
+    let reference = c.run();
+    assert_eq!(out.group_count, reference.group_count);
+    assert_eq!(out.regions, reference.regions);
+    assert_eq!(out.interfaces, reference.interfaces);
+}
