@@ -94,8 +94,10 @@ pub struct SemanticsOptions {
     /// Components (8-connected) with fewer pixels are specks and removed
     /// (default [`DEFAULT_SPECK_PX`]).
     pub speck_px: u32,
-    /// Parting components whose skeleton has fewer pixels than this fraction of the image
-    /// diagonal are removed (default [`DEFAULT_MIN_PARTING_LENGTH_FRACTION`]).
+    /// Parting skeleton strokes with fewer pixels than this fraction of the image diagonal are
+    /// removed unless another stroke lies within that many pixels (a dotted line stays; see
+    /// [`crate::overlay::remove_isolated_short_strokes`]; default
+    /// [`DEFAULT_MIN_PARTING_LENGTH_FRACTION`]).
     pub min_parting_length_fraction: f32,
     /// Constrained components smaller than this fraction of the covered pixels are removed
     /// (default [`DEFAULT_MIN_CONSTRAINED_AREA_FRACTION`]).

@@ -187,7 +187,7 @@ pub fn parse_overlay(
     if kind == OverlayKind::Parting {
         zhang_suen_thin(&mut mask, w as usize, h as usize);
         let diag = ((w as f32).hypot(h as f32) * opts.min_parting_length_fraction).ceil() as usize;
-        let (m2, removed2) = remove_small_components(&mask, w, h, diag.max(1));
+        let (m2, removed2) = remove_isolated_short_strokes(&mask, w, h, diag.max(1));
         mask = m2;
         if removed2 > 0 && removed == 0 {
             diagnostics.push(Diagnostic::view(
@@ -266,9 +266,73 @@ pub fn remove_small_components(
     (out, removed)
 }
 
-/// Zhang–Suen thinning (Zhang & Suen 1984, CACM 27(3)) of a row-major mask in place: reduces
-/// strokes to 8-connected one-pixel skeletons, preserving their connectivity and end points.
-/// Written here because imageproc has no thinning.
+/// Removes 8-connected skeleton strokes of fewer than `min_pixels` pixels **that have no
+/// pixel of another stroke within `min_pixels` pixels** (Chebyshev distance): an isolated short
+/// stroke is a speck, but a line drawn dotted (a parting visible only in places, each piece
+/// shorter than `min_pixels`) is kept whole. Returns the cleaned mask and the number of pixels
+/// removed.
+pub fn remove_isolated_short_strokes(
+    mask: &[bool],
+    width: u32,
+    height: u32,
+    min_pixels: usize,
+) -> (Vec<bool>, usize) {
+    let img = GrayImage::from_fn(width, height, |x, y| {
+        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
+    });
+    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
+    let (w, h) = (width as i64, height as i64);
+    let label = |x: i64, y: i64| labels.get_pixel(x as u32, y as u32).0[0] as usize;
+    let mut pixels: Vec<Vec<(i64, i64)>> = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let l = label(x, y);
+            if l > 0 {
+                if pixels.len() <= l {
+                    pixels.resize(l + 1, Vec::new());
+                }
+                pixels[l].push((x, y));
+            }
+        }
+    }
+    let r = min_pixels as i64;
+    let near_other = |l: usize| {
+        pixels[l].iter().any(|&(x, y)| {
+            (y.saturating_sub(r).max(0)..=(y + r).min(h - 1)).any(|yy| {
+                (x.saturating_sub(r).max(0)..=(x + r).min(w - 1)).any(|xx| {
+                    let m = label(xx, yy);
+                    m > 0 && m != l
+                })
+            })
+        })
+    };
+    let drop: Vec<bool> = (0..pixels.len())
+        .map(|l| l > 0 && pixels[l].len() < min_pixels && !near_other(l))
+        .collect();
+    let mut removed = 0;
+    let out = labels
+        .pixels()
+        .map(|p| {
+            let l = p.0[0] as usize;
+            if l == 0 {
+                false
+            } else if drop[l] {
+                removed += 1;
+                false
+            } else {
+                true
+            }
+        })
+        .collect();
+    (out, removed)
+}
+
+/// Zhang–Suen thinning (Zhang & Suen 1984, CACM 27(3)) with the Lü–Wang correction (Lü &
+/// Wang 1986, Pattern Recognit. Lett. 4: a pixel needs at least 3 set neighbours, not 2, to be
+/// deleted, so 2-pixel-thick diagonal strokes are not eroded away from their ends) of a
+/// row-major mask in place: reduces strokes to 8-connected (nearly) one-pixel skeletons,
+/// preserving their connectivity and end points. Written here because imageproc has no
+/// thinning.
 pub fn zhang_suen_thin(mask: &mut [bool], w: usize, h: usize) {
     if w < 3 || h < 3 {
         return;
@@ -298,7 +362,8 @@ pub fn zhang_suen_thin(mask: &mut [bool], w: usize, h: usize) {
                         at(-1, -1),
                     ];
                     let b = p.iter().filter(|&&v| v).count();
-                    if !(2..=6).contains(&b) {
+                    // Lü–Wang: B ≥ 3 (Zhang–Suen's B ≥ 2 erodes 2-px-thick diagonals away).
+                    if !(3..=6).contains(&b) {
                         continue;
                     }
                     let a = (0..8).filter(|&k| !p[k] && p[(k + 1) % 8]).count();
