@@ -122,6 +122,15 @@ pub struct Traced {
     pub groom: Groom,
     /// Counts and derived parameters.
     pub report: TraceReport,
+    /// Per output strand (shape `[strands]`): why its tip end stopped (forward strands: the
+    /// strand's stop; gap-filled strands: the stop of the half that became the tip side).
+    pub tip_stops: Vec<StopReason>,
+}
+
+fn tmark(what: &str, t: std::time::Instant) {
+    if std::env::var_os("HAIR_TRACE_TIMINGS").is_some() {
+        eprintln!("  [trace] {what}: {:.3} s", t.elapsed().as_secs_f64());
+    }
 }
 
 fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
@@ -247,9 +256,11 @@ pub fn trace<D: Domain + ?Sized>(
     }
     match options.interpolation {
         Interpolation::Baked => {
+            let tb = std::time::Instant::now();
             let baked =
                 BakedField::new(field, r, options.bake_spacing_factor * r, options.fallback);
             let spacing = baked.spacing();
+            tmark("bake", tb);
             let mut out = trace_with(&baked, field, domain, scalp, options, mean_nn, r, step)?;
             out.report.bake_spacing = Some(spacing);
             Ok(out)
@@ -264,8 +275,8 @@ pub fn trace<D: Domain + ?Sized>(
 /// A traced strand before assembly into the groom.
 struct Batch {
     points: Vec<Vec3>,
-    /// Per kept strand: root index, first point in `points`, point count.
-    strands: Vec<(u32, u32, u32)>,
+    /// Per kept strand: root index, first point in `points`, point count, stop reason.
+    strands: Vec<(u32, u32, u32, StopReason)>,
     stops: StopCounts,
     dropped_short: usize,
 }
@@ -291,6 +302,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     };
     let grace = options.root_grace_factor * r;
 
+    let tt = std::time::Instant::now();
     // Forward tracing, in fixed chunks of roots.
     let n = options.strands;
     // Roots by index (strand i from its own generator), traced in Morton order of the roots so
@@ -327,7 +339,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 batch.stops.add(reason);
                 let count = batch.points.len() - mark;
                 if count >= 2 {
-                    batch.strands.push((i, mark as u32, count as u32));
+                    batch.strands.push((i, mark as u32, count as u32, reason));
                 } else {
                     batch.points.truncate(mark);
                     batch.dropped_short += 1;
@@ -337,14 +349,16 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         })
         .collect();
 
+    tmark("forward", tt);
+    let tt = std::time::Instant::now();
     // Where each kept strand's points are: (batch, start, count), by root index.
-    let mut located: Vec<Option<(u32, u32, u32)>> = vec![None; n];
+    let mut located: Vec<Option<(u32, u32, u32, StopReason)>> = vec![None; n];
     let mut forward_stops = StopCounts::default();
     let mut dropped_short = 0;
     let mut total_points = 0usize;
     for (b, batch) in batches.iter().enumerate() {
-        for &(i, start, count) in &batch.strands {
-            located[i as usize] = Some((b as u32, start, count));
+        for &(i, start, count, reason) in &batch.strands {
+            located[i as usize] = Some((b as u32, start, count, reason));
         }
         forward_stops.merge(&batch.stops);
         dropped_short += batch.dropped_short;
@@ -354,8 +368,10 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0usize);
     let mut uvs: Vec<Option<Vec2>> = Vec::with_capacity(n);
+    let mut tip_stops: Vec<StopReason> = Vec::with_capacity(n);
     for (i, loc) in located.iter().enumerate() {
-        if let Some((b, start, count)) = *loc {
+        if let Some((b, start, count, reason)) = *loc {
+            tip_stops.push(reason);
             let (start, count) = (start as usize, count as usize);
             points.extend_from_slice(&batches[b as usize].points[start..start + count]);
             offsets.push(points.len());
@@ -371,6 +387,8 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         });
     }
 
+    tmark("assemble", tt);
+    let tt = std::time::Instant::now();
     // Coverage after forward tracing.
     let volume = field.volume_indices();
     let positions = field.positions();
@@ -386,6 +404,8 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let n_covered_forward = covered_forward.iter().filter(|&&c| c).count();
     let seeds: Vec<usize> = (0..volume.len()).filter(|&k| !covered_forward[k]).collect();
 
+    tmark("coverage_fwd", tt);
+    let tt = std::time::Instant::now();
     // Gap filling.
     let mut gap = GapTally::default();
     let mut gap_map = PointMap::new(cells);
@@ -446,7 +466,8 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 }
                 gap.stops.merge(&cand.stops);
                 match cand.strand {
-                    Some((strand, uv)) => {
+                    Some((strand, uv, tip_stop)) => {
+                        tip_stops.push(tip_stop);
                         gap_map.extend(&strand);
                         points.extend_from_slice(&strand);
                         offsets.push(points.len());
@@ -470,6 +491,8 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
             max: u32::MAX as usize - 1,
         });
     }
+    tmark("gap", tt);
+    let tt = std::time::Instant::now();
     let n_covered = n_covered_forward
         + seeds
             .iter()
@@ -506,7 +529,10 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     } else {
         None
     };
+    tmark("guides", tt);
+    let tt = std::time::Instant::now();
     let groom = Groom::new(parts).map_err(TraceError::Internal)?;
+    tmark("groom", tt);
 
     let report = TraceReport {
         mean_nn_distance: mean_nn,
@@ -530,7 +556,11 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         points: n_points,
         guides,
     };
-    Ok(Traced { groom, report })
+    Ok(Traced {
+        groom,
+        report,
+        tip_stops,
+    })
 }
 
 #[derive(Default)]
@@ -543,8 +573,9 @@ struct GapTally {
 }
 
 struct GapCandidate {
-    /// The strand root → tip with its root UV, when an end reached the scalp.
-    strand: Option<(Vec<Vec3>, Option<Vec2>)>,
+    /// The strand root → tip with its root UV and the stop of its tip half, when an end
+    /// reached the scalp.
+    strand: Option<(Vec<Vec3>, Option<Vec2>, StopReason)>,
     /// The seed and both traced halves, when the strand was dropped (they doom later seeds).
     path: Vec<Vec3>,
     stops: StopCounts,
@@ -574,10 +605,10 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
     let end_b = backward.last().copied().unwrap_or(seed);
     let (root_f, dist_f) = scalp.closest_point(end_f);
     let (root_b, dist_b) = scalp.closest_point(end_b);
-    let (root, root_half, tip_half) = match (dist_f <= tolerance, dist_b <= tolerance) {
-        (true, true) if dist_b < dist_f => (root_b, &backward, &forward),
-        (true, _) => (root_f, &forward, &backward),
-        (false, true) => (root_b, &backward, &forward),
+    let (root, root_half, tip_half, tip_stop) = match (dist_f <= tolerance, dist_b <= tolerance) {
+        (true, true) if dist_b < dist_f => (root_b, &backward, &forward, reason_f),
+        (true, _) => (root_f, &forward, &backward, reason_b),
+        (false, true) => (root_b, &backward, &forward, reason_f),
         (false, false) => {
             let mut path = forward;
             path.push(seed);
@@ -613,7 +644,7 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
         };
     }
     GapCandidate {
-        strand: Some((strand, root.uv)),
+        strand: Some((strand, root.uv, tip_stop)),
         path: Vec::new(),
         stops,
     }

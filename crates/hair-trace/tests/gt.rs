@@ -20,7 +20,9 @@ use hair_mesh::sampling::{
 use hair_mesh::{TriMesh, Validation};
 use hair_synth::Bust;
 use hair_synth::reference::Reference;
-use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp, TraceOptions, TraceReport, trace};
+use hair_trace::{
+    FnDomain, OrientationField, SampleKind, Scalp, StopReason, TraceOptions, TraceReport, trace,
+};
 
 /// GT tangents averaged per volume sample.
 const K: usize = 8;
@@ -61,9 +63,77 @@ struct Outcome {
     recall: f64,
     coverage: f64,
     report: TraceReport,
+    /// Forward strands by why they stopped: (left Ω, entered the bust, sharp turn).
+    forward_tips: [usize; 3],
 }
 
-fn run(full: &TriMesh, reference: &Reference) -> Outcome {
+/// Which F1 implementation scores a case.
+#[derive(Clone, Copy, PartialEq)]
+enum Scorer {
+    /// [`hair_eval::precision_recall_f1`] (and [`fast_f1`], asserted equal).
+    Both,
+    /// [`fast_f1`] only (the medium cases: ~1M points a side, where hair-eval's visit-all
+    /// radius query takes minutes in the test profile).
+    Fast,
+}
+
+/// Precision, recall and F1 at (`radius`, `angle`) of `pred` against `reference` (both
+/// resampled at 1 mm): a point matches when a point of the other set lies within `radius` with
+/// `|cos ∠| ≥ cos angle` — hair-eval's definition, with a hash grid of cell `radius` and an early
+/// exit at the first match (asserted equal to hair-eval on the committed fixtures).
+fn fast_f1(
+    pred: &OrientedPoints,
+    reference: &OrientedPoints,
+    radius: f32,
+    angle_deg: f32,
+) -> (f64, f64, f64) {
+    use rayon::prelude::*;
+    use std::collections::HashMap;
+    let min_cos = angle_deg.to_radians().cos();
+    let key = |p: Vec3| (p / radius).floor().as_ivec3();
+    let fraction = |query: &OrientedPoints, target: &OrientedPoints| {
+        let mut cells: HashMap<glam::IVec3, Vec<u32>> = HashMap::new();
+        for (i, &p) in target.positions().iter().enumerate() {
+            cells.entry(key(p)).or_default().push(i as u32);
+        }
+        let (tp, tt) = (target.positions(), target.tangents());
+        let r2 = radius * radius;
+        let hits = query
+            .positions()
+            .par_iter()
+            .zip(query.tangents().par_iter())
+            .filter(|&(&q, &t)| {
+                let c = key(q);
+                (-1..=1).any(|dz| {
+                    (-1..=1).any(|dy| {
+                        (-1..=1).any(|dx| {
+                            cells
+                                .get(&(c + glam::IVec3::new(dx, dy, dz)))
+                                .is_some_and(|v| {
+                                    v.iter().any(|&j| {
+                                        let j = j as usize;
+                                        tp[j].distance_squared(q) <= r2
+                                            && tt[j].dot(t).abs() >= min_cos
+                                    })
+                                })
+                        })
+                    })
+                })
+            })
+            .count();
+        hits as f64 / query.len() as f64
+    };
+    let precision = fraction(pred, reference);
+    let recall = fraction(reference, pred);
+    let f1 = if precision + recall > 0.0 {
+        2.0 * precision * recall / (precision + recall)
+    } else {
+        0.0
+    };
+    (precision, recall, f1)
+}
+
+fn run(full: &TriMesh, reference: &Reference, scorer: Scorer) -> Outcome {
     let gt = reference.groom();
     let bust = bust();
     let vol = subtract_bust(full, &bust.mesh, &bust.scalp, &SubtractOptions::default()).expect("Ω");
@@ -94,23 +164,44 @@ fn run(full: &TriMesh, reference: &Reference) -> Outcome {
         .with_strands(gt.strand_count())
         .with_seed(SEED);
     let traced = trace(&field, &domain, &scalp, &options).expect("trace");
-    let score = precision_recall_f1(
-        &traced.groom,
-        gt,
-        1e-3,
-        &[Threshold::from_mm_deg(3.0, 30.0)],
-    )
-    .expect("F1")[0];
     let points = OrientedPoints::from_groom(&traced.groom, 1e-3).expect("traced points");
+    let gt_points = OrientedPoints::from_groom(gt, 1e-3).expect("GT points");
+    let (precision, recall, f1) = fast_f1(&points, &gt_points, 3e-3, 30.0);
+    if scorer == Scorer::Both {
+        let score = precision_recall_f1(
+            &traced.groom,
+            gt,
+            1e-3,
+            &[Threshold::from_mm_deg(3.0, 30.0)],
+        )
+        .expect("F1")[0];
+        assert_eq!(
+            (score.precision, score.recall),
+            (precision, recall),
+            "fast_f1 differs from hair-eval"
+        );
+    }
     let coverage = volume_coverage(&volume, &points, traced.report.r)
         .expect("coverage")
         .covered_fraction;
+    let mut forward_tips = [0usize; 3];
+    for (o, s) in traced.groom.origins().iter().zip(&traced.tip_stops) {
+        if *o == hair_groom::StrandOrigin::RootTraced {
+            match s {
+                StopReason::LeftHair => forward_tips[0] += 1,
+                StopReason::EnteredBust => forward_tips[1] += 1,
+                StopReason::SharpTurn => forward_tips[2] += 1,
+                _ => {}
+            }
+        }
+    }
     Outcome {
-        f1: score.f1,
-        precision: score.precision,
-        recall: score.recall,
+        f1,
+        precision,
+        recall,
         coverage,
         report: traced.report,
+        forward_tips,
     }
 }
 
@@ -120,7 +211,7 @@ fn committed(style: &str) -> Outcome {
         .expect("full.glb")
         .0;
     let reference = Reference::load(&dir).expect("gt.hair + gt.json");
-    let out = run(&full, &reference);
+    let out = run(&full, &reference, Scorer::Both);
     eprintln!(
         "{style}: F1 {:.3} (P {:.3}, R {:.3}), coverage {:.3}; {:?}",
         out.f1, out.precision, out.recall, out.coverage, out.report
@@ -138,7 +229,7 @@ fn generated(style: hair_synth::Style, strands: usize) -> Outcome {
     let full = hair_synth::envelope::build(&case, bust(), &opts)
         .expect("envelope")
         .mesh;
-    let out = run(&full, &Reference::from_case(&case));
+    let out = run(&full, &Reference::from_case(&case), Scorer::Both);
     eprintln!(
         "{} ({strands} strands, generated): F1 {:.3} (P {:.3}, R {:.3}), coverage {:.3}; {:?}",
         style.name(),
@@ -181,6 +272,62 @@ fn bob_gt_field_covers_the_volume() {
 #[test]
 fn dense_bob_gt_field_reproduces_the_groom() {
     let out = generated(hair_synth::Style::Bob, 5000);
+    assert!(out.f1 >= 0.9, "F1 {}", out.f1);
+    assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
+}
+
+/// A [`hair_synth::SynthOptions::medium`] case (6000 strands, 5 mm envelope voxels, seed 7):
+/// its GT groom and LRM-like surface, traced with as many strands as the GT has.
+fn medium(style: hair_synth::Style) -> Outcome {
+    let opts = hair_synth::SynthOptions::medium().with_build_inputs(false);
+    let case = hair_synth::generate(style, &opts).expect("GT case");
+    let full = hair_synth::envelope::build(&case, bust(), &opts)
+        .expect("envelope")
+        .mesh;
+    let out = run(&full, &Reference::from_case(&case), Scorer::Fast);
+    eprintln!(
+        "{} (medium): F1 {:.3} (P {:.3}, R {:.3}), coverage {:.3}; forward tips (left Ω, bust, turn) {:?}; {:?}",
+        style.name(),
+        out.f1,
+        out.precision,
+        out.recall,
+        out.coverage,
+        out.forward_tips,
+        out.report
+    );
+    out
+}
+
+/// Target met on the medium ponytail (release measurement: F1 0.968, coverage 0.998): with
+/// 6000 GT strands and a 5 mm envelope the gathered shell is resolved, and forward strands reach
+/// the tail (the small fixture's 12.5 mm envelope is what stopped them within 6 cm).
+#[test]
+fn medium_ponytail_gt_field_reproduces_the_groom() {
+    let out = medium(hair_synth::Style::Ponytail);
+    assert!(out.f1 >= 0.9, "F1 {}", out.f1);
+    assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
+}
+
+/// Target met on the medium bob (release measurement: F1 0.978, coverage 1.000).
+#[test]
+fn medium_bob_gt_field_reproduces_the_groom() {
+    let out = medium(hair_synth::Style::Bob);
+    assert!(out.f1 >= 0.9, "F1 {}", out.f1);
+    assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
+}
+
+/// Target met on the medium long straight style (release measurement: F1 0.973, coverage 0.988).
+#[test]
+fn medium_long_straight_gt_field_reproduces_the_groom() {
+    let out = medium(hair_synth::Style::LongStraight);
+    assert!(out.f1 >= 0.9, "F1 {}", out.f1);
+    assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
+}
+
+/// Target met on the medium bun (release measurement: F1 0.961, coverage 0.998).
+#[test]
+fn medium_bun_gt_field_reproduces_the_groom() {
+    let out = medium(hair_synth::Style::Bun);
     assert!(out.f1 >= 0.9, "F1 {}", out.f1);
     assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
 }
