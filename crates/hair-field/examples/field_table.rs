@@ -1,101 +1,141 @@
-//! Accuracy table of the direction field on hair-synth ground truth: per style (8 styles,
-//! generated with `SynthOptions::small()`) × cue, `raw / plane`: the mean unoriented angle in
-//! degrees between observed vertex directions and the nearest GT tangent (raw), and the same
-//! against that tangent projected onto Ω's tangent plane (plane); and the observed fraction.
-//! The `oracle` column lifts the GT tangents themselves (projected into each view): the floor
-//! that lifting, aggregation and the metric set.
+//! Accuracy tables of the direction field on hair-synth ground truth, per style × cue.
 //!
-//! Cues: `gray` (perfect LMM-style guidance, structure tensor), `gray-gabor` (same images,
-//! Gabor bank), `blur_noise` / `wrong_orient` / `missing_view` (the degraded gray sets),
-//! `dog` (difference of Gaussians + local contrast of the untextured render), `curvature`
-//! (minimum principal curvature direction of Ω).
+//! Data (`--data`): `small` / `medium` (generated with `SynthOptions::small()` /
+//! `SynthOptions::medium()`, degraded sets from `hair_synth::render::degraded_sets`) or `full`
+//! (the case folders `target/synth/<style>/` written by `cargo xtask synth`: `full.glb`, `gt.*`,
+//! `views/`, `degraded/<kind>/`, read as the pipeline reads them).
 //!
-//! Run: `cargo run -p hair-field --example field_table [style ...]`.
+//! Metrics (see `tests/common` `Score`): `plane` = mean unoriented angle between the vertex
+//! direction and the nearest GT tangent projected onto the vertex's tangent plane, over the
+//! observed vertices whose nearest GT point is within `OUTER_DISTANCE` (5 mm, the outer layer);
+//! `raw` = the angle to the GT tangent as it is, over all observed vertices (the issue's
+//! literal metric). Two tables: `plane`, then `raw`.
+//!
+//! Cues: `oracle` (GT tangents projected into each view, lifted and aggregated like guidance:
+//! the floor of lifting + aggregation + metric), `gray` (perfect LMM-style guidance, structure
+//! tensor), `blur_noise` / `wrong_orientation` / `missing_view` (the degraded gray sets), `dog`
+//! (difference of Gaussians + local contrast of the untextured render), `curvature` (minimum
+//! principal curvature direction of Ω); `--gabor` adds `gray-gabor`.
+//!
+//! Lifting options (default [`LiftOptions::default`]): `--incidence P`, `--robust N`,
+//! `--scale S`, `--pooled` (no view balancing).
+//!
+//! Run: `cargo run --release -p hair-field --example field_table -- --data medium [style ...]`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use std::path::PathBuf;
 use std::time::Instant;
 
-use common::{Prep, field_from_images, luma, render, score, split_hair};
-use hair_field::{GaborOptions, OrientationMethod, OrientationOptions, curvature_field};
-use hair_synth::{Reference, Style, SynthOptions};
+use common::{CaseInputs, Prep, Score, cue_fields, field_from_images, score};
+use hair_field::{GaborOptions, LiftOptions, OrientationMethod, OrientationOptions};
+use hair_synth::{Style, SynthOptions};
 
 fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let styles: Vec<Style> = if args.is_empty() {
-        Style::ALL.to_vec()
-    } else {
-        args.iter()
-            .map(|a| Style::from_name(a).unwrap_or_else(|| panic!("unknown style {a}")))
-            .collect()
-    };
+    let mut data = "medium".to_string();
+    let mut gabor = false;
+    let mut styles = Vec::new();
+    let mut lift = LiftOptions::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--data" => data = args.next().expect("--data small|medium|full"),
+            "--gabor" => gabor = true,
+            "--incidence" => {
+                lift = lift.with_incidence_power(args.next().expect("p").parse().expect("p"))
+            }
+            "--robust" => {
+                lift = lift.with_robust_iterations(args.next().expect("n").parse().expect("n"))
+            }
+            "--n0" => {
+                lift = lift.with_view_saturation(args.next().expect("n0").parse().expect("n0"))
+            }
+            "--pooled" => lift = lift.with_balance_views(false),
+            "--scale" => lift = lift.with_robust_scale(args.next().expect("s").parse().expect("s")),
+            s => styles.push(Style::from_name(s).unwrap_or_else(|| panic!("unknown style {s}"))),
+        }
+    }
+    if styles.is_empty() {
+        styles = Style::ALL.to_vec();
+    }
     let st = OrientationOptions::default();
-    let gabor = OrientationOptions::default()
-        .with_method(OrientationMethod::Gabor)
-        .with_gabor(GaborOptions::default());
-    println!(
-        "| style | oracle | gray | gray-gabor | blur_noise | wrong_orient | missing_view | dog | curvature | observed |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let mut rows: Vec<(String, Vec<(&'static str, Score)>)> = Vec::new();
     for style in styles {
         let t0 = Instant::now();
-        let case = hair_synth::generate(style, &SynthOptions::small()).expect("generate");
-        let t_gen = t0.elapsed().as_secs_f64();
-        let reference = Reference::from_case(&case);
-        let scene = split_hair(&case.full);
-        let views: Vec<_> = case.views.iter().map(|v| v.view.clone()).collect();
-        let rendered = render(&scene, &views);
-        let gray: Vec<_> = case.views.iter().map(|v| Some(luma(&v.gray))).collect();
-        let renders: Vec<_> = case.views.iter().map(|v| Some(luma(&v.render))).collect();
-        let mut cells = Vec::new();
-        let oracle: Vec<_> = rendered
-            .iter()
-            .map(|r| common::oracle_orientation(&scene, r, &reference))
+        let c: CaseInputs = match data.as_str() {
+            "small" | "medium" => {
+                let o = if data == "small" {
+                    SynthOptions::small()
+                } else {
+                    SynthOptions::medium()
+                };
+                common::generated_inputs(&hair_synth::generate(style, &o).expect("generate"))
+            }
+            "full" => {
+                let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                    .join("../../target/synth")
+                    .join(style.name());
+                common::folder_inputs(&dir)
+            }
+            d => panic!("unknown --data {d}"),
+        };
+        let t_in = t0.elapsed().as_secs_f64();
+        let mut cells: Vec<(&'static str, Score)> = cue_fields(&c, &st, &lift)
+            .into_iter()
+            .map(|(k, f)| (k, score(&c.scene.omega, &f, &c.reference)))
             .collect();
-        let cell = |s: common::Score| format!("{:.1} / {:.1}", s.mean_deg, s.plane_mean_deg);
-        let f = common::field_from_orientations(&scene, &rendered, &oracle);
-        cells.push(cell(score(&scene.omega, &f, &reference)));
-        let f = field_from_images(&scene, &rendered, &gray, Prep::Direct, &st);
-        let s_gray = score(&scene.omega, &f, &reference);
-        cells.push(cell(s_gray));
-        let t1 = Instant::now();
-        let f = field_from_images(&scene, &rendered, &gray, Prep::Direct, &gabor);
-        let t_gabor = t1.elapsed().as_secs_f64();
-        cells.push(cell(score(&scene.omega, &f, &reference)));
-        let degraded = hair_synth::render::degraded_sets(&case);
-        for kind in ["blur_noise", "wrong_orientation", "missing_view"] {
-            let (_, set) = degraded
-                .iter()
-                .find(|(k, _)| *k == kind)
-                .expect("degraded kind");
-            let imgs: Vec<_> = case
-                .views
-                .iter()
-                .map(|v| {
-                    set.iter()
-                        .find(|d| d.view.name == v.view.name)
-                        .map(|d| luma(&d.gray))
-                })
-                .collect();
-            let f = field_from_images(&scene, &rendered, &imgs, Prep::Direct, &st);
-            cells.push(cell(score(&scene.omega, &f, &reference)));
+        if gabor {
+            let g = OrientationOptions::default()
+                .with_method(OrientationMethod::Gabor)
+                .with_gabor(GaborOptions::default());
+            let f = field_from_images(&c.scene, &c.rendered, &c.gray, Prep::Direct, &g);
+            cells.push(("gray-gabor", score(&c.scene.omega, &f, &c.reference)));
         }
-        let f = field_from_images(&scene, &rendered, &renders, Prep::Dog, &st);
-        cells.push(cell(score(&scene.omega, &f, &reference)));
-        let f = curvature_field(&scene.omega);
-        cells.push(cell(score(&scene.omega, &f, &reference)));
-        println!(
-            "| {} | {} | {}/{} |",
-            style.name(),
-            cells.join(" | "),
-            s_gray.observed,
-            s_gray.vertices
-        );
+        let g = cells[1].1;
         eprintln!(
-            "{}: generate {t_gen:.1} s, gabor field {t_gabor:.1} s, total {:.1} s",
+            "{} ({data}): {} vertices, {} observed, {} in the outer layer; inputs {t_in:.1} s, total {:.1} s",
             style.name(),
+            g.vertices,
+            g.observed,
+            g.outer,
             t0.elapsed().as_secs_f64()
         );
+        for (k, s) in &cells {
+            eprintln!(
+                "  {k:>17}: plane(outer) {:.2}°  raw(outer) {:.2}°  plane(all) {:.2}°  raw(all) {:.2}° (median {:.2}°)",
+                s.outer_plane_deg, s.outer_raw_deg, s.plane_mean_deg, s.mean_deg, s.median_deg
+            );
+        }
+        rows.push((style.name().to_string(), cells));
+    }
+    let Some((_, first)) = rows.first() else {
+        return;
+    };
+    let header: Vec<&str> = first.iter().map(|(k, _)| *k).collect();
+    for (title, pick) in [
+        (
+            "plane (outer layer, GT ≤ 5 mm)",
+            (|s: &Score| s.outer_plane_deg) as fn(&Score) -> f64,
+        ),
+        ("raw (all observed)", |s: &Score| s.mean_deg),
+    ] {
+        println!("\n{data}: {title}, degrees\n");
+        println!("| style | {} | observed | outer |", header.join(" | "));
+        println!("|---|{}---|---|", "---|".repeat(header.len()));
+        for (name, cells) in &rows {
+            let v: Vec<String> = cells
+                .iter()
+                .map(|(_, s)| format!("{:.1}", pick(s)))
+                .collect();
+            let g = cells[1].1;
+            println!(
+                "| {name} | {} | {}/{} | {} |",
+                v.join(" | "),
+                g.observed,
+                g.vertices,
+                g.outer
+            );
+        }
     }
 }

@@ -12,8 +12,22 @@
 //!
 //! `M_v = Σᵢ wᵢ dᵢdᵢᵀ / Σᵢ wᵢ`,  `wᵢ = cᵢ / (‖xᵢ − v‖ + ε)`
 //!
-//! with `cᵢ` the pixel's coherence (our addition: confidence weighting). One pass over pixels:
-//! each sample is scattered to the three corners of its face.
+//! with `cᵢ` the pixel's coherence (our addition: confidence weighting). Two further additions,
+//! both configurable in [`LiftOptions`]:
+//!
+//! - **incidence weight**: `wᵢ = cᵢ |lᵢ·nᵢ|^p / (‖xᵢ − v‖ + ε)` . The lift
+//!   divides by `l·n`, so a 2D error is amplified by up to `1/|l·n|` on obliquely seen faces;
+//!   those samples can count less (default `p = 0`: off, see [`DEFAULT_INCIDENCE_POWER`]).
+//! - **robust re-weighting** (iteratively re-weighted mean, Cauchy): after the plain mean gives
+//!   the vertex direction `e_v`, each sample's weight at `v` is multiplied by
+//!   `1 / (1 + (1 − (dᵢ·e_v)²)/s²)` (`1 − (d·e)²` = sin² of the angle to the current direction,
+//!   `s` = [`LiftOptions::robust_scale`]) and the mean is taken again, `robust_iterations`
+//!   times. Views whose guidance is locally wrong (rotated patches, occluder edges) then lose
+//!   to the views that agree, instead of averaging to an isotropic tensor.
+//!
+//! Samples are produced in one parallel pass over pixels per view and scattered to the three
+//! corners of their face (no per-vertex search); the robust iterations re-scatter the kept
+//! samples.
 
 use glam::Vec3;
 use hair_mesh::{Sym3, TriMesh};
@@ -29,6 +43,20 @@ pub const DEFAULT_MIN_COS_INCIDENCE: f32 = 0.15;
 pub const DEFAULT_MIN_COHERENCE: f32 = 0.05;
 /// Default IDW distance offset ε (metres).
 pub const DEFAULT_IDW_EPSILON: f32 = 5e-4;
+/// Default exponent `p` of the incidence weight `|l·n|^p` (0 = no incidence weighting: on the
+/// medium synth cases `p = 1` helped the missing-view set by < 0.3° and cost the
+/// wrong-orientation set 1.2–1.4°).
+pub const DEFAULT_INCIDENCE_POWER: f32 = 0.0;
+/// Default number of robust re-weighting iterations (0 = the plain weighted mean).
+pub const DEFAULT_ROBUST_ITERATIONS: usize = 2;
+/// Default of [`LiftOptions::balance_views`].
+pub const DEFAULT_BALANCE_VIEWS: bool = true;
+/// Default sample count `n₀` at which a view's vote at a vertex reaches half its weight (see
+/// [`LiftOptions::balance_views`]).
+pub const DEFAULT_VIEW_SATURATION: f32 = 4.0;
+/// Default scale `s` of the robust (Cauchy) weight, as the sine of an angle: a sample (or a
+/// view's tensor) at `asin(s)` = 30° from the vertex direction keeps half its weight.
+pub const DEFAULT_ROBUST_SCALE: f32 = 0.5;
 
 /// Options of [`aggregate_views`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -44,6 +72,27 @@ pub struct LiftOptions {
     /// # Units
     /// Metres (default [`DEFAULT_IDW_EPSILON`]).
     pub idw_epsilon: f32,
+    /// Exponent `p` of the incidence weight `|l·n|^p` (default [`DEFAULT_INCIDENCE_POWER`];
+    /// 0 disables it).
+    pub incidence_power: f32,
+    /// Robust re-weighting iterations (default [`DEFAULT_ROBUST_ITERATIONS`]; 0 = plain mean).
+    pub robust_iterations: usize,
+    /// Scale of the robust weight, the sine of an angle in `(0, 1]` (default
+    /// [`DEFAULT_ROBUST_SCALE`]).
+    pub robust_scale: f32,
+    /// Balance the views (default [`DEFAULT_BALANCE_VIEWS`]): each view first forms its own
+    /// mean tensor `T_j` at the vertex, and the vertex tensor is the mean of the views' tensors
+    /// weighted by `α_j = W_j/(n_j + n₀)` (`W_j` = the view's weight sum there, `n_j` its sample
+    /// count, `n₀` = [`LiftOptions::view_saturation`]): a view that sees a face frontally, with many
+    /// pixels, no longer outvotes two oblique views that agree. The robust re-weighting then
+    /// acts per view (`r_j = 1/(1 + (1 − eᵀT_j e)/s²)`): `robust_iterations − 1` re-weighted
+    /// votes find the consensus `e`, and the final tensor is `Σ W_j r_j² T_j / Σ W_j r_j²` (the
+    /// views that agree with the consensus, weighted like the pooled mean: with clean guidance
+    /// that is the pooled mean). `false`: one pooled mean over all samples.
+    pub balance_views: bool,
+    /// `n₀` of the view votes, in samples (default [`DEFAULT_VIEW_SATURATION`]; large values
+    /// approach the pooled mean).
+    pub view_saturation: f32,
 }
 
 impl Default for LiftOptions {
@@ -52,7 +101,55 @@ impl Default for LiftOptions {
             min_cos_incidence: DEFAULT_MIN_COS_INCIDENCE,
             min_coherence: DEFAULT_MIN_COHERENCE,
             idw_epsilon: DEFAULT_IDW_EPSILON,
+            incidence_power: DEFAULT_INCIDENCE_POWER,
+            robust_iterations: DEFAULT_ROBUST_ITERATIONS,
+            robust_scale: DEFAULT_ROBUST_SCALE,
+            balance_views: DEFAULT_BALANCE_VIEWS,
+            view_saturation: DEFAULT_VIEW_SATURATION,
         }
+    }
+}
+
+impl LiftOptions {
+    /// Sets the minimum `|l·n|`.
+    pub fn with_min_cos_incidence(mut self, v: f32) -> Self {
+        self.min_cos_incidence = v;
+        self
+    }
+    /// Sets the minimum coherence.
+    pub fn with_min_coherence(mut self, v: f32) -> Self {
+        self.min_coherence = v;
+        self
+    }
+    /// Sets ε of the inverse-distance weight (metres).
+    pub fn with_idw_epsilon(mut self, v: f32) -> Self {
+        self.idw_epsilon = v;
+        self
+    }
+    /// Sets the incidence weight exponent.
+    pub fn with_incidence_power(mut self, p: f32) -> Self {
+        self.incidence_power = p;
+        self
+    }
+    /// Sets the robust re-weighting iterations.
+    pub fn with_robust_iterations(mut self, n: usize) -> Self {
+        self.robust_iterations = n;
+        self
+    }
+    /// Sets view balancing.
+    pub fn with_balance_views(mut self, on: bool) -> Self {
+        self.balance_views = on;
+        self
+    }
+    /// Sets `n₀` of the view votes (samples).
+    pub fn with_view_saturation(mut self, n0: f32) -> Self {
+        self.view_saturation = n0;
+        self
+    }
+    /// Sets the robust scale (sine of an angle).
+    pub fn with_robust_scale(mut self, s: f32) -> Self {
+        self.robust_scale = s;
+        self
     }
 }
 
@@ -175,8 +272,65 @@ pub fn lift_direction(
     (d != Vec3::ZERO).then_some(d)
 }
 
-/// Lifts every usable hair pixel of every view and aggregates per vertex (see the module docs).
-/// Views whose buffers disagree in size are an error naming the view.
+/// One lifted pixel: its face, unit tangent direction and its weight at each face corner.
+#[derive(Clone, Copy)]
+struct Sample {
+    face: u32,
+    d: Vec3,
+    w: [f32; 3],
+}
+
+/// Scatters `samples` into per-vertex `(Σ w d dᵀ, Σ w, count)`; with `dirs`, each weight is
+/// multiplied by the Cauchy factor `1/(1 + (1 − (d·e)²)/s²)` of the corner's direction `e`.
+fn scatter(
+    tris: &[[u32; 3]],
+    n_vertices: usize,
+    samples: &[Sample],
+    robust: Option<(&[Vec3], f32)>,
+) -> (Vec<[f64; 6]>, Vec<f64>, Vec<u32>) {
+    let mut acc = vec![[0.0f64; 6]; n_vertices];
+    let mut wsum = vec![0.0f64; n_vertices];
+    let mut count = vec![0u32; n_vertices];
+    for s in samples {
+        let m = Sym3::from_direction(s.d).0;
+        for (&k, &w) in tris[s.face as usize].iter().zip(&s.w) {
+            let k = k as usize;
+            let mut w = f64::from(w);
+            if let Some((dirs, scale)) = robust {
+                let e = dirs[k];
+                if e != Vec3::ZERO {
+                    let c = f64::from(s.d.dot(e));
+                    let sin2 = (1.0 - c * c).max(0.0);
+                    w /= 1.0 + sin2 / f64::from(scale * scale);
+                }
+            }
+            for (a, mv) in acc[k].iter_mut().zip(m) {
+                *a += w * f64::from(mv);
+            }
+            wsum[k] += w;
+            count[k] += 1;
+        }
+    }
+    (acc, wsum, count)
+}
+
+fn mean_tensors(acc: &[[f64; 6]], wsum: &[f64]) -> Vec<Sym3> {
+    acc.iter()
+        .zip(wsum)
+        .map(|(a, w)| {
+            if *w > 0.0 {
+                Sym3(a.map(|v| (v / w) as f32))
+            } else {
+                Sym3::ZERO
+            }
+        })
+        .collect()
+}
+
+/// Lifts every usable hair pixel of every view and aggregates per vertex (see the module docs:
+/// weighted mean of `d dᵀ`, then `robust_iterations` Cauchy re-weightings).
+/// Views whose buffers disagree in size are an error naming the view; out-of-range options
+/// are [`FieldError::InvalidOption`].
 pub fn aggregate_views(
     mesh: &TriMesh,
     views: &[ViewEvidence<'_>],
@@ -188,12 +342,34 @@ pub fn aggregate_views(
             opts.idw_epsilon
         )));
     }
+    if !(opts.incidence_power.is_finite() && (0.0..=8.0).contains(&opts.incidence_power)) {
+        return Err(FieldError::InvalidOption(format!(
+            "incidence_power must be in [0, 8], got {}",
+            opts.incidence_power
+        )));
+    }
+    if !(opts.robust_scale.is_finite() && opts.robust_scale > 0.0 && opts.robust_scale <= 1.0) {
+        return Err(FieldError::InvalidOption(format!(
+            "robust_scale must be the sine of an angle in (0, 1], got {}",
+            opts.robust_scale
+        )));
+    }
+    if !(opts.view_saturation.is_finite() && opts.view_saturation >= 0.0) {
+        return Err(FieldError::InvalidOption(format!(
+            "view_saturation must be a non-negative sample count, got {}",
+            opts.view_saturation
+        )));
+    }
+    if opts.robust_iterations > 16 {
+        return Err(FieldError::InvalidOption(format!(
+            "robust_iterations must be at most 16, got {}",
+            opts.robust_iterations
+        )));
+    }
     let nf = mesh.face_count() as u32;
     let tris = mesh.triangles();
     let pos = mesh.positions();
-    let mut acc = vec![[0.0f64; 6]; mesh.vertex_count()];
-    let mut wsum = vec![0.0f64; mesh.vertex_count()];
-    let mut count = vec![0u32; mesh.vertex_count()];
+    let mut per_view: Vec<Vec<Sample>> = Vec::new();
     let mut diags = LiftDiagnostics::default();
     for v in views {
         let g = v.gbuffer;
@@ -209,13 +385,14 @@ pub fn aggregate_views(
                 got: (o.width, o.height),
             });
         }
-        // Per pixel: Some((face, point, direction, weight)) or a skip reason.
+        // Per pixel: a sample or a skip reason.
         enum Px {
             None,
             Grazing,
             Low,
-            Sample(u32, Vec3, Vec3, f32),
+            Sample(Sample),
         }
+        let eye = v.camera.position();
         let px: Vec<Px> = (0..g.face_id.len())
             .into_par_iter()
             .with_min_len(4096)
@@ -229,11 +406,21 @@ pub fn aggregate_views(
                     return Px::Low;
                 }
                 let [b1, b2] = g.bary[i];
-                let [a, b, cc] = tris[f as usize].map(|k| pos[k as usize]);
+                let corners = tris[f as usize].map(|k| pos[k as usize]);
+                let [a, b, cc] = corners;
                 let x = a * (1.0 - b1 - b2) + b * b1 + cc * b2;
-                let n = (b - a).cross(cc - a);
+                let n = (b - a).cross(cc - a).normalize_or_zero();
                 match lift_direction(v.camera, x, n, o.direction[i], opts.min_cos_incidence) {
-                    Some(d) => Px::Sample(f, x, d, c),
+                    Some(d) => {
+                        let ln = (x - eye).normalize_or_zero().dot(n).abs();
+                        let base = if opts.incidence_power == 0.0 {
+                            c
+                        } else {
+                            c * ln.powf(opts.incidence_power)
+                        };
+                        let w = corners.map(|p| base / (x.distance(p) + opts.idw_epsilon));
+                        Px::Sample(Sample { face: f, d, w })
+                    }
                     None => Px::Grazing,
                 }
             })
@@ -242,7 +429,8 @@ pub fn aggregate_views(
             name: v.name.to_string(),
             ..Default::default()
         };
-        for p in &px {
+        let mut samples = Vec::new();
+        for p in px {
             match p {
                 Px::None => {}
                 Px::Grazing => {
@@ -253,39 +441,136 @@ pub fn aggregate_views(
                     stats.hair_pixels += 1;
                     stats.low_coherence += 1;
                 }
-                Px::Sample(f, x, d, c) => {
+                Px::Sample(s) => {
                     stats.hair_pixels += 1;
                     stats.used += 1;
-                    let m = Sym3::from_direction(*d).0;
-                    for &k in &tris[*f as usize] {
-                        let k = k as usize;
-                        let w = f64::from(*c)
-                            / (f64::from(x.distance(pos[k])) + f64::from(opts.idw_epsilon));
-                        for (a, mv) in acc[k].iter_mut().zip(m) {
-                            *a += w * f64::from(mv);
-                        }
-                        wsum[k] += w;
-                        count[k] += 1;
-                    }
+                    samples.push(s);
                 }
             }
         }
         diags.views.push(stats);
+        per_view.push(samples);
     }
-    let tensors: Vec<Sym3> = acc
-        .iter()
-        .zip(&wsum)
-        .map(|(a, w)| {
-            if *w > 0.0 {
-                Sym3(a.map(|v| (v / w) as f32))
-            } else {
-                Sym3::ZERO
-            }
-        })
-        .collect();
-    let field = VertexField::from_tensors(tensors, count);
+    let nv = mesh.vertex_count();
+    let field = if opts.balance_views {
+        balanced(tris, nv, &per_view, opts)
+    } else {
+        pooled(tris, nv, &per_view.concat(), opts)
+    };
     diags.observed_vertices = field.observed_count();
     Ok((field, diags))
+}
+
+/// One pooled weighted mean over all samples, then the per-sample robust re-weighting.
+fn pooled(tris: &[[u32; 3]], nv: usize, samples: &[Sample], opts: &LiftOptions) -> VertexField {
+    let (acc, wsum, count) = scatter(tris, nv, samples, None);
+    let mut tensors = mean_tensors(&acc, &wsum);
+    for _ in 0..opts.robust_iterations {
+        let dirs: Vec<Vec3> = tensors
+            .par_iter()
+            .with_min_len(4096)
+            .map(|t| {
+                if *t == Sym3::ZERO {
+                    Vec3::ZERO
+                } else {
+                    t.principal().0
+                }
+            })
+            .collect();
+        let (acc, wsum, _) = scatter(tris, nv, samples, Some((&dirs, opts.robust_scale)));
+        tensors = mean_tensors(&acc, &wsum);
+    }
+    VertexField::from_tensors(tensors, count)
+}
+
+/// Per-view means `T_j` with votes `α_j`, combined per vertex, then the per-view robust
+/// re-weighting (see [`LiftOptions::balance_views`]).
+fn balanced(
+    tris: &[[u32; 3]],
+    nv: usize,
+    per_view: &[Vec<Sample>],
+    opts: &LiftOptions,
+) -> VertexField {
+    // Per view, only the vertices it reaches: (vertex, T_j, α_j).
+    let mut count = vec![0u32; nv];
+    let votes: Vec<Vec<(u32, Sym3, f64, f64)>> = per_view
+        .iter()
+        .map(|samples| {
+            let (acc, wsum, n) = scatter(tris, nv, samples, None);
+            let mut out = Vec::new();
+            for k in 0..nv {
+                if n[k] == 0 || wsum[k] <= 0.0 {
+                    continue;
+                }
+                count[k] += n[k];
+                let t = Sym3(acc[k].map(|v| (v / wsum[k]) as f32));
+                let alpha = wsum[k] / (f64::from(n[k]) + f64::from(opts.view_saturation));
+                out.push((k as u32, t, alpha, wsum[k]));
+            }
+            out
+        })
+        .collect();
+    // Gather per vertex (views in order: deterministic).
+    let mut start = vec![0usize; nv + 1];
+    for v in &votes {
+        for (k, ..) in v {
+            start[*k as usize + 1] += 1;
+        }
+    }
+    for k in 0..nv {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut flat = vec![(Sym3::ZERO, 0.0f64, 0.0f64); start[nv]];
+    for v in &votes {
+        for (k, t, a, w) in v {
+            let k = *k as usize;
+            flat[fill[k]] = (*t, *a, *w);
+            fill[k] += 1;
+        }
+    }
+    let s2 = f64::from(opts.robust_scale) * f64::from(opts.robust_scale);
+    let tensors: Vec<Sym3> = (0..nv)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|k| {
+            let vs = &flat[start[k]..start[k + 1]];
+            // `pooled`: weights `W_j` (as the pooled mean) instead of the votes `α_j`, with the
+            // robust factor squared.
+            let combine = |e: Option<Vec3>, pooled: bool| {
+                let mut m = [0.0f64; 6];
+                let mut ws = 0.0f64;
+                for (t, a, wj) in vs {
+                    let mut w = if pooled { *wj } else { *a };
+                    if let Some(e) = e {
+                        let along = f64::from(t.mul_vec(e).dot(e));
+                        let r = 1.0 / (1.0 + (1.0 - along).max(0.0) / s2);
+                        w *= if pooled { r * r } else { r };
+                    }
+                    for (mi, ti) in m.iter_mut().zip(t.0) {
+                        *mi += w * f64::from(ti);
+                    }
+                    ws += w;
+                }
+                if ws > 0.0 {
+                    Sym3(m.map(|v| (v / ws) as f32))
+                } else {
+                    Sym3::ZERO
+                }
+            };
+            let mut t = combine(None, false);
+            if t == Sym3::ZERO || opts.robust_iterations == 0 {
+                return t;
+            }
+            for _ in 1..opts.robust_iterations {
+                t = combine(Some(t.principal().0), false);
+            }
+            // Final mean: the views that agree with the consensus, weighted like the pooled
+            // mean (a frontal view with many pixels is the more accurate one when it agrees).
+            combine(Some(t.principal().0), true)
+        })
+        .collect();
+    VertexField::from_tensors(tensors, count)
 }
 
 #[cfg(test)]
@@ -343,6 +628,126 @@ mod tests {
         let l = (x - cam.position()).normalize();
         let n = l.any_orthonormal_vector(); // perpendicular to the ray: fully grazing
         assert!(lift_direction(&cam, x, n, [1.0, 0.0], 0.15).is_none());
+    }
+
+    /// The 2D field of a view of a plane whose true direction is `t`: at each covered pixel,
+    /// the image projection of `t` (rotated by 90° in the image when `rotate`), coherence 1.
+    fn projected_field(
+        mesh: &TriMesh,
+        cam: &Camera,
+        g: &GBuffer,
+        t: Vec3,
+        rotate: bool,
+    ) -> Orientation2d {
+        let n = g.face_id.len();
+        let mut direction = vec![[0.0f32; 2]; n];
+        let mut coherence = vec![0.0f32; n];
+        for i in 0..n {
+            let Some(x) = g.surface_point(mesh, i) else {
+                continue;
+            };
+            let (p0, _) = cam.project(x).unwrap();
+            let (p1, _) = cam.project(x + t * 1e-3).unwrap();
+            let d = (p1 - p0).normalize();
+            direction[i] = if rotate { [-d.y, d.x] } else { [d.x, d.y] };
+            coherence[i] = 1.0;
+        }
+        Orientation2d {
+            width: g.width,
+            height: g.height,
+            direction,
+            coherence,
+        }
+    }
+
+    /// One frontal view with many pixels says the plane's direction is wrong; two oblique views
+    /// with few pixels agree on the right one. The pooled mean follows the pixel majority (the
+    /// wrong view); balanced views + robust re-weighting follow the view majority.
+    #[test]
+    fn balanced_views_outvote_a_wrong_frontal_view() {
+        let mesh = hair_mesh::primitives::grid(0.2, 0.2, 10, 10);
+        let c = Vec3::new(0.1, 0.1, 0.0);
+        let t = Vec3::new(1.0, 0.3, 0.0).normalize();
+        let cams = [
+            (Vec3::new(0.1, 0.1, 0.45), 128, true),
+            (Vec3::new(0.4, 0.05, 0.3), 40, false),
+            (Vec3::new(-0.15, 0.2, 0.3), 40, false),
+        ]
+        .map(|(eye, size, wrong)| {
+            let cam = Camera::look_at(eye, c, Vec3::Y, size, size, 0.8).unwrap();
+            let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
+                .unwrap();
+            let o = projected_field(&mesh, &cam, &g, t, wrong);
+            (cam, g, o)
+        });
+        let ev: Vec<ViewEvidence> = cams
+            .iter()
+            .map(|(cam, g, o)| ViewEvidence {
+                name: "v",
+                camera: cam,
+                gbuffer: g,
+                orientation: o,
+            })
+            .collect();
+        // Vertices every view sees.
+        let mut seen_by_all = vec![true; mesh.vertex_count()];
+        for e in &ev {
+            let (f, _) = aggregate_views(&mesh, &[*e], &LiftOptions::default()).unwrap();
+            for (a, o) in seen_by_all.iter_mut().zip(&f.observed) {
+                *a &= *o;
+            }
+        }
+        let n_all = seen_by_all.iter().filter(|a| **a).count();
+        assert!(n_all > 30, "{n_all} vertices seen by all views");
+        // Fraction of those whose direction is within 2° of the truth.
+        let right = |f: &VertexField| {
+            let k = f
+                .directions
+                .iter()
+                .zip(&seen_by_all)
+                .filter(|(d, o)| **o && d.dot(t).abs().min(1.0).acos().to_degrees() < 2.0)
+                .count();
+            k as f32 / n_all as f32
+        };
+        let pooled = LiftOptions::default()
+            .with_balance_views(false)
+            .with_robust_iterations(0);
+        let (fp, _) = aggregate_views(&mesh, &ev, &pooled).unwrap();
+        let (fb, d) = aggregate_views(&mesh, &ev, &LiftOptions::default()).unwrap();
+        assert!(
+            d.views[0].used > 4 * (d.views[1].used + d.views[2].used),
+            "{d:?}"
+        );
+        let (rp, rb) = (right(&fp), right(&fb));
+        // Border vertices, where the oblique views have only a few samples, stay with the
+        // frontal view (a view's vote saturates with its sample count). Measured: pooled 0,
+        // balanced 0.91 of 120 vertices.
+        assert!(rp < 0.05, "pooled: {rp} right");
+        assert!(rb > 0.85, "balanced: {rb} right");
+        assert_eq!(fp.observed, fb.observed);
+        assert_eq!(fp.samples, fb.samples);
+    }
+
+    #[test]
+    fn out_of_range_options_are_errors() {
+        let mesh = hair_mesh::primitives::grid(0.2, 0.2, 2, 2);
+        for o in [
+            LiftOptions::default().with_idw_epsilon(0.0),
+            LiftOptions::default().with_incidence_power(f32::NAN),
+            LiftOptions::default().with_incidence_power(-1.0),
+            LiftOptions::default().with_robust_scale(0.0),
+            LiftOptions::default().with_robust_scale(1.5),
+            LiftOptions::default().with_robust_iterations(100),
+            LiftOptions::default().with_view_saturation(-1.0),
+        ] {
+            let r = aggregate_views(&mesh, &[], &o);
+            assert!(
+                matches!(r, Err(FieldError::InvalidOption(_))),
+                "{o:?}: {r:?}"
+            );
+        }
+        let (f, _) = aggregate_views(&mesh, &[], &LiftOptions::default()).unwrap();
+        assert_eq!(f.observed_count(), 0);
     }
 
     mod sign_invariance {

@@ -117,6 +117,25 @@ pub fn field_from_images(
     prep: Prep,
     orient: &OrientationOptions,
 ) -> VertexField {
+    field_from_images_with(
+        scene,
+        rendered,
+        images,
+        prep,
+        orient,
+        &LiftOptions::default(),
+    )
+}
+
+/// [`field_from_images`] with explicit lifting options.
+pub fn field_from_images_with(
+    scene: &Scene,
+    rendered: &[Rendered],
+    images: &[Option<ImageF32>],
+    prep: Prep,
+    orient: &OrientationOptions,
+    lift: &LiftOptions,
+) -> VertexField {
     let mut keep = Vec::new();
     for (r, img) in rendered.iter().zip(images) {
         let Some(img) = img else { continue };
@@ -138,33 +157,62 @@ pub fn field_from_images(
             orientation: o,
         })
         .collect();
-    aggregate_views(&scene.omega, &ev, &LiftOptions::default())
+    aggregate_views(&scene.omega, &ev, lift)
         .expect("aggregate")
         .0
 }
 
-/// Accuracy of a field over its observed vertices, in degrees (unoriented angles).
+/// Default "outer layer" distance of [`score`]: vertices whose nearest GT point is farther than
+/// this are left out of the `outer_*` means (they lie on envelope surface that no strand runs
+/// along: the dilation's rim, filled gaps between locks).
 ///
-/// `raw`: against the nearest GT point's tangent as it is (the metric). `plane`:
-/// against that tangent projected onto Ω's tangent plane at the vertex (what a surface field
-/// can represent at all: strands cross the smoothed, dilated envelope at an angle, see the
-/// oracle in `field_diag`).
+/// # Units
+/// Metres.
+pub const OUTER_DISTANCE: f32 = 0.005;
+
+/// Accuracy of a field over its observed vertices, in degrees (unoriented angles `acos |d·t|`).
+///
+/// For an observed vertex `v` with direction `d`, unit normal `n` (area-weighted vertex normal
+/// of Ω) and nearest GT strand point with unit tangent `t` at distance `δ`:
+/// - `raw`: `acos |d·t|` (the metric, the tangent as it is);
+/// - `plane`: `acos |d·t̂|` with `t̂ = normalize(t − (t·n) n)`, the tangent projected onto the
+///   vertex's tangent plane: what a surface direction field can represent at all (strands
+///   cross the smoothed, dilated envelope at an angle, see the oracle);
+/// - `outer_*`: the same over the observed vertices with `δ ≤ max_distance` only (the outer
+///   layer of strands the envelope wraps).
 #[derive(Clone, Copy, Debug)]
 pub struct Score {
-    /// Mean raw angle.
+    /// Mean raw angle over all observed vertices.
     pub mean_deg: f64,
-    /// Median raw angle.
+    /// Median raw angle over all observed vertices.
     pub median_deg: f64,
-    /// Mean tangent-plane angle.
+    /// Mean tangent-plane angle over all observed vertices.
     pub plane_mean_deg: f64,
+    /// Mean raw angle over the outer layer.
+    pub outer_raw_deg: f64,
+    /// Mean tangent-plane angle over the outer layer (the headline metric).
+    pub outer_plane_deg: f64,
+    /// Observed vertices in the outer layer.
+    pub outer: usize,
     /// Observed vertices scored.
     pub observed: usize,
     /// Vertices of Ω.
     pub vertices: usize,
 }
 
-/// Scores `field` on Ω against `reference`.
+/// Scores `field` on Ω against `reference` with the outer layer at [`OUTER_DISTANCE`].
 pub fn score(omega: &TriMesh, field: &VertexField, reference: &Reference) -> Score {
+    score_within(omega, field, reference, OUTER_DISTANCE)
+}
+
+/// Scores `field` on Ω against `reference`; the outer layer is `δ ≤ max_distance` metres.
+pub fn score_within(
+    omega: &TriMesh,
+    field: &VertexField,
+    reference: &Reference,
+    max_distance: f32,
+) -> Score {
+    use rayon::prelude::*;
     let nrm = hair_mesh::differential::vertex_normals(omega);
     let ang = |a: Vec3, b: Vec3| {
         f64::from(a.normalize_or_zero().dot(b.normalize_or_zero()).abs())
@@ -172,9 +220,9 @@ pub fn score(omega: &TriMesh, field: &VertexField, reference: &Reference) -> Sco
             .acos()
             .to_degrees()
     };
-    let pairs: Vec<(f64, f64)> = omega
+    let pairs: Vec<(f64, f64, bool)> = omega
         .positions()
-        .iter()
+        .par_iter()
         .enumerate()
         .filter(|(i, _)| field.observed[*i])
         .filter_map(|(i, p)| {
@@ -182,23 +230,27 @@ pub fn score(omega: &TriMesh, field: &VertexField, reference: &Reference) -> Sco
             let d = field.directions[i];
             let n = nrm[i];
             let t_plane = s.tangent - s.tangent.dot(n) * n;
-            Some((ang(d, s.tangent), ang(d, t_plane)))
+            Some((
+                ang(d, s.tangent),
+                ang(d, t_plane),
+                s.distance <= max_distance,
+            ))
         })
         .collect();
     let mut a: Vec<f64> = pairs.iter().map(|p| p.0).collect();
     a.sort_by(f64::total_cmp);
     let n = a.len();
     let mean = |v: &mut dyn Iterator<Item = f64>| {
-        if n > 0 {
-            v.sum::<f64>() / n as f64
-        } else {
-            f64::NAN
-        }
+        let (s, k) = v.fold((0.0, 0usize), |(s, k), x| (s + x, k + 1));
+        if k > 0 { s / k as f64 } else { f64::NAN }
     };
     Score {
         mean_deg: mean(&mut a.iter().copied()),
         median_deg: if n > 0 { a[n / 2] } else { f64::NAN },
         plane_mean_deg: mean(&mut pairs.iter().map(|p| p.1)),
+        outer_raw_deg: mean(&mut pairs.iter().filter(|p| p.2).map(|p| p.0)),
+        outer_plane_deg: mean(&mut pairs.iter().filter(|p| p.2).map(|p| p.1)),
+        outer: pairs.iter().filter(|p| p.2).count(),
         observed: n,
         vertices: omega.vertex_count(),
     }
@@ -283,6 +335,16 @@ pub fn field_from_orientations(
     rendered: &[Rendered],
     orient: &[hair_field::Orientation2d],
 ) -> VertexField {
+    field_from_orientations_with(scene, rendered, orient, &LiftOptions::default())
+}
+
+/// [`field_from_orientations`] with explicit lifting options.
+pub fn field_from_orientations_with(
+    scene: &Scene,
+    rendered: &[Rendered],
+    orient: &[hair_field::Orientation2d],
+    lift: &LiftOptions,
+) -> VertexField {
     let ev: Vec<ViewEvidence> = rendered
         .iter()
         .zip(orient)
@@ -293,7 +355,136 @@ pub fn field_from_orientations(
             orientation: o,
         })
         .collect();
-    aggregate_views(&scene.omega, &ev, &LiftOptions::default())
+    aggregate_views(&scene.omega, &ev, lift)
         .expect("aggregate")
         .0
+}
+
+/// Per-view images of one cue (`None`: the view has no image).
+pub type Images = Vec<Option<ImageF32>>;
+
+/// A case's inputs for the field: Ω and the scene, rendered views, the reference, the gray
+/// (perfect guidance) and render images, and the degraded gray sets `(kind, images)`.
+pub struct CaseInputs {
+    /// Ω and the scene.
+    pub scene: Scene,
+    /// G-buffers per view.
+    pub rendered: Vec<Rendered>,
+    /// The GT.
+    pub reference: Reference,
+    /// Perfect guidance per view.
+    pub gray: Images,
+    /// Untextured renders per view.
+    pub renders: Images,
+    /// Degraded gray sets.
+    pub degraded: Vec<(&'static str, Images)>,
+}
+
+/// The degraded kinds that change the gray images.
+pub const DEGRADED_KINDS: [&str; 3] = ["blur_noise", "wrong_orientation", "missing_view"];
+
+/// Inputs of a generated case (degraded sets from `hair_synth::render::degraded_sets`).
+pub fn generated_inputs(case: &hair_synth::SynthCase) -> CaseInputs {
+    let reference = Reference::from_case(case);
+    let scene = split_hair(&case.full);
+    let views: Vec<_> = case.views.iter().map(|v| v.view.clone()).collect();
+    let rendered = render(&scene, &views);
+    let gray: Images = case.views.iter().map(|v| Some(luma(&v.gray))).collect();
+    let renders: Images = case.views.iter().map(|v| Some(luma(&v.render))).collect();
+    let mut degraded = Vec::new();
+    for (kind, set) in hair_synth::render::degraded_sets(case) {
+        let Some(kind) = DEGRADED_KINDS.iter().find(|k| **k == kind) else {
+            continue; // the other kinds leave the gray images untouched
+        };
+        let imgs: Images = views
+            .iter()
+            .map(|v| {
+                set.iter()
+                    .find(|d| d.view.name == v.name)
+                    .map(|d| luma(&d.gray))
+            })
+            .collect();
+        degraded.push((*kind, imgs));
+    }
+    CaseInputs {
+        scene,
+        rendered,
+        reference,
+        gray,
+        renders,
+        degraded,
+    }
+}
+
+/// Inputs of a case folder written by `hair_synth::write_case` (`full.glb`, `gt.*`, `views/`,
+/// `degraded/<kind>/` where present), read as the pipeline reads them.
+pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
+    use hair_render::{ViewImageKind, ViewsDir};
+    let (full, _) =
+        hair_mesh::io::read_mesh(&dir.join("full.glb"), Validation::Strict).expect("full.glb");
+    let reference = Reference::load(dir).expect("gt");
+    let vd = ViewsDir::open(&dir.join("views")).expect("views");
+    let views = vd.views().to_vec();
+    let read = |vd: &ViewsDir, kind| -> Images {
+        views
+            .iter()
+            .map(|v| {
+                let i = vd.views().iter().position(|w| w.name == v.name)?;
+                hair_field::read_guidance(vd, i, kind).expect("read guidance")
+            })
+            .collect()
+    };
+    let gray = read(&vd, ViewImageKind::Gray);
+    let renders = read(&vd, ViewImageKind::Render);
+    let mut degraded = Vec::new();
+    for kind in DEGRADED_KINDS {
+        let d = dir.join("degraded").join(kind);
+        if let Ok(dv) = ViewsDir::open(&d) {
+            degraded.push((kind, read(&dv, ViewImageKind::Gray)));
+        }
+    }
+    let scene = split_hair(&full);
+    let rendered = render(&scene, &views);
+    CaseInputs {
+        scene,
+        rendered,
+        reference,
+        gray,
+        renders,
+        degraded,
+    }
+}
+
+/// The field of every cue of a case: `oracle`, `gray`, each degraded kind, `dog`, `curvature`
+/// (in this order), with the given estimator and lifting options.
+pub fn cue_fields(
+    c: &CaseInputs,
+    orient: &OrientationOptions,
+    lift: &LiftOptions,
+) -> Vec<(&'static str, VertexField)> {
+    let oracle: Vec<_> = c
+        .rendered
+        .iter()
+        .map(|r| oracle_orientation(&c.scene, r, &c.reference))
+        .collect();
+    let mut out = vec![(
+        "oracle",
+        field_from_orientations_with(&c.scene, &c.rendered, &oracle, lift),
+    )];
+    out.push((
+        "gray",
+        field_from_images_with(&c.scene, &c.rendered, &c.gray, Prep::Direct, orient, lift),
+    ));
+    for (k, imgs) in &c.degraded {
+        out.push((
+            k,
+            field_from_images_with(&c.scene, &c.rendered, imgs, Prep::Direct, orient, lift),
+        ));
+    }
+    out.push((
+        "dog",
+        field_from_images_with(&c.scene, &c.rendered, &c.renders, Prep::Dog, orient, lift),
+    ));
+    out.push(("curvature", hair_field::curvature_field(&c.scene.omega)));
+    out
 }
