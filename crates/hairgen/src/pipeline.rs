@@ -204,17 +204,6 @@ impl SceneView {
             .map(|&f| f != NO_FACE && (f as usize) < hair_faces)
             .collect()
     }
-
-    /// The G-buffer restricted to Ω (bust pixels become empty): what the semantic stage reads.
-    pub fn hair_gbuffer(&self, hair_faces: usize) -> GBuffer {
-        let mut g = self.gbuffer.clone();
-        for f in &mut g.face_id {
-            if *f != NO_FACE && (*f as usize) >= hair_faces {
-                *f = NO_FACE;
-            }
-        }
-        g
-    }
 }
 
 /// Concatenates meshes (vertex indices offset), as one scene for rendering.
@@ -482,26 +471,6 @@ pub fn semantic_partition(
     detector_mesh: Option<&TriMesh>,
     cfg: &Config,
 ) -> Result<SurfacePartition, PipelineError> {
-    let nf = vol.mesh.face_count();
-    let gbuffers: Vec<GBuffer> = scene
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let g = guidance.get(i);
-            if g.is_some_and(|g| g.parting.is_some() || g.constrained.is_some()) {
-                s.hair_gbuffer(nf)
-            } else {
-                GBuffer {
-                    width: 0,
-                    height: 0,
-                    depth: Vec::new(),
-                    face_id: Vec::new(),
-                    bary: Vec::new(),
-                    normal: Vec::new(),
-                }
-            }
-        })
-        .collect();
     let mut views = Vec::new();
     let mut any_constrained = false;
     for (i, s) in scene.iter().enumerate() {
@@ -510,9 +479,11 @@ pub fn semantic_partition(
             continue;
         }
         any_constrained |= g.constrained.is_some();
+        // The scene's G-buffer: face ids ≥ Ω's face count are the bust, which hair-semantics
+        // treats as occluders.
         views.push(hair_semantics::ViewInput {
             view: &s.view,
-            gbuffer: Some(&gbuffers[i]),
+            gbuffer: Some(&s.gbuffer),
             parting: g.parting.as_ref(),
             constrained: g.constrained.as_ref(),
         });
