@@ -91,8 +91,10 @@ pub struct SemanticsOptions {
     pub red_min_excess: f32,
     /// Minimum blue excess of a constrained pixel (default [`DEFAULT_BLUE_MIN_EXCESS`]).
     pub blue_min_excess: f32,
-    /// Components (8-connected) with fewer pixels are specks and removed
-    /// (default [`DEFAULT_SPECK_PX`]).
+    /// Components (8-connected) with fewer pixels are specks and removed (default
+    /// [`DEFAULT_SPECK_PX`]); in a parting overlay, a small component within `speck_px / 2`
+    /// pixels of a kept one stays (a line drawn in pieces; see
+    /// [`crate::overlay::remove_small_components_except_near`]).
     pub speck_px: u32,
     /// Parting skeleton strokes with fewer pixels than this fraction of the image diagonal are
     /// removed unless another stroke lies within that many pixels (a dotted line stays; see

@@ -183,7 +183,12 @@ pub fn parse_overlay(
         OverlayKind::Constrained => (opts.speck_px as usize)
             .max((opts.min_constrained_area_fraction * n_cov as f32).ceil() as usize),
     };
-    let (mut mask, removed) = remove_small_components(&raw, w, h, min_area);
+    let (mut mask, removed) = match kind {
+        OverlayKind::Parting => {
+            remove_small_components_except_near(&raw, w, h, min_area, (min_area / 2).max(1))
+        }
+        OverlayKind::Constrained => remove_small_components(&raw, w, h, min_area),
+    };
     if kind == OverlayKind::Parting {
         zhang_suen_thin(&mut mask, w as usize, h as usize);
         let diag = ((w as f32).hypot(h as f32) * opts.min_parting_length_fraction).ceil() as usize;
@@ -260,6 +265,77 @@ pub fn remove_small_components(
                 false
             } else {
                 true
+            }
+        })
+        .collect();
+    (out, removed)
+}
+
+/// [`remove_small_components`] with hysteresis: a small component survives when one of its
+/// pixels lies within `radius` pixels (Chebyshev) of a surviving one, grown from the components
+/// of at least `min_pixels` (repeated until nothing changes). So a line drawn in pieces (a
+/// parting visible only in places, its end pieces under `min_pixels`) keeps its pieces, while
+/// specks away from any line go. Returns the cleaned mask and the number of pixels removed.
+pub fn remove_small_components_except_near(
+    mask: &[bool],
+    width: u32,
+    height: u32,
+    min_pixels: usize,
+    radius: usize,
+) -> (Vec<bool>, usize) {
+    let img = GrayImage::from_fn(width, height, |x, y| {
+        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
+    });
+    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
+    let (w, h) = (width as i64, height as i64);
+    let label = |x: i64, y: i64| labels.get_pixel(x as u32, y as u32).0[0] as usize;
+    let mut pixels: Vec<Vec<(i64, i64)>> = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let l = label(x, y);
+            if l > 0 {
+                if pixels.len() <= l {
+                    pixels.resize(l + 1, Vec::new());
+                }
+                pixels[l].push((x, y));
+            }
+        }
+    }
+    let mut keep: Vec<bool> = pixels.iter().map(|p| p.len() >= min_pixels).collect();
+    let r = radius as i64;
+    loop {
+        let grow: Vec<usize> = (1..pixels.len())
+            .filter(|&l| !keep[l])
+            .filter(|&l| {
+                pixels[l].iter().any(|&(x, y)| {
+                    ((y - r).max(0)..=(y + r).min(h - 1)).any(|yy| {
+                        ((x - r).max(0)..=(x + r).min(w - 1)).any(|xx| {
+                            let m = label(xx, yy);
+                            m > 0 && keep[m]
+                        })
+                    })
+                })
+            })
+            .collect();
+        if grow.is_empty() {
+            break;
+        }
+        for l in grow {
+            keep[l] = true;
+        }
+    }
+    let mut removed = 0;
+    let out = labels
+        .pixels()
+        .map(|p| {
+            let l = p.0[0] as usize;
+            if l == 0 {
+                false
+            } else if keep[l] {
+                true
+            } else {
+                removed += 1;
+                false
             }
         })
         .collect();
@@ -401,6 +477,51 @@ mod tests {
 
     fn grey(w: u32, h: u32) -> RgbImage {
         RgbImage::from_pixel(w, h, Rgb([128, 128, 128]))
+    }
+
+    #[test]
+    fn pieces_of_a_line_survive_isolated_specks_do_not() {
+        let (w, h) = (64u32, 64u32);
+        let mut m = vec![false; 64 * 64];
+        let mut set = |x: usize, y: usize| m[y * 64 + x] = true;
+        for x in 5..26 {
+            set(x, 20); // one long stroke (21 px)
+        }
+        for x in (28..32).chain(34..38).chain(41..45) {
+            set(x, 20); // three 4-px pieces, gaps of 2 and 3 px
+        }
+        for x in 50..53 {
+            set(x, 50); // an isolated 3-px speck
+        }
+        set(10, 40); // and a 1-px one
+        let (out, removed) = remove_small_components_except_near(&m, w, h, 12, 6);
+        assert_eq!(removed, 4);
+        for x in (5..26).chain(28..32).chain(34..38).chain(41..45) {
+            assert!(out[20 * 64 + x], "x = {x}");
+        }
+        assert!(!out[50 * 64 + 51] && !out[40 * 64 + 10]);
+        // Without the long stroke nothing is anchored: every piece goes.
+        let (plain, removed) = remove_small_components(&m, w, h, 12);
+        assert_eq!(removed, 16);
+        assert_eq!(plain.iter().filter(|&&b| b).count(), 21);
+        // Skeleton strokes: short ones near others stay, isolated short ones go.
+        let (skel, removed) = remove_isolated_short_strokes(&m, w, h, 11);
+        assert_eq!(removed, 4);
+        assert!(skel[20 * 64 + 29] && !skel[50 * 64 + 50]);
+    }
+
+    #[test]
+    fn two_pixel_diagonal_survives_thinning() {
+        // A 2-px-thick staircase diagonal (Zhang–Suen alone erodes it from its ends).
+        let (w, h) = (40usize, 40usize);
+        let mut m = vec![false; w * h];
+        for k in 5..30 {
+            m[k * w + (35 - k)] = true;
+            m[k * w + (36 - k)] = true;
+        }
+        zhang_suen_thin(&mut m, w, h);
+        let rows = (5..30).filter(|&y| (0..w).any(|x| m[y * w + x])).count();
+        assert!(rows >= 23, "{rows} of 25 rows kept");
     }
 
     #[test]
