@@ -124,7 +124,12 @@ pub fn bust() -> (TriMesh, TriMesh) {
 
 /// Loads a committed fixture case.
 pub fn fixture_case(style: &str) -> GtCase {
-    let dir = fixtures().join("synth").join(style);
+    dir_case(&fixtures().join("synth").join(style), style)
+}
+
+/// Loads a case written in the fixture layout (`full.glb`, `gt.hair`, `gt.json`,
+/// `views/`), e.g. the full-size `target/synth/<style>/` of `cargo xtask fixtures`.
+pub fn dir_case(dir: &Path, style: &str) -> GtCase {
     let full = mesh(&dir.join("full.glb"));
     let (bust, scalp_patch) = bust();
     let views = read_cameras_json(&dir.join("views/cameras.json")).expect("cameras");
