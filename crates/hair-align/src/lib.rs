@@ -12,7 +12,10 @@
 //!   and a watertight surface extraction (hair-mesh's marching tetrahedra);
 //! - [`envelope_minus_bust`]: for hair given as open *cards* (e.g. MakeHuman hair proxies), the
 //!   envelope `{d_cards < thickness}` minus the bust;
-//! - [`hair_volume_from_full`]: region → align → subtract in one call.
+//! - [`subtract_bust_within`]: the same on a grid restricted to a box (the hair region's),
+//!   on the lattice [`subtract_bust`] would use, so node values inside the box are the same;
+//! - [`hair_volume_from_full`]: region → align → subtract (within the hair region's box) in one
+//!   call.
 //!
 //! The subtractions label the vertices of Ω that lie on the bust's scalp patch
 //! ([`HairVolume::scalp`]) and measure the scalp coverage.
@@ -32,12 +35,16 @@ pub use similarity::Similarity;
 
 use glam::Vec3;
 use hair_mesh::TriMesh;
-use hair_mesh::query::MeshQuery;
+use hair_mesh::query::{MeshQuery, QueryOptions};
 use hair_mesh::volume::{Grid3, SdfGrid, SdfOptions, SurfaceOptions, extract_surface, sdf_on_grid};
 use rayon::prelude::*;
 
 /// Default voxel size of the subtraction grid (metres).
 pub const DEFAULT_VOXEL: f32 = 0.003;
+/// Default acceptance ratio `β` of the full mesh's winding-number expansion in the subtraction
+/// (hair-mesh's default is 2): on the synth fixtures (ponytail, curly at 3 mm) 1.5 gives the
+/// same inside/outside sign at every grid node and a ~25 % cheaper full-mesh SDF.
+pub const DEFAULT_WINDING_BETA: f32 = 1.5;
 /// Default scalp tolerance in voxels: Ω vertices closer than this to the scalp patch are scalp.
 pub const DEFAULT_SCALP_TOLERANCE_VOXELS: f32 = 1.5;
 
@@ -55,6 +62,9 @@ pub struct SubtractOptions {
     pub scalp_tolerance_voxels: f32,
     /// Surface extraction options (smoothing).
     pub surface: SurfaceOptions,
+    /// Acceptance ratio `β` of the full mesh's winding numbers (larger = slower, more
+    /// accurate; at least 1; default [`DEFAULT_WINDING_BETA`]).
+    pub winding_beta: f32,
 }
 
 impl Default for SubtractOptions {
@@ -63,11 +73,17 @@ impl Default for SubtractOptions {
             voxel: DEFAULT_VOXEL,
             scalp_tolerance_voxels: DEFAULT_SCALP_TOLERANCE_VOXELS,
             surface: SurfaceOptions::default(),
+            winding_beta: DEFAULT_WINDING_BETA,
         }
     }
 }
 
 impl SubtractOptions {
+    /// Sets [`SubtractOptions::winding_beta`].
+    pub fn with_winding_beta(mut self, beta: f32) -> Self {
+        self.winding_beta = beta;
+        self
+    }
     /// Sets the voxel size (metres).
     pub fn with_voxel(mut self, voxel: f32) -> Self {
         self.voxel = voxel;
@@ -221,7 +237,7 @@ pub fn subtract_bust(
     scalp_patch: &TriMesh,
     opts: &SubtractOptions,
 ) -> Result<HairVolume, AlignError> {
-    let (qf, qb) = rayon::join(|| MeshQuery::new(full), || MeshQuery::new(bust));
+    let (qf, qb) = rayon::join(|| full_query(full, opts), || MeshQuery::new(bust));
     let (lo, hi) = full.bounding_box();
     let grid = grid_around(lo, hi, opts)?;
     subtract_on_grid(&qf, &qb, &grid, scalp_patch, opts)
@@ -251,7 +267,7 @@ pub fn subtract_bust_within(
         return Err(AlignError::EmptyHair);
     }
     let grid = sub_grid(flo, lo, hi, opts)?;
-    let qf = MeshQuery::new(full);
+    let qf = full_query(full, opts);
     subtract_on_grid(&qf, bust, &grid, scalp_patch, opts)
 }
 
@@ -285,6 +301,10 @@ fn sub_grid(
         voxel: v,
         dims,
     })
+}
+
+fn full_query(full: &TriMesh, opts: &SubtractOptions) -> MeshQuery {
+    MeshQuery::with_options(full, &QueryOptions::default().with_beta(opts.winding_beta))
 }
 
 fn subtract_on_grid(
@@ -367,7 +387,7 @@ pub struct FromFullOptions {
 pub const DEFAULT_HAIR_BOX_MARGIN_VOXELS: f32 = 4.0;
 
 /// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
-pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
+pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.75;
 
 impl Default for FromFullOptions {
     fn default() -> Self {

@@ -5,8 +5,8 @@ mod common;
 use common::*;
 use glam::Vec3;
 use hair_align::{
-    AlignError, FromFullOptions, LandmarkInput, SubtractOptions, hair_volume_from_full,
-    subtract_bust,
+    AlignError, FromFullOptions, HairRegionOptions, LandmarkInput, SubtractOptions, hair_region,
+    hair_volume_from_full, subtract_bust, subtract_bust_within,
 };
 use hair_mesh::{TriMesh, Validation, VertexAttributes};
 
@@ -149,4 +149,110 @@ fn hair_off_the_scalp_is_an_error() {
     let e = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect_err("off scalp");
     eprintln!("{e}");
     assert!(matches!(e, AlignError::NoScalpContact { .. }), "{e}");
+}
+
+fn area(m: &TriMesh) -> f64 {
+    let p = m.positions();
+    m.triangles()
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|k| p[k as usize]);
+            0.5 * (b - a).cross(c - a).length() as f64
+        })
+        .sum()
+}
+
+#[test]
+fn hair_box_subtraction_is_the_whole_box_result_inside_the_box() {
+    let bust = bust();
+    let sub = SubtractOptions::default().with_voxel(0.006);
+    for style in ["ponytail", "bob"] {
+        let full = fixture_full(style);
+        let region = hair_region(&full, &HairRegionOptions::default()).expect("region");
+        let (lo, hi) = region
+            .welded
+            .positions()
+            .iter()
+            .zip(&region.welded_hair)
+            .filter(|(_, h)| **h)
+            .fold(
+                (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+                |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)),
+            );
+        let pad = Vec3::splat(4.0 * sub.voxel);
+        let whole = subtract_bust(&full, &bust.mesh, &bust.scalp_patch, &sub).expect("whole");
+        let boxed = subtract_bust_within(
+            &full,
+            bust.query(),
+            &bust.scalp_patch,
+            (lo - pad, hi + pad),
+            &sub,
+        )
+        .expect("boxed");
+        let (gw, gb) = (whole.sdf.grid(), boxed.sdf.grid());
+        assert!(gb.node_count() < gw.node_count());
+        // Same lattice: the box grid's origin is a node of the whole grid.
+        let off = (gb.origin - gw.origin) / gw.voxel;
+        assert!((off - off.round()).abs().max_element() < 1e-3, "{off}");
+        let o = off.round().to_array().map(|x| x as usize);
+        let mut max_diff = 0f32;
+        for k in 0..gb.dims[2] {
+            for j in 0..gb.dims[1] {
+                for i in 0..gb.dims[0] {
+                    let d =
+                        boxed.sdf.value(i, j, k) - whole.sdf.value(i + o[0], j + o[1], k + o[2]);
+                    max_diff = max_diff.max(d.abs());
+                }
+            }
+        }
+        let dv = (whole.volume_m3 - boxed.volume_m3) / whole.volume_m3;
+        let da = (area(&whole.mesh) - area(&boxed.mesh)) / area(&whole.mesh);
+        let scalp = |v: &hair_align::HairVolume| v.scalp.iter().filter(|s| **s).count();
+        eprintln!(
+            "{style}: grid {:?} → {:?}, max node diff {max_diff:e} m, volume {:.4} → {:.4} L ({dv:.4}), area ({da:.4}), scalp vertices {} → {}, coverage {:.4} → {:.4}",
+            gw.dims,
+            gb.dims,
+            whole.volume_m3 * 1e3,
+            boxed.volume_m3 * 1e3,
+            scalp(&whole),
+            scalp(&boxed),
+            whole.scalp_coverage,
+            boxed.scalp_coverage
+        );
+        assert!(max_diff < 1e-5, "{style}: {max_diff}");
+        // The default winding-number β (1.5) gives the same signs as hair-mesh's default (2).
+        let beta2 = subtract_bust(
+            &full,
+            &bust.mesh,
+            &bust.scalp_patch,
+            &sub.clone().with_winding_beta(2.0),
+        )
+        .expect("beta 2");
+        let sign_diffs = beta2
+            .sdf
+            .values()
+            .iter()
+            .zip(whole.sdf.values())
+            .filter(|(a, b)| (**a < 0.0) != (**b < 0.0))
+            .count();
+        assert_eq!(sign_diffs, 0, "{style}");
+        assert!((0.0..0.02).contains(&dv), "{style}: volume change {dv}");
+        assert!((-0.01..0.03).contains(&da), "{style}: area change {da}");
+        assert!(scalp(&boxed) as f64 > 0.98 * scalp(&whole) as f64);
+        assert!((whole.scalp_coverage - boxed.scalp_coverage).abs() < 0.01);
+        assert!(hair_mesh::topology::is_closed_manifold(&boxed.mesh));
+        // The stage with the box off is the whole-box subtraction of its aligned mesh.
+        let off_opts = opts()
+            .with_hair_box_margin_voxels(None)
+            .with_sdf_cell_voxels(0.0);
+        let f = hair_volume_from_full(&full, &bust, LandmarkInput::None, &off_opts).expect("off");
+        let w2 = subtract_bust(&f.aligned, &bust.mesh, &bust.scalp_patch, &sub).expect("w2");
+        assert_eq!(f.volume.volume_m3, w2.volume_m3);
+    }
+    // A box that misses the mesh.
+    let full = fixture_full("bob");
+    let far = (Vec3::splat(10.0), Vec3::splat(11.0));
+    let e = subtract_bust_within(&full, bust.query(), &bust.scalp_patch, far, &sub)
+        .expect_err("empty box");
+    assert!(matches!(e, AlignError::EmptyHair), "{e}");
 }
