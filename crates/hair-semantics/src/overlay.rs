@@ -183,17 +183,26 @@ pub fn parse_overlay(
         OverlayKind::Constrained => (opts.speck_px as usize)
             .max((opts.min_constrained_area_fraction * n_cov as f32).ceil() as usize),
     };
-    let (mut mask, removed) = match kind {
+    // The cleaning runs on the labelled pixels' bounding box (+1 px: thinning skips a crop's
+    // border; outside the box everything is unset anyway), pasted back afterwards.
+    let (cx, cy, cw, ch) = bounding_box(&raw, w, h, 1).unwrap_or((0, 0, 0, 0));
+    let crop: Vec<bool> = (0..ch)
+        .flat_map(|y| {
+            let row = (cy + y) as usize * w as usize + cx as usize;
+            raw[row..row + cw as usize].iter().copied()
+        })
+        .collect();
+    let (mut sub, removed) = match kind {
         OverlayKind::Parting => {
-            remove_small_components_except_near(&raw, w, h, min_area, (min_area / 2).max(1))
+            remove_small_components_except_near(&crop, cw, ch, min_area, (min_area / 2).max(1))
         }
-        OverlayKind::Constrained => remove_small_components(&raw, w, h, min_area),
+        OverlayKind::Constrained => remove_small_components(&crop, cw, ch, min_area),
     };
     if kind == OverlayKind::Parting {
-        zhang_suen_thin(&mut mask, w as usize, h as usize);
+        zhang_suen_thin(&mut sub, cw as usize, ch as usize);
         let diag = ((w as f32).hypot(h as f32) * opts.min_parting_length_fraction).ceil() as usize;
-        let (m2, removed2) = remove_isolated_short_strokes(&mask, w, h, diag.max(1));
-        mask = m2;
+        let (m2, removed2) = remove_isolated_short_strokes(&sub, cw, ch, diag.max(1));
+        sub = m2;
         if removed2 > 0 && removed == 0 {
             diagnostics.push(Diagnostic::view(
                 view,
@@ -203,6 +212,11 @@ pub fn parse_overlay(
                 ),
             ));
         }
+    }
+    let mut mask = vec![false; n];
+    for y in 0..ch as usize {
+        let row = (cy as usize + y) * w as usize + cx as usize;
+        mask[row..row + cw as usize].copy_from_slice(&sub[y * cw as usize..(y + 1) * cw as usize]);
     }
     let kept = mask.iter().filter(|&&m| m).count();
     if raw_count > 0 && kept == 0 {
@@ -269,6 +283,25 @@ pub fn remove_small_components(
         })
         .collect();
     (out, removed)
+}
+
+/// Bounding box `(x, y, width, height)` of the set pixels of a row-major mask, grown by
+/// `margin` pixels and clipped to the image; `None` when no pixel is set.
+fn bounding_box(mask: &[bool], w: u32, h: u32, margin: u32) -> Option<(u32, u32, u32, u32)> {
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+        x0 = x0.min(x);
+        y0 = y0.min(y);
+        x1 = x1.max(x);
+        y1 = y1.max(y);
+    }
+    if x0 == u32::MAX {
+        return None;
+    }
+    let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
+    let (x1, y1) = ((x1 + margin).min(w - 1), (y1 + margin).min(h - 1));
+    Some((x0, y0, x1 - x0 + 1, y1 - y0 + 1))
 }
 
 /// [`remove_small_components`] with hysteresis: a small component survives when one of its
