@@ -483,6 +483,19 @@ fn pooled(tris: &[[u32; 3]], nv: usize, samples: &[Sample], opts: &LiftOptions) 
     VertexField::from_tensors(tensors, count)
 }
 
+/// The principal eigenvector of the positive semi-definite `t` by `iterations` power
+/// iterations from `e` (a seed, or the consensus of the previous re-weighting).
+fn power_step(t: &Sym3, mut e: Vec3, iterations: usize) -> Vec3 {
+    for _ in 0..iterations {
+        let n = t.mul_vec(e).normalize_or_zero();
+        if n == Vec3::ZERO {
+            break;
+        }
+        e = n;
+    }
+    e
+}
+
 /// Per-view means `T_j` with votes `α_j`, combined per vertex, then the per-view robust
 /// re-weighting (see [`LiftOptions::balance_views`]).
 fn balanced(
@@ -491,10 +504,9 @@ fn balanced(
     per_view: &[Vec<Sample>],
     opts: &LiftOptions,
 ) -> VertexField {
-    // Per view, only the vertices it reaches: (vertex, T_j, α_j).
-    let mut count = vec![0u32; nv];
-    let votes: Vec<Vec<(u32, Sym3, f64, f64)>> = per_view
-        .iter()
+    // Per view (views in parallel), only the vertices it reaches: (vertex, T_j, α_j, W_j, n_j).
+    let votes: Vec<Vec<(u32, Sym3, f64, f64, u32)>> = per_view
+        .par_iter()
         .map(|samples| {
             let (acc, wsum, n) = scatter(tris, nv, samples, None);
             let mut out = Vec::new();
@@ -502,14 +514,19 @@ fn balanced(
                 if n[k] == 0 || wsum[k] <= 0.0 {
                     continue;
                 }
-                count[k] += n[k];
                 let t = Sym3(acc[k].map(|v| (v / wsum[k]) as f32));
                 let alpha = wsum[k] / (f64::from(n[k]) + f64::from(opts.view_saturation));
-                out.push((k as u32, t, alpha, wsum[k]));
+                out.push((k as u32, t, alpha, wsum[k], n[k]));
             }
             out
         })
         .collect();
+    let mut count = vec![0u32; nv];
+    for v in &votes {
+        for (k, .., n) in v {
+            count[*k as usize] += n;
+        }
+    }
     // Gather per vertex (views in order: deterministic).
     let mut start = vec![0usize; nv + 1];
     for v in &votes {
@@ -523,7 +540,7 @@ fn balanced(
     let mut fill = start.clone();
     let mut flat = vec![(Sym3::ZERO, 0.0f64, 0.0f64); start[nv]];
     for v in &votes {
-        for (k, t, a, w) in v {
+        for (k, t, a, w, _) in v {
             let k = *k as usize;
             flat[fill[k]] = (*t, *a, *w);
             fill[k] += 1;
@@ -558,16 +575,31 @@ fn balanced(
                     Sym3::ZERO
                 }
             };
+            if vs.len() == 1 {
+                return vs[0].0; // one view: every weighting gives its own mean
+            }
             let mut t = combine(None, false);
             if t == Sym3::ZERO || opts.robust_iterations == 0 {
                 return t;
             }
+            // Seed: the column of the largest diagonal entry (not orthogonal to the principal
+            // eigenvector of a positive semi-definite tensor unless that one is degenerate).
+            let [xx, yy, zz, xy, xz, yz] = t.0;
+            let seed = if xx >= yy && xx >= zz {
+                Vec3::new(xx, xy, xz)
+            } else if yy >= zz {
+                Vec3::new(xy, yy, yz)
+            } else {
+                Vec3::new(xz, yz, zz)
+            };
+            let mut e = power_step(&t, seed.normalize_or(Vec3::X), 12);
             for _ in 1..opts.robust_iterations {
-                t = combine(Some(t.principal().0), false);
+                t = combine(Some(e), false);
+                e = power_step(&t, e, 6);
             }
             // Final mean: the views that agree with the consensus, weighted like the pooled
             // mean (a frontal view with many pixels is the more accurate one when it agrees).
-            combine(Some(t.principal().0), true)
+            combine(Some(e), true)
         })
         .collect();
     VertexField::from_tensors(tensors, count)
