@@ -483,6 +483,9 @@ fn pooled(tris: &[[u32; 3]], nv: usize, samples: &[Sample], opts: &LiftOptions) 
     VertexField::from_tensors(tensors, count)
 }
 
+/// One view's vote at a vertex: `(vertex, T_j, α_j, W_j, n_j)`.
+type Vote = (u32, Sym3, f64, f64, u32);
+
 /// The principal eigenvector of the positive semi-definite `t` by `iterations` power
 /// iterations from `e` (a seed, or the consensus of the previous re-weighting).
 fn power_step(t: &Sym3, mut e: Vec3, iterations: usize) -> Vec3 {
@@ -505,7 +508,7 @@ fn balanced(
     opts: &LiftOptions,
 ) -> VertexField {
     // Per view (views in parallel), only the vertices it reaches: (vertex, T_j, α_j, W_j, n_j).
-    let votes: Vec<Vec<(u32, Sym3, f64, f64, u32)>> = per_view
+    let votes: Vec<Vec<Vote>> = per_view
         .par_iter()
         .map(|samples| {
             let (acc, wsum, n) = scatter(tris, nv, samples, None);
