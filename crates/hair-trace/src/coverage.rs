@@ -2,10 +2,13 @@
 //!
 //! A strand "passes through the sphere of radius r" around a sample when one of its points lies
 //! within `r` (points are `step ≤ r/4` apart by default, so the segment test differs from the point
-//! test by at most `step²/(8r)`). Strand points are counting-sorted into a uniform grid of cell
-//! size ≥ `r` laid over the samples' bounding box grown by `r` (points outside it are farther than
-//! `r` from every sample and are skipped); a query scans the ≤ 27 cells meeting its ball and stops
-//! at the first hit. Accepted gap-filled strands go into a small hash map of the same cells.
+//! test by at most `step²/(8r)`). The forward strands' points are indexed by [`StrandGrid`]: every
+//! 4th point of each strand (and its last) counting-sorted into a uniform grid of cell size
+//! `≥ r + 2 × longest segment` laid over the samples' bounding box grown by that much (points
+//! outside it are too far from every sample and are skipped); a query scans the ≤ 27 cells
+//! meeting its ball, checks the stored points' neighbours along their strands, and stops at the
+//! first hit (exact: the same answer as testing every point). Accepted gap-filled strands go into
+//! a small hash map of cells of size `≥ r`.
 
 use std::collections::HashMap;
 
@@ -72,23 +75,59 @@ impl Cells {
     }
 }
 
-/// Strand points counting-sorted by cell.
-pub(crate) struct PointGrid<'a> {
+/// Every [`STRIDE`]-th point of each strand (and its last).
+const STRIDE: usize = 4;
+
+/// "Is some strand point within `r`?" over many strands, exactly, from a grid of every
+/// [`STRIDE`]-th point of each strand and its last point: every point is at most `STRIDE / 2`
+/// points (so `slack = STRIDE / 2 × longest segment`) from a stored point of its strand, so a
+/// point within `r` of `x` exists iff some stored point `k` within `r + slack` of `x` has one of
+/// `points[k − 2 ..= k + 2]` within `r`. A quarter of the points to sort.
+pub(crate) struct StrandGrid<'a> {
     cells: Cells,
     points: &'a [Vec3],
+    r2: f32,
+    reach2: f32,
     /// `start[c]..start[c + 1]` index `order`; length `cells + 1`.
     start: Vec<u32>,
-    /// Point indices sorted by cell.
+    /// Stored point indices (into `points`) sorted by cell.
     order: Vec<u32>,
 }
 
-impl<'a> PointGrid<'a> {
-    /// Sorts `points` (fewer than `u32::MAX`) into `cells`.
-    pub(crate) fn new(cells: Cells, points: &'a [Vec3]) -> Self {
+impl<'a> StrandGrid<'a> {
+    /// Indexes the strands `points[offsets[s]..offsets[s + 1]]` (fewer than `u32::MAX` points)
+    /// for queries of radius `r` around points near `samples` (non-empty).
+    pub(crate) fn new(samples: &[Vec3], r: f32, points: &'a [Vec3], offsets: &[usize]) -> Self {
+        let strands = offsets.len().saturating_sub(1);
+        let (kept, longest): (Vec<Vec<u32>>, Vec<f32>) = (0..strands)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|s| {
+                let (a, b) = (offsets[s], offsets[s + 1]);
+                let mut k: Vec<u32> = (a..b).step_by(STRIDE).map(|i| i as u32).collect();
+                if b > a && (b - 1 - a) % STRIDE != 0 {
+                    k.push((b - 1) as u32);
+                }
+                let seg = points[a..b]
+                    .windows(2)
+                    .map(|w| w[0].distance_squared(w[1]))
+                    .fold(0.0f32, f32::max);
+                (k, seg)
+            })
+            .unzip();
+        let slack = (STRIDE / 2) as f32 * longest.into_iter().fold(0.0f32, f32::max).sqrt();
+        // A little extra so rounding never loses a neighbour.
+        let reach = (r + slack) * 1.0001 + 1e-9;
+        let cells = Cells::new(samples, reach);
+        let kept: Vec<u32> = kept.concat();
         let ncells = cells.dims[0] * cells.dims[1] * cells.dims[2];
-        let cell_ids: Vec<u32> = points
+        let cell_ids: Vec<u32> = kept
             .par_iter()
-            .map(|&p| cells.cell_of(p).map_or(u32::MAX, |c| c as u32))
+            .map(|&i| {
+                cells
+                    .cell_of(points[i as usize])
+                    .map_or(u32::MAX, |c| c as u32)
+            })
             .collect();
         let mut start = vec![0u32; ncells + 1];
         for &c in &cell_ids {
@@ -101,36 +140,63 @@ impl<'a> PointGrid<'a> {
         }
         let mut fill = start[..ncells].to_vec();
         let mut order = vec![0u32; start[ncells] as usize];
-        for (i, &c) in cell_ids.iter().enumerate() {
+        for (&i, &c) in kept.iter().zip(&cell_ids) {
             if c != u32::MAX {
                 let k = &mut fill[c as usize];
-                order[*k as usize] = i as u32;
+                order[*k as usize] = i;
                 *k += 1;
             }
         }
         Self {
             cells,
             points,
+            r2: r * r,
+            reach2: reach * reach,
             start,
             order,
         }
     }
 
-    /// Whether some point lies within `r` of `x`.
+    /// Whether some strand point lies within `r` of `x`.
     pub(crate) fn any_within(&self, x: Vec3) -> bool {
         let Some([(x0, x1), (y0, y1), (z0, z1)]) = self.cells.ranges(x) else {
             return false;
         };
-        let r2 = self.cells.r * self.cells.r;
+        let n = self.points.len();
+        let hit = |range: &[u32]| {
+            range.iter().any(|&k| {
+                let k = k as usize;
+                let d2 = self.points[k].distance_squared(x);
+                d2 <= self.r2
+                    || (d2 <= self.reach2
+                        && self.points[k.saturating_sub(STRIDE / 2)..(k + STRIDE / 2 + 1).min(n)]
+                            .iter()
+                            .any(|p| p.distance_squared(x) <= self.r2))
+            })
+        };
+        // The query's own cell first: in dense hair a hit is nearly always there, while the
+        // other 26 cells hold mostly points farther than r.
+        let own = self.cells.cell_of(x);
+        if let Some(c) = own
+            && hit(&self.order[self.start[c] as usize..self.start[c + 1] as usize])
+        {
+            return true;
+        }
         for z in z0..=z1 {
             for y in y0..=y1 {
                 let row = (z * self.cells.dims[1] + y) * self.cells.dims[0];
-                let a = self.start[row + x0] as usize;
+                let mut a = self.start[row + x0] as usize;
                 let b = self.start[row + x1 + 1] as usize;
-                if self.order[a..b]
-                    .iter()
-                    .any(|&i| self.points[i as usize].distance_squared(x) <= r2)
+                if let Some(c) = own
+                    && (row + x0..=row + x1).contains(&c)
                 {
+                    // Both sides of the own cell, which was scanned already.
+                    if hit(&self.order[a..self.start[c] as usize]) {
+                        return true;
+                    }
+                    a = self.start[c + 1] as usize;
+                }
+                if hit(&self.order[a..b]) {
                     return true;
                 }
             }

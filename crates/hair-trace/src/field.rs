@@ -21,9 +21,12 @@
 //! - [`BakedField`]: the same blend evaluated once at the nodes of a regular grid of spacing
 //!   `h = bake_spacing_factor · r`, each node sign-aligned to its nearest sample within `r`; a
 //!   query is the trilinear blend of the 8 surrounding node vectors, each sign-aligned to the
-//!   heading, normalised. Nodes with no sample within `r` take the value of the nearest baked node
-//!   (breadth-first over the grid, a city-block approximation of "nearest sample") under
-//!   [`crate::Fallback::Nearest`], or stay empty under [`crate::Fallback::Stop`] (a query whose
+//!   heading, normalised. Only blocks of `8³` nodes that meet the `r + 2h` neighbourhood of a
+//!   sample are stored (quantised to `i16`). Stored nodes with no sample within `r` take the value
+//!   of the nearest non-empty node (breadth-first over the stored nodes, a city-block
+//!   approximation of "nearest sample") under [`crate::Fallback::Nearest`], and a query whose cell
+//!   touches an unstored block takes the nearest sample's orientation; under
+//!   [`crate::Fallback::Stop`] such nodes stay empty (a query whose
 //!   non-empty corners carry less than half the trilinear weight reports "no field").
 
 use std::collections::VecDeque;
@@ -240,6 +243,33 @@ pub trait FieldSampler: Sync {
     /// the field is undefined there (no sample within `r` under [`Fallback::Stop`], or a blend
     /// that cancels exactly).
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3>;
+
+    /// [`FieldSampler::orientation`], allowed to keep data between the calls of one strand in
+    /// `cache` (the baked field keeps the last grid cell's corners: consecutive RK2 evaluations
+    /// `r/8` apart mostly share a cell). The result is identical to `orientation`'s.
+    fn orientation_cached(&self, x: Vec3, heading: Vec3, cache: &mut FieldCache) -> Option<Vec3> {
+        let _ = cache;
+        self.orientation(x, heading)
+    }
+}
+
+/// Scratch of [`FieldSampler::orientation_cached`] for one strand (start each strand with
+/// [`FieldCache::default`]).
+#[derive(Clone, Debug)]
+pub struct FieldCache {
+    /// Linear index of the cached cell, `usize::MAX` when none.
+    cell: usize,
+    /// The cell's 8 corner vectors, `dz·4 + dy·2 + dx`.
+    corners: [Vec3A; 8],
+}
+
+impl Default for FieldCache {
+    fn default() -> Self {
+        Self {
+            cell: usize::MAX,
+            corners: [Vec3A::ZERO; 8],
+        }
+    }
 }
 
 /// Largest number of cells of a [`SampleGrid`]; coarser cells are used beyond it.
@@ -250,6 +280,9 @@ const BAKE_NEIGHBOURS: usize = 48;
 
 /// Largest number of nodes of a [`BakedField`]; a coarser spacing is used beyond it.
 pub(crate) const MAX_BAKE_NODES: usize = 1 << 25;
+
+/// Largest number of blocks (stored or not) of a [`BakedField`]'s block table.
+const MAX_BAKE_BLOCKS: usize = 1 << 22;
 
 /// A uniform grid over the samples with cell size ≥ `r`: samples counting-sorted by cell, so the
 /// cells `x0..=x1` of one `(y, z)` row are one contiguous range.
@@ -485,22 +518,45 @@ impl FieldSampler for DirectField {
     }
 }
 
+/// Node blocks are `BLOCK³` nodes (4 KiB of quantised values: one page).
+const BLOCK_SHIFT: usize = 3;
+const BLOCK: usize = 1 << BLOCK_SHIFT;
+const BLOCK_NODES: usize = BLOCK * BLOCK * BLOCK;
+/// Block-table entry of a block that holds no nodes (farther than `r + 2h` from every sample).
+const FAR: u32 = u32::MAX;
+/// Scale of the quantised node vectors (unit vectors → `i16`).
+const QUANT: f32 = 32767.0;
+
 /// The blend baked onto a regular grid ([`crate::Interpolation::Baked`]); see the module docs.
+///
+/// Sparse: the grid is split into blocks of `8³` nodes and only blocks that meet the
+/// `r + 2h`-neighbourhood of some sample are stored (a thin hair shell fills a few percent of its
+/// bounding box), each node as a unit vector quantised to `i16` (≤ 0.01° error). A query whose
+/// cell touches an unstored block is farther than `r` from every sample: it takes the nearest
+/// sample's orientation (k-d tree) under [`Fallback::Nearest`], "no field" under
+/// [`Fallback::Stop`].
 pub struct BakedField {
     origin: Vec3,
     inv_spacing: f32,
     spacing: f32,
     /// Nodes per axis, each ≥ 2.
     dims: [usize; 3],
-    /// Node vectors, x fastest; zero marks an empty node.
-    values: Vec<Vec3A>,
-    /// Whether any node is empty (only under [`Fallback::Stop`]).
+    /// Blocks per axis.
+    bdims: [usize; 3],
+    /// Per block (x fastest): its index among the stored blocks, or [`FAR`].
+    table: Vec<u32>,
+    /// Stored blocks' node vectors (`BLOCK_NODES` per block, x fastest), `[x, y, z, 0]` scaled by
+    /// [`QUANT`]; all-zero marks an empty node.
+    values: Vec<[i16; 4]>,
+    /// Whether any stored node is empty (only under [`Fallback::Stop`]).
     has_empty: bool,
+    /// The samples for far queries under [`Fallback::Nearest`].
+    nearest: Option<(ImmutableKdTree<f32, 3>, Vec<Vec3>)>,
 }
 
 impl BakedField {
     /// Bakes `field` (non-empty) with blend radius `r` at node spacing `≈ spacing` (made coarser if
-    /// the grid would exceed [`MAX_BAKE_NODES`] nodes; see [`BakedField::spacing`]).
+    /// more than [`MAX_BAKE_NODES`] nodes would be stored; see [`BakedField::spacing`]).
     pub(crate) fn new(field: &OrientationField, r: f32, spacing: f32, fallback: Fallback) -> Self {
         let grid = SampleGrid::new(&field.positions, &field.orientations, r);
         let (lo, hi) = bounds(&field.positions);
@@ -508,43 +564,87 @@ impl BakedField {
         // so a query clamped onto them sees the fallback, not a stretched blend.
         let mut spacing = spacing;
         let extent_for = |s: f32| (hi - lo) + Vec3::splat(2.0 * (r + 2.0 * s));
-        while grid_dims(extent_for(spacing), spacing)
-            .iter()
-            .product::<usize>()
-            > MAX_BAKE_NODES
-        {
-            spacing *= 1.25;
-        }
-        let origin = lo - Vec3::splat(r + 2.0 * spacing);
-        let extent = extent_for(spacing);
-        let dims = grid_dims(extent, spacing).map(|d| d.max(2));
-        let slab = dims[0] * dims[1];
-        let mut values = vec![Vec3A::ZERO; slab * dims[2]];
-        values
-            .par_chunks_mut(slab)
-            .enumerate()
-            .for_each(|(z, out)| {
-                for y in 0..dims[1] {
-                    for x in 0..dims[0] {
-                        let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
-                        if let Some(v) = grid.blend_self_aligned(p) {
-                            out[y * dims[0] + x] = v.into();
+        let (origin, dims, bdims, table, blocks) = loop {
+            let origin = lo - Vec3::splat(r + 2.0 * spacing);
+            let dims = grid_dims(extent_for(spacing), spacing).map(|d| d.max(2));
+            let bdims = dims.map(|d| d.div_ceil(BLOCK));
+            let nblocks = bdims.iter().map(|&b| b as u128).product::<u128>();
+            if nblocks <= MAX_BAKE_BLOCKS as u128 {
+                // Blocks meeting the box of radius r + 2h around a sample.
+                let reach = r + 2.0 * spacing;
+                let inv = 1.0 / spacing;
+                let mut table = vec![0u32; nblocks as usize];
+                for &p in &field.positions {
+                    let a = ((p - Vec3::splat(reach) - origin) * inv).max(Vec3::ZERO);
+                    let b = ((p + Vec3::splat(reach) - origin) * inv).max(Vec3::ZERO);
+                    let cl =
+                        |v: f32, axis: usize| ((v as usize) >> BLOCK_SHIFT).min(bdims[axis] - 1);
+                    for bz in cl(a.z, 2)..=cl(b.z, 2) {
+                        for by in cl(a.y, 1)..=cl(b.y, 1) {
+                            let row = (bz * bdims[1] + by) * bdims[0];
+                            for bx in cl(a.x, 0)..=cl(b.x, 0) {
+                                table[row + bx] = 1;
+                            }
                         }
                     }
                 }
+                let mut blocks = Vec::new();
+                for (i, t) in table.iter_mut().enumerate() {
+                    if *t == 1 {
+                        *t = blocks.len() as u32;
+                        blocks.push(i);
+                    } else {
+                        *t = FAR;
+                    }
+                }
+                if blocks.len() * BLOCK_NODES <= MAX_BAKE_NODES {
+                    break (origin, dims, bdims, table, blocks);
+                }
+            }
+            spacing *= 1.25;
+        };
+        let mut values = vec![[0i16; 4]; blocks.len() * BLOCK_NODES];
+        values
+            .par_chunks_mut(BLOCK_NODES)
+            .zip(blocks.par_iter())
+            .for_each(|(out, &b)| {
+                let (bx, by, bz) = (
+                    b % bdims[0],
+                    (b / bdims[0]) % bdims[1],
+                    b / (bdims[0] * bdims[1]),
+                );
+                for (k, slot) in out.iter_mut().enumerate() {
+                    let x = (bx << BLOCK_SHIFT) + (k & (BLOCK - 1));
+                    let y = (by << BLOCK_SHIFT) + ((k >> BLOCK_SHIFT) & (BLOCK - 1));
+                    let z = (bz << BLOCK_SHIFT) + (k >> (2 * BLOCK_SHIFT));
+                    let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
+                    if let Some(v) = grid.blend_self_aligned(p) {
+                        *slot = quantise(v);
+                    }
+                }
             });
-        if fallback == Fallback::Nearest {
-            flood_fill_empty(&mut values, dims);
-        }
-        let has_empty = values.contains(&Vec3A::ZERO);
-        Self {
+        let mut baked = Self {
             origin,
             inv_spacing: 1.0 / spacing,
             spacing,
             dims,
+            bdims,
+            table,
             values,
-            has_empty,
+            has_empty: false,
+            nearest: None,
+        };
+        if fallback == Fallback::Nearest {
+            baked.flood_fill_empty(&blocks);
+            let pts: Vec<[f32; 3]> = field.positions.iter().map(|p| p.to_array()).collect();
+            baked.nearest = Some((
+                ImmutableKdTree::new_from_slice(&pts)
+                    .expect("a k-d tree over a non-empty set of finite points builds"),
+                field.orientations.clone(),
+            ));
         }
+        baked.has_empty = baked.values.contains(&[0; 4]);
+        baked
     }
 
     /// The node spacing actually used.
@@ -555,57 +655,111 @@ impl BakedField {
         self.spacing
     }
 
-    /// Number of nodes per axis `[nx, ny, nz]`.
+    /// Number of nodes per axis `[nx, ny, nz]` (of the whole grid; only blocks near the samples
+    /// are stored).
     pub fn dims(&self) -> [usize; 3] {
         self.dims
     }
+
+    /// Number of stored nodes.
+    pub fn stored_nodes(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Index into `values` of node `(x, y, z)` (in range), or `None` in an unstored block.
+    #[inline]
+    fn slot(&self, x: usize, y: usize, z: usize) -> Option<usize> {
+        let b = ((z >> BLOCK_SHIFT) * self.bdims[1] + (y >> BLOCK_SHIFT)) * self.bdims[0]
+            + (x >> BLOCK_SHIFT);
+        let id = self.table[b];
+        if id == FAR {
+            return None;
+        }
+        let local = (((z & (BLOCK - 1)) << BLOCK_SHIFT) + (y & (BLOCK - 1))) << BLOCK_SHIFT
+            | (x & (BLOCK - 1));
+        Some(id as usize * BLOCK_NODES + local)
+    }
+
+    /// Gives every empty stored node the value of the nearest non-empty one, breadth-first over
+    /// 6-connected stored nodes (ties broken by visiting order, which is deterministic).
+    fn flood_fill_empty(&mut self, blocks: &[usize]) {
+        let [nx, ny, nz] = self.dims;
+        let bd = self.bdims;
+        let coords = |slot: usize| {
+            let b = blocks[slot / BLOCK_NODES];
+            let k = slot % BLOCK_NODES;
+            (
+                ((b % bd[0]) << BLOCK_SHIFT) + (k & (BLOCK - 1)),
+                (((b / bd[0]) % bd[1]) << BLOCK_SHIFT) + ((k >> BLOCK_SHIFT) & (BLOCK - 1)),
+                ((b / (bd[0] * bd[1])) << BLOCK_SHIFT) + (k >> (2 * BLOCK_SHIFT)),
+            )
+        };
+        let mut queue: VecDeque<u32> = (0..self.values.len())
+            .filter(|&i| self.values[i] != [0; 4])
+            .map(|i| i as u32)
+            .collect();
+        if queue.is_empty() {
+            return;
+        }
+        while let Some(i) = queue.pop_front() {
+            let i = i as usize;
+            let v = self.values[i];
+            let (x, y, z) = coords(i);
+            let mut visit = |x: usize, y: usize, z: usize| {
+                // Nodes past the grid's last one (blocks overhang it) are never queried.
+                if x < nx
+                    && y < ny
+                    && z < nz
+                    && let Some(j) = self.slot(x, y, z)
+                    && self.values[j] == [0; 4]
+                {
+                    self.values[j] = v;
+                    queue.push_back(j as u32);
+                }
+            };
+            if x > 0 {
+                visit(x - 1, y, z);
+            }
+            visit(x + 1, y, z);
+            if y > 0 {
+                visit(x, y - 1, z);
+            }
+            visit(x, y + 1, z);
+            if z > 0 {
+                visit(x, y, z - 1);
+            }
+            visit(x, y, z + 1);
+        }
+    }
+
+    /// The orientation of the nearest sample, aligned to `heading` (far queries under
+    /// [`Fallback::Nearest`]), or `None` under [`Fallback::Stop`].
+    #[cold]
+    fn far(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
+        let (tree, orientations) = self.nearest.as_ref()?;
+        let hit = tree
+            .query(&x.to_array())
+            .nearest_one::<SquaredEuclidean<f32>>()
+            .execute();
+        let o = orientations[hit.item as usize];
+        Some(if o.dot(heading) < 0.0 { -o } else { o })
+    }
 }
 
-/// Gives every empty (zero) node the value of the nearest non-empty node, breadth-first over
-/// 6-connected nodes (ties broken by visiting order, which is deterministic).
-fn flood_fill_empty(values: &mut [Vec3A], dims: [usize; 3]) {
-    let mut queue: VecDeque<usize> = (0..values.len())
-        .filter(|&i| values[i] != Vec3A::ZERO)
-        .collect();
-    if queue.is_empty() {
-        return;
-    }
-    let (nx, ny, nz) = (dims[0], dims[1], dims[2]);
-    while let Some(i) = queue.pop_front() {
-        let v = values[i];
-        let x = i % nx;
-        let y = (i / nx) % ny;
-        let z = i / (nx * ny);
-        let mut visit = |j: usize| {
-            if values[j] == Vec3A::ZERO {
-                values[j] = v;
-                queue.push_back(j);
-            }
-        };
-        if x > 0 {
-            visit(i - 1);
-        }
-        if x + 1 < nx {
-            visit(i + 1);
-        }
-        if y > 0 {
-            visit(i - nx);
-        }
-        if y + 1 < ny {
-            visit(i + nx);
-        }
-        if z > 0 {
-            visit(i - nx * ny);
-        }
-        if z + 1 < nz {
-            visit(i + nx * ny);
-        }
-    }
+/// A unit vector as `i16` components scaled by [`QUANT`] (never all zero).
+fn quantise(v: Vec3) -> [i16; 4] {
+    let q = |c: f32| (c * QUANT).round().clamp(-QUANT, QUANT) as i16;
+    [q(v.x), q(v.y), q(v.z), 0]
 }
 
 impl FieldSampler for BakedField {
     #[inline]
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
+        self.orientation_cached(x, heading, &mut FieldCache::default())
+    }
+
+    #[inline]
+    fn orientation_cached(&self, x: Vec3, heading: Vec3, cache: &mut FieldCache) -> Option<Vec3> {
         let [nx, ny, nz] = self.dims;
         let max = Vec3::new(nx as f32 - 1.0, ny as f32 - 1.0, nz as f32 - 1.0);
         let g = ((x - self.origin) * self.inv_spacing).clamp(Vec3::ZERO, max);
@@ -616,24 +770,32 @@ impl FieldSampler for BakedField {
             (g.y as usize).min(ny - 2),
             (g.z as usize).min(nz - 2),
         );
+        let cell = (iz * ny + iy) * nx + ix;
+        if cache.cell != cell {
+            cache.cell = usize::MAX;
+            for (k, corner) in cache.corners.iter_mut().enumerate() {
+                let Some(slot) = self.slot(ix + (k & 1), iy + ((k >> 1) & 1), iz + (k >> 2)) else {
+                    // A cell touching an unstored block has no sample within r.
+                    return self.far(x, heading);
+                };
+                let q = self.values[slot];
+                *corner = Vec3A::new(f32::from(q[0]), f32::from(q[1]), f32::from(q[2]));
+            }
+            cache.cell = cell;
+        }
         let f = g - Vec3::new(ix as f32, iy as f32, iz as f32);
         let h = Vec3A::from(heading);
-        let base = (iz * ny + iy) * nx + ix;
         let mut acc = Vec3A::ZERO;
         let mut valid_weight = 0.0f32;
-        for (dz, wz) in [(0, 1.0 - f.z), (nx * ny, f.z)] {
-            for (dy, wy) in [(0, 1.0 - f.y), (nx, f.y)] {
-                let row = base + dz + dy;
-                let pair = &self.values[row..row + 2];
-                let wyz = wy * wz;
-                for (v, wx) in pair.iter().zip([1.0 - f.x, f.x]) {
-                    // Sign-aligned to the heading, branch-free.
-                    let w = (wyz * wx).copysign(v.dot(h));
-                    acc += *v * w;
-                    if self.has_empty && *v != Vec3A::ZERO {
-                        valid_weight += wyz * wx;
-                    }
-                }
+        for (k, v) in cache.corners.iter().enumerate() {
+            let wx = if k & 1 == 0 { 1.0 - f.x } else { f.x };
+            let wy = if k & 2 == 0 { 1.0 - f.y } else { f.y };
+            let wz = if k & 4 == 0 { 1.0 - f.z } else { f.z };
+            let w = wx * wy * wz;
+            // Sign-aligned to the heading, branch-free.
+            acc += *v * w.copysign(v.dot(h));
+            if self.has_empty && *v != Vec3A::ZERO {
+                valid_weight += w;
             }
         }
         if self.has_empty && valid_weight < 0.5 {

@@ -18,7 +18,8 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::{Domain, field::FieldSampler};
+use crate::Domain;
+use crate::field::{FieldCache, FieldSampler};
 
 /// Why a strand (or one half of a gap-filled strand) stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -120,15 +121,19 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         let mut h = heading;
         let mut len = 0.0f32;
         let min_step = self.step * 1e-4;
+        let mut cache = FieldCache::default();
         loop {
             let s = self.step.min(self.max_length - len);
             if s <= min_step {
                 return (StopReason::MaxLength, len);
             }
-            let Some(k1) = self.field.orientation(x, h) else {
+            let Some(k1) = self.field.orientation_cached(x, h, &mut cache) else {
                 return (StopReason::NoField, len);
             };
-            let Some(k2) = self.field.orientation(x + 0.5 * s * k1, k1) else {
+            let Some(k2) = self
+                .field
+                .orientation_cached(x + 0.5 * s * k1, k1, &mut cache)
+            else {
                 return (StopReason::NoField, len);
             };
             if k2.dot(h) < self.cos_max_turn {

@@ -26,7 +26,7 @@ pub mod scalp;
 mod stage;
 
 pub use domain::{Domain, FnDomain, GridDomain, GridError, Lookup, OccupancyGrid};
-pub use field::{FieldError, FieldSampler, OrientationField, SampleKind};
+pub use field::{FieldCache, FieldError, FieldSampler, OrientationField, SampleKind};
 pub use integrate::{StopCounts, StopReason};
 pub use options::*;
 pub use scalp::{Scalp, ScalpError, ScalpPoint};

@@ -86,7 +86,8 @@ pub enum Interpolation {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[non_exhaustive]
 pub enum Fallback {
-    /// The nearest sample's orientation (baked: the nearest baked node's value).
+    /// The nearest sample's orientation (baked: the nearest non-empty baked node's value near
+    /// the samples, the nearest sample's farther out).
     #[default]
     Nearest,
     /// No field: the strand stops with [`crate::StopReason::NoField`].

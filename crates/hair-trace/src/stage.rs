@@ -8,7 +8,7 @@ use rand_pcg::Pcg64Mcg;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::coverage::{Cells, PointGrid, PointMap};
+use crate::coverage::{Cells, PointMap, StrandGrid};
 use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
 use crate::integrate::{Integrator, StopCounts, StopReason};
 use crate::{Domain, GuideSelection, Interpolation, Scalp, ScalpPoint, TraceOptions};
@@ -129,7 +129,28 @@ pub struct Traced {
 
 fn tmark(what: &str, t: std::time::Instant) {
     if std::env::var_os("HAIR_TRACE_TIMINGS").is_some() {
-        eprintln!("  [trace] {what}: {:.3} s", t.elapsed().as_secs_f64());
+        static LAST: std::sync::Mutex<f64> = std::sync::Mutex::new(0.0);
+        let cpu = std::fs::read_to_string("/proc/self/stat")
+            .ok()
+            .and_then(|s| {
+                let f: Vec<f64> = s
+                    .rsplit_once(')')?
+                    .1
+                    .split_whitespace()
+                    .skip(11)
+                    .take(2)
+                    .filter_map(|v| v.parse().ok())
+                    .collect();
+                Some((f.first()? + f.get(1)?) / 100.0)
+            })
+            .unwrap_or(0.0);
+        let mut last = LAST.lock().expect("timing lock");
+        eprintln!(
+            "  [trace] {what}: {:.3} s wall, {:.2} s CPU since the last mark",
+            t.elapsed().as_secs_f64(),
+            cpu - *last
+        );
+        *last = cpu;
     }
 }
 
@@ -257,6 +278,7 @@ pub fn trace<D: Domain + ?Sized>(
     match options.interpolation {
         Interpolation::Baked => {
             let tb = std::time::Instant::now();
+            tmark("(start)", tb);
             let baked =
                 BakedField::new(field, r, options.bake_spacing_factor * r, options.fallback);
             let spacing = baked.spacing();
@@ -395,7 +417,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let volume_positions: Vec<Vec3> = volume.iter().map(|&i| positions[i]).collect();
     let cells = Cells::new(&volume_positions, r);
     let covered_forward: Vec<bool> = {
-        let grid = PointGrid::new(cells, &points);
+        let grid = StrandGrid::new(&volume_positions, r, &points, &offsets);
         volume_positions
             .par_iter()
             .map(|&p| grid.any_within(p))
