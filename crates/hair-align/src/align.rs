@@ -11,14 +11,17 @@
 //!      to the bust's: scale = bust IPD / mesh IPD (inter-pupillary distance), rotation and
 //!      translation by Umeyama with that scale (with only the eyes the roll about the eye axis
 //!      stays the smallest rotation). One start.
-//!    - `geometric` (no landmarks, no model): **no landmark is detected**. The coarse guess
-//!      matches the bounding box of the non-hair part to the bust's (scale from the width
-//!      and height ratios' geometric mean, x centre, bottom, z centre), tried under a grid of
-//!      start rotations (`start_angles_deg` about X, Y, Z: 27 starts by default); every start
-//!      runs 5 ICP iterations on half of the `start_points`, the 4 with the most inliers run
-//!      `start_iterations` more on all of them, and the one with the most inliers wins. The
-//!      bust's nose, eyes and chin enter only through the ICP's shape fit; nothing looks for
-//!      them on the input.
+//!    - no landmarks given (no model): the coarse guess matches the bounding box of the
+//!      non-hair part to the bust's (scale from the width and height ratios' geometric mean,
+//!      x centre, bottom, z centre), tried under a grid of start rotations (`start_angles_deg`
+//!      about X, Y, Z: 27 starts by default); every start runs 5 ICP iterations on half of the
+//!      `start_points`, the 4 with the most inliers run `start_iterations` more on all of
+//!      them, and the one with the most inliers wins. Then **geometric landmarks**
+//!      ([`detect_landmarks`]: nose tip, chin, eye-socket centres as extreme points near the
+//!      bust's landmarks) are detected on the coarsely aligned non-hair vertices and, by the
+//!      same detector, on the bust; their Umeyama start (IPD scale) runs the same ICP and
+//!      replaces the coarse result when it ends with at least as many inliers and an RMS at
+//!      most 1 % larger ([`LandmarkSource::Geometric`]; else [`LandmarkSource::None`]).
 //!
 //!    A landmark start whose ICP ends with too few inliers or too little face coverage falls
 //!    back to the geometric starts (noted in [`AlignReport::warnings`]).
@@ -168,12 +171,16 @@ pub enum LandmarkInput {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LandmarkSource {
-    /// User 3D points.
+    /// User 3D points ([`LandmarkInput::Points`]).
     Points,
-    /// 2D points per view, back-projected.
+    /// 2D points per view, back-projected ([`LandmarkInput::Views`]).
     Views,
-    /// No landmarks: bounding box + multi-start ICP.
+    /// No model, no user input: landmarks detected on the mesh's geometry after the coarse
+    /// alignment ([`detect_landmarks`]) refined it like user landmarks (their start won).
     Geometric,
+    /// No landmarks used: bounding-box starts + ICP only (the geometric detector found none,
+    /// or its start did no better).
+    None,
 }
 
 impl LandmarkSource {
@@ -183,8 +190,85 @@ impl LandmarkSource {
             LandmarkSource::Points => "points",
             LandmarkSource::Views => "views",
             LandmarkSource::Geometric => "geometric",
+            LandmarkSource::None => "none",
         }
     }
+}
+
+/// The geometric landmarks' start replaces the coarse result when it keeps as many inliers and
+/// its RMS is at most this factor times the coarse one (both reach the same optimum up to
+/// rounding on the fixtures).
+const GEOMETRIC_RMS_TIE: f64 = 1.01;
+
+/// Search radius of [`detect_landmarks`] around each prior landmark, in IPDs.
+pub const DETECT_RADIUS_IPD: f32 = 0.5;
+/// Half-width of the mid-sagittal slab in which [`detect_landmarks`] looks for the nose tip, in
+/// IPDs.
+pub const DETECT_SLAB_IPD: f32 = 0.25;
+/// Radius (in the image plane x–y) of [`detect_landmarks`]'s eye-socket search, in IPDs.
+pub const DETECT_EYE_IPD: f32 = 0.25;
+
+/// Geometric landmarks (no model): `points` are surface points of a head already coarsely in
+/// the bust frame (+Y up, face toward +Z), `prior` the bust's landmarks. Within
+/// [`DETECT_RADIUS_IPD`] IPDs of each prior landmark:
+/// - nose tip: the most frontal point (largest z) of the slab `|x − x_nose| < DETECT_SLAB_IPD·IPD`;
+/// - chin: the point farthest along `chin − (left_eye + right_eye)/2` (down and forward);
+/// - eye sockets: the deepest point (smallest z) within `DETECT_EYE_IPD·IPD` of the eye in
+///   x–y (the bust's eye landmarks are eyeball centres, inside the head; this is a surface
+///   point of the socket, matched to the same detector's point on the bust).
+///
+/// Nose tip and chin are looked for only when the prior has them. `None` when an eye has no
+/// point in its search region. The same detector run on the bust's own vertices gives the
+/// matching targets, so its definitions need not equal the bust's landmark conventions.
+///
+/// # Units
+/// Metres (bust frame).
+pub fn detect_landmarks(points: &[Vec3], prior: &Landmarks) -> Option<Landmarks> {
+    let ipd = prior.ipd();
+    if !(ipd.is_finite() && ipd > 0.0) {
+        return None;
+    }
+    let r2 = (DETECT_RADIUS_IPD * ipd).powi(2);
+    let slab = DETECT_SLAB_IPD * ipd;
+    let best =
+        |c: Vec3, keep: &(dyn Fn(Vec3) -> bool + Sync), score: &(dyn Fn(Vec3) -> f32 + Sync)| {
+            points
+                .par_iter()
+                .filter(|p| (**p - c).length_squared() <= r2 && keep(**p))
+                .map(|p| (OrdF64(score(*p) as f64), *p))
+                .max_by(|a, b| {
+                    a.0.cmp(&b.0).then(
+                        a.1.to_array()
+                            .map(f32::to_bits)
+                            .cmp(&b.1.to_array().map(f32::to_bits)),
+                    )
+                })
+                .map(|(_, p)| p)
+        };
+    let eye_r = DETECT_EYE_IPD * ipd;
+    let eye = |e: Vec3| {
+        best(
+            e,
+            &|p: Vec3| (p.truncate() - e.truncate()).length() < eye_r,
+            &|p: Vec3| -p.z,
+        )
+    };
+    let left_eye = eye(prior.left_eye)?;
+    let right_eye = eye(prior.right_eye)?;
+    let nose_tip = prior
+        .nose_tip
+        .and_then(|n| best(n, &|p: Vec3| (p.x - n.x).abs() < slab, &|p: Vec3| p.z));
+    let mid = 0.5 * (prior.left_eye + prior.right_eye);
+    let chin = prior.chin.and_then(|c| {
+        let u = (c - mid).normalize_or_zero();
+        best(c, &|_| true, &|p: Vec3| p.dot(u))
+    });
+    Some(Landmarks {
+        left_eye,
+        right_eye,
+        nose_tip,
+        chin,
+    })
 }
 
 /// Default cap on ICP points.
@@ -308,10 +392,15 @@ pub struct AlignReport {
     /// Scale of the initial guess that won.
     pub initial_scale: f64,
     /// Per landmark (in [`LANDMARK_NAMES`] order): distance after alignment between the mapped
-    /// input landmark and the bust's, when both exist (metres).
+    /// input landmark and the bust's (for [`LandmarkSource::Geometric`]: the bust's landmarks as
+    /// [`detect_landmarks`] finds them), when both exist (metres).
     pub landmark_residuals_m: [Option<f64>; 4],
     /// Human-readable notes (fallbacks taken).
     pub warnings: Vec<String>,
+    /// Landmarks found by [`detect_landmarks`] on the input (its frame) when no landmarks were
+    /// given, whether or not their start won.
+    #[serde(default)]
+    pub detected_landmarks: Option<Landmarks>,
 }
 
 /// The alignment of a full mesh to the bust.
@@ -620,8 +709,8 @@ pub fn align_to_bust(
         });
     }
     let mut report = AlignReport::default();
-    let (src_lm, source) = match &landmarks {
-        LandmarkInput::None => (None, LandmarkSource::Geometric),
+    let (mut src_lm, mut source) = match &landmarks {
+        LandmarkInput::None => (None, LandmarkSource::None),
         LandmarkInput::Points(l) => (Some(l.as_array()), LandmarkSource::Points),
         LandmarkInput::Views(v) => (Some(back_project(full, v)?), LandmarkSource::Views),
     };
@@ -704,6 +793,47 @@ pub fn align_to_bust(
             }
         }
     }
+    // Geometric landmarks: detected on the coarsely aligned input and, by the same detector,
+    // on the bust; their start competes with the coarse result like user landmarks would.
+    let mut lm_targets = bust.landmarks;
+    if matches!(landmarks, LandmarkInput::None)
+        && let Some((coarse_sim, coarse_inliers, coarse_rms)) =
+            best.as_ref().map(|b| (b.sim, b.inliers, b.rms))
+    {
+        let aligned: Vec<Vec3> = skin.par_iter().map(|p| coarse_sim.apply(*p)).collect();
+        let det_in = detect_landmarks(&aligned, &bust.landmarks);
+        let det_bust = detect_landmarks(bust.mesh.positions(), &bust.landmarks);
+        if let (Some(di), Some(db)) = (det_in, det_bust) {
+            let back = coarse_sim.inverse();
+            let in_frame = Landmarks {
+                left_eye: back.apply(di.left_eye),
+                right_eye: back.apply(di.right_eye),
+                nose_tip: di.nose_tip.map(|p| back.apply(p)),
+                chin: di.chin.map(|p| back.apply(p)),
+            };
+            report.detected_landmarks = Some(in_frame);
+            if let Some(g) = landmark_guess(in_frame.as_array(), &db) {
+                let r = icp(&small, q, g, opts.start_iterations, opts);
+                candidates.push((g, r.rms));
+                // Ties (both starts reach the same optimum, up to rounding) go to the landmarks.
+                if r.inliers >= coarse_inliers && r.rms <= GEOMETRIC_RMS_TIE * coarse_rms {
+                    initial_scale = g.scale;
+                    best = Some(r);
+                    source = LandmarkSource::Geometric;
+                    src_lm = Some(in_frame.as_array());
+                    lm_targets = db;
+                } else {
+                    report.warnings.push(format!(
+                        "the geometric landmarks' start did no better than the bounding-box starts ({} vs {} inliers, RMS {:.3} vs {:.3} mm); not used",
+                        r.inliers,
+                        coarse_inliers,
+                        r.rms * 1e3,
+                        coarse_rms * 1e3
+                    ));
+                }
+            }
+        }
+    }
     let start = best.map(|b| b.sim).unwrap_or(Similarity::IDENTITY);
     let fin = icp(&big, q, start, opts.iterations, opts);
     report.points = big.len();
@@ -711,7 +841,7 @@ pub fn align_to_bust(
     report.initial_scale = initial_scale;
     report.inlier_fraction = fin.inliers as f64 / big.len().max(1) as f64;
     if let Some(lm) = src_lm {
-        let dst = bust.landmarks.as_array();
+        let dst = lm_targets.as_array();
         for k in 0..4 {
             if let (Some(s), Some(d)) = (lm[k], dst[k]) {
                 report.landmark_residuals_m[k] = Some((fin.sim.apply(s) - d).length() as f64);

@@ -28,7 +28,7 @@ pub mod similarity;
 
 pub use align::{
     AlignOptions, AlignReport, Alignment, BustRef, LandmarkInput, LandmarkSource, Landmarks,
-    ViewLandmarks, align_to_bust, back_project,
+    ViewLandmarks, align_to_bust, back_project, detect_landmarks,
 };
 pub use region::{ColourSource, HairRegion, HairRegionOptions, hair_region};
 pub use similarity::Similarity;

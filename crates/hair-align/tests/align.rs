@@ -24,7 +24,9 @@ fn align_one(
     (face_rms(bust, t, &a.similarity), a)
 }
 
-fn sweep(name: &str, full: &TriMesh, seeds: std::ops::Range<u64>) -> f64 {
+/// Worst face RMS over the seeds. With `require_geometric` every seed must have used the
+/// geometric landmarks (else either source may run).
+fn sweep(name: &str, full: &TriMesh, seeds: std::ops::Range<u64>, require_geometric: bool) -> f64 {
     let bust = bust();
     let mut worst: f64 = 0.0;
     let mut sum2 = 0.0;
@@ -32,7 +34,27 @@ fn sweep(name: &str, full: &TriMesh, seeds: std::ops::Range<u64>) -> f64 {
     for seed in seeds {
         let t = random_similarity(seed);
         let (e, a) = align_one(full, &bust, &t, |_| LandmarkInput::None);
-        assert_eq!(a.landmark_source, LandmarkSource::Geometric);
+        eprintln!(
+            "{name} seed {seed}: {:?}, face RMS {:.3} mm, residuals {:?}, warnings {:?}",
+            a.landmark_source,
+            e * 1e3,
+            a.report.landmark_residuals_m,
+            a.report.warnings
+        );
+        assert!(a.report.detected_landmarks.is_some(), "{name} seed {seed}");
+        match a.landmark_source {
+            LandmarkSource::Geometric => {
+                // Detected input landmarks land within 1 cm of the bust's detected ones.
+                for r in a.report.landmark_residuals_m {
+                    assert!(
+                        r.expect("all four detected") < 0.01,
+                        "{name} seed {seed}: {r:?}"
+                    );
+                }
+            }
+            LandmarkSource::None => assert!(!require_geometric, "{name} seed {seed}"),
+            other => panic!("{name} seed {seed}: source {other:?}"),
+        }
         assert!(
             a.report.face_coverage > 0.95,
             "{name} seed {seed}: {:?}",
@@ -60,13 +82,13 @@ fn sweep(name: &str, full: &TriMesh, seeds: std::ops::Range<u64>) -> f64 {
 
 #[test]
 fn ponytail_20_random_similarities_within_3mm() {
-    let worst = sweep("ponytail", &fixture_full("ponytail"), 0..20);
+    let worst = sweep("ponytail", &fixture_full("ponytail"), 0..20, true);
     assert!(worst <= 0.003, "worst face RMS {:.2} mm", worst * 1e3);
 }
 
 #[test]
 fn bob_20_random_similarities_within_3mm() {
-    let worst = sweep("bob", &fixture_full("bob"), 100..120);
+    let worst = sweep("bob", &fixture_full("bob"), 100..120, true);
     assert!(worst <= 0.003, "worst face RMS {:.2} mm", worst * 1e3);
 }
 
@@ -77,7 +99,7 @@ fn generated_styles_within_3mm() {
         let t0 = std::time::Instant::now();
         let case = hair_synth::generate(style, &hair_synth::SynthOptions::small()).expect("synth");
         eprintln!("generated {} in {:?}", style.name(), t0.elapsed());
-        let worst = sweep(style.name(), &case.full, 200..202);
+        let worst = sweep(style.name(), &case.full, 200..202, false);
         assert!(
             worst <= 0.003,
             "{}: worst face RMS {:.2} mm",
@@ -218,4 +240,42 @@ fn a_user_supplied_bust_works_too() {
         assert!(e <= 0.003, "face RMS {:.2} mm", e * 1e3);
         assert!((a.similarity.scale * t.scale - 1.0).abs() < 0.01);
     }
+}
+
+#[test]
+fn geometric_detector_finds_the_bust_features_and_rejects_garbage() {
+    let bust = bust();
+    let l = bust.landmarks;
+    let d = hair_align::detect_landmarks(bust.mesh.positions(), &l).expect("detected on the bust");
+    let ipd = l.ipd();
+    let near = |a: glam::Vec3, b: glam::Vec3| (a - b).length();
+    eprintln!(
+        "bust: detected − given: eyes {:.1} / {:.1} mm, nose {:.1} mm, chin {:.1} mm",
+        near(d.left_eye, l.left_eye) * 1e3,
+        near(d.right_eye, l.right_eye) * 1e3,
+        near(d.nose_tip.expect("nose"), l.nose_tip.expect("nose")) * 1e3,
+        near(d.chin.expect("chin"), l.chin.expect("chin")) * 1e3
+    );
+    // Within the search radius by construction; the nose tip is the most frontal point.
+    for (a, b) in [(d.left_eye, l.left_eye), (d.right_eye, l.right_eye)] {
+        assert!(near(a, b) <= hair_align::align::DETECT_RADIUS_IPD * ipd);
+    }
+    let nose = d.nose_tip.expect("nose");
+    assert!(nose.z >= l.nose_tip.expect("nose").z - 1e-6);
+    // Eyes left/right of the nose, nose in front of the eyes, chin below the nose.
+    assert!(d.left_eye.x > nose.x && d.right_eye.x < nose.x);
+    assert!(nose.z > d.left_eye.z && nose.z > d.right_eye.z);
+    assert!(d.chin.expect("chin").y < nose.y);
+    // Nothing near the landmarks: no detection; a bad prior: no detection.
+    let far: Vec<glam::Vec3> = bust
+        .mesh
+        .positions()
+        .iter()
+        .map(|p| *p + glam::Vec3::X)
+        .collect();
+    assert!(hair_align::detect_landmarks(&far, &l).is_none());
+    let mut bad = l;
+    bad.right_eye = bad.left_eye;
+    assert!(hair_align::detect_landmarks(bust.mesh.positions(), &bad).is_none());
+    assert!(hair_align::detect_landmarks(&[], &l).is_none());
 }
