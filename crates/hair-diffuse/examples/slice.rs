@@ -10,7 +10,8 @@
 //! Picture: side view (+Z, the face, to the right; +Y up) of the slab `|x| < r` (`r` the node
 //! spacing). Head section dark brown, Ω section grey. Each node is an arrow of its orientation
 //! projected onto the slice, coloured by [`hair_diffuse::orientation_colour`]. Panels: GT
-//! orientation | paper weights (`w_t 10, w_n 1e6`) | `w_t 100, w_n 1`.
+//! orientation | the paper's Stage III (scalp normal, `w_t 10, w_n 1e6`) | the defaults (same
+//! weights, [`hair_diffuse::ScalpBoundary::Gathered`]). The PLY holds the defaults' field.
 
 #[path = "../tests/support/gt_case.rs"]
 mod gt_case;
@@ -19,7 +20,7 @@ use std::path::PathBuf;
 
 use glam::{Vec2, Vec3};
 use gt_case::{Ablation, Case, Setup};
-use hair_diffuse::{DiffusionOptions, orientation_colour, write_field_ply};
+use hair_diffuse::{DiffusionOptions, ScalpBoundary, orientation_colour, write_field_ply};
 use image::{Rgb, RgbImage};
 
 const PANEL_W: u32 = 560;
@@ -38,13 +39,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or_else(|| root.join("target/diffuse_field.ply"));
 
     let setup = Setup::new(&Case::fixture("ponytail"));
-    let (graph, paper) = setup.run(Ablation::None);
-    let mut thin = DiffusionOptions::default();
-    thin.w_surface = 100.0;
-    thin.w_scalp = 1.0;
-    let (_, tuned) = setup.run_with(Ablation::None, &thin);
+    let paper_opts = DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal);
+    let (graph, paper) = setup.run_with(Ablation::None, &paper_opts);
+    let (_, tuned) = setup.run(Ablation::None);
     let pos = graph.positions();
-    write_field_ply(&ply, pos, &paper)?;
+    write_field_ply(&ply, pos, &tuned)?;
     let gt: Vec<Vec3> = pos
         .iter()
         .map(|&p| setup.gt.orientation_at(p).unwrap_or(Vec3::ZERO))

@@ -54,6 +54,23 @@ pub const DEFAULT_RULE_HOPS: usize = 4;
 /// Metres.
 pub const DEFAULT_PARTING_REACH: f32 = 0.03;
 
+/// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp.
+///
+/// # Units
+/// Degrees.
+pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 10.0;
+/// Default `hairline_rim` of [`ScalpBoundary::Gathered`]: Ω thinner than this is its rim.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_HAIRLINE_RIM: f32 = 0.008;
+/// Default `root_length` of [`ScalpBoundary::Gathered`]: how far from the hairline freshly rooted,
+/// rising hair dominates (about a root lift plus a bend, 1–2 cm).
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_ROOT_LENGTH: f32 = 0.02;
+
 /// Options of the diffusion stages. Weights are dimensionless (edge weights are 1).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
@@ -80,8 +97,61 @@ pub struct DiffusionOptions {
     /// Stage II: distance from a parting within which hair points away from it (metres;
     /// default [`DEFAULT_PARTING_REACH`]; 0 disables the rule).
     pub parting_reach: f32,
+    /// Stage III boundary condition on the scalp nodes (default [`ScalpBoundary::Gathered`]
+    /// with the `DEFAULT_*` parameters; [`ScalpBoundary::Normal`] is the paper's).
+    pub scalp_boundary: ScalpBoundary,
     /// Linear solver for Stages I and III.
     pub solver: Solver,
+}
+
+/// Stage III boundary condition on the scalp nodes.
+///
+/// The paper anchors every scalp node to its outward normal (`w_n Σ_scalp ‖oᵢ − nᵢ‖²`), a
+/// boundary condition for strands that rise off the scalp. Hair pulled toward a tie lies on
+/// the scalp instead: in the ~1–2 cm gathered shell of a ponytail the hard normal bends the
+/// whole shell outward (GT, perfect inputs, 10k nodes: 32° mean / 76° p90 on the committed
+/// ponytail fixture). [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
+/// under loose and constrained hair and at the hairline, and lays the target into the scalp's
+/// tangent plane under gathering hair away from it (same fixture: 11.6° / 25.4°); see
+/// `stage3_volume_orientations`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ScalpBoundary {
+    /// The paper: every scalp node is anchored to its outward normal with weight `w_n`.
+    Normal,
+    /// Under gathering hair, the target leans from the normal to the tangential flow above the
+    /// scalp node, by its distance `d` from the hairline:
+    /// `β = lift + (90° − lift) exp(−d / root_length)`, target `sin β n + cos β t̂`.
+    Gathered {
+        /// Elevation of the target above the scalp's tangent plane far from the hairline
+        /// (default [`DEFAULT_GATHERED_LIFT_DEG`]).
+        ///
+        /// # Units
+        /// Degrees.
+        lift_deg: f32,
+        /// Scalp nodes whose nearest non-scalp surface node is this close lie on Ω's rim, the
+        /// hairline (default [`DEFAULT_HAIRLINE_RIM`]).
+        ///
+        /// # Units
+        /// Metres.
+        hairline_rim: f32,
+        /// Decay length of the rise from the hairline (default [`DEFAULT_ROOT_LENGTH`]).
+        ///
+        /// # Units
+        /// Metres.
+        root_length: f32,
+    },
+}
+
+impl Default for ScalpBoundary {
+    fn default() -> Self {
+        ScalpBoundary::Gathered {
+            lift_deg: DEFAULT_GATHERED_LIFT_DEG,
+            hairline_rim: DEFAULT_HAIRLINE_RIM,
+            root_length: DEFAULT_ROOT_LENGTH,
+        }
+    }
 }
 
 impl Default for DiffusionOptions {
@@ -96,6 +166,7 @@ impl Default for DiffusionOptions {
             seed_min_anisotropy: DEFAULT_SEED_MIN_ANISOTROPY,
             rule_hops: DEFAULT_RULE_HOPS,
             parting_reach: DEFAULT_PARTING_REACH,
+            scalp_boundary: ScalpBoundary::default(),
             solver: Solver::default(),
         }
     }
@@ -105,6 +176,11 @@ impl DiffusionOptions {
     /// Sets the solver.
     pub fn with_solver(mut self, solver: Solver) -> Self {
         self.solver = solver;
+        self
+    }
+    /// Sets the Stage III scalp boundary condition.
+    pub fn with_scalp_boundary(mut self, scalp_boundary: ScalpBoundary) -> Self {
+        self.scalp_boundary = scalp_boundary;
         self
     }
     /// Sets the gravity direction.

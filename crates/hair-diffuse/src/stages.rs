@@ -10,7 +10,7 @@ use std::collections::BinaryHeap;
 
 use crate::graph::SampleGraph;
 use crate::solve::{AnchoredLaplacian, SolveReport};
-use crate::{DiffuseError, DiffusionOptions};
+use crate::{DiffuseError, DiffusionOptions, ScalpBoundary};
 
 /// Per-surface-node inputs, one entry per surface node of the [`SampleGraph`] (the first
 /// `graph.surface_count()` nodes).
@@ -431,6 +431,12 @@ pub struct StageThree {
 ///
 /// (paper Eq. 6; `oᵢ⁰` from Stage II, `nᵢ` the outward scalp normal), three scalar systems with
 /// one matrix, then normalises. Surface nodes without a Stage II orientation are free.
+///
+/// With `opts.scalp_boundary` = [`ScalpBoundary::Gathered`] (the default) the scalp target
+/// `nᵢ` of a scalp node under gathering hair is replaced by a direction leaning into the scalp's
+/// tangent plane, along the gathered flow above it, except near the hairline (where hair rises
+/// off the scalp as in the paper): our refinement for thin gathered shells, see
+/// [`ScalpBoundary`].
 pub fn stage3_volume_orientations(
     graph: &SampleGraph,
     inputs: &SurfaceInputs,
@@ -442,16 +448,16 @@ pub fn stage3_volume_orientations(
     inputs.validate(m)?;
     let mut anchor = vec![0.0f64; n];
     let mut b = vec![[0.0f64; 3]; n];
+    let scalp_targets = scalp_targets(graph, inputs, stage2, opts)?;
     for i in 0..m {
-        let o = stage2.orientations[i];
+        let (o, w) = if inputs.regions[i] == Region::Scalp {
+            scalp_targets[i]
+        } else {
+            (stage2.orientations[i], opts.w_surface)
+        };
         if o == Vec3::ZERO {
             continue;
         }
-        let w = if inputs.regions[i] == Region::Scalp {
-            opts.w_scalp
-        } else {
-            opts.w_surface
-        };
         anchor[i] = w;
         b[i] = [w * f64::from(o.x), w * f64::from(o.y), w * f64::from(o.z)];
     }
@@ -468,6 +474,128 @@ pub fn stage3_volume_orientations(
         orientations,
         solve,
     })
+}
+
+/// Stage III target and weight of every scalp node (entries of other nodes are unused).
+///
+/// [`ScalpBoundary::Normal`] (the paper): `(nᵢ, w_n)`.
+///
+/// [`ScalpBoundary::Gathered`]: hair pulled toward a tie lies on the scalp, so where the
+/// nearest oriented non-scalp surface node `j` of scalp node `i` is gathering, the target
+/// leans from `nᵢ` into the scalp's tangent plane:
+///
+/// `targetᵢ = sin βᵢ nᵢ + cos βᵢ t̂ᵢ`, `βᵢ = lift + (90° − lift) exp(−dᵢ / root_length)`,
+///
+/// with `t̂ᵢ` the unit projection of `oⱼ` (Stage II) onto the tangent plane and `dᵢ` the
+/// distance from the hairline over scalp–scalp graph edges (hairline = scalp nodes whose nearest
+/// non-scalp surface node is within `hairline_rim`, where Ω thins out to its rim). At the
+/// hairline every hair is rooted nearby and rises (β → 90°, the normal); farther in, hair
+/// rooted upstream passes over the scalp and dominates. Weight stays `w_n`. Scalp nodes under
+/// loose or constrained hair keep the normal.
+fn scalp_targets(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    stage2: &StageTwo,
+    opts: &DiffusionOptions,
+) -> Result<Vec<(Vec3, f64)>, DiffuseError> {
+    let m = graph.surface_count();
+    let pos = graph.positions();
+    let mut out: Vec<(Vec3, f64)> = (0..m)
+        .map(|i| (stage2.orientations[i], opts.w_scalp))
+        .collect();
+    let ScalpBoundary::Gathered {
+        lift_deg,
+        hairline_rim,
+        root_length,
+    } = opts.scalp_boundary
+    else {
+        return Ok(out);
+    };
+    let valid = (0.0..=90.0).contains(&lift_deg)
+        && hairline_rim.is_finite()
+        && hairline_rim >= 0.0
+        && root_length.is_finite()
+        && root_length > 0.0;
+    if !valid {
+        return Err(DiffuseError::InvalidInput(format!(
+            "ScalpBoundary::Gathered needs lift_deg in [0, 90] (got {lift_deg}), \
+             hairline_rim ≥ 0 m (got {hairline_rim}) and root_length > 0 m (got {root_length})"
+        )));
+    }
+    let is_scalp = |i: usize| i < m && inputs.regions[i] == Region::Scalp;
+    let outer: Vec<usize> = (0..m)
+        .filter(|&i| !is_scalp(i) && stage2.orientations[i] != Vec3::ZERO)
+        .collect();
+    if outer.is_empty() || !(0..m).any(is_scalp) {
+        return Ok(out);
+    }
+    let pts: Vec<[f32; 3]> = outer.iter().map(|&i| pos[i].to_array()).collect();
+    let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts)
+        .map_err(|e| DiffuseError::Internal(format!("kd-tree of the surface nodes: {e:?}")))?;
+    let one = std::num::NonZero::new(1).expect("1 > 0");
+    // Nearest oriented non-scalp surface node of every scalp node and its distance.
+    let mut nearest = vec![(usize::MAX, f32::INFINITY); m];
+    for i in (0..m).filter(|&i| is_scalp(i)) {
+        let found = tree
+            .query(&pos[i].to_array())
+            .nearest_n::<kiddo::SquaredEuclidean<f32>>(one)
+            .execute();
+        if let Some(nb) = found.first() {
+            nearest[i] = (outer[nb.item as usize], nb.distance.sqrt());
+        }
+    }
+    // Distance from the hairline over scalp–scalp edges (multi-source Dijkstra).
+    let mut dist = vec![f32::INFINITY; m];
+    let mut heap = BinaryHeap::new();
+    for i in (0..m).filter(|&i| is_scalp(i) && nearest[i].1 <= hairline_rim) {
+        dist[i] = 0.0;
+        heap.push(Candidate {
+            priority: 0.0,
+            node: i as u32,
+            sign: 0.0,
+        });
+    }
+    while let Some(c) = heap.pop() {
+        let i = c.node as usize;
+        let d = -c.priority;
+        if d > dist[i] {
+            continue;
+        }
+        for &j in graph.neighbors(i) {
+            let j = j as usize;
+            if !is_scalp(j) {
+                continue;
+            }
+            let nd = d + pos[i].distance(pos[j]);
+            if nd < dist[j] {
+                dist[j] = nd;
+                heap.push(Candidate {
+                    priority: -nd,
+                    node: j as u32,
+                    sign: 0.0,
+                });
+            }
+        }
+    }
+    let lift = lift_deg.to_radians();
+    for i in 0..m {
+        let (j, _) = nearest[i];
+        if !is_scalp(i) || out[i].0 == Vec3::ZERO || j == usize::MAX {
+            continue;
+        }
+        if !matches!(inputs.regions[j], Region::Gathering { .. }) {
+            continue;
+        }
+        let n = out[i].0;
+        let o = stage2.orientations[j];
+        let Some(t) = (o - n * o.dot(n)).try_normalize() else {
+            continue;
+        };
+        let rooted = (-dist[i] / root_length).exp(); // 0 where no hairline was found (d = ∞)
+        let beta = lift + (std::f32::consts::FRAC_PI_2 - lift) * rooted;
+        out[i].0 = (n * beta.sin() + t * beta.cos()).normalize_or(n);
+    }
+    Ok(out)
 }
 
 fn flood_initial_guess(graph: &SampleGraph, surface: &[Vec3]) -> Vec<[f64; 3]> {

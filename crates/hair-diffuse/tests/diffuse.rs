@@ -2,8 +2,8 @@
 
 use glam::{Quat, Vec3};
 use hair_diffuse::{
-    DiffusionOptions, EdgeFilter, GraphOptions, KeepAll, SampleGraph, Solver, SurfaceInputs,
-    build_graph, diffuse,
+    DEFAULT_GATHERED_LIFT_DEG, DiffusionOptions, EdgeFilter, GraphOptions, KeepAll, SampleGraph,
+    ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
 };
 use hair_mesh::Sym3;
 use hair_semantics::Region;
@@ -159,6 +159,225 @@ fn shell_field_is_oriented_down_and_roots_point_out() {
             near_scalp.len()
         );
     }
+}
+
+/// The shell with its outer surface gathering above `tie_y` and constrained below (one tie
+/// group; the flow runs down the meridians in both, so Stage II orients it down). With `rim`,
+/// an unobserved gathering annulus at `y = 0.025` closes the shell's bottom: Ω's rim, where
+/// the scalp nodes at the bottom edge have a non-scalp surface node within ~5 mm (a hairline).
+fn gathered_shell(seed: u64, tie_y: f32, rim: bool) -> Shell {
+    let mut s = shell(seed);
+    for (i, p) in s.surface.iter().enumerate() {
+        if s.inputs.regions[i] == Region::Loose {
+            s.inputs.regions[i] = if p.y > tie_y {
+                Region::Gathering { group: 0 }
+            } else {
+                Region::Constrained { group: 0 }
+            };
+        }
+    }
+    if rim {
+        for ir in 0..9 {
+            let rad = R0 + (R1 - R0) * ir as f32 / 8.0;
+            let count = (std::f32::consts::TAU * rad / 0.005) as usize;
+            for k in 0..count {
+                let a = std::f32::consts::TAU * k as f32 / count as f32;
+                s.surface
+                    .push(Vec3::new(rad * a.cos(), 0.025, rad * a.sin()));
+                s.inputs.tensors.push(Sym3::ZERO);
+                s.inputs.confidence.push(0.0);
+                s.inputs.parting.push(false);
+                s.inputs.regions.push(Region::Gathering { group: 0 });
+                s.inputs.normals.push(Vec3::NEG_Y);
+            }
+        }
+    }
+    s
+}
+
+/// Region of the outer surface node nearest to `p`.
+fn region_above(s: &Shell, p: Vec3) -> Region {
+    let (k, _) = s
+        .surface
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| s.inputs.regions[*k] != Region::Scalp)
+        .map(|(k, q)| (k, q.distance(p)))
+        .fold((0, f32::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    s.inputs.regions[k]
+}
+
+#[test]
+fn gathered_scalp_lies_along_the_flow_and_loose_scalp_keeps_its_normal() {
+    let s = gathered_shell(3, 0.05, false);
+    let g = shell_graph(&s, &OutsideShell);
+    let m = g.surface_count();
+    let pos = g.positions();
+    let run = |b: ScalpBoundary| {
+        diffuse(
+            &g,
+            &s.inputs,
+            &DiffusionOptions::default().with_scalp_boundary(b),
+        )
+        .unwrap()
+        .stage3
+        .orientations
+    };
+    let paper = run(ScalpBoundary::Normal);
+    let ours = run(ScalpBoundary::default());
+    assert_eq!(
+        DiffusionOptions::default().scalp_boundary,
+        ScalpBoundary::default()
+    );
+    let lift = DEFAULT_GATHERED_LIFT_DEG;
+    let (mut gathered, mut other) = (0, 0);
+    for i in 0..m {
+        if s.inputs.regions[i] != Region::Scalp {
+            continue;
+        }
+        let n = s.inputs.normals[i];
+        // The paper: every scalp node along its normal.
+        assert!(angle_deg(paper[i], n) < 2.0, "node {i}: {:?}", paper[i]);
+        if matches!(region_above(&s, pos[i]), Region::Gathering { .. }) {
+            // No hairline in this shell (uniformly 4 cm thick): the target is the flow
+            // above, lifted by `lift` out of the tangent plane.
+            gathered += 1;
+            let elevation = 90.0 - angle_deg(ours[i], n);
+            assert!(
+                (elevation - lift).abs() < 3.0,
+                "node {i}: elevation {elevation}°"
+            );
+            if pos[i].y < 0.8 * R0 {
+                // Away from the pole (where "down the meridian" is undefined).
+                assert!(
+                    ours[i].dot(Vec3::NEG_Y) > 0.0,
+                    "node {i} points up: {:?}",
+                    ours[i]
+                );
+            }
+        } else {
+            other += 1;
+            assert!(angle_deg(ours[i], n) < 2.0, "node {i}: {:?}", ours[i]);
+        }
+    }
+    assert!(
+        gathered > 200 && other > 10,
+        "{gathered} gathered, {other} other"
+    );
+    // Volume nodes just above gathered scalp follow the surface flow instead of rising.
+    let near: Vec<usize> = (m..g.len())
+        .filter(|&i| pos[i].length() < R0 + 0.01 && pos[i].y > 0.06 && pos[i].y < 0.8 * R0)
+        .collect();
+    assert!(near.len() > 20, "{}", near.len());
+    let mean = |o: &[Vec3]| {
+        near.iter()
+            .map(|&i| angle_deg(o[i], meridian_down(pos[i])))
+            .sum::<f32>()
+            / near.len() as f32
+    };
+    let (e_paper, e_ours) = (mean(&paper), mean(&ours));
+    assert!(e_ours < 20.0, "gathered boundary: {e_ours}° from the flow");
+    assert!(
+        e_paper > e_ours + 20.0,
+        "paper {e_paper}° vs ours {e_ours}°"
+    );
+}
+
+#[test]
+fn gathered_scalp_rises_at_the_hairline() {
+    let s = gathered_shell(4, 0.03, true);
+    let g = shell_graph(&s, &OutsideShell);
+    let run = |rim: f32| {
+        let b = ScalpBoundary::Gathered {
+            lift_deg: DEFAULT_GATHERED_LIFT_DEG,
+            hairline_rim: rim,
+            root_length: 0.02,
+        };
+        diffuse(
+            &g,
+            &s.inputs,
+            &DiffusionOptions::default().with_scalp_boundary(b),
+        )
+        .unwrap()
+        .stage3
+        .orientations
+    };
+    let gathered_scalp: Vec<usize> = (0..g.surface_count())
+        .filter(|&i| {
+            s.inputs.regions[i] == Region::Scalp
+                && matches!(region_above(&s, g.positions()[i]), Region::Gathering { .. })
+        })
+        .collect();
+    let elevation = |o: &[Vec3], i: usize| 90.0 - angle_deg(o[i], s.inputs.normals[i]);
+    // A rim wider than the shell's 4 cm: every scalp node is on the hairline (distance 0), so
+    // every target is the normal.
+    let o = run(0.05);
+    for &i in &gathered_scalp {
+        assert!(elevation(&o, i) > 88.0, "node {i}: {}°", elevation(&o, i));
+    }
+    // The default rim finds the annulus: elevation falls from 90° at the bottom edge (the
+    // scalp nodes there are ~12 mm apart, so the lowest band averages ~35°) to the lift a few
+    // root lengths up.
+    let o = run(hair_diffuse::DEFAULT_HAIRLINE_RIM);
+    let mean = |sel: &dyn Fn(f32) -> bool| {
+        let v: Vec<f32> = gathered_scalp
+            .iter()
+            .filter(|&&i| sel(g.positions()[i].y))
+            .map(|&i| elevation(&o, i))
+            .collect();
+        assert!(v.len() > 20, "{} nodes", v.len());
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    let low = mean(&|y| y < 0.04);
+    let high = mean(&|y| y > 0.09);
+    assert!(
+        low > 30.0 && low > high + 20.0,
+        "near the hairline {low}°, far {high}°"
+    );
+    assert!(high < DEFAULT_GATHERED_LIFT_DEG + 8.0, "far {high}°");
+}
+
+#[test]
+fn bad_scalp_boundary_is_an_error() {
+    let s = gathered_shell(5, 0.05, false);
+    let g = shell_graph(&s, &OutsideShell);
+    for (lift_deg, hairline_rim, root_length) in [
+        (-1.0, 0.008, 0.02),
+        (91.0, 0.008, 0.02),
+        (f32::NAN, 0.008, 0.02),
+        (10.0, -0.001, 0.02),
+        (10.0, 0.008, 0.0),
+        (10.0, 0.008, f32::INFINITY),
+    ] {
+        let b = ScalpBoundary::Gathered {
+            lift_deg,
+            hairline_rim,
+            root_length,
+        };
+        let r = diffuse(
+            &g,
+            &s.inputs,
+            &DiffusionOptions::default().with_scalp_boundary(b),
+        );
+        assert!(
+            matches!(r, Err(hair_diffuse::DiffuseError::InvalidInput(_))),
+            "{b:?}: {r:?}"
+        );
+    }
+}
+
+#[test]
+fn options_round_trip_through_serde() {
+    let o = DiffusionOptions::default();
+    let j = serde_json::to_string(&o).unwrap();
+    let back: DiffusionOptions = serde_json::from_str(&j).unwrap();
+    assert_eq!(back, o);
+    // Older configs without the field get the default; the paper's boundary is selectable.
+    let old: DiffusionOptions = serde_json::from_str(r#"{"w_scalp": 1e6}"#).unwrap();
+    assert_eq!(old.scalp_boundary, ScalpBoundary::default());
+    let paper: DiffusionOptions =
+        serde_json::from_str(r#"{"scalp_boundary": {"kind": "normal"}}"#).unwrap();
+    assert_eq!(paper.scalp_boundary, ScalpBoundary::Normal);
 }
 
 #[test]

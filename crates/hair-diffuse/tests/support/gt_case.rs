@@ -57,7 +57,12 @@ pub struct Case {
 impl Case {
     /// A committed fixture `fixtures/synth/<style>/`.
     pub fn fixture(style: &str) -> Case {
-        let dir = fixtures().join("synth").join(style);
+        Case::from_dir(style, &fixtures().join("synth").join(style))
+    }
+
+    /// A case written by `hair_synth::write_case` in `dir` (`full.glb`, `gt.hair`, `gt.json`),
+    /// e.g. the full-size ones under `target/synth/<style>/`.
+    pub fn from_dir(style: &str, dir: &std::path::Path) -> Case {
         let full = read_mesh(&dir.join("full.glb"), Validation::Clean)
             .expect("full.glb")
             .0;
@@ -94,7 +99,12 @@ impl Case {
 
     /// A generated case at [`hair_synth::SynthOptions::small`].
     pub fn generated(style: hair_synth::Style) -> Case {
-        let c = hair_synth::generate(style, &hair_synth::SynthOptions::small()).expect("generate");
+        Case::generated_with(style, &hair_synth::SynthOptions::small())
+    }
+
+    /// A generated case with explicit options (e.g. [`hair_synth::SynthOptions::medium`]).
+    pub fn generated_with(style: hair_synth::Style, opts: &hair_synth::SynthOptions) -> Case {
+        let c = hair_synth::generate(style, opts).expect("generate");
         Case {
             name: style.name().into(),
             tangents: c.tangents(),
@@ -228,6 +238,11 @@ fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
 impl Setup {
     /// Ω, nodes with perfect inputs, GT lookup and barrier of `case`.
     pub fn new(case: &Case) -> Setup {
+        Setup::with_samples(case, TARGET_SAMPLES)
+    }
+
+    /// [`Setup::new`] with `target_samples` graph nodes.
+    pub fn with_samples(case: &Case, target_samples: usize) -> Setup {
         let bust = read_mesh(&fixtures().join("bust/bust.obj"), Validation::Clean)
             .expect("bust")
             .0;
@@ -269,7 +284,7 @@ impl Setup {
                 parting: &parting,
                 regions: &regions,
             },
-            &NodeOptions::default().with_target_samples(TARGET_SAMPLES),
+            &NodeOptions::default().with_target_samples(target_samples),
         )
         .expect("nodes");
         Setup {
@@ -363,8 +378,46 @@ impl Setup {
         opts: &DiffusionOptions,
         zone: Option<(&[Vec3], f32)>,
     ) -> Errors {
+        self.scored(ablation, opts, zone)
+            .into_iter()
+            .map(|(e, _)| e)
+            .collect::<Errors>()
+    }
+
+    /// Errors split by the GT region of the nearest GT point: `[loose, gathering,
+    /// constrained]`, and over all scored nodes.
+    pub fn errors_by_region(
+        &self,
+        ablation: Ablation,
+        opts: &DiffusionOptions,
+    ) -> (Errors, [Errors; 3]) {
+        let s = self.scored(ablation, opts, None);
+        let all = s.iter().map(|(e, _)| *e).collect::<Errors>();
+        let part = |r: GtRegion| {
+            s.iter()
+                .filter(|(_, g)| *g == r)
+                .map(|(e, _)| *e)
+                .collect::<Errors>()
+        };
+        (
+            all,
+            [
+                part(GtRegion::Loose),
+                part(GtRegion::Gathering),
+                part(GtRegion::Constrained),
+            ],
+        )
+    }
+
+    /// Oriented error (degrees) and GT region of every scored volume node.
+    fn scored(
+        &self,
+        ablation: Ablation,
+        opts: &DiffusionOptions,
+        zone: Option<(&[Vec3], f32)>,
+    ) -> Vec<(f64, GtRegion)> {
         let (graph, o) = self.run_with(ablation, opts);
-        let mut e: Vec<f64> = Vec::new();
+        let mut e = Vec::new();
         let m = graph.surface_count();
         for (&p, oi) in graph.positions()[m..].iter().zip(&o[m..]) {
             if let Some((curve, d)) = zone
@@ -378,8 +431,16 @@ impl Setup {
                 continue;
             };
             let c = f64::from(oi.dot(t)).clamp(-1.0, 1.0);
-            e.push(c.acos().to_degrees());
+            let (j, _) = self.gt.nearest(p);
+            e.push((c.acos().to_degrees(), self.gt.regions[j]));
         }
+        e
+    }
+}
+
+impl FromIterator<f64> for Errors {
+    fn from_iter<I: IntoIterator<Item = f64>>(iter: I) -> Self {
+        let mut e: Vec<f64> = iter.into_iter().collect();
         e.sort_by(f64::total_cmp);
         let n = e.len();
         Errors {

@@ -1,0 +1,150 @@
+//! Ground-truth table of the volume field with perfect surface inputs (as in `tests/gt.rs`),
+//! per style and Stage III / Stage II variant, split by the GT region of the nearest strand
+//! point.
+//!
+//! ```text
+//! cargo run --release -p hair-diffuse --example gt_table -- [small|medium|full] [samples] [style,...]
+//! ```
+//! `small`: committed fixtures (ponytail, bob) or `SynthOptions::small()` generations;
+//! `medium`: `SynthOptions::medium()` generations; `full`: the full-size cases under
+//! `target/synth/<style>/` (written by `cargo xtask synth`). Default: `medium 10000` and the
+//! styles bob, ponytail, bun, long_straight. Prints a Markdown table of mean / p90 oriented
+//! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained.
+//! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]).
+
+#[path = "../tests/support/gt_case.rs"]
+mod gt_case;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use gt_case::{Ablation, Case, Errors, Setup};
+use hair_diffuse::{DiffusionOptions, ScalpBoundary};
+use hair_synth::{Style, SynthOptions};
+
+fn variants() -> Vec<(&'static str, DiffusionOptions)> {
+    let paper = DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal);
+    let mut soft = paper.clone();
+    soft.w_surface = 100.0;
+    soft.w_scalp = 1.0;
+    vec![
+        ("paper (scalp normal)", paper),
+        ("w_t 100, w_n 1", soft),
+        ("default (gathered scalp)", DiffusionOptions::default()),
+    ]
+}
+
+fn cell(e: &Errors) -> String {
+    if e.samples == 0 {
+        "–".into()
+    } else {
+        format!("{:.1}/{:.1} ({})", e.mean, e.p90, e.samples)
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let preset = args.next().unwrap_or_else(|| "medium".into());
+    let samples: usize = args
+        .next()
+        .map(|s| s.parse().expect("samples is a number"))
+        .unwrap_or(10_000);
+    let styles: Vec<String> = args
+        .next()
+        .unwrap_or_else(|| "bob,ponytail,bun,long_straight".into())
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    println!("preset {preset}, {samples} nodes; cells: mean/p90 ° (scored nodes)\n");
+    println!("| style | variant | all | loose | gathering | constrained |");
+    println!("|---|---|---|---|---|---|");
+    for name in &styles {
+        let style = Style::from_name(name).expect("a hair-synth style name");
+        let t = Instant::now();
+        let case = match preset.as_str() {
+            "small" if matches!(style, Style::Ponytail | Style::Bob) => Case::fixture(name),
+            "small" => Case::generated(style),
+            "medium" => Case::generated_with(style, &SynthOptions::medium()),
+            "full" => Case::from_dir(name, &root.join("target/synth").join(name)),
+            other => panic!("unknown preset {other} (small, medium, full)"),
+        };
+        let setup = Setup::with_samples(&case, samples);
+        eprintln!(
+            "{name}: case + setup {:.1} s, radius {:.1} mm",
+            t.elapsed().as_secs_f32(),
+            setup.nodes.radius * 1e3
+        );
+        if std::env::var("GT_DIAG").is_ok() {
+            diag(&setup, &variants());
+        }
+        for (label, opts) in variants() {
+            let (all, parts) = setup.errors_by_region(Ablation::None, &opts);
+            println!(
+                "| {name} | {label} | {} | {} | {} | {} |",
+                cell(&all),
+                cell(&parts[0]),
+                cell(&parts[1]),
+                cell(&parts[2])
+            );
+        }
+    }
+}
+
+/// Diagnostics (env `GT_DIAG=1`, printed to stderr): distance from each scalp node to the
+/// nearest non-scalp surface node (shell thickness), and per variant the mean error by height
+/// above the scalp (5 mm bins) and an error histogram (30° bins).
+pub fn diag(setup: &Setup, variants: &[(&'static str, DiffusionOptions)]) {
+    use glam::Vec3;
+    use hair_semantics::Region;
+    let g = setup.graph(true, true);
+    let m = g.surface_count();
+    let pos = g.positions();
+    let inp = &setup.nodes.inputs;
+    let scalp: Vec<usize> = (0..m)
+        .filter(|&i| inp.regions[i] == Region::Scalp)
+        .collect();
+    let outer: Vec<usize> = (0..m)
+        .filter(|&i| inp.regions[i] != Region::Scalp)
+        .collect();
+    let near = |p: Vec3, set: &[usize]| {
+        set.iter()
+            .map(|&j| pos[j].distance(p))
+            .fold(f32::INFINITY, f32::min)
+    };
+    let mut h: Vec<f32> = scalp.iter().map(|&i| near(pos[i], &outer)).collect();
+    h.sort_by(f32::total_cmp);
+    let q = |v: &[f32], f: f32| v[((v.len() as f32 * f) as usize).min(v.len() - 1)];
+    eprintln!(
+        "scalp nodes {}: thickness h quantiles 10/50/90%: {:.1} {:.1} {:.1} mm",
+        h.len(),
+        q(&h, 0.1) * 1e3,
+        q(&h, 0.5) * 1e3,
+        q(&h, 0.9) * 1e3
+    );
+    for (label, o) in variants {
+        let (_, f) = setup.run_with(Ablation::None, o);
+        let mut hist = [0usize; 6];
+        let mut bins = [(0.0f64, 0usize); 6];
+        for i in m..g.len() {
+            let Some(t) = setup.gt.orientation_at(pos[i]) else {
+                continue;
+            };
+            let d = near(pos[i], &scalp);
+            let b = ((d / 0.005) as usize).min(5);
+            let e = f64::from(f[i].dot(t).clamp(-1.0, 1.0)).acos().to_degrees();
+            hist[((e / 30.0) as usize).min(5)] += 1;
+            bins[b].0 += e;
+            bins[b].1 += 1;
+        }
+        let s: Vec<String> = bins
+            .iter()
+            .map(|(e, n)| format!("{:.0}°({n})", e / (*n).max(1) as f64))
+            .collect();
+        eprintln!(
+            "{label}: error by height above scalp, 5 mm bins: {}",
+            s.join(" ")
+        );
+        eprintln!("{label}: error histogram, 30° bins: {hist:?}");
+    }
+}
