@@ -9,7 +9,7 @@
 //! joined only through them are oriented independently.
 //!
 //! Written here because hair-mesh has no orientation repair and no crate of the workspace offers
-//! one; cost `O(F log F)` (one parallel sort of the half-edges).
+//! one; cost `O(F)` (half-edges bucketed by vertex with a counting sort).
 
 use glam::{DVec3, Vec3};
 use hair_mesh::{TriMesh, Validation, VertexAttributes};
@@ -22,36 +22,53 @@ use crate::AlignError;
 pub fn orient_outward(mesh: &TriMesh) -> Result<(TriMesh, usize), AlignError> {
     let tris = mesh.triangles();
     let nf = tris.len();
-    // Half-edges keyed by their undirected edge: (min, max, face, forward?)
-    let mut he: Vec<(u32, u32, u32, bool)> = Vec::with_capacity(3 * nf);
+    // Half-edges bucketed by their edge's smaller vertex (a counting sort, O(F)), each bucket
+    // ordered by the larger vertex (stable: faces stay in index order): (max, face, forward?).
+    let nv = mesh.vertex_count();
+    let mut start = vec![0u32; nv + 1];
+    for t in tris {
+        for k in 0..3 {
+            start[t[k].min(t[(k + 1) % 3]) as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        start[v + 1] += start[v];
+    }
+    let mut he: Vec<(u32, u32, bool)> = vec![(0, 0, false); 3 * nf];
+    let mut next = start.clone();
     for (f, t) in tris.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (t[k], t[(k + 1) % 3]);
-            he.push((a.min(b), a.max(b), f as u32, a < b));
+            let slot = &mut next[a.min(b) as usize];
+            he[*slot as usize] = (a.max(b), f as u32, a < b);
+            *slot += 1;
         }
     }
-    he.par_sort_unstable();
     // Adjacency: per face up to 3 (neighbour, same_direction) across manifold edges.
     let mut adj: Vec<[(u32, bool); 3]> = vec![[(u32::MAX, false); 3]; nf];
     let mut fill = vec![0u8; nf];
-    let mut i = 0;
-    while i < he.len() {
-        let mut j = i + 1;
-        while j < he.len() && he[j].0 == he[i].0 && he[j].1 == he[i].1 {
-            j += 1;
-        }
-        if j - i == 2 {
-            let (x, y) = (he[i], he[i + 1]);
-            let same = x.3 == y.3;
-            for (f, g) in [(x.2, y.2), (y.2, x.2)] {
-                let s = &mut fill[f as usize];
-                if (*s as usize) < 3 {
-                    adj[f as usize][*s as usize] = (g, same);
-                    *s += 1;
+    for v in 0..nv {
+        let bucket = &mut he[start[v] as usize..start[v + 1] as usize];
+        bucket.sort_by_key(|e| e.0);
+        let mut i = 0;
+        while i < bucket.len() {
+            let mut j = i + 1;
+            while j < bucket.len() && bucket[j].0 == bucket[i].0 {
+                j += 1;
+            }
+            if j - i == 2 {
+                let (x, y) = (bucket[i], bucket[i + 1]);
+                let same = x.2 == y.2;
+                for (f, g) in [(x.1, y.1), (y.1, x.1)] {
+                    let s = &mut fill[f as usize];
+                    if (*s as usize) < 3 {
+                        adj[f as usize][*s as usize] = (g, same);
+                        *s += 1;
+                    }
                 }
             }
+            i = j;
         }
-        i = j;
     }
     let mut flip = vec![false; nf];
     let mut seen = vec![false; nf];
@@ -106,17 +123,11 @@ pub fn orient_outward(mesh: &TriMesh) -> Result<(TriMesh, usize), AlignError> {
         }
     }
     let out: Vec<[u32; 3]> = tris
-        .iter()
+        .par_iter()
         .zip(&flip)
-        .map(|(t, &fl)| {
-            if fl {
-                flipped += 1;
-                [t[0], t[2], t[1]]
-            } else {
-                *t
-            }
-        })
+        .map(|(t, &fl)| if fl { [t[0], t[2], t[1]] } else { *t })
         .collect();
+    flipped += flip.iter().filter(|f| **f).count();
     let attrs = VertexAttributes {
         normals: mesh.normals().map(<[_]>::to_vec),
         colors: mesh.colors().map(<[_]>::to_vec),
