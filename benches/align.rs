@@ -2,9 +2,11 @@
 //! (`fixtures/synth/ponytail/full.glb`, ~50k faces, vertex-coloured) moved by a similarity
 //! (scale 1.3, ~15° tilt, 2 m offset) and upsampled by two rounds of midpoint subdivision
 //! (×16) plus centroid splits (1 face → 3) of an even spread of faces to ~1.0M faces, encoded
-//! as GLB bytes in setup. Each iteration: GLB decode → hair region → alignment (geometric: 27
-//! starts + ICP) → orientation repair → `Ω = aligned full \ bust` (3 mm voxels) with scalp
-//! labels and coverage. Also the stages alone (region; align) on the decoded mesh.
+//! as GLB bytes in setup. Each iteration: GLB decode → hair region (parallel weld, 2-means,
+//! components) → alignment (no landmarks: 27 bounding-box starts + ICP, then the geometric
+//! landmark detector's start) → orientation repair → vertex clustering (0.75 voxel) →
+//! `Ω = aligned full \ bust` on the hair region's box (3 mm voxels) with scalp labels and
+//! coverage. Also the stages alone (region; align) on the decoded mesh.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
