@@ -18,7 +18,8 @@
 //! principal curvature direction of Ω); `--gabor` adds `gray-gabor`.
 //!
 //! Lifting options (default [`LiftOptions::default`]): `--incidence P`, `--robust N`,
-//! `--scale S`, `--pooled` (no view balancing).
+//! `--scale S`, `--pooled` (no view balancing);
+//! structure tensor kernel: `--kernel K` (default 19).
 //!
 //! Run: `cargo run --release -p hair-field --example field_table -- --data medium [style ...]`.
 
@@ -36,6 +37,7 @@ fn main() {
     let mut data = "medium".to_string();
     let mut gabor = false;
     let mut styles = Vec::new();
+    let mut st = OrientationOptions::default();
     let mut lift = LiftOptions::default();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -48,6 +50,12 @@ fn main() {
             "--robust" => {
                 lift = lift.with_robust_iterations(args.next().expect("n").parse().expect("n"))
             }
+            "--kernel" => {
+                st = st.with_structure_tensor(
+                    hair_field::StructureTensorOptions::default()
+                        .with_kernel_size(args.next().expect("k").parse().expect("k")),
+                )
+            }
             "--n0" => {
                 lift = lift.with_view_saturation(args.next().expect("n0").parse().expect("n0"))
             }
@@ -59,7 +67,6 @@ fn main() {
     if styles.is_empty() {
         styles = Style::ALL.to_vec();
     }
-    let st = OrientationOptions::default();
     let mut rows: Vec<(String, Vec<(&'static str, Score)>)> = Vec::new();
     for style in styles {
         let t0 = Instant::now();

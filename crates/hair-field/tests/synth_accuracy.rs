@@ -22,6 +22,7 @@
 mod common;
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 use common::*;
 use hair_field::{OrientationOptions, curvature_field, read_guidance};
@@ -283,11 +284,24 @@ impl MediumScores {
     }
 }
 
+/// A medium case's inputs, generated once per test binary.
+fn medium_case(style: Style) -> &'static CaseInputs {
+    static BOB: OnceLock<CaseInputs> = OnceLock::new();
+    static PONYTAIL: OnceLock<CaseInputs> = OnceLock::new();
+    let cell = match style {
+        Style::Bob => &BOB,
+        Style::Ponytail => &PONYTAIL,
+        s => panic!("no cached medium case for {}", s.name()),
+    };
+    cell.get_or_init(|| {
+        generated_inputs(&hair_synth::generate(style, &SynthOptions::medium()).unwrap())
+    })
+}
+
 fn medium(style: Style) -> MediumScores {
-    let case = hair_synth::generate(style, &SynthOptions::medium()).unwrap();
-    let c = generated_inputs(&case);
+    let c = medium_case(style);
     let scores: Vec<_> = cue_fields(
-        &c,
+        c,
         &OrientationOptions::default(),
         &hair_field::LiftOptions::default(),
     )
@@ -372,4 +386,31 @@ fn medium_ponytail_meets_the_degraded_threshold_and_a_floor_for_perfect() {
     }
     let s = m.get("wrong_orientation");
     assert!(s.outer_plane_deg <= 16.5, "{s:?}");
+}
+
+/// The structure tensor's kernel (paper: 19, the default) is the bottleneck on the ponytail:
+/// with kernel 31 (σ ≈ 5.2 px at 384²) every threshold holds on both medium cases. Measured:
+/// ponytail gray 7.4°, blur + noise 9.0°, wrong orientation 13.4°, missing view 8.9°; bob
+/// 5.7 / 6.2 / 12.4 / 7.5°.
+#[test]
+fn medium_cases_meet_every_threshold_with_kernel_31() {
+    let orient = OrientationOptions::default()
+        .with_structure_tensor(hair_field::StructureTensorOptions::default().with_kernel_size(31));
+    let lift = hair_field::LiftOptions::default();
+    for style in [Style::Ponytail, Style::Bob] {
+        let c = medium_case(style);
+        let sc = |imgs: &common::Images| {
+            let f =
+                field_from_images_with(&c.scene, &c.rendered, imgs, Prep::Direct, &orient, &lift);
+            score(&c.scene.omega, &f, &c.reference)
+        };
+        let g = sc(&c.gray);
+        eprintln!("{} kernel 31 gray: {:.2}°", style.name(), g.outer_plane_deg);
+        assert!(g.outer_plane_deg <= 8.0, "{}: {g:?}", style.name());
+        for (k, imgs) in &c.degraded {
+            let s = sc(imgs);
+            eprintln!("{} kernel 31 {k}: {:.2}°", style.name(), s.outer_plane_deg);
+            assert!(s.outer_plane_deg <= 15.0, "{} {k}: {s:?}", style.name());
+        }
+    }
 }
