@@ -4,7 +4,7 @@
 //! (×16) plus centroid splits (1 face → 3) of an even spread of faces to ~1.0M faces, encoded
 //! as GLB bytes in setup. Each iteration: GLB decode → hair region (parallel weld, 2-means,
 //! components) → alignment (no landmarks: 27 bounding-box starts + ICP, then the geometric
-//! landmark detector's start) → orientation repair → vertex clustering (0.75 voxel) →
+//! landmark detector's start) → orientation repair → vertex clustering (0.5 voxel) →
 //! `Ω = aligned full \ bust` on the hair region's box (3 mm voxels) with scalp labels and
 //! coverage. Also the stages alone (region; align) on the decoded mesh.
 

@@ -387,7 +387,7 @@ pub struct FromFullOptions {
 pub const DEFAULT_HAIR_BOX_MARGIN_VOXELS: f32 = 4.0;
 
 /// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
-pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.75;
+pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
 
 impl Default for FromFullOptions {
     fn default() -> Self {
