@@ -223,7 +223,7 @@ fn concat(a: &TriMesh, b: &TriMesh) -> Result<TriMesh, PipelineError> {
 pub struct AlignSummary {
     /// `auto` (region + similarity alignment) or `off` (already in the bust frame).
     pub mode: String,
-    /// Which landmarks refined the alignment (`points`, `views`, `geometric`).
+    /// Which landmarks refined the alignment (`points`, `views`, `geometric`, `none`).
     pub landmark_source: String,
     /// Scale applied to the input.
     pub scale: f64,
@@ -291,7 +291,7 @@ pub fn hair_volume_with_landmarks(
             let sim = &f.alignment.similarity;
             let summary = AlignSummary {
                 mode: "auto".into(),
-                landmark_source: format!("{:?}", f.alignment.landmark_source).to_lowercase(),
+                landmark_source: f.alignment.landmark_source.name().to_string(),
                 scale: sim.scale,
                 translation_m: sim.translation.to_array(),
                 rms_m: f.alignment.rms_m,

@@ -246,7 +246,9 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .collect();
     assert!(!stages.contains(&"render"), "{stages:?}");
     assert!(stages.contains(&"semantics"), "{stages:?}");
-    assert_eq!(report["alignment"]["landmark_source"], "geometric");
+    // No landmarks given: the geometric detector's or none (bounding box + ICP).
+    let source = report["alignment"]["landmark_source"].as_str().unwrap();
+    assert!(["geometric", "none"].contains(&source), "{source}");
     // A portrait that is not an image is refused before any model is called.
     let txt = tmp.path().join("portrait.txt");
     std::fs::write(&txt, "hello").unwrap();
