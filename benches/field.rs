@@ -4,8 +4,9 @@
 //! are rasterized in setup (the pipeline has them from the render step).
 //!
 //! Timed: `st+lift/6views` = six structure tensors (kernel 19) + lifting + per-vertex
-//! aggregation; `lift/6views` = lifting + aggregation alone; `gabor/1view` = one 1024² Gabor
-//! bank (180 and 36 orientations) on its hair pixels.
+//! aggregation (default `LiftOptions`: balanced views, 2 robust iterations); `lift/6views` =
+//! lifting + aggregation alone (and, CPU report only, `lift-pooled`: the plain pooled mean);
+//! `gabor/1view` = one 1024² Gabor bank (180 and 36 orientations) on its hair pixels.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
@@ -131,6 +132,12 @@ fn bench(c: &mut Criterion) {
             .collect();
         cpu_report(&format!("lift/6views/{label}"), 5, || {
             black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate"));
+        });
+        let pooled = LiftOptions::default()
+            .with_balance_views(false)
+            .with_robust_iterations(0);
+        cpu_report(&format!("lift-pooled/6views/{label}"), 5, || {
+            black_box(aggregate_views(&mesh, &ev, &pooled).expect("aggregate"));
         });
         group.bench_function(format!("lift/6views/{label}"), |b| {
             b.iter(|| black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate")))

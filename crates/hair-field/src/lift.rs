@@ -12,22 +12,29 @@
 //!
 //! `M_v = Σᵢ wᵢ dᵢdᵢᵀ / Σᵢ wᵢ`,  `wᵢ = cᵢ / (‖xᵢ − v‖ + ε)`
 //!
-//! with `cᵢ` the pixel's coherence (our addition: confidence weighting). Two further additions,
-//! both configurable in [`LiftOptions`]:
+//! with `cᵢ` the pixel's coherence (our addition: confidence weighting). Further additions, all
+//! configurable in [`LiftOptions`]:
 //!
-//! - **incidence weight**: `wᵢ = cᵢ |lᵢ·nᵢ|^p / (‖xᵢ − v‖ + ε)` . The lift
-//!   divides by `l·n`, so a 2D error is amplified by up to `1/|l·n|` on obliquely seen faces;
-//!   those samples can count less (default `p = 0`: off, see [`DEFAULT_INCIDENCE_POWER`]).
-//! - **robust re-weighting** (iteratively re-weighted mean, Cauchy): after the plain mean gives
-//!   the vertex direction `e_v`, each sample's weight at `v` is multiplied by
-//!   `1 / (1 + (1 − (dᵢ·e_v)²)/s²)` (`1 − (d·e)²` = sin² of the angle to the current direction,
-//!   `s` = [`LiftOptions::robust_scale`]) and the mean is taken again, `robust_iterations`
-//!   times. Views whose guidance is locally wrong (rotated patches, occluder edges) then lose
-//!   to the views that agree, instead of averaging to an isotropic tensor.
+//! - **balanced views** (default on, [`LiftOptions::balance_views`]): each view `j` first forms
+//!   its own mean `T_j` at the vertex (weights `wᵢ` as above, weight sum `W_j`, `n_j` samples);
+//!   the views then vote with `α_j = W_j/(n_j + n₀)`, so a view that sees a face frontally with
+//!   many pixels does not outvote two oblique views that agree.
+//! - **robust re-weighting** (Cauchy, iteratively re-weighted): with the current consensus
+//!   direction `e`, view `j` keeps the factor `r_j = 1/(1 + (1 − eᵀT_j e)/s²)` (`1 − eᵀT_j e` =
+//!   the part of the view's tensor off `e`; sin² of the angle for a single `d dᵀ`; `s` =
+//!   [`LiftOptions::robust_scale`]). `robust_iterations − 1` re-weighted votes find `e`; the
+//!   final tensor is `Σ W_j r_j² T_j / Σ W_j r_j²`: the views that agree with the consensus,
+//!   weighted like the plain pooled mean. With clean guidance every `r_j ≈ 1` and this is the
+//!   pooled mean; where a view's guidance is locally wrong (rotated patches, occluder edges) it
+//!   is dropped instead of averaging the tensor to isotropy. With `balance_views = false` the
+//!   same Cauchy factor acts per sample on the pooled mean.
+//! - **incidence weight**: `wᵢ = cᵢ |lᵢ·nᵢ|^p / (‖xᵢ − v‖ + ε)`. The lift divides by `l·n`, so
+//!   a 2D error is amplified by up to `1/|l·n|` on obliquely seen faces; those samples can
+//!   count less (default `p = 0`: off, see [`DEFAULT_INCIDENCE_POWER`]).
 //!
 //! Samples are produced in one parallel pass over pixels per view and scattered to the three
-//! corners of their face (no per-vertex search); the robust iterations re-scatter the kept
-//! samples.
+//! corners of their face (no per-vertex search); views are accumulated in parallel, and each
+//! vertex combines its views' votes independently (in parallel, deterministic).
 
 use glam::Vec3;
 use hair_mesh::{Sym3, TriMesh};
