@@ -137,6 +137,23 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| diffuse(black_box(&g), &inputs, &opts).unwrap())
             });
         }
+        // The same shell with its outer surface gathering above y = 5 cm and constrained
+        // below (a tie group): Stage II's interface rule and Stage III's gathered scalp
+        // boundary (kd-tree + hairline distance) run too.
+        let mut gathered = inputs.clone();
+        for (i, r) in gathered.regions.iter_mut().enumerate() {
+            if *r == Region::Loose {
+                *r = if surface[i].y > 0.05 {
+                    Region::Gathering { group: 0 }
+                } else {
+                    Region::Constrained { group: 0 }
+                };
+            }
+        }
+        let opts = DiffusionOptions::default();
+        group.bench_function("stages_jacobi_cg_gathered", |b| {
+            b.iter(|| diffuse(black_box(&g), &gathered, &opts).unwrap())
+        });
         group.finish();
     }
 }

@@ -526,7 +526,10 @@ fn scalp_targets(
     let outer: Vec<usize> = (0..m)
         .filter(|&i| !is_scalp(i) && stage2.orientations[i] != Vec3::ZERO)
         .collect();
-    if outer.is_empty() || !(0..m).any(is_scalp) {
+    let any_gathering = outer
+        .iter()
+        .any(|&i| matches!(inputs.regions[i], Region::Gathering { .. }));
+    if !any_gathering || !(0..m).any(is_scalp) {
         return Ok(out);
     }
     let pts: Vec<[f32; 3]> = outer.iter().map(|&i| pos[i].to_array()).collect();
