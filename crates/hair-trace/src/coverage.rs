@@ -253,3 +253,58 @@ impl PointMap {
         false
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// The strided grid answers exactly as a test of every point: random walks of random
+        /// lengths (1..40 points, so strands shorter than the stride too) with random segment
+        /// lengths, queries all over their box.
+        #[test]
+        fn strand_grid_is_exact(
+            seed in 0u64..1_000_000,
+            strands in 1usize..30,
+            r in 0.002f32..0.02,
+        ) {
+            use rand::{RngExt, SeedableRng};
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+            let mut points = Vec::new();
+            let mut offsets = vec![0usize];
+            for _ in 0..strands {
+                let n = rng.random_range(1..40usize);
+                let mut p = Vec3::new(rng.random(), rng.random(), rng.random()) * 0.1;
+                for _ in 0..n {
+                    points.push(p);
+                    let d = Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+                    p += d.normalize_or(Vec3::X) * rng.random_range(0.0..0.5) * r;
+                }
+                offsets.push(points.len());
+            }
+            // Half the queries anywhere, half at 0.5–1.5 r from a strand point (near the
+            // boundary of the covered set, where a missed neighbour would show).
+            let mut samples: Vec<Vec3> = (0..200)
+                .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * 0.12 - 0.01)
+                .collect();
+            for _ in 0..200 {
+                let p = points[rng.random_range(0..points.len())];
+                let d = (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5)
+                    .normalize_or(Vec3::Y);
+                samples.push(p + d * rng.random_range(0.5..1.5) * r);
+            }
+            let grid = StrandGrid::new(&samples, r, &points, &offsets);
+            let (mut inside, mut outside) = (0, 0);
+            for &s in &samples {
+                let brute = points.iter().any(|p| p.distance_squared(s) <= r * r);
+                prop_assert_eq!(grid.any_within(s), brute, "sample {:?}", s);
+                if brute { inside += 1 } else { outside += 1 }
+            }
+            // Both answers occur (the near-boundary queries see to that).
+            prop_assert!(inside > 0 && outside > 0, "{} inside, {} outside", inside, outside);
+        }
+    }
+}

@@ -804,3 +804,70 @@ impl FieldSampler for BakedField {
         acc.try_normalize().map(Vec3::from)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two clusters of samples 0.5 m apart: a thin slab of +X samples around the origin and one
+    /// +Z sample far away.
+    fn two_clusters() -> OrientationField {
+        let mut positions = Vec::new();
+        for i in 0..40 {
+            for k in 0..40 {
+                positions.push(Vec3::new(i as f32 * 0.005, 0.0, k as f32 * 0.005));
+            }
+        }
+        let mut orientations = vec![Vec3::X; positions.len()];
+        positions.push(Vec3::new(0.5, 0.5, 0.5));
+        orientations.push(Vec3::Z);
+        OrientationField::from_volume(positions, orientations).expect("valid")
+    }
+
+    #[test]
+    fn sparse_bake_stores_only_blocks_near_samples() {
+        let field = two_clusters();
+        let r = 0.005;
+        let baked = BakedField::new(&field, r, 0.5 * r, Fallback::Nearest);
+        let dense: usize = baked.dims().iter().product();
+        // The slab's blocks and the lone sample's: a sliver of the 0.5 m box.
+        assert!(
+            baked.stored_nodes() * 50 < dense,
+            "{} of {dense}",
+            baked.stored_nodes()
+        );
+        // Near the slab: the baked blend (+X); in the empty middle of the box, far from both
+        // clusters: the nearest sample's orientation, aligned to the heading.
+        let near = baked.orientation(Vec3::new(0.1, 0.001, 0.1), Vec3::X);
+        assert!(near.expect("defined").dot(Vec3::X) > 0.9999);
+        let mid_slab_side = Vec3::new(0.2, 0.15, 0.2);
+        assert_eq!(baked.orientation(mid_slab_side, -Vec3::X), Some(-Vec3::X));
+        let mid_lone_side = Vec3::new(0.45, 0.4, 0.45);
+        assert_eq!(baked.orientation(mid_lone_side, Vec3::Z), Some(Vec3::Z));
+        // Under `Stop` the same far queries have no field, the near one keeps it.
+        let stop = BakedField::new(&field, r, 0.5 * r, Fallback::Stop);
+        assert_eq!(stop.orientation(mid_slab_side, Vec3::X), None);
+        assert_eq!(stop.orientation(mid_lone_side, Vec3::Z), None);
+        assert!(
+            stop.orientation(Vec3::new(0.1, 0.001, 0.1), Vec3::X)
+                .is_some()
+        );
+    }
+
+    #[test]
+    fn cached_and_uncached_lookups_agree_along_a_path() {
+        let field = two_clusters();
+        let baked = BakedField::new(&field, 0.005, 0.0025, Fallback::Nearest);
+        let mut cache = FieldCache::default();
+        for i in 0..2000 {
+            let t = i as f32 / 2000.0;
+            let x = Vec3::new(0.6 * t, 0.004 * (t * 40.0).sin(), 0.19 * t);
+            let h = Vec3::new(1.0, 0.3, (t * 9.0).cos()).normalize();
+            assert_eq!(
+                baked.orientation_cached(x, h, &mut cache),
+                baked.orientation(x, h),
+                "at {x:?}"
+            );
+        }
+    }
+}

@@ -127,33 +127,6 @@ pub struct Traced {
     pub tip_stops: Vec<StopReason>,
 }
 
-fn tmark(what: &str, t: std::time::Instant) {
-    if std::env::var_os("HAIR_TRACE_TIMINGS").is_some() {
-        static LAST: std::sync::Mutex<f64> = std::sync::Mutex::new(0.0);
-        let cpu = std::fs::read_to_string("/proc/self/stat")
-            .ok()
-            .and_then(|s| {
-                let f: Vec<f64> = s
-                    .rsplit_once(')')?
-                    .1
-                    .split_whitespace()
-                    .skip(11)
-                    .take(2)
-                    .filter_map(|v| v.parse().ok())
-                    .collect();
-                Some((f.first()? + f.get(1)?) / 100.0)
-            })
-            .unwrap_or(0.0);
-        let mut last = LAST.lock().expect("timing lock");
-        eprintln!(
-            "  [trace] {what}: {:.3} s wall, {:.2} s CPU since the last mark",
-            t.elapsed().as_secs_f64(),
-            cpu - *last
-        );
-        *last = cpu;
-    }
-}
-
 fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
     let bad = |option, value: f64, requirement| {
         Err(TraceError::BadOption {
@@ -277,12 +250,9 @@ pub fn trace<D: Domain + ?Sized>(
     }
     match options.interpolation {
         Interpolation::Baked => {
-            let tb = std::time::Instant::now();
-            tmark("(start)", tb);
             let baked =
                 BakedField::new(field, r, options.bake_spacing_factor * r, options.fallback);
             let spacing = baked.spacing();
-            tmark("bake", tb);
             let mut out = trace_with(&baked, field, domain, scalp, options, mean_nn, r, step)?;
             out.report.bake_spacing = Some(spacing);
             Ok(out)
@@ -324,7 +294,6 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     };
     let grace = options.root_grace_factor * r;
 
-    let tt = std::time::Instant::now();
     // Forward tracing, in fixed chunks of roots.
     let n = options.strands;
     // Roots by index (strand i from its own generator), traced in Morton order of the roots so
@@ -371,8 +340,6 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         })
         .collect();
 
-    tmark("forward", tt);
-    let tt = std::time::Instant::now();
     // Where each kept strand's points are: (batch, start, count), by root index.
     let mut located: Vec<Option<(u32, u32, u32, StopReason)>> = vec![None; n];
     let mut forward_stops = StopCounts::default();
@@ -409,8 +376,6 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         });
     }
 
-    tmark("assemble", tt);
-    let tt = std::time::Instant::now();
     // Coverage after forward tracing.
     let volume = field.volume_indices();
     let positions = field.positions();
@@ -426,8 +391,6 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let n_covered_forward = covered_forward.iter().filter(|&&c| c).count();
     let seeds: Vec<usize> = (0..volume.len()).filter(|&k| !covered_forward[k]).collect();
 
-    tmark("coverage_fwd", tt);
-    let tt = std::time::Instant::now();
     // Gap filling.
     let mut gap = GapTally::default();
     let mut gap_map = PointMap::new(cells);
@@ -513,8 +476,6 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
             max: u32::MAX as usize - 1,
         });
     }
-    tmark("gap", tt);
-    let tt = std::time::Instant::now();
     let n_covered = n_covered_forward
         + seeds
             .iter()
@@ -551,10 +512,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     } else {
         None
     };
-    tmark("guides", tt);
-    let tt = std::time::Instant::now();
     let groom = Groom::new(parts).map_err(TraceError::Internal)?;
-    tmark("groom", tt);
 
     let report = TraceReport {
         mean_nn_distance: mean_nn,
