@@ -10,7 +10,8 @@
 //! `target/synth/<style>/` (written by `cargo xtask synth`). Default: `medium 10000` and the
 //! styles bob, ponytail, bun, long_straight. Prints a Markdown table of mean / p90 oriented
 //! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained.
-//! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]).
+//! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]); `GT_SWEEP=1` adds variants of the
+//! gathered scalp boundary's parameters.
 
 #[path = "../tests/support/gt_case.rs"]
 mod gt_case;
@@ -27,11 +28,30 @@ fn variants() -> Vec<(&'static str, DiffusionOptions)> {
     let mut soft = paper.clone();
     soft.w_surface = 100.0;
     soft.w_scalp = 1.0;
-    vec![
+    let mut out = vec![
         ("paper (scalp normal)", paper),
         ("w_t 100, w_n 1", soft),
         ("default (gathered scalp)", DiffusionOptions::default()),
-    ]
+    ];
+    if std::env::var_os("GT_SWEEP").is_some() {
+        // Sensitivity of the gathered boundary to its parameters.
+        for (label, lift_deg, hairline_rim, root_length) in [
+            ("lift 10°, rim 8 mm, root 20 mm", 10.0, 0.008, 0.02),
+            ("lift 10°, rim 10 mm, root 30 mm", 10.0, 0.010, 0.03),
+            ("lift 5°, rim 10 mm, root 20 mm", 5.0, 0.010, 0.02),
+            ("lift 15°, rim 10 mm, root 20 mm", 15.0, 0.010, 0.02),
+        ] {
+            out.push((
+                label,
+                DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Gathered {
+                    lift_deg,
+                    hairline_rim,
+                    root_length,
+                }),
+            ));
+        }
+    }
+    out
 }
 
 fn cell(e: &Errors) -> String {

@@ -10,7 +10,9 @@
 //! 3. [`stage2_orient_surface`]: resolve the sign with the semantic partition (gathering →
 //!    toward the tie, constrained → away from it, loose → along gravity) and a priority flood.
 //! 4. [`stage3_volume_orientations`]: diffuse the oriented field into the volume with the
-//!    outward scalp normal as boundary condition.
+//!    outward scalp normal as boundary condition — except under gathering hair away from the
+//!    hairline, where the scalp target lies along the gathered flow ([`ScalpBoundary`], our
+//!    refinement: the paper's hard normal bends a thin gathered shell outward).
 //!
 //! [`diffuse`] runs the three stages. Systems are solved by [`Solver::Cholesky`] (faer) or
 //! [`Solver::JacobiCg`] (the paper's setting).
@@ -63,7 +65,7 @@ pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 10.0;
 ///
 /// # Units
 /// Metres.
-pub const DEFAULT_HAIRLINE_RIM: f32 = 0.008;
+pub const DEFAULT_HAIRLINE_RIM: f32 = 0.010;
 /// Default `root_length` of [`ScalpBoundary::Gathered`]: how far from the hairline freshly rooted,
 /// rising hair dominates (about a root lift plus a bend, 1–2 cm).
 ///
@@ -112,7 +114,7 @@ pub struct DiffusionOptions {
 /// whole shell outward (GT, perfect inputs, 10k nodes: 32° mean / 76° p90 on the committed
 /// ponytail fixture). [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
 /// under loose and constrained hair and at the hairline, and lays the target into the scalp's
-/// tangent plane under gathering hair away from it (same fixture: 11.6° / 25.4°); see
+/// tangent plane under gathering hair away from it (same fixture: 11.8° / 25.6°); see
 /// `stage3_volume_orientations`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

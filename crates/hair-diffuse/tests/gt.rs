@@ -16,7 +16,7 @@
 //! across its whole thickness: 32° mean / 76° p90 on the committed fixture. The default
 //! [`ScalpBoundary::Gathered`] keeps the paper's weights and the normal under loose hair and at
 //! the hairline, and lays the scalp target into the tangent plane under gathering hair:
-//! 11.6° / 25.4°. Also asserted: the soft weights of the previous session (`w_t = 100`,
+//! 11.8° / 25.6°. Also asserted: the soft weights of the previous session (`w_t = 100`,
 //! `w_n = 1`, [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
 //! envelope): ponytail and bob at the bounds, the bun at a measured floor (its coil's
 //! circulation sense is not observable from unoriented directions; see the crate report).
@@ -42,11 +42,11 @@ const WORSEN_P90_DEG: f64 = 5.0;
 /// distance of the GT parting curve (metres).
 const PARTING_ZONE: f32 = 0.03;
 
-/// Bun (medium case, default options) mean bound: a measured floor (18.6° observed), not the
+/// Bun (medium case, default options) mean bound: a measured floor (18.25° observed), not the
 /// issue's target (degrees).
-const BUN_FLOOR_MEAN_DEG: f64 = 19.5;
-/// Bun (medium case, default options) p90 bound: a measured floor (42.1° observed; degrees).
-const BUN_FLOOR_P90_DEG: f64 = 44.0;
+const BUN_FLOOR_MEAN_DEG: f64 = 19.0;
+/// Bun (medium case, default options) p90 bound: a measured floor (40.3° observed; degrees).
+const BUN_FLOOR_P90_DEG: f64 = 42.0;
 
 /// The paper's Stage III boundary (every scalp node along its normal).
 fn paper_options() -> DiffusionOptions {
