@@ -63,6 +63,20 @@ fn reason_index(r: StopReason) -> usize {
     REASONS.iter().position(|&x| x == r).expect("listed")
 }
 
+/// This process's user + system CPU time (seconds) from `/proc/self/stat`, if readable.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let f: Vec<f64> = stat
+        .rsplit_once(')')?
+        .1
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    Some((f.first()? + f.get(1)?) / 100.0)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let style_name = args.get(1).map(String::as_str).unwrap_or("ponytail");
@@ -162,10 +176,14 @@ fn main() {
     let reps: usize = env("REPS", 1);
     let mut times = Vec::new();
     let mut traced = None;
+    let cpu0 = cpu_seconds();
     for _ in 0..reps {
         let t = std::time::Instant::now();
         traced = Some(trace(&field, &domain, &scalp, &options).expect("trace"));
         times.push(t.elapsed().as_secs_f64());
+    }
+    if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
+        eprintln!("trace CPU: {:.3} s per call", (b - a) / reps as f64);
     }
     let traced = traced.expect("reps ≥ 1");
     times.sort_by(f64::total_cmp);
