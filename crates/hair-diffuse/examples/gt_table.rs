@@ -10,6 +10,20 @@
 //! `target/synth/<style>/` (written by `cargo xtask synth`). Default: `medium 10000` and the
 //! styles bob, ponytail, bun, long_straight. Prints a Markdown table of mean / p90 oriented
 //! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained.
+//!
+//! Measured 2026-12-15 (full-size cases, 10k nodes; mean/p90 °, all scored volume nodes):
+//!
+//! | style | paper (scalp normal) | w_t 100, w_n 1 | default (gathered scalp) |
+//! |---|---|---|---|
+//! | bob | 11.7/23.7 | 13.3/42.5 | 11.7/23.7 |
+//! | ponytail | 29.9/77.6 | 17.1/38.3 | 13.9/33.1 |
+//! | bun | 34.7/78.6 | 22.2/45.6 | 19.2/44.2 |
+//! | long_straight | 10.0/23.9 | 9.3/27.8 | 10.0/23.9 |
+//! | half_up | 10.6/28.6 | 8.6/26.3 | 7.8/18.5 |
+//! | short_crop | 12.4/25.8 | 18.5/44.0 | 12.4/25.8 |
+//! | wavy | 19.5/34.6 | 18.7/37.2 | 19.5/34.6 |
+//! | curly | 63.5/127.0 | 65.6/136.1 | 63.5/127.0 |
+//!
 //! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]); `GT_SWEEP=1` adds variants of the
 //! gathered scalp boundary's parameters.
 
