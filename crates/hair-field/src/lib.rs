@@ -5,7 +5,8 @@
 //!   classical guidance image (difference of Gaussians + local contrast normalisation of the
 //!   untextured render) for use without an LMM.
 //! - [`lift`]: lifting pixel directions onto the hair mesh's tangent planes along the camera
-//!   rays and the per-vertex inverse-distance aggregation of `d dᵀ` across views.
+//!   rays and the per-vertex inverse-distance aggregation of `d dᵀ` across views (views
+//!   balanced, robustly re-weighted against their consensus: [`LiftOptions`]).
 //! - [`gabor`]: the Gabor filter bank estimator (180 orientations), selectable next to the
 //!   structure tensor with [`OrientationOptions`].
 //! - [`views`]: guidance images from a views folder ([`read_guidance`]).

@@ -201,7 +201,7 @@ impl VertexField {
                 let t = t.normalized_trace();
                 let observed = n > 0 && t != Sym3::ZERO;
                 if observed {
-                    let (d, c) = t.principal();
+                    let (d, c) = principal_fast(&t);
                     (t, d, c, true)
                 } else {
                     (Sym3::ZERO, Vec3::ZERO, 0.0, false)
@@ -230,6 +230,52 @@ impl VertexField {
     pub fn observed_count(&self) -> usize {
         self.observed.iter().filter(|o| **o).count()
     }
+}
+
+/// [`Sym3::principal`] in closed form (about 10× cheaper than the iterative eigen solver; the
+/// aggregation calls it once per observed vertex): eigenvalues of the symmetric 3×3 matrix by
+/// the trigonometric method (f64), the principal eigenvector as the largest cross product of
+/// two rows of `M − λ₁I`. Falls back to [`Sym3::principal`] where the principal eigenvalue is
+/// (nearly) repeated and that vector is ill-conditioned.
+pub fn principal_fast(t: &Sym3) -> (Vec3, f32) {
+    let [a, d, f, b, c, e] = t.0.map(f64::from); // xx yy zz xy xz yz
+    let p1 = b * b + c * c + e * e;
+    let q = (a + d + f) / 3.0;
+    let p2 = (a - q).powi(2) + (d - q).powi(2) + (f - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if p.is_nan() || p <= 1e-12 * q.abs().max(1e-30) {
+        return t.principal();
+    }
+    // B = (A − qI)/p, r = det(B)/2.
+    let (ba, bd, bf, bb, bc, be) = ((a - q) / p, (d - q) / p, (f - q) / p, b / p, c / p, e / p);
+    let det = ba * (bd * bf - be * be) - bb * (bb * bf - be * bc) + bc * (bb * be - bd * bc);
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let l1 = q + 2.0 * p * phi.cos();
+    let l3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let l2 = 3.0 * q - l1 - l3;
+    if l1 - l2 < 1e-6 * l1.abs().max(1e-30) {
+        return t.principal();
+    }
+    let r0 = glam::DVec3::new(a - l1, b, c);
+    let r1 = glam::DVec3::new(b, d - l1, e);
+    let r2 = glam::DVec3::new(c, e, f - l1);
+    let best = [r0.cross(r1), r0.cross(r2), r1.cross(r2)]
+        .into_iter()
+        .max_by(|x, y| x.length_squared().total_cmp(&y.length_squared()))
+        .expect("three candidates");
+    let scale = (l1 - l2) * (l1 - l3).abs().max(l1 - l2);
+    let len2 = best.length_squared();
+    if len2.is_nan() || len2 <= 1e-12 * scale * scale {
+        return t.principal();
+    }
+    let v = best.normalize().as_vec3();
+    let (l1p, l2p) = (l1.max(0.0), l2.max(0.0));
+    let conf = if l1p + l2p > 0.0 {
+        ((l1p - l2p) / (l1p + l2p)) as f32
+    } else {
+        0.0
+    };
+    (hair_mesh::tensor::canonical_sign(v), conf.clamp(0.0, 1.0))
 }
 
 /// What happened to one view's pixels.
@@ -790,6 +836,59 @@ mod tests {
         }
         let (f, _) = aggregate_views(&mesh, &[], &LiftOptions::default()).unwrap();
         assert_eq!(f.observed_count(), 0);
+    }
+
+    mod closed_form {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn dir(a: f32, b: f32) -> Vec3 {
+            Vec3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos())
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig::with_cases(256))]
+            /// The closed-form principal direction and confidence agree with the eigen
+            /// solver on mixtures of three `d dᵀ` (any weights, any directions).
+            #[test]
+            fn principal_fast_matches_the_eigen_solver(
+                a in proptest::collection::vec(0.0f32..6.3, 3),
+                b in proptest::collection::vec(0.0f32..3.2, 3),
+                w in proptest::collection::vec(0.0f32..1.0, 3),
+            ) {
+                let mut m = [0.0f32; 6];
+                for i in 0..3 {
+                    let t = Sym3::from_direction(dir(a[i], b[i]));
+                    for (x, y) in m.iter_mut().zip(t.0) {
+                        *x += w[i] * y;
+                    }
+                }
+                let t = Sym3(m);
+                let (d0, c0) = t.principal();
+                let (d1, c1) = principal_fast(&t);
+                prop_assert!((c0 - c1).abs() < 1e-4, "{c0} vs {c1} for {t:?}");
+                if c0 > 1e-2 {
+                    prop_assert!(d0.dot(d1).abs() > 1.0 - 1e-4, "{d0} vs {d1} for {t:?}");
+                }
+            }
+        }
+
+        #[test]
+        fn degenerate_tensors_fall_back() {
+            for t in [
+                Sym3::ZERO,
+                Sym3([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]),
+                Sym3([0.5, 0.5, 0.0, 0.0, 0.0, 0.0]),
+            ] {
+                assert_eq!(principal_fast(&t), t.principal(), "{t:?}");
+            }
+            let t = Sym3::from_direction(Vec3::new(0.0, 0.0, -1.0));
+            let (d, c) = principal_fast(&t);
+            assert!(
+                (d - Vec3::Z).length() < 1e-6 && (c - 1.0).abs() < 1e-6,
+                "{d} {c}"
+            );
+        }
     }
 
     mod sign_invariance {
