@@ -233,14 +233,13 @@ fn bob_meets_the_perfect_threshold_on_the_tangent_plane_metric() {
     let m = measure_generated(Style::Bob);
     common_assertions("bob", &m);
     degraded_assertions("bob", &m);
-    // The thresholds on the tangent-plane metric: 8° with perfect guidance is met;
-    // 15° with degraded guidance is met by blur_noise and missing_view (wrong_orientation:
-    // ~15.7°, not met — see degraded_assertions).
+    // The thresholds on the tangent-plane metric (all observed vertices): 8° with
+    // perfect guidance (7.94°), 15° with each degraded set (blur + noise 10.27°, wrong
+    // orientation 13.96° — 15.7° before the view-balanced robust aggregation — missing view
+    // 10.17°).
     assert!(m.gray.plane_mean_deg <= 8.0, "{:.2}", m.gray.plane_mean_deg);
     for (k, s) in &m.degraded {
-        if *k != "wrong_orientation" {
-            assert!(s.plane_mean_deg <= 15.0, "{k}: {:.2}", s.plane_mean_deg);
-        }
+        assert!(s.plane_mean_deg <= 15.0, "{k}: {:.2}", s.plane_mean_deg);
     }
 }
 
