@@ -116,17 +116,35 @@ fn gaussian_kernel(size: usize, sigma: f32) -> Vec<f32> {
 
 /// Separable convolution with clamp-to-edge borders. Written here (not imageproc) because the
 /// paper fixes the kernel *size* (19) independently of σ, and we blur several channels at once.
+///
+/// With `support = Some(mask)` the input must be zero outside `mask`, and the output is only
+/// computed at `mask` pixels (zero elsewhere): the horizontal pass covers each row's masked
+/// span ± the kernel radius (outside it the input it reads is zero), the vertical pass only the
+/// masked pixels. At the masked pixels the result equals the full convolution.
 fn blur_separable<const C: usize>(
     data: &[[f32; C]],
     w: usize,
     h: usize,
     k: &[f32],
+    support: Option<&[bool]>,
 ) -> Vec<[f32; C]> {
     let r = (k.len() / 2) as isize;
+    let ru = k.len() / 2;
     let mut tmp = vec![[0.0f32; C]; w * h];
     tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let (x0, x1) = match support {
+            None => (0, w),
+            Some(m) => {
+                let mrow = &m[y * w..(y + 1) * w];
+                let Some(lo) = mrow.iter().position(|v| *v) else {
+                    return;
+                };
+                let hi = mrow.iter().rposition(|v| *v).unwrap_or(lo);
+                (lo.saturating_sub(ru), (hi + ru + 1).min(w))
+            }
+        };
         let src = &data[y * w..(y + 1) * w];
-        for (x, out) in row.iter_mut().enumerate() {
+        for (x, out) in row.iter_mut().enumerate().take(x1).skip(x0) {
             let mut acc = [0.0f32; C];
             for (t, kv) in k.iter().enumerate() {
                 let xx = (x as isize + t as isize - r).clamp(0, w as isize - 1) as usize;
@@ -140,6 +158,9 @@ fn blur_separable<const C: usize>(
     let mut out = vec![[0.0f32; C]; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, o) in row.iter_mut().enumerate() {
+            if support.is_some_and(|m| !m[y * w + x]) {
+                continue;
+            }
             let mut acc = [0.0f32; C];
             for (t, kv) in k.iter().enumerate() {
                 let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
@@ -212,7 +233,8 @@ pub fn structure_tensor_orientation(
         }
     });
     let kernel = gaussian_kernel(k, sigma);
-    let j = blur_separable(&prod, w, h, &kernel);
+    // `prod` is zero outside the mask, and `j` is read only inside it.
+    let j = blur_separable(&prod, w, h, &kernel, mask);
     let mut direction = vec![[0.0f32; 2]; w * h];
     let mut coherence = vec![0.0f32; w * h];
     direction
@@ -274,7 +296,7 @@ fn blur1(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let size = (2.0 * (3.0 * sigma).ceil() + 1.0) as usize;
     let k = gaussian_kernel(size.max(3), sigma);
     let packed: Vec<[f32; 1]> = data.iter().map(|v| [*v]).collect();
-    blur_separable(&packed, w, h, &k)
+    blur_separable(&packed, w, h, &k, None)
         .into_iter()
         .map(|v| v[0])
         .collect()
@@ -361,6 +383,39 @@ pub(crate) fn check_image_and_mask(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The masked blur equals the full one at the mask's pixels (bit for bit), for input that
+    /// is zero outside the mask, including masks touching the image border.
+    #[test]
+    fn masked_blur_equals_the_full_blur_on_the_mask() {
+        let (w, h) = (37usize, 23usize);
+        let mask: Vec<bool> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f32, (i / w) as f32);
+                (x - 8.0).powi(2) / 64.0 + (y - 11.0).powi(2) / 100.0 < 1.0 || (x > 30.0 && y < 5.0)
+            })
+            .collect();
+        let data: Vec<[f32; 3]> = (0..w * h)
+            .map(|i| {
+                if mask[i] {
+                    let v = (i as f32 * 0.37).sin();
+                    [v, v * v, 1.0 - v]
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
+        let k = gaussian_kernel(9, 1.5);
+        let full = blur_separable(&data, w, h, &k, None);
+        let masked = blur_separable(&data, w, h, &k, Some(&mask));
+        for i in 0..w * h {
+            if mask[i] {
+                assert_eq!(full[i], masked[i], "pixel {i}");
+            } else {
+                assert_eq!(masked[i], [0.0; 3]);
+            }
+        }
+    }
 
     /// Stripes `I = ½ + ½ sin(2π (x, y)·n / λ)` run along the direction perpendicular to `n`.
     fn stripes(angle_deg: f32, size: u32, period: f32) -> ImageF32 {
