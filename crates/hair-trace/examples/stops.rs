@@ -99,7 +99,7 @@ fn main() {
                 SynthOptions::medium()
             }
             .with_build_inputs(false);
-            let case = hair_synth::generate(style, &opts).expect("case");
+            let case = hair_synth::generate_with_bust(style, bust, &opts).expect("case");
             let full = hair_synth::envelope::build(&case, bust, &opts)
                 .expect("envelope")
                 .mesh;
@@ -172,7 +172,13 @@ fn main() {
         .with_root_grace_factor(env("GRACE", 1.0))
         .with_radius_factor(env("RF", 1.0))
         .with_gap_reject_factor(env("REJECT", 0.5))
-        .with_gap_fill(std::env::var("NOGAP").is_err());
+        .with_gap_fill(std::env::var("NOGAP").is_err())
+        .with_oriented_scalp(std::env::var("ORIENTED").is_ok())
+        .with_interpolation(if std::env::var("DIRECT").is_ok() {
+            hair_trace::Interpolation::Direct
+        } else {
+            hair_trace::Interpolation::Baked
+        });
     let reps: usize = env("REPS", 1);
     let mut times = Vec::new();
     let mut traced = None;

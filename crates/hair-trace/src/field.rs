@@ -257,6 +257,8 @@ pub trait FieldSampler: Sync {
 /// [`FieldCache::default`]).
 #[derive(Clone, Debug)]
 pub struct FieldCache {
+    /// Whether the strand is traced root → tip (oriented scalp samples then keep their sign).
+    rooted: bool,
     /// Linear index of the cached cell, `usize::MAX` when none.
     cell: usize,
     /// The cell's 8 corner vectors, `dz·4 + dy·2 + dx`.
@@ -266,8 +268,19 @@ pub struct FieldCache {
 impl Default for FieldCache {
     fn default() -> Self {
         Self {
+            rooted: false,
             cell: usize::MAX,
             corners: [Vec3A::ZERO; 8],
+        }
+    }
+}
+
+impl FieldCache {
+    /// A cache for a strand traced from its root toward its tip.
+    pub fn rooted() -> Self {
+        Self {
+            rooted: true,
+            ..Self::default()
         }
     }
 }
@@ -379,6 +392,25 @@ impl SampleGrid {
         }
     }
 
+    /// The unnormalised blend `Σ wᵢ σᵢ oᵢ` at `x`, with `σᵢ` aligning each sample to `heading`
+    /// when `align` (else `σᵢ = 1`: the samples' own orientation); `None` when no sample lies
+    /// within `r`.
+    #[inline]
+    pub(crate) fn sum(&self, x: Vec3, heading: Vec3, align: bool) -> Option<Vec3> {
+        let mut acc = Vec3::ZERO;
+        let mut any = false;
+        self.for_candidates(x, |p, o| {
+            let d2 = (p - x).length_squared();
+            if d2 <= self.r2 {
+                let w = 1.0 / d2.sqrt().max(self.eps);
+                let s = if align && o.dot(heading) < 0.0 { -w } else { w };
+                acc += s * o;
+                any = true;
+            }
+        });
+        any.then_some(acc)
+    }
+
     /// The paper's blend at `x` (module docs), sign-aligned to `heading`; `None` when no sample
     /// lies within `r` or the blend cancels.
     #[inline]
@@ -473,6 +505,8 @@ pub(crate) fn grid_dims(extent: Vec3, spacing: f32) -> [usize; 3] {
 /// The exact blend ([`crate::Interpolation::Direct`]); see the module docs.
 pub struct DirectField {
     grid: SampleGrid,
+    /// With oriented scalp samples: the other samples' grid and the scalp samples' grid.
+    split: Option<(SampleGrid, SampleGrid)>,
     tree: ImmutableKdTree<f32, 3>,
     orientations: Vec<Vec3>,
     fallback: Fallback,
@@ -480,9 +514,27 @@ pub struct DirectField {
 
 impl DirectField {
     /// Builds the evaluator for `field` (non-empty) with blend radius `r > 0` (metres).
-    pub(crate) fn new(field: &OrientationField, r: f32, fallback: Fallback) -> Self {
+    pub(crate) fn new(
+        field: &OrientationField,
+        r: f32,
+        fallback: Fallback,
+        oriented_scalp: bool,
+    ) -> Self {
         let pts: Vec<[f32; 3]> = field.positions.iter().map(|p| p.to_array()).collect();
+        let part = |scalp: bool| {
+            let (p, o): (Vec<Vec3>, Vec<Vec3>) = (0..field.len())
+                .filter(|&i| (field.kinds[i] == SampleKind::Scalp) == scalp)
+                .map(|i| (field.positions[i], field.orientations[i]))
+                .unzip();
+            (!p.is_empty()).then(|| SampleGrid::new(&p, &o, r))
+        };
+        let split = if oriented_scalp {
+            part(false).zip(part(true))
+        } else {
+            None
+        };
         Self {
+            split,
             grid: SampleGrid::new(&field.positions, &field.orientations, r),
             tree: ImmutableKdTree::new_from_slice(&pts)
                 .expect("a k-d tree over a non-empty set of finite points builds"),
@@ -503,6 +555,18 @@ impl DirectField {
 }
 
 impl FieldSampler for DirectField {
+    #[inline]
+    fn orientation_cached(&self, x: Vec3, heading: Vec3, cache: &mut FieldCache) -> Option<Vec3> {
+        if let (true, Some((others, scalp))) = (cache.rooted, &self.split) {
+            let a = others.sum(x, heading, true);
+            let b = scalp.sum(x, heading, false);
+            if a.is_some() || b.is_some() {
+                return (a.unwrap_or(Vec3::ZERO) + b.unwrap_or(Vec3::ZERO)).try_normalize();
+            }
+        }
+        self.orientation(x, heading)
+    }
+
     #[inline]
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
         match self.grid.blend(x, heading) {
@@ -869,5 +933,46 @@ mod tests {
                 "at {x:?}"
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod oriented_scalp_tests {
+    use super::*;
+
+    #[test]
+    fn rooted_strands_keep_the_scalp_samples_sign() {
+        // One scalp sample (+Y, outward) under the query, one volume sample (+X) beside it.
+        let field = OrientationField::new(
+            vec![
+                Vec3::ZERO,
+                Vec3::new(0.004, 0.0, 0.0),
+                Vec3::new(0.1, 0.0, 0.0),
+            ],
+            vec![Vec3::Y, Vec3::X, Vec3::X],
+            vec![SampleKind::Scalp, SampleKind::Volume, SampleKind::Volume],
+        )
+        .expect("valid");
+        let r = 0.005;
+        let x = Vec3::new(0.0005, 0.0, 0.0);
+        // Heading along +X and slightly into the scalp (−Y).
+        let h = Vec3::new(1.0, -0.2, 0.0).normalize();
+        let plain = DirectField::new(&field, r, Fallback::Nearest, false);
+        let oriented = DirectField::new(&field, r, Fallback::Nearest, true);
+        // The paper's blend flips the scalp normal toward the heading: it points into the scalp.
+        let a = plain
+            .orientation_cached(x, h, &mut FieldCache::rooted())
+            .expect("field");
+        assert!(a.y < -0.5, "{a:?}");
+        // Oriented scalp samples keep +Y for a strand traced from its root …
+        let b = oriented
+            .orientation_cached(x, h, &mut FieldCache::rooted())
+            .expect("field");
+        assert!(b.y > 0.5, "{b:?}");
+        // … and are sign-aligned as usual when the direction of growth is unknown (gap halves).
+        let c = oriented
+            .orientation_cached(x, h, &mut FieldCache::default())
+            .expect("field");
+        assert_eq!(Some(c), plain.orientation(x, h));
     }
 }

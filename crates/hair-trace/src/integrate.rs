@@ -108,20 +108,26 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
     }
 
     /// Traces from `start` (not stored) with unit `heading`, appending each accepted point to
-    /// `out`. `grace` is the arc length (metres) before which leaving Ω does not stop the strand.
+    /// `out`. `grace` is the arc length (metres) before which leaving Ω does not stop the strand;
+    /// `rooted`: traced from a root toward the tip (see [`FieldCache::rooted`]).
     /// Returns the stop reason and the arc length traced.
     pub fn run(
         &self,
         start: Vec3,
         heading: Vec3,
         grace: f32,
+        rooted: bool,
         out: &mut Vec<Vec3>,
     ) -> (StopReason, f32) {
         let mut x = start;
         let mut h = heading;
         let mut len = 0.0f32;
         let min_step = self.step * 1e-4;
-        let mut cache = FieldCache::default();
+        let mut cache = if rooted {
+            FieldCache::rooted()
+        } else {
+            FieldCache::default()
+        };
         loop {
             let s = self.step.min(self.max_length - len);
             if s <= min_step {

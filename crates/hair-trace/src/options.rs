@@ -140,6 +140,10 @@ pub struct TraceOptions {
     pub guide_every: usize,
     /// How guides are chosen ([`GuideSelection::Farthest`] with [`DEFAULT_GUIDE_COUNT`]).
     pub guides: GuideSelection,
+    /// Experimental, [`Interpolation::Direct`] only (false): forward strands (traced root → tip)
+    /// blend [`crate::SampleKind::Scalp`] samples with their own sign instead of aligning them to
+    /// the heading, so a scalp normal never pulls a strand into the scalp.
+    pub oriented_scalp: bool,
 }
 
 impl Default for TraceOptions {
@@ -162,6 +166,7 @@ impl Default for TraceOptions {
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
             guides: GuideSelection::default(),
+            oriented_scalp: false,
         }
     }
 }
@@ -215,4 +220,6 @@ setters! {
     with_guide_every: guide_every: usize;
     /// Sets [`TraceOptions::guides`].
     with_guides: guides: GuideSelection;
+    /// Sets [`TraceOptions::oriented_scalp`].
+    with_oriented_scalp: oriented_scalp: bool;
 }

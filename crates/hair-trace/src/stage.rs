@@ -258,7 +258,7 @@ pub fn trace<D: Domain + ?Sized>(
             Ok(out)
         }
         Interpolation::Direct => {
-            let direct = DirectField::new(field, r, options.fallback);
+            let direct = DirectField::new(field, r, options.fallback, options.oriented_scalp);
             trace_with(&direct, field, domain, scalp, options, mean_nn, r, step)
         }
     }
@@ -324,7 +324,11 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 let mark = batch.points.len();
                 batch.points.push(root.position);
                 let reason = match sampler.orientation(root.position, root.normal) {
-                    Some(h) => integrator.run(root.position, h, grace, &mut batch.points).0,
+                    Some(h) => {
+                        integrator
+                            .run(root.position, h, grace, true, &mut batch.points)
+                            .0
+                    }
                     None => StopReason::NoField,
                 };
                 batch.stops.add(reason);
@@ -577,8 +581,8 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
         .unwrap_or(seed_orientation);
     let mut forward = Vec::new();
     let mut backward = Vec::new();
-    let (reason_f, _) = integrator.run(seed, o, 0.0, &mut forward);
-    let (reason_b, _) = integrator.run(seed, -o, 0.0, &mut backward);
+    let (reason_f, _) = integrator.run(seed, o, 0.0, false, &mut forward);
+    let (reason_b, _) = integrator.run(seed, -o, 0.0, false, &mut backward);
     stops.add(reason_f);
     stops.add(reason_b);
     let end_f = forward.last().copied().unwrap_or(seed);
@@ -692,7 +696,12 @@ pub fn field_sampler(
             options.bake_spacing_factor * r,
             options.fallback,
         )),
-        Interpolation::Direct => Box::new(DirectField::new(field, r, options.fallback)),
+        Interpolation::Direct => Box::new(DirectField::new(
+            field,
+            r,
+            options.fallback,
+            options.oriented_scalp,
+        )),
     };
     Ok((sampler, r))
 }
