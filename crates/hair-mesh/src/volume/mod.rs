@@ -353,11 +353,12 @@ impl SdfGrid {
         let mut cell = [0usize; 3];
         let mut f = Vec3::ZERO;
         for a in 0..3 {
-            let max_cell = (self.grid.dims[a] - 2) as f32;
-            let x = u[a].clamp(0.0, max_cell + 1.0);
-            let c = x.floor().min(max_cell);
-            cell[a] = c as usize;
-            f[a] = x - c;
+            let max_cell = self.grid.dims[a] - 2;
+            let x = u[a].clamp(0.0, (max_cell + 1) as f32);
+            // `x ≥ 0`: truncation is `floor` (without a libm call on baseline x86-64).
+            let c = (x as usize).min(max_cell);
+            cell[a] = c;
+            f[a] = x - c as f32;
         }
         (cell, f)
     }
