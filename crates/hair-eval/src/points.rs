@@ -143,6 +143,15 @@ impl OrientedPoints {
     /// # Units
     /// `radius` in metres.
     pub fn has_match(&self, q: Vec3, t: Vec3, radius: f32, min_abs_cos: f32) -> bool {
+        // Most matched queries match their nearest point: answer those without visiting the
+        // whole ball (same result: the nearest point is one of the ball's points).
+        let (nearest, d2) = self.nearest(q);
+        if d2 > radius * radius {
+            return false;
+        }
+        if self.tangents[nearest].dot(t).abs() >= min_abs_cos {
+            return true;
+        }
         let mut found = false;
         self.tree
             .query(&q.to_array())
