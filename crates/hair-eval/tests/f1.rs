@@ -179,7 +179,7 @@ fn cloud() -> impl Strategy<Value = (Vec<Vec3>, Vec<Vec3>)> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
     #[test]
-    fn kd_tree_agrees_with_brute_force((pp, pt) in cloud(), (gp, gt) in cloud(),
+    fn grid_search_agrees_with_brute_force((pp, pt) in cloud(), (gp, gt) in cloud(),
                                        r_mm in 0.5f32..8.0, deg in 5f32..90.0) {
         let t = Threshold::from_mm_deg(r_mm, deg);
         let p = OrientedPoints::new(pp.clone(), pt.clone()).unwrap();
