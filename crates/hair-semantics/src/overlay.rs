@@ -245,6 +245,79 @@ pub fn parse_overlay(
     }))
 }
 
+/// The 8-connected components of a row-major mask: labels (0 = background) and each label's
+/// pixels.
+struct Components {
+    labels: image::ImageBuffer<Luma<u32>, Vec<u32>>,
+    pixels: Vec<Vec<(i64, i64)>>,
+    width: i64,
+    height: i64,
+}
+
+impl Components {
+    fn of(mask: &[bool], width: u32, height: u32) -> Self {
+        let img = GrayImage::from_fn(width, height, |x, y| {
+            Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
+        });
+        let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
+        let mut pixels: Vec<Vec<(i64, i64)>> = Vec::new();
+        for (x, y, l) in labels.enumerate_pixels() {
+            let l = l.0[0] as usize;
+            if l > 0 {
+                if pixels.len() <= l {
+                    pixels.resize(l + 1, Vec::new());
+                }
+                pixels[l].push((i64::from(x), i64::from(y)));
+            }
+        }
+        Components {
+            labels,
+            pixels,
+            width: i64::from(width),
+            height: i64::from(height),
+        }
+    }
+
+    fn label(&self, x: i64, y: i64) -> usize {
+        self.labels.get_pixel(x as u32, y as u32).0[0] as usize
+    }
+
+    /// Whether a pixel of component `l` has, within `r` pixels (Chebyshev), a pixel of a
+    /// component `m > 0` with `accept(m)`.
+    fn near(&self, l: usize, r: i64, accept: impl Fn(usize) -> bool) -> bool {
+        let (w, h) = (self.width, self.height);
+        self.pixels[l].iter().any(|&(x, y)| {
+            ((y - r).max(0)..=(y + r).min(h - 1)).any(|yy| {
+                ((x - r).max(0)..=(x + r).min(w - 1)).any(|xx| {
+                    let m = self.label(xx, yy);
+                    m > 0 && accept(m)
+                })
+            })
+        })
+    }
+
+    /// The mask of the components with `keep(label)`, and the number of pixels dropped.
+    fn keep(&self, keep: impl Fn(usize) -> bool) -> (Vec<bool>, usize) {
+        let mut removed = 0;
+        let out = self
+            .labels
+            .pixels()
+            .map(|p| {
+                let l = p.0[0] as usize;
+                if l == 0 {
+                    false
+                } else if keep(l) {
+                    true
+                } else {
+                    removed += 1;
+                    false
+                }
+            })
+            .collect();
+        (out, removed)
+    }
+}
+
 /// Removes 8-connected components of fewer than `min_pixels` pixels; returns the cleaned mask
 /// and the number of pixels removed.
 pub fn remove_small_components(
@@ -253,36 +326,8 @@ pub fn remove_small_components(
     height: u32,
     min_pixels: usize,
 ) -> (Vec<bool>, usize) {
-    let img = GrayImage::from_fn(width, height, |x, y| {
-        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
-    });
-    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
-    let mut sizes: Vec<usize> = Vec::new();
-    for l in labels.pixels() {
-        let l = l.0[0] as usize;
-        if l > 0 {
-            if sizes.len() <= l {
-                sizes.resize(l + 1, 0);
-            }
-            sizes[l] += 1;
-        }
-    }
-    let mut removed = 0;
-    let out = labels
-        .pixels()
-        .map(|l| {
-            let l = l.0[0] as usize;
-            if l == 0 {
-                false
-            } else if sizes[l] < min_pixels {
-                removed += 1;
-                false
-            } else {
-                true
-            }
-        })
-        .collect();
-    (out, removed)
+    let c = Components::of(mask, width, height);
+    c.keep(|l| c.pixels[l].len() >= min_pixels)
 }
 
 /// Bounding box `(x, y, width, height)` of the set pixels of a row-major mask, grown by
@@ -316,39 +361,12 @@ pub fn remove_small_components_except_near(
     min_pixels: usize,
     radius: usize,
 ) -> (Vec<bool>, usize) {
-    let img = GrayImage::from_fn(width, height, |x, y| {
-        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
-    });
-    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
-    let (w, h) = (width as i64, height as i64);
-    let label = |x: i64, y: i64| labels.get_pixel(x as u32, y as u32).0[0] as usize;
-    let mut pixels: Vec<Vec<(i64, i64)>> = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let l = label(x, y);
-            if l > 0 {
-                if pixels.len() <= l {
-                    pixels.resize(l + 1, Vec::new());
-                }
-                pixels[l].push((x, y));
-            }
-        }
-    }
-    let mut keep: Vec<bool> = pixels.iter().map(|p| p.len() >= min_pixels).collect();
+    let c = Components::of(mask, width, height);
+    let mut keep: Vec<bool> = c.pixels.iter().map(|p| p.len() >= min_pixels).collect();
     let r = radius as i64;
     loop {
-        let grow: Vec<usize> = (1..pixels.len())
-            .filter(|&l| !keep[l])
-            .filter(|&l| {
-                pixels[l].iter().any(|&(x, y)| {
-                    ((y - r).max(0)..=(y + r).min(h - 1)).any(|yy| {
-                        ((x - r).max(0)..=(x + r).min(w - 1)).any(|xx| {
-                            let m = label(xx, yy);
-                            m > 0 && keep[m]
-                        })
-                    })
-                })
-            })
+        let grow: Vec<usize> = (1..c.pixels.len())
+            .filter(|&l| !keep[l] && c.near(l, r, |m| keep[m]))
             .collect();
         if grow.is_empty() {
             break;
@@ -357,22 +375,7 @@ pub fn remove_small_components_except_near(
             keep[l] = true;
         }
     }
-    let mut removed = 0;
-    let out = labels
-        .pixels()
-        .map(|p| {
-            let l = p.0[0] as usize;
-            if l == 0 {
-                false
-            } else if keep[l] {
-                true
-            } else {
-                removed += 1;
-                false
-            }
-        })
-        .collect();
-    (out, removed)
+    c.keep(|l| keep[l])
 }
 
 /// Removes 8-connected skeleton strokes of fewer than `min_pixels` pixels **that have no
@@ -386,54 +389,9 @@ pub fn remove_isolated_short_strokes(
     height: u32,
     min_pixels: usize,
 ) -> (Vec<bool>, usize) {
-    let img = GrayImage::from_fn(width, height, |x, y| {
-        Luma([u8::from(mask[y as usize * width as usize + x as usize]) * 255])
-    });
-    let labels = connected_components(&img, Connectivity::Eight, Luma([0u8]));
-    let (w, h) = (width as i64, height as i64);
-    let label = |x: i64, y: i64| labels.get_pixel(x as u32, y as u32).0[0] as usize;
-    let mut pixels: Vec<Vec<(i64, i64)>> = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let l = label(x, y);
-            if l > 0 {
-                if pixels.len() <= l {
-                    pixels.resize(l + 1, Vec::new());
-                }
-                pixels[l].push((x, y));
-            }
-        }
-    }
+    let c = Components::of(mask, width, height);
     let r = min_pixels as i64;
-    let near_other = |l: usize| {
-        pixels[l].iter().any(|&(x, y)| {
-            (y.saturating_sub(r).max(0)..=(y + r).min(h - 1)).any(|yy| {
-                (x.saturating_sub(r).max(0)..=(x + r).min(w - 1)).any(|xx| {
-                    let m = label(xx, yy);
-                    m > 0 && m != l
-                })
-            })
-        })
-    };
-    let drop: Vec<bool> = (0..pixels.len())
-        .map(|l| l > 0 && pixels[l].len() < min_pixels && !near_other(l))
-        .collect();
-    let mut removed = 0;
-    let out = labels
-        .pixels()
-        .map(|p| {
-            let l = p.0[0] as usize;
-            if l == 0 {
-                false
-            } else if drop[l] {
-                removed += 1;
-                false
-            } else {
-                true
-            }
-        })
-        .collect();
-    (out, removed)
+    c.keep(|l| c.pixels[l].len() >= min_pixels || c.near(l, r, |m| m != l))
 }
 
 /// Zhang–Suen thinning (Zhang & Suen 1984, CACM 27(3)) with the Lü–Wang correction (Lü &
