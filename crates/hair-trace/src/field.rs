@@ -415,18 +415,7 @@ impl SampleGrid {
     /// lies within `r` or the blend cancels.
     #[inline]
     pub(crate) fn blend(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
-        let mut acc = Vec3::ZERO;
-        let mut any = false;
-        self.for_candidates(x, |p, o| {
-            let d2 = (p - x).length_squared();
-            if d2 <= self.r2 {
-                let w = 1.0 / d2.sqrt().max(self.eps);
-                let s = if o.dot(heading) < 0.0 { -w } else { w };
-                acc += s * o;
-                any = true;
-            }
-        });
-        if any { acc.try_normalize() } else { None }
+        self.sum(x, heading, true)?.try_normalize()
     }
 
     /// The blend at `x` sign-aligned to the nearest sample within `r` (the baked node value), or
