@@ -167,6 +167,48 @@ impl Ord for Candidate {
     }
 }
 
+/// Multi-source Dijkstra over the surface nodes (`< m`) of `graph`, edge length = Euclidean
+/// distance. `heap` holds the sources (priority 0) with `dist` 0 there; an edge `i → j` is relaxed
+/// when `j < m`, `allow(i, j)` and the new distance is ≤ `reach`; `pred` (if given) records the
+/// relaxing node.
+#[allow(clippy::too_many_arguments)]
+fn surface_dijkstra(
+    graph: &SampleGraph,
+    pos: &[Vec3],
+    m: usize,
+    mut heap: BinaryHeap<Candidate>,
+    dist: &mut [f32],
+    mut pred: Option<&mut [u32]>,
+    reach: f32,
+    allow: impl Fn(usize, usize) -> bool,
+) {
+    while let Some(c) = heap.pop() {
+        let i = c.node as usize;
+        let d = -c.priority;
+        if d > dist[i] {
+            continue;
+        }
+        for &j in graph.neighbors(i) {
+            let j = j as usize;
+            if j >= m || !allow(i, j) {
+                continue;
+            }
+            let nd = d + pos[i].distance(pos[j]);
+            if nd < dist[j] && nd <= reach {
+                dist[j] = nd;
+                if let Some(p) = pred.as_deref_mut() {
+                    p[j] = i as u32;
+                }
+                heap.push(Candidate {
+                    priority: -nd,
+                    node: j as u32,
+                    sign: 0.0,
+                });
+            }
+        }
+    }
+}
+
 /// Stage II: surface orientation assignment.
 ///
 /// Each non-scalp surface node gets a *rule direction* `t` from its region: loose → gravity
@@ -238,29 +280,16 @@ pub fn stage2_orient_surface(
             }
             continue;
         }
-        while let Some(c) = heap.pop() {
-            let i = c.node as usize;
-            let d = -c.priority;
-            if d > dist[i] {
-                continue;
-            }
-            for &j in graph.neighbors(i) {
-                let j = j as usize;
-                if j >= m || !in_group(j) || is_gathering(j) != is_gathering(i) {
-                    continue;
-                }
-                let nd = d + pos[i].distance(pos[j]);
-                if nd < dist[j] {
-                    dist[j] = nd;
-                    pred[j] = i as u32;
-                    heap.push(Candidate {
-                        priority: -nd,
-                        node: j as u32,
-                        sign: 0.0,
-                    });
-                }
-            }
-        }
+        surface_dijkstra(
+            graph,
+            pos,
+            m,
+            heap,
+            &mut dist,
+            Some(&mut pred),
+            f32::INFINITY,
+            |i, j| in_group(j) && is_gathering(j) == is_gathering(i),
+        );
         for i in (0..m).filter(|&i| in_group(i)) {
             let mut a = i;
             for _ in 0..opts.rule_hops {
@@ -293,29 +322,16 @@ pub fn stage2_orient_surface(
                 });
             }
         }
-        while let Some(c) = heap.pop() {
-            let i = c.node as usize;
-            let d = -c.priority;
-            if d > dist[i] {
-                continue;
-            }
-            for &j in graph.neighbors(i) {
-                let j = j as usize;
-                if j >= m || regions[j] == Region::Scalp {
-                    continue;
-                }
-                let nd = d + pos[i].distance(pos[j]);
-                if nd < dist[j] && nd <= reach {
-                    dist[j] = nd;
-                    pred[j] = i as u32;
-                    heap.push(Candidate {
-                        priority: -nd,
-                        node: j as u32,
-                        sign: 0.0,
-                    });
-                }
-            }
-        }
+        surface_dijkstra(
+            graph,
+            pos,
+            m,
+            heap,
+            &mut dist,
+            Some(&mut pred),
+            reach,
+            |_, j| regions[j] != Region::Scalp,
+        );
         for i in 0..m {
             if inputs.parting[i] || pred[i] == u32::MAX {
                 continue;
@@ -558,28 +574,16 @@ fn scalp_targets(
             sign: 0.0,
         });
     }
-    while let Some(c) = heap.pop() {
-        let i = c.node as usize;
-        let d = -c.priority;
-        if d > dist[i] {
-            continue;
-        }
-        for &j in graph.neighbors(i) {
-            let j = j as usize;
-            if !is_scalp(j) {
-                continue;
-            }
-            let nd = d + pos[i].distance(pos[j]);
-            if nd < dist[j] {
-                dist[j] = nd;
-                heap.push(Candidate {
-                    priority: -nd,
-                    node: j as u32,
-                    sign: 0.0,
-                });
-            }
-        }
-    }
+    surface_dijkstra(
+        graph,
+        pos,
+        m,
+        heap,
+        &mut dist,
+        None,
+        f32::INFINITY,
+        |_, j| is_scalp(j),
+    );
     let lift = lift_deg.to_radians();
     for i in 0..m {
         let (j, _) = nearest[i];
