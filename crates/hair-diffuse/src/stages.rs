@@ -167,21 +167,29 @@ impl Ord for Candidate {
     }
 }
 
-/// Multi-source Dijkstra over the surface nodes (`< m`) of `graph`, edge length = Euclidean
-/// distance. `heap` holds the sources (priority 0) with `dist` 0 there; an edge `i → j` is relaxed
-/// when `j < m`, `allow(i, j)` and the new distance is ≤ `reach`; `pred` (if given) records the
-/// relaxing node.
-#[allow(clippy::too_many_arguments)]
+/// Multi-source Dijkstra over the surface nodes (`< m`) of `graph` from `sources` (distance 0),
+/// edge length = Euclidean distance; an edge `i → j` is relaxed when `j < m`, `allow(i, j)` and
+/// the new distance is ≤ `reach`. Returns the distances (∞ = unreached) and each reached node's
+/// predecessor (`u32::MAX` for sources and unreached nodes).
 fn surface_dijkstra(
     graph: &SampleGraph,
     pos: &[Vec3],
     m: usize,
-    mut heap: BinaryHeap<Candidate>,
-    dist: &mut [f32],
-    mut pred: Option<&mut [u32]>,
+    sources: impl IntoIterator<Item = usize>,
     reach: f32,
     allow: impl Fn(usize, usize) -> bool,
-) {
+) -> (Vec<f32>, Vec<u32>) {
+    let mut dist = vec![f32::INFINITY; m];
+    let mut pred = vec![u32::MAX; m];
+    let mut heap = BinaryHeap::new();
+    for i in sources {
+        dist[i] = 0.0;
+        heap.push(Candidate {
+            priority: 0.0,
+            node: i as u32,
+            sign: 0.0,
+        });
+    }
     while let Some(c) = heap.pop() {
         let i = c.node as usize;
         let d = -c.priority;
@@ -196,9 +204,7 @@ fn surface_dijkstra(
             let nd = d + pos[i].distance(pos[j]);
             if nd < dist[j] && nd <= reach {
                 dist[j] = nd;
-                if let Some(p) = pred.as_deref_mut() {
-                    p[j] = i as u32;
-                }
+                pred[j] = i as u32;
                 heap.push(Candidate {
                     priority: -nd,
                     node: j as u32,
@@ -207,6 +213,7 @@ fn surface_dijkstra(
             }
         }
     }
+    (dist, pred)
 }
 
 /// Stage II: surface orientation assignment.
@@ -253,43 +260,25 @@ pub fn stage2_orient_surface(
         let in_group = |i: usize| regions[i].group() == Some(g);
         let is_gathering =
             |i: usize| matches!(regions[i], Region::Gathering { group } if group == g);
-        let mut dist = vec![f32::INFINITY; m];
-        let mut pred = vec![u32::MAX; m];
-        let mut heap = BinaryHeap::new();
-        for (i, di) in dist.iter_mut().enumerate() {
-            if !in_group(i) {
-                continue;
-            }
-            let on_interface = graph.neighbors(i).iter().any(|&j| {
-                let j = j as usize;
-                j < m && in_group(j) && is_gathering(j) != is_gathering(i)
-            });
-            if on_interface {
-                *di = 0.0;
-                heap.push(Candidate {
-                    priority: 0.0,
-                    node: i as u32,
-                    sign: 0.0,
-                });
-            }
-        }
-        if heap.is_empty() {
+        let interface: Vec<usize> = (0..m)
+            .filter(|&i| {
+                in_group(i)
+                    && graph.neighbors(i).iter().any(|&j| {
+                        let j = j as usize;
+                        j < m && in_group(j) && is_gathering(j) != is_gathering(i)
+                    })
+            })
+            .collect();
+        if interface.is_empty() {
             report.groups_without_interface += 1;
             for i in (0..m).filter(|&i| in_group(i)) {
                 rule[i] = gravity;
             }
             continue;
         }
-        surface_dijkstra(
-            graph,
-            pos,
-            m,
-            heap,
-            &mut dist,
-            Some(&mut pred),
-            f32::INFINITY,
-            |i, j| in_group(j) && is_gathering(j) == is_gathering(i),
-        );
+        let (_, pred) = surface_dijkstra(graph, pos, m, interface, f32::INFINITY, |i, j| {
+            in_group(j) && is_gathering(j) == is_gathering(i)
+        });
         for i in (0..m).filter(|&i| in_group(i)) {
             let mut a = i;
             for _ in 0..opts.rule_hops {
@@ -309,29 +298,10 @@ pub fn stage2_orient_surface(
     // closer to the parting.
     if opts.parting_reach > 0.0 && inputs.parting.iter().any(|&p| p) {
         let reach = opts.parting_reach;
-        let mut dist = vec![f32::INFINITY; m];
-        let mut pred = vec![u32::MAX; m];
-        let mut heap = BinaryHeap::new();
-        for i in 0..m {
-            if inputs.parting[i] && regions[i] != Region::Scalp {
-                dist[i] = 0.0;
-                heap.push(Candidate {
-                    priority: 0.0,
-                    node: i as u32,
-                    sign: 0.0,
-                });
-            }
-        }
-        surface_dijkstra(
-            graph,
-            pos,
-            m,
-            heap,
-            &mut dist,
-            Some(&mut pred),
-            reach,
-            |_, j| regions[j] != Region::Scalp,
-        );
+        let sources = (0..m).filter(|&i| inputs.parting[i] && regions[i] != Region::Scalp);
+        let (_, pred) = surface_dijkstra(graph, pos, m, sources, reach, |_, j| {
+            regions[j] != Region::Scalp
+        });
         for i in 0..m {
             if inputs.parting[i] || pred[i] == u32::MAX {
                 continue;
@@ -564,26 +534,8 @@ fn scalp_targets(
         }
     }
     // Distance from the hairline over scalp–scalp edges (multi-source Dijkstra).
-    let mut dist = vec![f32::INFINITY; m];
-    let mut heap = BinaryHeap::new();
-    for i in (0..m).filter(|&i| is_scalp(i) && nearest[i].1 <= hairline_rim) {
-        dist[i] = 0.0;
-        heap.push(Candidate {
-            priority: 0.0,
-            node: i as u32,
-            sign: 0.0,
-        });
-    }
-    surface_dijkstra(
-        graph,
-        pos,
-        m,
-        heap,
-        &mut dist,
-        None,
-        f32::INFINITY,
-        |_, j| is_scalp(j),
-    );
+    let hairline = (0..m).filter(|&i| is_scalp(i) && nearest[i].1 <= hairline_rim);
+    let (dist, _) = surface_dijkstra(graph, pos, m, hairline, f32::INFINITY, |_, j| is_scalp(j));
     let lift = lift_deg.to_radians();
     for i in 0..m {
         let (j, _) = nearest[i];
