@@ -766,16 +766,6 @@ pub fn reconstruct_from_volume(
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
-    let views = match views_dir {
-        Some(d) => d.views().to_vec(),
-        None => standard_views_for(&vol.mesh, cfg)?,
-    };
-    let scene = scene.filter(|s| {
-        s.len() == views.len()
-            && s.iter()
-                .zip(&views)
-                .all(|(sv, v)| sv.view.name == v.name && sv.view.camera == v.camera)
-    });
     volume_to_strands(
         vol,
         align,
@@ -810,6 +800,13 @@ fn volume_to_strands(
         Some(d) => d.views().to_vec(),
         None => standard_views_for(&vol.mesh, cfg)?,
     };
+    // Renders the caller already has are used when they are of exactly these views.
+    let scene = scene.filter(|s| {
+        s.len() == views.len()
+            && s.iter()
+                .zip(&views)
+                .all(|(sv, v)| sv.view.name == v.name && sv.view.camera == v.camera)
+    });
     let scene = match scene {
         Some(s) => s,
         None => report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?,
