@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 pub use bust::Bust;
 pub use envelope::Envelope;
 pub use grow::{StyleParams, polyline_tangents};
-pub use reference::{GtSample, Reference};
+pub use reference::{CoarseGt, GT_FIELD_RADIUS, GtSample, Reference};
 pub use render::ViewImages;
 
 /// Errors of the generator.

@@ -5,14 +5,24 @@
 //! by [`crate::write_case`] ([`Reference::load`]: `gt.hair` + `gt.json`). Accuracy tests of the
 //! later stages ask it "what is the GT at this point": [`Reference::nearest`],
 //! [`Reference::orientation_at`] (distance-weighted mean of the k nearest oriented tangents),
-//! [`Reference::vertex_regions`] (GT region per mesh vertex) and
+//! [`Reference::coarse`] (the coarse-grained GT field: tangents averaged over a ball of
+//! [`GT_FIELD_RADIUS`]), [`Reference::vertex_regions`] (GT region per mesh vertex) and
 //! [`Reference::constrained_structures`] (number of tied structures).
+//!
+//! # Which GT a direction field is compared with
+//! The nearest strand's tangent is the GT of a *strand*; where strands interleave (helical curls
+//! with a random phase per strand, a twisted bun coil) the tangents of strands a millimetre
+//! apart differ by up to ~130°, so it is not a field at all. Orientation-field GT is usually
+//! defined on a voxel scale instead: strands are voxelised and their tangents averaged per
+//! voxel. [`Reference::coarse`] is that average over a ball (smooth weights, no grid), and
+//! [`GT_FIELD_RADIUS`] its default scale. Accuracy tests report both.
 
 use std::num::NonZeroUsize;
 use std::path::Path;
 
 use glam::Vec3;
 use hair_groom::Groom;
+use hair_mesh::Sym3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
@@ -23,6 +33,40 @@ use crate::{GtJson, Region, SynthCase, SynthError, polyline_tangents};
 /// # Units
 /// Metres.
 pub const TIE_CLUSTER_RADIUS: f32 = 0.03;
+
+/// Default radius of the coarse-grained GT field ([`Reference::coarse`]): 5 mm, the voxel scale of
+/// the orientation volumes strand-based methods are trained and evaluated on (a 128-voxel grid
+/// over a ~0.6 m hair box), and about the spacing of 10k diffusion nodes in a head of hair.
+///
+/// # Units
+/// Metres.
+pub const GT_FIELD_RADIUS: f32 = 0.005;
+
+/// The coarse-grained GT around a point ([`Reference::coarse`]): GT tangents within a radius,
+/// weighted `wᵢ = (1 − dᵢ²/radius²)²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoarseGt {
+    /// Oriented mean `normalize(Σ wᵢ tᵢ)` (root → tip; zero when the tangents cancel exactly).
+    pub orientation: Vec3,
+    /// Unoriented mean direction: principal eigenvector of [`CoarseGt::tensor`] (sign as
+    /// [`Sym3::principal`] gives it).
+    ///
+    /// Not the flow where tangents spread far about it: over a helix of pitch angle α
+    /// (tangent `cos α` along the axis) the axis eigenvalue is `cos² α` and the two across it
+    /// `sin² α / 2`, so past α ≈ 54.7° the principal direction lies *across* the curl. GT
+    /// strands are oriented: compare fields with [`CoarseGt::orientation`] (sign-folded for an
+    /// unoriented field) unless the tangents' own spread is the question.
+    pub direction: Vec3,
+    /// `Σ wᵢ tᵢ tᵢᵀ / Σ wᵢ` (trace 1).
+    pub tensor: Sym3,
+    /// `|Σ wᵢ tᵢ| / Σ wᵢ` in `[0, 1]`: 1 when every tangent agrees in sign and direction.
+    pub coherence: f32,
+    /// `(λ₁ − λ₂) / (λ₁ + λ₂)` of [`CoarseGt::tensor`] in `[0, 1]`: 1 when the directions agree
+    /// up to sign.
+    pub anisotropy: f32,
+    /// Number of GT points with positive weight.
+    pub count: usize,
+}
 
 /// The GT at one strand point, as returned by [`Reference::nearest`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,6 +118,14 @@ impl Reference {
             case.tie_index.clone(),
             case.parting.clone(),
         )
+    }
+
+    /// The reference of a bare groom: every point [`Region::Loose`], no ties, no parting (e.g. a
+    /// groom from another tool, to compare fields with [`Reference::coarse`]).
+    pub fn from_groom(groom: Groom) -> Reference {
+        let regions = vec![Region::Loose; groom.point_count()];
+        let ties = vec![None; groom.strand_count()];
+        Self::build(groom, regions, ties, None)
     }
 
     /// The reference of a case folder: `dir/gt.hair` (the GT groom) and `dir/gt.json` (per-strand
@@ -251,6 +303,65 @@ impl Reference {
         sum.try_normalize().map(|v| v.as_vec3())
     }
 
+    /// Coarse-grained GT at `p`: the GT tangents of the points within `radius`, weighted
+    /// `wᵢ = (1 − dᵢ²/radius²)²`, averaged oriented (`Σ wᵢ tᵢ`) and unoriented
+    /// (`Σ wᵢ tᵢ tᵢᵀ`); see [`CoarseGt`] and the module docs for why fields are compared with
+    /// it. `None` when no GT point has positive weight, or for a non-finite `p` or a radius that
+    /// is not positive and finite.
+    ///
+    /// # Units
+    /// `radius` in metres ([`GT_FIELD_RADIUS`] by default).
+    pub fn coarse(&self, p: Vec3, radius: f32) -> Option<CoarseGt> {
+        if self.groom.point_count() == 0 || !p.is_finite() || !(radius > 0.0 && radius.is_finite())
+        {
+            return None;
+        }
+        let r2 = radius * radius;
+        let found = self
+            .tree
+            .query(&p.to_array())
+            .within::<SquaredEuclidean<f32>>(r2)
+            .execute();
+        let mut sum = glam::DVec3::ZERO;
+        let mut tensor = [0.0f64; 6];
+        let mut wsum = 0.0f64;
+        let mut count = 0usize;
+        for r in found {
+            let u = 1.0 - f64::from(r.distance.max(0.0)) / f64::from(r2);
+            if u <= 0.0 {
+                continue;
+            }
+            let w = u * u;
+            let t = self.tangents[r.item as usize].as_dvec3();
+            sum += t * w;
+            for (acc, v) in tensor.iter_mut().zip([
+                t.x * t.x,
+                t.y * t.y,
+                t.z * t.z,
+                t.x * t.y,
+                t.x * t.z,
+                t.y * t.z,
+            ]) {
+                *acc += w * v;
+            }
+            wsum += w;
+            count += 1;
+        }
+        if count == 0 || wsum <= 0.0 {
+            return None;
+        }
+        let tensor = Sym3(tensor.map(|v| (v / wsum) as f32));
+        let (direction, anisotropy) = tensor.principal();
+        Some(CoarseGt {
+            orientation: sum.try_normalize().map_or(Vec3::ZERO, |v| v.as_vec3()),
+            direction,
+            tensor,
+            coherence: ((sum.length() / wsum) as f32).clamp(0.0, 1.0),
+            anisotropy,
+            count,
+        })
+    }
+
     /// GT region per mesh vertex: the region of the nearest GT point (in parallel).
     /// [`Region::Loose`] for a non-finite position or an empty groom.
     pub fn vertex_regions(&self, positions: &[Vec3]) -> Vec<Region> {
@@ -354,6 +465,66 @@ mod tests {
             assert_eq!(r.constrained_structures(), structures, "{style:?}");
             assert_eq!(r.parting().is_some(), style == Style::Bob);
         }
+    }
+
+    #[test]
+    fn coarse_gt_of_parallel_strands_is_their_direction_and_of_crossing_ones_their_mean() {
+        // Straight strands through (0, 0, z), 1 mm apart in Z, points every 0.5 mm.
+        let line = |z: f32, dir: Vec3| -> Vec<Vec3> {
+            (0..81)
+                .map(|i| Vec3::new(0.0, 0.0, z) + dir * (i as f32 * 0.0005 - 0.02))
+                .collect()
+        };
+        let groom = |strands: Vec<Vec<Vec3>>| Groom::from_polylines(strands).expect("valid groom");
+        let parallel = Reference::from_groom(groom(
+            (-3..=3).map(|k| line(k as f32 * 0.001, Vec3::X)).collect(),
+        ));
+        let c = parallel
+            .coarse(Vec3::ZERO, GT_FIELD_RADIUS)
+            .expect("points nearby");
+        assert!((c.orientation - Vec3::X).length() < 1e-5, "{c:?}");
+        assert!(c.direction.abs().dot(Vec3::X) > 1.0 - 1e-5);
+        assert!(c.coherence > 0.9999 && c.anisotropy > 0.9999);
+        assert!((c.tensor.trace() - 1.0).abs() < 1e-5);
+        // Half the strands reversed: the oriented mean cancels, the unoriented one does not.
+        let mixed = Reference::from_groom(groom(
+            (-3..=3)
+                .map(|k| {
+                    line(
+                        k as f32 * 0.001,
+                        if k % 2 == 0 { Vec3::X } else { Vec3::NEG_X },
+                    )
+                })
+                .collect(),
+        ));
+        let c = mixed
+            .coarse(Vec3::ZERO, GT_FIELD_RADIUS)
+            .expect("points nearby");
+        assert!(c.coherence < 0.2, "{c:?}");
+        assert!(c.direction.abs().dot(Vec3::X) > 1.0 - 1e-5 && c.anisotropy > 0.9999);
+        // Helix-like crossing at ±60° about +X averages to +X with a weaker anisotropy.
+        let a = 60f32.to_radians();
+        let cross = Reference::from_groom(groom(vec![
+            line(0.0, Vec3::new(a.cos(), a.sin(), 0.0)),
+            line(0.0005, Vec3::new(a.cos(), -a.sin(), 0.0)),
+        ]));
+        let c = cross
+            .coarse(Vec3::ZERO, GT_FIELD_RADIUS)
+            .expect("points nearby");
+        assert!(c.orientation.dot(Vec3::X) > 0.999, "{c:?}");
+        assert!(
+            c.direction.abs().dot(Vec3::Y) > 0.999,
+            "λ: cos² 60° < sin² 60°: {c:?}"
+        );
+        // Nothing within the radius, bad inputs.
+        assert!(
+            parallel
+                .coarse(Vec3::new(0.0, 0.1, 0.0), GT_FIELD_RADIUS)
+                .is_none()
+        );
+        assert!(parallel.coarse(Vec3::NAN, GT_FIELD_RADIUS).is_none());
+        assert!(parallel.coarse(Vec3::ZERO, 0.0).is_none());
+        assert!(parallel.coarse(Vec3::ZERO, f32::NAN).is_none());
     }
 
     #[test]
