@@ -9,8 +9,32 @@ use hair_mesh::{MeshQuery, TriMesh, Validation};
 
 use crate::SynthError;
 
-/// Default bust directory: the workspace's `fixtures/bust/`.
+/// The workspace's `fixtures/bust/` as seen from where this crate was compiled: the last
+/// fallback of [`default_bust_dir`] (a binary built in one checkout and run from another, or a
+/// target directory shared between checkouts, would otherwise read a stale or deleted path).
 pub const DEFAULT_BUST_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/bust");
+
+/// Environment variable naming the bust directory explicitly (first choice of
+/// [`default_bust_dir`]).
+pub const BUST_DIR_ENV: &str = "HAIRGEN_BUST_DIR";
+
+/// The bust directory, resolved at run time: `$HAIRGEN_BUST_DIR` if set, else the first
+/// `fixtures/bust` holding a `bust.obj` in the current directory or one of its ancestors (a
+/// checkout's root, from any crate or tool run inside it), else [`DEFAULT_BUST_DIR`].
+pub fn default_bust_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os(BUST_DIR_ENV) {
+        return PathBuf::from(dir);
+    }
+    if let Ok(cwd) = std::env::current_dir() {
+        for dir in cwd.ancestors() {
+            let candidate = dir.join("fixtures").join("bust");
+            if candidate.join("bust.obj").is_file() {
+                return candidate;
+            }
+        }
+    }
+    PathBuf::from(DEFAULT_BUST_DIR)
+}
 
 /// Default voxel of the bust's collision SDF.
 ///
@@ -151,5 +175,30 @@ impl Bust {
         let c = self.query.closest_point(p);
         let out = (c.point - p).normalize_or(self.sdf.gradient(p).normalize_or(Vec3::Y));
         c.point + out * clearance
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_bust_dir_is_found_from_inside_the_checkout() {
+        // Tests run in the crate's directory: the search walks up to the workspace's fixtures.
+        if std::env::var_os(BUST_DIR_ENV).is_some() {
+            return; // an explicit override is the caller's choice
+        }
+        let dir = default_bust_dir();
+        assert!(dir.join("bust.obj").is_file(), "{}", dir.display());
+        assert!(dir.ends_with("fixtures/bust"));
+        let here = std::env::current_dir().expect("cwd");
+        let root = here
+            .ancestors()
+            .nth(2)
+            .expect("crates/<name> is two levels down");
+        assert_eq!(
+            dir.canonicalize().expect("exists"),
+            root.join("fixtures/bust").canonicalize().expect("exists")
+        );
     }
 }

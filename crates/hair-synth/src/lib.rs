@@ -208,7 +208,7 @@ pub struct SynthOptions {
     pub view_size: u32,
     /// Build `full.glb` and the views (`false`: groom only; `full` is then empty).
     pub build_inputs: bool,
-    /// Directory of the bust template ([`bust::DEFAULT_BUST_DIR`]).
+    /// Directory of the bust template (default [`bust::default_bust_dir`], resolved at run time).
     pub bust_dir: PathBuf,
     /// [`write_case`] also writes the degraded guidance sets (default `true`).
     pub degraded: bool,
@@ -228,7 +228,7 @@ impl Default for SynthOptions {
             smoothing: 4,
             view_size: DEFAULT_VIEW_SIZE,
             build_inputs: true,
-            bust_dir: PathBuf::from(bust::DEFAULT_BUST_DIR),
+            bust_dir: bust::default_bust_dir(),
             degraded: true,
         }
     }
