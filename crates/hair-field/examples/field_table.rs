@@ -39,6 +39,7 @@ fn main() {
     let mut styles = Vec::new();
     let mut st = OrientationOptions::default();
     let mut lift = LiftOptions::default();
+    let mut sweep: Vec<usize> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -58,6 +59,14 @@ fn main() {
             }
             "--n0" => {
                 lift = lift.with_view_saturation(args.next().expect("n0").parse().expect("n0"))
+            }
+            "--sweep" => {
+                sweep = args
+                    .next()
+                    .expect("--sweep K1,K2,...")
+                    .split(',')
+                    .map(|k| k.parse().expect("kernel size"))
+                    .collect()
             }
             "--pooled" => lift = lift.with_balance_views(false),
             "--scale" => lift = lift.with_robust_scale(args.next().expect("s").parse().expect("s")),
@@ -88,6 +97,10 @@ fn main() {
             d => panic!("unknown --data {d}"),
         };
         let t_in = t0.elapsed().as_secs_f64();
+        if !sweep.is_empty() {
+            sweep_kernels(style.name(), &data, &c, &st, &lift, &sweep);
+            continue;
+        }
         let mut cells: Vec<(&'static str, Score)> = cue_fields(&c, &st, &lift)
             .into_iter()
             .map(|(k, f)| (k, score(&c.scene.omega, &f, &c.reference)))
@@ -144,5 +157,42 @@ fn main() {
                 g.outer
             );
         }
+    }
+}
+
+/// `--sweep`: per kernel size, the gray and degraded cues' scores (both metrics), one line per
+/// (style, kernel): `sweep <style> <data> k <K>: <cue> plane/raw ...`.
+fn sweep_kernels(
+    name: &str,
+    data: &str,
+    c: &CaseInputs,
+    base: &OrientationOptions,
+    lift: &LiftOptions,
+    kernels: &[usize],
+) {
+    for &k in kernels {
+        let st = base.clone().with_structure_tensor(
+            hair_field::StructureTensorOptions::default().with_kernel_size(k),
+        );
+        let mut sets: Vec<(&str, &common::Images)> = vec![("gray", &c.gray)];
+        for (kind, imgs) in &c.degraded {
+            sets.push((kind, imgs));
+        }
+        let cells: Vec<String> = sets
+            .iter()
+            .map(|(kind, imgs)| {
+                let f = common::field_from_images_with(
+                    &c.scene,
+                    &c.rendered,
+                    imgs,
+                    Prep::Direct,
+                    &st,
+                    lift,
+                );
+                let s = score(&c.scene.omega, &f, &c.reference);
+                format!("{kind} {:.2}/{:.2}", s.outer_plane_deg, s.mean_deg)
+            })
+            .collect();
+        println!("sweep {name} {data} k {k}: {}", cells.join("  "));
     }
 }

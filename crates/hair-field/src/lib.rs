@@ -1,7 +1,8 @@
 //! Surface direction field (paper §"Direction Projection").
 //!
 //! - [`orient2d`]: per-pixel 2D hair direction from a grayscale guidance image with the
-//!   structure tensor (Gaussian kernel 19; eigenvector of the smaller eigenvalue), and the
+//!   structure tensor (Gaussian kernel 19 px at 256² views, scaled with the view width;
+//!   eigenvector of the smaller eigenvalue), and the
 //!   classical guidance image (difference of Gaussians + local contrast normalisation of the
 //!   untextured render) for use without an LMM.
 //! - [`lift`]: lifting pixel directions onto the hair mesh's tangent planes along the camera
@@ -30,8 +31,8 @@ pub use lift::{
     lift_direction,
 };
 pub use orient2d::{
-    GuidanceOptions, ImageF32, Orientation2d, StructureTensorOptions, classical_guidance,
-    structure_tensor_orientation,
+    GuidanceOptions, ImageF32, KernelScaling, Orientation2d, StructureTensorOptions,
+    classical_guidance, structure_tensor_orientation,
 };
 pub use views::read_guidance;
 

@@ -8,8 +8,51 @@ use rayon::prelude::*;
 
 use crate::FieldError;
 
-/// The paper's Gaussian kernel size for smoothing the structure tensor.
+/// The paper's Gaussian kernel size for smoothing the structure tensor (pixels; at the
+/// [`DEFAULT_REFERENCE_WIDTH`] with the default [`KernelScaling::ViewWidth`]).
 pub const DEFAULT_KERNEL_SIZE: usize = 19;
+
+/// Default image width at which [`StructureTensorOptions::kernel_size`] applies when the
+/// kernel scales with the view ([`KernelScaling::ViewWidth`]): 256 px, the facade's base view
+/// size, so 256² views keep the paper's 19 px.
+///
+/// Why scaled, and why this width (hair-synth ground truth, plane metric, perfect gray
+/// guidance): on 384² views the error falls from 19 px to 25–31 px on 7 of 8 styles (ponytail
+/// 8.27° → 7.37° at 31, bun 11.6° → 10.9°, short_crop 10.3° → 9.7°; wavy flat, curly ±0.1°),
+/// and on 512² views the same per-style optimum sits ~4/3 as many pixels higher (the 384² error
+/// at kernel 31 and the 512² error at kernel 41 agree within 0.3° on 7 of 8 styles): the
+/// right kernel covers a fixed fraction of the view — a fixed world footprint for views that
+/// frame the hair alike, as the facade's and hair-synth's cameras do. 19 px at 256 px =
+/// 29 px at 384, 39 px at 512, 77 px at 1024. The paper's 19 px at 1024² is for LMM images of
+/// real hair, whose strand texture is finer than our guidance; it does not transfer.
+pub const DEFAULT_REFERENCE_WIDTH: u32 = 256;
+
+/// How the structure tensor's kernel follows the image size.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum KernelScaling {
+    /// `kernel_size` and σ are pixels at every image size.
+    Fixed,
+    /// `kernel_size` and σ are pixels at an image `reference_width` pixels wide; an image `W`
+    /// pixels wide uses `σ_W = σ · W / reference_width` and the odd kernel size nearest
+    /// `kernel_size · W / reference_width` (at least 3): the same fraction of the view.
+    ViewWidth {
+        /// The width at which `kernel_size` and σ apply.
+        ///
+        /// # Units
+        /// Pixels.
+        reference_width: u32,
+    },
+}
+
+impl Default for KernelScaling {
+    fn default() -> Self {
+        KernelScaling::ViewWidth {
+            reference_width: DEFAULT_REFERENCE_WIDTH,
+        }
+    }
+}
 
 /// A single-channel `f32` image.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,10 +103,14 @@ impl ImageF32 {
 #[serde(default)]
 #[non_exhaustive]
 pub struct StructureTensorOptions {
-    /// Gaussian kernel size (odd; paper: 19). Default [`DEFAULT_KERNEL_SIZE`].
+    /// Gaussian kernel size (odd; paper: 19). Default [`DEFAULT_KERNEL_SIZE`], in pixels at
+    /// the width [`StructureTensorOptions::scaling`] names.
     pub kernel_size: usize,
     /// Gaussian σ in pixels; `None` = `kernel_size / 6` (the kernel covers ±3σ).
     pub sigma: Option<f32>,
+    /// How the kernel follows the image size (default: [`KernelScaling::ViewWidth`] at
+    /// [`DEFAULT_REFERENCE_WIDTH`]; see there for the measurements behind it).
+    pub scaling: KernelScaling,
 }
 
 impl Default for StructureTensorOptions {
@@ -71,20 +118,54 @@ impl Default for StructureTensorOptions {
         StructureTensorOptions {
             kernel_size: DEFAULT_KERNEL_SIZE,
             sigma: None,
+            scaling: KernelScaling::default(),
         }
     }
 }
 
 impl StructureTensorOptions {
-    /// Sets the kernel size.
+    /// A fixed kernel of `k` pixels at every image size ([`KernelScaling::Fixed`]: what this
+    /// setter meant before the kernel scaled with the view).
     pub fn with_kernel_size(mut self, k: usize) -> Self {
         self.kernel_size = k;
+        self.scaling = KernelScaling::Fixed;
         self
     }
-    /// Sets σ explicitly.
+    /// A kernel of `k` pixels at images `reference_width` pixels wide, scaled with the width
+    /// ([`KernelScaling::ViewWidth`]).
+    pub fn with_scaled_kernel(mut self, k: usize, reference_width: u32) -> Self {
+        self.kernel_size = k;
+        self.scaling = KernelScaling::ViewWidth { reference_width };
+        self
+    }
+    /// Sets σ explicitly (pixels at the width the scaling names).
     pub fn with_sigma(mut self, sigma: f32) -> Self {
         self.sigma = Some(sigma);
         self
+    }
+    /// Sets the scaling.
+    pub fn with_scaling(mut self, scaling: KernelScaling) -> Self {
+        self.scaling = scaling;
+        self
+    }
+
+    /// The kernel size and σ used on an image `width` pixels wide (see [`KernelScaling`]):
+    /// `(odd size ≥ 3, σ)`, unchecked (validation is [`structure_tensor_orientation`]'s).
+    ///
+    /// # Units
+    /// Pixels.
+    pub fn kernel_for_width(&self, width: u32) -> (usize, f32) {
+        let sigma = self.sigma.unwrap_or(self.kernel_size as f32 / 6.0);
+        match self.scaling {
+            KernelScaling::Fixed => (self.kernel_size, sigma),
+            KernelScaling::ViewWidth { reference_width } => {
+                let f = f64::from(width) / f64::from(reference_width.max(1));
+                let k = self.kernel_size as f64 * f;
+                // The odd integer nearest k (half-way rounds up), at least 3.
+                let odd = (2.0 * ((k - 1.0) / 2.0).round() + 1.0).max(3.0);
+                (odd as usize, (f64::from(sigma) * f) as f32)
+            }
+        }
     }
 }
 
@@ -176,7 +257,8 @@ fn blur_separable<const C: usize>(
 }
 
 /// The structure tensor `J = ⟨[Iₓ², IₓI_y; IₓI_y, I_y²]⟩` (Scharr gradients, Gaussian of
-/// `kernel_size`), and per pixel the eigenvector of its **smaller** eigenvalue (the direction
+/// the size and σ [`StructureTensorOptions::kernel_for_width`] gives for the image's width),
+/// and per pixel the eigenvector of its **smaller** eigenvalue (the direction
 /// along which intensity varies least: along the strands) with coherence
 /// `(λ₁ − λ₂)/(λ₁ + λ₂) = √((a−c)² + 4b²)/(a+c)`.
 ///
@@ -190,13 +272,27 @@ pub fn structure_tensor_orientation(
     opts: &StructureTensorOptions,
 ) -> Result<Orientation2d, FieldError> {
     let (w, h) = check_image_and_mask(image, mask)?;
-    let k = opts.kernel_size;
-    if k < 3 || k.is_multiple_of(2) || k > 255 {
+    if opts.kernel_size < 3 || opts.kernel_size.is_multiple_of(2) || opts.kernel_size > 255 {
         return Err(FieldError::InvalidOption(format!(
-            "kernel_size must be odd and in 3..=255, got {k}"
+            "kernel_size must be odd and in 3..=255, got {}",
+            opts.kernel_size
         )));
     }
-    let sigma = opts.sigma.unwrap_or(k as f32 / 6.0);
+    if let KernelScaling::ViewWidth { reference_width } = opts.scaling
+        && reference_width < 8
+    {
+        return Err(FieldError::InvalidOption(format!(
+            "the kernel's reference_width must be at least 8 pixels, got {reference_width}"
+        )));
+    }
+    let (k, sigma) = opts.kernel_for_width(image.width);
+    if k > 255 {
+        return Err(FieldError::InvalidOption(format!(
+            "kernel_size {} scaled to a {}-pixel-wide image is {k} (> 255); use a smaller \
+             kernel_size or a larger reference_width",
+            opts.kernel_size, image.width
+        )));
+    }
     if !(sigma.is_finite() && sigma > 0.0) {
         return Err(FieldError::InvalidOption(format!(
             "sigma must be positive, got {sigma}"
@@ -434,19 +530,79 @@ mod tests {
 
     #[test]
     fn stripes_recover_their_angle_within_one_degree() {
-        for step in 0..36 {
-            let angle = step as f32 * 5.0;
-            let img = stripes(angle, 64, 6.0);
-            let o = structure_tensor_orientation(&img, None, &StructureTensorOptions::default())
-                .unwrap();
-            let i = (32 * 64 + 32) as usize;
-            let [dx, dy] = o.direction[i];
-            let got = dy.atan2(dx).to_degrees().rem_euclid(180.0);
-            let err = (got - angle).rem_euclid(180.0);
-            let err = err.min(180.0 - err);
-            assert!(err < 1.0, "angle {angle}: got {got} (err {err})");
-            assert!(o.coherence[i] > 0.9, "coherence {}", o.coherence[i]);
+        // The paper's fixed 19 px kernel, and the default (scaled: 5 px on this 64² image).
+        for opts in [
+            StructureTensorOptions::default().with_kernel_size(19),
+            StructureTensorOptions::default(),
+        ] {
+            for step in 0..36 {
+                let angle = step as f32 * 5.0;
+                let img = stripes(angle, 64, 6.0);
+                let o = structure_tensor_orientation(&img, None, &opts).unwrap();
+                let i = (32 * 64 + 32) as usize;
+                let [dx, dy] = o.direction[i];
+                let got = dy.atan2(dx).to_degrees().rem_euclid(180.0);
+                let err = (got - angle).rem_euclid(180.0);
+                let err = err.min(180.0 - err);
+                assert!(err < 1.0, "{opts:?} angle {angle}: got {got} (err {err})");
+                assert!(o.coherence[i] > 0.9, "coherence {}", o.coherence[i]);
+            }
         }
+    }
+
+    #[test]
+    fn the_default_kernel_scales_with_the_view_width() {
+        let d = StructureTensorOptions::default();
+        let got: Vec<usize> = [64, 256, 384, 512, 1024]
+            .map(|w| d.kernel_for_width(w).0)
+            .to_vec();
+        assert_eq!(got, [5, 19, 29, 39, 77]);
+        // σ scales exactly: 19/6 px at 256, twice that at 512.
+        assert!((d.kernel_for_width(256).1 - 19.0 / 6.0).abs() < 1e-6);
+        assert!((d.kernel_for_width(512).1 - 19.0 / 3.0).abs() < 1e-5);
+        // Tiny images keep a 3-tap kernel; an explicit σ scales alike.
+        assert_eq!(d.kernel_for_width(8).0, 3);
+        let s = d.clone().with_sigma(2.0);
+        assert!((s.kernel_for_width(384).1 - 3.0).abs() < 1e-6);
+        // A fixed kernel ignores the width.
+        let f = d.clone().with_kernel_size(31);
+        assert_eq!(f.kernel_for_width(384), (31, 31.0 / 6.0));
+        assert_eq!(f.kernel_for_width(1024).0, 31);
+        let r = d.with_scaled_kernel(31, 384);
+        assert_eq!(r.kernel_for_width(384).0, 31);
+        assert_eq!(r.kernel_for_width(512).0, 41);
+    }
+
+    #[test]
+    fn kernel_options_round_trip_and_old_configs_read() {
+        let o = StructureTensorOptions::default().with_scaled_kernel(21, 512);
+        let j = serde_json::to_string(&o).unwrap();
+        assert_eq!(
+            serde_json::from_str::<StructureTensorOptions>(&j).unwrap(),
+            o
+        );
+        let f = StructureTensorOptions::default().with_kernel_size(19);
+        let j = serde_json::to_string(&f).unwrap();
+        assert!(j.contains("\"fixed\""), "{j}");
+        assert_eq!(
+            serde_json::from_str::<StructureTensorOptions>(&j).unwrap(),
+            f
+        );
+        // A config written before `scaling` existed gets the default scaling.
+        let old: StructureTensorOptions = serde_json::from_str(r#"{"kernel_size": 19}"#).unwrap();
+        assert_eq!(old, StructureTensorOptions::default());
+    }
+
+    #[test]
+    fn scaled_kernels_that_outgrow_the_limit_are_errors() {
+        let img = stripes(10.0, 64, 6.0);
+        let big = StructureTensorOptions::default().with_scaled_kernel(201, 32);
+        assert!(matches!(
+            structure_tensor_orientation(&img, None, &big),
+            Err(FieldError::InvalidOption(_))
+        ));
+        let tiny_ref = StructureTensorOptions::default().with_scaled_kernel(19, 0);
+        assert!(structure_tensor_orientation(&img, None, &tiny_ref).is_err());
     }
 
     #[test]
