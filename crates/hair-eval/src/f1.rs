@@ -10,15 +10,19 @@
 //! ```
 //!
 //! The angle is unoriented (a strand traced tip → root still matches). Each direction is one
-//! parallel pass over the query points against a hash grid of the other groom's points with
-//! cells of edge `r` (the 27 cells around a query hold every candidate; the query's own cell is
-//! searched first and the search stops at the first match), so dense unmatched regions do not
-//! cost a whole-ball visit per point.
+//! parallel pass over the query points against a grid of the other groom's points: cells of
+//! edge ≈ `r` (the 27 cells around a query hold every candidate; the query's own cell first,
+//! stop at the first match, skip neighbour cells farther than `r`) and, inside dense cells
+//! (≥ 64 points), direction bins, so a query scans only the bins that can hold a tangent within
+//! θ of `±t` (a bun's tie, where every strand passes, holds thousands of points per cell at
+//! every direction). The pruning is conservative and every candidate gets the exact test of
+//! the definition above, so the result equals brute force ([`matched_fraction_brute`]).
 
 use glam::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::match_grid::MatchGrid;
 use crate::{EvalError, OrientedPoints};
 
 /// One `(radius, angle)` threshold of the F1 metric.
@@ -103,90 +107,21 @@ pub fn harmonic_f1(precision: f64, recall: f64) -> f64 {
     }
 }
 
-/// `target`'s points bucketed in cubic cells of edge `cell` (sorted by cell; `starts` maps a cell
-/// to its slice).
-struct CellGrid<'a> {
-    target: &'a OrientedPoints,
-    inv_cell: f32,
-    order: Vec<u32>,
-    starts: std::collections::HashMap<[i32; 3], (u32, u32)>,
-}
-
-impl<'a> CellGrid<'a> {
-    fn new(target: &'a OrientedPoints, cell: f32) -> Self {
-        let inv_cell = 1.0 / cell;
-        let key = |p: Vec3| {
-            let c = (p * inv_cell).floor();
-            [c.x as i32, c.y as i32, c.z as i32]
-        };
-        let mut keyed: Vec<([i32; 3], u32)> = target
-            .positions()
-            .par_iter()
-            .enumerate()
-            .map(|(i, &p)| (key(p), i as u32))
-            .collect();
-        keyed.par_sort_unstable();
-        let mut starts = std::collections::HashMap::new();
-        let mut a = 0;
-        while a < keyed.len() {
-            let mut b = a + 1;
-            while b < keyed.len() && keyed[b].0 == keyed[a].0 {
-                b += 1;
-            }
-            starts.insert(keyed[a].0, (a as u32, b as u32));
-            a = b;
-        }
-        CellGrid {
-            target,
-            inv_cell,
-            order: keyed.into_iter().map(|(_, i)| i).collect(),
-            starts,
-        }
-    }
-
-    /// Whether some target point lies within `radius` of `q` (inclusive) with `|t · tangent| ≥
-    /// min_abs_cos`. `radius` must not exceed the cell edge.
-    fn has_match(&self, q: Vec3, t: Vec3, radius: f32, min_abs_cos: f32) -> bool {
-        let c = (q * self.inv_cell).floor();
-        let c = [c.x as i32, c.y as i32, c.z as i32];
-        let r2 = radius * radius;
-        let pos = self.target.positions();
-        let tan = self.target.tangents();
-        let cell_matches = |k: [i32; 3]| {
-            self.starts.get(&k).is_some_and(|&(a, b)| {
-                self.order[a as usize..b as usize].iter().any(|&i| {
-                    let i = i as usize;
-                    pos[i].distance_squared(q) <= r2 && tan[i].dot(t).abs() >= min_abs_cos
-                })
-            })
-        };
-        if cell_matches(c) {
-            return true;
-        }
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    if (dx, dy, dz) != (0, 0, 0) && cell_matches([c[0] + dx, c[1] + dy, c[2] + dz])
-                    {
-                        return true;
-                    }
-                }
-            }
-        }
-        false
-    }
-}
-
 /// Fraction of `query` points that have a match in `target` under `t`.
 fn matched_fraction(query: &OrientedPoints, target: &OrientedPoints, t: &Threshold) -> f64 {
-    let min_cos = t.angle.cos();
-    let grid = CellGrid::new(target, t.radius);
+    let grid = MatchGrid::new(
+        target.positions(),
+        target.tangents(),
+        t.radius,
+        t.angle.cos(),
+    );
     let hits: usize = query
         .positions()
         .par_iter()
         .zip(query.tangents().par_iter())
         .with_min_len(256)
-        .filter(|&(p, tg)| grid.has_match(*p, *tg, t.radius, min_cos))
+        .map_init(Vec::new, |bins, (p, tg)| grid.has_match(*p, *tg, bins))
+        .filter(|&hit| hit)
         .count();
     hits as f64 / query.len() as f64
 }

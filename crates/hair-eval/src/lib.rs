@@ -19,6 +19,7 @@ pub mod error;
 pub mod evaluate;
 pub mod f1;
 pub mod image;
+mod match_grid;
 pub mod orientation;
 pub mod physical;
 pub mod points;

@@ -192,3 +192,108 @@ proptest! {
         prop_assert!((0.0..=1.0).contains(&s.f1));
     }
 }
+
+/// A direction on a cube-map bin edge or corner of the matching grid (face coordinates on a
+/// 1/8 lattice of [-1, 1]², the grid's 8 bins per face edge), nudged by `nudge` along a fixed
+/// tangent so it lands on either side of the edge.
+fn edge_dir() -> impl Strategy<Value = Vec3> {
+    (
+        0usize..6,
+        0u8..=8,
+        0u8..=8,
+        prop_oneof![Just(0.0f32), -1e-6f32..1e-6],
+    )
+        .prop_map(|(face, i, j, nudge)| {
+            let (u, v) = (f32::from(i) / 4.0 - 1.0, f32::from(j) / 4.0 - 1.0);
+            let s = if face.is_multiple_of(2) { 1.0 } else { -1.0 };
+            let d = match face / 2 {
+                0 => Vec3::new(s, u, v),
+                1 => Vec3::new(v, s, u),
+                _ => Vec3::new(u, v, s),
+            }
+            .normalize();
+            (d + d.any_orthonormal_vector() * nudge).normalize()
+        })
+}
+
+/// `d` rotated by `angle` (radians) about a unit axis perpendicular to it (chosen by `phi`).
+fn rotated(d: Vec3, angle: f32, phi: f32) -> Vec3 {
+    let (a, b) = d.any_orthonormal_pair();
+    let axis = a * phi.cos() + b * phi.sin();
+    (glam::Quat::from_axis_angle(axis, angle) * d).normalize()
+}
+
+/// A dense configuration: `target` points in a cube of half-size `half` mm (dense cells of
+/// thousands of points per cubic millimetre), tangents on bin edges/corners or random; `query`
+/// tangents are target tangents (or their opposites) rotated by θ ± 2·10⁻⁶ rad or by random
+/// angles, so many pairs sit at the angle threshold.
+#[allow(clippy::type_complexity)]
+fn dense_case() -> impl Strategy<Value = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, f32, f32)> {
+    (
+        0.2f32..3.0,
+        0.3f32..4.0,
+        prop_oneof![1f32..89.0, Just(90.0f32), 0.01f32..1.0],
+    )
+        .prop_flat_map(|(half, r_mm, deg)| {
+            let h = half * 1e-3;
+            let pos = move || (-h..h, -h..h, -h..h).prop_map(|(x, y, z)| Vec3::new(x, y, z));
+            let dir = prop_oneof![
+                edge_dir(),
+                (-1f32..1.0, -1f32..1.0, -1f32..1.0)
+                    .prop_filter("non-zero", |v| Vec3::from(*v).length() > 0.1)
+                    .prop_map(|v| Vec3::from(v).normalize()),
+            ];
+            let target = prop::collection::vec((pos(), dir), 64..400);
+            let query = prop::collection::vec(
+                (
+                    pos(),
+                    prop::sample::Index::arbitrary(),
+                    prop_oneof![Just(0.0f32), -2e-6f32..2e-6, -1f32..1.0],
+                    0f32..std::f32::consts::TAU,
+                    any::<bool>(),
+                ),
+                1..200,
+            );
+            (target, query, Just(r_mm), Just(deg))
+        })
+        .prop_map(|(target, query, r_mm, deg)| {
+            let (gp, gt): (Vec<Vec3>, Vec<Vec3>) = target.into_iter().unzip();
+            let theta = deg.to_radians();
+            let (qp, qt) = query
+                .into_iter()
+                .map(|(p, k, delta, phi, flip)| {
+                    let d = gt[k.index(gt.len())];
+                    // |delta| < 1e-5: at the threshold; otherwise a random angle up to ~2θ.
+                    let angle = if delta.abs() < 1e-5 {
+                        theta + delta
+                    } else {
+                        theta * (1.0 + delta)
+                    };
+                    let t = rotated(d, angle, phi);
+                    (p, if flip { -t } else { t })
+                })
+                .unzip();
+            (qp, qt, gp, gt, r_mm, deg)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn grid_search_agrees_with_brute_force_on_dense_cells(
+        (qp, qt, gp, gt, r_mm, deg) in dense_case()
+    ) {
+        let t = Threshold::from_mm_deg(r_mm, deg);
+        let q = OrientedPoints::new(qp, qt).unwrap();
+        let g = OrientedPoints::new(gp, gt).unwrap();
+        let s = precision_recall_f1_points(&q, &g, &[t]).unwrap()[0];
+        // Brute force on the stored (re-normalised) tangents: pairs at the threshold flip on
+        // one ulp.
+        let qs = (q.positions(), q.tangents());
+        let gs = (g.positions(), g.tangents());
+        let bp = matched_fraction_brute(qs, gs, &t);
+        let br = matched_fraction_brute(gs, qs, &t);
+        prop_assert!((s.precision - bp).abs() < 1e-12, "{} vs {}", s.precision, bp);
+        prop_assert!((s.recall - br).abs() < 1e-12, "{} vs {}", s.recall, br);
+    }
+}
