@@ -1,98 +1,231 @@
-//! Diagnostics of the field accuracy on one generated style: oracle 2D (GT tangents projected)
-//! lifted and aggregated, and per-view 2D errors of the estimators against the oracle.
+//! Diagnostics of the field accuracy on one generated style (`small` or `medium` data): the
+//! oracle (GT tangents projected into the views) lifted and aggregated; the 2D error of the
+//! gray guidance's structure tensor against the oracle's 2D field per view, and binned by the
+//! pixel's distance to a depth edge (an occluding contour inside the hair: a coil over the
+//! gathered hair, the silhouette), by incidence `|l·n|` and by GT region; and the vertex error
+//! (coarse metric) by region and by the number of views that see the vertex.
 //!
-//! Run: `cargo run -p hair-field --example field_diag [style]`.
+//! Run: `cargo run --release -p hair-field --example field_diag -- [style] [small|medium]
+//! [--kernel K]`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use common::*;
-use hair_field::{OrientationOptions, estimate_orientation};
-use hair_synth::{Reference, Style, SynthOptions};
+use glam::Vec3;
+use hair_field::{OrientationOptions, StructureTensorOptions, estimate_orientation};
+use hair_synth::{Region, Style, SynthOptions};
 
-fn main() {
-    let style = std::env::args()
-        .nth(1)
-        .and_then(|a| Style::from_name(&a))
-        .unwrap_or(Style::Ponytail);
-    let case = hair_synth::generate(style, &SynthOptions::small()).expect("generate");
-    let reference = Reference::from_case(&case);
-    let scene = split_hair(&case.full);
-    let views: Vec<_> = case.views.iter().map(|v| v.view.clone()).collect();
-    let rendered = render(&scene, &views);
-    let oracle: Vec<_> = rendered
-        .iter()
-        .map(|r| oracle_orientation(&scene, r, &reference))
-        .collect();
-    let f = field_from_orientations(&scene, &rendered, &oracle);
-    let s = score(&scene.omega, &f, &reference);
-    println!(
-        "oracle 2D lifted: mean {:.2}° median {:.2}° over {}/{}",
-        s.mean_deg, s.median_deg, s.observed, s.vertices
-    );
-    // Floor of any surface field: the GT tangent's angle to the surface's tangent plane.
-    let nrm = hair_mesh::differential::vertex_normals(&scene.omega);
-    let mut out_of_plane = Vec::new();
-    let mut dist = Vec::new();
-    let mut err_near = (0.0f64, 0usize);
-    for (i, p) in scene.omega.positions().iter().enumerate() {
-        if !f.observed[i] {
+/// Per pixel: distance (pixels, 4-connected BFS, capped) to the nearest depth edge: a hair
+/// pixel next to a non-hair pixel or to a pixel whose depth differs by more than `jump` metres.
+fn edge_distance(r: &Rendered, jump: f32, cap: u32) -> Vec<u32> {
+    let (w, h) = (r.g.width as usize, r.g.height as usize);
+    let mut d = vec![u32::MAX; w * h];
+    let mut queue = std::collections::VecDeque::new();
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if !r.mask[i] {
+                continue;
+            }
+            let mut edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+            for (xx, yy) in [
+                (x.wrapping_sub(1), y),
+                (x + 1, y),
+                (x, y.wrapping_sub(1)),
+                (x, y + 1),
+            ] {
+                if xx >= w || yy >= h {
+                    continue;
+                }
+                let j = yy * w + xx;
+                if !r.mask[j] || (r.g.depth[j] - r.g.depth[i]).abs() > jump {
+                    edge = true;
+                }
+            }
+            if edge {
+                d[i] = 0;
+                queue.push_back(i);
+            }
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let (x, y) = (i % w, i / w);
+        if d[i] >= cap {
             continue;
         }
-        let g = reference.nearest(*p).unwrap();
-        out_of_plane.push(
-            f64::from(g.tangent.dot(nrm[i]).abs())
-                .min(1.0)
-                .asin()
-                .to_degrees(),
-        );
-        dist.push(f64::from(g.distance) * 1000.0);
-        if g.distance < 0.004 {
-            let c = f64::from(f.directions[i].dot(g.tangent).abs()).min(1.0);
-            err_near.0 += c.acos().to_degrees();
-            err_near.1 += 1;
+        for (xx, yy) in [
+            (x.wrapping_sub(1), y),
+            (x + 1, y),
+            (x, y.wrapping_sub(1)),
+            (x, y + 1),
+        ] {
+            if xx >= w || yy >= h {
+                continue;
+            }
+            let j = yy * w + xx;
+            if r.mask[j] && d[j] == u32::MAX {
+                d[j] = d[i] + 1;
+                queue.push_back(j);
+            }
         }
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    println!(
-        "GT tangent vs surface tangent plane: mean {:.2}°; GT distance mean {:.1} mm; oracle error over vertices with GT < 4 mm: {:.2}° ({} vertices)",
-        mean(&out_of_plane),
-        mean(&dist),
-        err_near.0 / err_near.1 as f64,
-        err_near.1
-    );
-    for lim in [10.0, 20.0, 30.0] {
-        let k = out_of_plane.iter().filter(|a| **a > lim).count();
+    d
+}
+
+fn main() {
+    let mut style = Style::Bun;
+    let mut data = "medium".to_string();
+    let mut st = OrientationOptions::default();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "small" | "medium" => data = a,
+            "--kernel" => {
+                st = st.with_structure_tensor(
+                    StructureTensorOptions::default()
+                        .with_kernel_size(args.next().expect("k").parse().expect("k")),
+                )
+            }
+            s => style = Style::from_name(s).unwrap_or_else(|| panic!("unknown style {s}")),
+        }
+    }
+    let opts = if data == "small" {
+        SynthOptions::small()
+    } else {
+        SynthOptions::medium()
+    };
+    let case = hair_synth::generate(style, &opts).expect("generate");
+    let c = generated_inputs(&case);
+    let oracle: Vec<_> = c
+        .rendered
+        .iter()
+        .map(|r| oracle_orientation(&c.scene, r, &c.reference))
+        .collect();
+    let fo = field_from_orientations(&c.scene, &c.rendered, &oracle);
+    let fg = field_from_images(&c.scene, &c.rendered, &c.gray, Prep::Direct, &st);
+    for (k, f) in [("oracle", &fo), ("gray", &fg)] {
+        let s = score(&c.scene.omega, f, &c.reference);
         println!(
-            "  out of plane > {lim}°: {:.1}% of vertices",
-            100.0 * k as f64 / out_of_plane.len() as f64
+            "{} {data} {k}: plane {:.2}° coarse {:.2}° raw {:.2}°",
+            style.name(),
+            s.outer_plane_deg,
+            s.coarse_deg,
+            s.mean_deg
         );
     }
-    let gray: Vec<_> = case.views.iter().map(|v| Some(luma(&v.gray))).collect();
-    for k in [7usize, 11, 15, 19, 25] {
-        let o = OrientationOptions::default().with_structure_tensor(
-            hair_field::StructureTensorOptions::default().with_kernel_size(k),
-        );
-        let f = field_from_images(&scene, &rendered, &gray, Prep::Direct, &o);
-        let s = score(&scene.omega, &f, &reference);
-        println!(
-            "gray, kernel {k}: raw {:.2}° plane {:.2}°",
-            s.mean_deg, s.plane_mean_deg
-        );
-    }
-    let st = OrientationOptions::default();
-    for (v, (r, o)) in case.views.iter().zip(rendered.iter().zip(&oracle)) {
-        let g = estimate_orientation(&luma(&v.gray), Some(&r.mask), &st).unwrap();
+    // 2D: per view, and pooled bins.
+    let region_name = |r: Region| match r {
+        Region::Loose => "loose",
+        Region::Gathering => "gathering",
+        Region::Constrained => "constrained",
+    };
+    let edge_bins = [0u32, 2, 4, 8, 16, 1000];
+    let cos_bins = [0.0f32, 0.3, 0.5, 0.7, 0.9, 1.01];
+    let mut by_edge = vec![(0.0f64, 0usize); edge_bins.len() - 1];
+    let mut by_cos = vec![(0.0f64, 0usize); cos_bins.len() - 1];
+    let mut by_region = [(0.0f64, 0usize); 3];
+    for ((r, o), img) in c.rendered.iter().zip(&oracle).zip(&c.gray) {
+        let Some(img) = img else { continue };
+        let g = estimate_orientation(img, Some(&r.mask), &st).expect("st");
         let (e, n) = angle_2d(&g, o, 0.0);
-        let (e5, n5) = angle_2d(&g, o, 0.5);
-        let dog =
-            hair_field::classical_guidance(&luma(&v.render), Some(&r.mask), &Default::default())
-                .unwrap();
-        let d = estimate_orientation(&dog, Some(&r.mask), &st).unwrap();
-        let (ed, _) = angle_2d(&d, o, 0.0);
+        println!("  view {:>8}: 2D err {e:.1}° over {n} px", r.view.name);
+        let dist = edge_distance(r, 0.01, 1000);
+        let eye = r.view.camera.position();
+        for i in 0..g.direction.len() {
+            if !r.mask[i] || o.coherence[i] <= 0.0 || g.coherence[i] <= 0.0 {
+                continue;
+            }
+            let [ax, ay] = g.direction[i];
+            let [bx, by] = o.direction[i];
+            let err = f64::from((ax * bx + ay * by).abs().min(1.0))
+                .acos()
+                .to_degrees();
+            let b = edge_bins
+                .windows(2)
+                .position(|w| dist[i] >= w[0] && dist[i] < w[1]);
+            if let Some(b) = b {
+                by_edge[b].0 += err;
+                by_edge[b].1 += 1;
+            }
+            let Some(x) = r.g.surface_point(&c.scene.scene, i) else {
+                continue;
+            };
+            let l = (x - eye).normalize_or_zero();
+            let cs = l.dot(r.g.normal[i].normalize_or_zero()).abs();
+            if let Some(b) = cos_bins.windows(2).position(|w| cs >= w[0] && cs < w[1]) {
+                by_cos[b].0 += err;
+                by_cos[b].1 += 1;
+            }
+            if let Some(s) = c.reference.nearest(x) {
+                let k = s.region as usize;
+                by_region[k].0 += err;
+                by_region[k].1 += 1;
+            }
+        }
+    }
+    let show = |label: String, (s, n): (f64, usize)| {
+        if n > 0 {
+            println!("  {label}: {:.1}° over {n} px", s / n as f64);
+        }
+    };
+    println!("2D error (gray vs oracle) by distance to a depth edge (> 1 cm jump or mask border):");
+    for (b, v) in by_edge.iter().enumerate() {
+        show(format!("[{}, {}) px", edge_bins[b], edge_bins[b + 1]), *v);
+    }
+    println!("2D error by |l·n|:");
+    for (b, v) in by_cos.iter().enumerate() {
+        show(format!("[{:.1}, {:.1})", cos_bins[b], cos_bins[b + 1]), *v);
+    }
+    println!("2D error by GT region:");
+    for (k, v) in by_region.iter().enumerate() {
+        let r = [Region::Loose, Region::Gathering, Region::Constrained][k];
+        show(region_name(r).to_string(), *v);
+    }
+    // 3D: coarse error by region and by views seeing the vertex.
+    let nrm = hair_mesh::differential::vertex_normals(&c.scene.omega);
+    let mut seen = vec![0u8; c.scene.omega.vertex_count()];
+    for (r, o) in c.rendered.iter().zip(&oracle) {
+        let f = field_from_orientations(&c.scene, std::slice::from_ref(r), std::slice::from_ref(o));
+        for (s, ob) in seen.iter_mut().zip(&f.observed) {
+            *s += u8::from(*ob);
+        }
+    }
+    let mut by = std::collections::BTreeMap::<(String, u8), [(f64, usize); 2]>::new();
+    for (i, p) in c.scene.omega.positions().iter().enumerate() {
+        if !fg.observed[i] {
+            continue;
+        }
+        let Some(s) = c.reference.nearest(*p) else {
+            continue;
+        };
+        if s.distance > OUTER_DISTANCE {
+            continue;
+        }
+        let Some(cg) = c.reference.coarse(*p, hair_synth::GT_FIELD_RADIUS) else {
+            continue;
+        };
+        let t = cg.orientation - cg.orientation.dot(nrm[i]) * nrm[i];
+        let ang = |d: Vec3| {
+            f64::from(d.dot(t.normalize_or_zero()).abs().min(1.0))
+                .acos()
+                .to_degrees()
+        };
+        let e = by
+            .entry((region_name(s.region).to_string(), seen[i]))
+            .or_default();
+        e[0].0 += ang(fo.directions[i]);
+        e[0].1 += 1;
+        e[1].0 += ang(fg.directions[i]);
+        e[1].1 += 1;
+    }
+    println!("3D coarse error by (GT region, views seeing the vertex): oracle / gray");
+    for ((reg, k), [o, g]) in &by {
         println!(
-            "{:>10}: gray 2D err {e:.1}° over {n} px ({e5:.1}° over {n5} px with coherence ≥ 0.5); dog {ed:.1}°",
-            v.view.name
+            "  {reg:>11} {k} views: {:.1}° / {:.1}° over {} vertices",
+            o.0 / o.1 as f64,
+            g.0 / g.1.max(1) as f64,
+            o.1
         );
     }
 }

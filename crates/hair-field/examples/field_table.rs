@@ -9,7 +9,10 @@
 //! direction and the nearest GT tangent projected onto the vertex's tangent plane, over the
 //! observed vertices whose nearest GT point is within `OUTER_DISTANCE` (5 mm, the outer layer);
 //! `raw` = the angle to the GT tangent as it is, over all observed vertices (the issue's
-//! literal metric). Two tables: `plane`, then `raw`.
+//! literal metric); `coarse` = the plane angle to the coarse-grained GT (`Reference::coarse` at
+//! `GT_FIELD_RADIUS` 5 mm, its oriented mean sign-folded) over the outer layer; `coarse-dir` the
+//! same with the coarse GT's principal direction. Four tables: `plane`, `coarse`,
+//! `coarse-dir`, `raw`.
 //!
 //! Cues: `oracle` (GT tangents projected into each view, lifted and aggregated like guidance:
 //! the floor of lifting + aggregation + metric), `gray` (perfect LMM-style guidance, structure
@@ -19,7 +22,9 @@
 //!
 //! Lifting options (default [`LiftOptions::default`]): `--incidence P`, `--robust N`,
 //! `--scale S`, `--pooled` (no view balancing);
-//! structure tensor kernel: `--kernel K` (default 19).
+//! structure tensor kernel: `--kernel K` (a fixed K px; default: 19 px at 256² scaled with the
+//! view width, 29 px at 384², 39 px at 512²). `--sweep K1,K2,..`: per fixed kernel size one line
+//! per style with the gray and degraded cues' plane/coarse/raw means.
 //!
 //! Run: `cargo run --release -p hair-field --example field_table -- --data medium [style ...]`.
 
@@ -103,14 +108,14 @@ fn main() {
         }
         let mut cells: Vec<(&'static str, Score)> = cue_fields(&c, &st, &lift)
             .into_iter()
-            .map(|(k, f)| (k, score(&c.scene.omega, &f, &c.reference)))
+            .map(|(k, f)| (k, c.score(&f)))
             .collect();
         if gabor {
             let g = OrientationOptions::default()
                 .with_method(OrientationMethod::Gabor)
                 .with_gabor(GaborOptions::default());
             let f = field_from_images(&c.scene, &c.rendered, &c.gray, Prep::Direct, &g);
-            cells.push(("gray-gabor", score(&c.scene.omega, &f, &c.reference)));
+            cells.push(("gray-gabor", c.score(&f)));
         }
         let g = cells[1].1;
         eprintln!(
@@ -123,8 +128,14 @@ fn main() {
         );
         for (k, s) in &cells {
             eprintln!(
-                "  {k:>17}: plane(outer) {:.2}°  raw(outer) {:.2}°  plane(all) {:.2}°  raw(all) {:.2}° (median {:.2}°)",
-                s.outer_plane_deg, s.outer_raw_deg, s.plane_mean_deg, s.mean_deg, s.median_deg
+                "  {k:>17}: plane(outer) {:.2}°  coarse {:.2}°  coarse-dir {:.2}°  raw(outer) {:.2}°  plane(all) {:.2}°  raw(all) {:.2}° (median {:.2}°)",
+                s.outer_plane_deg,
+                s.coarse_deg,
+                s.coarse_dir_deg,
+                s.outer_raw_deg,
+                s.plane_mean_deg,
+                s.mean_deg,
+                s.median_deg
             );
         }
         rows.push((style.name().to_string(), cells));
@@ -137,6 +148,14 @@ fn main() {
         (
             "plane (outer layer, GT ≤ 5 mm)",
             (|s: &Score| s.outer_plane_deg) as fn(&Score) -> f64,
+        ),
+        (
+            "coarse (GT averaged over 5 mm, oriented mean; outer layer)",
+            |s: &Score| s.coarse_deg,
+        ),
+        (
+            "coarse-dir (GT averaged over 5 mm, principal direction; outer layer)",
+            |s: &Score| s.coarse_dir_deg,
         ),
         ("raw (all observed)", |s: &Score| s.mean_deg),
     ] {
@@ -189,10 +208,16 @@ fn sweep_kernels(
                     &st,
                     lift,
                 );
-                let s = score(&c.scene.omega, &f, &c.reference);
-                format!("{kind} {:.2}/{:.2}", s.outer_plane_deg, s.mean_deg)
+                let s = c.score(&f);
+                format!(
+                    "{kind} {:.2}/{:.2}/{:.2}",
+                    s.outer_plane_deg, s.coarse_deg, s.mean_deg
+                )
             })
             .collect();
-        println!("sweep {name} {data} k {k}: {}", cells.join("  "));
+        println!(
+            "sweep {name} {data} k {k} (plane/coarse/raw): {}",
+            cells.join("  ")
+        );
     }
 }

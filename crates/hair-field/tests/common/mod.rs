@@ -179,7 +179,15 @@ pub const OUTER_DISTANCE: f32 = 0.005;
 ///   vertex's tangent plane: what a surface direction field can represent at all (strands
 ///   cross the smoothed, dilated envelope at an angle, see the oracle);
 /// - `outer_*`: the same over the observed vertices with `δ ≤ max_distance` only (the outer
-///   layer of strands the envelope wraps).
+///   layer of strands the envelope wraps);
+/// - `coarse`: `acos |d·ĉ|`, `ĉ` = the coarse-grained GT ([`Reference::coarse`] at
+///   [`hair_synth::GT_FIELD_RADIUS`], 5 mm: GT tangents averaged over a ball, the voxel-scale
+///   GT of orientation fields) `orientation` (oriented mean, then sign-folded) projected onto
+///   the tangent plane, over the outer layer; `coarse_dir` the same with its unoriented
+///   `direction` (principal eigenvector of the mean `t tᵀ`; across a curl where the tangents
+///   spread past 54.7° about the flow, see [`hair_synth::CoarseGt::direction`]). Where
+///   strands interleave (helical curls with a random phase per strand, bun coils) the nearest
+///   strand's tangent is not a field; the coarse one is what a direction field can represent.
 #[derive(Clone, Copy, Debug)]
 pub struct Score {
     /// Mean raw angle over all observed vertices.
@@ -192,6 +200,10 @@ pub struct Score {
     pub outer_raw_deg: f64,
     /// Mean tangent-plane angle over the outer layer (the headline metric).
     pub outer_plane_deg: f64,
+    /// Mean tangent-plane angle to the coarse-grained GT orientation over the outer layer.
+    pub coarse_deg: f64,
+    /// Mean tangent-plane angle to the coarse-grained GT direction over the outer layer.
+    pub coarse_dir_deg: f64,
     /// Observed vertices in the outer layer.
     pub outer: usize,
     /// Observed vertices scored.
@@ -205,6 +217,51 @@ pub fn score(omega: &TriMesh, field: &VertexField, reference: &Reference) -> Sco
     score_within(omega, field, reference, OUTER_DISTANCE)
 }
 
+/// The GT at each vertex of Ω, computed once per case and shared by the scores of every cue.
+pub struct VertexGt {
+    /// Area-weighted unit vertex normals of Ω.
+    pub normals: Vec<Vec3>,
+    /// Nearest GT point's `(tangent, distance)` per vertex.
+    pub nearest: Vec<Option<(Vec3, f32)>>,
+    /// Coarse-grained GT `(orientation, direction)` at [`hair_synth::GT_FIELD_RADIUS`] per
+    /// vertex within `max_distance` of a GT point (`None` elsewhere or where the oriented
+    /// tangents cancel).
+    pub coarse: Vec<Option<(Vec3, Vec3)>>,
+    /// The outer layer's distance.
+    ///
+    /// # Units
+    /// Metres.
+    pub max_distance: f32,
+}
+
+/// The GT at every vertex of Ω with the outer layer at `max_distance` metres.
+pub fn vertex_gt(omega: &TriMesh, reference: &Reference, max_distance: f32) -> VertexGt {
+    use rayon::prelude::*;
+    let normals = hair_mesh::differential::vertex_normals(omega);
+    let per: Vec<(Option<(Vec3, f32)>, Option<(Vec3, Vec3)>)> = omega
+        .positions()
+        .par_iter()
+        .map(|p| {
+            let Some(s) = reference.nearest(*p) else {
+                return (None, None);
+            };
+            let coarse = (s.distance <= max_distance)
+                .then(|| reference.coarse(*p, hair_synth::GT_FIELD_RADIUS))
+                .flatten()
+                .filter(|c| c.orientation != Vec3::ZERO)
+                .map(|c| (c.orientation, c.direction));
+            (Some((s.tangent, s.distance)), coarse)
+        })
+        .collect();
+    let (nearest, coarse) = per.into_iter().unzip();
+    VertexGt {
+        normals,
+        nearest,
+        coarse,
+        max_distance,
+    }
+}
+
 /// Scores `field` on Ω against `reference`; the outer layer is `δ ≤ max_distance` metres.
 pub fn score_within(
     omega: &TriMesh,
@@ -212,29 +269,31 @@ pub fn score_within(
     reference: &Reference,
     max_distance: f32,
 ) -> Score {
-    use rayon::prelude::*;
-    let nrm = hair_mesh::differential::vertex_normals(omega);
+    score_gt(field, &vertex_gt(omega, reference, max_distance))
+}
+
+/// Scores `field` against the per-vertex GT `gt` (see [`Score`]).
+pub fn score_gt(field: &VertexField, gt: &VertexGt) -> Score {
     let ang = |a: Vec3, b: Vec3| {
         f64::from(a.normalize_or_zero().dot(b.normalize_or_zero()).abs())
             .min(1.0)
             .acos()
             .to_degrees()
     };
-    let pairs: Vec<(f64, f64, bool)> = omega
-        .positions()
-        .par_iter()
-        .enumerate()
-        .filter(|(i, _)| field.observed[*i])
-        .filter_map(|(i, p)| {
-            let s = reference.nearest(*p)?;
+    let plane = |t: Vec3, n: Vec3| t - t.dot(n) * n;
+    // (raw, plane, outer, coarse orientation, coarse direction); coarse NaN where undefined.
+    let pairs: Vec<(f64, f64, bool, f64, f64)> = (0..gt.nearest.len())
+        .filter(|i| field.observed[*i])
+        .filter_map(|i| {
+            let (t, dist) = gt.nearest[i]?;
             let d = field.directions[i];
-            let n = nrm[i];
-            let t_plane = s.tangent - s.tangent.dot(n) * n;
-            Some((
-                ang(d, s.tangent),
-                ang(d, t_plane),
-                s.distance <= max_distance,
-            ))
+            let n = gt.normals[i];
+            let outer = dist <= gt.max_distance;
+            let (co, cd) = match gt.coarse[i] {
+                Some((o, c)) if outer => (ang(d, plane(o, n)), ang(d, plane(c, n))),
+                _ => (f64::NAN, f64::NAN),
+            };
+            Some((ang(d, t), ang(d, plane(t, n)), outer, co, cd))
         })
         .collect();
     let mut a: Vec<f64> = pairs.iter().map(|p| p.0).collect();
@@ -250,9 +309,11 @@ pub fn score_within(
         plane_mean_deg: mean(&mut pairs.iter().map(|p| p.1)),
         outer_raw_deg: mean(&mut pairs.iter().filter(|p| p.2).map(|p| p.0)),
         outer_plane_deg: mean(&mut pairs.iter().filter(|p| p.2).map(|p| p.1)),
+        coarse_deg: mean(&mut pairs.iter().filter(|p| p.2 && !p.3.is_nan()).map(|p| p.3)),
+        coarse_dir_deg: mean(&mut pairs.iter().filter(|p| p.2 && !p.4.is_nan()).map(|p| p.4)),
         outer: pairs.iter().filter(|p| p.2).count(),
         observed: n,
-        vertices: omega.vertex_count(),
+        vertices: gt.nearest.len(),
     }
 }
 
@@ -378,6 +439,15 @@ pub struct CaseInputs {
     pub renders: Images,
     /// Degraded gray sets.
     pub degraded: Vec<(&'static str, Images)>,
+    /// The GT per vertex of Ω (outer layer at [`OUTER_DISTANCE`]).
+    pub gt: VertexGt,
+}
+
+impl CaseInputs {
+    /// [`score`] of `field` with the case's cached per-vertex GT.
+    pub fn score(&self, field: &VertexField) -> Score {
+        score_gt(field, &self.gt)
+    }
 }
 
 /// The degraded kinds that change the gray images.
@@ -406,6 +476,7 @@ pub fn generated_inputs(case: &hair_synth::SynthCase) -> CaseInputs {
             .collect();
         degraded.push((*kind, imgs));
     }
+    let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
     CaseInputs {
         scene,
         rendered,
@@ -413,6 +484,7 @@ pub fn generated_inputs(case: &hair_synth::SynthCase) -> CaseInputs {
         gray,
         renders,
         degraded,
+        gt,
     }
 }
 
@@ -445,6 +517,7 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
     }
     let scene = split_hair(&full);
     let rendered = render(&scene, &views);
+    let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
     CaseInputs {
         scene,
         rendered,
@@ -452,6 +525,7 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
         gray,
         renders,
         degraded,
+        gt,
     }
 }
 
