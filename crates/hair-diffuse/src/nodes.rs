@@ -8,8 +8,8 @@
 
 use glam::Vec3;
 use hair_mesh::sampling::{
-    DEFAULT_MAX_CELLS, PoissonOptions, poisson_surface, poisson_volume, radius_for_area_count,
-    radius_for_volume_count, surface_area,
+    DEFAULT_MAX_CELLS, PoissonOptions, poisson_in_sdf_below, poisson_surface,
+    radius_for_area_count, radius_for_volume_count, surface_area,
 };
 use hair_mesh::volume::SdfGrid;
 use hair_mesh::{Sym3, TriMesh};
@@ -142,17 +142,15 @@ pub fn sample_nodes(
     let popts = PoissonOptions::default()
         .with_seed(opts.seed)
         .with_max_cells(max_cells);
-    let g = sdf.grid();
-    let volume = poisson_volume(
-        |p| sdf.sample(p) < -0.25 * radius,
-        g.origin,
-        g.max_corner(),
-        radius,
-        &popts,
-    )
-    .map_err(|e| bad("volume sampling", e))?;
-    let samples = poisson_surface(omega, radius, &popts.clone().with_seed(opts.seed ^ 0x5eed))
-        .map_err(|e| bad("surface sampling", e))?;
+    // Volume samples at least r/4 inside Ω (over the SDF grid's box); the two samplers run
+    // side by side.
+    let surface_opts = popts.clone().with_seed(opts.seed ^ 0x5eed);
+    let (volume, samples) = rayon::join(
+        || poisson_in_sdf_below(sdf, -0.25 * radius, radius, &popts),
+        || poisson_surface(omega, radius, &surface_opts),
+    );
+    let volume = volume.map_err(|e| bad("volume sampling", e))?;
+    let samples = samples.map_err(|e| bad("surface sampling", e))?;
 
     let tris = omega.triangles();
     let pos = omega.positions();
@@ -186,4 +184,67 @@ pub fn sample_nodes(
         inputs,
         radius,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hair_mesh::primitives::icosphere;
+    use hair_mesh::query::MeshQuery;
+    use hair_mesh::volume::{BooleanOp, SdfOptions, SurfaceOptions, boolean_sdf, extract_surface};
+
+    /// Same seed ⇒ identical nodes with one worker thread and with the default pool.
+    #[test]
+    fn nodes_do_not_depend_on_the_thread_count() {
+        let (outer, inner) = (icosphere(0.14, 3), icosphere(0.10, 3));
+        let (qo, qi) = (MeshQuery::new(&outer), MeshQuery::new(&inner));
+        let sdf = boolean_sdf(
+            BooleanOp::Difference,
+            &qo,
+            &qi,
+            0.005,
+            &SdfOptions::default(),
+        )
+        .expect("sdf");
+        let omega = extract_surface(&sdf, &SurfaceOptions::default()).expect("surface");
+        let n = omega.vertex_count();
+        let tensors: Vec<Sym3> = omega
+            .positions()
+            .iter()
+            .map(|p| Sym3::from_direction(p.normalize()))
+            .collect();
+        let conf: Vec<f32> = (0..n).map(|i| (i % 10) as f32 / 10.0).collect();
+        let parting: Vec<bool> = (0..n).map(|i| i % 31 == 0).collect();
+        let regions = vec![Region::Loose; n];
+        let v = VertexData {
+            tensors: &tensors,
+            confidence: &conf,
+            parting: &parting,
+            regions: &regions,
+        };
+        let opts = NodeOptions::default()
+            .with_target_samples(3000)
+            .with_seed(11);
+        let a = sample_nodes(&omega, &sdf, v, &opts).expect("nodes");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("pool");
+        let b = pool
+            .install(|| sample_nodes(&omega, &sdf, v, &opts))
+            .expect("nodes");
+        let total = a.volume.len() + a.surface.len();
+        assert!((2000..=4000).contains(&total), "total {total}");
+        assert_eq!(a.volume, b.volume);
+        assert_eq!(a.surface, b.surface);
+        assert_eq!(a.surface_faces, b.surface_faces);
+        assert_eq!(a.inputs.tensors, b.inputs.tensors);
+        assert_eq!(a.radius, b.radius);
+        // Volume nodes lie at least r/4 inside Ω.
+        assert!(
+            a.volume
+                .iter()
+                .all(|p| sdf.sample(*p) < -0.25 * a.radius)
+        );
+    }
 }

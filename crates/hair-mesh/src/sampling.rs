@@ -272,6 +272,20 @@ pub fn poisson_volume(
     radius: f32,
     options: &PoissonOptions,
 ) -> Result<Vec<Vec3>, SamplingError> {
+    volume_core(inside, None, lo, hi, radius, options)
+}
+
+/// [`poisson_volume`] with an optional mask of lattice cells that cannot hold an inside point
+/// (the scan skips them without a dart but advances the random stream as if it had thrown
+/// one, so the result is identical to the unmasked run).
+fn volume_core(
+    inside: impl Fn(Vec3) -> bool + Sync,
+    mask: Option<&ScanMask>,
+    lo: Vec3,
+    hi: Vec3,
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<Vec<Vec3>, SamplingError> {
     check_radius(radius)?;
     if !(lo.is_finite() && hi.is_finite()) || lo.cmpgt(hi).any() {
         return Err(SamplingError::InvalidBox {
@@ -295,13 +309,7 @@ pub fn poisson_volume(
     }
     // Slabs along the longest axis, whole lattice rows each, at least SLAB_MIN_ROWS rows (> 4r)
     // thick. The count depends only on the geometry, never on the thread count.
-    let ax = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
-    };
+    let ax = longest_axis(ext);
     let n_slabs = (steps[ax] / SLAB_MIN_ROWS).clamp(1, MAX_SLABS);
     let mut even: Vec<Slab> = Vec::with_capacity(n_slabs.div_ceil(2));
     let mut odd: Vec<Slab> = Vec::with_capacity(n_slabs / 2);
@@ -329,9 +337,9 @@ pub fn poisson_volume(
     // Phase 1: even slabs (pairwise farther apart than r), in parallel; phase 2: odd slabs,
     // checking against their finished even neighbours.
     even.par_iter_mut()
-        .for_each(|slab| slab.run([None, None], attempts, &inside));
+        .for_each(|slab| slab.run([None, None], attempts, &inside, mask));
     odd.par_iter_mut().enumerate().for_each(|(i, slab)| {
-        slab.run([even.get(i), even.get(i + 1)], attempts, &inside);
+        slab.run([even.get(i), even.get(i + 1)], attempts, &inside, mask);
     });
     let mut points = Vec::new();
     for i in 0..n_slabs {
@@ -503,6 +511,7 @@ impl Slab {
         neighbours: [Option<&Slab>; 2],
         attempts: usize,
         inside: &(impl Fn(Vec3) -> bool + Sync),
+        mask: Option<&ScanMask>,
     ) {
         let ax = self.ax;
         let r = self.r2.sqrt();
@@ -517,17 +526,47 @@ impl Slab {
         let ok = |slab: &Slab, p: Vec3| slab.in_slab(p) && !blocked(slab, p) && inside(p);
         let mut active: Vec<u32> = Vec::new();
         let (a1, a2) = ((ax + 1) % 3, (ax + 2) % 3);
+        // With a mask: the voxel range along a1 of each lattice column, the row's merged
+        // voxel mask, and the random draws owed for skipped cells (3 per cell).
+        let spans: Vec<(usize, usize)> = mask
+            .map(|m| {
+                (0..self.steps[a1])
+                    .map(|i| m.span(a1, self.lo[a1] + i as f32 * self.c, self.c))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let mut row_mask: Vec<bool> = Vec::new();
+        let mut owed: u128 = 0;
         let mut g = [0usize; 3];
         for row in self.rows.0..self.rows.1 {
             g[ax] = row;
             for j in 0..self.steps[a2] {
                 g[a2] = j;
+                if let Some(m) = mask {
+                    let span_ax = m.span(ax, self.lo[ax] + row as f32 * self.c, self.c);
+                    let span_a2 = m.span(a2, self.lo[a2] + j as f32 * self.c, self.c);
+                    if !m.merge_row(span_ax, span_a2, &mut row_mask) {
+                        // Nothing of the row can be inside, so no sample lies in it.
+                        owed += 3 * self.steps[a1] as u128;
+                        continue;
+                    }
+                }
                 for i in 0..self.steps[a1] {
                     g[a1] = i;
+                    if let Some(&(v0, v1)) = spans.get(i)
+                        && !row_mask[v0..=v1].iter().any(|&b| b)
+                    {
+                        owed += 3;
+                        continue;
+                    }
                     let corner =
                         self.lo + Vec3::new(g[0] as f32, g[1] as f32, g[2] as f32) * self.c;
                     if self.cells[self.lattice_cell(g)] != NONE {
                         continue;
+                    }
+                    if owed > 0 {
+                        self.rng.advance(owed);
+                        owed = 0;
                     }
                     let u = Vec3::new(self.rng.random(), self.rng.random(), self.rng.random());
                     let p = corner + u * self.c;
@@ -568,32 +607,180 @@ pub fn poisson_in_sdf(
     radius: f32,
     options: &PoissonOptions,
 ) -> Result<Vec<Vec3>, SamplingError> {
+    poisson_in_sdf_below(sdf, 0.0, radius, options)
+}
+
+/// [`poisson_volume`] inside `{p : sdf.sample(p) < level}` over the SDF grid's box (e.g. a
+/// negative `level` keeps samples that far inside the surface). The result is identical to
+/// `poisson_volume(|p| sdf.sample(p) < level, origin, max_corner, radius, options)`, but
+/// lattice cells whose voxels all have corner values `≥ level` (trilinear interpolation stays
+/// within its corners) are skipped without evaluating the SDF, so the cost follows the volume
+/// of the region rather than that of the grid's box.
+///
+/// # Units
+/// `level` and `radius` in metres.
+pub fn poisson_in_sdf_below(
+    sdf: &SdfGrid,
+    level: f32,
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<Vec<Vec3>, SamplingError> {
+    check_radius(radius)?;
     let g = sdf.grid();
-    poisson_volume(
-        |p| sdf.is_inside(p),
-        g.origin,
-        g.max_corner(),
+    let (lo, hi) = (g.origin, g.max_corner());
+    let ext = hi - lo;
+    let ax = longest_axis(ext);
+    let mask = (g.dims.iter().all(|&d| d >= 2) && level.is_finite())
+        .then(|| ScanMask::new(sdf, level, ax));
+    volume_core(
+        |p| sdf.sample(p) < level,
+        mask.as_ref(),
+        lo,
+        hi,
         radius,
         options,
     )
 }
 
-/// Total surface area of a mesh, `Σ ½‖(b−a)×(c−a)‖`.
+/// The slab axis of [`poisson_volume`]: the longest side of the box (first on ties).
+fn longest_axis(ext: Vec3) -> usize {
+    if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    }
+}
+
+/// Voxels of an SDF grid that may hold a point with `sample(p) < level` (some corner below
+/// `level`, with a small margin for rounding), laid out as `[i_ax][i_a2][i_a1]` with `a1 =
+/// (ax + 1) % 3`, `a2 = (ax + 2) % 3`: the volume scan's rows run along `a1`.
+struct ScanMask {
+    origin: Vec3,
+    voxel: f32,
+    /// Voxel counts along x, y, z.
+    counts: [usize; 3],
+    /// The scan axes `(ax, a1, a2)`.
+    axes: [usize; 3],
+    /// Per voxel, indexed `(i_ax · counts[a2] + i_a2) · counts[a1] + i_a1`.
+    bits: Vec<bool>,
+    /// Per `(i_ax, i_a2)` column: some voxel of it is set.
+    column_any: Vec<bool>,
+}
+
+impl ScanMask {
+    fn new(sdf: &SdfGrid, level: f32, ax: usize) -> ScanMask {
+        let g = sdf.grid();
+        let (a1, a2) = ((ax + 1) % 3, (ax + 2) % 3);
+        let counts = [0, 1, 2].map(|a| g.dims[a] - 1);
+        // Trilinear values lie within their corners up to rounding (~1e-7 relative).
+        let cut = level + 1e-4 * g.voxel + 1e-6 * level.abs();
+        let values = sdf.values();
+        let n1 = counts[a1];
+        let mut bits = vec![false; counts[ax] * counts[a2] * n1];
+        bits.par_chunks_mut(n1).enumerate().for_each(|(col, out)| {
+            let mut v = [0usize; 3];
+            v[ax] = col / counts[a2];
+            v[a2] = col % counts[a2];
+            for (i, bit) in out.iter_mut().enumerate() {
+                v[a1] = i;
+                let base = g.index(v[0], v[1], v[2]);
+                let (sy, sz) = (g.dims[0], g.dims[0] * g.dims[1]);
+                *bit = [0, 1, sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1]
+                    .iter()
+                    .any(|&o| values[base + o] < cut);
+            }
+        });
+        let column_any = bits.par_chunks(n1).map(|c| c.contains(&true)).collect();
+        ScanMask {
+            origin: g.origin,
+            voxel: g.voxel,
+            counts,
+            axes: [ax, a1, a2],
+            bits,
+            column_any,
+        }
+    }
+
+    /// Voxel indices `(first, last)` along axis `a` that the interval `[start, start + len]`
+    /// touches (widened by 1e-3 voxel for rounding, clamped to the grid).
+    #[inline]
+    fn span(&self, a: usize, start: f32, len: f32) -> (usize, usize) {
+        let u0 = (start - self.origin[a]) / self.voxel - 1e-3;
+        let u1 = (start + len - self.origin[a]) / self.voxel + 1e-3;
+        let top = self.counts[a] - 1;
+        // Truncation is floor for the non-negative values kept by max.
+        let f = |u: f32| (u.max(0.0) as usize).min(top);
+        (f(u0), f(u1))
+    }
+
+    /// ORs the `a1` rows of the voxel columns `span_ax × span_a2` into `out` (length
+    /// `counts[a1]`); false when none of them has a set voxel.
+    fn merge_row(
+        &self,
+        span_ax: (usize, usize),
+        span_a2: (usize, usize),
+        out: &mut Vec<bool>,
+    ) -> bool {
+        let [_, a1, a2] = self.axes;
+        let (n1, n2) = (self.counts[a1], self.counts[a2]);
+        let mut first = true;
+        for i_ax in span_ax.0..=span_ax.1 {
+            for i_a2 in span_a2.0..=span_a2.1 {
+                let col = i_ax * n2 + i_a2;
+                if !self.column_any[col] {
+                    continue;
+                }
+                let src = &self.bits[col * n1..(col + 1) * n1];
+                if first {
+                    out.clear();
+                    out.extend_from_slice(src);
+                    first = false;
+                } else {
+                    for (o, &b) in out.iter_mut().zip(src) {
+                        *o |= b;
+                    }
+                }
+            }
+        }
+        !first
+    }
+}
+
+/// Total surface area of a mesh, `Σ ½‖(b−a)×(c−a)‖` (face areas in parallel, summed in face
+/// order, so the result does not depend on the thread count).
 ///
 /// # Units
 /// Square metres.
 pub fn surface_area(mesh: &TriMesh) -> f64 {
+    face_areas(mesh).iter().sum()
+}
+
+/// Per-face areas `½‖(b−a)×(c−a)‖` in f64, computed in parallel.
+fn face_areas(mesh: &TriMesh) -> Vec<f64> {
     (0..mesh.face_count())
+        .into_par_iter()
+        .with_min_len(4096)
         .map(|f| {
             let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
             0.5 * (b - a).cross(c - a).length()
         })
-        .sum()
+        .collect()
 }
+
+/// Candidates per parallel block of [`poisson_surface`].
+const SURFACE_BLOCK: usize = 8192;
+/// Random draws per surface candidate (one `f64`, two `f32`, one PCG step each).
+const DRAWS_PER_CANDIDATE: u128 = 3;
 
 /// Poisson-disk samples on the surface of `mesh` with minimum Euclidean distance `radius`:
 /// `surface_candidates_per_r2 · A / r²` area-uniform candidates, accepted in random order when
 /// no accepted sample is closer than `radius`.
+///
+/// The candidates are drawn in parallel blocks, each starting its generator at the stream
+/// position the serial draw would have reached (`Pcg64Mcg::advance`), so the candidates, and
+/// with the serial acceptance pass the result, do not depend on the thread count.
 ///
 /// # Units
 /// `radius` in metres.
@@ -606,12 +793,11 @@ pub fn poisson_surface(
     let (lo, hi) = mesh.bounding_box();
     let mut grid = HashGrid::new(lo, hi, radius, options.max_cells)?;
     // Cumulative face areas (f64).
-    let mut cdf = Vec::with_capacity(mesh.face_count());
+    let mut cdf = face_areas(mesh);
     let mut total = 0.0f64;
-    for f in 0..mesh.face_count() {
-        let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
-        total += 0.5 * (b - a).cross(c - a).length();
-        cdf.push(total);
+    for a in cdf.iter_mut() {
+        total += *a;
+        *a = total;
     }
     let per_r2 = if options.surface_candidates_per_r2.is_finite() {
         options.surface_candidates_per_r2.max(0.1) as f64
@@ -625,27 +811,43 @@ pub fn poisson_surface(
             max_cells: options.max_cells,
         });
     }
-    let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
+    let n = candidates as usize;
+    if n == 0 || cdf.is_empty() {
+        return Ok(SurfaceSamples::default());
+    }
+    let rng0 = Pcg64Mcg::seed_from_u64(options.seed);
+    let pool: Vec<(Vec3, u32, [f32; 3])> = (0..n.div_ceil(SURFACE_BLOCK))
+        .into_par_iter()
+        .flat_map_iter(|block| {
+            let start = block * SURFACE_BLOCK;
+            let mut rng = rng0.clone();
+            rng.advance(DRAWS_PER_CANDIDATE * start as u128);
+            let cdf = &cdf;
+            (start..(start + SURFACE_BLOCK).min(n)).map(move |_| {
+                let x: f64 = rng.random::<f64>() * total;
+                let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
+                // Uniform barycentrics: reflect the unit square onto the triangle.
+                let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+                if u + v > 1.0 {
+                    u = 1.0 - u;
+                    v = 1.0 - v;
+                }
+                let bary = [1.0 - u - v, u, v];
+                let [a, b, c] = mesh.face_positions(f);
+                let p = (a.as_dvec3() * bary[0] as f64
+                    + b.as_dvec3() * bary[1] as f64
+                    + c.as_dvec3() * bary[2] as f64)
+                    .as_vec3();
+                (p, f as u32, bary)
+            })
+        })
+        .collect();
     let mut out = SurfaceSamples::default();
-    for _ in 0..candidates as usize {
-        let x: f64 = rng.random::<f64>() * total;
-        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
-        // Uniform barycentrics: reflect the unit square onto the triangle.
-        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
-        if u + v > 1.0 {
-            u = 1.0 - u;
-            v = 1.0 - v;
-        }
-        let bary = [1.0 - u - v, u, v];
-        let [a, b, c] = mesh.face_positions(f);
-        let p = (a.as_dvec3() * bary[0] as f64
-            + b.as_dvec3() * bary[1] as f64
-            + c.as_dvec3() * bary[2] as f64)
-            .as_vec3();
+    for (p, f, bary) in pool {
         if !grid.conflicts(p) {
             grid.insert(p);
             out.points.push(p);
-            out.faces.push(f as u32);
+            out.faces.push(f);
             out.barycentrics.push(bary);
         }
     }

@@ -1,14 +1,16 @@
 //! Poisson-disk sampling: minimum distance (brute force), samples inside / on the surface,
 //! coverage (no empty 2r ball inside), determinism per seed, disconnected regions, the
-//! count ↔ radius helpers, and typed errors.
+//! count ↔ radius helpers, typed errors, and the parallel paths against serial references
+//! (masked SDF scan = unmasked closure; block-parallel surface candidates = serial draws).
 
 use glam::Vec3;
 use hair_mesh::primitives::icosphere;
 use hair_mesh::query::MeshQuery;
 use hair_mesh::sampling::{
-    self, PoissonOptions, SamplingError, poisson_surface, poisson_volume, radius_for_area_count,
-    radius_for_volume_count, surface_area,
+    self, PoissonOptions, SamplingError, SurfaceSamples, poisson_in_sdf_below, poisson_surface,
+    poisson_volume, radius_for_area_count, radius_for_volume_count, surface_area,
 };
+use hair_mesh::TriMesh;
 use hair_mesh::volume::{Grid3, SdfGrid};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -244,5 +246,122 @@ proptest! {
         prop_assert!(!pts.is_empty());
         prop_assert!(min_distance(&pts) >= r);
         prop_assert!(pts.iter().all(|p| p.x + p.y < 0.1 && p.cmpge(Vec3::ZERO).all() && p.cmple(hi).all()));
+    }
+}
+
+/// The serial surface sampler as it was before the parallel candidate blocks: one stream of
+/// draws (f64 face pick, two f32 barycentrics), areas summed in face order, brute-force
+/// acceptance in candidate order.
+fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamples {
+    let mut cdf = Vec::new();
+    let mut total = 0.0f64;
+    for f in 0..mesh.face_count() {
+        let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
+        total += 0.5 * (b - a).cross(c - a).length();
+        cdf.push(total);
+    }
+    let n = (per_r2 * total / (r as f64 * r as f64)).ceil() as usize;
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut out = SurfaceSamples::default();
+    for _ in 0..n {
+        let x: f64 = rng.random::<f64>() * total;
+        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
+        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+        if u + v > 1.0 {
+            u = 1.0 - u;
+            v = 1.0 - v;
+        }
+        let bary = [1.0 - u - v, u, v];
+        let [a, b, c] = mesh.face_positions(f);
+        let p = (a.as_dvec3() * bary[0] as f64
+            + b.as_dvec3() * bary[1] as f64
+            + c.as_dvec3() * bary[2] as f64)
+            .as_vec3();
+        if out.points.iter().all(|q| q.distance_squared(p) >= r * r) {
+            out.points.push(p);
+            out.faces.push(f as u32);
+            out.barycentrics.push(bary);
+        }
+    }
+    out
+}
+
+#[test]
+fn surface_area_is_the_sum_in_face_order() {
+    let m = icosphere(0.1, 3);
+    let mut serial = 0.0f64;
+    for f in 0..m.face_count() {
+        let [a, b, c] = m.face_positions(f).map(|v| v.as_dvec3());
+        serial += 0.5 * (b - a).cross(c - a).length();
+    }
+    assert_eq!(surface_area(&m), serial);
+}
+
+/// A random union of balls as an SDF grid (clamped to a band, like the facade's grids).
+fn balls_sdf(centres: &[(f32, f32, f32, f32)], voxel: f32) -> SdfGrid {
+    let grid = Grid3::around(Vec3::splat(-0.1), Vec3::splat(0.1), voxel, 2, 1 << 24).unwrap();
+    let band = 2.0 * voxel;
+    SdfGrid::from_fn(grid, band, |p| {
+        centres
+            .iter()
+            .map(|&(x, y, z, r)| (p - Vec3::new(x, y, z)).length() - r)
+            .fold(f32::MAX, f32::min)
+            .clamp(-band, band)
+    })
+}
+
+#[test]
+fn sdf_below_is_thread_count_independent() {
+    let sdf = balls_sdf(&[(0.0, 0.0, 0.0, 0.06), (0.05, 0.05, 0.0, 0.03)], 0.004);
+    let o = PoissonOptions::default().with_seed(9);
+    let a = poisson_in_sdf_below(&sdf, -0.002, 0.006, &o).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let b = pool.install(|| poisson_in_sdf_below(&sdf, -0.002, 0.006, &o).unwrap());
+    assert!(a.len() > 1000, "{}", a.len());
+    assert_eq!(a, b);
+    assert!(a.iter().all(|p| sdf.sample(*p) < -0.002));
+    let m = icosphere(0.1, 4);
+    let s1 = poisson_surface(&m, 0.002, &o).unwrap();
+    let s2 = pool.install(|| poisson_surface(&m, 0.002, &o).unwrap());
+    assert!(s1.points.len() > 4000, "{}", s1.points.len());
+    assert_eq!(s1, s2);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+    /// Skipping lattice cells by the voxel mask changes nothing: the masked sampler returns
+    /// exactly the samples of the unmasked closure (same random stream, same acceptances).
+    #[test]
+    fn sdf_below_equals_the_unmasked_closure(
+        balls in proptest::collection::vec(
+            (-0.07f32..0.07, -0.07f32..0.07, -0.07f32..0.07, 0.01f32..0.05), 1..4),
+        level_frac in -0.5f32..0.3, r in 0.004f32..0.012, voxel in 0.003f32..0.008,
+        seed in 0u64..u64::MAX,
+    ) {
+        let sdf = balls_sdf(&balls, voxel);
+        let level = level_frac * r;
+        let o = PoissonOptions::default().with_seed(seed);
+        let g = sdf.grid();
+        let want = poisson_volume(|p| sdf.sample(p) < level, g.origin, g.max_corner(), r, &o)
+            .unwrap();
+        let got = poisson_in_sdf_below(&sdf, level, r, &o).unwrap();
+        prop_assert_eq!(got, want);
+    }
+
+    /// The block-parallel candidates (generator advanced to each block's start) reproduce the
+    /// serial sampler exactly, across several blocks.
+    #[test]
+    fn surface_equals_the_serial_reference(
+        radius in 0.05f32..0.2, r_frac in 0.05f32..0.08, seed in 0u64..u64::MAX,
+    ) {
+        let m = icosphere(radius, 3);
+        let r = r_frac * radius;
+        let got = poisson_surface(&m, r, &PoissonOptions::default().with_seed(seed)).unwrap();
+        let want = serial_surface(&m, r, seed, sampling::DEFAULT_SURFACE_CANDIDATES_PER_R2 as f64);
+        prop_assert!(got.points.len() > 100);
+        prop_assert_eq!(got, want);
     }
 }

@@ -348,6 +348,7 @@ impl SdfGrid {
     }
 
     /// Cell `(i, j, k)` containing `p` (clamped into the grid) and local coordinates in `[0,1]³`.
+    #[inline]
     fn locate(&self, p: Vec3) -> ([usize; 3], Vec3) {
         let u = (p - self.grid.origin) / self.grid.voxel;
         let mut cell = [0usize; 3];
@@ -363,6 +364,7 @@ impl SdfGrid {
         (cell, f)
     }
 
+    #[inline]
     fn corners(&self, c: [usize; 3]) -> [f32; 8] {
         let g = &self.grid;
         let base = g.index(c[0], c[1], c[2]);
@@ -386,6 +388,7 @@ impl SdfGrid {
     ///
     /// # Units
     /// `p` and the result in metres.
+    #[inline]
     pub fn sample(&self, p: Vec3) -> f32 {
         if p.is_nan() {
             return f32::NAN;
