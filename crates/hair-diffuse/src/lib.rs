@@ -31,8 +31,8 @@ pub use graph::{EdgeFilter, GraphOptions, GraphStats, KeepAll, SampleGraph, buil
 pub use nodes::{NodeOptions, Nodes, VertexData, sample_nodes};
 pub use solve::{SolveReport, Solver};
 pub use stages::{
-    OrientReport, StageOne, StageThree, StageTwo, SurfaceInputs, stage1_surface_directions,
-    stage2_orient_surface, stage3_volume_orientations,
+    MIN_PIECE_NODES, OrientReport, StageOne, StageThree, StageTwo, SurfaceInputs,
+    stage1_surface_directions, stage2_orient_surface, stage3_volume_orientations,
 };
 
 /// Paper's `w^p`: weight anchoring parting nodes in Stage I.
@@ -55,6 +55,16 @@ pub const DEFAULT_RULE_HOPS: usize = 4;
 /// # Units
 /// Metres.
 pub const DEFAULT_PARTING_REACH: f32 = 0.03;
+
+/// Default `coil_coherence`: a consistently oriented piece of a constrained region whose rule
+/// vote `Σ aᵢ oᵢ·tᵢ / Σ aᵢ` is smaller than this in magnitude is a coil (see [`CoilWrap`]).
+/// A ponytail's tail votes 0.5–1 (its hair points away from the tie), a bun's coil ~0.1
+/// (its hair goes round, perpendicular to "away from the tie").
+pub const DEFAULT_COIL_COHERENCE: f32 = 0.3;
+/// Default `piece_agreement`: Stage II propagates a sign inside a constrained region only
+/// across edges whose directions agree at least this well (`|dᵢ·dⱼ|`, cos 60°); weaker
+/// edges separate pieces, each of which gets its own sign from its rule vote.
+pub const DEFAULT_PIECE_AGREEMENT: f32 = 0.5;
 
 /// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp.
 ///
@@ -104,6 +114,38 @@ pub struct DiffusionOptions {
     pub scalp_boundary: ScalpBoundary,
     /// Linear solver for Stages I and III.
     pub solver: Solver,
+    /// Stage II: wrap sense of coils (default [`CoilWrap::Auto`]).
+    pub coil_wrap: CoilWrap,
+    /// Stage II: pieces of a constrained region with a rule-vote coherence below this are
+    /// coils (default [`DEFAULT_COIL_COHERENCE`]).
+    pub coil_coherence: f32,
+    /// Stage II: minimum `|dᵢ·dⱼ|` for a sign to propagate inside a constrained region
+    /// (default [`DEFAULT_PIECE_AGREEMENT`]).
+    pub piece_agreement: f32,
+}
+
+/// Wrap sense of a coil (a bun): which way round its hair goes.
+///
+/// Stage II orients each constrained region by consistency (one sign propagated along its
+/// flow, so a closed coil gets one wrap with no seam) and then picks the piece's sign by the
+/// region rule "away from the interface with the gathering hair". Along a ponytail's tail
+/// that vote is decisive; round a coil the flow is perpendicular to it, and the unoriented
+/// inputs (tensors `d dᵀ`, labels) are identical for both wrap senses: **the sense of a
+/// coil is not observable** and must come from elsewhere (a user, a model, a prior).
+/// [`CoilWrap::Auto`] keeps the sign of the weak vote (deterministic, but no better than a
+/// guess: the vote's coherence is in [`OrientReport::piece_coherence`]);
+/// [`CoilWrap::Reverse`] flips every coil piece relative to `Auto`.
+///
+/// [`OrientReport::piece_coherence`]: crate::OrientReport::piece_coherence
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum CoilWrap {
+    /// The sign of the piece's (weak) rule vote.
+    #[default]
+    Auto,
+    /// The opposite of [`CoilWrap::Auto`] on every coil piece.
+    Reverse,
 }
 
 /// Stage III boundary condition on the scalp nodes.
@@ -170,6 +212,9 @@ impl Default for DiffusionOptions {
             parting_reach: DEFAULT_PARTING_REACH,
             scalp_boundary: ScalpBoundary::default(),
             solver: Solver::default(),
+            coil_wrap: CoilWrap::Auto,
+            coil_coherence: DEFAULT_COIL_COHERENCE,
+            piece_agreement: DEFAULT_PIECE_AGREEMENT,
         }
     }
 }
@@ -183,6 +228,11 @@ impl DiffusionOptions {
     /// Sets the Stage III scalp boundary condition.
     pub fn with_scalp_boundary(mut self, scalp_boundary: ScalpBoundary) -> Self {
         self.scalp_boundary = scalp_boundary;
+        self
+    }
+    /// Sets the wrap sense of coils (Stage II).
+    pub fn with_coil_wrap(mut self, coil_wrap: CoilWrap) -> Self {
+        self.coil_wrap = coil_wrap;
         self
     }
     /// Sets the gravity direction.

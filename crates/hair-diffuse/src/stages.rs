@@ -10,7 +10,7 @@ use std::collections::BinaryHeap;
 
 use crate::graph::SampleGraph;
 use crate::solve::{AnchoredLaplacian, SolveReport};
-use crate::{DiffuseError, DiffusionOptions, ScalpBoundary};
+use crate::{CoilWrap, DiffuseError, DiffusionOptions, ScalpBoundary};
 
 /// Per-surface-node inputs, one entry per surface node of the [`SampleGraph`] (the first
 /// `graph.surface_count()` nodes).
@@ -133,7 +133,8 @@ pub struct StageTwo {
 }
 
 /// Counts of Stage II.
-#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct OrientReport {
     /// Nodes whose sign came straight from their region's rule (seeds).
     pub seeds: usize,
@@ -145,7 +146,24 @@ pub struct OrientReport {
     pub disagree_with_rule: usize,
     /// Constrained groups without a gathering interface (oriented by gravity instead).
     pub groups_without_interface: usize,
+    /// Constrained nodes oriented by consistency within their piece (see
+    /// [`stage2_orient_surface`]); counted in none of the fields above.
+    pub constrained_by_piece: usize,
+    /// Consistently oriented pieces of the constrained regions.
+    pub constrained_pieces: usize,
+    /// Pieces of at least [`MIN_PIECE_NODES`] nodes whose rule vote is indecisive
+    /// (coherence `< opts.coil_coherence`): closed coils (a bun), whose wrap sense the
+    /// unoriented inputs do not tell ([`crate::CoilWrap`]).
+    pub coil_pieces: usize,
+    /// Rule-vote coherence `|Σ aᵢ oᵢ·tᵢ| / Σ aᵢ ∈ [0, 1]` of each piece with at least
+    /// [`MIN_PIECE_NODES`] nodes (`a` = anisotropy, `t` = the rule direction "away from the
+    /// interface"): ~0.9 along a ponytail's tail, ~0.15 round a bun's coil.
+    pub piece_coherence: Vec<f32>,
 }
+
+/// Pieces smaller than this are never coils and are not listed in
+/// [`OrientReport::piece_coherence`].
+pub const MIN_PIECE_NODES: usize = 10;
 
 #[derive(PartialEq)]
 struct Candidate {
@@ -231,6 +249,15 @@ fn surface_dijkstra(
 /// that agrees best with the neighbour that reaches it first. Scalp nodes are excluded (they get
 /// their outward normal, Stage III's boundary condition). Edges cut by barriers are absent from
 /// the graph, so signs never propagate across a parting.
+///
+/// **Constrained regions** (groups with a gathering interface) are oriented first and by
+/// consistency, not node by node: "away from the interface" is decisive along a ponytail's
+/// tail but perpendicular to a bun's coil, where per-node seeds took arbitrary signs and the
+/// coil fragmented into opposing pieces. The region is split into pieces along which the
+/// directions agree (`|dᵢ·dⱼ| ≥ opts.piece_agreement`), each piece is oriented by one flood
+/// and takes the sign of its anisotropy-weighted rule vote; a large piece whose vote is
+/// indecisive is a coil and `opts.coil_wrap` chooses its sense (see [`crate::CoilWrap`]).
+/// These nodes then act as sources of the flood above.
 pub fn stage2_orient_surface(
     graph: &SampleGraph,
     inputs: &SurfaceInputs,
@@ -256,6 +283,7 @@ pub fn stage2_orient_surface(
     let mut groups: Vec<u32> = regions.iter().filter_map(Region::group).collect();
     groups.sort_unstable();
     groups.dedup();
+    let mut with_interface = Vec::new();
     for g in groups {
         let in_group = |i: usize| regions[i].group() == Some(g);
         let is_gathering =
@@ -276,6 +304,7 @@ pub fn stage2_orient_surface(
             }
             continue;
         }
+        with_interface.push(g);
         let (_, pred) = surface_dijkstra(graph, pos, m, interface, f32::INFINITY, |i, j| {
             in_group(j) && is_gathering(j) == is_gathering(i)
         });
@@ -320,6 +349,16 @@ pub fn stage2_orient_surface(
         }
     }
 
+    let piece_sign = orient_constrained_pieces(
+        graph,
+        inputs,
+        stage1,
+        &rule,
+        &with_interface,
+        opts,
+        &mut report,
+    );
+
     // Priority flood.
     let mut orient = vec![Vec3::ZERO; m];
     let mut done = vec![false; m];
@@ -333,6 +372,15 @@ pub fn stage2_orient_surface(
         }
         if dirs[i] == Vec3::ZERO {
             done[i] = true; // no direction to orient
+            continue;
+        }
+        if piece_sign[i] != 0.0 {
+            // Oriented with its piece: first out of the heap, a source for its neighbours.
+            heap.push(Candidate {
+                priority: PIECE_PRIORITY,
+                node: i as u32,
+                sign: piece_sign[i],
+            });
             continue;
         }
         // Parting nodes follow the boundary-curve rule instead of their region's: hair rises off
@@ -360,7 +408,9 @@ pub fn stage2_orient_surface(
         }
         done[i] = true;
         orient[i] = dirs[i] * c.sign;
-        if is_seed[i] && c.priority >= 2.0 {
+        if c.priority == PIECE_PRIORITY {
+            report.constrained_by_piece += 1;
+        } else if is_seed[i] && c.priority >= 2.0 {
             report.seeds += 1;
         } else {
             report.propagated += 1;
@@ -397,6 +447,105 @@ pub fn stage2_orient_surface(
         orientations: orient,
         report,
     })
+}
+
+/// Heap priority of nodes oriented with their constrained piece (above every seed's `2 + …`).
+const PIECE_PRIORITY: f32 = 4.0;
+
+/// Orients the constrained nodes of every group with a gathering interface by consistency:
+/// returns per surface node `±1` (orientation = sign × Stage I direction) or 0 (not oriented
+/// here).
+///
+/// The members (constrained, with a direction, not a parting node) are split into *pieces*
+/// by a priority flood (maximum spanning forest of `|dᵢ·oⱼ|·aᵢ`, `a` = anisotropy) that only
+/// crosses edges with `|dᵢ·oⱼ| ≥ opts.piece_agreement`, each piece started at its most
+/// decisive remaining node (largest `|dᵢ·tᵢ|·aᵢ`, `t` = rule). Inside a piece the signs are
+/// consistent along the flow, so a closed coil gets one wrap and no seam. Each piece then
+/// takes the sign of its rule vote `V = Σ aᵢ oᵢ·tᵢ`; pieces of at least [`MIN_PIECE_NODES`]
+/// nodes with `|V| / Σ aᵢ < opts.coil_coherence` are coils, flipped again under
+/// [`CoilWrap::Reverse`].
+fn orient_constrained_pieces(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    stage1: &StageOne,
+    rule: &[Vec3],
+    groups: &[u32],
+    opts: &DiffusionOptions,
+    report: &mut OrientReport,
+) -> Vec<f32> {
+    let m = graph.surface_count();
+    let dirs = &stage1.directions;
+    let anis = |i: usize| stage1.anisotropy[i].max(1e-3);
+    let group_of = |i: usize| match inputs.regions[i] {
+        Region::Constrained { group } => Some(group),
+        _ => None,
+    };
+    let member = |i: usize| {
+        group_of(i).is_some_and(|g| groups.binary_search(&g).is_ok())
+            && dirs[i] != Vec3::ZERO
+            && !inputs.parting[i]
+    };
+    let mut sign = vec![0.0f32; m];
+    let mut order: Vec<usize> = (0..m).filter(|&i| member(i)).collect();
+    let decisive = |i: usize| dirs[i].dot(rule[i]).abs() * anis(i);
+    order.sort_by(|&a, &b| decisive(b).total_cmp(&decisive(a)).then(a.cmp(&b)));
+    let mut piece = Vec::new();
+    let mut heap = BinaryHeap::new();
+    for &root in &order {
+        if sign[root] != 0.0 {
+            continue;
+        }
+        piece.clear();
+        heap.push(Candidate {
+            priority: f32::INFINITY,
+            node: root as u32,
+            sign: 1.0,
+        });
+        while let Some(c) = heap.pop() {
+            let i = c.node as usize;
+            if sign[i] != 0.0 {
+                continue;
+            }
+            sign[i] = c.sign;
+            piece.push(i);
+            let oi = dirs[i] * c.sign;
+            for &j in graph.neighbors(i) {
+                let j = j as usize;
+                if j >= m || sign[j] != 0.0 || !member(j) || group_of(j) != group_of(i) {
+                    continue;
+                }
+                let s = dirs[j].dot(oi);
+                if s.abs() < opts.piece_agreement {
+                    continue;
+                }
+                heap.push(Candidate {
+                    priority: s.abs() * anis(j),
+                    node: j as u32,
+                    sign: if s >= 0.0 { 1.0 } else { -1.0 },
+                });
+            }
+        }
+        let (vote, total) = piece.iter().fold((0.0f64, 0.0f64), |(v, t), &i| {
+            let a = f64::from(anis(i));
+            (v + a * f64::from(sign[i] * dirs[i].dot(rule[i])), t + a)
+        });
+        let coherence = if total > 0.0 { vote.abs() / total } else { 0.0 } as f32;
+        let coil = piece.len() >= MIN_PIECE_NODES && coherence < opts.coil_coherence;
+        let flip = (vote < 0.0) != (coil && opts.coil_wrap == CoilWrap::Reverse);
+        if flip {
+            for &i in &piece {
+                sign[i] = -sign[i];
+            }
+        }
+        report.constrained_pieces += 1;
+        if coil {
+            report.coil_pieces += 1;
+        }
+        if piece.len() >= MIN_PIECE_NODES {
+            report.piece_coherence.push(coherence);
+        }
+    }
+    sign
 }
 
 /// Result of Stage III.

@@ -2,8 +2,8 @@
 
 use glam::{Quat, Vec3};
 use hair_diffuse::{
-    DEFAULT_GATHERED_LIFT_DEG, DiffusionOptions, EdgeFilter, GraphOptions, KeepAll, SampleGraph,
-    ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
+    CoilWrap, DEFAULT_GATHERED_LIFT_DEG, DiffusionOptions, EdgeFilter, GraphOptions, KeepAll,
+    SampleGraph, ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
 };
 use hair_mesh::Sym3;
 use hair_semantics::Region;
@@ -474,6 +474,138 @@ fn gathering_flows_toward_and_constrained_away_from_the_interface() {
         assert!(o.dot(Vec3::Z) > 0.99, "{o:?}");
     }
     assert_eq!(d.stage2.report.groups_without_interface, 0);
+}
+
+/// A flat bun: gathering hair on an annulus `ρ ∈ [40, 80] mm` flowing radially inward to a
+/// constrained annulus `ρ ∈ [15, 40) mm` whose hair goes round (`θ̂`, a closed coil); the
+/// rule "away from the interface" (inward) is perpendicular to the coil everywhere.
+fn flat_bun() -> (SampleGraph, SurfaceInputs) {
+    let mut surface = Vec::new();
+    let mut inputs = SurfaceInputs::default();
+    for ix in -27..=27 {
+        for iy in -27..=27 {
+            let p = Vec3::new(ix as f32 * 0.003, iy as f32 * 0.003, 0.0);
+            let rho = p.length();
+            if !(0.015..=0.08).contains(&rho) {
+                continue;
+            }
+            let radial = p / rho;
+            let (dir, region) = if rho < 0.04 {
+                (Vec3::Z.cross(radial), Region::Constrained { group: 0 })
+            } else {
+                (-radial, Region::Gathering { group: 0 })
+            };
+            surface.push(p);
+            inputs.tensors.push(Sym3::from_direction(dir));
+            inputs.confidence.push(1.0);
+            inputs.parting.push(false);
+            inputs.regions.push(region);
+            inputs.normals.push(Vec3::Z);
+        }
+    }
+    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    (g, inputs)
+}
+
+#[test]
+fn a_closed_coil_gets_one_wrap_and_reverse_flips_only_it() {
+    let (g, inputs) = flat_bun();
+    let pos = g.positions();
+    let wrap = |o: &[Vec3]| -> (usize, usize) {
+        // (coil nodes going counter-clockwise about +Z, clockwise)
+        let mut n = (0, 0);
+        for (i, r) in inputs.regions.iter().enumerate() {
+            if matches!(r, Region::Constrained { .. }) {
+                if Vec3::Z.cross(pos[i]).dot(o[i]) > 0.0 {
+                    n.0 += 1;
+                } else {
+                    n.1 += 1;
+                }
+            }
+        }
+        n
+    };
+    let auto = diffuse(&g, &inputs, &DiffusionOptions::default()).unwrap();
+    let rev = diffuse(
+        &g,
+        &inputs,
+        &DiffusionOptions::default().with_coil_wrap(CoilWrap::Reverse),
+    )
+    .unwrap();
+    let coil = inputs
+        .regions
+        .iter()
+        .filter(|r| matches!(r, Region::Constrained { .. }))
+        .count();
+    assert!(coil > 300, "{coil}");
+    let (a, r) = (&auto.stage2.orientations, &rev.stage2.orientations);
+    let (ccw, cw) = wrap(a);
+    assert!(
+        ccw == coil || cw == coil,
+        "the coil fragments: {ccw} ccw, {cw} cw"
+    );
+    // No seam: no coil edge joins opposing orientations.
+    for (i, j) in g.edges() {
+        if matches!(inputs.regions[i], Region::Constrained { .. })
+            && matches!(inputs.regions[j], Region::Constrained { .. })
+        {
+            assert!(a[i].dot(a[j]) > 0.0, "seam at {i}–{j}");
+        }
+    }
+    // Reverse flips exactly the coil; the gathering hair points inward either way.
+    for i in 0..g.surface_count() {
+        let inward = -pos[i].normalize();
+        match inputs.regions[i] {
+            Region::Constrained { .. } => assert!(a[i].dot(r[i]) < -0.999, "{i}"),
+            _ => {
+                assert!(a[i].dot(r[i]) > 0.999, "{i}");
+                assert!(a[i].dot(inward) > 0.99, "{i}: {:?}", a[i]);
+            }
+        }
+    }
+    for d in [&auto, &rev] {
+        let rep = &d.stage2.report;
+        assert_eq!(rep.coil_pieces, 1, "{rep:?}");
+        assert_eq!(rep.constrained_by_piece, coil, "{rep:?}");
+        assert!(rep.piece_coherence[0] < 0.1, "{rep:?}");
+    }
+}
+
+#[test]
+fn a_tail_is_one_decisive_piece() {
+    // The strip of `gathering_flows_toward_…`: the constrained half is one piece voting ~1.
+    let mut surface = Vec::new();
+    for iz in -20..20 {
+        for ix in 0..4 {
+            surface.push(Vec3::new(ix as f32 * 0.005, 0.0, iz as f32 * 0.005));
+        }
+    }
+    let mut inputs = SurfaceInputs::default();
+    for p in &surface {
+        inputs.tensors.push(Sym3::from_direction(Vec3::Z));
+        inputs.confidence.push(1.0);
+        inputs.parting.push(false);
+        inputs.regions.push(if p.z < 0.0 {
+            Region::Gathering { group: 0 }
+        } else {
+            Region::Constrained { group: 0 }
+        });
+        inputs.normals.push(Vec3::Y);
+    }
+    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    for wrap in [CoilWrap::Auto, CoilWrap::Reverse] {
+        let d = diffuse(
+            &g,
+            &inputs,
+            &DiffusionOptions::default().with_coil_wrap(wrap),
+        )
+        .unwrap();
+        let rep = &d.stage2.report;
+        assert_eq!((rep.constrained_pieces, rep.coil_pieces), (1, 0), "{rep:?}");
+        assert!(rep.piece_coherence[0] > 0.85, "{rep:?}"); // 0.91 observed
+        assert_eq!(rep.constrained_by_piece, 80, "{rep:?}");
+        assert!(d.stage2.orientations.iter().all(|o| o.z > 0.99));
+    }
 }
 
 #[test]
