@@ -23,9 +23,9 @@
 //!    embedded in non-hair surface (speckles on the face, small clothes patches) are relabelled
 //!    non-hair.
 
-use crate::repair::weld_vertices;
 use glam::Vec3;
 use hair_mesh::TriMesh;
+use hair_mesh::topology::weld_vertices;
 
 use crate::AlignError;
 
@@ -192,7 +192,8 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
     let (colours, source) = colour_of(mesh)?;
     let (lo, hi) = mesh.bounding_box();
     let diag = (hi - lo).length();
-    let (welded, remap) = weld_vertices(mesh, opts.weld_relative.max(0.0) * diag)?;
+    let (welded, remap) = weld_vertices(mesh, opts.weld_relative.max(0.0) * diag)
+        .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
     let nw = welded.vertex_count();
     let mut acc = vec![([0f32; 3], 0u32); nw];
     for (i, &r) in remap.iter().enumerate() {

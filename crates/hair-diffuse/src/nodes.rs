@@ -241,10 +241,6 @@ mod tests {
         assert_eq!(a.inputs.tensors, b.inputs.tensors);
         assert_eq!(a.radius, b.radius);
         // Volume nodes lie at least r/4 inside Ω.
-        assert!(
-            a.volume
-                .iter()
-                .all(|p| sdf.sample(*p) < -0.25 * a.radius)
-        );
+        assert!(a.volume.iter().all(|p| sdf.sample(*p) < -0.25 * a.radius));
     }
 }

@@ -9,6 +9,7 @@
 use std::collections::HashMap;
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::mesh::{MeshError, TriMesh, Validation, VertexAttributes};
 
@@ -443,12 +444,21 @@ fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
     }
 }
 
-/// Merges vertices closer than `tolerance` (a hash grid with cells of size `tolerance`; each
-/// vertex, in index order, joins the first earlier representative within the tolerance, so the
-/// merge is not transitive beyond one tolerance). `tolerance <= 0` (or NaN) merges exact
-/// duplicates only.
+/// Merges vertices closer than `tolerance`: each vertex, in index order, joins the first
+/// earlier representative within the tolerance, searched in a grid of `tolerance`-cubes over
+/// the 27 cells `(dx, dy, dz) ∈ {−1, 0, 1}³` in that lexicographic order and by index within a
+/// cell; a vertex with none becomes a representative. The merge is not transitive beyond one
+/// tolerance. `tolerance <= 0` (or NaN) merges exact duplicates only (`+0.0 = −0.0`).
 ///
-/// Returns the welded mesh and `remap`, with `remap[old] = new` for every input vertex. The
+/// Computed in parallel (the result does not depend on the thread count): the vertices are
+/// sorted into cells of [`WELD_CELL_TOLERANCES`] tolerances, every vertex lists its earlier
+/// neighbours within the tolerance (in the search order above), and one serial pass over those
+/// short lists decides the representatives. Meshes whose cells hold more than
+/// [`WELD_MAX_CELL_VERTICES`] vertices (a tolerance large against the vertex spacing) take the
+/// serial hash-grid walk, with the same result.
+///
+/// Returns the welded mesh and `remap`, with `remap[old] = new` for every input vertex (shape
+/// `[mesh.vertex_count()]`); new vertices are numbered in order of their representative. The
 /// representative's attributes (normal, colour, UV) are kept, so welding across UV seams
 /// keeps one side's UVs. Faces that collapse (two corners welded together) are removed: their
 /// number is `mesh.face_count() − welded.face_count()`.
@@ -460,74 +470,231 @@ fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
 /// [`MeshError::Empty`] if every face collapsed.
 pub fn weld_vertices(mesh: &TriMesh, tolerance: f32) -> Result<(TriMesh, Vec<u32>), MeshError> {
     let p = mesh.positions();
-    let mut remap = vec![0u32; p.len()];
-    let mut reps: Vec<u32> = Vec::new(); // old index of each new vertex
-    if tolerance > 0.0 {
-        let inv = 1.0 / tolerance as f64;
-        let cell = |q: Vec3| -> [i64; 3] {
-            [
-                (q.x as f64 * inv).floor() as i64,
-                (q.y as f64 * inv).floor() as i64,
-                (q.z as f64 * inv).floor() as i64,
-            ]
-        };
-        let tol2 = tolerance * tolerance;
-        let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(p.len());
-        for (i, &q) in p.iter().enumerate() {
-            let c = cell(q);
-            let mut found = None;
-            'search: for dx in -1..=1i64 {
-                for dy in -1..=1i64 {
-                    for dz in -1..=1i64 {
-                        let k = [
-                            c[0].saturating_add(dx),
-                            c[1].saturating_add(dy),
-                            c[2].saturating_add(dz),
-                        ];
-                        if let Some(list) = grid.get(&k) {
-                            for &n in list {
-                                if (p[reps[n as usize] as usize] - q).length_squared() <= tol2 {
-                                    found = Some(n);
-                                    break 'search;
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            remap[i] = match found {
-                Some(n) => n,
-                None => {
-                    reps.push(i as u32);
-                    let n = reps.len() as u32 - 1;
-                    grid.entry(c).or_default().push(n);
-                    n
-                }
-            };
+    let (remap, reps) = if tolerance > 0.0 {
+        match weld_near_parallel(p, tolerance) {
+            Some(r) => r,
+            None => weld_near_serial(p, tolerance),
         }
     } else {
-        let mut exact: HashMap<[u32; 3], u32> = HashMap::with_capacity(p.len());
-        for (i, &q) in p.iter().enumerate() {
-            // +0.0 and -0.0 weld together.
-            let key = (q + Vec3::ZERO).to_array().map(f32::to_bits);
-            let next = reps.len() as u32;
-            let n = *exact.entry(key).or_insert(next);
-            if n == next {
-                reps.push(i as u32);
-            }
-            remap[i] = n;
-        }
-    }
-    let positions = reps.iter().map(|&i| p[i as usize]).collect();
+        weld_exact(p)
+    };
+    let positions = reps.par_iter().map(|&i| p[i as usize]).collect();
     let triangles = mesh
         .triangles()
-        .iter()
+        .par_iter()
         .map(|t| t.map(|v| remap[v as usize]))
         .collect();
     let attributes = gather_attributes(mesh, &reps);
     let (welded, _) =
         TriMesh::with_attributes(positions, triangles, attributes, Validation::Clean)?;
     Ok((welded, remap))
+}
+
+/// Cell size of [`weld_vertices`]'s sorted grid, in tolerances: a vertex farther than two
+/// tolerances from every face of its cell (most vertices) is compared within its cell only.
+pub const WELD_CELL_TOLERANCES: f64 = 64.0;
+/// Most vertices in one cell of the sorted grid before [`weld_vertices`] takes its serial
+/// path (the parallel lists would grow with the square of a cell's population).
+pub const WELD_MAX_CELL_VERTICES: usize = 512;
+
+/// The `tolerance`-cube of `q` (the serial search's grid).
+#[inline]
+fn weld_cell(q: Vec3, inv: f64) -> [i64; 3] {
+    [
+        (q.x as f64 * inv).floor() as i64,
+        (q.y as f64 * inv).floor() as i64,
+        (q.z as f64 * inv).floor() as i64,
+    ]
+}
+
+/// `(remap, reps)` of the serial hash-grid walk (the definition of the result).
+fn weld_near_serial(p: &[Vec3], tolerance: f32) -> (Vec<u32>, Vec<u32>) {
+    let mut remap = vec![0u32; p.len()];
+    let mut reps: Vec<u32> = Vec::new(); // old index of each new vertex
+    let inv = 1.0 / tolerance as f64;
+    let tol2 = tolerance * tolerance;
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(p.len());
+    for (i, &q) in p.iter().enumerate() {
+        let c = weld_cell(q, inv);
+        let mut found = None;
+        'search: for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let k = [
+                        c[0].saturating_add(dx),
+                        c[1].saturating_add(dy),
+                        c[2].saturating_add(dz),
+                    ];
+                    if let Some(list) = grid.get(&k) {
+                        for &n in list {
+                            if (p[reps[n as usize] as usize] - q).length_squared() <= tol2 {
+                                found = Some(n);
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        remap[i] = match found {
+            Some(n) => n,
+            None => {
+                reps.push(i as u32);
+                let n = reps.len() as u32 - 1;
+                grid.entry(c).or_default().push(n);
+                n
+            }
+        };
+    }
+    (remap, reps)
+}
+
+/// The parallel path of [`weld_vertices`]; `None` when a cell is too crowded.
+fn weld_near_parallel(p: &[Vec3], tolerance: f32) -> Option<(Vec<u32>, Vec<u32>)> {
+    let n = p.len();
+    let inv = 1.0 / tolerance as f64;
+    let big = WELD_CELL_TOLERANCES * tolerance as f64;
+    let inv_big = 1.0 / big;
+    if !(inv_big > 0.0 && inv_big.is_finite() && p.iter().all(|q| q.is_finite())) {
+        return None;
+    }
+    let mut order: Vec<([i64; 3], u32)> = p
+        .par_iter()
+        .enumerate()
+        .map(|(i, q)| (weld_cell(*q, inv_big), i as u32))
+        .collect();
+    order.par_sort_unstable();
+    // Start of each entry's run (cell) in `order`, and the crowding check.
+    let starts: Vec<u32> = {
+        let mut s = vec![0u32; n];
+        for e in 1..n {
+            s[e] = if order[e].0 == order[e - 1].0 {
+                s[e - 1]
+            } else {
+                e as u32
+            };
+            if e - s[e] as usize >= WELD_MAX_CELL_VERTICES {
+                return None;
+            }
+        }
+        s
+    };
+    let run = |k: [i64; 3]| -> &[([i64; 3], u32)] {
+        let lo = order.partition_point(|e| e.0 < k);
+        let hi = lo + order[lo..].partition_point(|e| e.0 == k);
+        &order[lo..hi]
+    };
+    let tol2 = tolerance * tolerance;
+    let slack = 2.0 * tolerance as f64;
+    // Per vertex (in `order` order): its earlier neighbours within the tolerance, sorted by
+    // (offset of their tolerance-cube, index) = the serial search order.
+    let near: Vec<(u32, Vec<u32>)> = order
+        .par_iter()
+        .enumerate()
+        .with_min_len(1024)
+        .map(|(s, &(k, i))| {
+            let q = p[i as usize];
+            let c = weld_cell(q, inv);
+            let mut found: Vec<([i64; 3], u32)> = Vec::new();
+            let mut scan = |r: &[([i64; 3], u32)]| {
+                for &(_, j) in r {
+                    if j >= i {
+                        break; // runs are sorted by index
+                    }
+                    let pj = p[j as usize];
+                    if (pj - q).length_squared() <= tol2 {
+                        let cj = weld_cell(pj, inv);
+                        let d: [i64; 3] = std::array::from_fn(|a| cj[a].saturating_sub(c[a]));
+                        if d.iter().all(|x| (-1..=1).contains(x)) {
+                            found.push((d, j));
+                        }
+                    }
+                }
+            };
+            let start = starts[s] as usize;
+            let end = start + order[start..].partition_point(|e| e.0 == k);
+            scan(&order[start..end]);
+            // Neighbour cells across the faces q lies within two tolerances of (at most one
+            // face per axis: the cell is much wider than four tolerances).
+            let side: [i64; 3] = std::array::from_fn(|a| {
+                let (x, lo) = (q[a] as f64, k[a] as f64 * big);
+                if x - lo <= slack {
+                    -1
+                } else if lo + big - x <= slack {
+                    1
+                } else {
+                    0
+                }
+            });
+            for mask in 1..8usize {
+                if (0..3).any(|a| mask >> a & 1 == 1 && side[a] == 0) {
+                    continue;
+                }
+                let nk: [i64; 3] =
+                    std::array::from_fn(|a| k[a] + if mask >> a & 1 == 1 { side[a] } else { 0 });
+                scan(run(nk));
+            }
+            found.sort_unstable();
+            (i, found.into_iter().map(|e| e.1).collect())
+        })
+        .collect();
+    // Scatter to vertex order.
+    let mut lists: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (i, l) in near {
+        lists[i as usize] = l;
+    }
+    // Serial decision: the first listed representative, else a new one.
+    let mut remap = vec![0u32; n];
+    let mut is_rep = vec![false; n];
+    let mut reps = Vec::new();
+    for i in 0..n {
+        match lists[i].iter().find(|&&j| is_rep[j as usize]) {
+            Some(&j) => remap[i] = remap[j as usize],
+            None => {
+                is_rep[i] = true;
+                remap[i] = reps.len() as u32;
+                reps.push(i as u32);
+            }
+        }
+    }
+    Some((remap, reps))
+}
+
+/// `(remap, reps)` merging bit-identical positions (`+0.0 = −0.0`): a sort of the keys, the
+/// first occurrence representing each.
+fn weld_exact(p: &[Vec3]) -> (Vec<u32>, Vec<u32>) {
+    let n = p.len();
+    let mut order: Vec<([u32; 3], u32)> = p
+        .par_iter()
+        .enumerate()
+        .map(|(i, q)| ((*q + Vec3::ZERO).to_array().map(f32::to_bits), i as u32))
+        .collect();
+    order.par_sort_unstable();
+    // first[i] = the smallest index with i's key.
+    let mut first = vec![0u32; n];
+    let mut e = 0;
+    while e < n {
+        let mut f = e + 1;
+        while f < n && order[f].0 == order[e].0 {
+            f += 1;
+        }
+        for g in &order[e..f] {
+            first[g.1 as usize] = order[e].1;
+        }
+        e = f;
+    }
+    let mut remap = vec![0u32; n];
+    let mut reps = Vec::new();
+    for i in 0..n {
+        let r = first[i] as usize;
+        if r == i {
+            remap[i] = reps.len() as u32;
+            reps.push(i as u32);
+        } else {
+            remap[i] = remap[r];
+        }
+    }
+    (remap, reps)
 }
 
 /// The sub-mesh made of `faces` (in the given order; duplicates kept), with only the vertices

@@ -4,13 +4,13 @@
 //! (masked SDF scan = unmasked closure; block-parallel surface candidates = serial draws).
 
 use glam::Vec3;
+use hair_mesh::TriMesh;
 use hair_mesh::primitives::icosphere;
 use hair_mesh::query::MeshQuery;
 use hair_mesh::sampling::{
     self, PoissonOptions, SamplingError, SurfaceSamples, poisson_in_sdf_below, poisson_surface,
     poisson_volume, radius_for_area_count, radius_for_volume_count, surface_area,
 };
-use hair_mesh::TriMesh;
 use hair_mesh::volume::{Grid3, SdfGrid};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};

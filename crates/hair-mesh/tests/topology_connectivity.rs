@@ -265,3 +265,159 @@ proptest! {
         prop_assert_eq!(topology::connected_components(&w).count(), 1);
     }
 }
+
+/// The welding rule as the serial hash-grid walk defines it, by brute force: vertex `i` joins
+/// the earlier representative `r` within the tolerance whose tolerance-cube offset `(dx, dy,
+/// dz)` from `i`'s, then index, is smallest; else it becomes one. Exact mode: the first
+/// bit-identical position (`+0.0 = −0.0`).
+fn reference_weld(p: &[Vec3], tol: f32) -> Vec<u32> {
+    let mut reps: Vec<usize> = Vec::new();
+    let mut remap = Vec::with_capacity(p.len());
+    let inv = 1.0 / tol as f64;
+    let cell = |q: Vec3| [q.x, q.y, q.z].map(|c| (c as f64 * inv).floor() as i64);
+    for (i, &q) in p.iter().enumerate() {
+        let best = if tol > 0.0 {
+            let c = cell(q);
+            reps.iter()
+                .enumerate()
+                .filter(|(_, r)| (p[**r] - q).length_squared() <= tol * tol)
+                .map(|(n, r)| {
+                    let d: [i64; 3] = std::array::from_fn(|a| cell(p[*r])[a] - c[a]);
+                    (d, n)
+                })
+                .filter(|(d, _)| d.iter().all(|x| x.abs() <= 1))
+                .min()
+                .map(|e| e.1)
+        } else {
+            let key = |v: Vec3| (v + Vec3::ZERO).to_array().map(f32::to_bits);
+            reps.iter().position(|r| key(p[*r]) == key(q))
+        };
+        remap.push(match best {
+            Some(n) => n as u32,
+            None => {
+                reps.push(i);
+                (reps.len() - 1) as u32
+            }
+        });
+    }
+    remap
+}
+
+/// A mesh over `points` (consecutive triples as faces, after one large face far away that
+/// never collapses), so every vertex takes part in welding.
+fn mesh_over(points: &[Vec3]) -> TriMesh {
+    let mut p = vec![
+        Vec3::new(100.0, 0.0, 0.0),
+        Vec3::new(101.0, 0.0, 0.0),
+        Vec3::new(100.0, 1.0, 0.0),
+    ];
+    p.extend_from_slice(points);
+    let t = (0..p.len() / 3)
+        .map(|f| [3 * f as u32, 3 * f as u32 + 1, 3 * f as u32 + 2])
+        .collect();
+    TriMesh::new(p, t, Validation::Clean).unwrap().0
+}
+
+fn check_weld(m: &TriMesh, tol: f32) {
+    let (w, remap) = topology::weld_vertices(m, tol).unwrap();
+    let want = reference_weld(m.positions(), tol);
+    assert_eq!(remap, want, "tolerance {tol}");
+    let reps = want.iter().copied().max().map_or(0, |x| x as usize + 1);
+    assert_eq!(w.vertex_count(), reps);
+    for (old, &new) in remap.iter().enumerate() {
+        let d2 = (m.positions()[old] - w.positions()[new as usize]).length_squared();
+        assert!(d2 <= tol.max(0.0) * tol.max(0.0));
+    }
+}
+
+#[test]
+fn weld_equals_the_serial_rule_on_jittered_soups() {
+    let s = explode(&icosphere(0.1, 4));
+    for (jitter, tol) in [
+        (0.0, 0.0),
+        (0.0, 1e-6),
+        (1e-7, 1e-5),
+        (2e-6, 1e-4),
+        (3e-3, 4e-3),
+    ] {
+        let p: Vec<Vec3> = s
+            .positions()
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let h = (i as u32).wrapping_mul(2_654_435_761);
+                let d = Vec3::new(
+                    (h & 0xff) as f32 / 255.0 - 0.5,
+                    (h >> 8 & 0xff) as f32 / 255.0 - 0.5,
+                    (h >> 16 & 0xff) as f32 / 255.0 - 0.5,
+                );
+                *q + jitter * d
+            })
+            .collect();
+        let m = TriMesh::new(p, s.triangles().to_vec(), Validation::Clean)
+            .unwrap()
+            .0;
+        check_weld(&m, tol);
+    }
+}
+
+#[test]
+fn weld_across_cell_faces_and_in_crowded_cells() {
+    // Copies straddling a face of the sorted grid's cells (64 tolerances) still weld.
+    let tol = 1e-3f32;
+    let face = (topology::WELD_CELL_TOLERANCES as f32) * tol * 3.0;
+    let p = vec![
+        Vec3::new(face - 1e-4, 0.01, 0.02),
+        Vec3::new(0.5, 0.01, 0.02),
+        Vec3::new(0.3, 0.4, 0.02),
+        Vec3::new(face + 1e-4, 0.01, 0.02),
+    ];
+    let m = TriMesh::new(p, vec![[0, 1, 2], [3, 2, 1]], Validation::Strict)
+        .unwrap()
+        .0;
+    let (w, remap) = topology::weld_vertices(&m, tol).unwrap();
+    assert_eq!(remap, vec![0, 1, 2, 0]);
+    assert_eq!(w.vertex_count(), 3);
+    // More than WELD_MAX_CELL_VERTICES vertices in one cell: the serial path, same rule.
+    let n = 3 * topology::WELD_MAX_CELL_VERTICES;
+    let pts: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let h = (i as u32).wrapping_mul(2_654_435_761);
+            Vec3::new(
+                (h & 0x3ff) as f32,
+                (h >> 10 & 0x3ff) as f32,
+                (h >> 20 & 0x3ff) as f32,
+            ) * 1e-5
+        })
+        .collect();
+    check_weld(&mesh_over(&pts), 1e-3);
+    // Every face collapses: an error, not a panic; an infinite tolerance too.
+    let s = explode(&icosphere(0.1, 1));
+    assert!(topology::weld_vertices(&s, 1.0).is_err());
+    assert!(topology::weld_vertices(&s, f32::INFINITY).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// Dense random clouds (tolerances up to a third of the cloud, so chains and the search
+    /// order matter), placed across cell faces: the parallel weld follows the serial rule.
+    #[test]
+    fn weld_follows_the_serial_rule(
+        unit in proptest::collection::vec((0.0f32..1.0, 0.0f32..1.0, 0.0f32..1.0), 3..240),
+        dup in proptest::collection::vec(0usize..240, 0..60),
+        tol_frac in prop_oneof![Just(0.0f32), 0.005f32..0.3],
+        offset in 0.0f32..200.0, scale in 0.01f32..2.0,
+    ) {
+        let tol = tol_frac * scale;
+        let mut pts: Vec<Vec3> = unit
+            .iter()
+            .map(|&(x, y, z)| Vec3::new(x, y, z) * scale + Vec3::splat(offset * tol))
+            .collect();
+        // Exact copies (for exact mode and ties).
+        for d in dup {
+            let q = pts[d % pts.len()];
+            pts.push(q);
+        }
+        check_weld(&mesh_over(&pts), tol);
+    }
+}
