@@ -3,10 +3,13 @@
 //! guidance = stripes along the meridians (the grooves' direction) on the hair pixels. G-buffers
 //! are rasterized in setup (the pipeline has them from the render step).
 //!
-//! Timed: `st+lift/6views` = six structure tensors (kernel 19) + lifting + per-vertex
+//! Timed: `st+lift/6views` = six structure tensors (the default kernel: 19 px at 256² scaled
+//! with the view width, so 39 px at 512² and 77 px at 1024²) + lifting + per-vertex
 //! aggregation (default `LiftOptions`: balanced views, 2 robust iterations); `lift/6views` =
 //! lifting + aggregation alone (and, CPU report only, `lift-pooled`: the plain pooled mean);
-//! `gabor/1view` = one 1024² Gabor bank (180 and 36 orientations) on its hair pixels.
+//! `gabor/1view` = one 1024² Gabor bank (180 and 36 orientations) on its hair pixels; CPU
+//! report only: `st-fixed19/6views` (the paper's fixed 19 px kernel, structure tensors alone)
+//! next to `st/6views` (the default kernel, structure tensors alone).
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
@@ -97,6 +100,14 @@ fn bench(c: &mut Criterion) {
             black_box(aggregate_views(&mesh, &ev, &lift).expect("aggregate"));
         };
         cpu_report(&format!("st+lift/6views/{label}"), 5, run_all);
+        let fixed19 = StructureTensorOptions::default().with_kernel_size(19);
+        for (name, o) in [("st", &st), ("st-fixed19", &fixed19)] {
+            cpu_report(&format!("{name}/6views/{label}"), 3, || {
+                for (img, m) in &inputs {
+                    black_box(structure_tensor_orientation(img, Some(m), o).expect("st"));
+                }
+            });
+        }
         group.bench_function(format!("st+lift/6views/{label}"), |b| {
             b.iter(|| {
                 let orient: Vec<Orientation2d> = inputs

@@ -73,7 +73,7 @@ fn texture_flow(cards: &TriMesh) -> Vec<Vec3> {
     let o = hair_field::structure_tensor_orientation(
         &img,
         Some(&mask),
-        &hair_field::StructureTensorOptions::default(),
+        &hair_field::StructureTensorOptions::default().with_kernel_size(19),
     )
     .expect("texture orientation");
     let uv = cards.uvs().expect("cards have UVs");

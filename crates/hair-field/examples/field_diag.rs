@@ -5,8 +5,12 @@
 //! gathered hair, the silhouette), by incidence `|l·n|` and by GT region; and the vertex error
 //! (coarse metric) by region and by the number of views that see the vertex.
 //!
+//! `--gray-tol MM`: re-draws the gray guidance with only the strands within MM millimetres
+//! below the visible surface (hair-synth's `GRAY_DEPTH_TOLERANCE` is 12 mm), to tell the
+//! guidance's share of an error from the estimator's.
+//!
 //! Run: `cargo run --release -p hair-field --example field_diag -- [style] [small|medium]
-//! [--kernel K]`.
+//! [--kernel K] [--gray-tol MM]`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -73,14 +77,78 @@ fn edge_distance(r: &Rendered, jump: f32, cap: u32) -> Vec<u32> {
     d
 }
 
+/// hair-synth's `gray_image` with another depth tolerance (metres): strands drawn as 1-px
+/// white lines where within `tol` of the visible surface, a strand subset thinned until about
+/// 35 % of the hair pixels are lit (deterministic stride order instead of a seeded shuffle).
+fn gray_with_tolerance(
+    case: &hair_synth::SynthCase,
+    r: &Rendered,
+    hair_mask: &[bool],
+    tol: f32,
+) -> hair_field::ImageF32 {
+    use hair_render::strands::{StrandShading, StrandWidth};
+    let (points, offsets) = (case.groom.points(), case.groom.offsets());
+    let n = offsets.len() - 1;
+    let order: Vec<usize> = (0..n).map(|i| (i * 7919) % n).collect();
+    let occluder: Vec<f32> = r.g.depth.iter().map(|d| d + tol).collect();
+    let opts = hair_render::StrandOptions::default()
+        .with_shading(StrandShading::Flat)
+        .with_color([1.0, 1.0, 1.0])
+        .with_width(StrandWidth::Pixels(1.0))
+        .with_depth_bias(0.0);
+    let hair_n = hair_mask.iter().filter(|m| **m).count().max(1);
+    let mut m = n;
+    let mut last = None;
+    for _ in 0..6 {
+        let mut pts = Vec::new();
+        let mut offs = vec![0usize];
+        for &i in &order[..m] {
+            pts.extend_from_slice(&points[offsets[i]..offsets[i + 1]]);
+            offs.push(pts.len());
+        }
+        let sub = hair_render::Strands::new(&pts, &offs).expect("strands");
+        let si = hair_render::rasterize_strands(&sub, &r.view.camera, Some(&occluder), &opts)
+            .expect("strands");
+        let lit = si
+            .alpha
+            .iter()
+            .zip(hair_mask)
+            .filter(|(a, h)| **h && **a > 0.5)
+            .count() as f32
+            / hair_n as f32;
+        last = Some(si);
+        if lit <= 0.40 || m <= 1 {
+            break;
+        }
+        let factor = if lit >= 0.995 {
+            0.125
+        } else {
+            ((1.0f32 - 0.35).ln() / (1.0 - lit).ln()).clamp(0.05, 0.95)
+        };
+        m = ((m as f32 * factor) as usize).max(1);
+    }
+    let si = last.expect("one pass");
+    let mut img = hair_field::ImageF32::zeros(r.g.width, r.g.height);
+    for (i, v) in img.data.iter_mut().enumerate() {
+        if hair_mask[i] {
+            *v = si.alpha[i].clamp(0.0, 1.0);
+        }
+    }
+    img
+}
+
 fn main() {
     let mut style = Style::Bun;
+    let mut gray_tol: Option<f32> = None;
     let mut data = "medium".to_string();
     let mut st = OrientationOptions::default();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "small" | "medium" => data = a,
+            "--gray-tol" => {
+                gray_tol = Some(args.next().expect("mm").parse::<f32>().expect("mm") / 1000.0)
+            }
             "--kernel" => {
                 st = st.with_structure_tensor(
                     StructureTensorOptions::default()
@@ -96,7 +164,16 @@ fn main() {
         SynthOptions::medium()
     };
     let case = hair_synth::generate(style, &opts).expect("generate");
-    let c = generated_inputs(&case);
+    let mut c = generated_inputs(&case);
+    if let Some(tol) = gray_tol {
+        let redrawn: Images = c
+            .rendered
+            .iter()
+            .zip(&case.views)
+            .map(|(r, v)| Some(gray_with_tolerance(&case, r, &v.hair_mask, tol)))
+            .collect();
+        c.gray = redrawn;
+    }
     let oracle: Vec<_> = c
         .rendered
         .iter()
@@ -125,6 +202,8 @@ fn main() {
     let mut by_edge = vec![(0.0f64, 0usize); edge_bins.len() - 1];
     let mut by_cos = vec![(0.0f64, 0usize); cos_bins.len() - 1];
     let mut by_region = [(0.0f64, 0usize); 3];
+    // Per region: (lit pixels (gray > 0.5), coherence sum, pixels).
+    let mut lit_region = [(0usize, 0.0f64, 0usize); 3];
     for ((r, o), img) in c.rendered.iter().zip(&oracle).zip(&c.gray) {
         let Some(img) = img else { continue };
         let g = estimate_orientation(img, Some(&r.mask), &st).expect("st");
@@ -132,7 +211,7 @@ fn main() {
         println!("  view {:>8}: 2D err {e:.1}° over {n} px", r.view.name);
         let dist = edge_distance(r, 0.01, 1000);
         let eye = r.view.camera.position();
-        for i in 0..g.direction.len() {
+        for (i, &dist_i) in dist.iter().enumerate() {
             if !r.mask[i] || o.coherence[i] <= 0.0 || g.coherence[i] <= 0.0 {
                 continue;
             }
@@ -143,7 +222,7 @@ fn main() {
                 .to_degrees();
             let b = edge_bins
                 .windows(2)
-                .position(|w| dist[i] >= w[0] && dist[i] < w[1]);
+                .position(|w| dist_i >= w[0] && dist_i < w[1]);
             if let Some(b) = b {
                 by_edge[b].0 += err;
                 by_edge[b].1 += 1;
@@ -161,6 +240,9 @@ fn main() {
                 let k = s.region as usize;
                 by_region[k].0 += err;
                 by_region[k].1 += 1;
+                lit_region[k].0 += usize::from(img.data[i] > 0.5);
+                lit_region[k].1 += f64::from(g.coherence[i]);
+                lit_region[k].2 += 1;
             }
         }
     }
@@ -181,6 +263,14 @@ fn main() {
     for (k, v) in by_region.iter().enumerate() {
         let r = [Region::Loose, Region::Gathering, Region::Constrained][k];
         show(region_name(r).to_string(), *v);
+        let (lit, coh, n) = lit_region[k];
+        if n > 0 {
+            println!(
+                "    lit (gray > 0.5) {:.1} %, mean coherence {:.2}",
+                100.0 * lit as f64 / n as f64,
+                coh / n as f64
+            );
+        }
     }
     // 3D: coarse error by region and by views seeing the vertex.
     let nrm = hair_mesh::differential::vertex_normals(&c.scene.omega);

@@ -34,7 +34,7 @@ mod common;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use common::{CaseInputs, Prep, Score, cue_fields, field_from_images, score};
+use common::{CaseInputs, Prep, Score, cue_fields, field_from_images};
 use hair_field::{GaborOptions, LiftOptions, OrientationMethod, OrientationOptions};
 use hair_synth::{Style, SynthOptions};
 

@@ -236,21 +236,37 @@ fn blur_separable<const C: usize>(
             *out = acc;
         }
     });
+    // Vertical pass row by row (whole rows of `tmp` per tap: contiguous, vectorisable), over
+    // the row's masked span; per pixel the taps are summed in the same order as a per-pixel
+    // loop would, so the masked and the full blur agree bit for bit.
     let mut out = vec![[0.0f32; C]; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, o) in row.iter_mut().enumerate() {
-            if support.is_some_and(|m| !m[y * w + x]) {
-                continue;
+        let (x0, x1) = match support {
+            None => (0, w),
+            Some(m) => {
+                let mrow = &m[y * w..(y + 1) * w];
+                let Some(lo) = mrow.iter().position(|v| *v) else {
+                    return;
+                };
+                (lo, mrow.iter().rposition(|v| *v).unwrap_or(lo) + 1)
             }
-            let mut acc = [0.0f32; C];
-            for (t, kv) in k.iter().enumerate() {
-                let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
-                let s = &tmp[yy * w + x];
+        };
+        let acc = &mut row[x0..x1];
+        for (t, kv) in k.iter().enumerate() {
+            let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
+            let src = &tmp[yy * w + x0..yy * w + x1];
+            for (a, s) in acc.iter_mut().zip(src) {
                 for c in 0..C {
-                    acc[c] += kv * s[c];
+                    a[c] += kv * s[c];
                 }
             }
-            *o = acc;
+        }
+        if let Some(m) = support {
+            for (a, inside) in acc.iter_mut().zip(&m[y * w + x0..y * w + x1]) {
+                if !inside {
+                    *a = [0.0; C];
+                }
+            }
         }
     });
     out

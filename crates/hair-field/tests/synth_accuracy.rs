@@ -518,12 +518,14 @@ fn medium_wavy_meets_the_degraded_threshold_where_its_floor_allows() {
 /// gap to the oracle (5.0° coarse) is the coil: on the ~1500 outer vertices whose GT is the
 /// coil (region constrained), perfect guidance is 42–53° off (oracle 5–8°) at every kernel size
 /// (7–29 px), while the gathered hair is 6.3° (oracle 3.6–4.0° where ≥ 2 views see it). The
-/// coil's strands twist around its ≤ 11 mm tube; the gray guidance draws strands down to
-/// `GRAY_DEPTH_TOLERANCE` (12 mm) below the visible surface, so the front and back of the
-/// twist cross in the image at ~90° and the structure tensor sees a crosshatch (2D error
-/// against the oracle 38–41° on coil pixels, 8.6° on the rest). Measured coarse / plane:
-/// perfect 10.3 / 11.0°, blur + noise 12.8 / 13.5°, wrong orientation 16.8 / 17.4°, missing
-/// view 11.8 / 12.3°.
+/// guidance is what fails there, not the estimator (`examples/field_diag.rs`): every strand
+/// winds 1.3–2 turns through the coil, and the gray image draws strands down to 12 mm
+/// (`GRAY_DEPTH_TOLERANCE`) below the visible surface, deeper than the coil's ≤ 11 mm tube, so
+/// its pixels are 77.6 % lit (34.6 % elsewhere; structure-tensor coherence 0.59 vs 0.74) and
+/// the front and back of the twist cross; 2D error against the oracle 41° on coil pixels,
+/// 8.6° elsewhere. Redrawn with a 4 mm tolerance the coil improves to 37° and the whole case
+/// to 9.7° coarse (from 10.3°). Measured coarse / plane: perfect 10.3 / 11.0°, blur + noise
+/// 12.8 / 13.5°, wrong orientation 16.8 / 17.4°, missing view 11.8 / 12.3°.
 #[test]
 fn medium_bun_meets_the_degraded_threshold_where_its_floor_allows() {
     medium_limits(

@@ -238,7 +238,8 @@ pub struct VertexGt {
 pub fn vertex_gt(omega: &TriMesh, reference: &Reference, max_distance: f32) -> VertexGt {
     use rayon::prelude::*;
     let normals = hair_mesh::differential::vertex_normals(omega);
-    let per: Vec<(Option<(Vec3, f32)>, Option<(Vec3, Vec3)>)> = omega
+    type PerVertex = (Option<(Vec3, f32)>, Option<(Vec3, Vec3)>);
+    let per: Vec<PerVertex> = omega
         .positions()
         .par_iter()
         .map(|p| {
