@@ -120,8 +120,7 @@ fn matched_fraction(query: &OrientedPoints, target: &OrientedPoints, t: &Thresho
         .par_iter()
         .zip(query.tangents().par_iter())
         .with_min_len(256)
-        .map_init(Vec::new, |bins, (p, tg)| grid.has_match(*p, *tg, bins))
-        .filter(|&hit| hit)
+        .filter(|&(p, tg)| grid.has_match(*p, *tg))
         .count();
     hits as f64 / query.len() as f64
 }

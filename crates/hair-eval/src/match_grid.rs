@@ -4,9 +4,10 @@
 //! Target points are bucketed in cubic cells of edge `r (1 + 10⁻⁴)` (the 27 cells around a query hold
 //! every candidate) and, inside each cell, sorted by a direction bin: a cube map of the unit
 //! sphere with [`BINS_PER_FACE`]² bins per face (zero tangents in one extra bin). A cell with
-//! at least [`DENSE_CELL`] points keeps the start of each bin, so a query scans only the bins
-//! that can hold a direction within θ of `±t` (dense regions such as a bun's tie, where cells
-//! hold thousands of points at every direction); smaller cells are scanned whole.
+//! at least [`DENSE_CELL`] points keeps a bit set of its non-empty bins and the start of each,
+//! so a query scans only the non-empty bins that can hold a direction within θ of `±t` (one
+//! AND of two bit sets finds them): dense regions such as a bun's tie, where cells hold
+//! hundreds of points in few or many directions; smaller cells are scanned whole.
 //!
 //! The pruning is conservative and every candidate gets the exact test of the brute-force
 //! definition (`‖p − q‖² ≤ r²` and `|t_p · t| ≥ cos θ`, both in f32), so the answer is the
@@ -38,7 +39,7 @@ const BINS: usize = 6 * BINS_PER_FACE * BINS_PER_FACE + 1;
 /// Index of the zero-tangent bin.
 const ZERO_BIN: usize = BINS - 1;
 /// Cells with at least this many points keep per-bin starts (smaller ones are scanned whole:
-/// fewer points than the bins a query would look up).
+/// a few dozen points cost less to test than to index).
 pub(crate) const DENSE_CELL: usize = 64;
 
 /// Direction bin of a tangent (scale-invariant; zero and non-finite → [`ZERO_BIN`]).
@@ -101,14 +102,28 @@ fn bin_geometry() -> Vec<(DVec3, f64)> {
     out
 }
 
-/// One occupied cell: its slice of the sorted points, and where its bin starts live (dense
-/// cells only).
+/// Words of a bit set over the non-zero direction bins.
+const MASK_WORDS: usize = (BINS - 1).div_ceil(64);
+/// A bit set over the non-zero direction bins.
+type BinMask = [u64; MASK_WORDS];
+
+/// One occupied cell: its slice of the sorted points, and its direction index (dense cells
+/// only).
 #[derive(Clone, Copy)]
 struct Cell {
     start: u32,
     end: u32,
-    /// Index of this cell's `BINS + 1` bin starts in [`MatchGrid::bin_starts`], or `u32::MAX`.
-    bins: u32,
+    /// Index into [`MatchGrid::dense`], or `u32::MAX` for a cell scanned whole.
+    dense: u32,
+}
+
+/// The direction index of a dense cell: which non-zero bins hold points, and where the k-th
+/// non-empty bin's slice starts (`offsets[at + k]`; `offsets[at + count]` ends the last one,
+/// before the cell's zero-tangent points).
+#[derive(Clone, Copy)]
+struct DenseCell {
+    mask: BinMask,
+    at: u32,
 }
 
 /// The target points of one `(r, θ)` threshold, bucketed by cell and direction bin.
@@ -120,8 +135,9 @@ pub(crate) struct MatchGrid {
     pos: Vec<Vec3>,
     tan: Vec<Vec3>,
     cells: std::collections::HashMap<[i32; 3], Cell, foldhash::fast::FixedState>,
-    /// `BINS + 1` absolute starts per dense cell.
-    bin_starts: Vec<u32>,
+    dense: Vec<DenseCell>,
+    /// Absolute starts of the non-empty bins of the dense cells (see [`DenseCell`]).
+    offsets: Vec<u32>,
     /// `(centre, cos of the visit angle)` per non-zero bin: skip bin `b` when
     /// `|c_b · t̂| < cos_visit[b]`.
     visit: Vec<(DVec3, f64)>,
@@ -178,23 +194,31 @@ impl MatchGrid {
         let tan = keyed.par_iter().map(|k| tangents[k.2 as usize]).collect();
         let mut cells =
             std::collections::HashMap::with_hasher(foldhash::fast::FixedState::default());
-        let mut bin_starts = Vec::new();
+        let mut dense = Vec::new();
+        let mut offsets = Vec::new();
         let mut a = 0;
         while a < keyed.len() {
             let mut b = a + 1;
             while b < keyed.len() && keyed[b].0 == keyed[a].0 {
                 b += 1;
             }
-            let bins = if b - a >= DENSE_CELL {
-                let at = (bin_starts.len() / (BINS + 1)) as u32;
+            let index = if b - a >= DENSE_CELL {
+                let mut cell = DenseCell {
+                    mask: [0; MASK_WORDS],
+                    at: offsets.len() as u32,
+                };
                 let mut k = a;
-                for bin in 0..=BINS {
-                    while k < b && usize::from(keyed[k].1) < bin {
+                while k < b && usize::from(keyed[k].1) != ZERO_BIN {
+                    let bin = usize::from(keyed[k].1);
+                    cell.mask[bin / 64] |= 1 << (bin % 64);
+                    offsets.push(k as u32);
+                    while k < b && usize::from(keyed[k].1) == bin {
                         k += 1;
                     }
-                    bin_starts.push(k as u32);
                 }
-                at
+                offsets.push(k as u32);
+                dense.push(cell);
+                (dense.len() - 1) as u32
             } else {
                 u32::MAX
             };
@@ -203,7 +227,7 @@ impl MatchGrid {
                 Cell {
                     start: a as u32,
                     end: b as u32,
-                    bins,
+                    dense: index,
                 },
             );
             a = b;
@@ -246,7 +270,8 @@ impl MatchGrid {
             pos,
             tan,
             cells,
-            bin_starts,
+            dense,
+            offsets,
             visit,
             candidates,
             all_bins,
@@ -263,9 +288,22 @@ impl MatchGrid {
             .any(|(p, d)| p.distance_squared(q) <= self.r2 && d.dot(t).abs() >= self.min_cos)
     }
 
+    /// The bins a query of tangent `t` (in non-zero bin `bin_q`) must scan.
+    fn query_mask(&self, t: Vec3, bin_q: usize) -> BinMask {
+        let th = t.as_dvec3().normalize();
+        let mut mask = [0; MASK_WORDS];
+        for &b in &self.candidates[bin_q] {
+            let b = usize::from(b);
+            let (cb, cos_visit) = self.visit[b];
+            if cb.dot(th).abs() >= cos_visit {
+                mask[b / 64] |= 1 << (b % 64);
+            }
+        }
+        mask
+    }
+
     /// Whether some target point lies within `r` of `q` (inclusive) with `|t_p · t| ≥ cos θ`.
-    /// `bins` is scratch space (the query's candidate bins, filled on the first dense cell).
-    pub(crate) fn has_match(&self, q: Vec3, t: Vec3, bins: &mut Vec<u16>) -> bool {
+    pub(crate) fn has_match(&self, q: Vec3, t: Vec3) -> bool {
         let s = q * self.inv_cell;
         let c = cell_key(s);
         let frac = s - s.floor();
@@ -273,30 +311,36 @@ impl MatchGrid {
         let reach = 1.0 + 1e-3 + 1e-6 * s.abs().max_element();
         let reach2 = reach * reach;
         let bin_q = dir_bin(t);
-        let mut filled = false;
-        let mut visit_cell = |key: [i32; 3], bins: &mut Vec<u16>| -> bool {
+        let whole = self.all_bins || bin_q == ZERO_BIN;
+        // Filled on the first dense cell.
+        let mut mask: Option<BinMask> = None;
+        let mut visit_cell = |key: [i32; 3]| -> bool {
             let Some(cell) = self.cells.get(&key) else {
                 return false;
             };
-            if cell.bins == u32::MAX || self.all_bins || bin_q == ZERO_BIN {
+            if cell.dense == u32::MAX || whole {
                 return self.scan(cell.start, cell.end, q, t);
             }
-            if !filled {
-                filled = true;
-                bins.clear();
-                let th = t.as_dvec3().normalize();
-                bins.extend(self.candidates[bin_q].iter().copied().filter(|&b| {
-                    let (cb, cos_visit) = self.visit[usize::from(b)];
-                    cb.dot(th).abs() >= cos_visit
-                }));
+            let dense = &self.dense[cell.dense as usize];
+            let want = mask.get_or_insert_with(|| self.query_mask(t, bin_q));
+            let mut rank = dense.at as usize;
+            for w in 0..MASK_WORDS {
+                let have = dense.mask[w];
+                let mut hit = have & want[w];
+                while hit != 0 {
+                    let bit = hit.trailing_zeros();
+                    hit &= hit - 1;
+                    // Rank of this bin among the cell's non-empty bins.
+                    let k = rank + (have & ((1u64 << bit) - 1)).count_ones() as usize;
+                    if self.scan(self.offsets[k], self.offsets[k + 1], q, t) {
+                        return true;
+                    }
+                }
+                rank += have.count_ones() as usize;
             }
-            let starts = &self.bin_starts[cell.bins as usize * (BINS + 1)..][..BINS + 1];
-            bins.iter().any(|&b| {
-                let b = usize::from(b);
-                self.scan(starts[b], starts[b + 1], q, t)
-            })
+            false
         };
-        if visit_cell(c, bins) {
+        if visit_cell(c) {
             return true;
         }
         for d in NEIGHBOURS {
@@ -312,7 +356,7 @@ impl MatchGrid {
             if gap2 > reach2 {
                 continue;
             }
-            if visit_cell([c[0] + d[0], c[1] + d[1], c[2] + d[2]], bins) {
+            if visit_cell([c[0] + d[0], c[1] + d[1], c[2] + d[2]]) {
                 return true;
             }
         }
@@ -429,13 +473,12 @@ mod tests {
             }
             let grid = MatchGrid::new(&gp, &gt, r, min_cos);
             assert!(
-                grid.cells.values().all(|c| c.bins != u32::MAX),
+                grid.cells.values().all(|c| c.dense != u32::MAX),
                 "every cell is dense"
             );
-            let mut bins = Vec::new();
             let missed = queries
                 .iter()
-                .filter(|(q, t)| !grid.has_match(*q, *t, &mut bins))
+                .filter(|(q, t)| !grid.has_match(*q, *t))
                 .count();
             assert_eq!(missed, 0, "{deg}°: {missed} of {} missed", queries.len());
             // Just past θ the same pairs fail (the cases sit at the threshold).
@@ -445,7 +488,7 @@ mod tests {
                     let d = gt[gp.iter().position(|p| p == q).expect("own point")];
                     let axis = d.cross(*t).normalize();
                     let t2 = glam::Quat::from_axis_angle(axis, 2e-3) * *t;
-                    grid.has_match(*q, t2, &mut bins)
+                    grid.has_match(*q, t2)
                 })
                 .count();
             assert_eq!(past, 0, "{deg}°");
