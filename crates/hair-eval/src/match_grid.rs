@@ -324,9 +324,8 @@ impl MatchGrid {
             let dense = &self.dense[cell.dense as usize];
             let want = mask.get_or_insert_with(|| self.query_mask(t, bin_q));
             let mut rank = dense.at as usize;
-            for w in 0..MASK_WORDS {
-                let have = dense.mask[w];
-                let mut hit = have & want[w];
+            for (&have, &want) in dense.mask.iter().zip(want.iter()) {
+                let mut hit = have & want;
                 while hit != 0 {
                     let bit = hit.trailing_zeros();
                     hit &= hit - 1;
