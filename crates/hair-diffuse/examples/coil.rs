@@ -1,10 +1,17 @@
-//! Diagnostics of Stage II on a constrained coil (the bun): per surface region, how many
-//! Stage II orientations disagree in sign with the GT tangent of the nearest strand point, and
-//! the volume error split by GT region.
+//! Diagnostics of Stage II on a constrained coil (the bun) and of the volume error: per
+//! surface region, how many Stage II orientations disagree in sign with the GT tangent of the
+//! nearest strand point; opposing coil edges; the gathered error by distance from the bun and
+//! height above the scalp; the coil's error by distance from the bun axis; the Stage I
+//! directions against the coarse GT (`Reference::coarse`, 5 mm) and the volume error against
+//! it, oriented and sign-folded.
 //!
 //! ```text
-//! cargo run --release -p hair-diffuse --example coil -- [medium|full] [samples] [style]
+//! [LIFT=deg] [ROOT=m] [RIM=m] [REVERSE=1] \
+//!   cargo run --release -p hair-diffuse --example coil -- [medium|full] [samples] [style]
 //! ```
+//! `LIFT`/`ROOT`/`RIM` set `ScalpBoundary::Gathered`; `REVERSE` selects `CoilWrap::Reverse`.
+
+#![allow(clippy::needless_range_loop)] // diagnostics index several parallel arrays
 
 #[path = "../tests/support/gt_case.rs"]
 mod gt_case;
@@ -275,6 +282,85 @@ fn main() {
                     let k = (*n).max(1) as f64;
                     format!("{:.0}°/{:.2}/{:.2}({n})", e / k, g / k, o / k)
                 })
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    {
+        // Surface nodes: unoriented angle of the Stage I direction to the coarse GT (5 mm),
+        // and the coarse GT's coherence there; volume nodes of the coil by coarse coherence.
+        let (mut a, mut coh, mut n) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..m {
+            if inputs.regions[i] == Region::Scalp || d.stage1.directions[i] == glam::Vec3::ZERO {
+                continue;
+            }
+            let Some(c) = setup.gt.coarse(pos[i]) else {
+                continue;
+            };
+            if c.orientation == glam::Vec3::ZERO {
+                continue;
+            }
+            a += f64::from(d.stage1.directions[i].dot(c.orientation).abs().min(1.0))
+                .acos()
+                .to_degrees();
+            coh += f64::from(c.coherence);
+            n += 1;
+        }
+        let k = n.max(1) as f64;
+        eprintln!(
+            "surface nodes ({n}): Stage I direction vs coarse GT (unoriented) {:.1}°, coarse coherence {:.2}",
+            a / k,
+            coh / k
+        );
+        {
+            // All volume nodes: coarse error oriented / unoriented, coarse coherence.
+            let (mut eo, mut eu, mut ch, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+            for i in m..graph.len() {
+                let Some(c) = setup.gt.coarse(pos[i]) else {
+                    continue;
+                };
+                if c.orientation == glam::Vec3::ZERO {
+                    continue;
+                }
+                let e = f64::from(d.stage3.orientations[i].dot(c.orientation).clamp(-1.0, 1.0))
+                    .acos()
+                    .to_degrees();
+                eo += e;
+                eu += e.min(180.0 - e);
+                ch += f64::from(c.coherence);
+                n += 1;
+            }
+            let k = n.max(1) as f64;
+            eprintln!(
+                "volume nodes ({n}): coarse error {:.1}° oriented, {:.1}° unoriented; coarse coherence {:.2}",
+                eo / k,
+                eu / k,
+                ch / k
+            );
+        }
+        let mut cb = [(0.0f64, 0usize); 5];
+        for i in m..graph.len() {
+            let Some(c) = setup.gt.coarse(pos[i]) else {
+                continue;
+            };
+            if c.orientation == glam::Vec3::ZERO {
+                continue;
+            }
+            let (j, _) = setup.gt.nearest(pos[i]);
+            if case.regions[j] != hair_synth::Region::Constrained {
+                continue;
+            }
+            let e = f64::from(d.stage3.orientations[i].dot(c.orientation).clamp(-1.0, 1.0))
+                .acos()
+                .to_degrees();
+            let b = ((c.coherence * 5.0) as usize).min(4);
+            cb[b].0 += e;
+            cb[b].1 += 1;
+        }
+        eprintln!(
+            "constrained volume nodes by coarse coherence (0.2 bins): coarse error {}",
+            cb.iter()
+                .map(|(e, n)| format!("{:.0}°({n})", e / (*n).max(1) as f64))
                 .collect::<Vec<_>>()
                 .join(" ")
         );

@@ -9,7 +9,9 @@
 //! `medium`: `SynthOptions::medium()` generations; `full`: the full-size cases under
 //! `target/synth/<style>/` (written by `cargo xtask synth`). Default: `medium 10000` and the
 //! styles bob, ponytail, bun, long_straight. Prints a Markdown table of mean / p90 oriented
-//! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained.
+//! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained, by both
+//! metrics of `support/gt_case.rs` (knn: 8 nearest GT tangents; coarse:
+//! `Reference::coarse(p, GT_FIELD_RADIUS)`).
 //!
 //! Measured 2026-12-15 (full-size cases, 10k nodes; mean/p90 °, all scored volume nodes):
 //!
@@ -33,8 +35,8 @@ mod gt_case;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use gt_case::{Ablation, Case, Errors, Setup};
-use hair_diffuse::{DiffusionOptions, ScalpBoundary};
+use gt_case::{Ablation, Case, Errors, Metric, Setup};
+use hair_diffuse::{CoilWrap, DiffusionOptions, ScalpBoundary};
 use hair_synth::{Style, SynthOptions};
 
 fn variants() -> Vec<(&'static str, DiffusionOptions)> {
@@ -46,6 +48,10 @@ fn variants() -> Vec<(&'static str, DiffusionOptions)> {
         ("paper (scalp normal)", paper),
         ("w_t 100, w_n 1", soft),
         ("default (gathered scalp)", DiffusionOptions::default()),
+        (
+            "default, coil wrap reversed",
+            DiffusionOptions::default().with_coil_wrap(CoilWrap::Reverse),
+        ),
     ];
     if std::env::var_os("GT_SWEEP").is_some() {
         // Sensitivity of the gathered boundary to its parameters.
@@ -91,8 +97,8 @@ fn main() {
         .collect();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     println!("preset {preset}, {samples} nodes; cells: mean/p90 ° (scored nodes)\n");
-    println!("| style | variant | all | loose | gathering | constrained |");
-    println!("|---|---|---|---|---|---|");
+    println!("| style | variant | metric | all | loose | gathering | constrained |");
+    println!("|---|---|---|---|---|---|---|");
     for name in &styles {
         let style = Style::from_name(name).expect("a hair-synth style name");
         let t = Instant::now();
@@ -113,14 +119,17 @@ fn main() {
             diag(&setup, &variants());
         }
         for (label, opts) in variants() {
-            let (all, parts) = setup.errors_by_region(Ablation::None, &opts);
-            println!(
-                "| {name} | {label} | {} | {} | {} | {} |",
-                cell(&all),
-                cell(&parts[0]),
-                cell(&parts[1]),
-                cell(&parts[2])
-            );
+            let scores = setup.scored(Ablation::None, &opts, None);
+            for (metric, mname) in [(Metric::Knn, "knn"), (Metric::Coarse, "coarse")] {
+                let (all, parts) = scores.by_region(metric);
+                println!(
+                    "| {name} | {label} | {mname} | {} | {} | {} | {} |",
+                    cell(&all),
+                    cell(&parts[0]),
+                    cell(&parts[1]),
+                    cell(&parts[2])
+                );
+            }
         }
     }
 }

@@ -7,8 +7,11 @@
 //! GT region of that point (scalp from Ω's scalp labels; one constraint group for the tie), a
 //! parting flag within 1 cm of the GT parting curve, and the GT parting as a barrier strip
 //! (5 mm under the scalp to 8 cm above it). The error of a volume node is the oriented angle
-//! between its Stage III orientation and the GT orientation there (normalised mean of the
-//! tangents of the 8 nearest GT points), over the volume nodes with a GT point within 1 cm.
+//! between its Stage III orientation and the GT orientation there, by two metrics, both
+//! printed: **knn** (normalised mean of the tangents of the 8 nearest GT points, over the
+//! volume nodes with a GT point within 1 cm; the issue's bounds are asserted on it where they
+//! hold) and **coarse** (`hair_synth::Reference::coarse(p, GT_FIELD_RADIUS).orientation`, the
+//! tangents averaged over a 5 mm ball, over the nodes with GT points within 5 mm).
 //!
 //! **Scalp boundary.** With the paper's Stage III (`w_t = 10`, `w_n = 1e6`, every scalp node
 //! anchored to its normal: [`ScalpBoundary::Normal`]) the gathered shell of the ponytail — hair
@@ -18,16 +21,19 @@
 //! the hairline, and lays the scalp target into the tangent plane under gathering hair:
 //! 11.8° / 25.6°. Also asserted: the soft weights of the previous session (`w_t = 100`,
 //! `w_n = 1`, [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
-//! envelope): ponytail and bob at the issue's bounds, the bun at a measured floor (its coil's
-//! circulation sense is not observable from unoriented directions; see the crate report).
+//! envelope): ponytail and bob at the issue's bounds, the bun at measured floors on both
+//! metrics. The bun's coil: Stage II orients it by consistency (one wrap, no seam: asserted);
+//! its wrap sense is not observable from unoriented inputs, both senses are reported
+//! ([`CoilWrap`]).
 
 #[path = "support/gt_case.rs"]
 mod gt_case;
 
 use std::sync::OnceLock;
 
-use gt_case::{Ablation, Case, Errors, Setup};
-use hair_diffuse::{DiffusionOptions, ScalpBoundary};
+use gt_case::{Ablation, Case, Errors, Metric, Setup};
+use hair_diffuse::{CoilWrap, DiffusionOptions, ScalpBoundary, diffuse};
+use hair_semantics::Region;
 use hair_synth::{Style, SynthOptions};
 
 /// Mean oriented error bound (degrees).
@@ -42,11 +48,19 @@ const WORSEN_P90_DEG: f64 = 5.0;
 /// distance of the GT parting curve (metres).
 const PARTING_ZONE: f32 = 0.03;
 
-/// Bun (medium case, default options) mean bound: a measured floor (18.25° observed), not the
-/// issue's target (degrees).
-const BUN_FLOOR_MEAN_DEG: f64 = 19.0;
-/// Bun (medium case, default options) p90 bound: a measured floor (40.3° observed; degrees).
-const BUN_FLOOR_P90_DEG: f64 = 42.0;
+/// Bun (medium case, default options, knn GT) mean bound: a measured floor (17.18° observed
+/// since Stage II orients the coil by consistency; 18.25° before), not the issue's target
+/// (degrees).
+const BUN_FLOOR_MEAN_DEG: f64 = 18.0;
+/// Bun (medium case, default options, knn GT) p90 bound: a measured floor (38.24° observed;
+/// 40.3° before; degrees).
+const BUN_FLOOR_P90_DEG: f64 = 39.5;
+/// Bun (medium case, default options, coarse GT) mean floor (16.7° observed; degrees). The
+/// full-size case at 100k nodes meets the issue's bounds on the coarse GT (14.2° / 34.3°, see
+/// `examples/gt_table.rs`), not this medium one.
+const BUN_COARSE_FLOOR_MEAN_DEG: f64 = 17.5;
+/// Bun (medium case, default options, coarse GT) p90 floor (39.7° observed; degrees).
+const BUN_COARSE_FLOOR_P90_DEG: f64 = 41.0;
 
 /// The paper's Stage III boundary (every scalp node along its normal).
 fn paper_options() -> DiffusionOptions {
@@ -74,6 +88,16 @@ fn gt_options() -> DiffusionOptions {
     o.w_surface = 100.0;
     o.w_scalp = 1.0;
     o
+}
+
+/// Prints both metrics of `setup` with `opts` and asserts the issue's bounds on the knn metric
+/// (the old one, which holds here); returns `(knn, coarse)`.
+fn check_both(name: &str, setup: &Setup, opts: &DiffusionOptions) -> (Errors, Errors) {
+    let s = setup.scored(Ablation::None, opts, None);
+    let (knn, coarse) = (s.errors(Metric::Knn), s.errors(Metric::Coarse));
+    eprintln!("{name}, coarse GT (5 mm): {coarse}");
+    check_accuracy(&format!("{name}, knn GT"), &knn);
+    (knn, coarse)
 }
 
 fn check_accuracy(name: &str, e: &Errors) {
@@ -104,8 +128,11 @@ fn ponytail_fixture_accuracy_and_ablations() {
     let setup = Setup::new(&Case::fixture("ponytail"));
     let paper = setup.errors_with(Ablation::None, &paper_options());
     eprintln!("ponytail, paper's scalp normal (not asserted): {paper}");
-    let default = setup.errors(Ablation::None);
-    check_accuracy("ponytail, defaults (gathered scalp boundary)", &default);
+    let (default, _) = check_both(
+        "ponytail, defaults (gathered scalp boundary)",
+        &setup,
+        &DiffusionOptions::default(),
+    );
     assert!(
         default.mean + 10.0 <= paper.mean,
         "the gathered scalp boundary must beat the paper's normal: {default} vs {paper}"
@@ -145,14 +172,17 @@ fn ponytail_medium_accuracy() {
     let setup = medium(Style::Ponytail);
     let paper = setup.errors_with(Ablation::None, &paper_options());
     eprintln!("medium ponytail, paper's scalp normal (not asserted): {paper}");
-    check_accuracy("medium ponytail, defaults", &setup.errors(Ablation::None));
+    check_both(
+        "medium ponytail, defaults",
+        setup,
+        &DiffusionOptions::default(),
+    );
 }
 
 #[test]
 fn bob_medium_accuracy() {
     let setup = medium(Style::Bob);
-    let default = setup.errors(Ablation::None);
-    check_accuracy("medium bob, defaults", &default);
+    let (default, _) = check_both("medium bob, defaults", setup, &DiffusionOptions::default());
     // No gathering on a bob: the default boundary is the paper's there.
     let paper = setup.errors_with(Ablation::None, &paper_options());
     assert!(
@@ -165,14 +195,69 @@ fn bob_medium_accuracy() {
 fn bun_medium_floor() {
     let setup = medium(Style::Bun);
     let paper = setup.errors_with(Ablation::None, &paper_options());
-    let default = setup.errors(Ablation::None);
-    eprintln!("medium bun: paper's scalp normal {paper}; defaults {default}");
+    let s = setup.scored(Ablation::None, &DiffusionOptions::default(), None);
+    let (default, coarse) = (s.errors(Metric::Knn), s.errors(Metric::Coarse));
+    eprintln!("medium bun: paper's scalp normal {paper}; defaults {default}; coarse GT {coarse}");
     assert!(default.samples > 2000, "{default}");
     assert!(
         default.mean <= BUN_FLOOR_MEAN_DEG && default.p90 <= BUN_FLOOR_P90_DEG,
         "medium bun above its floor ({BUN_FLOOR_MEAN_DEG}° / {BUN_FLOOR_P90_DEG}°): {default}"
     );
+    assert!(
+        coarse.mean <= BUN_COARSE_FLOOR_MEAN_DEG && coarse.p90 <= BUN_COARSE_FLOOR_P90_DEG,
+        "medium bun above its coarse floor: {coarse}"
+    );
     assert!(default.mean + 10.0 <= paper.mean, "{default} vs {paper}");
+}
+
+/// The bun's coil gets one wrap: no two neighbouring constrained surface nodes oppose, in
+/// either wrap sense; `CoilWrap::Auto` gives the GT's sense (its coil within 60° on average),
+/// `Reverse` the other (worse than 120°), and both leave the gathered hair alone.
+#[test]
+fn bun_coil_has_one_wrap_and_both_senses_are_reported() {
+    let setup = medium(Style::Bun);
+    let graph = setup.graph(true, true);
+    let inputs = &setup.nodes.inputs;
+    let m = graph.surface_count();
+    let mut region_errors = Vec::new();
+    for wrap in [CoilWrap::Auto, CoilWrap::Reverse] {
+        let opts = DiffusionOptions::default().with_coil_wrap(wrap);
+        let d = diffuse(&graph, inputs, &opts).expect("diffuse");
+        let o = &d.stage2.orientations;
+        let constrained = |i: usize| matches!(inputs.regions[i], Region::Constrained { .. });
+        let (mut edges, mut oppose) = (0usize, 0usize);
+        for (i, j) in graph.edges() {
+            if i < m && j < m && constrained(i) && constrained(j) {
+                edges += 1;
+                if o[i].dot(o[j]) < -0.5 {
+                    oppose += 1;
+                }
+            }
+        }
+        let rep = &d.stage2.report;
+        eprintln!("medium bun, {wrap:?}: {oppose} of {edges} coil edges oppose; {rep:?}");
+        assert!(edges > 300, "{edges}");
+        assert_eq!(oppose, 0, "{wrap:?}: the coil has a seam");
+        assert_eq!(rep.coil_pieces, 1, "{rep:?}");
+        let s = setup.score_field(&graph, &d.stage3.orientations, None);
+        let (all, parts) = s.by_region(Metric::Knn);
+        let (call, cparts) = s.by_region(Metric::Coarse);
+        eprintln!(
+            "medium bun, {wrap:?}: all {all} / coarse {call}; gathering {} / coarse {}; \
+             coil {} / coarse {}",
+            parts[1], cparts[1], parts[2], cparts[2]
+        );
+        region_errors.push((parts[1], parts[2]));
+    }
+    let (auto, rev) = (&region_errors[0], &region_errors[1]);
+    assert!(auto.1.mean < 60.0, "Auto coil {}", auto.1);
+    assert!(rev.1.mean > 120.0, "Reverse coil {}", rev.1);
+    assert!(
+        (auto.0.mean - rev.0.mean).abs() < 1.0,
+        "{} vs {}",
+        auto.0,
+        rev.0
+    );
 }
 
 #[test]
@@ -184,7 +269,7 @@ fn bob_fixture_accuracy_and_ablations() {
         !setup.barrier.is_empty(),
         "the GT parting gives a barrier strip"
     );
-    check_accuracy("bob, defaults", &setup.errors(Ablation::None));
+    check_both("bob, defaults", &setup, &DiffusionOptions::default());
     check_accuracy(
         "bob, paper's scalp normal",
         &setup.errors_with(Ablation::None, &paper_options()),

@@ -1,9 +1,14 @@
-//! Shared by `tests/gt.rs` and `examples/slice.rs`: a hair-synth case turned into perfect
-//! surface inputs for the diffusion, and the oriented error of the volume field against the
-//! GT strands.
+//! Shared by `tests/gt.rs` and the examples: a hair-synth case turned into perfect surface
+//! inputs for the diffusion, and the oriented error of the volume field against the GT strands,
+//! by two metrics ([`Score`]): **knn** (GT at a node = normalised mean tangent of the
+//! [`GT_K`] nearest GT points, nearest within [`GT_MAX_DISTANCE`]; the metric of sessions 1–3)
+//! and **coarse** (GT = `hair_synth::Reference::coarse(p, GT_FIELD_RADIUS).orientation`, the
+//! tangents averaged over a 5 mm ball — what a direction field can represent where strands
+//! interleave, e.g. curls with a random phase per strand).
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use glam::Vec3;
 use hair_align::{HairVolume, SubtractOptions, subtract_bust};
@@ -52,6 +57,8 @@ pub struct Case {
     pub regions: Vec<GtRegion>,
     /// GT parting curve on the scalp.
     pub parting: Option<Vec<Vec3>>,
+    /// The GT as hair-synth's queryable reference (coarse-grained field).
+    pub reference: Arc<hair_synth::Reference>,
 }
 
 impl Case {
@@ -94,6 +101,7 @@ impl Case {
             parting: gt
                 .parting
                 .map(|p| p.into_iter().map(Vec3::from_array).collect()),
+            reference: Arc::new(hair_synth::Reference::load(dir).expect("GT reference")),
         }
     }
 
@@ -111,6 +119,7 @@ impl Case {
             points: c.groom.points().to_vec(),
             regions: c.regions.clone(),
             parting: c.parting.clone(),
+            reference: Arc::new(hair_synth::Reference::from_case(&c)),
             full: c.full,
         }
     }
@@ -154,6 +163,7 @@ pub struct Gt {
     tree: ImmutableKdTree<f32, 3>,
     tangents: Vec<Vec3>,
     regions: Vec<GtRegion>,
+    reference: Arc<hair_synth::Reference>,
 }
 
 impl Gt {
@@ -163,7 +173,19 @@ impl Gt {
             tree: ImmutableKdTree::new_from_slice(&pts).expect("kd-tree"),
             tangents: case.tangents.clone(),
             regions: case.regions.clone(),
+            reference: case.reference.clone(),
         }
+    }
+    /// Coarse-grained GT orientation at `p`
+    /// (`Reference::coarse(p, GT_FIELD_RADIUS).orientation`), if GT points lie within
+    /// [`hair_synth::GT_FIELD_RADIUS`] and their tangents do not cancel.
+    pub fn coarse_at(&self, p: Vec3) -> Option<Vec3> {
+        let c = self.reference.coarse(p, hair_synth::GT_FIELD_RADIUS)?;
+        (c.orientation != Vec3::ZERO).then_some(c.orientation)
+    }
+    /// The full coarse-grained GT at `p` (coherence, anisotropy, count).
+    pub fn coarse(&self, p: Vec3) -> Option<hair_synth::CoarseGt> {
+        self.reference.coarse(p, hair_synth::GT_FIELD_RADIUS)
     }
     /// Nearest GT point and its distance (metres).
     pub fn nearest(&self, p: Vec3) -> (usize, f32) {
@@ -378,10 +400,12 @@ impl Setup {
         opts: &DiffusionOptions,
         zone: Option<(&[Vec3], f32)>,
     ) -> Errors {
-        self.scored(ablation, opts, zone)
-            .into_iter()
-            .map(|(e, _)| e)
-            .collect::<Errors>()
+        self.scored(ablation, opts, zone).knn()
+    }
+
+    /// Both metrics of `ablation` with `opts`: `(knn, coarse)`.
+    pub fn scores(&self, ablation: Ablation, opts: &DiffusionOptions) -> Scores {
+        self.scored(ablation, opts, None)
     }
 
     /// Errors split by the GT region of the nearest GT point: `[loose, gathering,
@@ -391,32 +415,29 @@ impl Setup {
         ablation: Ablation,
         opts: &DiffusionOptions,
     ) -> (Errors, [Errors; 3]) {
-        let s = self.scored(ablation, opts, None);
-        let all = s.iter().map(|(e, _)| *e).collect::<Errors>();
-        let part = |r: GtRegion| {
-            s.iter()
-                .filter(|(_, g)| *g == r)
-                .map(|(e, _)| *e)
-                .collect::<Errors>()
-        };
-        (
-            all,
-            [
-                part(GtRegion::Loose),
-                part(GtRegion::Gathering),
-                part(GtRegion::Constrained),
-            ],
-        )
+        self.scored(ablation, opts, None).by_region(Metric::Knn)
     }
 
-    /// Oriented error (degrees) and GT region of every scored volume node.
-    fn scored(
+    /// Both metrics' errors of every scored volume node of `ablation` with `opts`, within
+    /// `zone.1` metres of the polyline `zone.0` if given.
+    pub fn scored(
         &self,
         ablation: Ablation,
         opts: &DiffusionOptions,
         zone: Option<(&[Vec3], f32)>,
-    ) -> Vec<(f64, GtRegion)> {
+    ) -> Scores {
         let (graph, o) = self.run_with(ablation, opts);
+        self.score_field(&graph, &o, zone)
+    }
+
+    /// Both metrics' errors of the volume nodes of `graph` for the field `o` (one orientation
+    /// per graph node).
+    pub fn score_field(
+        &self,
+        graph: &SampleGraph,
+        o: &[Vec3],
+        zone: Option<(&[Vec3], f32)>,
+    ) -> Scores {
         let mut e = Vec::new();
         let m = graph.surface_count();
         for (&p, oi) in graph.positions()[m..].iter().zip(&o[m..]) {
@@ -427,14 +448,81 @@ impl Setup {
             {
                 continue;
             }
-            let Some(t) = self.gt.orientation_at(p) else {
+            let angle = |t: Vec3| f64::from(oi.dot(t)).clamp(-1.0, 1.0).acos().to_degrees();
+            let knn = self.gt.orientation_at(p).map(angle);
+            let coarse = self.gt.coarse_at(p).map(angle);
+            if knn.is_none() && coarse.is_none() {
                 continue;
-            };
-            let c = f64::from(oi.dot(t)).clamp(-1.0, 1.0);
+            }
             let (j, _) = self.gt.nearest(p);
-            e.push((c.acos().to_degrees(), self.gt.regions[j]));
+            e.push(Score {
+                knn,
+                coarse,
+                region: self.gt.regions[j],
+            });
         }
-        e
+        Scores(e)
+    }
+}
+
+/// Which GT a node's error is measured against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    /// Normalised mean tangent of the [`GT_K`] nearest GT points (nearest within
+    /// [`GT_MAX_DISTANCE`]).
+    Knn,
+    /// `Reference::coarse(p, GT_FIELD_RADIUS).orientation` (GT points within 5 mm).
+    Coarse,
+}
+
+/// Oriented errors (degrees) of one volume node by both metrics (`None` where that GT is
+/// undefined) and the GT region of its nearest GT point.
+#[derive(Clone, Copy, Debug)]
+pub struct Score {
+    /// Against the k-nearest GT.
+    pub knn: Option<f64>,
+    /// Against the coarse-grained GT.
+    pub coarse: Option<f64>,
+    /// GT region of the nearest GT point.
+    pub region: GtRegion,
+}
+
+/// The scores of a field's volume nodes.
+#[derive(Clone, Debug)]
+pub struct Scores(pub Vec<Score>);
+
+impl Scores {
+    /// Errors by `metric` over the nodes where it is defined.
+    pub fn errors(&self, metric: Metric) -> Errors {
+        self.0
+            .iter()
+            .filter_map(|s| match metric {
+                Metric::Knn => s.knn,
+                Metric::Coarse => s.coarse,
+            })
+            .collect()
+    }
+    /// [`Self::errors`] with [`Metric::Knn`].
+    pub fn knn(&self) -> Errors {
+        self.errors(Metric::Knn)
+    }
+    /// [`Self::errors`] with [`Metric::Coarse`].
+    pub fn coarse(&self) -> Errors {
+        self.errors(Metric::Coarse)
+    }
+    /// All nodes and per GT region `[loose, gathering, constrained]`.
+    pub fn by_region(&self, metric: Metric) -> (Errors, [Errors; 3]) {
+        let part = |r: GtRegion| {
+            Scores(self.0.iter().filter(|s| s.region == r).copied().collect()).errors(metric)
+        };
+        (
+            self.errors(metric),
+            [
+                part(GtRegion::Loose),
+                part(GtRegion::Gathering),
+                part(GtRegion::Constrained),
+            ],
+        )
     }
 }
 
