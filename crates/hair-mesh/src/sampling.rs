@@ -769,79 +769,12 @@ fn face_areas(mesh: &TriMesh) -> Vec<f64> {
         .collect()
 }
 
-/// A guide table over a non-decreasing CDF: `count_le(x)` equals
-/// `cdf.partition_point(|&c| c <= x)` exactly, with a search only inside one of `cdf.len()`
-/// equal buckets of `[0, total)` (about one comparison instead of ~log₂ n cache misses).
-struct CdfGuide {
-    /// `first[k] = #{c ≤ t_k}`, `t_k = k · total / m` (`m + 1` entries).
-    first: Vec<u32>,
-    total: f64,
-    m: usize,
-}
-
-impl CdfGuide {
-    fn new(cdf: &[f64], total: f64) -> CdfGuide {
-        let m = cdf.len().max(1);
-        let mut first = Vec::with_capacity(m + 1);
-        let mut j = 0usize;
-        for k in 0..=m {
-            let t = Self::threshold(total, m, k);
-            while j < cdf.len() && cdf[j] <= t {
-                j += 1;
-            }
-            first.push(j as u32);
-        }
-        CdfGuide { first, total, m }
-    }
-
-    #[inline]
-    fn threshold(total: f64, m: usize, k: usize) -> f64 {
-        k as f64 * total / m as f64
-    }
-
-    /// `#{j : cdf[j] ≤ x}` (the `cdf` given to [`CdfGuide::new`]).
-    #[inline]
-    fn count_le(&self, cdf: &[f64], x: f64) -> usize {
-        if !(x.is_finite() && self.total > 0.0) {
-            return cdf.partition_point(|&c| c <= x);
-        }
-        let t = |k| Self::threshold(self.total, self.m, k);
-        let mut k = ((x / self.total * self.m as f64).max(0.0) as usize).min(self.m - 1);
-        // Rounding may put x one bucket off: move to the k with t_k ≤ x < t_{k+1}.
-        while k > 0 && t(k) > x {
-            k -= 1;
-        }
-        while k + 1 < self.m && t(k + 1) <= x {
-            k += 1;
-        }
-        if t(k) > x {
-            // x below t_0 = 0: no lower bound from the table.
-            return cdf.partition_point(|&c| c <= x);
-        }
-        // Every c before first[k] is ≤ t_k ≤ x; with k + 1 < m every c from first[k + 1]
-        // on is > t_{k+1} > x.
-        let lo = self.first[k] as usize;
-        let hi = if k + 1 < self.m {
-            self.first[k + 1] as usize
-        } else {
-            cdf.len()
-        };
-        lo + cdf[lo..hi].partition_point(|&c| c <= x)
-    }
-}
-
-/// Candidates per parallel block of [`poisson_surface`].
-const SURFACE_BLOCK: usize = 8192;
-/// Random draws per surface candidate (one `f64`, two `f32`, one PCG step each).
-const DRAWS_PER_CANDIDATE: u128 = 3;
-
 /// Poisson-disk samples on the surface of `mesh` with minimum Euclidean distance `radius`:
 /// `surface_candidates_per_r2 · A / r²` area-uniform candidates, accepted in random order when
 /// no accepted sample is closer than `radius`.
 ///
-/// The candidates are drawn in parallel blocks, each starting its generator at the stream
-/// position the serial draw would have reached (`Pcg64Mcg::advance`), so the candidates, and
-/// with the serial acceptance pass the result, do not depend on the thread count.
+/// The face areas are computed in parallel (summed in face order); candidates are drawn and
+/// accepted serially, so the result does not depend on the thread count.
 ///
 /// # Units
 /// `radius` in metres.
@@ -872,44 +805,27 @@ pub fn poisson_surface(
             max_cells: options.max_cells,
         });
     }
-    let n = candidates as usize;
-    if n == 0 || cdf.is_empty() {
-        return Ok(SurfaceSamples::default());
-    }
-    let guide = CdfGuide::new(&cdf, total);
-    let rng0 = Pcg64Mcg::seed_from_u64(options.seed);
-    let pool: Vec<(Vec3, u32, [f32; 3])> = (0..n.div_ceil(SURFACE_BLOCK))
-        .into_par_iter()
-        .flat_map_iter(|block| {
-            let start = block * SURFACE_BLOCK;
-            let mut rng = rng0.clone();
-            rng.advance(DRAWS_PER_CANDIDATE * start as u128);
-            let (cdf, guide) = (&cdf, &guide);
-            (start..(start + SURFACE_BLOCK).min(n)).map(move |_| {
-                let x: f64 = rng.random::<f64>() * total;
-                let f = guide.count_le(cdf, x).min(cdf.len() - 1);
-                // Uniform barycentrics: reflect the unit square onto the triangle.
-                let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
-                if u + v > 1.0 {
-                    u = 1.0 - u;
-                    v = 1.0 - v;
-                }
-                let bary = [1.0 - u - v, u, v];
-                let [a, b, c] = mesh.face_positions(f);
-                let p = (a.as_dvec3() * bary[0] as f64
-                    + b.as_dvec3() * bary[1] as f64
-                    + c.as_dvec3() * bary[2] as f64)
-                    .as_vec3();
-                (p, f as u32, bary)
-            })
-        })
-        .collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
     let mut out = SurfaceSamples::default();
-    for (p, f, bary) in pool {
+    for _ in 0..candidates as usize {
+        let x: f64 = rng.random::<f64>() * total;
+        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
+        // Uniform barycentrics: reflect the unit square onto the triangle.
+        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+        if u + v > 1.0 {
+            u = 1.0 - u;
+            v = 1.0 - v;
+        }
+        let bary = [1.0 - u - v, u, v];
+        let [a, b, c] = mesh.face_positions(f);
+        let p = (a.as_dvec3() * bary[0] as f64
+            + b.as_dvec3() * bary[1] as f64
+            + c.as_dvec3() * bary[2] as f64)
+            .as_vec3();
         if !grid.conflicts(p) {
             grid.insert(p);
             out.points.push(p);
-            out.faces.push(f);
+            out.faces.push(f as u32);
             out.barycentrics.push(bary);
         }
     }
@@ -945,47 +861,4 @@ pub fn radius_for_area_count(area_m2: f64, count: usize) -> Result<f32, Sampling
         });
     }
     Ok((AREA_DENSITY * area_m2 / count as f64).sqrt() as f32)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    #[test]
-    fn advancing_the_generator_skips_three_draws_per_candidate() {
-        let mut serial = Pcg64Mcg::seed_from_u64(7);
-        for _ in 0..5 {
-            let _: f64 = serial.random();
-            let _: f32 = serial.random();
-            let _: f32 = serial.random();
-        }
-        let mut jumped = Pcg64Mcg::seed_from_u64(7);
-        jumped.advance(5 * DRAWS_PER_CANDIDATE);
-        assert_eq!(serial.random::<u64>(), jumped.random::<u64>());
-    }
-
-    proptest! {
-        /// The guide table answers exactly like a binary search, with zero-width steps
-        /// (degenerate faces), the ends and values beyond them.
-        #[test]
-        fn cdf_guide_equals_partition_point(
-            steps in proptest::collection::vec(prop_oneof![Just(0.0f64), 0.0f64..1.0], 1..200),
-            probes in proptest::collection::vec(-0.1f64..1.1, 1..100),
-        ) {
-            let mut cdf = Vec::new();
-            let mut total = 0.0;
-            for s in &steps {
-                total += s;
-                cdf.push(total);
-            }
-            let guide = CdfGuide::new(&cdf, total);
-            let mut xs: Vec<f64> = probes.iter().map(|p| p * total).collect();
-            xs.extend(cdf.iter().copied());
-            xs.extend([0.0, total, f64::NAN, f64::INFINITY, -0.0]);
-            for x in xs {
-                prop_assert_eq!(guide.count_le(&cdf, x), cdf.partition_point(|&c| c <= x), "x = {}", x);
-            }
-        }
-    }
 }

@@ -1,7 +1,8 @@
 //! Poisson-disk sampling: minimum distance (brute force), samples inside / on the surface,
 //! coverage (no empty 2r ball inside), determinism per seed, disconnected regions, the
 //! count ↔ radius helpers, typed errors, and the parallel paths against serial references
-//! (masked SDF scan = unmasked closure; block-parallel surface candidates = serial draws).
+//! (masked SDF scan = unmasked closure; surface sampler with parallel face areas = a serial
+//! brute-force reference).
 
 use glam::Vec3;
 use hair_mesh::TriMesh;
@@ -249,7 +250,7 @@ proptest! {
     }
 }
 
-/// The serial surface sampler as it was before the parallel candidate blocks: one stream of
+/// The serial surface sampler by brute force: one stream of
 /// draws (f64 face pick, two f32 barycentrics), areas summed in face order, brute-force
 /// acceptance in candidate order.
 fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamples {
@@ -351,8 +352,8 @@ proptest! {
         prop_assert_eq!(got, want);
     }
 
-    /// The block-parallel candidates (generator advanced to each block's start) reproduce the
-    /// serial sampler exactly, across several blocks.
+    /// The surface sampler (parallel face areas) reproduces a serial brute-force reference
+    /// exactly.
     #[test]
     fn surface_equals_the_serial_reference(
         radius in 0.05f32..0.2, r_frac in 0.05f32..0.08, seed in 0u64..u64::MAX,
