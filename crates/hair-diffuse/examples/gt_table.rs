@@ -13,18 +13,24 @@
 //! metrics of `support/gt_case.rs` (knn: 8 nearest GT tangents; coarse:
 //! `Reference::coarse(p, GT_FIELD_RADIUS)`).
 //!
-//! Measured 2026-12-15 (full-size cases, 10k nodes; mean/p90 °, all scored volume nodes):
+//! Measured 2026-12-15 07:00 UTC (full-size cases, 10k nodes; mean/p90 °, all scored volume
+//! nodes; knn = 8 nearest GT tangents, coarse = `Reference::coarse(p, GT_FIELD_RADIUS)`; Stage
+//! II orients constrained regions by consistency, so the bun's "paper" column moved too):
 //!
-//! | style | paper (scalp normal) | w_t 100, w_n 1 | default (gathered scalp) |
-//! |---|---|---|---|
-//! | bob | 11.7/23.7 | 13.3/42.5 | 11.7/23.7 |
-//! | ponytail | 29.9/77.6 | 17.1/38.3 | 13.9/33.1 |
-//! | bun | 34.7/78.6 | 22.2/45.6 | 19.2/44.2 |
-//! | long_straight | 10.0/23.9 | 9.3/27.8 | 10.0/23.9 |
-//! | half_up | 10.6/28.6 | 8.6/26.3 | 7.8/18.5 |
-//! | short_crop | 12.4/25.8 | 18.5/44.0 | 12.4/25.8 |
-//! | wavy | 19.5/34.6 | 18.7/37.2 | 19.5/34.6 |
-//! | curly | 63.5/127.0 | 65.6/136.1 | 63.5/127.0 |
+//! | style | paper knn | paper coarse | default knn | default coarse | coil reversed knn | coil reversed coarse |
+//! |---|---|---|---|---|---|---|
+//! | bob | 11.7/23.7 | 11.9/23.9 | 11.7/23.7 | 11.9/23.9 | 11.7/23.7 | 11.9/23.9 |
+//! | ponytail | 29.9/77.6 | 29.6/73.7 | 13.9/33.1 | 11.0/26.5 | 13.9/33.1 | 11.0/26.5 |
+//! | bun | 33.6/77.6 | 33.5/73.7 | 18.0/41.5 | 15.3/36.2 | 23.8/49.2 | 21.3/46.2 |
+//! | long_straight | 10.0/23.9 | 10.0/24.3 | 10.0/23.9 | 10.0/24.3 | 10.0/23.9 | 10.0/24.3 |
+//! | half_up | 10.6/28.6 | 10.5/29.2 | 7.8/18.5 | 7.2/16.7 | 7.8/18.5 | 7.2/16.7 |
+//! | short_crop | 12.4/25.8 | 11.9/25.1 | 12.4/25.8 | 11.9/25.1 | 12.4/25.8 | 11.9/25.1 |
+//! | wavy | 19.5/34.6 | 19.2/33.7 | 19.5/34.6 | 19.2/33.7 | 19.5/34.6 | 19.2/33.7 |
+//! | curly | 63.5/127.0 | 63.0/127.0 | 63.5/127.0 | 63.0/127.0 | 63.5/127.0 | 63.0/127.0 |
+//!
+//! At 100k nodes (full size): bun default 17.1/39.8 knn, **14.2/34.3 coarse** (reversed coil
+//! 23.3/49.1, 20.7/45.0); wavy 14.8/30.7 knn, **14.5/30.0 coarse**; curly 63.0/136.4 knn,
+//! 62.7/136.0 coarse.
 //!
 //! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]); `GT_SWEEP=1` adds variants of the
 //! gathered scalp boundary's parameters.

@@ -8,7 +8,9 @@
 //! 2. [`stage1_surface_directions`]: diffuse the sign-invariant tensors `M = d dᵀ` over the
 //!    surface subgraph, anchored at parting and observed nodes.
 //! 3. [`stage2_orient_surface`]: resolve the sign with the semantic partition (gathering →
-//!    toward the tie, constrained → away from it, loose → along gravity) and a priority flood.
+//!    toward the tie, constrained → away from it, loose → along gravity) and a priority flood;
+//!    constrained regions are oriented by consistency per piece, so a bun's coil gets one wrap
+//!    (its sense is not observable: [`CoilWrap`]).
 //! 4. [`stage3_volume_orientations`]: diffuse the oriented field into the volume with the
 //!    outward scalp normal as boundary condition — except under gathering hair away from the
 //!    hairline, where the scalp target lies along the gathered flow ([`ScalpBoundary`], our
