@@ -15,14 +15,12 @@
 //!
 //! - bin `b` has centre direction `c_b` and angular radius `ρ_b` (largest angle from `c_b` to a
 //!   corner of the bin; the bin is the geodesic hull of its corners, which the cap of radius
-//!   `ρ_b < 90°` contains). A direction `d` of bin `b` with `∠(d, ±t) ≤ θ'` has
-//!   `∠(c_b, ±t) ≤ ρ_b + θ'` (triangle inequality), so a bin is skipped only when
-//!   `|c_b · t̂| < cos(ρ_b + θ' + ε)`. `θ' = acos(cos θ − 10⁻⁵)` bounds the true angle of any
-//!   pair that passes the f32 test (f32 rounding of the dot product and of non-exactly-unit
-//!   tangents); `ε = 10⁻⁵` rad covers the f32 rounding of the bin assignment.
-//! - a query's candidate bins are those of a list precomputed for its own bin `q`
-//!   (`∠(c_b, ±c_q) ≤ ρ_b + ρ_q + θ' + 10⁻⁴`, which holds for every bin the per-query test
-//!   keeps), filtered by the per-query test above the first time the query meets a dense cell.
+//!   `ρ_b < 90°` contains). A direction `d` of bin `b` with `∠(d, ±t) ≤ θ'` and a query
+//!   tangent `t` of bin `q` have `∠(c_b, ±c_q) ≤ ρ_b + θ' + ρ_q` (triangle inequality), so a
+//!   query of bin `q` skips bin `b` only when `|c_b · c_q| < cos(ρ_b + ρ_q + θ' + 10⁻⁴)` (one
+//!   bit set per query bin, precomputed). `θ' = acos(cos θ − 10⁻⁵)` bounds the true angle of
+//!   any pair that passes the f32 test (f32 rounding of the dot product and of non-exactly-unit
+//!   tangents); the 10⁻⁴ rad covers the f32 rounding of the bin assignment.
 //! - a neighbour cell is skipped when the query's distance to it, in cell units from the same
 //!   f32 cell coordinates that bucket the points, exceeds `1 + 10⁻³ + 10⁻⁶ · |coordinate|`
 //!   (the cell edge is a hair above `r`; the slack covers the rounding of those coordinates).
@@ -138,12 +136,9 @@ pub(crate) struct MatchGrid {
     dense: Vec<DenseCell>,
     /// Absolute starts of the non-empty bins of the dense cells (see [`DenseCell`]).
     offsets: Vec<u32>,
-    /// `(centre, cos of the visit angle)` per non-zero bin: skip bin `b` when
-    /// `|c_b · t̂| < cos_visit[b]`.
-    visit: Vec<(DVec3, f64)>,
     /// Candidate bins per non-zero query bin (never the zero bin: a zero tangent fails
     /// `|t_p · t| ≥ cos θ > 0`).
-    candidates: Vec<Vec<u16>>,
+    candidates: Vec<BinMask>,
     /// Whether every bin must be visited (`cos θ ≤ 0`).
     all_bins: bool,
 }
@@ -244,23 +239,20 @@ impl MatchGrid {
                 angle.cos()
             }
         };
-        let visit: Vec<(DVec3, f64)> = geometry
-            .iter()
-            .map(|&(c, rho)| (c, visit_cos(rho + theta + 1e-5)))
-            .collect();
         let candidates = (0..BINS)
             .map(|q| {
+                let mut mask = [0; MASK_WORDS];
                 if all_bins || q == ZERO_BIN {
                     // Unused: such queries scan whole cells.
-                    return Vec::new();
+                    return mask;
                 }
                 let (cq, rq) = geometry[q];
-                geometry
-                    .iter()
-                    .enumerate()
-                    .filter(|&(_, &(cb, rb))| cb.dot(cq).abs() >= visit_cos(rb + rq + theta + 1e-4))
-                    .map(|(b, _)| b as u16)
-                    .collect()
+                for (b, &(cb, rb)) in geometry.iter().enumerate() {
+                    if cb.dot(cq).abs() >= visit_cos(rb + rq + theta + 1e-4) {
+                        mask[b / 64] |= 1 << (b % 64);
+                    }
+                }
+                mask
             })
             .collect();
         MatchGrid {
@@ -272,7 +264,6 @@ impl MatchGrid {
             cells,
             dense,
             offsets,
-            visit,
             candidates,
             all_bins,
         }
@@ -288,20 +279,6 @@ impl MatchGrid {
             .any(|(p, d)| p.distance_squared(q) <= self.r2 && d.dot(t).abs() >= self.min_cos)
     }
 
-    /// The bins a query of tangent `t` (in non-zero bin `bin_q`) must scan.
-    fn query_mask(&self, t: Vec3, bin_q: usize) -> BinMask {
-        let th = t.as_dvec3().normalize();
-        let mut mask = [0; MASK_WORDS];
-        for &b in &self.candidates[bin_q] {
-            let b = usize::from(b);
-            let (cb, cos_visit) = self.visit[b];
-            if cb.dot(th).abs() >= cos_visit {
-                mask[b / 64] |= 1 << (b % 64);
-            }
-        }
-        mask
-    }
-
     /// Whether some target point lies within `r` of `q` (inclusive) with `|t_p · t| ≥ cos θ`.
     pub(crate) fn has_match(&self, q: Vec3, t: Vec3) -> bool {
         let s = q * self.inv_cell;
@@ -312,9 +289,7 @@ impl MatchGrid {
         let reach2 = reach * reach;
         let bin_q = dir_bin(t);
         let whole = self.all_bins || bin_q == ZERO_BIN;
-        // Filled on the first dense cell.
-        let mut mask: Option<BinMask> = None;
-        let mut visit_cell = |key: [i32; 3]| -> bool {
+        let visit_cell = |key: [i32; 3]| -> bool {
             let Some(cell) = self.cells.get(&key) else {
                 return false;
             };
@@ -322,7 +297,7 @@ impl MatchGrid {
                 return self.scan(cell.start, cell.end, q, t);
             }
             let dense = &self.dense[cell.dense as usize];
-            let want = mask.get_or_insert_with(|| self.query_mask(t, bin_q));
+            let want = &self.candidates[bin_q];
             let mut rank = dense.at as usize;
             for (&have, &want) in dense.mask.iter().zip(want.iter()) {
                 let mut hit = have & want;
