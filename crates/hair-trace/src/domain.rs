@@ -18,6 +18,42 @@ pub trait Domain: Sync {
     fn inside_hair(&self, p: Vec3) -> bool;
     /// True when `p` (metres) lies inside the bust (head and body).
     fn inside_bust(&self, p: Vec3) -> bool;
+    /// Signed distance from `p` to Ω's boundary (metres, negative inside), when the domain
+    /// knows it: lets a strand slide along the boundary ([`crate::TraceOptions::slide_degrees`]).
+    /// `None` (the default) keeps the paper's stop at the boundary.
+    fn hair_distance(&self, p: Vec3) -> Option<f32> {
+        let _ = p;
+        None
+    }
+}
+
+/// A domain given by Ω's signed distance (negative inside) and a bust inside test: strands can
+/// slide along Ω's boundary ([`Domain::hair_distance`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SdfDomain<H, B> {
+    /// Signed distance to Ω's boundary, metres, negative inside (e.g. a trilinear SDF grid).
+    pub hair: H,
+    /// Inside test of the bust.
+    pub bust: B,
+}
+
+impl<H, B> Domain for SdfDomain<H, B>
+where
+    H: Fn(Vec3) -> f32 + Sync,
+    B: Fn(Vec3) -> bool + Sync,
+{
+    #[inline]
+    fn inside_hair(&self, p: Vec3) -> bool {
+        (self.hair)(p) < 0.0
+    }
+    #[inline]
+    fn inside_bust(&self, p: Vec3) -> bool {
+        (self.bust)(p)
+    }
+    #[inline]
+    fn hair_distance(&self, p: Vec3) -> Option<f32> {
+        Some((self.hair)(p))
+    }
 }
 
 /// A domain given by two predicates.

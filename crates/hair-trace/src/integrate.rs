@@ -14,6 +14,13 @@
 //! the maximum ([`StopReason::MaxLength`], the last step is shortened to land on it exactly).
 //! On a boundary stop the segment `x → x'` is bisected so that the last point lies within
 //! `s / 2ⁿ` of the boundary (inside). Rejected points are never stored.
+//!
+//! **Sliding** (when the domain knows Ω's signed distance φ and `sin_slide > 0`): a step that
+//! leaves Ω at a shallow angle, `k₂ · n < sin_slide` with `n = ∇φ / |∇φ|` at `x'` (central
+//! differences, spacing `s / 4`), is replaced by the step along the boundary,
+//! `t = normalize(k₂ − (k₂·n) n)`, `x' = x + s t`, pulled back inside along `n` by
+//! `φ(x') + s / 50` when it is still outside; the strand goes on from there (heading `t`). A
+//! steep exit, or a slid point that is still rejected, stops the strand as above.
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -92,6 +99,8 @@ pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     pub cos_max_turn: f32,
     /// Bisection steps on a boundary stop.
     pub refine: u32,
+    /// `sin` of the largest exit angle that slides along Ω's boundary (0: never slide).
+    pub sin_slide: f32,
 }
 
 impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
@@ -145,8 +154,18 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             if k2.dot(h) < self.cos_max_turn {
                 return (StopReason::SharpTurn, len);
             }
-            let next = x + s * k2;
-            if let Err(reason) = self.check(next, len + s, grace) {
+            let mut next = x + s * k2;
+            let mut heading = k2;
+            let mut verdict = self.check(next, len + s, grace);
+            if verdict == Err(StopReason::LeftHair)
+                && let Some((p, t)) = self.slide(x, next, k2, s)
+                && self.check(p, len + s, grace).is_ok()
+            {
+                next = p;
+                heading = t;
+                verdict = Ok(());
+            }
+            if let Err(reason) = verdict {
                 // Bisect for the farthest storable point on the segment.
                 let (mut lo, mut hi) = (0.0f32, 1.0f32);
                 for _ in 0..self.refine {
@@ -166,7 +185,38 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             out.push(next);
             len += s;
             x = next;
-            h = k2;
+            h = heading;
         }
+    }
+
+    /// The sliding step from `x` (inside) whose plain step `x + s k2 = next` left Ω: the point
+    /// along the boundary and the new heading, or `None` for a steep exit or a domain without
+    /// a signed distance (see the module docs).
+    fn slide(&self, x: Vec3, next: Vec3, k2: Vec3, s: f32) -> Option<(Vec3, Vec3)> {
+        if self.sin_slide <= 0.0 {
+            return None;
+        }
+        let phi = |p: Vec3| self.domain.hair_distance(p);
+        let normal = |p: Vec3| -> Option<Vec3> {
+            let h = 0.25 * s;
+            let d = |e: Vec3| Some(phi(p + e * h)? - phi(p - e * h)?);
+            Vec3::new(d(Vec3::X)?, d(Vec3::Y)?, d(Vec3::Z)?).try_normalize()
+        };
+        let n = normal(next)?;
+        let e = k2.dot(n);
+        if e >= self.sin_slide {
+            return None;
+        }
+        let t = (k2 - e * n).try_normalize()?;
+        let mut p = x + s * t;
+        let d = phi(p)?;
+        if d >= 0.0 {
+            let n = normal(p).unwrap_or(n);
+            p -= (d + 0.02 * s) * n;
+        }
+        let step = p - x;
+        let t = step.try_normalize()?;
+        // The pull-back must not turn the step into a different one.
+        (step.length() > 0.5 * s && t.dot(k2) > 0.0).then_some((p, t))
     }
 }

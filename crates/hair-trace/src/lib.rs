@@ -25,7 +25,7 @@ mod options;
 pub mod scalp;
 mod stage;
 
-pub use domain::{Domain, FnDomain, GridDomain, GridError, Lookup, OccupancyGrid};
+pub use domain::{Domain, FnDomain, GridDomain, GridError, Lookup, OccupancyGrid, SdfDomain};
 pub use field::{FieldCache, FieldError, FieldSampler, OrientationField, SampleKind};
 pub use integrate::{StopCounts, StopReason};
 pub use options::*;

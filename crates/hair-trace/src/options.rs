@@ -33,6 +33,17 @@ pub const DEFAULT_ROOT_GRACE_FACTOR: f32 = 1.0;
 /// Default number of bisection steps that place a strand's last point on the boundary it
 /// crossed (Ω or bust): the last point is within `step / 2^n` of that boundary.
 pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
+/// Default largest angle (degrees) between a step and Ω's boundary at which a strand about to
+/// leave Ω slides along the boundary instead of stopping (needs a domain that knows Ω's signed
+/// distance, [`crate::Domain::hair_distance`]; `0` = the paper's rule, stop at the boundary).
+///
+/// Why: the volume field blends the scalp normal (outward) with the tangential surface field,
+/// and the interpolation at the boundary mixes surface nodes with interior ones, so near Ω's
+/// outer surface the field keeps a small outward component: strands that should run along the
+/// surface (a bob's sides, gathered hair on a cap) leave it after a few centimetres. A strand
+/// leaving at a shallow angle is following the surface; one leaving steeply (tips at the
+/// bottom of the hair) is ending.
+pub const DEFAULT_SLIDE_DEGREES: f32 = 30.0;
 /// Default radius (as a multiple of `r`) around the path of a dropped gap strand within which
 /// later gap seeds are dropped without tracing: their streamlines follow the dropped one (which
 /// reached the scalp at neither end). `0` traces every seed.
@@ -134,6 +145,11 @@ pub struct TraceOptions {
     /// Gap seeds within `gap_reject_factor × r` of a dropped gap strand's path are dropped
     /// untraced; `0` disables ([`DEFAULT_GAP_REJECT_FACTOR`]).
     pub gap_reject_factor: f32,
+    /// A step leaving Ω at less than this angle (degrees) to its boundary slides along the
+    /// boundary instead of stopping the strand; `0` stops at the boundary as the paper does
+    /// ([`DEFAULT_SLIDE_DEGREES`]; only with a domain that gives
+    /// [`crate::Domain::hair_distance`]).
+    pub slide_degrees: f32,
     /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
     pub width: f32,
     /// The stride of [`GuideSelection::Every`] ([`DEFAULT_GUIDE_EVERY`]).
@@ -163,6 +179,7 @@ impl Default for TraceOptions {
             root_grace_factor: DEFAULT_ROOT_GRACE_FACTOR,
             boundary_refinement: DEFAULT_BOUNDARY_REFINEMENT,
             gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
+            slide_degrees: DEFAULT_SLIDE_DEGREES,
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
             guides: GuideSelection::default(),
@@ -214,6 +231,8 @@ setters! {
     with_boundary_refinement: boundary_refinement: u32;
     /// Sets [`TraceOptions::gap_reject_factor`].
     with_gap_reject_factor: gap_reject_factor: f32;
+    /// Sets [`TraceOptions::slide_degrees`].
+    with_slide_degrees: slide_degrees: f32;
     /// Sets [`TraceOptions::width`] (metres).
     with_width: width: f32;
     /// Sets [`TraceOptions::guide_every`].

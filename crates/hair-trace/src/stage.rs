@@ -191,6 +191,13 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "non-negative (0 disables)",
         );
     }
+    if !(o.slide_degrees >= 0.0 && o.slide_degrees < 90.0) {
+        return bad(
+            "slide_degrees",
+            o.slide_degrees.into(),
+            "in [0, 90) degrees (0 disables sliding)",
+        );
+    }
     if !non_negative(o.width) {
         return bad("width", o.width.into(), "non-negative (metres)");
     }
@@ -291,6 +298,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         max_length: options.max_length,
         cos_max_turn: options.max_turn_degrees.to_radians().cos(),
         refine: options.boundary_refinement,
+        sin_slide: options.slide_degrees.to_radians().sin(),
     };
     let grace = options.root_grace_factor * r;
 

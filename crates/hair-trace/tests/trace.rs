@@ -6,8 +6,8 @@ use common::*;
 use glam::{Vec2, Vec3};
 use hair_groom::StrandOrigin;
 use hair_trace::{
-    Fallback, FnDomain, GridDomain, GuideSelection, Interpolation, OccupancyGrid, TraceOptions,
-    trace,
+    Fallback, FnDomain, GridDomain, GuideSelection, Interpolation, OccupancyGrid, SdfDomain,
+    TraceOptions, trace,
 };
 
 /// Box Ω `[-0.05, 0.05] × [0, 0.3] × [-0.05, 0.05]`, bust `y < 0`.
@@ -499,4 +499,81 @@ fn farthest_guides_spread_over_the_scalp() {
         r_far < 0.75 * r_every,
         "farthest {r_far} vs every-100th {r_every}"
     );
+}
+
+/// The box of [`box_domain`] as a signed distance (negative inside; exact inside, the box's
+/// outside distance outside).
+fn box_sdf(p: Vec3) -> f32 {
+    let c = Vec3::new(0.0, 0.15, 0.0);
+    let h = Vec3::new(0.05, 0.15, 0.05);
+    let q = (p - c).abs() - h;
+    q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+#[test]
+fn shallow_exits_slide_along_the_boundary_and_steep_ones_stop() {
+    // Up the box, leaning 25° toward +X: every strand (roots at |x| ≤ 0.04) reaches the side
+    // x = 0.05 before the top (0.3 · tan 25° = 0.14 > 0.09).
+    let lean = 25f32.to_radians();
+    let dir = Vec3::new(lean.sin(), lean.cos(), 0.0);
+    let field = field_from(box_samples(), |_| dir);
+    let scalp = square_scalp(Vec2::splat(-0.04), Vec2::splat(0.04), 0.0, 4);
+    let sdf_domain = SdfDomain {
+        hair: box_sdf,
+        bust: |p: Vec3| p.y < 0.0,
+    };
+    let base = TraceOptions::default()
+        .with_strands(100)
+        .with_gap_fill(false)
+        .with_max_length(0.5);
+    // The paper's rule (and a domain without a distance): stop at the side wall.
+    for (out, what) in [
+        (
+            trace(
+                &field,
+                &sdf_domain,
+                &scalp,
+                &base.clone().with_slide_degrees(0.0),
+            ),
+            "slide off",
+        ),
+        (trace(&field, &box_domain(), &scalp, &base), "no distance"),
+    ] {
+        let out = out.unwrap();
+        assert_eq!(out.report.forward_stops.left_hair, 100, "{what}");
+        for s in out.groom.strands() {
+            let tip = *s.points.last().unwrap();
+            assert!(
+                tip.x > 0.05 - 1e-3 && tip.y < 0.3 - 0.01,
+                "{what}: tip {tip}"
+            );
+        }
+    }
+    // Sliding (25° < 30°): along the wall up to the top face, where the field leaves steeply.
+    let out = trace(&field, &sdf_domain, &scalp, &base).unwrap();
+    assert_eq!(out.report.forward_stops.left_hair, 100);
+    let step = out.report.step;
+    for s in out.groom.strands() {
+        // At the top edge the plain step leaves through the side again: the tip is the last
+        // slid point, within one step of the top.
+        let tip = *s.points.last().unwrap();
+        assert!((tip.y - 0.3).abs() <= step + 1e-5, "tip {tip}");
+        assert!(
+            s.points.iter().all(|p| box_sdf(*p) <= 1e-6),
+            "a point left Ω"
+        );
+        let len = polyline_length(s.points);
+        assert!((0.3..0.33).contains(&len), "length {len}");
+    }
+    // A steep exit (60° lean > 30°) still stops at the side wall.
+    let steep = 60f32.to_radians();
+    let dir = Vec3::new(steep.sin(), steep.cos(), 0.0);
+    let field = field_from(box_samples(), |_| dir);
+    let out = trace(&field, &sdf_domain, &scalp, &base).unwrap();
+    for s in out.groom.strands() {
+        let tip = *s.points.last().unwrap();
+        assert!(tip.x > 0.05 - 1e-3 && tip.y < 0.2, "tip {tip}");
+    }
+    // Bad option.
+    assert!(trace(&field, &sdf_domain, &scalp, &base.with_slide_degrees(90.0)).is_err());
 }
