@@ -4,8 +4,10 @@
 //!   and record provenance in `fixtures/PROVENANCE.md`.
 //! - `fixtures`: generate the hair-synth ground-truth cases (see xtask/src/fixtures.rs).
 //! - `eval`: the whole pipeline on every ground-truth case, scored → docs/benchmark.md.
+//! - `ablate`: which pipeline input costs the volume field its accuracy (GT substituted per input).
 //! - `dcc-check`: check our `.usda` / `.abc` grooms in Pixar USD and Blender (installed into a venv).
 
+mod ablate;
 mod assets;
 mod dcc_check;
 mod eval;
@@ -14,12 +16,13 @@ mod fixtures;
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
+        Some("ablate") => ablate::run(&args[1..]),
         Some("assets") => assets::run(&args[1..]),
         Some("dcc-check") => dcc_check::run(&args[1..]),
         Some("fixtures") => fixtures::run(&args[1..]),
         Some("eval") => eval::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <assets|dcc-check|fixtures|eval> [options]");
+            eprintln!("usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval> [options]");
             std::process::exit(2);
         }
     };

@@ -24,7 +24,7 @@ use hair_groom::Groom;
 use hair_mesh::{TriMesh, Validation};
 use hair_render::{GBuffer, NO_FACE, RasterOptions, View, ViewImageKind, ViewsDir, rasterize};
 use hair_semantics::{BarrierSet, ConstrainedFallback, Region, SemanticsInput, SurfacePartition};
-use hair_trace::{FnDomain, OrientationField, SampleKind, Scalp};
+use hair_trace::{OrientationField, SampleKind, Scalp, SdfDomain};
 use image::RgbImage;
 
 use crate::bust::BustTemplate;
@@ -610,8 +610,8 @@ pub fn trace_strands(
         .map_err(stage("trace"))?;
     let scalp = Scalp::from_mesh(&bust.scalp_patch).map_err(stage("trace"))?;
     let erosion = cfg.bust_erosion_voxels * vol.bust_sdf.grid().voxel;
-    let domain = FnDomain {
-        hair: |p: Vec3| vol.sdf.sample(p) < 0.0,
+    let domain = SdfDomain {
+        hair: |p: Vec3| vol.sdf.sample(p),
         bust: |p: Vec3| vol.bust_sdf.sample(p) < -erosion,
     };
     let topts = cfg.trace.clone().with_seed(cfg.seed);
