@@ -323,7 +323,7 @@ impl Reference {
             .within::<SquaredEuclidean<f32>>(r2)
             .execute();
         let mut sum = glam::DVec3::ZERO;
-        let mut tensor = [0.0f64; 6];
+        let mut tensor = Sym3::ZERO;
         let mut wsum = 0.0f64;
         let mut count = 0usize;
         for r in found {
@@ -332,25 +332,16 @@ impl Reference {
                 continue;
             }
             let w = u * u;
-            let t = self.tangents[r.item as usize].as_dvec3();
-            sum += t * w;
-            for (acc, v) in tensor.iter_mut().zip([
-                t.x * t.x,
-                t.y * t.y,
-                t.z * t.z,
-                t.x * t.y,
-                t.x * t.z,
-                t.y * t.z,
-            ]) {
-                *acc += w * v;
-            }
+            let t = self.tangents[r.item as usize];
+            sum += t.as_dvec3() * w;
+            tensor = tensor.add_scaled(&Sym3::from_direction(t), w as f32);
             wsum += w;
             count += 1;
         }
         if count == 0 || wsum <= 0.0 {
             return None;
         }
-        let tensor = Sym3(tensor.map(|v| (v / wsum) as f32));
+        let tensor = tensor.normalized_trace();
         let (direction, anisotropy) = tensor.principal();
         Some(CoarseGt {
             orientation: sum.try_normalize().map_or(Vec3::ZERO, |v| v.as_vec3()),
