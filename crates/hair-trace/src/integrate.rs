@@ -20,7 +20,10 @@
 //! differences, spacing `s / 4`), is replaced by the step along the boundary,
 //! `t = normalize(k₂ − (k₂·n) n)`, `x' = x + s t`, pulled back inside along `n` by
 //! `φ(x') + s / 50` when it is still outside; the strand goes on from there (heading `t`). A
-//! steep exit, or a slid point that is still rejected, stops the strand as above.
+//! steep exit, or a slid point that is still rejected, stops the strand as above. Before that,
+//! inside the outer band `−d < φ(x') ` (`d` = `slide_depth`) a step moving outward at a
+//! shallow angle (`0 < k₂·n < sin_slide`) is turned along the level set, `x' = x + s t`: strands
+//! that run along the surface stay about `d` under it instead of riding Ω's skin.
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -101,6 +104,9 @@ pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     pub refine: u32,
     /// `sin` of the largest exit angle that slides along Ω's boundary (0: never slide).
     pub sin_slide: f32,
+    /// Depth (metres) of the outer band of Ω in which a shallow outward step is turned along
+    /// the level set (0: slide on the boundary only).
+    pub slide_depth: f32,
 }
 
 impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
@@ -156,6 +162,10 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             }
             let mut next = x + s * k2;
             let mut heading = k2;
+            if let Some((p, t)) = self.hold_depth(x, next, k2, s) {
+                next = p;
+                heading = t;
+            }
             let mut verdict = self.check(next, len + s, grace);
             if verdict == Err(StopReason::LeftHair)
                 && let Some((p, t)) = self.slide(x, next, k2, s)
@@ -189,6 +199,35 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         }
     }
 
+    /// Inside the outer band `−slide_depth < φ`, a step that moves outward at a shallow angle
+    /// (`0 < k₂·n < sin_slide`) is turned along the level set: `x + s t`,
+    /// `t = normalize(k₂ − (k₂·n) n)`. `None`: not in the band, not outward, steep, or no φ.
+    fn hold_depth(&self, x: Vec3, next: Vec3, k2: Vec3, s: f32) -> Option<(Vec3, Vec3)> {
+        if self.sin_slide <= 0.0 || self.slide_depth <= 0.0 {
+            return None;
+        }
+        let phi_next = self.domain.hair_distance(next)?;
+        if phi_next <= -self.slide_depth || phi_next <= self.domain.hair_distance(x)? {
+            return None;
+        }
+        let n = self.normal(next, s)?;
+        let e = k2.dot(n);
+        if e <= 0.0 || e >= self.sin_slide {
+            return None;
+        }
+        let t = (k2 - e * n).try_normalize()?;
+        Some((x + s * t, t))
+    }
+
+    /// Outward unit normal of Ω's level set at `p`: `∇φ / |∇φ|` by central differences of
+    /// spacing `s / 4`.
+    fn normal(&self, p: Vec3, s: f32) -> Option<Vec3> {
+        let h = 0.25 * s;
+        let phi = |q: Vec3| self.domain.hair_distance(q);
+        let d = |e: Vec3| Some(phi(p + e * h)? - phi(p - e * h)?);
+        Vec3::new(d(Vec3::X)?, d(Vec3::Y)?, d(Vec3::Z)?).try_normalize()
+    }
+
     /// The sliding step from `x` (inside) whose plain step `x + s k2 = next` left Ω: the point
     /// along the boundary and the new heading, or `None` for a steep exit or a domain without
     /// a signed distance (see the module docs).
@@ -197,12 +236,7 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             return None;
         }
         let phi = |p: Vec3| self.domain.hair_distance(p);
-        let normal = |p: Vec3| -> Option<Vec3> {
-            let h = 0.25 * s;
-            let d = |e: Vec3| Some(phi(p + e * h)? - phi(p - e * h)?);
-            Vec3::new(d(Vec3::X)?, d(Vec3::Y)?, d(Vec3::Z)?).try_normalize()
-        };
-        let n = normal(next)?;
+        let n = self.normal(next, s)?;
         let e = k2.dot(n);
         if e >= self.sin_slide {
             return None;
@@ -211,7 +245,7 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         let mut p = x + s * t;
         let d = phi(p)?;
         if d >= 0.0 {
-            let n = normal(p).unwrap_or(n);
+            let n = self.normal(p, s).unwrap_or(n);
             p -= (d + 0.02 * s) * n;
         }
         let step = p - x;

@@ -44,6 +44,11 @@ pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
 /// leaving at a shallow angle is following the surface; one leaving steeply (tips at the
 /// bottom of the hair) is ending.
 pub const DEFAULT_SLIDE_DEGREES: f32 = 30.0;
+/// Default depth (as a multiple of `r`) of the outer band of Ω in which strands that run along
+/// the boundary are held ([`TraceOptions::slide_depth_factor`]): half a sample spacing, where
+/// the interpolated field is still a blend of interior samples rather than the surface nodes
+/// alone.
+pub const DEFAULT_SLIDE_DEPTH_FACTOR: f32 = 0.5;
 /// Default radius (as a multiple of `r`) around the path of a dropped gap strand within which
 /// later gap seeds are dropped without tracing: their streamlines follow the dropped one (which
 /// reached the scalp at neither end). `0` traces every seed.
@@ -150,6 +155,10 @@ pub struct TraceOptions {
     /// ([`DEFAULT_SLIDE_DEGREES`]; only with a domain that gives
     /// [`crate::Domain::hair_distance`]).
     pub slide_degrees: f32,
+    /// With sliding on, a shallow outward step within `slide_depth_factor × r` of Ω's boundary
+    /// is turned along the level set, so strands running along the surface stay that deep
+    /// under it; `0` slides on the boundary itself ([`DEFAULT_SLIDE_DEPTH_FACTOR`]).
+    pub slide_depth_factor: f32,
     /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
     pub width: f32,
     /// The stride of [`GuideSelection::Every`] ([`DEFAULT_GUIDE_EVERY`]).
@@ -180,6 +189,7 @@ impl Default for TraceOptions {
             boundary_refinement: DEFAULT_BOUNDARY_REFINEMENT,
             gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
             slide_degrees: DEFAULT_SLIDE_DEGREES,
+            slide_depth_factor: DEFAULT_SLIDE_DEPTH_FACTOR,
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
             guides: GuideSelection::default(),
@@ -233,6 +243,8 @@ setters! {
     with_gap_reject_factor: gap_reject_factor: f32;
     /// Sets [`TraceOptions::slide_degrees`].
     with_slide_degrees: slide_degrees: f32;
+    /// Sets [`TraceOptions::slide_depth_factor`].
+    with_slide_depth_factor: slide_depth_factor: f32;
     /// Sets [`TraceOptions::width`] (metres).
     with_width: width: f32;
     /// Sets [`TraceOptions::guide_every`].

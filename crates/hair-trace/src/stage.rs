@@ -198,6 +198,13 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "in [0, 90) degrees (0 disables sliding)",
         );
     }
+    if !non_negative(o.slide_depth_factor) {
+        return bad(
+            "slide_depth_factor",
+            o.slide_depth_factor.into(),
+            "non-negative (0 slides on the boundary itself)",
+        );
+    }
     if !non_negative(o.width) {
         return bad("width", o.width.into(), "non-negative (metres)");
     }
@@ -299,6 +306,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         cos_max_turn: options.max_turn_degrees.to_radians().cos(),
         refine: options.boundary_refinement,
         sin_slide: options.slide_degrees.to_radians().sin(),
+        slide_depth: options.slide_depth_factor * r,
     };
     let grace = options.root_grace_factor * r;
 

@@ -549,11 +549,37 @@ fn shallow_exits_slide_along_the_boundary_and_steep_ones_stop() {
             );
         }
     }
-    // Sliding (25° < 30°): along the wall up to the top face, where the field leaves steeply.
-    let out = trace(&field, &sdf_domain, &scalp, &base).unwrap();
-    assert_eq!(out.report.forward_stops.left_hair, 100);
+    // Sliding (25° < 30°): held half a sample spacing (r = 1 cm) under the wall by default,
+    // on the wall itself with depth 0; up to the top face, where the field leaves steeply.
+    let held = trace(&field, &sdf_domain, &scalp, &base).unwrap();
+    let r = held.report.r;
+    for s in held.groom.strands() {
+        // Below the top face's band (near the top the level sets turn toward +Y).
+        let max_x = s
+            .points
+            .iter()
+            .filter(|p| p.y < 0.3 - r)
+            .map(|p| p.x)
+            .fold(f32::MIN, f32::max);
+        assert!(
+            max_x < 0.05 - 0.3 * r && max_x > 0.05 - 0.7 * r,
+            "max x {max_x}"
+        );
+    }
+    let out = trace(
+        &field,
+        &sdf_domain,
+        &scalp,
+        &base.clone().with_slide_depth_factor(0.0),
+    )
+    .unwrap();
     let step = out.report.step;
+    for (out, what) in [(&held, "held"), (&out, "on the wall")] {
+        assert_eq!(out.report.forward_stops.left_hair, 100, "{what}");
+    }
     for s in out.groom.strands() {
+        let max_x = s.points.iter().map(|p| p.x).fold(f32::MIN, f32::max);
+        assert!(max_x > 0.05 - 1e-3, "on the wall: max x {max_x}");
         // At the top edge the plain step leaves through the side again: the tip is the last
         // slid point, within one step of the top.
         let tip = *s.points.last().unwrap();
