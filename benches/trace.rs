@@ -16,8 +16,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{Vec2, Vec3};
+use hair_mesh::volume::{Grid3, SdfGrid};
 use hair_trace::{
-    GridDomain, Interpolation, OccupancyGrid, OrientationField, Scalp, TraceOptions, trace,
+    GridDomain, Interpolation, OccupancyGrid, OrientationField, Scalp, SdfDomain, TraceOptions,
+    trace,
 };
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -125,6 +127,20 @@ fn domain() -> GridDomain {
     }
 }
 
+/// Ω's and the bust's signed distances (negative inside) on 2 mm grids, sampled trilinearly as
+/// the facade does (`SdfDomain` over `SdfGrid::sample`): strands slide along the outer shell.
+fn sdf_grids() -> (SdfGrid, SdfGrid) {
+    let lo = Vec3::new(-0.16, -0.07, -0.16);
+    let hi = Vec3::new(0.16, 0.16, 0.16);
+    let grid = Grid3::around(lo, hi, 0.002, 1, 1 << 24).expect("grid");
+    let hair = SdfGrid::from_fn(grid, f32::INFINITY, |p| {
+        let d = p.length();
+        (d - OUTER).max(BUST - d).max(FLOOR - p.y)
+    });
+    let bust = SdfGrid::from_fn(grid, f32::INFINITY, |p| p.length() - BUST);
+    (hair, bust)
+}
+
 /// This process's user + system CPU time (seconds) from `/proc/self/stat` (clock ticks of
 /// 10 ms), or `None` where that file is missing. On a shared, loaded machine the wall-clock
 /// medians of criterion grow with the other load; CPU time divided by the core count is a
@@ -187,6 +203,20 @@ fn bench_trace(c: &mut Criterion) {
         eprintln!("field {name}: {} samples; report {:?}", f.len(), out.report);
         group.bench_function(format!("50k_strands/{name}_field"), |b| {
             b.iter(|| black_box(trace(f, &domain, &scalp, &opts).expect("trace")))
+        });
+    }
+    // The sliding path: Ω known by its signed distance.
+    let (hair_sdf, bust_sdf) = sdf_grids();
+    let sdf_domain = SdfDomain {
+        hair: |p: Vec3| hair_sdf.sample(p),
+        bust: |p: Vec3| bust_sdf.sample(p) < -0.0035,
+    };
+    for (name, f) in &fields {
+        let opts = TraceOptions::default();
+        let out = trace(f, &sdf_domain, &scalp, &opts).expect("trace");
+        eprintln!("sdf domain, field {name}: report {:?}", out.report);
+        group.bench_function(format!("50k_strands/{name}_field/sdf"), |b| {
+            b.iter(|| black_box(trace(f, &sdf_domain, &scalp, &opts).expect("trace")))
         });
     }
     let f10 = &fields[0].1;
