@@ -236,7 +236,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             // of that root.
             let traced = trace_strands(&vol, &bust, samples, &cfg).map_err(|e| err(&e))?;
             let g = gt.groom();
-            let roots = RootGrid::new(&g.roots(), 0.005);
+            let roots = RootGrid::new(&g.roots());
             let mut ratios: [Vec<f64>; 3] = Default::default();
             let mut lens: [Vec<f64>; 3] = Default::default();
             let mut gt_lens: [Vec<f64>; 3] = Default::default();
@@ -331,57 +331,36 @@ fn angle(a: Vec3, b: Vec3) -> f64 {
         .to_degrees()
 }
 
+/// Mean and p90 of `v` (sorted in place): hair-eval's statistics, NaN when empty (a dev table
+/// prints "NaN" for an empty class rather than a 0 that reads as a perfect score).
 fn mean_p90(v: &mut [f64]) -> (f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN);
     }
-    v.sort_by(f64::total_cmp);
-    let mean = v.iter().sum::<f64>() / v.len() as f64;
-    let k = ((0.9 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-    (mean, v[k])
+    let s = hairgen::eval::stats::mean_p90(v);
+    (s.mean, s.p90)
 }
 
-/// Nearest GT root on a hash grid (roots lie on the scalp: a few per cell).
+/// Nearest GT root (kiddo tree over the GT roots).
 struct RootGrid {
-    cell: f32,
-    roots: Vec<Vec3>,
-    cells: std::collections::HashMap<[i32; 3], Vec<usize>>,
+    tree: Option<kiddo::ImmutableKdTree<f32, 3>>,
 }
 
 impl RootGrid {
-    fn new(roots: &[Vec3], cell: f32) -> RootGrid {
-        let mut cells: std::collections::HashMap<[i32; 3], Vec<usize>> = Default::default();
-        for (i, r) in roots.iter().enumerate() {
-            cells.entry(Self::key(*r, cell)).or_default().push(i);
-        }
+    fn new(roots: &[Vec3]) -> RootGrid {
+        let pts: Vec<[f32; 3]> = roots.iter().map(|r| r.to_array()).collect();
         RootGrid {
-            cell,
-            roots: roots.to_vec(),
-            cells,
+            tree: kiddo::ImmutableKdTree::new_from_slice(&pts).ok(),
         }
     }
-    fn key(p: Vec3, cell: f32) -> [i32; 3] {
-        (p / cell).floor().as_ivec3().to_array()
-    }
-    /// Nearest root within 3 cells (else `None`).
+    /// Index of the nearest root (`None` without roots).
     fn nearest(&self, p: Vec3) -> Option<usize> {
-        let k = Self::key(p, self.cell);
-        let mut best: Option<(f32, usize)> = None;
-        for dx in -3..=3 {
-            for dy in -3..=3 {
-                for dz in -3..=3 {
-                    let Some(list) = self.cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
-                        continue;
-                    };
-                    for &i in list {
-                        let d = self.roots[i].distance_squared(p);
-                        if best.is_none_or(|(b, _)| d < b) {
-                            best = Some((d, i));
-                        }
-                    }
-                }
-            }
-        }
-        best.map(|(_, i)| i)
+        let n = self
+            .tree
+            .as_ref()?
+            .query(&p.to_array())
+            .nearest_one::<kiddo::SquaredEuclidean<f32>>()
+            .execute();
+        Some(n.item as usize)
     }
 }
