@@ -7,8 +7,9 @@
 //!   the result *maximal* in the following sense: no ball of radius `2r` that lies inside the
 //!   region is empty (its central ball of radius `r` contains a whole scan cell, whose dart
 //!   conflicts with no sample). It also finds disconnected parts of the region.
-//! * [`poisson_surface`]: dart throwing over area-weighted random candidates on the faces,
-//!   Euclidean distance; returns points with their faces and barycentric coordinates.
+//! * [`poisson_surface`]: dart throwing over area-stratified random candidates on the faces,
+//!   Euclidean distance, accepted in random order slab by slab (two phases of parallel slabs);
+//!   returns points with their faces and barycentric coordinates.
 //! * [`radius_for_volume_count`], [`radius_for_area_count`]: the radius that gives about
 //!   `count` samples, from the packing densities measured for these samplers.
 //!
@@ -769,12 +770,33 @@ fn face_areas(mesh: &TriMesh) -> Vec<f64> {
         .collect()
 }
 
+/// Faces per candidate chunk of [`poisson_surface`] (fixed, so the candidates do not depend on
+/// the thread count).
+pub const SURFACE_CHUNK_FACES: usize = 1024;
+/// Random draws per surface candidate (face, two barycentric coordinates, acceptance key).
+const DRAWS_PER_CANDIDATE: u128 = 4;
+/// At most this many slabs of [`poisson_surface`].
+pub const MAX_SURFACE_SLABS: usize = 32;
+
 /// Poisson-disk samples on the surface of `mesh` with minimum Euclidean distance `radius`:
-/// `surface_candidates_per_r2 · A / r²` area-uniform candidates, accepted in random order when
-/// no accepted sample is closer than `radius`.
+/// `N = ⌈surface_candidates_per_r2 · A / r²⌉` area-uniform candidates, accepted in random order
+/// when no accepted sample is closer than `radius`.
 ///
-/// The face areas are computed in parallel (summed in face order); candidates are drawn and
-/// accepted serially, so the result does not depend on the thread count.
+/// The algorithm, a deterministic function of the mesh, the radius and the seed (independent of
+/// the thread count):
+/// 1. Faces are split into chunks of [`SURFACE_CHUNK_FACES`]; chunk `c` with cumulative areas
+///    `P_c ≤ … < P_{c+1}` gets candidates `⌊N·P_c/A⌋ .. ⌊N·P_{c+1}/A⌋` (area-stratified).
+///    Candidate `i` takes draws `4i .. 4i+3` of one `Pcg64Mcg` stream seeded with the seed: a
+///    uniform f64 picking the face by area within its chunk, `u, v` (reflected onto the
+///    triangle: barycentrics `[1 − u − v, u, v]`) and a u32 key. Chunks run in parallel.
+/// 2. The bounding box is cut across its longest axis (the first of equal ones) into
+///    `n = clamp(⌊L / 2r⌋, 1, MAX_SURFACE_SLABS)` slabs
+///    of equal thickness `≥ 2r`; each candidate belongs to the slab of its position.
+/// 3. Even slabs, then odd slabs (each phase in parallel: same-phase slabs are more than `r`
+///    apart) accept their candidates in the order of `(key, index)`, each one unless an
+///    accepted sample of its own or a neighbouring (finished) slab lies closer than `r`.
+///
+/// Samples are returned slab by slab, in acceptance order.
 ///
 /// # Units
 /// `radius` in metres.
@@ -785,13 +807,18 @@ pub fn poisson_surface(
 ) -> Result<SurfaceSamples, SamplingError> {
     check_radius(radius)?;
     let (lo, hi) = mesh.bounding_box();
-    let mut grid = HashGrid::new(lo, hi, radius, options.max_cells)?;
-    // Cumulative face areas (f64).
-    let mut cdf = face_areas(mesh);
+    // Chunk areas (f64, summed in face order per chunk) and their prefix.
+    let areas = face_areas(mesh);
+    let chunk_area: Vec<f64> = areas
+        .par_chunks(SURFACE_CHUNK_FACES)
+        .map(|c| c.iter().sum())
+        .collect();
+    let mut prefix = Vec::with_capacity(chunk_area.len() + 1);
     let mut total = 0.0f64;
-    for a in cdf.iter_mut() {
-        total += *a;
-        *a = total;
+    prefix.push(0.0);
+    for a in &chunk_area {
+        total += a;
+        prefix.push(total);
     }
     let per_r2 = if options.surface_candidates_per_r2.is_finite() {
         options.surface_candidates_per_r2.max(0.1) as f64
@@ -799,37 +826,188 @@ pub fn poisson_surface(
         DEFAULT_SURFACE_CANDIDATES_PER_R2 as f64
     };
     let candidates = (per_r2 * total / (radius as f64 * radius as f64)).ceil();
-    if candidates > 64.0 * options.max_cells as f64 {
+    if candidates > 64.0 * options.max_cells as f64 || candidates >= u32::MAX as f64 {
         return Err(SamplingError::TooManyCells {
             cells: candidates as usize,
             max_cells: options.max_cells,
         });
     }
-    let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
-    let mut out = SurfaceSamples::default();
-    for _ in 0..candidates as usize {
-        let x: f64 = rng.random::<f64>() * total;
-        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
-        // Uniform barycentrics: reflect the unit square onto the triangle.
-        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
-        if u + v > 1.0 {
-            u = 1.0 - u;
-            v = 1.0 - v;
+    // NaN (a non-finite mesh) or no area: nothing to sample.
+    if !(candidates >= 1.0) || !(total > 0.0) {
+        return Ok(SurfaceSamples::default());
+    }
+    let n = candidates as usize;
+    let ext = hi - lo;
+    let ax = longest_axis(ext);
+    let n_slabs = ((ext[ax] / (2.0 * radius)).floor() as usize).clamp(1, MAX_SURFACE_SLABS);
+    // Every slab grid together spans the box once (plus one cell of padding per side).
+    let cells = [0, 1, 2].iter().fold(1f64, |acc, &a| {
+        let d = if a == ax {
+            (ext[a] / radius).floor() as f64 + 1.0 + 3.0 * n_slabs as f64
+        } else {
+            (ext[a] / radius).floor() as f64 + 1.0
+        };
+        acc * d
+    });
+    if !(cells <= options.max_cells as f64) {
+        return Err(SamplingError::TooManyCells {
+            cells: if cells.is_finite() {
+                cells as usize
+            } else {
+                usize::MAX
+            },
+            max_cells: options.max_cells,
+        });
+    }
+    // 1. Candidates, chunk by chunk in parallel (collect keeps the chunk order).
+    let bound = |c: usize| -> usize {
+        if c + 1 >= prefix.len() {
+            n
+        } else {
+            ((n as f64 * prefix[c] / total).floor() as usize).min(n)
         }
-        let bary = [1.0 - u - v, u, v];
-        let [a, b, c] = mesh.face_positions(f);
-        let p = (a.as_dvec3() * bary[0] as f64
-            + b.as_dvec3() * bary[1] as f64
-            + c.as_dvec3() * bary[2] as f64)
-            .as_vec3();
-        if !grid.conflicts(p) {
-            grid.insert(p);
-            out.points.push(p);
-            out.faces.push(f as u32);
-            out.barycentrics.push(bary);
+    };
+    let cands: Vec<Candidate> = areas
+        .par_chunks(SURFACE_CHUNK_FACES)
+        .enumerate()
+        .flat_map_iter(|(c, chunk)| {
+            let (start, end) = (bound(c), bound(c + 1).max(bound(c)));
+            let first = c * SURFACE_CHUNK_FACES;
+            let mut local = Vec::with_capacity(chunk.len());
+            let mut acc = 0.0f64;
+            for a in chunk {
+                acc += a;
+                local.push(acc);
+            }
+            let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
+            rng.advance(DRAWS_PER_CANDIDATE * start as u128);
+            (start..end).map(move |_| {
+                let x: f64 = rng.random::<f64>() * acc;
+                let f = first + local.partition_point(|&c| c <= x).min(local.len() - 1);
+                // Uniform barycentrics: reflect the unit square onto the triangle.
+                let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+                if u + v > 1.0 {
+                    u = 1.0 - u;
+                    v = 1.0 - v;
+                }
+                let key: u32 = rng.random();
+                let [a, b, c] = mesh.face_positions(f);
+                let p = (a.as_dvec3() * (1.0 - u - v) as f64
+                    + b.as_dvec3() * u as f64
+                    + c.as_dvec3() * v as f64)
+                    .as_vec3();
+                Candidate {
+                    p,
+                    face: f as u32,
+                    u,
+                    v,
+                    key,
+                }
+            })
+        })
+        .collect();
+    // 2. Slabs across the longest axis; each lists its candidates as `key << 32 | index`.
+    let width = ext[ax] / n_slabs as f32;
+    let slab_of = |p: Vec3| -> usize {
+        let s = ((p[ax] - lo[ax]) / width).floor();
+        if s >= 0.0 {
+            (s as usize).min(n_slabs - 1)
+        } else {
+            0
+        }
+    };
+    let mut orders: Vec<Vec<u64>> = vec![Vec::new(); n_slabs];
+    for (i, c) in cands.iter().enumerate() {
+        orders[slab_of(c.p)].push((u64::from(c.key) << 32) | i as u64);
+    }
+    let mut even = Vec::with_capacity(n_slabs.div_ceil(2));
+    let mut odd = Vec::with_capacity(n_slabs / 2);
+    for (s, order) in orders.into_iter().enumerate() {
+        let start = lo[ax] + s as f32 * width;
+        let end = if s + 1 == n_slabs {
+            hi[ax]
+        } else {
+            lo[ax] + (s + 1) as f32 * width
+        };
+        let mut slo = lo;
+        let mut shi = hi;
+        slo[ax] = start - radius;
+        shi[ax] = end + radius;
+        let slab = SurfaceSlab {
+            grid: HashGrid::new(slo, shi, radius, options.max_cells)?,
+            start,
+            end,
+            order,
+            accepted: Vec::new(),
+        };
+        if s % 2 == 0 {
+            even.push(slab);
+        } else {
+            odd.push(slab);
+        }
+    }
+    // 3. Even slabs, then odd slabs against their finished even neighbours.
+    even.par_iter_mut()
+        .for_each(|slab| slab.run(&cands, ax, radius, [None, None]));
+    odd.par_iter_mut().enumerate().for_each(|(i, slab)| {
+        slab.run(&cands, ax, radius, [even.get(i), even.get(i + 1)]);
+    });
+    let total_accepted: usize = even.iter().chain(&odd).map(|s| s.accepted.len()).sum();
+    let mut out = SurfaceSamples {
+        points: Vec::with_capacity(total_accepted),
+        faces: Vec::with_capacity(total_accepted),
+        barycentrics: Vec::with_capacity(total_accepted),
+    };
+    for s in 0..n_slabs {
+        let slab = if s % 2 == 0 {
+            &even[s / 2]
+        } else {
+            &odd[s / 2]
+        };
+        for &i in &slab.accepted {
+            let c = &cands[i as usize];
+            out.points.push(c.p);
+            out.faces.push(c.face);
+            out.barycentrics.push([1.0 - c.u - c.v, c.u, c.v]);
         }
     }
     Ok(out)
+}
+
+/// A surface candidate of [`poisson_surface`].
+struct Candidate {
+    p: Vec3,
+    face: u32,
+    u: f32,
+    v: f32,
+    key: u32,
+}
+
+/// One slab of [`poisson_surface`]: its accepted samples in a grid (padded by `r` along the
+/// slab axis), its candidates in acceptance order, the accepted candidates' indices.
+struct SurfaceSlab {
+    grid: HashGrid,
+    start: f32,
+    end: f32,
+    order: Vec<u64>,
+    accepted: Vec<u32>,
+}
+
+impl SurfaceSlab {
+    fn run(&mut self, cands: &[Candidate], ax: usize, r: f32, neighbours: [Option<&Self>; 2]) {
+        self.order.sort_unstable();
+        for &key in &self.order {
+            let i = key as u32;
+            let p = cands[i as usize].p;
+            let blocked = self.grid.conflicts(p)
+                || (p[ax] - self.start < r && neighbours[0].is_some_and(|g| g.grid.conflicts(p)))
+                || (self.end - p[ax] < r && neighbours[1].is_some_and(|g| g.grid.conflicts(p)));
+            if !blocked {
+                self.grid.insert(p);
+                self.accepted.push(i);
+            }
+        }
+    }
 }
 
 /// The radius for about `count` samples of [`poisson_volume`] in a region of volume

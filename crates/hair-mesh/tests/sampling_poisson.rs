@@ -1,7 +1,7 @@
 //! Poisson-disk sampling: minimum distance (brute force), samples inside / on the surface,
 //! coverage (no empty 2r ball inside), determinism per seed, disconnected regions, the
 //! count ↔ radius helpers, typed errors, and the parallel paths against serial references
-//! (masked SDF scan = unmasked closure; surface sampler with parallel face areas = a serial
+//! (masked SDF scan = unmasked closure; surface sampler with parallel chunks and slabs = a serial
 //! brute-force reference).
 
 use glam::Vec3;
@@ -250,39 +250,97 @@ proptest! {
     }
 }
 
-/// The serial surface sampler by brute force: one stream of
-/// draws (f64 face pick, two f32 barycentrics), areas summed in face order, brute-force
-/// acceptance in candidate order.
+/// `poisson_surface`'s documented algorithm, serially and by brute force: chunk areas summed in
+/// face order, area-stratified candidate counts per chunk, one stream of four draws per
+/// candidate (f64 face pick within the chunk, two f32 barycentrics, u32 key), acceptance
+/// against every accepted sample in the order (phase, slab, key, index), output slab by slab.
 fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamples {
-    let mut cdf = Vec::new();
-    let mut total = 0.0f64;
-    for f in 0..mesh.face_count() {
-        let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
-        total += 0.5 * (b - a).cross(c - a).length();
-        cdf.push(total);
+    let areas: Vec<f64> = (0..mesh.face_count())
+        .map(|f| {
+            let [a, b, c] = mesh.face_positions(f).map(|v| v.as_dvec3());
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .collect();
+    let chunks: Vec<&[f64]> = areas.chunks(sampling::SURFACE_CHUNK_FACES).collect();
+    let mut prefix = vec![0.0f64];
+    for c in &chunks {
+        let sum: f64 = c.iter().sum();
+        prefix.push(prefix.last().unwrap() + sum);
     }
+    let total = *prefix.last().unwrap();
     let n = (per_r2 * total / (r as f64 * r as f64)).ceil() as usize;
+    let bound = |c: usize| {
+        if c == chunks.len() {
+            n
+        } else {
+            (n as f64 * prefix[c] / total).floor() as usize
+        }
+    };
+    // One stream, four draws per candidate, chunk after chunk.
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let mut cands = Vec::new();
+    for (c, chunk) in chunks.iter().enumerate() {
+        let mut cdf = Vec::new();
+        let mut acc = 0.0;
+        for a in chunk.iter() {
+            acc += a;
+            cdf.push(acc);
+        }
+        for _ in bound(c)..bound(c + 1) {
+            let x: f64 = rng.random::<f64>() * acc;
+            let f = c * sampling::SURFACE_CHUNK_FACES
+                + cdf.partition_point(|&v| v <= x).min(cdf.len() - 1);
+            let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
+            if u + v > 1.0 {
+                u = 1.0 - u;
+                v = 1.0 - v;
+            }
+            let key: u32 = rng.random();
+            let bary = [1.0 - u - v, u, v];
+            let [a, b, c] = mesh.face_positions(f);
+            let p = (a.as_dvec3() * bary[0] as f64
+                + b.as_dvec3() * bary[1] as f64
+                + c.as_dvec3() * bary[2] as f64)
+                .as_vec3();
+            cands.push((p, f as u32, bary, key));
+        }
+    }
+    // Slabs across the longest axis; even slabs first, then odd ones, each by (key, index).
+    let (lo, hi) = mesh.bounding_box();
+    let ext = hi - lo;
+    let ax = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let n_slabs =
+        ((ext[ax] / (2.0 * r)).floor() as usize).clamp(1, sampling::MAX_SURFACE_SLABS);
+    let width = ext[ax] / n_slabs as f32;
+    let slab = |p: Vec3| (((p[ax] - lo[ax]) / width).floor().max(0.0) as usize).min(n_slabs - 1);
+    let mut order: Vec<(usize, usize, u32, usize)> = cands
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (slab(c.0) % 2, slab(c.0), c.3, i))
+        .collect();
+    order.sort();
+    let mut accepted: Vec<(usize, usize)> = Vec::new();
+    let mut points: Vec<Vec3> = Vec::new();
+    for &(_, s, _, i) in &order {
+        let p = cands[i].0;
+        if points.iter().all(|q| q.distance_squared(p) >= r * r) {
+            points.push(p);
+            accepted.push((s, i));
+        }
+    }
+    // Output slab by slab, in acceptance order (a stable sort by slab).
+    accepted.sort_by_key(|&(s, _)| s);
     let mut out = SurfaceSamples::default();
-    for _ in 0..n {
-        let x: f64 = rng.random::<f64>() * total;
-        let f = cdf.partition_point(|&c| c <= x).min(cdf.len() - 1);
-        let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
-        if u + v > 1.0 {
-            u = 1.0 - u;
-            v = 1.0 - v;
-        }
-        let bary = [1.0 - u - v, u, v];
-        let [a, b, c] = mesh.face_positions(f);
-        let p = (a.as_dvec3() * bary[0] as f64
-            + b.as_dvec3() * bary[1] as f64
-            + c.as_dvec3() * bary[2] as f64)
-            .as_vec3();
-        if out.points.iter().all(|q| q.distance_squared(p) >= r * r) {
-            out.points.push(p);
-            out.faces.push(f as u32);
-            out.barycentrics.push(bary);
-        }
+    for (_, i) in accepted {
+        out.points.push(cands[i].0);
+        out.faces.push(cands[i].1);
+        out.barycentrics.push(cands[i].2);
     }
     out
 }
@@ -352,8 +410,8 @@ proptest! {
         prop_assert_eq!(got, want);
     }
 
-    /// The surface sampler (parallel face areas) reproduces a serial brute-force reference
-    /// exactly.
+    /// The surface sampler (parallel candidate chunks, two phases of parallel slabs with
+    /// grids) reproduces a serial brute-force reference of its documented algorithm exactly.
     #[test]
     fn surface_equals_the_serial_reference(
         radius in 0.05f32..0.2, r_frac in 0.05f32..0.08, seed in 0u64..u64::MAX,
