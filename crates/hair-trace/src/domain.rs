@@ -25,6 +25,14 @@ pub trait Domain: Sync {
         let _ = p;
         None
     }
+    /// [`Domain::inside_hair`] at `p` given `distance = hair_distance(p)` already evaluated (the
+    /// tracer has it from the sliding rules): must answer exactly as `inside_hair(p)`. The
+    /// default calls `inside_hair`; a domain whose inside test is the sign of its distance
+    /// ([`SdfDomain`]) answers `distance < 0` without another lookup.
+    fn inside_hair_at_distance(&self, p: Vec3, distance: f32) -> bool {
+        let _ = distance;
+        self.inside_hair(p)
+    }
 }
 
 /// A domain given by Ω's signed distance (negative inside) and a bust inside test: strands can
@@ -53,6 +61,10 @@ where
     #[inline]
     fn hair_distance(&self, p: Vec3) -> Option<f32> {
         Some((self.hair)(p))
+    }
+    #[inline]
+    fn inside_hair_at_distance(&self, _p: Vec3, distance: f32) -> bool {
+        distance < 0.0
     }
 }
 

@@ -110,15 +110,35 @@ pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
 }
 
 impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
-    /// Whether `p`, at arc length `len`, may be stored.
+    /// Whether `p`, at arc length `len`, may be stored. `phi` is φ(p) when already evaluated;
+    /// the inside test fills it in when it reads φ (sliding on, a domain with a distance), so the
+    /// next step reuses it.
     #[inline]
-    fn check(&self, p: Vec3, len: f32, grace: f32) -> Result<(), StopReason> {
+    fn check(
+        &self,
+        p: Vec3,
+        len: f32,
+        grace: f32,
+        phi: &mut Option<f32>,
+    ) -> Result<(), StopReason> {
         if self.domain.inside_bust(p) {
             Err(StopReason::EnteredBust)
-        } else if len >= grace && !self.domain.inside_hair(p) {
+        } else if len >= grace && !self.inside_hair(p, phi) {
             Err(StopReason::LeftHair)
         } else {
             Ok(())
+        }
+    }
+
+    /// [`Domain::inside_hair`] at `p`, from φ(p) when known or (sliding on) read once and kept.
+    #[inline]
+    fn inside_hair(&self, p: Vec3, phi: &mut Option<f32>) -> bool {
+        if phi.is_none() && self.sin_slide > 0.0 {
+            *phi = self.domain.hair_distance(p);
+        }
+        match *phi {
+            Some(d) => self.domain.inside_hair_at_distance(p, d),
+            None => self.domain.inside_hair(p),
         }
     }
 
@@ -135,6 +155,8 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         out: &mut Vec<Vec3>,
     ) -> (StopReason, f32) {
         let mut x = start;
+        // φ(x) once evaluated (carried from the step that reached `x`).
+        let mut phi_x: Option<f32> = None;
         let mut h = heading;
         let mut len = 0.0f32;
         let min_step = self.step * 1e-4;
@@ -162,17 +184,26 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             }
             let mut next = x + s * k2;
             let mut heading = k2;
-            if let Some((p, t)) = self.hold_depth(x, next, k2, s) {
-                next = p;
-                heading = t;
-            }
-            let mut verdict = self.check(next, len + s, grace);
-            if verdict == Err(StopReason::LeftHair)
-                && let Some((p, t)) = self.slide(x, next, k2, s)
-                && self.check(p, len + s, grace).is_ok()
+            // φ(next) and the level-set normal at `next` once evaluated, for the inside test
+            // and the slide (`normal`: `Some(n)` = computed, `n` may be `None`).
+            let mut phi_next = None;
+            let mut normal = None;
+            if let Some((p, t)) =
+                self.hold_depth(x, next, k2, s, &mut phi_x, &mut phi_next, &mut normal)
             {
                 next = p;
                 heading = t;
+                phi_next = None;
+                normal = None;
+            }
+            let mut verdict = self.check(next, len + s, grace, &mut phi_next);
+            if verdict == Err(StopReason::LeftHair)
+                && let Some((p, t, mut phi_p)) = self.slide(x, next, k2, s, normal)
+                && self.check(p, len + s, grace, &mut phi_p).is_ok()
+            {
+                next = p;
+                heading = t;
+                phi_next = phi_p;
                 verdict = Ok(());
             }
             if let Err(reason) = verdict {
@@ -180,7 +211,10 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
                 let (mut lo, mut hi) = (0.0f32, 1.0f32);
                 for _ in 0..self.refine {
                     let mid = 0.5 * (lo + hi);
-                    if self.check(x + mid * s * k2, len + mid * s, grace).is_ok() {
+                    if self
+                        .check(x + mid * s * k2, len + mid * s, grace, &mut None)
+                        .is_ok()
+                    {
                         lo = mid;
                     } else {
                         hi = mid;
@@ -195,6 +229,7 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             out.push(next);
             len += s;
             x = next;
+            phi_x = phi_next;
             h = heading;
         }
     }
@@ -202,15 +237,37 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
     /// Inside the outer band `−slide_depth < φ`, a step that moves outward at a shallow angle
     /// (`0 < k₂·n < sin_slide`) is turned along the level set: `x + s t`,
     /// `t = normalize(k₂ − (k₂·n) n)`. `None`: not in the band, not outward, steep, or no φ.
-    fn hold_depth(&self, x: Vec3, next: Vec3, k2: Vec3, s: f32) -> Option<(Vec3, Vec3)> {
+    /// `phi_x` (φ(x)) is read only when needed and kept; `phi_next` and `normal` receive φ(next)
+    /// and the normal at `next` when they were evaluated.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn hold_depth(
+        &self,
+        x: Vec3,
+        next: Vec3,
+        k2: Vec3,
+        s: f32,
+        phi_x: &mut Option<f32>,
+        phi_next: &mut Option<f32>,
+        normal: &mut Option<Option<Vec3>>,
+    ) -> Option<(Vec3, Vec3)> {
         if self.sin_slide <= 0.0 || self.slide_depth <= 0.0 {
             return None;
         }
-        let phi_next = self.domain.hair_distance(next)?;
-        if phi_next <= -self.slide_depth || phi_next <= self.domain.hair_distance(x)? {
+        let pn = self.domain.hair_distance(next)?;
+        *phi_next = Some(pn);
+        if pn <= -self.slide_depth {
             return None;
         }
-        let n = self.normal(next, s)?;
+        if phi_x.is_none() {
+            *phi_x = self.domain.hair_distance(x);
+        }
+        if pn <= (*phi_x)? {
+            return None;
+        }
+        let n = self.normal(next, s);
+        *normal = Some(n);
+        let n = n?;
         let e = k2.dot(n);
         if e <= 0.0 || e >= self.sin_slide {
             return None;
@@ -229,14 +286,22 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
     }
 
     /// The sliding step from `x` (inside) whose plain step `x + s k2 = next` left Ω: the point
-    /// along the boundary and the new heading, or `None` for a steep exit or a domain without
-    /// a signed distance (see the module docs).
-    fn slide(&self, x: Vec3, next: Vec3, k2: Vec3, s: f32) -> Option<(Vec3, Vec3)> {
+    /// along the boundary, the new heading and φ at that point when it was read (no pull-back),
+    /// or `None` for a steep exit or a domain without a signed distance (see the module docs).
+    /// `normal`: the normal at `next` when already evaluated.
+    fn slide(
+        &self,
+        x: Vec3,
+        next: Vec3,
+        k2: Vec3,
+        s: f32,
+        normal: Option<Option<Vec3>>,
+    ) -> Option<(Vec3, Vec3, Option<f32>)> {
         if self.sin_slide <= 0.0 {
             return None;
         }
         let phi = |p: Vec3| self.domain.hair_distance(p);
-        let n = self.normal(next, s)?;
+        let n = normal.unwrap_or_else(|| self.normal(next, s))?;
         let e = k2.dot(n);
         if e >= self.sin_slide {
             return None;
@@ -244,13 +309,15 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         let t = (k2 - e * n).try_normalize()?;
         let mut p = x + s * t;
         let d = phi(p)?;
+        let mut phi_p = Some(d);
         if d >= 0.0 {
             let n = self.normal(p, s).unwrap_or(n);
             p -= (d + 0.02 * s) * n;
+            phi_p = None;
         }
         let step = p - x;
         let t = step.try_normalize()?;
         // The pull-back must not turn the step into a different one.
-        (step.length() > 0.5 * s && t.dot(k2) > 0.0).then_some((p, t))
+        (step.length() > 0.5 * s && t.dot(k2) > 0.0).then_some((p, t, phi_p))
     }
 }
