@@ -6,7 +6,9 @@
 //! with the pipeline's surface field and partition, with the GT regions substituted for the
 //! partition's non-scalp labels (`gt-regions`), with GT tangents substituted for the surface
 //! field on every vertex (`gt-field`), and with both (`gt-both`, close to hair-diffuse's
-//! `tests/gt.rs` setup, but on the aligned Ω). Each volume field is scored on its volume nodes
+//! `tests/gt.rs` setup, but on the aligned Ω); and near the ponytail's tie only: GT within 4 cm
+//! (`gt-tie4`), or the estimate dropped (unobserved, confidence 0) within 4 / 8 cm
+//! (`unobs-tie4`, `unobs-tie8`). Each volume field is scored on its volume nodes
 //! within 10 mm of a GT point, oriented, against (a) the mean of the 8 nearest GT tangents (the
 //! hair-diffuse GT test's reference) and (b) the coarse-grained GT
 //! ([`hair_synth::Reference::coarse`] at [`hair_synth::GT_FIELD_RADIUS`]).
@@ -190,6 +192,21 @@ pub fn run(args: &[String]) -> Result<(), String> {
             );
         }
         let gt_far = substitute(&|v| far[v]);
+        // Near the tie only: GT within 4 cm; or the estimate dropped (unobserved) within 4 / 8 cm.
+        let pos = vol.mesh.positions();
+        let near_tie = |v: usize, r: f32| nt > 0 && pos[v].distance(tie) < r;
+        let gt_tie = substitute(&|v| near_tie(v, 0.04));
+        let unobserve = |r: f32| {
+            let mut f = field.clone();
+            for v in 0..f.observed.len() {
+                if near_tie(v, r) {
+                    f.observed[v] = false;
+                    f.confidence[v] = 0.0;
+                }
+            }
+            f
+        };
+        let (unobs_tie4, unobs_tie8) = (unobserve(0.04), unobserve(0.08));
         let observed = field.observed.iter().filter(|&&o| o).count();
         println!(
             "{style:<14} observed vertices {observed} of {}",
@@ -204,6 +221,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             ("conf-1", &conf1, &part),
             ("gt-obs-proj", &gt_projected, &part),
             ("gt-far", &gt_far, &part),
+            ("gt-tie4", &gt_tie, &part),
+            ("unobs-tie4", &unobs_tie4, &part),
+            ("unobs-tie8", &unobs_tie8, &part),
             ("gt-both", &gt_field, &gt_part),
         ] {
             let mut report = Report::for_config(&cfg);
