@@ -68,6 +68,11 @@ pub const DEFAULT_COIL_COHERENCE: f32 = 0.3;
 /// edges separate pieces, each of which gets its own sign from its rule vote.
 pub const DEFAULT_PIECE_AGREEMENT: f32 = 0.5;
 
+/// Default `interface_trust_floor`: factor on `w_obs cᵢ` at the gathering→constrained
+/// interface when `interface_trust_radius > 0` (`1e-6 × DEFAULT_W_OBSERVED` = 1, one edge's
+/// weight: the observation there is a hint, its neighbours decide).
+pub const DEFAULT_INTERFACE_TRUST_FLOOR: f64 = 1e-6;
+
 /// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp.
 ///
 /// # Units
@@ -124,6 +129,37 @@ pub struct DiffusionOptions {
     /// Stage II: minimum `|dᵢ·dⱼ|` for a sign to propagate inside a constrained region
     /// (default [`DEFAULT_PIECE_AGREEMENT`]).
     pub piece_agreement: f32,
+    /// Stage I: observations of gathering and constrained nodes within this surface-graph
+    /// distance `d` of their group's gathering→constrained interface (the tie) are trusted
+    /// less: their weight is `w_obs cᵢ · floor^(1 − (d/R)²)` (`R` this radius, `floor` =
+    /// `interface_trust_floor`), a geometric ramp from `floor` at the interface to 1 at `R` that stays near `floor` over
+    /// the inner half (`w_obs floor^0.75` at `R/2`; with the defaults 1 at the interface, 31 at `R/2`).
+    /// Estimated surface fields are least reliable at a tie. 0 (the default) disables it.
+    ///
+    /// # Units
+    /// Metres.
+    pub interface_trust_radius: f32,
+    /// Stage I: factor on `w_obs cᵢ` at the interface when `interface_trust_radius > 0`
+    /// (in `(0, 1]`; default [`DEFAULT_INTERFACE_TRUST_FLOOR`]).
+    pub interface_trust_floor: f64,
+    /// Stage II: how loose hair gets its sign (default [`LooseSigns::Seeds`]).
+    pub loose_signs: LooseSigns,
+}
+
+/// How Stage II signs loose hair.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum LooseSigns {
+    /// The paper's rule node by node: loose nodes with `|d·g| ≥ seed_threshold` are seeds
+    /// taking `sign(d·g)`, the rest follow by the priority flood.
+    #[default]
+    Seeds,
+    /// By consistency, as constrained regions: loose nodes are split into pieces whose
+    /// directions agree (`|dᵢ·dⱼ| ≥ piece_agreement`), each oriented by one flood and given
+    /// the sign of its anisotropy-weighted gravity vote `Σ aᵢ oᵢ·g` (robust where the flow
+    /// leans far from gravity, e.g. curls whose arcs are ~60° off vertical).
+    PieceVote,
 }
 
 /// Wrap sense of a coil (a bun): which way round its hair goes.
@@ -217,6 +253,9 @@ impl Default for DiffusionOptions {
             coil_wrap: CoilWrap::Auto,
             coil_coherence: DEFAULT_COIL_COHERENCE,
             piece_agreement: DEFAULT_PIECE_AGREEMENT,
+            interface_trust_radius: 0.0,
+            interface_trust_floor: DEFAULT_INTERFACE_TRUST_FLOOR,
+            loose_signs: LooseSigns::Seeds,
         }
     }
 }
@@ -235,6 +274,17 @@ impl DiffusionOptions {
     /// Sets the wrap sense of coils (Stage II).
     pub fn with_coil_wrap(mut self, coil_wrap: CoilWrap) -> Self {
         self.coil_wrap = coil_wrap;
+        self
+    }
+    /// Sets the Stage I interface trust radius (metres; 0 disables it; see
+    /// [`DiffusionOptions::interface_trust_radius`]).
+    pub fn with_interface_trust_radius(mut self, radius: f32) -> Self {
+        self.interface_trust_radius = radius;
+        self
+    }
+    /// Sets how Stage II signs loose hair.
+    pub fn with_loose_signs(mut self, loose_signs: LooseSigns) -> Self {
+        self.loose_signs = loose_signs;
         self
     }
     /// Sets the gravity direction.

@@ -10,7 +10,7 @@ use std::collections::BinaryHeap;
 
 use crate::graph::SampleGraph;
 use crate::solve::{AnchoredLaplacian, SolveReport};
-use crate::{CoilWrap, DiffuseError, DiffusionOptions, ScalpBoundary};
+use crate::{CoilWrap, DiffuseError, DiffusionOptions, LooseSigns, ScalpBoundary};
 
 /// Per-surface-node inputs, one entry per surface node of the [`SampleGraph`] (the first
 /// `graph.surface_count()` nodes).
@@ -79,7 +79,10 @@ pub struct StageOne {
 ///
 /// (paper Eq. 5 plus the observation term of DESIGN.md §5, without which the evidence would be
 /// smoothed away). The six tensor components are independent scalar problems sharing one
-/// matrix. The direction of each node is the principal eigenvector of its tensor.
+/// matrix. The direction of each node is the principal eigenvector of its tensor. With
+/// `opts.interface_trust_radius = R > 0` the observation weight of gathering and constrained
+/// nodes at surface-graph distance `d < R` from their tie is `w_obs cᵢ · floor^(1 − (d/R)²)`
+/// (see [`DiffusionOptions::interface_trust_radius`]).
 pub fn stage1_surface_directions(
     graph: &SampleGraph,
     inputs: &SurfaceInputs,
@@ -87,13 +90,14 @@ pub fn stage1_surface_directions(
 ) -> Result<StageOne, DiffuseError> {
     let m = graph.surface_count();
     inputs.validate(m)?;
+    let trust = interface_trust(graph, inputs, opts)?;
     let anchor: Vec<f64> = (0..m)
         .map(|i| {
             let mut a = 0.0;
             if inputs.parting[i] && inputs.tensors[i] != Sym3::ZERO {
                 a += opts.w_parting;
             }
-            a += opts.w_observed * f64::from(inputs.confidence[i].clamp(0.0, 1.0));
+            a += opts.w_observed * f64::from(inputs.confidence[i].clamp(0.0, 1.0)) * trust[i];
             a
         })
         .collect();
@@ -122,6 +126,55 @@ pub fn stage1_surface_directions(
     })
 }
 
+/// Stage I factor on each surface node's observation weight: `floor^(1 − (d/R)²)` for gathering
+/// and constrained nodes within surface-graph distance `d ≤ R` of their group's
+/// gathering→constrained interface (`R = opts.interface_trust_radius`), 1 elsewhere and when
+/// `R = 0`.
+fn interface_trust(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    opts: &DiffusionOptions,
+) -> Result<Vec<f64>, DiffuseError> {
+    let m = graph.surface_count();
+    let radius = opts.interface_trust_radius;
+    let floor = opts.interface_trust_floor;
+    let mut trust = vec![1.0f64; m];
+    if radius == 0.0 {
+        return Ok(trust);
+    }
+    if !(radius.is_finite() && radius > 0.0 && floor > 0.0 && floor <= 1.0) {
+        return Err(DiffuseError::InvalidInput(format!(
+            "interface_trust_radius must be ≥ 0 m and finite (got {radius}) and \
+             interface_trust_floor in (0, 1] (got {floor})"
+        )));
+    }
+    let regions = &inputs.regions;
+    let group_of = |i: usize| match regions[i] {
+        Region::Gathering { group } | Region::Constrained { group } => Some(group),
+        _ => None,
+    };
+    let is_gathering = |i: usize| matches!(regions[i], Region::Gathering { .. });
+    // Interface nodes: a neighbour of the same group on the other side of the tie.
+    let interface = (0..m).filter(|&i| {
+        group_of(i).is_some()
+            && graph.neighbors(i).iter().any(|&j| {
+                let j = j as usize;
+                j < m && group_of(j) == group_of(i) && is_gathering(j) != is_gathering(i)
+            })
+    });
+    let (dist, _) = surface_dijkstra(graph, graph.positions(), m, interface, radius, |i, j| {
+        group_of(j).is_some() && group_of(j) == group_of(i)
+    });
+    let ln_floor = floor.ln();
+    for (t, d) in trust.iter_mut().zip(&dist) {
+        if d.is_finite() {
+            let frac = (f64::from(*d) / f64::from(radius)).clamp(0.0, 1.0);
+            *t = (ln_floor * (1.0 - frac * frac)).exp();
+        }
+    }
+    Ok(trust)
+}
+
 /// Result of Stage II.
 #[derive(Clone, Debug)]
 pub struct StageTwo {
@@ -146,8 +199,9 @@ pub struct OrientReport {
     pub disagree_with_rule: usize,
     /// Constrained groups without a gathering interface (oriented by gravity instead).
     pub groups_without_interface: usize,
-    /// Constrained nodes oriented by consistency within their piece (see
-    /// [`stage2_orient_surface`]); counted in none of the fields above.
+    /// Constrained nodes (and, with [`crate::LooseSigns::PieceVote`], loose nodes) oriented by
+    /// consistency within their piece (see [`stage2_orient_surface`]); counted in none of the
+    /// fields above.
     pub constrained_by_piece: usize,
     /// Consistently oriented pieces of the constrained regions.
     pub constrained_pieces: usize,
@@ -159,6 +213,9 @@ pub struct OrientReport {
     /// [`MIN_PIECE_NODES`] nodes (`a` = anisotropy, `t` = the rule direction "away from the
     /// interface"): ~0.9 along a ponytail's tail, ~0.15 round a bun's coil.
     pub piece_coherence: Vec<f32>,
+    /// Loose pieces signed by their gravity vote ([`crate::LooseSigns::PieceVote`]; 0
+    /// otherwise).
+    pub loose_pieces: usize,
 }
 
 /// Pieces smaller than this are never coils and are not listed in
@@ -349,7 +406,7 @@ pub fn stage2_orient_surface(
         }
     }
 
-    let piece_sign = orient_constrained_pieces(
+    let mut piece_sign = orient_constrained_pieces(
         graph,
         inputs,
         stage1,
@@ -358,6 +415,17 @@ pub fn stage2_orient_surface(
         opts,
         &mut report,
     );
+    if opts.loose_signs == LooseSigns::PieceVote {
+        orient_loose_pieces(
+            graph,
+            inputs,
+            stage1,
+            &rule,
+            opts,
+            &mut piece_sign,
+            &mut report,
+        );
+    }
 
     // Priority flood.
     let mut orient = vec![Vec3::ZERO; m];
@@ -546,6 +614,93 @@ fn orient_constrained_pieces(
         }
     }
     sign
+}
+
+/// [`LooseSigns::PieceVote`]: splits the loose nodes not yet signed (with a direction, not
+/// parting nodes) into pieces as [`orient_constrained_pieces`] does and gives each piece of at
+/// least [`MIN_PIECE_NODES`] nodes the sign of its vote `Σ aᵢ oᵢ·tᵢ` (`t` = the loose rule:
+/// gravity, or away from a parting within its reach); smaller pieces are left to the flood.
+fn orient_loose_pieces(
+    graph: &SampleGraph,
+    inputs: &SurfaceInputs,
+    stage1: &StageOne,
+    rule: &[Vec3],
+    opts: &DiffusionOptions,
+    sign: &mut [f32],
+    report: &mut OrientReport,
+) {
+    let m = graph.surface_count();
+    let dirs = &stage1.directions;
+    let anis = |i: usize| stage1.anisotropy[i].max(1e-3);
+    let fresh: Vec<bool> = (0..m).map(|i| sign[i] == 0.0).collect();
+    let member = |i: usize| {
+        fresh[i]
+            && inputs.regions[i] == Region::Loose
+            && dirs[i] != Vec3::ZERO
+            && !inputs.parting[i]
+    };
+    let decisive = |i: usize| dirs[i].dot(rule[i]).abs() * anis(i);
+    let mut order: Vec<usize> = (0..m).filter(|&i| member(i)).collect();
+    order.sort_by(|&a, &b| decisive(b).total_cmp(&decisive(a)).then(a.cmp(&b)));
+    let mut heap = BinaryHeap::new();
+    let mut piece = Vec::new();
+    for &root in &order {
+        if sign[root] != 0.0 {
+            continue;
+        }
+        piece.clear();
+        heap.push(Candidate {
+            priority: f32::INFINITY,
+            node: root as u32,
+            sign: 1.0,
+        });
+        while let Some(c) = heap.pop() {
+            let i = c.node as usize;
+            if sign[i] != 0.0 {
+                continue;
+            }
+            sign[i] = c.sign;
+            piece.push(i);
+            let oi = dirs[i] * c.sign;
+            for &j in graph.neighbors(i) {
+                let j = j as usize;
+                if j >= m || sign[j] != 0.0 || !member(j) {
+                    continue;
+                }
+                let s = dirs[j].dot(oi);
+                if s.abs() < opts.piece_agreement {
+                    continue;
+                }
+                heap.push(Candidate {
+                    priority: s.abs() * anis(j),
+                    node: j as u32,
+                    sign: if s >= 0.0 { 1.0 } else { -1.0 },
+                });
+            }
+        }
+        let vote: f64 = piece
+            .iter()
+            .map(|&i| f64::from(anis(i) * sign[i] * dirs[i].dot(rule[i])))
+            .sum();
+        if piece.len() < MIN_PIECE_NODES || vote == 0.0 {
+            // Too small to vote: left to the flood (marked as visited with NaN, cleared below).
+            for &i in &piece {
+                sign[i] = f32::NAN;
+            }
+            continue;
+        }
+        report.loose_pieces += 1;
+        if vote < 0.0 {
+            for &i in &piece {
+                sign[i] = -sign[i];
+            }
+        }
+    }
+    for s in sign.iter_mut() {
+        if s.is_nan() {
+            *s = 0.0;
+        }
+    }
 }
 
 /// Result of Stage III.

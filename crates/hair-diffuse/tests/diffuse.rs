@@ -2,8 +2,9 @@
 
 use glam::{Quat, Vec3};
 use hair_diffuse::{
-    CoilWrap, DEFAULT_GATHERED_LIFT_DEG, DiffusionOptions, EdgeFilter, GraphOptions, KeepAll,
-    SampleGraph, ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
+    CoilWrap, DEFAULT_GATHERED_LIFT_DEG, DiffuseError, DiffusionOptions, EdgeFilter, GraphOptions,
+    KeepAll, LooseSigns, SampleGraph, ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
+    stage1_surface_directions,
 };
 use hair_mesh::Sym3;
 use hair_semantics::Region;
@@ -704,4 +705,166 @@ proptest! {
             }
         }
     }
+}
+
+/// The tie strip of `gathering_flows_toward_…` (flow +Z, tie between z = −5 mm and z = 0)
+/// with the observations of the two rows at the tie corrupted to ±X at full confidence (an
+/// estimated surface field at a tie).
+fn corrupted_tie_strip() -> (SampleGraph, SurfaceInputs) {
+    let mut surface = Vec::new();
+    for iz in -20..20 {
+        for ix in 0..4 {
+            surface.push(Vec3::new(ix as f32 * 0.005, 0.0, iz as f32 * 0.005));
+        }
+    }
+    let mut inputs = SurfaceInputs::default();
+    for p in &surface {
+        let bad = (-0.0051..=0.0001).contains(&p.z);
+        let d = if bad { Vec3::X } else { Vec3::Z };
+        inputs.tensors.push(Sym3::from_direction(d));
+        inputs.confidence.push(1.0);
+        inputs.parting.push(false);
+        inputs.regions.push(if p.z < 0.0 {
+            Region::Gathering { group: 0 }
+        } else {
+            Region::Constrained { group: 0 }
+        });
+        inputs.normals.push(Vec3::Y);
+    }
+    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    (g, inputs)
+}
+
+#[test]
+fn interface_trust_lets_neighbours_override_bad_observations_at_the_tie() {
+    let (g, inputs) = corrupted_tie_strip();
+    let pos = g.positions();
+    let off = stage1_surface_directions(&g, &inputs, &DiffusionOptions::default()).unwrap();
+    let on = stage1_surface_directions(
+        &g,
+        &inputs,
+        &DiffusionOptions::default().with_interface_trust_radius(0.03),
+    )
+    .unwrap();
+    let (mut bad, mut far) = (0, 0);
+    for i in 0..g.surface_count() {
+        let z = pos[i].z.abs();
+        if (-0.0051..=0.0001).contains(&pos[i].z) {
+            bad += 1;
+            // Off (the default): the full-confidence observation wins.
+            assert!(off.directions[i].dot(Vec3::X).abs() > 0.99, "{i}");
+            // On: the well-observed hair on both sides decides.
+            let c = on.directions[i].dot(Vec3::Z).abs();
+            assert!(c > 0.9, "{i} at z = {z}: |d·z| = {c}");
+        } else if z >= 0.03 {
+            far += 1;
+            // Outside the radius (3 cm) observations stay anchored.
+            assert!(on.directions[i].dot(Vec3::Z).abs() > 0.999, "{i}");
+        }
+    }
+    assert_eq!(bad, 8);
+    assert!(far > 40, "{far}");
+    // Radius 0 is exactly the default.
+    let zero = stage1_surface_directions(
+        &g,
+        &inputs,
+        &DiffusionOptions::default().with_interface_trust_radius(0.0),
+    )
+    .unwrap();
+    assert_eq!(zero.tensors, off.tensors);
+    // Everything downstream still orients the flow through the tie.
+    let d = diffuse(
+        &g,
+        &inputs,
+        &DiffusionOptions::default().with_interface_trust_radius(0.03),
+    )
+    .unwrap();
+    for o in &d.stage2.orientations {
+        assert!(o.z > 0.9, "{o:?}");
+    }
+}
+
+#[test]
+fn bad_interface_trust_is_an_error() {
+    let (g, inputs) = corrupted_tie_strip();
+    for (radius, floor) in [(-0.01, 1e-6), (f32::NAN, 1e-6), (0.02, 0.0), (0.02, 2.0)] {
+        let mut o = DiffusionOptions::default().with_interface_trust_radius(radius);
+        o.interface_trust_floor = floor;
+        let e = stage1_surface_directions(&g, &inputs, &o);
+        assert!(
+            matches!(e, Err(DiffuseError::InvalidInput(_))),
+            "{radius} {floor}: {e:?}"
+        );
+    }
+}
+
+/// Loose hair leaning 64° from gravity (`|d·g| = 0.44`, below the seed threshold) with one
+/// rising arc (`d·g = −0.54`): flow along +X everywhere (`|lean·rise| = 0.52`, above the
+/// piece agreement).
+fn leaning_loose_strip() -> (SampleGraph, SurfaceInputs, Vec<Vec3>) {
+    let lean = Vec3::new(64f32.to_radians().sin(), -64f32.to_radians().cos(), 0.0);
+    let rise = Vec3::new(33f32.to_radians().cos(), 33f32.to_radians().sin(), 0.0);
+    let mut surface = Vec::new();
+    let mut truth = Vec::new();
+    for ix in 0..40 {
+        for iz in 0..3 {
+            surface.push(Vec3::new(ix as f32 * 0.005, 0.0, iz as f32 * 0.005));
+            truth.push(if (18..22).contains(&ix) { rise } else { lean });
+        }
+    }
+    let mut inputs = SurfaceInputs::default();
+    for t in &truth {
+        inputs.tensors.push(Sym3::from_direction(*t));
+        inputs.confidence.push(1.0);
+        inputs.parting.push(false);
+        inputs.regions.push(Region::Loose);
+        inputs.normals.push(Vec3::Z);
+    }
+    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    (g, inputs, truth)
+}
+
+#[test]
+fn loose_piece_vote_survives_a_rising_arc_that_misleads_the_seeds() {
+    let (g, inputs, truth) = leaning_loose_strip();
+    let n = g.surface_count();
+    let agree = |o: &[Vec3]| (0..n).filter(|&i| o[i].dot(truth[i]) > 0.99).count();
+    let seeds = diffuse(&g, &inputs, &DiffusionOptions::default()).unwrap();
+    let vote = diffuse(
+        &g,
+        &inputs,
+        &DiffusionOptions::default().with_loose_signs(LooseSigns::PieceVote),
+    )
+    .unwrap();
+    // The paper's seeds: only the rising arc is decisive, and it points the whole strip
+    // backwards.
+    assert_eq!(agree(&seeds.stage2.orientations), 0);
+    assert_eq!(seeds.stage2.report.seeds, 12);
+    // The piece's gravity vote (108 × 0.44 against 12 × 0.54) orients it along the flow.
+    assert_eq!(agree(&vote.stage2.orientations), n);
+    assert_eq!(vote.stage2.report.loose_pieces, 1);
+    assert_eq!(vote.stage2.report.constrained_by_piece, n);
+}
+
+#[test]
+fn loose_piece_vote_flips_nothing_on_hanging_hair() {
+    let s = shell(3);
+    let g = shell_graph(&s, &KeepAll);
+    let opts = DiffusionOptions::default().with_loose_signs(LooseSigns::PieceVote);
+    let d = diffuse(&g, &s.inputs, &opts).unwrap();
+    let base = diffuse(&g, &s.inputs, &DiffusionOptions::default()).unwrap();
+    let mut checked = 0;
+    for i in 0..g.surface_count() {
+        let truth = meridian_down(s.surface[i]);
+        if s.inputs.regions[i] != Region::Loose || s.surface[i].y > 0.95 * R1 {
+            continue;
+        }
+        checked += 1;
+        assert!(d.stage2.orientations[i].dot(truth) > 0.0, "{i}");
+        assert!(
+            d.stage2.orientations[i].dot(base.stage2.orientations[i]) > 0.999,
+            "{i}"
+        );
+    }
+    assert!(checked > 500, "{checked}");
 }

@@ -1,0 +1,213 @@
+//! Option sweep against the ground truth with perfect surface inputs (as in `tests/gt.rs`):
+//! every style's case and graph are built once and each variant is scored by both metrics
+//! (knn and coarse, see `support/gt_case.rs`).
+//!
+//! ```text
+//! cargo run --release -p hair-diffuse --example sweep -- <small|medium|full> <samples> <style,...> [variant ...]
+//! ```
+//! A variant is `key=value,key=value` over the defaults (`default` = no change): `lift` (°),
+//! `rim`, `root` (m) of [`ScalpBoundary::Gathered`], `normal=1` (the paper's scalp normal),
+//! `wt` (`w_surface`), `wobs` (`w_observed`), `seed` (`seed_threshold`), `coil=rev`,
+//! `ramp` (`interface_trust_radius`, m), `loose=vote` / `loose=seed`
+//! ([`LooseSigns`]). `SWEEP_DIAG=1` adds the error of each variant by distance from the
+//! nearest surface node (5 mm bins) and for surface-adjacent vs interior nodes.
+
+#[path = "../tests/support/gt_case.rs"]
+mod gt_case;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use gt_case::{Ablation, Case, Errors, Metric, Setup};
+use hair_diffuse::{CoilWrap, DiffusionOptions, LooseSigns, ScalpBoundary};
+use hair_synth::{Style, SynthOptions};
+
+fn parse_variant(spec: &str) -> DiffusionOptions {
+    let mut o = DiffusionOptions::default();
+    if spec == "default" {
+        return o;
+    }
+    let (mut lift, mut rim, mut root) = (
+        hair_diffuse::DEFAULT_GATHERED_LIFT_DEG,
+        hair_diffuse::DEFAULT_HAIRLINE_RIM,
+        hair_diffuse::DEFAULT_ROOT_LENGTH,
+    );
+    if let ScalpBoundary::Gathered {
+        lift_deg,
+        hairline_rim,
+        root_length,
+    } = o.scalp_boundary
+    {
+        (lift, rim, root) = (lift_deg, hairline_rim, root_length);
+    }
+    let mut normal = false;
+    for kv in spec.split(',') {
+        let (k, v) = kv.split_once('=').expect("key=value");
+        let f = || v.parse::<f64>().expect("a number");
+        match k {
+            "lift" => lift = f() as f32,
+            "rim" => rim = f() as f32,
+            "root" => root = f() as f32,
+            "normal" => normal = v == "1",
+            "wt" => o.w_surface = f(),
+            "wobs" => o.w_observed = f(),
+            "seed" => o.seed_threshold = f() as f32,
+            "coil" => o.coil_wrap = CoilWrap::Reverse,
+            "ramp" => o.interface_trust_radius = f() as f32,
+            "loose" => {
+                o.loose_signs = match v {
+                    "vote" => LooseSigns::PieceVote,
+                    _ => LooseSigns::Seeds,
+                }
+            }
+            other => panic!("unknown key {other}"),
+        }
+    }
+    o.scalp_boundary = if normal {
+        ScalpBoundary::Normal
+    } else {
+        ScalpBoundary::Gathered {
+            lift_deg: lift,
+            hairline_rim: rim,
+            root_length: root,
+        }
+    };
+    o
+}
+
+fn cell(e: &Errors) -> String {
+    if e.samples == 0 {
+        "–".into()
+    } else {
+        format!("{:.1}/{:.1}", e.mean, e.p90)
+    }
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let preset = args.next().unwrap_or_else(|| "medium".into());
+    let samples: usize = args
+        .next()
+        .map(|s| s.parse().expect("samples is a number"))
+        .unwrap_or(10_000);
+    let styles: Vec<String> = args
+        .next()
+        .unwrap_or_else(|| "bob,ponytail,bun".into())
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let mut specs: Vec<String> = args.collect();
+    if specs.is_empty() {
+        specs.push("default".into());
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    println!(
+        "preset {preset}, {samples} nodes; cells: mean/p90 °, all | loose | gathering | constrained\n"
+    );
+    println!("| style | variant | knn | coarse | coarse L | coarse G | coarse C |");
+    println!("|---|---|---|---|---|---|---|");
+    for name in &styles {
+        let style = Style::from_name(name).expect("a hair-synth style name");
+        let t = Instant::now();
+        let case = match preset.as_str() {
+            "small" if matches!(style, Style::Ponytail | Style::Bob) => Case::fixture(name),
+            "small" => Case::generated(style),
+            "medium" => Case::generated_with(style, &SynthOptions::medium()),
+            "full" => Case::from_dir(name, &root.join("target/synth").join(name)),
+            other => panic!("unknown preset {other} (small, medium, full)"),
+        };
+        let setup = Setup::with_samples(&case, samples);
+        eprintln!(
+            "{name}: case + setup {:.1} s, radius {:.1} mm",
+            t.elapsed().as_secs_f32(),
+            setup.nodes.radius * 1e3
+        );
+        for spec in &specs {
+            let opts = parse_variant(spec);
+            let s = setup.scored(Ablation::None, &opts, None);
+            let (_, parts) = s.by_region(Metric::Coarse);
+            println!(
+                "| {name} | {spec} | {} | {} | {} | {} | {} |",
+                cell(&s.errors(Metric::Knn)),
+                cell(&s.errors(Metric::Coarse)),
+                cell(&parts[0]),
+                cell(&parts[1]),
+                cell(&parts[2])
+            );
+            if std::env::var_os("SWEEP_DIAG").is_some() {
+                diag(&setup, &opts, spec);
+            }
+        }
+    }
+}
+
+/// Coarse error by distance to the nearest surface node and to the scalp (5 mm bins).
+fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
+    use hair_semantics::Region;
+    let (g, f) = setup.run_with(Ablation::None, opts);
+    let m = g.surface_count();
+    let pos = g.positions();
+    let inp = &setup.nodes.inputs;
+    let outer: Vec<[f32; 3]> = (0..m)
+        .filter(|&i| inp.regions[i] != Region::Scalp)
+        .map(|i| pos[i].to_array())
+        .collect();
+    let scalp: Vec<[f32; 3]> = (0..m)
+        .filter(|&i| inp.regions[i] == Region::Scalp)
+        .map(|i| pos[i].to_array())
+        .collect();
+    let t_out = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&outer).expect("tree");
+    let t_sc = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&scalp).expect("tree");
+    let one = std::num::NonZero::new(1).expect("1");
+    let dist = |t: &kiddo::ImmutableKdTree<f32, 3>, p: glam::Vec3| {
+        t.query(&p.to_array())
+            .nearest_n::<kiddo::SquaredEuclidean<f32>>(one)
+            .execute()
+            .first()
+            .map_or(f32::INFINITY, |n| n.distance.sqrt())
+    };
+    let mut by_out = [(0.0f64, 0usize); 6];
+    let mut by_sc = [(0.0f64, 0usize); 6];
+    for i in m..g.len() {
+        let Some(t) = setup.gt.coarse_at(pos[i]) else {
+            continue;
+        };
+        let e = f64::from(f[i].dot(t).clamp(-1.0, 1.0)).acos().to_degrees();
+        let b = ((dist(&t_out, pos[i]) / 0.005) as usize).min(5);
+        by_out[b].0 += e;
+        by_out[b].1 += 1;
+        let b = ((dist(&t_sc, pos[i]) / 0.005) as usize).min(5);
+        by_sc[b].0 += e;
+        by_sc[b].1 += 1;
+    }
+    let fmt = |v: &[(f64, usize)]| {
+        v.iter()
+            .map(|(e, n)| format!("{:.1}°({n})", e / (*n).max(1) as f64))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    // Surface nodes too (their Stage III value vs coarse GT).
+    let mut surf = (0.0f64, 0usize);
+    for i in 0..m {
+        if inp.regions[i] == Region::Scalp {
+            continue;
+        }
+        if let Some(t) = setup.gt.coarse_at(pos[i]) {
+            surf.0 += f64::from(f[i].dot(t).clamp(-1.0, 1.0)).acos().to_degrees();
+            surf.1 += 1;
+        }
+    }
+    eprintln!(
+        "{spec}: coarse by dist to outer surface (5 mm bins): {}",
+        fmt(&by_out)
+    );
+    eprintln!(
+        "{spec}: coarse by dist to scalp (5 mm bins): {}",
+        fmt(&by_sc)
+    );
+    eprintln!(
+        "{spec}: outer surface nodes' Stage III vs coarse: {:.1}° ({})",
+        surf.0 / surf.1.max(1) as f64,
+        surf.1
+    );
+}
