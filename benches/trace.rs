@@ -13,6 +13,7 @@
 //! and the groom.
 
 use std::hint::black_box;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{Vec2, Vec3};
@@ -168,6 +169,39 @@ fn bench_trace(c: &mut Criterion) {
     let scalp = cap(24, 96, 1.6);
     let fields = [("10k", field(10_000)), ("100k", field(100_000))];
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get()) as f64;
+    // The sliding path: Ω known by its signed distance (reads counted).
+    let (hair_sdf, bust_sdf) = sdf_grids();
+    let reads = AtomicU64::new(0);
+    let sdf_domain = SdfDomain {
+        hair: |p: Vec3| {
+            reads.fetch_add(1, Ordering::Relaxed);
+            hair_sdf.sample(p)
+        },
+        bust: |p: Vec3| bust_sdf.sample(p) < -0.0035,
+    };
+    for (name, f) in &fields {
+        let opts = TraceOptions::default();
+        reads.store(0, Ordering::Relaxed);
+        let out = trace(f, &sdf_domain, &scalp, &opts).expect("trace");
+        eprintln!(
+            "sdf domain, field {name}: {:.3} Ω SDF reads per strand point; report {:?}",
+            reads.load(Ordering::Relaxed) as f64 / out.report.points as f64,
+            out.report
+        );
+        if let Some(cpu) = cpu_per_call(3, || {
+            black_box(trace(f, &sdf_domain, &scalp, &opts).expect("trace"));
+        }) {
+            eprintln!(
+                "cpu {name} field, 50k strands, sdf domain: {cpu:.3} s CPU per call, {:.3} s / {cores} cores",
+                cpu / cores
+            );
+        }
+    }
+    // `TRACE_CPU_ONLY=sdf`: only the CPU times of the sliding path above (A/B runs on a loaded
+    // machine).
+    if std::env::var("TRACE_CPU_ONLY").is_ok_and(|v| v == "sdf") {
+        return;
+    }
     for (name, f) in &fields {
         for (what, opts) in [
             ("10k strands", TraceOptions::default().with_strands(10_000)),
@@ -205,16 +239,8 @@ fn bench_trace(c: &mut Criterion) {
             b.iter(|| black_box(trace(f, &domain, &scalp, &opts).expect("trace")))
         });
     }
-    // The sliding path: Ω known by its signed distance.
-    let (hair_sdf, bust_sdf) = sdf_grids();
-    let sdf_domain = SdfDomain {
-        hair: |p: Vec3| hair_sdf.sample(p),
-        bust: |p: Vec3| bust_sdf.sample(p) < -0.0035,
-    };
     for (name, f) in &fields {
         let opts = TraceOptions::default();
-        let out = trace(f, &sdf_domain, &scalp, &opts).expect("trace");
-        eprintln!("sdf domain, field {name}: report {:?}", out.report);
         group.bench_function(format!("50k_strands/{name}_field/sdf"), |b| {
             b.iter(|| black_box(trace(f, &sdf_domain, &scalp, &opts).expect("trace")))
         });
