@@ -6,7 +6,10 @@
 //! grid as `hair_align` does. Targets: samples + graph ≤ 40 ms at 10k, ≤ 0.4 s at 100k.
 //!
 //! Also times the parts of `sample_nodes` (inside volume, surface area, volume sampler,
-//! surface sampler) so the profile is visible without perf.
+//! surface sampler) so the profile is visible without perf, and first prints a table of
+//! timing sections: per part the median wall time and the median CPU time of the whole
+//! process (all threads, from `/proc/self/task/*/schedstat`) over 15 runs. On a loaded machine
+//! the CPU time is the steadier number; wall ≈ CPU / 2 for the parallel parts on 2 idle cores.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
@@ -17,6 +20,37 @@ use hair_mesh::{Sym3, TriMesh};
 use hair_semantics::Region;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
+use std::time::Instant;
+
+/// CPU time of every thread of this process so far (ns), from `/proc/self/task/*/schedstat`
+/// (0 where that is not readable).
+fn process_cpu_ns() -> u64 {
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
+    dir.filter_map(|e| e.ok())
+        .filter_map(|e| std::fs::read_to_string(e.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .sum()
+}
+
+/// Median wall and CPU milliseconds of `f` over `runs` runs (after one warm-up run).
+fn section<R>(runs: usize, mut f: impl FnMut() -> R) -> (f64, f64) {
+    black_box(f());
+    let mut wall = Vec::with_capacity(runs);
+    let mut cpu = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let (c0, t0) = (process_cpu_ns(), Instant::now());
+        black_box(f());
+        wall.push(t0.elapsed().as_secs_f64() * 1e3);
+        cpu.push((process_cpu_ns() - c0) as f64 * 1e-6);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut wall), median(&mut cpu))
+}
 
 /// Head radius, hair shell outer radius (metres).
 const HEAD: f32 = 0.09;
@@ -126,6 +160,39 @@ fn bench(c: &mut Criterion) {
             nodes.volume.len(),
             nodes.surface.len()
         );
+        let popts = PoissonOptions::default();
+        let filter = Filter(&v.sdf);
+        let gopts = GraphOptions::default();
+        let parts: [(&str, (f64, f64)); 5] = [
+            (
+                "volume Poisson",
+                section(15, || poisson_in_sdf_below(&v.sdf, -0.25 * r, r, &popts)),
+            ),
+            (
+                "surface Poisson",
+                section(15, || poisson_surface(&v.mesh, r, &popts)),
+            ),
+            (
+                "samples (sample_nodes)",
+                section(15, || sample_nodes(&v.mesh, &v.sdf, data, &opts)),
+            ),
+            (
+                "kNN + pruning (build_graph)",
+                section(15, || {
+                    build_graph(&nodes.surface, &nodes.volume, &gopts, &filter)
+                }),
+            ),
+            (
+                "samples + kNN + pruning",
+                section(15, || {
+                    let n = sample_nodes(&v.mesh, &v.sdf, data, &opts).expect("nodes");
+                    build_graph(&n.surface, &n.volume, &gopts, &filter)
+                }),
+            ),
+        ];
+        for (name, (wall, cpu)) in parts {
+            eprintln!("  section {total}: {name:<28} wall {wall:8.2} ms   cpu {cpu:8.2} ms");
+        }
         let mut group = c.benchmark_group(format!("sample_graph_{}k", total / 1000));
         group.sample_size(10);
         group.bench_function("inside_volume", |b| {
@@ -134,7 +201,6 @@ fn bench(c: &mut Criterion) {
         group.bench_function("surface_area", |b| {
             b.iter(|| surface_area(black_box(&v.mesh)))
         });
-        let popts = PoissonOptions::default();
         group.bench_function("poisson_volume", |b| {
             b.iter(|| poisson_in_sdf_below(black_box(&v.sdf), -0.25 * r, r, &popts).expect("vol"))
         });
@@ -144,7 +210,6 @@ fn bench(c: &mut Criterion) {
         group.bench_function("samples", |b| {
             b.iter(|| sample_nodes(black_box(&v.mesh), &v.sdf, data, &opts).expect("nodes"))
         });
-        let filter = Filter(&v.sdf);
         group.bench_function("samples_and_graph", |b| {
             b.iter(|| {
                 let n = sample_nodes(black_box(&v.mesh), &v.sdf, data, &opts).expect("nodes");

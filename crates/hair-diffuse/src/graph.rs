@@ -182,17 +182,18 @@ impl SampleGraph {
         let offsets = degree;
         let mut fill = offsets.clone();
         let mut neighbors = vec![0u32; pairs.len() * 2];
-        // Pairs are sorted by (a, b): pushing b into a's list keeps lists sorted for the `a`
-        // side; the `b` side receives `a`s in increasing order too.
+        // Pairs are sorted by (a, b), so node x first receives its smaller neighbours (from
+        // the pairs (a, x), a < x, in increasing a) and then its larger ones (from the pairs
+        // (x, b), in increasing b): every list comes out sorted without a sort.
         for &(a, b) in pairs {
             neighbors[fill[a as usize] as usize] = b;
             fill[a as usize] += 1;
             neighbors[fill[b as usize] as usize] = a;
             fill[b as usize] += 1;
         }
-        for i in 0..n {
-            neighbors[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable();
-        }
+        debug_assert!((0..n).all(|i| {
+            neighbors[offsets[i] as usize..offsets[i + 1] as usize].is_sorted_by(|a, b| a < b)
+        }));
         SampleGraph {
             positions,
             surface_count,
@@ -236,23 +237,30 @@ pub fn build_graph(
     // order[c]. The pairs are sorted afterwards, so the result does not depend on the order or
     // the thread count.
     let order = morton_order(&positions);
+    // Unsorted results (the order within a node's list does not matter) and one reusable
+    // query stack per worker.
     let mut knn = vec![u32::MAX; n * k];
     knn.par_chunks_mut(k)
         .zip(order.par_iter())
         .with_min_len(256)
-        .for_each(|(out, &i)| {
-            let found = tree
-                .query(&points[i as usize])
-                .nearest_n::<SquaredEuclidean<f32>>(kk)
-                .execute();
-            let mut w = 0;
-            for r in found {
-                if r.item != i && w < k {
-                    out[w] = r.item;
-                    w += 1;
+        .for_each_init(
+            || tree.create_scratch::<SquaredEuclidean<f32>>(),
+            |scratch, (out, &i)| {
+                let found = tree
+                    .query(&points[i as usize])
+                    .nearest_n::<SquaredEuclidean<f32>>(kk)
+                    .unsorted()
+                    .with_scratch(scratch)
+                    .execute();
+                let mut w = 0;
+                for r in found {
+                    if r.item != i && w < k {
+                        out[w] = r.item;
+                        w += 1;
+                    }
                 }
-            }
-        });
+            },
+        );
     // Undirected pairs packed as `min << 32 | max`.
     let mut keys: Vec<u64> = knn
         .par_chunks(k)

@@ -679,6 +679,27 @@ impl ScanMask {
         let cut = level + 1e-4 * g.voxel + 1e-6 * level.abs();
         let values = sdf.values();
         let n1 = counts[a1];
+        // Per-voxel minimum of the 8 corners, separably: the x–y pairs in the SDF's own
+        // layout (sequential), then the z pair while gathering into the scan layout. NaN
+        // corners are ignored (`f32::min`), as `any(v < cut)` ignores them.
+        let [nx, ny, _] = g.dims;
+        let [vx, vy, _] = counts;
+        let plane = vx * vy;
+        let mut mxy = vec![0f32; plane * g.dims[2]];
+        mxy.par_chunks_mut(plane)
+            .zip(values.par_chunks(nx * ny))
+            .for_each(|(out, vals)| {
+                for j in 0..vy {
+                    let (r0, r1) = (
+                        &vals[j * nx..(j + 1) * nx],
+                        &vals[(j + 1) * nx..(j + 2) * nx],
+                    );
+                    let o = &mut out[j * vx..(j + 1) * vx];
+                    for ((o, a), b) in o.iter_mut().zip(r0.windows(2)).zip(r1.windows(2)) {
+                        *o = a[0].min(a[1]).min(b[0].min(b[1]));
+                    }
+                }
+            });
         let mut bits = vec![false; counts[ax] * counts[a2] * n1];
         bits.par_chunks_mut(n1).enumerate().for_each(|(col, out)| {
             let mut v = [0usize; 3];
@@ -686,11 +707,8 @@ impl ScanMask {
             v[a2] = col % counts[a2];
             for (i, bit) in out.iter_mut().enumerate() {
                 v[a1] = i;
-                let base = g.index(v[0], v[1], v[2]);
-                let (sy, sz) = (g.dims[0], g.dims[0] * g.dims[1]);
-                *bit = [0, 1, sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1]
-                    .iter()
-                    .any(|&o| values[base + o] < cut);
+                let at = v[0] + vx * v[1] + plane * v[2];
+                *bit = mxy[at].min(mxy[at + plane]) < cut;
             }
         });
         let column_any = bits.par_chunks(n1).map(|c| c.contains(&true)).collect();
