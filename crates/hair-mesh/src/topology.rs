@@ -451,11 +451,12 @@ fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
 /// tolerance. `tolerance <= 0` (or NaN) merges exact duplicates only (`+0.0 = −0.0`).
 ///
 /// Computed in parallel (the result does not depend on the thread count): the vertices are
-/// sorted into cells of [`WELD_CELL_TOLERANCES`] tolerances, every vertex lists its earlier
-/// neighbours within the tolerance (in the search order above), and one serial pass over those
-/// short lists decides the representatives. Meshes whose cells hold more than
-/// [`WELD_MAX_CELL_VERTICES`] vertices (a tolerance large against the vertex spacing) take the
-/// serial hash-grid walk, with the same result.
+/// sorted into cells of [`WELD_CELL_TOLERANCES`] tolerances (packed u64 keys), every vertex
+/// lists its earlier neighbours within the tolerance (in the search order above; flat lists,
+/// in index order), and one serial pass over those short lists decides the representatives.
+/// Meshes whose cells hold more than [`WELD_MAX_CELL_VERTICES`] vertices (a tolerance large
+/// against the vertex spacing), or that span more than 2²¹ − 3 such cells along an axis, take
+/// the serial hash-grid walk, with the same result.
 ///
 /// Returns the welded mesh and `remap`, with `remap[old] = new` for every input vertex (shape
 /// `[mesh.vertex_count()]`); new vertices are numbered in order of their representative. The
@@ -549,112 +550,161 @@ fn weld_near_serial(p: &[Vec3], tolerance: f32) -> (Vec<u32>, Vec<u32>) {
     (remap, reps)
 }
 
-/// The parallel path of [`weld_vertices`]; `None` when a cell is too crowded.
+/// Vertices per parallel work item of [`weld_vertices`]'s neighbour lists.
+const WELD_CHUNK: usize = 8192;
+/// Bits per axis of a packed sorted-grid cell key (relative to the lowest cell).
+const WELD_KEY_BITS: u32 = 21;
+
+/// The parallel path of [`weld_vertices`]; `None` when a cell is too crowded or the sorted
+/// grid does not fit packed 21-bit cell coordinates (a tolerance tiny against the extent).
 fn weld_near_parallel(p: &[Vec3], tolerance: f32) -> Option<(Vec<u32>, Vec<u32>)> {
     let n = p.len();
     let inv = 1.0 / tolerance as f64;
     let big = WELD_CELL_TOLERANCES * tolerance as f64;
     let inv_big = 1.0 / big;
-    if !(inv_big > 0.0 && inv_big.is_finite() && p.iter().all(|q| q.is_finite())) {
+    if !(inv_big > 0.0 && inv_big.is_finite() && p.par_iter().all(|q| q.is_finite())) {
         return None;
     }
-    let mut order: Vec<([i64; 3], u32)> = p
+    // Sorted-grid cells packed into u64 keys (x in the high bits), with their vertex index.
+    let (lo, hi) = p
+        .par_iter()
+        .map(|q| {
+            let c = weld_cell(*q, inv_big);
+            (c, c)
+        })
+        .reduce(
+            || ([i64::MAX; 3], [i64::MIN; 3]),
+            |(a, b), (c, d)| {
+                (
+                    std::array::from_fn(|k| a[k].min(c[k])),
+                    std::array::from_fn(|k| b[k].max(d[k])),
+                )
+            },
+        );
+    let limit = (1i64 << WELD_KEY_BITS) - 3;
+    if (0..3).any(|a| hi[a].saturating_sub(lo[a]) > limit) {
+        return None;
+    }
+    // Cell coordinates offset to 0 ..= 2^21 − 1 (neighbour cells of the extreme ones included).
+    let pack = |c: [i64; 3]| -> u64 {
+        let f = |a: usize| (c[a] - lo[a] + 1) as u64;
+        (f(0) << (2 * WELD_KEY_BITS)) | (f(1) << WELD_KEY_BITS) | f(2)
+    };
+    let mut order: Vec<(u64, u32)> = p
         .par_iter()
         .enumerate()
-        .map(|(i, q)| (weld_cell(*q, inv_big), i as u32))
+        .map(|(i, q)| (pack(weld_cell(*q, inv_big)), i as u32))
         .collect();
     order.par_sort_unstable();
-    // Start of each entry's run (cell) in `order`, and the crowding check.
-    let starts: Vec<u32> = {
-        let mut s = vec![0u32; n];
-        for e in 1..n {
-            s[e] = if order[e].0 == order[e - 1].0 {
-                s[e - 1]
-            } else {
-                e as u32
-            };
-            if e - s[e] as usize >= WELD_MAX_CELL_VERTICES {
-                return None;
-            }
+    // Start of each entry's run (cell) in `order`, the crowding check, and each vertex's
+    // place in `order`.
+    let mut starts = vec![0u32; n];
+    for e in 1..n {
+        starts[e] = if order[e].0 == order[e - 1].0 {
+            starts[e - 1]
+        } else {
+            e as u32
+        };
+        if e - starts[e] as usize >= WELD_MAX_CELL_VERTICES {
+            return None;
         }
-        s
+    }
+    let mut slot = vec![0u32; n];
+    for (s, &(_, i)) in order.iter().enumerate() {
+        slot[i as usize] = s as u32;
+    }
+    let run_at = |start: usize| -> &[(u64, u32)] {
+        let k = order[start].0;
+        let len = order[start..].partition_point(|e| e.0 == k);
+        &order[start..start + len]
     };
-    let run = |k: [i64; 3]| -> &[([i64; 3], u32)] {
+    let run = |k: u64| -> &[(u64, u32)] {
         let lo = order.partition_point(|e| e.0 < k);
-        let hi = lo + order[lo..].partition_point(|e| e.0 == k);
-        &order[lo..hi]
+        let len = order[lo..].partition_point(|e| e.0 == k);
+        &order[lo..lo + len]
     };
     let tol2 = tolerance * tolerance;
     let slack = 2.0 * tolerance as f64;
-    // Per vertex (in `order` order): its earlier neighbours within the tolerance, sorted by
-    // (offset of their tolerance-cube, index) = the serial search order.
-    let near: Vec<(u32, Vec<u32>)> = order
-        .par_iter()
-        .enumerate()
-        .with_min_len(1024)
-        .map(|(s, &(k, i))| {
-            let q = p[i as usize];
-            let c = weld_cell(q, inv);
-            let mut found: Vec<([i64; 3], u32)> = Vec::new();
-            let mut scan = |r: &[([i64; 3], u32)]| {
-                for &(_, j) in r {
-                    if j >= i {
-                        break; // runs are sorted by index
-                    }
-                    let pj = p[j as usize];
-                    if (pj - q).length_squared() <= tol2 {
-                        let cj = weld_cell(pj, inv);
-                        let d: [i64; 3] = std::array::from_fn(|a| cj[a].saturating_sub(c[a]));
-                        if d.iter().all(|x| (-1..=1).contains(x)) {
-                            found.push((d, j));
+    // Per vertex, in index order (chunks of WELD_CHUNK, concatenated in order): its earlier
+    // neighbours within the tolerance, sorted by (offset of their tolerance-cube, index) =
+    // the serial search order. Flat lists: `lens` per vertex, `items` concatenated.
+    let lists: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(WELD_CHUNK))
+        .into_par_iter()
+        .map(|chunk| {
+            let range = chunk * WELD_CHUNK..((chunk + 1) * WELD_CHUNK).min(n);
+            let mut lens = Vec::with_capacity(range.len());
+            let mut items = Vec::new();
+            let mut found: Vec<u64> = Vec::new();
+            for i in range {
+                let q = p[i];
+                let c = weld_cell(q, inv);
+                found.clear();
+                let mut scan = |r: &[(u64, u32)]| {
+                    for &(_, j) in r {
+                        if j as usize >= i {
+                            break; // runs are sorted by index
+                        }
+                        let pj = p[j as usize];
+                        if (pj - q).length_squared() <= tol2 {
+                            let cj = weld_cell(pj, inv);
+                            let d: [i64; 3] = std::array::from_fn(|a| cj[a].saturating_sub(c[a]));
+                            if d.iter().all(|x| (-1..=1).contains(x)) {
+                                let code = (d[0] + 1) * 9 + (d[1] + 1) * 3 + (d[2] + 1);
+                                found.push(((code as u64) << 32) | u64::from(j));
+                            }
                         }
                     }
+                };
+                let start = starts[slot[i] as usize] as usize;
+                scan(run_at(start));
+                // Neighbour cells across the faces q lies within two tolerances of (at most
+                // one face per axis: the cell is much wider than four tolerances).
+                let k = weld_cell(q, inv_big);
+                let side: [i64; 3] = std::array::from_fn(|a| {
+                    let (x, lo) = (q[a] as f64, k[a] as f64 * big);
+                    if x - lo <= slack {
+                        -1
+                    } else if lo + big - x <= slack {
+                        1
+                    } else {
+                        0
+                    }
+                });
+                for mask in 1..8usize {
+                    if (0..3).any(|a| mask >> a & 1 == 1 && side[a] == 0) {
+                        continue;
+                    }
+                    let nk: [i64; 3] = std::array::from_fn(|a| {
+                        k[a] + if mask >> a & 1 == 1 { side[a] } else { 0 }
+                    });
+                    scan(run(pack(nk)));
                 }
-            };
-            let start = starts[s] as usize;
-            let end = start + order[start..].partition_point(|e| e.0 == k);
-            scan(&order[start..end]);
-            // Neighbour cells across the faces q lies within two tolerances of (at most one
-            // face per axis: the cell is much wider than four tolerances).
-            let side: [i64; 3] = std::array::from_fn(|a| {
-                let (x, lo) = (q[a] as f64, k[a] as f64 * big);
-                if x - lo <= slack {
-                    -1
-                } else if lo + big - x <= slack {
-                    1
-                } else {
-                    0
-                }
-            });
-            for mask in 1..8usize {
-                if (0..3).any(|a| mask >> a & 1 == 1 && side[a] == 0) {
-                    continue;
-                }
-                let nk: [i64; 3] =
-                    std::array::from_fn(|a| k[a] + if mask >> a & 1 == 1 { side[a] } else { 0 });
-                scan(run(nk));
+                found.sort_unstable();
+                lens.push(found.len() as u32);
+                items.extend(found.iter().map(|&e| e as u32));
             }
-            found.sort_unstable();
-            (i, found.into_iter().map(|e| e.1).collect())
+            (lens, items)
         })
         .collect();
-    // Scatter to vertex order.
-    let mut lists: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (i, l) in near {
-        lists[i as usize] = l;
-    }
-    // Serial decision: the first listed representative, else a new one.
+    // Serial decision, in index order: the first listed representative, else a new one.
     let mut remap = vec![0u32; n];
     let mut is_rep = vec![false; n];
     let mut reps = Vec::new();
-    for i in 0..n {
-        match lists[i].iter().find(|&&j| is_rep[j as usize]) {
-            Some(&j) => remap[i] = remap[j as usize],
-            None => {
-                is_rep[i] = true;
-                remap[i] = reps.len() as u32;
-                reps.push(i as u32);
+    let mut i = 0usize;
+    for (lens, items) in &lists {
+        let mut at = 0usize;
+        for &len in lens {
+            let list = &items[at..at + len as usize];
+            at += len as usize;
+            match list.iter().find(|&&j| is_rep[j as usize]) {
+                Some(&j) => remap[i] = remap[j as usize],
+                None => {
+                    is_rep[i] = true;
+                    remap[i] = reps.len() as u32;
+                    reps.push(i as u32);
+                }
             }
+            i += 1;
         }
     }
     Some((remap, reps))
