@@ -9,7 +9,8 @@
 //! surface sampler) so the profile is visible without perf, and first prints a table of
 //! timing sections: per part the median wall time and the median CPU time of the whole
 //! process (all threads, from `/proc/self/task/*/schedstat`) over 15 runs. On a loaded machine
-//! the CPU time is the steadier number; wall ≈ CPU / 2 for the parallel parts on 2 idle cores.
+//! the CPU time is the steadier number (it includes rayon workers' spinning while idle);
+//! `SG_SECTIONS=0` skips the table.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
@@ -36,6 +37,9 @@ fn process_cpu_ns() -> u64 {
 
 /// Median wall and CPU milliseconds of `f` over `runs` runs (after one warm-up run).
 fn section<R>(runs: usize, mut f: impl FnMut() -> R) -> (f64, f64) {
+    if runs == 0 {
+        return (0.0, 0.0);
+    }
     black_box(f());
     let mut wall = Vec::with_capacity(runs);
     let mut cpu = Vec::with_capacity(runs);
@@ -163,34 +167,39 @@ fn bench(c: &mut Criterion) {
         let popts = PoissonOptions::default();
         let filter = Filter(&v.sdf);
         let gopts = GraphOptions::default();
+        let runs = if std::env::var("SG_SECTIONS").is_ok_and(|v| v == "0") {
+            0
+        } else {
+            15
+        };
         let parts: [(&str, (f64, f64)); 5] = [
             (
                 "volume Poisson",
-                section(15, || poisson_in_sdf_below(&v.sdf, -0.25 * r, r, &popts)),
+                section(runs, || poisson_in_sdf_below(&v.sdf, -0.25 * r, r, &popts)),
             ),
             (
                 "surface Poisson",
-                section(15, || poisson_surface(&v.mesh, r, &popts)),
+                section(runs, || poisson_surface(&v.mesh, r, &popts)),
             ),
             (
                 "samples (sample_nodes)",
-                section(15, || sample_nodes(&v.mesh, &v.sdf, data, &opts)),
+                section(runs, || sample_nodes(&v.mesh, &v.sdf, data, &opts)),
             ),
             (
                 "kNN + pruning (build_graph)",
-                section(15, || {
+                section(runs, || {
                     build_graph(&nodes.surface, &nodes.volume, &gopts, &filter)
                 }),
             ),
             (
                 "samples + kNN + pruning",
-                section(15, || {
+                section(runs, || {
                     let n = sample_nodes(&v.mesh, &v.sdf, data, &opts).expect("nodes");
                     build_graph(&n.surface, &n.volume, &gopts, &filter)
                 }),
             ),
         ];
-        for (name, (wall, cpu)) in parts {
+        for (name, (wall, cpu)) in parts.into_iter().filter(|_| runs > 0) {
             eprintln!("  section {total}: {name:<28} wall {wall:8.2} ms   cpu {cpu:8.2} ms");
         }
         let mut group = c.benchmark_group(format!("sample_graph_{}k", total / 1000));

@@ -116,8 +116,7 @@ pub fn sample_nodes(
             opts.target_samples
         )));
     }
-    let volume_m3 = sdf.inside_volume();
-    let area_m2 = surface_area(omega);
+    let (volume_m3, area_m2) = rayon::join(|| sdf.inside_volume(), || surface_area(omega));
     let bad = |what: &str, e: hair_mesh::sampling::SamplingError| {
         DiffuseError::InvalidInput(format!("{what}: {e}"))
     };

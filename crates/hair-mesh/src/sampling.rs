@@ -465,14 +465,10 @@ impl Slab {
     #[inline]
     fn conflicts(&self, p: Vec3) -> bool {
         let base = self.cell_of(p) as isize;
-        let n = self.cells.len() as isize;
+        // A negative index wraps to a huge one, which `get` rejects like one past the end.
         self.offsets.iter().any(|&o| {
-            let i = base + o;
-            if i < 0 || i >= n {
-                return false;
-            }
-            let s = self.cells[i as usize];
-            s != NONE && self.points[s as usize].distance_squared(p) < self.r2
+            matches!(self.cells.get((base + o) as usize), Some(&s)
+                if s != NONE && self.points[s as usize].distance_squared(p) < self.r2)
         })
     }
 
@@ -805,8 +801,10 @@ pub const MAX_SURFACE_SLABS: usize = 32;
 /// 1. Faces are split into chunks of [`SURFACE_CHUNK_FACES`]; chunk `c` with cumulative areas
 ///    `P_c ≤ … < P_{c+1}` gets candidates `⌊N·P_c/A⌋ .. ⌊N·P_{c+1}/A⌋` (area-stratified).
 ///    Candidate `i` takes draws `4i .. 4i+3` of one `Pcg64Mcg` stream seeded with the seed: a
-///    uniform f64 picking the face by area within its chunk, `u, v` (reflected onto the
-///    triangle: barycentrics `[1 − u − v, u, v]`) and a u32 key. Chunks run in parallel.
+///    uniform f64 `U` that places the chunk's `t`-th of `m` candidates at the area position
+///    `(t + U)/m · A_c` within the chunk (jittered strata; the face is the first whose
+///    cumulative area exceeds it), `u, v` (reflected onto the triangle: barycentrics
+///    `[1 − u − v, u, v]`) and a u32 key. Chunks run in parallel.
 /// 2. The bounding box is cut across its longest axis (the first of equal ones) into
 ///    `n = clamp(⌊L / 2r⌋, 1, MAX_SURFACE_SLABS)` slabs
 ///    of equal thickness `≥ 2r`; each candidate belongs to the slab of its position.
@@ -899,9 +897,16 @@ pub fn poisson_surface(
             }
             let mut rng = Pcg64Mcg::seed_from_u64(options.seed);
             rng.advance(DRAWS_PER_CANDIDATE * start as u128);
-            (start..end).map(move |_| {
-                let x: f64 = rng.random::<f64>() * acc;
-                let f = first + local.partition_point(|&c| c <= x).min(local.len() - 1);
+            // Jittered strata: candidate t of m lies at area (t + U) / m · A_c of the chunk,
+            // increasing in t, so the face is found by walking the chunk's cumulative areas.
+            let m = (end - start) as f64;
+            let mut walk = 0usize;
+            (0..end - start).map(move |t| {
+                let x: f64 = (t as f64 + rng.random::<f64>()) / m * acc;
+                while walk + 1 < local.len() && local[walk] <= x {
+                    walk += 1;
+                }
+                let f = first + walk;
                 // Uniform barycentrics: reflect the unit square onto the triangle.
                 let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
                 if u + v > 1.0 {

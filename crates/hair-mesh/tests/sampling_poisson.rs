@@ -252,7 +252,8 @@ proptest! {
 
 /// `poisson_surface`'s documented algorithm, serially and by brute force: chunk areas summed in
 /// face order, area-stratified candidate counts per chunk, one stream of four draws per
-/// candidate (f64 face pick within the chunk, two f32 barycentrics, u32 key), acceptance
+/// candidate (f64 jitter of its area stratum within the chunk, located by binary search; two
+/// f32 barycentrics; u32 key), acceptance
 /// against every accepted sample in the order (phase, slab, key, index), output slab by slab.
 fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamples {
     let areas: Vec<f64> = (0..mesh.face_count())
@@ -286,8 +287,9 @@ fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamp
             acc += a;
             cdf.push(acc);
         }
-        for _ in bound(c)..bound(c + 1) {
-            let x: f64 = rng.random::<f64>() * acc;
+        let m = bound(c + 1) - bound(c);
+        for t in 0..m {
+            let x: f64 = (t as f64 + rng.random::<f64>()) / m as f64 * acc;
             let f = c * sampling::SURFACE_CHUNK_FACES
                 + cdf.partition_point(|&v| v <= x).min(cdf.len() - 1);
             let (mut u, mut v): (f32, f32) = (rng.random(), rng.random());
@@ -315,8 +317,7 @@ fn serial_surface(mesh: &TriMesh, r: f32, seed: u64, per_r2: f64) -> SurfaceSamp
     } else {
         2
     };
-    let n_slabs =
-        ((ext[ax] / (2.0 * r)).floor() as usize).clamp(1, sampling::MAX_SURFACE_SLABS);
+    let n_slabs = ((ext[ax] / (2.0 * r)).floor() as usize).clamp(1, sampling::MAX_SURFACE_SLABS);
     let width = ext[ax] / n_slabs as f32;
     let slab = |p: Vec3| (((p[ax] - lo[ax]) / width).floor().max(0.0) as usize).min(n_slabs - 1);
     let mut order: Vec<(usize, usize, u32, usize)> = cands
