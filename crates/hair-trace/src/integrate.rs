@@ -24,6 +24,17 @@
 //! inside the outer band `−d < φ(x') ` (`d` = `slide_depth`) a step moving outward at a
 //! shallow angle (`0 < k₂·n < sin_slide`) is turned along the level set, `x' = x + s t`: strands
 //! that run along the surface stay about `d` under it instead of riding Ω's skin.
+//!
+//! **Where a slide ends.** A *slide* is a run of sliding steps (turned along the level set or
+//! slid along the boundary) with gaps shorter than `slide_gap` (2 r). On each sliding step to
+//! `x'` with boundary normal `n`, before `x'` is stored, the strand stops:
+//! - [`StopReason::Hairline`]: `x' − p n` is inside the bust (`p` = `hairline_probe`): Ω is
+//!   thinner than that under the strand, its edge against the skin (the front hairline, the
+//!   nape under a ponytail); hair does not slide along the skin;
+//! - [`StopReason::TurnedBack`]: `∠(h', h₀) > slide_turn` with `h₀` the heading before the
+//!   slide's first sliding step: the strand loops on a boundary the field leaves at a shallow
+//!   angle;
+//! - [`StopReason::SlideLimit`]: the slide's arc length exceeds `max_slide_length`.
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
@@ -45,6 +56,14 @@ pub enum StopReason {
     /// No orientation was defined (no sample within `r` under `Fallback::Stop`, or the blend
     /// cancelled).
     NoField,
+    /// A strand sliding along Ω's boundary reached the hairline: the bust lies just inward of
+    /// it (`slide_hairline_factor`).
+    Hairline,
+    /// A sliding strand turned back: its heading turned by more than `slide_turn_degrees`
+    /// over one slide.
+    TurnedBack,
+    /// One slide reached `max_slide_length`.
+    SlideLimit,
 }
 
 /// How many strands stopped for each [`StopReason`].
@@ -61,6 +80,15 @@ pub struct StopCounts {
     pub max_length: usize,
     /// [`StopReason::NoField`].
     pub no_field: usize,
+    /// [`StopReason::Hairline`].
+    #[serde(default)]
+    pub hairline: usize,
+    /// [`StopReason::TurnedBack`].
+    #[serde(default)]
+    pub turned_back: usize,
+    /// [`StopReason::SlideLimit`].
+    #[serde(default)]
+    pub slide_limit: usize,
 }
 
 impl StopCounts {
@@ -72,6 +100,9 @@ impl StopCounts {
             StopReason::SharpTurn => self.sharp_turn += 1,
             StopReason::MaxLength => self.max_length += 1,
             StopReason::NoField => self.no_field += 1,
+            StopReason::Hairline => self.hairline += 1,
+            StopReason::TurnedBack => self.turned_back += 1,
+            StopReason::SlideLimit => self.slide_limit += 1,
         }
     }
 
@@ -82,11 +113,21 @@ impl StopCounts {
         self.sharp_turn += other.sharp_turn;
         self.max_length += other.max_length;
         self.no_field += other.no_field;
+        self.hairline += other.hairline;
+        self.turned_back += other.turned_back;
+        self.slide_limit += other.slide_limit;
     }
 
     /// Sum of all counts.
     pub fn total(&self) -> usize {
-        self.left_hair + self.entered_bust + self.sharp_turn + self.max_length + self.no_field
+        self.left_hair
+            + self.entered_bust
+            + self.sharp_turn
+            + self.max_length
+            + self.no_field
+            + self.hairline
+            + self.turned_back
+            + self.slide_limit
     }
 }
 
@@ -107,6 +148,25 @@ pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     /// Depth (metres) of the outer band of Ω in which a shallow outward step is turned along
     /// the level set (0: slide on the boundary only).
     pub slide_depth: f32,
+    /// `cos` of the largest turn of a sliding strand's heading over one slide (below −1: off).
+    pub cos_slide_turn: f32,
+    /// Longest arc length (metres) of one slide (infinite: no cap).
+    pub max_slide_length: f32,
+    /// Depth (metres) inward of a sliding point at which the bust means the hairline (0: off).
+    pub hairline_probe: f32,
+    /// Arc length (metres) without a sliding step that ends a slide.
+    pub slide_gap: f32,
+}
+
+/// One slide: consecutive sliding steps (turned along the level set or slid along the boundary)
+/// with gaps shorter than [`Integrator::slide_gap`].
+struct Slide {
+    /// Heading before the slide's first sliding step.
+    start: Vec3,
+    /// Arc length from the first sliding step (metres).
+    length: f32,
+    /// Arc length since the last sliding step (metres).
+    since: f32,
 }
 
 impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
@@ -159,6 +219,7 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         let mut phi_x: Option<f32> = None;
         let mut h = heading;
         let mut len = 0.0f32;
+        let mut slide: Option<Slide> = None;
         let min_step = self.step * 1e-4;
         let mut cache = if rooted {
             FieldCache::rooted()
@@ -188,22 +249,27 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             // and the slide (`normal`: `Some(n)` = computed, `n` may be `None`).
             let mut phi_next = None;
             let mut normal = None;
+            // The boundary normal of this step when it slid (turned along the level set or
+            // slid along the boundary).
+            let mut slid: Option<Vec3> = None;
             if let Some((p, t)) =
                 self.hold_depth(x, next, k2, s, &mut phi_x, &mut phi_next, &mut normal)
             {
                 next = p;
                 heading = t;
+                slid = normal.flatten();
                 phi_next = None;
                 normal = None;
             }
             let mut verdict = self.check(next, len + s, grace, &mut phi_next);
             if verdict == Err(StopReason::LeftHair)
-                && let Some((p, t, mut phi_p)) = self.slide(x, next, k2, s, normal)
+                && let Some((p, t, mut phi_p, n)) = self.slide(x, next, k2, s, normal)
                 && self.check(p, len + s, grace, &mut phi_p).is_ok()
             {
                 next = p;
                 heading = t;
                 phi_next = phi_p;
+                slid = Some(n);
                 verdict = Ok(());
             }
             if let Err(reason) = verdict {
@@ -225,6 +291,24 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
                     len += lo * s;
                 }
                 return (reason, len);
+            }
+            if let Some(n) = slid {
+                let run = slide.get_or_insert(Slide {
+                    start: h,
+                    length: 0.0,
+                    since: 0.0,
+                });
+                run.length += s;
+                run.since = 0.0;
+                if let Some(reason) = self.slide_ends(next, heading, n, run) {
+                    return (reason, len);
+                }
+            } else if let Some(run) = &mut slide {
+                run.since += s;
+                run.length += s;
+                if run.since > self.slide_gap {
+                    slide = None;
+                }
             }
             out.push(next);
             len += s;
@@ -276,6 +360,23 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         Some((x + s * t, t))
     }
 
+    /// Whether the slide `run`, just extended by a sliding step to `p` with heading `t` along
+    /// the boundary of outward normal `n`, ends the strand (before `p` is stored): the bust lies
+    /// `hairline_probe` inward of `p` (Ω is that thin there: the hairline), the heading turned
+    /// back from the slide's first one, or the slide is `max_slide_length` long.
+    #[inline]
+    fn slide_ends(&self, p: Vec3, t: Vec3, n: Vec3, run: &Slide) -> Option<StopReason> {
+        if self.hairline_probe > 0.0 && self.domain.inside_bust(p - self.hairline_probe * n) {
+            Some(StopReason::Hairline)
+        } else if t.dot(run.start) < self.cos_slide_turn {
+            Some(StopReason::TurnedBack)
+        } else if run.length > self.max_slide_length {
+            Some(StopReason::SlideLimit)
+        } else {
+            None
+        }
+    }
+
     /// Outward unit normal of Ω's level set at `p`: `∇φ / |∇φ|` by central differences of
     /// spacing `s / 4`.
     fn normal(&self, p: Vec3, s: f32) -> Option<Vec3> {
@@ -296,7 +397,7 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         k2: Vec3,
         s: f32,
         normal: Option<Option<Vec3>>,
-    ) -> Option<(Vec3, Vec3, Option<f32>)> {
+    ) -> Option<(Vec3, Vec3, Option<f32>, Vec3)> {
         if self.sin_slide <= 0.0 {
             return None;
         }
@@ -318,6 +419,6 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         let step = p - x;
         let t = step.try_normalize()?;
         // The pull-back must not turn the step into a different one.
-        (step.length() > 0.5 * s && t.dot(k2) > 0.0).then_some((p, t, phi_p))
+        (step.length() > 0.5 * s && t.dot(k2) > 0.0).then_some((p, t, phi_p, n))
     }
 }

@@ -49,6 +49,23 @@ pub const DEFAULT_SLIDE_DEGREES: f32 = 30.0;
 /// the interpolated field is still a blend of interior samples rather than the surface nodes
 /// alone.
 pub const DEFAULT_SLIDE_DEPTH_FACTOR: f32 = 0.5;
+/// Default largest turn (degrees) of a sliding strand's heading over one slide
+/// ([`TraceOptions::slide_turn_degrees`]): a strand sliding along Ω's boundary that turns back by
+/// more than this is looping on a boundary the field leaves at a shallow angle (along a hairline
+/// or round a ponytail), not following the hair.
+pub const DEFAULT_SLIDE_TURN_DEGREES: f32 = 120.0;
+/// Default longest slide ([`TraceOptions::max_slide_length`]): `0`, no cap.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_MAX_SLIDE_LENGTH: f32 = 0.0;
+/// Default depth (as a multiple of `r`) inward of a sliding point at which the bust means the
+/// hairline ([`TraceOptions::slide_hairline_factor`]): Ω thinner than about a sample spacing
+/// there is its edge against the skin.
+pub const DEFAULT_SLIDE_HAIRLINE_FACTOR: f32 = 1.0;
+/// Arc length (as a multiple of `r`) a strand must go without a sliding step for its slide to
+/// end (the next sliding step starts a new one, with a new reference heading).
+pub const SLIDE_GAP_FACTOR: f32 = 2.0;
 /// Default radius (as a multiple of `r`) around the path of a dropped gap strand within which
 /// later gap seeds are dropped without tracing: their streamlines follow the dropped one (which
 /// reached the scalp at neither end). `0` traces every seed.
@@ -159,6 +176,17 @@ pub struct TraceOptions {
     /// is turned along the level set, so strands running along the surface stay that deep
     /// under it; `0` slides on the boundary itself ([`DEFAULT_SLIDE_DEPTH_FACTOR`]).
     pub slide_depth_factor: f32,
+    /// A sliding strand stops ([`crate::StopReason::TurnedBack`]) when its heading has turned by
+    /// more than this (degrees) since its slide began: a slide is a run of sliding steps with
+    /// gaps shorter than [`SLIDE_GAP_FACTOR`] × r. `180` = off ([`DEFAULT_SLIDE_TURN_DEGREES`]).
+    pub slide_turn_degrees: f32,
+    /// A slide longer than this (metres, arc length from its first sliding step) stops the
+    /// strand ([`crate::StopReason::SlideLimit`]); `0` = no cap ([`DEFAULT_MAX_SLIDE_LENGTH`]).
+    pub max_slide_length: f32,
+    /// A sliding strand stops ([`crate::StopReason::Hairline`]) where the bust lies
+    /// `slide_hairline_factor × r` inward of it (along −∇φ): Ω is thinner than that there, its edge against the skin (the hairline);
+    /// `0` = off ([`DEFAULT_SLIDE_HAIRLINE_FACTOR`]).
+    pub slide_hairline_factor: f32,
     /// Width of every strand, metres ([`DEFAULT_WIDTH`]).
     pub width: f32,
     /// The stride of [`GuideSelection::Every`] ([`DEFAULT_GUIDE_EVERY`]).
@@ -190,6 +218,9 @@ impl Default for TraceOptions {
             gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
             slide_degrees: DEFAULT_SLIDE_DEGREES,
             slide_depth_factor: DEFAULT_SLIDE_DEPTH_FACTOR,
+            slide_turn_degrees: DEFAULT_SLIDE_TURN_DEGREES,
+            max_slide_length: DEFAULT_MAX_SLIDE_LENGTH,
+            slide_hairline_factor: DEFAULT_SLIDE_HAIRLINE_FACTOR,
             width: DEFAULT_WIDTH,
             guide_every: DEFAULT_GUIDE_EVERY,
             guides: GuideSelection::default(),
@@ -245,6 +276,12 @@ setters! {
     with_slide_degrees: slide_degrees: f32;
     /// Sets [`TraceOptions::slide_depth_factor`].
     with_slide_depth_factor: slide_depth_factor: f32;
+    /// Sets [`TraceOptions::slide_turn_degrees`].
+    with_slide_turn_degrees: slide_turn_degrees: f32;
+    /// Sets [`TraceOptions::max_slide_length`] (metres).
+    with_max_slide_length: max_slide_length: f32;
+    /// Sets [`TraceOptions::slide_hairline_factor`].
+    with_slide_hairline_factor: slide_hairline_factor: f32;
     /// Sets [`TraceOptions::width`] (metres).
     with_width: width: f32;
     /// Sets [`TraceOptions::guide_every`].

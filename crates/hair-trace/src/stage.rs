@@ -205,6 +205,27 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "non-negative (0 slides on the boundary itself)",
         );
     }
+    if !(o.slide_turn_degrees > 0.0 && o.slide_turn_degrees <= 180.0) {
+        return bad(
+            "slide_turn_degrees",
+            o.slide_turn_degrees.into(),
+            "in (0, 180] degrees (180 disables)",
+        );
+    }
+    if !non_negative(o.max_slide_length) {
+        return bad(
+            "max_slide_length",
+            o.max_slide_length.into(),
+            "non-negative metres (0 = no cap)",
+        );
+    }
+    if !non_negative(o.slide_hairline_factor) {
+        return bad(
+            "slide_hairline_factor",
+            o.slide_hairline_factor.into(),
+            "non-negative (0 disables)",
+        );
+    }
     if !non_negative(o.width) {
         return bad("width", o.width.into(), "non-negative (metres)");
     }
@@ -307,6 +328,18 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         refine: options.boundary_refinement,
         sin_slide: options.slide_degrees.to_radians().sin(),
         slide_depth: options.slide_depth_factor * r,
+        cos_slide_turn: if options.slide_turn_degrees >= 180.0 {
+            f32::NEG_INFINITY
+        } else {
+            options.slide_turn_degrees.to_radians().cos()
+        },
+        max_slide_length: if options.max_slide_length > 0.0 {
+            options.max_slide_length
+        } else {
+            f32::INFINITY
+        },
+        hairline_probe: options.slide_hairline_factor * r,
+        slide_gap: crate::options::SLIDE_GAP_FACTOR * r,
     };
     let grace = options.root_grace_factor * r;
 

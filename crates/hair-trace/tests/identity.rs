@@ -82,6 +82,9 @@ fn shell_flow(p: Vec3) -> Vec3 {
 /// off.
 fn base() -> TraceOptions {
     TraceOptions::default()
+        .with_slide_turn_degrees(180.0)
+        .with_max_slide_length(0.0)
+        .with_slide_hairline_factor(0.0)
 }
 
 fn box_case(lean_deg: f32, options: &TraceOptions, with_distance: bool) -> u64 {
