@@ -26,6 +26,15 @@
 //! view width, 29 px at 384², 39 px at 512²). `--sweep K1,K2,..`: per fixed kernel size one line
 //! per style with the gray and degraded cues' plane/coarse/raw means.
 //!
+//! Perfect gray (`hair_synth::render::gray_image`): `--regen-gray` redraws the gray images and
+//! the degraded gray sets from the case's GT with the current `gray_image` (for case folders
+//! written before it: the full-size data under target/synth); `--gray-sweep T1,T2,..` (mm,
+//! `inf` = no top-layer test, the gray before session 5) with `--gray-window R` (px, default
+//! `GRAY_TOP_WINDOW`) prints per top-layer tolerance the oracle, gray and degraded cues'
+//! plane/coarse/raw means. `--tie` prints, for the oracle and gray fields, how many observed
+//! vertices are > 25° off (nearest GT tangent on the tangent plane; and the coarse GT) by
+//! distance to the tie (styles with a tie).
+//!
 //! Run: `cargo run --release -p hair-field --example field_table -- --data medium [style ...]`.
 
 #[path = "../tests/common/mod.rs"]
@@ -45,6 +54,10 @@ fn main() {
     let mut st = OrientationOptions::default();
     let mut lift = LiftOptions::default();
     let mut sweep: Vec<usize> = Vec::new();
+    let mut gray_sweep: Vec<f32> = Vec::new();
+    let mut gray_window = hair_synth::render::GRAY_TOP_WINDOW;
+    let mut regen = false;
+    let mut tie = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -73,6 +86,19 @@ fn main() {
                     .map(|k| k.parse().expect("kernel size"))
                     .collect()
             }
+            "--regen-gray" => regen = true,
+            "--tie" => tie = true,
+            "--gray-window" => {
+                gray_window = args.next().expect("px").parse().expect("px");
+            }
+            "--gray-sweep" => {
+                gray_sweep = args
+                    .next()
+                    .expect("--gray-sweep T1,T2,... (mm)")
+                    .split(',')
+                    .map(|t| t.parse::<f32>().expect("mm") * 1e-3)
+                    .collect()
+            }
             "--pooled" => lift = lift.with_balance_views(false),
             "--scale" => lift = lift.with_robust_scale(args.next().expect("s").parse().expect("s")),
             s => styles.push(Style::from_name(s).unwrap_or_else(|| panic!("unknown style {s}"))),
@@ -84,7 +110,7 @@ fn main() {
     let mut rows: Vec<(String, Vec<(&'static str, Score)>)> = Vec::new();
     for style in styles {
         let t0 = Instant::now();
-        let c: CaseInputs = match data.as_str() {
+        let mut c: CaseInputs = match data.as_str() {
             "small" | "medium" => {
                 let o = if data == "small" {
                     SynthOptions::small()
@@ -101,15 +127,42 @@ fn main() {
             }
             d => panic!("unknown --data {d}"),
         };
+        if regen {
+            let (g, d) = common::regenerated_gray(
+                &c,
+                hair_synth::render::GRAY_TOP_TOLERANCE,
+                hair_synth::render::GRAY_TOP_WINDOW,
+            );
+            c.gray = g;
+            c.degraded = d;
+        }
         let t_in = t0.elapsed().as_secs_f64();
+        if !gray_sweep.is_empty() {
+            sweep_gray(
+                style.name(),
+                &data,
+                &c,
+                &st,
+                &lift,
+                &gray_sweep,
+                gray_window,
+                tie,
+            );
+            continue;
+        }
         if !sweep.is_empty() {
             sweep_kernels(style.name(), &data, &c, &st, &lift, &sweep);
             continue;
         }
-        let mut cells: Vec<(&'static str, Score)> = cue_fields(&c, &st, &lift)
-            .into_iter()
-            .map(|(k, f)| (k, c.score(&f)))
-            .collect();
+        let fields = cue_fields(&c, &st, &lift);
+        if tie {
+            for (k, f) in fields.iter().take(2) {
+                tie_report(style.name(), k, &c, f);
+            }
+            tie_views(style.name(), "gray", &c, &c.gray, &st, &lift);
+        }
+        let mut cells: Vec<(&'static str, Score)> =
+            fields.iter().map(|(k, f)| (*k, c.score(f))).collect();
         if gabor {
             let g = OrientationOptions::default()
                 .with_method(OrientationMethod::Gabor)
@@ -218,6 +271,260 @@ fn sweep_kernels(
         println!(
             "sweep {name} {data} k {k} (plane/coarse/raw): {}",
             cells.join("  ")
+        );
+    }
+}
+
+/// `--gray-sweep`: per top-layer tolerance, the oracle, gray and degraded cues' scores.
+#[allow(clippy::too_many_arguments)]
+fn sweep_gray(
+    name: &str,
+    data: &str,
+    c: &CaseInputs,
+    st: &OrientationOptions,
+    lift: &LiftOptions,
+    tops: &[f32],
+    window: usize,
+    tie: bool,
+) {
+    let oracle: Vec<_> = c
+        .rendered
+        .iter()
+        .map(|r| common::oracle_orientation(&c.scene, r, &c.reference))
+        .collect();
+    let fo = common::field_from_orientations_with(&c.scene, &c.rendered, &oracle, lift);
+    let o = c.score(&fo);
+    println!(
+        "gray-sweep {name} {data} oracle (plane/coarse/raw): {:.2}/{:.2}/{:.2}",
+        o.outer_plane_deg, o.coarse_deg, o.mean_deg
+    );
+    if tie {
+        tie_report(name, "oracle", c, &fo);
+    }
+    for &top in tops {
+        let t = std::time::Instant::now();
+        let (gray, degraded) = common::regenerated_gray(c, top, window);
+        let lit = lit_fraction(c, &gray);
+        let mut sets: Vec<(&str, &common::Images)> = vec![("gray", &gray)];
+        for (kind, imgs) in &degraded {
+            sets.push((kind, imgs));
+        }
+        let mut gray_field = None;
+        let cells: Vec<String> = sets
+            .iter()
+            .map(|(kind, imgs)| {
+                let f = common::field_from_images_with(
+                    &c.scene,
+                    &c.rendered,
+                    imgs,
+                    Prep::Direct,
+                    st,
+                    lift,
+                );
+                let s = c.score(&f);
+                if *kind == "gray" {
+                    gray_field = Some(f);
+                }
+                format!(
+                    "{kind} {:.2}/{:.2}/{:.2}",
+                    s.outer_plane_deg, s.coarse_deg, s.mean_deg
+                )
+            })
+            .collect();
+        println!(
+            "gray-sweep {name} {data} top {:.1} mm window {window} lit {lit:.3} ({:.1} s): {}",
+            top * 1e3,
+            t.elapsed().as_secs_f64(),
+            cells.join("  ")
+        );
+        if tie && let Some(f) = gray_field {
+            tie_report(name, &format!("gray top {:.1} mm", top * 1e3), c, &f);
+        }
+    }
+}
+
+/// Lit fraction (> 0.5) of the hair pixels over all views.
+fn lit_fraction(c: &CaseInputs, gray: &common::Images) -> f64 {
+    let (mut lit, mut hair) = (0usize, 0usize);
+    for (r, g) in c.rendered.iter().zip(gray) {
+        let Some(g) = g else { continue };
+        for (i, m) in r.mask.iter().enumerate() {
+            if *m {
+                hair += 1;
+                if g.data[i] > 0.5 {
+                    lit += 1;
+                }
+            }
+        }
+    }
+    lit as f64 / hair.max(1) as f64
+}
+
+/// `--tie`: observed vertices > 25° off (nearest GT tangent projected on the tangent plane;
+/// the coarse GT) by distance to the tie (mean of the first constrained GT point of each tied
+/// strand), bins < 2, < 4, < 8, < 16, ≥ 16 cm.
+fn tie_report(name: &str, cue: &str, c: &CaseInputs, f: &hair_field::VertexField) {
+    use glam::Vec3;
+    let g = c.reference.groom();
+    let (mut tie, mut nt) = (Vec3::ZERO, 0usize);
+    for (s, t) in c.reference.tie_index().iter().enumerate() {
+        if let Some(t) = t {
+            let k = g.offsets()[s] + t;
+            if k < g.offsets()[s + 1] {
+                tie += g.points()[k];
+                nt += 1;
+            }
+        }
+    }
+    if nt == 0 {
+        return;
+    }
+    tie /= nt as f32;
+    let bins = [0.02f32, 0.04, 0.08, 0.16, f32::INFINITY];
+    let (mut far, mut far_c, mut obs) = ([0usize; 5], [0usize; 5], [0usize; 5]);
+    let (mut conf_far, mut conf_ok) = ((0.0f64, 0usize), (0.0f64, 0usize));
+    let cos25 = 25f32.to_radians().cos();
+    for (v, p) in c.scene.omega.positions().iter().enumerate() {
+        if !f.observed[v] {
+            continue;
+        }
+        let Some((t, _)) = c.gt.nearest[v] else {
+            continue;
+        };
+        let n = c.gt.normals[v];
+        let d = f.directions[v].normalize_or_zero();
+        let tp = (t - t.dot(n) * n).normalize_or_zero();
+        let b = bins.iter().position(|&e| p.distance(tie) < e).unwrap_or(4);
+        obs[b] += 1;
+        let off = d.dot(tp).abs() < cos25;
+        if off {
+            far[b] += 1;
+        }
+        if b == 0 {
+            let cf = f64::from(f.confidence[v]);
+            if off {
+                conf_far.0 += cf;
+                conf_far.1 += 1;
+            } else {
+                conf_ok.0 += cf;
+                conf_ok.1 += 1;
+            }
+        }
+        if let Some((o, _)) = c.gt.coarse[v] {
+            let op = (o - o.dot(n) * n).normalize_or_zero();
+            if d.dot(op).abs() < cos25 {
+                far_c[b] += 1;
+            }
+        }
+    }
+    println!(
+        "tie {name} {cue}: > 25° off by distance to the tie (<2, <4, <8, <16, ≥16 cm): plane {far:?}, coarse {far_c:?} of {obs:?}; <2 cm: {:.1} % plane; confidence there off {:.3} / ok {:.3}",
+        100.0 * far[0] as f64 / obs[0].max(1) as f64,
+        conf_far.0 / conf_far.1.max(1) as f64,
+        conf_ok.0 / conf_ok.1.max(1) as f64,
+    );
+}
+
+/// `--tie-views`: near the tie (< 2 cm), per observed vertex the fields of each view alone;
+/// how the error of the combined field relates to the views' disagreement (the largest angle
+/// between two views' directions at the vertex) and to the number of views.
+fn tie_views(
+    name: &str,
+    cue: &str,
+    c: &CaseInputs,
+    imgs: &common::Images,
+    st: &OrientationOptions,
+    lift: &LiftOptions,
+) {
+    use glam::Vec3;
+    let g = c.reference.groom();
+    let (mut tie, mut nt) = (Vec3::ZERO, 0usize);
+    for (s, t) in c.reference.tie_index().iter().enumerate() {
+        if let Some(t) = t {
+            let k = g.offsets()[s] + t;
+            if k < g.offsets()[s + 1] {
+                tie += g.points()[k];
+                nt += 1;
+            }
+        }
+    }
+    if nt == 0 {
+        return;
+    }
+    tie /= nt as f32;
+    let all = common::field_from_images_with(&c.scene, &c.rendered, imgs, Prep::Direct, st, lift);
+    let single: Vec<hair_field::VertexField> = (0..imgs.len())
+        .map(|j| {
+            let one: common::Images = imgs
+                .iter()
+                .enumerate()
+                .map(|(i, im)| if i == j { im.clone() } else { None })
+                .collect();
+            common::field_from_images_with(&c.scene, &c.rendered, &one, Prep::Direct, st, lift)
+        })
+        .collect();
+    let ang = |a: Vec3, b: Vec3| {
+        a.normalize_or_zero()
+            .dot(b.normalize_or_zero())
+            .abs()
+            .min(1.0)
+            .acos()
+            .to_degrees()
+    };
+    // Rows: (error, disagreement, views, best single-view error, anisotropy).
+    let mut rows = Vec::new();
+    for (v, p) in c.scene.omega.positions().iter().enumerate() {
+        if !all.observed[v] || p.distance(tie) >= 0.02 {
+            continue;
+        }
+        let Some((t, _)) = c.gt.nearest[v] else {
+            continue;
+        };
+        let n = c.gt.normals[v];
+        let tp = t - t.dot(n) * n;
+        let err = ang(all.directions[v], tp);
+        let ds: Vec<(usize, Vec3)> = single
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.observed[v])
+            .map(|(j, f)| (j, f.directions[v]))
+            .collect();
+        let mut dis = 0.0f32;
+        for a in &ds {
+            for b in &ds {
+                dis = dis.max(ang(a.1, b.1));
+            }
+        }
+        let best = ds
+            .iter()
+            .map(|d| ang(d.1, tp))
+            .fold(f32::INFINITY, f32::min);
+        rows.push((err, dis, ds.len(), best, all.confidence[v]));
+    }
+    let off: Vec<_> = rows.iter().filter(|r| r.0 > 25.0).collect();
+    let ok: Vec<_> = rows.iter().filter(|r| r.0 <= 25.0).collect();
+    let m = |v: &[&(f32, f32, usize, f32, f32)], f: fn(&(f32, f32, usize, f32, f32)) -> f32| {
+        v.iter().map(|r| f(r)).sum::<f32>() / v.len().max(1) as f32
+    };
+    println!(
+        "tie-views {name} {cue}: <2 cm {} observed, {} > 25° off; off: disagreement {:.1}°, views {:.2}, best single view {:.1}°, anisotropy {:.3}; ok: disagreement {:.1}°, views {:.2}, best single {:.1}°, anisotropy {:.3}",
+        rows.len(),
+        off.len(),
+        m(&off, |r| r.1),
+        m(&off, |r| r.2 as f32),
+        m(&off, |r| r.3),
+        m(&off, |r| r.4),
+        m(&ok, |r| r.1),
+        m(&ok, |r| r.2 as f32),
+        m(&ok, |r| r.3),
+        m(&ok, |r| r.4),
+    );
+    for lim in [20.0f32, 40.0, 60.0] {
+        let hi: Vec<_> = rows.iter().filter(|r| r.1 > lim).collect();
+        println!(
+            "tie-views {name} {cue}: disagreement > {lim}°: {} vertices, {} of them > 25° off",
+            hi.len(),
+            hi.iter().filter(|r| r.0 > 25.0).count()
         );
     }
 }

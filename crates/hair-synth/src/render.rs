@@ -121,7 +121,9 @@ pub fn render_views(
         .collect()
 }
 
-/// `gray` keeps the strands within this depth below the visible hair surface (the top layer).
+/// `gray` considers the strands within this depth below the visible envelope surface: the
+/// envelope lies 2.5–5 mm (its dilation) above the outer strands, and this bridges that offset
+/// everywhere. Which of those strands show is decided by [`GRAY_TOP_TOLERANCE`].
 ///
 /// # Units
 /// Metres.
@@ -129,14 +131,40 @@ pub const GRAY_DEPTH_TOLERANCE: f32 = 0.012;
 /// Target fraction of the hair pixels lit (coverage > 0.5) in `gray`: the drawn strand subset
 /// is chosen per view so that the ridges keep dark gaps between them.
 pub const GRAY_COVERAGE: f32 = 0.35;
+/// The top layer of `gray`: a drawn strand shows at a pixel only when it lies at most this
+/// much deeper than the front-most strand of *all* GT strands near that pixel (see
+/// [`gray_image`]). A photo shows the outermost strands; deeper ones are hidden even in the
+/// gaps between the strands an LMM's line drawing picks.
+///
+/// 2 mm (camera depth, with [`GRAY_TOP_WINDOW`] = 1 px): the outer layer of a head of hair
+/// (~30 strand diameters of ~70 µm), under the depths at which layers cross in the styles (a
+/// curl's 6 mm amplitude puts the front and back of a helix 12 mm apart; the bun's coil tube is
+/// ≤ 11 mm). Chosen on the medium cases (384², 6000 strands) from a sweep of 1–4 mm and windows
+/// 0–3 px (hair-field `field_table --gray-sweep`), mean field error on the coarse metric,
+/// perfect gray, before (every strand within 12 mm) → 2 mm: bun 10.3 → 8.7°, wavy 10.8 →
+/// 9.2°, short crop 9.6 → 8.8°, curly 28.0 → 25.2°, ponytail 7.1 → 6.6°, bob 5.7 → 5.3°,
+/// long straight 6.0 → 5.8°, half-up 6.6 → 6.3° (the lowest sum over the styles of the
+/// settings tried; 1 mm starves the views of strands: 16–24 % lit instead of 35 %; 3–4 mm let
+/// the bun's coil and the waves cross again, 9.2–9.3° / 9.6°).
+///
+/// # Units
+/// Metres.
+pub const GRAY_TOP_TOLERANCE: f32 = 0.002;
+/// Radius of the window over which [`gray_image`] takes the front-most strand depth, so that
+/// the gaps between drawn strands are held at the depth of the strands around them and not
+/// filled by deeper ones (a `(2r + 1)²` square).
+///
+/// # Units
+/// Pixels.
+pub const GRAY_TOP_WINDOW: usize = 1;
 
 /// The "perfect LMM" guidance of one view: a seeded subset of the GT strands drawn as 1-px
-/// anti-aliased white lines (intensity = coverage) on black, only where they lie within
-/// [`GRAY_DEPTH_TOLERANCE`] of the visible surface of `g`, masked to the hair region.
+/// anti-aliased white lines (intensity = coverage) on black, the top layer only, masked to the
+/// hair region. [`gray_image_top`] with [`GRAY_TOP_TOLERANCE`] and [`GRAY_TOP_WINDOW`].
 ///
-/// The subset is the first `m` strands of a seeded permutation; `m` starts at all strands and
-/// is lowered (at most 5 times) under the coverage model `lit = 1 − exp(−λ·m)` until the lit
-/// fraction of the hair is ≤ [`GRAY_COVERAGE`] + 0.05.
+/// # Errors
+/// [`SynthError::Render`] when the camera or the buffers do not fit (`g` and `hair_mask` are the
+/// camera's size).
 pub fn gray_image(
     strands: &(&[Vec3], &[usize]),
     cam: &Camera,
@@ -144,20 +172,107 @@ pub fn gray_image(
     hair_mask: &[bool],
     seed: u64,
 ) -> Result<RgbImage, SynthError> {
+    gray_image_top(
+        strands,
+        cam,
+        g,
+        hair_mask,
+        seed,
+        GRAY_TOP_TOLERANCE,
+        GRAY_TOP_WINDOW,
+    )
+}
+
+/// [`gray_image`] with an explicit top-layer tolerance `top` (metres) and window radius
+/// `window` (pixels).
+///
+/// 1. All GT strands are rasterised (1 px, flat) with the occluder `g.depth + GRAY_DEPTH_TOLERANCE`
+///    ([`GRAY_DEPTH_TOLERANCE`]); per pixel their front-most camera depth below the envelope,
+///    `r = z_strand − z_envelope`, is taken as the minimum over the `(2·window + 1)²` square.
+///    Relative to the envelope, so that the surface's own slope across the window does not
+///    count as depth; along the ray (camera depth), as occlusion in hair goes: at grazing
+///    incidence the visible layer is thinner along the normal (`top·|l·n|`). Measuring `r`
+///    along the normal instead (`top/|l·n|` of camera depth, capped at 2× or 5×) was worse on
+///    every medium style by 0.1–1.1° (hair-field's `field_table --gray-sweep`).
+/// 2. The subset is drawn with the occluder `z_envelope + min(r + top, GRAY_DEPTH_TOLERANCE)`
+///    (pixels without any strand in their window keep `GRAY_DEPTH_TOLERANCE`). `top = ∞` gives
+///    the gray before the top-layer test (every strand within [`GRAY_DEPTH_TOLERANCE`] of the
+///    envelope).
+///
+/// Limit: where a strand's camera depth changes by more than `top` per pixel (incidence past
+/// ~63° at 1 mm pixels), the rasteriser's round segment caps give a pixel the nearer depth of
+/// the neighbouring segment's end, and the top layer thins out there.
+///
+/// The subset is the first `m` strands of a seeded permutation; `m` starts at all strands and is
+/// lowered (at most 5 times) under the coverage model `lit = 1 − exp(−λ·m)` until the lit
+/// fraction of the hair is ≤ [`GRAY_COVERAGE`] + 0.05. Deterministic in `seed`.
+///
+/// # Units
+/// `top`: metres; `window`: pixels.
+///
+/// # Errors
+/// As [`gray_image`]; also when `top` is NaN or negative.
+pub fn gray_image_top(
+    strands: &(&[Vec3], &[usize]),
+    cam: &Camera,
+    g: &GBuffer,
+    hair_mask: &[bool],
+    seed: u64,
+    top: f32,
+    window: usize,
+) -> Result<RgbImage, SynthError> {
+    if top.is_nan() || top < 0.0 {
+        return Err(SynthError::Render(format!(
+            "gray top-layer tolerance must be ≥ 0 metres (∞ for no top-layer test), got {top}"
+        )));
+    }
     let (points, offsets) = *strands;
     let n = offsets.len().saturating_sub(1);
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    if g.depth.len() != w * h || hair_mask.len() != w * h {
+        return Err(SynthError::Render(format!(
+            "gray: G-buffer ({}) and hair mask ({}) must have {w}×{h} = {} pixels",
+            g.depth.len(),
+            hair_mask.len(),
+            w * h
+        )));
+    }
     let mut order: Vec<usize> = (0..n).collect();
     let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0x6a7_5eed);
     for i in (1..n).rev() {
         order.swap(i, rng.random_range(0..=i));
     }
-    let occluder: Vec<f32> = g.depth.iter().map(|d| d + GRAY_DEPTH_TOLERANCE).collect();
-    let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
+    let envelope: Vec<f32> = g.depth.iter().map(|d| d + GRAY_DEPTH_TOLERANCE).collect();
     let opts = StrandOptions::default()
         .with_shading(StrandShading::Flat)
         .with_color([1.0, 1.0, 1.0])
         .with_width(StrandWidth::Pixels(1.0))
         .with_depth_bias(0.0);
+    let occluder = if top.is_finite() {
+        let all = Strands::new(points, offsets).map_err(rerr)?;
+        let front = rasterize_strands(&all, cam, Some(&envelope), &opts).map_err(rerr)?;
+        let rel: Vec<f32> = front
+            .depth
+            .iter()
+            .zip(&g.depth)
+            .map(|(s, e)| {
+                if s.is_finite() && e.is_finite() {
+                    s - e
+                } else {
+                    f32::INFINITY
+                }
+            })
+            .collect();
+        let rel = min_filter(&rel, w, h, window);
+        g.depth
+            .iter()
+            .zip(&rel)
+            .map(|(e, r)| e + (r + top).min(GRAY_DEPTH_TOLERANCE))
+            .collect()
+    } else {
+        envelope
+    };
+    let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
     let mut m = n;
     let mut last = None;
     for _ in 0..6 {
@@ -197,6 +312,32 @@ pub fn gray_image(
         }
     }
     Ok(gray)
+}
+
+/// Minimum of `v` (row-major `w × h`) over the `(2r + 1)²` square around each pixel (clipped at
+/// the borders); separable.
+fn min_filter(v: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    if r == 0 {
+        return v.to_vec();
+    }
+    let mut tmp = vec![f32::INFINITY; v.len()];
+    for y in 0..h {
+        let row = &v[y * w..(y + 1) * w];
+        for x in 0..w {
+            let (a, b) = (x.saturating_sub(r), (x + r).min(w - 1));
+            tmp[y * w + x] = row[a..=b].iter().copied().fold(f32::INFINITY, f32::min);
+        }
+    }
+    let mut out = vec![f32::INFINITY; v.len()];
+    for x in 0..w {
+        for y in 0..h {
+            let (a, b) = (y.saturating_sub(r), (y + r).min(h - 1));
+            out[y * w + x] = (a..=b)
+                .map(|k| tmp[k * w + x])
+                .fold(f32::INFINITY, f32::min);
+        }
+    }
+    out
 }
 
 fn hair_mask(g: &GBuffer, mesh: &hair_mesh::TriMesh, hair_vertex: &[bool]) -> Vec<bool> {

@@ -442,6 +442,8 @@ pub struct CaseInputs {
     pub degraded: Vec<(&'static str, Images)>,
     /// The GT per vertex of Ω (outer layer at [`OUTER_DISTANCE`]).
     pub gt: VertexGt,
+    /// The case's style, its parameters and seed (what [`regenerated_gray`] needs).
+    pub case: (hair_synth::Style, hair_synth::StyleParams, u64),
 }
 
 impl CaseInputs {
@@ -486,6 +488,7 @@ pub fn generated_inputs(case: &hair_synth::SynthCase) -> CaseInputs {
         renders,
         degraded,
         gt,
+        case: (case.style, case.params.clone(), case.seed),
     }
 }
 
@@ -519,6 +522,16 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
     let scene = split_hair(&full);
     let rendered = render(&scene, &views);
     let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("gt.json")).expect("gt.json"))
+            .expect("gt.json is JSON");
+    let style = json["style"]
+        .as_str()
+        .and_then(hair_synth::Style::from_name)
+        .expect("gt.json style");
+    let params: hair_synth::StyleParams =
+        serde_json::from_value(json["params"].clone()).expect("gt.json params");
+    let seed = json["seed"].as_u64().expect("gt.json seed");
     CaseInputs {
         scene,
         rendered,
@@ -527,7 +540,87 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
         renders,
         degraded,
         gt,
+        case: (style, params, seed),
     }
+}
+
+/// The perfect gray images of a case redrawn from its GT with
+/// `hair_synth::render::gray_image_top(top, window)` (`top` metres, `window` pixels), and the
+/// degraded gray sets derived from them by `hair_synth::render::degraded_sets` (same seed):
+/// `(gray, degraded)` in the layout of [`CaseInputs`]. For case folders written before the
+/// current gray (the full-size data under target/synth) and for sweeps of the top layer.
+pub fn regenerated_gray(
+    c: &CaseInputs,
+    top: f32,
+    window: usize,
+) -> (Images, Vec<(&'static str, Images)>) {
+    use rayon::prelude::*;
+    let groom = c.reference.groom();
+    let strands = (groom.points(), groom.offsets());
+    let (style, params, seed) = c.case.clone();
+    let grays: Vec<image::RgbImage> = c
+        .rendered
+        .par_iter()
+        .map(|r| {
+            hair_synth::render::gray_image_top(
+                &strands,
+                &r.view.camera,
+                &r.g,
+                &r.mask,
+                seed,
+                top,
+                window,
+            )
+            .expect("gray")
+        })
+        .collect();
+    let views: Vec<hair_synth::ViewImages> = c
+        .rendered
+        .iter()
+        .zip(&grays)
+        .map(|(r, g)| hair_synth::ViewImages {
+            view: r.view.clone(),
+            render: g.clone(),
+            gray: g.clone(),
+            parting: g.clone(),
+            constrained: g.clone(),
+            hair_mask: r.mask.clone(),
+            constrained_mask: vec![false; r.mask.len()],
+            parting_pixels: Vec::new(),
+        })
+        .collect();
+    let case = hair_synth::SynthCase {
+        style,
+        params,
+        seed,
+        groom: groom.clone(),
+        regions: Vec::new(),
+        tie_index: Vec::new(),
+        phase: Vec::new(),
+        parting: None,
+        full: c.scene.scene.clone(),
+        envelope: None,
+        views,
+        write_degraded: true,
+    };
+    let gray: Images = grays.iter().map(|g| Some(luma(g))).collect();
+    let mut degraded = Vec::new();
+    for (kind, set) in hair_synth::render::degraded_sets(&case) {
+        let Some(kind) = DEGRADED_KINDS.iter().find(|k| **k == kind) else {
+            continue;
+        };
+        let imgs: Images = c
+            .rendered
+            .iter()
+            .map(|r| {
+                set.iter()
+                    .find(|d| d.view.name == r.view.name)
+                    .map(|d| luma(&d.gray))
+            })
+            .collect();
+        degraded.push((*kind, imgs));
+    }
+    (gray, degraded)
 }
 
 /// The field of every cue of a case: `oracle`, `gray`, each degraded kind, `dog`, `curvature`
