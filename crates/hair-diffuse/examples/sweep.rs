@@ -7,9 +7,10 @@
 //! ```
 //! A variant is `key=value,key=value` over the defaults (`default` = no change): `lift` (°),
 //! `rim`, `root` (m) of [`ScalpBoundary::Gathered`], `normal=1` (the paper's scalp normal),
-//! `wt` (`w_surface`), `wobs` (`w_observed`), `seed` (`seed_threshold`), `coil=rev`,
+//! `wt` (`w_surface`), `wn` (`w_scalp`), `wobs` (`w_observed`), `seed` (`seed_threshold`), `coil=rev`,
 //! `ramp` (`interface_trust_radius`, m), `loose=vote` / `loose=seed`
-//! ([`LooseSigns`]). `SWEEP_DIAG=1` adds the error of each variant by distance from the
+//! ([`LooseSigns`]). `SWEEP_SEEDS=0,1,2` repeats everything per node-sampler seed (the
+//! errors move by 1–2° between sample sets). `SWEEP_REPORT=1` prints Stage II's report. `SWEEP_DIAG=1` adds the error of each variant by distance from the
 //! nearest surface node (5 mm bins) and for surface-adjacent vs interior nodes.
 
 #[path = "../tests/support/gt_case.rs"]
@@ -19,7 +20,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use gt_case::{Ablation, Case, Errors, Metric, Setup};
-use hair_diffuse::{CoilWrap, DiffusionOptions, LooseSigns, ScalpBoundary};
+use hair_diffuse::{CoilWrap, DiffusionOptions, LooseSigns, NodeOptions, ScalpBoundary};
 use hair_synth::{Style, SynthOptions};
 
 fn parse_variant(spec: &str) -> DiffusionOptions {
@@ -51,6 +52,7 @@ fn parse_variant(spec: &str) -> DiffusionOptions {
             "normal" => normal = v == "1",
             "wt" => o.w_surface = f(),
             "wobs" => o.w_observed = f(),
+            "wn" => o.w_scalp = f(),
             "seed" => o.seed_threshold = f() as f32,
             "coil" => o.coil_wrap = CoilWrap::Reverse,
             "ramp" => o.interface_trust_radius = f() as f32,
@@ -116,26 +118,44 @@ fn main() {
             "full" => Case::from_dir(name, &root.join("target/synth").join(name)),
             other => panic!("unknown preset {other} (small, medium, full)"),
         };
-        let setup = Setup::with_samples(&case, samples);
-        eprintln!(
-            "{name}: case + setup {:.1} s, radius {:.1} mm",
-            t.elapsed().as_secs_f32(),
-            setup.nodes.radius * 1e3
-        );
-        for spec in &specs {
-            let opts = parse_variant(spec);
-            let s = setup.scored(Ablation::None, &opts, None);
-            let (_, parts) = s.by_region(Metric::Coarse);
-            println!(
-                "| {name} | {spec} | {} | {} | {} | {} | {} |",
-                cell(&s.errors(Metric::Knn)),
-                cell(&s.errors(Metric::Coarse)),
-                cell(&parts[0]),
-                cell(&parts[1]),
-                cell(&parts[2])
+        let seeds: Vec<u64> = std::env::var("SWEEP_SEEDS")
+            .map(|s| s.split(',').map(|v| v.parse().expect("a seed")).collect())
+            .unwrap_or_else(|_| vec![0]);
+        for &seed in &seeds {
+            let setup = Setup::with_node_options(
+                &case,
+                &NodeOptions::default()
+                    .with_target_samples(samples)
+                    .with_seed(seed),
             );
-            if std::env::var_os("SWEEP_DIAG").is_some() {
-                diag(&setup, &opts, spec);
+            eprintln!(
+                "{name}: case + setup {:.1} s, radius {:.1} mm, {} surface + {} volume nodes",
+                t.elapsed().as_secs_f32(),
+                setup.nodes.radius * 1e3,
+                setup.nodes.surface.len(),
+                setup.nodes.volume.len()
+            );
+            let name = format!("{name} s{seed}");
+            for spec in &specs {
+                let opts = parse_variant(spec);
+                let s = setup.scored(Ablation::None, &opts, None);
+                let (_, parts) = s.by_region(Metric::Coarse);
+                println!(
+                    "| {name} | {spec} | {} | {} | {} | {} | {} |",
+                    cell(&s.errors(Metric::Knn)),
+                    cell(&s.errors(Metric::Coarse)),
+                    cell(&parts[0]),
+                    cell(&parts[1]),
+                    cell(&parts[2])
+                );
+                if std::env::var_os("SWEEP_REPORT").is_some() {
+                    let g = setup.graph(true, true);
+                    let d = hair_diffuse::diffuse(&g, &setup.nodes.inputs, &opts).expect("diffuse");
+                    eprintln!("{name} {spec}: {:?}", d.stage2.report);
+                }
+                if std::env::var_os("SWEEP_DIAG").is_some() {
+                    diag(&setup, &opts, spec);
+                }
             }
         }
     }

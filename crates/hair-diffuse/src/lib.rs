@@ -41,8 +41,14 @@ pub use stages::{
 pub const DEFAULT_W_PARTING: f64 = 1e6;
 /// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (DESIGN.md §5).
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
-/// Paper's `w^t`: weight of the Stage II surface orientations in Stage III.
-pub const DEFAULT_W_SURFACE: f64 = 10.0;
+/// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
+/// our kNN graph (unit edge weights) that lets the volume pull the surface nodes off their
+/// Stage II values and blurs the field near the surface. 1000 (session 5; GT, perfect inputs,
+/// full-size cases at 10k nodes, coarse metric mean/p90 °, with the gathered scalp's lift 5° /
+/// root 30 mm): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun 14.9/33.5 → 14.2/33.4,
+/// ponytail 10.6/25.5 → 10.0/25.1; every style but curly (63.0 → 63.7) improves; 100 gets
+/// most of it (wavy 16.0/29.9).
+pub const DEFAULT_W_SURFACE: f64 = 1000.0;
 /// Paper's `w^n`: weight of the scalp normals in Stage III.
 pub const DEFAULT_W_SCALP: f64 = 1e6;
 /// Minimum `|d·t̂|` for a node to seed Stage II from its region rule.
@@ -60,9 +66,13 @@ pub const DEFAULT_PARTING_REACH: f32 = 0.03;
 
 /// Default `coil_coherence`: a consistently oriented piece of a constrained region whose rule
 /// vote `Σ aᵢ oᵢ·tᵢ / Σ aᵢ` is smaller than this in magnitude is a coil (see [`CoilWrap`]).
-/// A ponytail's tail votes 0.5–1 (its hair points away from the tie), a bun's coil ~0.1
-/// (its hair goes round, perpendicular to "away from the tie").
-pub const DEFAULT_COIL_COHERENCE: f32 = 0.3;
+/// A ponytail's tail votes 0.86–0.89 (its hair points away from the tie; full, medium and
+/// small ponytail and half-up, several sampler seeds), a bun's coil 0.15–0.48 (its hair goes
+/// round, perpendicular to "away from the tie"; 0.42–0.48 where the piece also takes in the
+/// hair leaving the tie for the coil, seen on 3 of 4 medium-bun sample sets). 0.6 since
+/// session 5 (was 0.3, which missed those coils). Only [`CoilWrap::Reverse`] and
+/// [`crate::OrientReport::coil_pieces`] depend on it.
+pub const DEFAULT_COIL_COHERENCE: f32 = 0.6;
 /// Default `piece_agreement`: Stage II propagates a sign inside a constrained region only
 /// across edges whose directions agree at least this well (`|dᵢ·dⱼ|`, cos 60°); weaker
 /// edges separate pieces, each of which gets its own sign from its rule vote.
@@ -73,22 +83,25 @@ pub const DEFAULT_PIECE_AGREEMENT: f32 = 0.5;
 /// weight: the observation there is a hint, its neighbours decide).
 pub const DEFAULT_INTERFACE_TRUST_FLOOR: f64 = 1e-6;
 
-/// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp.
+/// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp
+/// (5° since session 5, was 10°: with root 30 mm the full-size bun 15.3/36.2 → 14.9/33.5 and
+/// ponytail 11.0/26.5 → 10.6/25.5 coarse mean/p90 °, at `w_t` = 10).
 ///
 /// # Units
 /// Degrees.
-pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 10.0;
+pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 5.0;
 /// Default `hairline_rim` of [`ScalpBoundary::Gathered`]: Ω thinner than this is its rim.
 ///
 /// # Units
 /// Metres.
 pub const DEFAULT_HAIRLINE_RIM: f32 = 0.010;
 /// Default `root_length` of [`ScalpBoundary::Gathered`]: how far from the hairline freshly rooted,
-/// rising hair dominates (about a root lift plus a bend, 1–2 cm).
+/// rising hair dominates (about a root lift plus a bend, 2–3 cm; 30 mm since session 5, was
+/// 20 mm, see [`DEFAULT_GATHERED_LIFT_DEG`]).
 ///
 /// # Units
 /// Metres.
-pub const DEFAULT_ROOT_LENGTH: f32 = 0.02;
+pub const DEFAULT_ROOT_LENGTH: f32 = 0.03;
 
 /// Options of the diffusion stages. Weights are dimensionless (edge weights are 1).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -48,22 +48,30 @@ const WORSEN_P90_DEG: f64 = 5.0;
 /// distance of the GT parting curve (metres).
 const PARTING_ZONE: f32 = 0.03;
 
-/// Bun (medium case, default options, knn GT) mean bound: a measured floor (17.18° observed
-/// since Stage II orients the coil by consistency; 18.25° before), not the target
-/// (degrees).
-const BUN_FLOOR_MEAN_DEG: f64 = 18.0;
-/// Bun (medium case, default options, knn GT) p90 bound: a measured floor (38.24° observed;
-/// 40.3° before; degrees).
-const BUN_FLOOR_P90_DEG: f64 = 39.5;
-/// Bun (medium case, default options, coarse GT) mean floor (16.7° observed; degrees). The
-/// full-size case at 100k nodes meets the bounds on the coarse GT (14.2° / 34.3°, see
-/// `examples/gt_table.rs`), not this medium one.
-const BUN_COARSE_FLOOR_MEAN_DEG: f64 = 17.5;
-/// Bun (medium case, default options, coarse GT) p90 floor (39.7° observed; degrees).
-const BUN_COARSE_FLOOR_P90_DEG: f64 = 41.0;
+/// Bun (medium case, default options, knn GT) mean bound: a measured floor (16.2° observed with
+/// `w_t` = 1000 and the gathered scalp's lift 5° / root 30 mm; 17.2° before), not the issue's
+/// target (degrees).
+const BUN_FLOOR_MEAN_DEG: f64 = 17.0;
+/// Bun (medium case, default options, knn GT) p90 bound: a measured floor (35.1° observed;
+/// 38.2° before; degrees).
+const BUN_FLOOR_P90_DEG: f64 = 36.5;
+/// Bun (medium case, default options, coarse GT) mean floor (15.5° observed; 16.7° before;
+/// degrees). The full-size case at 10k nodes meets the bounds on the coarse GT
+/// (14.1° / 33.7°, see `examples/gt_table.rs`), not this medium one.
+const BUN_COARSE_FLOOR_MEAN_DEG: f64 = 16.3;
+/// Bun (medium case, default options, coarse GT) p90 floor (35.4° observed; 39.7° before;
+/// degrees).
+const BUN_COARSE_FLOOR_P90_DEG: f64 = 37.0;
 
-/// The paper's Stage III boundary (every scalp node along its normal).
+/// The paper's Stage III (every scalp node along its normal, `w_t = 10`).
 fn paper_options() -> DiffusionOptions {
+    let mut o = normal_options();
+    o.w_surface = 10.0;
+    o
+}
+
+/// The defaults with the paper's scalp normal (only the scalp boundary changed).
+fn normal_options() -> DiffusionOptions {
     DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal)
 }
 
@@ -84,7 +92,7 @@ fn medium(style: Style) -> &'static Setup {
 /// The previous session's soft Stage III weights with the paper's scalp normal (see the module
 /// docs).
 fn gt_options() -> DiffusionOptions {
-    let mut o = paper_options();
+    let mut o = normal_options();
     o.w_surface = 100.0;
     o.w_scalp = 1.0;
     o
@@ -184,11 +192,16 @@ fn bob_medium_accuracy() {
     let setup = medium(Style::Bob);
     let (default, _) = check_both("medium bob, defaults", setup, &DiffusionOptions::default());
     // No gathering on a bob: the default boundary is the paper's there.
-    let paper = setup.errors_with(Ablation::None, &paper_options());
+    let normal = setup.errors_with(Ablation::None, &normal_options());
     assert!(
-        (default.mean - paper.mean).abs() < 1e-9,
-        "{default} vs {paper}"
+        (default.mean - normal.mean).abs() < 1e-9,
+        "{default} vs {normal}"
     );
+    // The default w_t = 1000 keeps the surface nodes at their Stage II values; the paper's 10
+    // blurs the field near the surface (12.0° → 10.0° mean observed).
+    let paper = setup.errors_with(Ablation::None, &paper_options());
+    eprintln!("medium bob, paper's w_t = 10: {paper}");
+    assert!(default.mean + 1.0 <= paper.mean, "{default} vs {paper}");
 }
 
 #[test]

@@ -265,6 +265,14 @@ impl Setup {
 
     /// [`Setup::new`] with `target_samples` graph nodes.
     pub fn with_samples(case: &Case, target_samples: usize) -> Setup {
+        Setup::with_node_options(
+            case,
+            &NodeOptions::default().with_target_samples(target_samples),
+        )
+    }
+
+    /// [`Setup::new`] with explicit node options (count, sampler seed).
+    pub fn with_node_options(case: &Case, node_options: &NodeOptions) -> Setup {
         let bust = read_mesh(&fixtures().join("bust/bust.obj"), Validation::Clean)
             .expect("bust")
             .0;
@@ -306,7 +314,7 @@ impl Setup {
                 parting: &parting,
                 regions: &regions,
             },
-            &NodeOptions::default().with_target_samples(target_samples),
+            node_options,
         )
         .expect("nodes");
         Setup {
