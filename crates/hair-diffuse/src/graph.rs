@@ -238,9 +238,10 @@ pub fn build_graph(
     // the thread count.
     let order = morton_order(&positions);
     // Unsorted results (the order within a node's list does not matter) and one reusable
-    // query stack per worker.
-    let mut knn = vec![u32::MAX; n * k];
-    knn.par_chunks_mut(k)
+    // query stack per worker; each found neighbour j of node i is written straight as the
+    // undirected pair `min << 32 | max` (u64::MAX where a node has fewer than k).
+    let mut keys = vec![u64::MAX; n * k];
+    keys.par_chunks_mut(k)
         .zip(order.par_iter())
         .with_min_len(256)
         .for_each_init(
@@ -254,26 +255,20 @@ pub fn build_graph(
                     .execute();
                 let mut w = 0;
                 for r in found {
-                    if r.item != i && w < k {
-                        out[w] = r.item;
+                    let j = r.item;
+                    if j != i && w < k {
+                        out[w] = (u64::from(i.min(j)) << 32) | u64::from(i.max(j));
                         w += 1;
                     }
                 }
             },
         );
-    // Undirected pairs packed as `min << 32 | max`.
-    let mut keys: Vec<u64> = knn
-        .par_chunks(k)
-        .zip(order.par_iter())
-        .flat_map_iter(|(nb, &i)| {
-            nb.iter()
-                .filter(|&&j| j != u32::MAX)
-                .map(move |&j| (u64::from(i.min(j)) << 32) | u64::from(i.max(j)))
-        })
-        .collect();
-    drop(knn);
+    drop(order);
     keys.par_sort_unstable();
     keys.dedup();
+    if keys.last() == Some(&u64::MAX) {
+        keys.pop();
+    }
     let pairs: Vec<(u32, u32)> = keys
         .par_iter()
         .map(|&key| ((key >> 32) as u32, key as u32))

@@ -8,8 +8,8 @@
 
 use glam::Vec3;
 use hair_mesh::sampling::{
-    DEFAULT_MAX_CELLS, PoissonOptions, poisson_in_sdf_below, poisson_surface,
-    radius_for_area_count, radius_for_volume_count, surface_area,
+    DEFAULT_MAX_CELLS, PoissonOptions, face_areas, poisson_in_sdf_below,
+    poisson_surface_with_areas, radius_for_area_count, radius_for_volume_count,
 };
 use hair_mesh::volume::SdfGrid;
 use hair_mesh::{Sym3, TriMesh};
@@ -116,7 +116,9 @@ pub fn sample_nodes(
             opts.target_samples
         )));
     }
-    let (volume_m3, area_m2) = rayon::join(|| sdf.inside_volume(), || surface_area(omega));
+    // Face areas once: their sum picks the radius, the surface sampler reuses them.
+    let (volume_m3, areas) = rayon::join(|| sdf.inside_volume(), || face_areas(omega));
+    let area_m2: f64 = areas.iter().sum();
     let bad = |what: &str, e: hair_mesh::sampling::SamplingError| {
         DiffuseError::InvalidInput(format!("{what}: {e}"))
     };
@@ -146,7 +148,7 @@ pub fn sample_nodes(
     let surface_opts = popts.clone().with_seed(opts.seed ^ 0x5eed);
     let (volume, samples) = rayon::join(
         || poisson_in_sdf_below(sdf, -0.25 * radius, radius, &popts),
-        || poisson_surface(omega, radius, &surface_opts),
+        || poisson_surface_with_areas(omega, &areas, radius, &surface_opts),
     );
     let volume = volume.map_err(|e| bad("volume sampling", e))?;
     let samples = samples.map_err(|e| bad("surface sampling", e))?;

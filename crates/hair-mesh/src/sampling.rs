@@ -69,6 +69,16 @@ pub enum SamplingError {
         /// The configured limit.
         max_cells: usize,
     },
+    /// The per-face areas passed do not match the mesh.
+    #[error(
+        "{areas} face areas were passed for a mesh of {faces} faces; compute them with sampling::face_areas(mesh)"
+    )]
+    AreaCount {
+        /// Entries passed.
+        areas: usize,
+        /// Faces of the mesh.
+        faces: usize,
+    },
     /// A target count or measure is not positive.
     #[error("cannot derive a radius for {count} samples in a measure of {measure}")]
     InvalidCount {
@@ -772,8 +782,12 @@ pub fn surface_area(mesh: &TriMesh) -> f64 {
     face_areas(mesh).iter().sum()
 }
 
-/// Per-face areas `½‖(b−a)×(c−a)‖` in f64, computed in parallel.
-fn face_areas(mesh: &TriMesh) -> Vec<f64> {
+/// Per-face areas `½‖(b−a)×(c−a)‖` in f64, computed in parallel (shape `[face_count]`;
+/// [`surface_area`] is their sum in face order).
+///
+/// # Units
+/// Square metres.
+pub fn face_areas(mesh: &TriMesh) -> Vec<f64> {
     (0..mesh.face_count())
         .into_par_iter()
         .with_min_len(4096)
@@ -822,9 +836,32 @@ pub fn poisson_surface(
     options: &PoissonOptions,
 ) -> Result<SurfaceSamples, SamplingError> {
     check_radius(radius)?;
+    poisson_surface_with_areas(mesh, &face_areas(mesh), radius, options)
+}
+
+/// [`poisson_surface`] with the per-face areas already computed (by [`face_areas`]; a caller
+/// that needs the total area first computes them once). `areas` must have one entry per face.
+///
+/// # Units
+/// `areas` in square metres, `radius` in metres.
+///
+/// # Errors
+/// As [`poisson_surface`]; [`SamplingError::AreaCount`] when `areas` has the wrong length.
+pub fn poisson_surface_with_areas(
+    mesh: &TriMesh,
+    areas: &[f64],
+    radius: f32,
+    options: &PoissonOptions,
+) -> Result<SurfaceSamples, SamplingError> {
+    check_radius(radius)?;
+    if areas.len() != mesh.face_count() {
+        return Err(SamplingError::AreaCount {
+            areas: areas.len(),
+            faces: mesh.face_count(),
+        });
+    }
     let (lo, hi) = mesh.bounding_box();
     // Chunk areas (f64, summed in face order per chunk) and their prefix.
-    let areas = face_areas(mesh);
     let chunk_area: Vec<f64> = areas
         .par_chunks(SURFACE_CHUNK_FACES)
         .map(|c| c.iter().sum())

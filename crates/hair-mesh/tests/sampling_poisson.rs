@@ -183,6 +183,16 @@ fn surface_samples_lie_on_their_faces_and_cover() {
     }
     let again = poisson_surface(&m, r, &PoissonOptions::default()).unwrap();
     assert_eq!(s, again);
+    // Precomputed areas give the same samples; areas of another mesh are refused.
+    let areas = sampling::face_areas(&m);
+    assert_eq!(areas.len(), m.face_count());
+    assert_eq!(areas.iter().sum::<f64>(), surface_area(&m));
+    let with = sampling::poisson_surface_with_areas(&m, &areas, r, &PoissonOptions::default());
+    assert_eq!(with.unwrap(), s);
+    assert!(matches!(
+        sampling::poisson_surface_with_areas(&m, &areas[1..], r, &PoissonOptions::default()),
+        Err(SamplingError::AreaCount { areas: a, faces: f }) if a + 1 == f
+    ));
     let other = poisson_surface(&m, r, &PoissonOptions::default().with_seed(1)).unwrap();
     assert_ne!(s.points, other.points);
 }
