@@ -137,6 +137,12 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| diffuse(black_box(&g), &inputs, &opts).unwrap())
             });
         }
+        // The paper's w_t = 10 (the default is 1000 since session 5), for the speed comparison.
+        let mut paper_wt = DiffusionOptions::default();
+        paper_wt.w_surface = 10.0;
+        group.bench_function("stages_jacobi_cg_wt10", |b| {
+            b.iter(|| diffuse(black_box(&g), &inputs, &paper_wt).unwrap())
+        });
         // The same shell with its outer surface gathering above y = 5 cm and constrained
         // below (a tie group): Stage II's interface rule and Stage III's gathered scalp
         // boundary (kd-tree + hairline distance) run too.

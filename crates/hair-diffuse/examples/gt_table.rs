@@ -13,24 +13,26 @@
 //! metrics of `support/gt_case.rs` (knn: 8 nearest GT tangents; coarse:
 //! `Reference::coarse(p, GT_FIELD_RADIUS)`).
 //!
-//! Measured 2026-12-15 07:00 UTC (full-size cases, 10k nodes; mean/p90 °, all scored volume
-//! nodes; knn = 8 nearest GT tangents, coarse = `Reference::coarse(p, GT_FIELD_RADIUS)`; Stage
-//! II orients constrained regions by consistency, so the bun's "paper" column moved too):
+//! Measured 2026-12-15 09:55 UTC with `examples/sweep.rs` (full-size cases, 10k nodes, sampler
+//! seed 0; mean/p90 °, all scored volume nodes; knn = 8 nearest GT tangents, coarse =
+//! `Reference::coarse(p, GT_FIELD_RADIUS)`). "session 4" = `w_t` 10, gathered lift 10°, root
+//! 20 mm; "default" = session 5: `w_t` 1000, lift 5°, root 30 mm. The sample sets changed with
+//! hair-mesh's sampler this session, which moves single cases by up to ~2° (curly 63 → 68);
+//! both columns are on the same samples:
 //!
-//! | style | paper knn | paper coarse | default knn | default coarse | coil reversed knn | coil reversed coarse |
+//! | style | session 4 knn | session 4 coarse | default knn | default coarse | coil reversed knn | coil reversed coarse |
 //! |---|---|---|---|---|---|---|
-//! | bob | 11.7/23.7 | 11.9/23.9 | 11.7/23.7 | 11.9/23.9 | 11.7/23.7 | 11.9/23.9 |
-//! | ponytail | 29.9/77.6 | 29.6/73.7 | 13.9/33.1 | 11.0/26.5 | 13.9/33.1 | 11.0/26.5 |
-//! | bun | 33.6/77.6 | 33.5/73.7 | 18.0/41.5 | 15.3/36.2 | 23.8/49.2 | 21.3/46.2 |
-//! | long_straight | 10.0/23.9 | 10.0/24.3 | 10.0/23.9 | 10.0/24.3 | 10.0/23.9 | 10.0/24.3 |
-//! | half_up | 10.6/28.6 | 10.5/29.2 | 7.8/18.5 | 7.2/16.7 | 7.8/18.5 | 7.2/16.7 |
-//! | short_crop | 12.4/25.8 | 11.9/25.1 | 12.4/25.8 | 11.9/25.1 | 12.4/25.8 | 11.9/25.1 |
-//! | wavy | 19.5/34.6 | 19.2/33.7 | 19.5/34.6 | 19.2/33.7 | 19.5/34.6 | 19.2/33.7 |
-//! | curly | 63.5/127.0 | 63.0/127.0 | 63.5/127.0 | 63.0/127.0 | 63.5/127.0 | 63.0/127.0 |
+//! | bob | 11.7/23.8 | 11.8/23.8 | 9.8/19.9 | 9.8/20.1 | = | = |
+//! | ponytail | 14.1/34.2 | 11.3/27.6 | 13.2/32.7 | 10.3/26.1 | = | = |
+//! | bun | 17.9/41.3 | 15.1/36.0 | 16.9/39.0 | **14.1/33.7** | 22.9/46.5 | 20.5/41.5 |
+//! | long_straight | 10.0/24.3 | 10.0/24.6 | 8.2/20.0 | 8.1/19.9 | = | = |
+//! | half_up | 7.8/18.5 | 7.2/17.0 | 6.7/16.5 | 6.0/14.9 | = | = |
+//! | short_crop | 12.1/25.0 | 11.6/24.4 | 10.5/20.4 | 9.7/19.1 | = | = |
+//! | wavy | 19.4/34.5 | 19.1/33.8 | 15.9/30.2 | 15.5/29.1 | = | = |
+//! | curly | 68.4/134.4 | 67.7/134.1 | 69.1/136.9 | 68.3/136.4 | = | = |
 //!
-//! At 100k nodes (full size): bun default 17.1/39.8 knn, **14.2/34.3 coarse** (reversed coil
-//! 23.3/49.1, 20.7/45.0); wavy 14.8/30.7 knn, **14.5/30.0 coarse**; curly 63.0/136.4 knn,
-//! 62.7/136.0 coarse.
+//! Seeds 1 and 2 agree within 0.3° (bun default 17.1–17.2/38.5–39.3 knn, 14.3/33.7–33.8
+//! coarse; wavy 16.1/30.0–30.2 knn, 15.5–15.6/29.1–29.3 coarse).
 //!
 //! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]); `GT_SWEEP=1` adds variants of the
 //! gathered scalp boundary's parameters.
@@ -46,12 +48,13 @@ use hair_diffuse::{CoilWrap, DiffusionOptions, ScalpBoundary};
 use hair_synth::{Style, SynthOptions};
 
 fn variants() -> Vec<(&'static str, DiffusionOptions)> {
-    let paper = DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal);
+    let mut paper = DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal);
+    paper.w_surface = 10.0; // the paper's w_t (ours is 1000 since session 5)
     let mut soft = paper.clone();
     soft.w_surface = 100.0;
     soft.w_scalp = 1.0;
     let mut out = vec![
-        ("paper (scalp normal)", paper),
+        ("paper (scalp normal, w_t 10)", paper),
         ("w_t 100, w_n 1", soft),
         ("default (gathered scalp)", DiffusionOptions::default()),
         (

@@ -207,7 +207,7 @@ pub enum CoilWrap {
 /// whole shell outward (GT, perfect inputs, 10k nodes: 32° mean / 76° p90 on the committed
 /// ponytail fixture). [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
 /// under loose and constrained hair and at the hairline, and lays the target into the scalp's
-/// tangent plane under gathering hair away from it (same fixture: 11.8° / 25.6°); see
+/// tangent plane under gathering hair away from it (same fixture, session 5 defaults: 11.2° / 25.2°); see
 /// `stage3_volume_orientations`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -17,9 +17,11 @@
 //! anchored to its normal: [`ScalpBoundary::Normal`]) the gathered shell of the ponytail — hair
 //! pulled toward the tie lies on the scalp, ~1–2 cm thick — is bent toward the scalp normal
 //! across its whole thickness: 32° mean / 76° p90 on the committed fixture. The default
-//! [`ScalpBoundary::Gathered`] keeps the paper's weights and the normal under loose hair and at
-//! the hairline, and lays the scalp target into the tangent plane under gathering hair:
-//! 11.8° / 25.6°. Also asserted: the soft weights of the previous session (`w_t = 100`,
+//! [`ScalpBoundary::Gathered`] keeps the normal under loose hair and at the hairline and lays
+//! the scalp target into the tangent plane under gathering hair, and the default `w_t` is 1000
+//! (surface nodes keep their Stage II values): 11.2° / 25.2° (these numbers move by ~2° with the
+//! node sample set: hair-mesh's sampler changed during session 5). Also asserted: the soft
+//! weights of session 3 (`w_t = 100`,
 //! `w_n = 1`, [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
 //! envelope): ponytail and bob at the bounds, the bun at measured floors on both
 //! metrics. The bun's coil: Stage II orients it by consistency (one wrap, no seam: asserted);

@@ -415,9 +415,9 @@ fn medium_limits(style: Style, coarse: [f64; 4], plane: [f64; 4]) -> MediumScore
 }
 
 /// Bob: every threshold on both metrics at the defaults (kernel 19 px at 256², 29 px on these
-/// 384² views). Measured coarse / plane: perfect 5.7 / 5.7°, blur + noise 6.3 / 6.3°, wrong
-/// orientation 12.8 / 12.8° (pooled mean without view balancing: 16.0° at kernel 19), missing
-/// view 7.4 / 7.5°. Raw (9.1°) keeps the crossing floor (oracle 7.7°).
+/// 384² views). Measured with the top-layer gray (`hair_synth::render::gray_image_top`; session
+/// 6) coarse / plane: perfect 5.3 / 5.3°, blur + noise 7.3 / 7.4°, wrong orientation 13.1 /
+/// 13.1°, missing view 7.4 / 7.5°. Raw (8.8°) keeps the crossing floor (oracle 7.7°).
 #[test]
 fn medium_bob_meets_both_thresholds() {
     let m = medium_limits(Style::Bob, [8.0, 15.0, 15.0, 15.0], [8.0, 15.0, 15.0, 15.0]);
@@ -426,8 +426,8 @@ fn medium_bob_meets_both_thresholds() {
 }
 
 /// Ponytail: every threshold on both metrics at the defaults. Measured coarse / plane: perfect
-/// 7.1 / 7.5° (8.27° plane with the fixed 19 px kernel), blur + noise 8.9 / 9.3°, wrong
-/// orientation 13.5 / 13.8° (15.8° at 19 px), missing view 8.6 / 9.0°.
+/// 6.6 / 7.1°, blur + noise 9.2 / 9.5°, wrong orientation 13.4 / 13.7°, missing view 8.2 /
+/// 8.6°.
 #[test]
 fn medium_ponytail_meets_both_thresholds() {
     medium_limits(
@@ -438,8 +438,9 @@ fn medium_ponytail_meets_both_thresholds() {
 }
 
 /// The structure tensor's kernel at a fixed 31 px (σ ≈ 5.2 px at 384²): every threshold holds
-/// on both medium cases too. Measured plane: ponytail gray 7.4°, blur + noise 9.0°, wrong
-/// orientation 13.4°, missing view 8.9°; bob 5.7 / 6.2 / 12.4 / 7.5°.
+/// on both medium cases too. Measured plane: ponytail gray 7.1°, blur + noise 9.2°, wrong
+/// orientation 13.4°, missing view 8.6°; bob gray 5.3°, blur + noise 7.1°, wrong orientation
+/// 12.8°.
 #[test]
 fn medium_cases_meet_every_threshold_with_kernel_31() {
     let orient = OrientationOptions::default()
@@ -463,8 +464,8 @@ fn medium_cases_meet_every_threshold_with_kernel_31() {
     }
 }
 
-/// Long straight: every threshold on both metrics. Measured coarse / plane: perfect 6.0 /
-/// 6.2°, blur + noise 7.1 / 7.2°, wrong orientation 12.8 / 13.0°, missing view 8.2 / 8.4°.
+/// Long straight: every threshold on both metrics. Measured coarse / plane: perfect 5.7 /
+/// 5.9°, blur + noise 7.7 / 7.8°, wrong orientation 13.3 / 13.4°, missing view 8.9 / 9.2°.
 #[test]
 fn medium_long_straight_meets_both_thresholds() {
     medium_limits(
@@ -474,8 +475,8 @@ fn medium_long_straight_meets_both_thresholds() {
     );
 }
 
-/// Half-up: every threshold on both metrics. Measured coarse / plane: perfect 6.6 / 6.8°,
-/// blur + noise 8.1 / 8.3°, wrong orientation 13.5 / 13.6°, missing view 8.7 / 8.9°.
+/// Half-up: every threshold on both metrics. Measured coarse / plane: perfect 6.3 / 6.5°,
+/// blur + noise 8.8 / 9.0°, wrong orientation 13.4 / 13.6°, missing view 8.8 / 9.1°.
 #[test]
 fn medium_half_up_meets_both_thresholds() {
     medium_limits(
@@ -489,62 +490,60 @@ fn medium_half_up_meets_both_thresholds() {
 /// floors. The oracle (GT tangents projected, lifted, aggregated) is already 8.0° coarse /
 /// 8.2° plane: 5 cm strands leave the scalp steeply and turn within a few mm, so the outer
 /// layer's tangents vary faster than a surface field on a 5 mm envelope resolves (data, not
-/// estimator). Measured coarse / plane: perfect 9.6 / 9.8°, blur + noise 11.3 / 11.5°, wrong
-/// orientation 15.9 / 16.0°, missing view 10.6 / 10.8°.
+/// estimator; full size, 2.5 mm voxels: oracle 7.3°, perfect 8.5° coarse). Measured coarse /
+/// plane: perfect 9.1 / 9.3° (9.6 / 9.8° with the 12 mm-deep gray before session 6), blur +
+/// noise 11.3 / 11.5°, wrong orientation 15.5 / 15.7°, missing view 9.9 / 10.1°.
 #[test]
 fn medium_short_crop_meets_the_degraded_threshold_where_its_floor_allows() {
     medium_limits(
         Style::ShortCrop,
-        [10.2, 15.0, 16.4, 15.0],
-        [10.4, 15.0, 16.5, 15.0],
+        [9.6, 15.0, 16.0, 15.0],
+        [9.8, 15.0, 16.2, 15.0],
     );
 }
 
 /// Wavy: blur + noise and missing view meet 15°; perfect and wrong orientation are floors.
 /// Planar waves of a few cm period turn the 2D flow within the structure tensor's window
-/// (smaller kernels do not help: 12.6° plane at 11 px, 11.8° at 25–29 px), and the oracle is
-/// 6.6° coarse / 7.3° plane. Measured coarse / plane: perfect 10.8 / 11.8°, blur + noise 12.3
-/// / 13.2°, wrong orientation 17.4 / 18.2°, missing view 13.0 / 13.9°.
+/// (smaller kernels did not help with the deep gray: 12.6° plane at 11 px, 11.8° at 25–29 px),
+/// and the oracle is 6.6° coarse / 7.3° plane. Measured coarse / plane: perfect 9.2 / 10.4°
+/// (10.8 / 11.8° with the deep gray), blur + noise 12.3 / 13.2°, wrong orientation 15.9 /
+/// 16.8°, missing view 11.6 / 12.5°.
 #[test]
 fn medium_wavy_meets_the_degraded_threshold_where_its_floor_allows() {
     medium_limits(
         Style::Wavy,
-        [11.3, 15.0, 17.9, 15.0],
-        [12.3, 15.0, 18.7, 15.0],
+        [9.7, 15.0, 16.4, 15.0],
+        [10.9, 15.0, 17.3, 15.0],
     );
 }
 
 /// Bun: blur + noise and missing view meet 15°; perfect and wrong orientation are floors. The
-/// gap to the oracle (5.0° coarse) is the coil: on the ~1500 outer vertices whose GT is the
-/// coil (region constrained), perfect guidance is 42–53° off (oracle 5–8°) at every kernel size
-/// (7–29 px), while the gathered hair is 6.3° (oracle 3.6–4.0° where ≥ 2 views see it). The
-/// guidance is what fails there, not the estimator (`examples/field_diag.rs`): every strand
-/// winds 1.3–2 turns through the coil, and the gray image draws strands down to 12 mm
-/// (`GRAY_DEPTH_TOLERANCE`) below the visible surface, deeper than the coil's ≤ 11 mm tube, so
-/// its pixels are 77.6 % lit (34.6 % elsewhere; structure-tensor coherence 0.59 vs 0.74) and
-/// the front and back of the twist cross; 2D error against the oracle 41° on coil pixels,
-/// 8.6° elsewhere. Redrawn with a 4 mm tolerance the coil improves to 37° and the whole case
-/// to 9.7° coarse (from 10.3°). Measured coarse / plane: perfect 10.3 / 11.0°, blur + noise
-/// 12.8 / 13.5°, wrong orientation 16.8 / 17.4°, missing view 11.8 / 12.3°.
+/// gap to the oracle (5.0° coarse) is the coil: every strand winds 1.3–2 turns through it, and
+/// on the outer vertices whose GT is the coil (region constrained) the front and back of the
+/// twist cross in the image (`examples/field_diag.rs`). With the gray of session 5 (strands
+/// down to 12 mm below the visible surface, deeper than the coil's ≤ 11 mm tube) the case was
+/// 10.3° coarse; the top-layer gray (2 mm) draws what a photo shows and gives 8.7°. Measured
+/// coarse / plane: perfect 8.7 / 9.6°, blur + noise 13.0 / 13.6°, wrong orientation 15.2 /
+/// 15.9°, missing view 10.2 / 10.9°.
 #[test]
 fn medium_bun_meets_the_degraded_threshold_where_its_floor_allows() {
     medium_limits(
         Style::Bun,
-        [10.8, 15.0, 17.3, 15.0],
-        [11.5, 15.0, 17.9, 15.0],
+        [9.2, 15.0, 15.7, 15.0],
+        [10.1, 15.0, 16.4, 15.0],
     );
 }
 
 /// Curly: floors on every set. Helical curls (6 mm amplitude, 18 mm period, random phase per
 /// strand) put the nearest strand's tangent ~64° off the flow; no surface field represents
 /// that, and the coarse GT at 5 mm hardly averages it away at the envelope's outer layer
-/// (oracle 19.0° coarse, 19.6° plane). Measured coarse / plane: perfect 28.0 / 28.6°, blur +
-/// noise 35.7 / 36.2°, wrong orientation 32.1 / 32.5°, missing view 29.3 / 29.9°.
+/// (oracle 19.0° coarse, 19.6° plane). Measured coarse / plane: perfect 26.4 / 27.0°, blur +
+/// noise 34.4 / 34.9°, wrong orientation 30.6 / 31.0°, missing view 27.5 / 28.1°.
 #[test]
 fn medium_curly_is_within_its_floors() {
     medium_limits(
         Style::Curly,
-        [28.5, 36.2, 32.6, 29.8],
-        [29.1, 36.7, 33.0, 30.4],
+        [26.9, 34.9, 31.1, 28.0],
+        [27.5, 35.4, 31.5, 28.6],
     );
 }

@@ -150,6 +150,12 @@ pub const GRAY_COVERAGE: f32 = 0.35;
 /// # Units
 /// Metres.
 pub const GRAY_TOP_TOLERANCE: f32 = 0.002;
+/// Where the top layer is too sparse to light [`GRAY_COVERAGE`] + 0.05 of a view's hair pixels
+/// even with every strand drawn (sparse GT: 1600 strands at 256², where a 2 mm layer lights
+/// ~31 %), [`gray_image_top`] widens it to the next of these multiples of the tolerance, per
+/// view: a photo's top layer covers the hair; a GT with fewer, thinner-drawn strands needs a
+/// deeper layer to do so. The medium (6000 strands) and full (20 000) cases stay at 1×.
+pub const GRAY_TOP_LADDER: [f32; 4] = [1.0, 1.5, 2.0, 3.0];
 /// Radius of the window over which [`gray_image`] takes the front-most strand depth, so that
 /// the gaps between drawn strands are held at the depth of the strands around them and not
 /// filled by deeper ones (a `(2r + 1)²` square).
@@ -194,7 +200,9 @@ pub fn gray_image(
 ///    incidence the visible layer is thinner along the normal (`top·|l·n|`). Measuring `r`
 ///    along the normal instead (`top/|l·n|` of camera depth, capped at 2× or 5×) was worse on
 ///    every medium style by 0.1–1.1° (hair-field's `field_table --gray-sweep`).
-/// 2. The subset is drawn with the occluder `z_envelope + min(r + top, GRAY_DEPTH_TOLERANCE)`
+/// 2. The layer `top` is widened along [`GRAY_TOP_LADDER`] (`top·f`) while the view's every
+///    strand within it lights less than [`GRAY_COVERAGE`] + 0.05 of the hair.
+/// 3. The subset is drawn with the occluder `z_envelope + min(r + top·f, GRAY_DEPTH_TOLERANCE)`
 ///    (pixels without any strand in their window keep `GRAY_DEPTH_TOLERANCE`). `top = ∞` gives
 ///    the gray before the top-layer test (every strand within [`GRAY_DEPTH_TOLERANCE`] of the
 ///    envelope).
@@ -264,11 +272,32 @@ pub fn gray_image_top(
             })
             .collect();
         let rel = min_filter(&rel, w, h, window);
-        g.depth
-            .iter()
-            .zip(&rel)
-            .map(|(e, r)| e + (r + top).min(GRAY_DEPTH_TOLERANCE))
-            .collect()
+        let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
+        let mut chosen = Vec::new();
+        for (k, f) in GRAY_TOP_LADDER.iter().enumerate() {
+            let t = top * f;
+            chosen = g
+                .depth
+                .iter()
+                .zip(&rel)
+                .map(|(e, r)| e + (r + t).min(GRAY_DEPTH_TOLERANCE))
+                .collect();
+            if k + 1 == GRAY_TOP_LADDER.len() {
+                break;
+            }
+            // Can the layer reach the coverage target at all (every strand drawn)?
+            let si = rasterize_strands(&all, cam, Some(&chosen), &opts).map_err(rerr)?;
+            let lit = si
+                .alpha
+                .iter()
+                .zip(hair_mask)
+                .filter(|(a, h)| **h && **a > 0.5)
+                .count();
+            if lit as f32 >= (GRAY_COVERAGE + 0.05) * hair_n as f32 {
+                break;
+            }
+        }
+        chosen
     } else {
         envelope
     };
