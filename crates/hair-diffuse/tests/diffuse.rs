@@ -747,9 +747,9 @@ fn interface_trust_lets_neighbours_override_bad_observations_at_the_tie() {
     )
     .unwrap();
     let (mut bad, mut far) = (0, 0);
-    for i in 0..g.surface_count() {
-        let z = pos[i].z.abs();
-        if (-0.0051..=0.0001).contains(&pos[i].z) {
+    for (i, p) in pos.iter().enumerate().take(g.surface_count()) {
+        let z = p.z.abs();
+        if (-0.0051..=0.0001).contains(&p.z) {
             bad += 1;
             // Off (the default): the full-confidence observation wins.
             assert!(off.directions[i].dot(Vec3::X).abs() > 0.99, "{i}");

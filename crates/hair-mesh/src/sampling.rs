@@ -886,7 +886,7 @@ pub fn poisson_surface_with_areas(
         });
     }
     // NaN (a non-finite mesh) or no area: nothing to sample.
-    if !(candidates >= 1.0) || !(total > 0.0) {
+    if candidates.is_nan() || candidates < 1.0 || total.is_nan() || total <= 0.0 {
         return Ok(SurfaceSamples::default());
     }
     let n = candidates as usize;
@@ -902,7 +902,7 @@ pub fn poisson_surface_with_areas(
         };
         acc * d
     });
-    if !(cells <= options.max_cells as f64) {
+    if cells.is_nan() || cells > options.max_cells as f64 {
         return Err(SamplingError::TooManyCells {
             cells: if cells.is_finite() {
                 cells as usize

@@ -140,23 +140,21 @@ fn gray_orientation_agrees_with_gt_strands() {
     }
 }
 
+/// Camera, G-buffer, hair mask and strands `(points, offsets)` of [`two_layer_scene`].
+type TwoLayerScene = (
+    hair_render::Camera,
+    hair_render::GBuffer,
+    Vec<bool>,
+    (Vec<glam::Vec3>, Vec<usize>),
+);
+
 /// A flat patch of hair at 1 m in front of a camera on the +z axis: the envelope plane
 /// (`z = 1`), a front layer of horizontal strands `front` metres below it (every 2 mm) and a
 /// back layer of vertical strands `back` metres below it (every 2 mm); the plane tilted by
 /// `tilt` radians about the y axis (depth grows with x); `focal` pixels per metre at 1 m.
 /// Returns the camera, the G-buffer of
 /// the plane, the hair mask and the strands `(points, offsets)`.
-fn two_layer_scene(
-    front: f32,
-    back: Option<f32>,
-    tilt: f32,
-    focal: f32,
-) -> (
-    hair_render::Camera,
-    hair_render::GBuffer,
-    Vec<bool>,
-    (Vec<glam::Vec3>, Vec<usize>),
-) {
+fn two_layer_scene(front: f32, back: Option<f32>, tilt: f32, focal: f32) -> TwoLayerScene {
     use glam::{Affine3A, Vec3};
     let cam = hair_render::Camera {
         width: 128,
