@@ -520,6 +520,55 @@ pub fn stage2_orient_surface(
 /// Heap priority of nodes oriented with their constrained piece (above every seed's `2 + …`).
 const PIECE_PRIORITY: f32 = 4.0;
 
+/// Grows one piece from `root` (sign +1) by a priority flood over the graph: a neighbour `j`
+/// of an oriented node `i` joins when `joins(i, j)`, it is unsigned (`sign[j] == 0`) and the
+/// directions agree (`|dⱼ·oᵢ| ≥ agreement`), with the sign that makes it agree and priority
+/// `|dⱼ·oᵢ|·aⱼ`. The piece's nodes get their signs in `sign` and are listed in `piece`.
+#[allow(clippy::too_many_arguments)]
+fn grow_piece(
+    graph: &SampleGraph,
+    dirs: &[Vec3],
+    anis: &impl Fn(usize) -> f32,
+    joins: impl Fn(usize, usize) -> bool,
+    root: usize,
+    agreement: f32,
+    sign: &mut [f32],
+    piece: &mut Vec<usize>,
+    heap: &mut BinaryHeap<Candidate>,
+) {
+    piece.clear();
+    heap.clear();
+    heap.push(Candidate {
+        priority: f32::INFINITY,
+        node: root as u32,
+        sign: 1.0,
+    });
+    while let Some(c) = heap.pop() {
+        let i = c.node as usize;
+        if sign[i] != 0.0 {
+            continue;
+        }
+        sign[i] = c.sign;
+        piece.push(i);
+        let oi = dirs[i] * c.sign;
+        for &j in graph.neighbors(i) {
+            let j = j as usize;
+            if !joins(i, j) || sign[j] != 0.0 {
+                continue;
+            }
+            let s = dirs[j].dot(oi);
+            if s.abs() < agreement {
+                continue;
+            }
+            heap.push(Candidate {
+                priority: s.abs() * anis(j),
+                node: j as u32,
+                sign: if s >= 0.0 { 1.0 } else { -1.0 },
+            });
+        }
+    }
+}
+
 /// Orients the constrained nodes of every group with a gathering interface by consistency:
 /// returns per surface node `±1` (orientation = sign × Stage I direction) or 0 (not oriented
 /// here).
@@ -563,36 +612,17 @@ fn orient_constrained_pieces(
         if sign[root] != 0.0 {
             continue;
         }
-        piece.clear();
-        heap.push(Candidate {
-            priority: f32::INFINITY,
-            node: root as u32,
-            sign: 1.0,
-        });
-        while let Some(c) = heap.pop() {
-            let i = c.node as usize;
-            if sign[i] != 0.0 {
-                continue;
-            }
-            sign[i] = c.sign;
-            piece.push(i);
-            let oi = dirs[i] * c.sign;
-            for &j in graph.neighbors(i) {
-                let j = j as usize;
-                if j >= m || sign[j] != 0.0 || !member(j) || group_of(j) != group_of(i) {
-                    continue;
-                }
-                let s = dirs[j].dot(oi);
-                if s.abs() < opts.piece_agreement {
-                    continue;
-                }
-                heap.push(Candidate {
-                    priority: s.abs() * anis(j),
-                    node: j as u32,
-                    sign: if s >= 0.0 { 1.0 } else { -1.0 },
-                });
-            }
-        }
+        grow_piece(
+            graph,
+            dirs,
+            &anis,
+            |i, j| j < m && member(j) && group_of(j) == group_of(i),
+            root,
+            opts.piece_agreement,
+            &mut sign,
+            &mut piece,
+            &mut heap,
+        );
         let (vote, total) = piece.iter().fold((0.0f64, 0.0f64), |(v, t), &i| {
             let a = f64::from(anis(i));
             (v + a * f64::from(sign[i] * dirs[i].dot(rule[i])), t + a)
@@ -648,36 +678,17 @@ fn orient_loose_pieces(
         if sign[root] != 0.0 {
             continue;
         }
-        piece.clear();
-        heap.push(Candidate {
-            priority: f32::INFINITY,
-            node: root as u32,
-            sign: 1.0,
-        });
-        while let Some(c) = heap.pop() {
-            let i = c.node as usize;
-            if sign[i] != 0.0 {
-                continue;
-            }
-            sign[i] = c.sign;
-            piece.push(i);
-            let oi = dirs[i] * c.sign;
-            for &j in graph.neighbors(i) {
-                let j = j as usize;
-                if j >= m || sign[j] != 0.0 || !member(j) {
-                    continue;
-                }
-                let s = dirs[j].dot(oi);
-                if s.abs() < opts.piece_agreement {
-                    continue;
-                }
-                heap.push(Candidate {
-                    priority: s.abs() * anis(j),
-                    node: j as u32,
-                    sign: if s >= 0.0 { 1.0 } else { -1.0 },
-                });
-            }
-        }
+        grow_piece(
+            graph,
+            dirs,
+            &anis,
+            |_, j| j < m && member(j),
+            root,
+            opts.piece_agreement,
+            sign,
+            &mut piece,
+            &mut heap,
+        );
         let vote: f64 = piece
             .iter()
             .map(|&i| f64::from(anis(i) * sign[i] * dirs[i].dot(rule[i])))
