@@ -25,11 +25,7 @@ use hair_synth::{Style, SynthOptions};
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let preset = args.next().unwrap_or_else(|| "medium".into());
-    let samples: usize = args
-        .next()
-        .map(|s| s.parse().expect("samples is a number"))
-        .unwrap_or(10_000);
+    let (preset, samples) = gt_case::preset_and_samples(&mut args);
     let name = args.next().unwrap_or_else(|| "bun".into());
     let style = Style::from_name(&name).expect("style");
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");

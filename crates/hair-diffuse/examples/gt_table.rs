@@ -93,11 +93,7 @@ fn cell(e: &Errors) -> String {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let preset = args.next().unwrap_or_else(|| "medium".into());
-    let samples: usize = args
-        .next()
-        .map(|s| s.parse().expect("samples is a number"))
-        .unwrap_or(10_000);
+    let (preset, samples) = gt_case::preset_and_samples(&mut args);
     let styles: Vec<String> = args
         .next()
         .unwrap_or_else(|| "bob,ponytail,bun,long_straight".into())

@@ -451,25 +451,7 @@ fn gathering_flows_toward_and_constrained_away_from_the_interface() {
     // A strip along +Z: gathering for z < 0, constrained for z >= 0 (a tie at z = 0). The
     // direction everywhere is ±Z. Gathering must point toward z = 0 (+Z), constrained away from
     // it (+Z as well): the flow runs through the tie.
-    let mut surface = Vec::new();
-    for iz in -20..20 {
-        for ix in 0..4 {
-            surface.push(Vec3::new(ix as f32 * 0.005, 0.0, iz as f32 * 0.005));
-        }
-    }
-    let mut inputs = SurfaceInputs::default();
-    for p in &surface {
-        inputs.tensors.push(Sym3::from_direction(Vec3::Z));
-        inputs.confidence.push(1.0);
-        inputs.parting.push(false);
-        inputs.regions.push(if p.z < 0.0 {
-            Region::Gathering { group: 0 }
-        } else {
-            Region::Constrained { group: 0 }
-        });
-        inputs.normals.push(Vec3::Y);
-    }
-    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    let (g, inputs) = tie_strip(|_| Vec3::Z);
     let d = diffuse(&g, &inputs, &DiffusionOptions::default()).unwrap();
     for o in &d.stage2.orientations {
         assert!(o.dot(Vec3::Z) > 0.99, "{o:?}");
@@ -707,10 +689,10 @@ proptest! {
     }
 }
 
-/// The tie strip of `gathering_flows_toward_…` (flow +Z, tie between z = −5 mm and z = 0)
-/// with the observations of the two rows at the tie corrupted to ±X at full confidence (an
-/// estimated surface field at a tie).
-fn corrupted_tie_strip() -> (SampleGraph, SurfaceInputs) {
+/// A strip of 4 × 40 surface nodes (5 mm apart) along Z in the plane y = 0: gathering for
+/// z < 0, constrained for z ≥ 0 (a tie at z = 0), normals +Y, full confidence, the observed
+/// direction `dir(p)` per node; kNN graph with k = 8.
+fn tie_strip(dir: impl Fn(Vec3) -> Vec3) -> (SampleGraph, SurfaceInputs) {
     let mut surface = Vec::new();
     for iz in -20..20 {
         for ix in 0..4 {
@@ -719,9 +701,7 @@ fn corrupted_tie_strip() -> (SampleGraph, SurfaceInputs) {
     }
     let mut inputs = SurfaceInputs::default();
     for p in &surface {
-        let bad = (-0.0051..=0.0001).contains(&p.z);
-        let d = if bad { Vec3::X } else { Vec3::Z };
-        inputs.tensors.push(Sym3::from_direction(d));
+        inputs.tensors.push(Sym3::from_direction(dir(*p)));
         inputs.confidence.push(1.0);
         inputs.parting.push(false);
         inputs.regions.push(if p.z < 0.0 {
@@ -733,6 +713,19 @@ fn corrupted_tie_strip() -> (SampleGraph, SurfaceInputs) {
     }
     let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
     (g, inputs)
+}
+
+/// The tie strip of `gathering_flows_toward_…` (flow +Z, tie between z = −5 mm and z = 0)
+/// with the observations of the two rows at the tie corrupted to ±X at full confidence (an
+/// estimated surface field at a tie).
+fn corrupted_tie_strip() -> (SampleGraph, SurfaceInputs) {
+    tie_strip(|p| {
+        if (-0.0051..=0.0001).contains(&p.z) {
+            Vec3::X
+        } else {
+            Vec3::Z
+        }
+    })
 }
 
 #[test]

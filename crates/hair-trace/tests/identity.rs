@@ -49,14 +49,6 @@ fn digest(out: &Traced) -> u64 {
     h
 }
 
-/// The box `[-0.05, 0.05] × [0, 0.3] × [-0.05, 0.05]` as a signed distance.
-fn box_sdf(p: Vec3) -> f32 {
-    let c = Vec3::new(0.0, 0.15, 0.0);
-    let h = Vec3::new(0.05, 0.15, 0.05);
-    let q = (p - c).abs() - h;
-    q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
-}
-
 const BUST: f32 = 0.09;
 const OUTER: f32 = 0.13;
 const FLOOR: f32 = -0.04;

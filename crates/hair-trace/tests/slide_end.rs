@@ -8,23 +8,6 @@ use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{SdfDomain, StopReason, TraceOptions, Traced, trace};
 
-/// The box `[-0.05, 0.05] × [0, 0.3] × [-0.05, 0.05]` as a signed distance.
-fn box_sdf(p: Vec3) -> f32 {
-    let c = Vec3::new(0.0, 0.15, 0.0);
-    let h = Vec3::new(0.05, 0.15, 0.05);
-    let q = (p - c).abs() - h;
-    q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
-}
-
-fn box_samples() -> Vec<Vec3> {
-    lattice(
-        Vec3::new(-0.05, 0.0, -0.05),
-        Vec3::new(0.05, 0.3, 0.05),
-        0.01,
-        |_| true,
-    )
-}
-
 /// Up the box leaning 25° toward +X (strands reach the side x = 0.05 by y ≈ 0.11 and slide up
 /// it, held ½ r under it), with a bust `y < 0` plus the inside of the box deeper than `depth`
 /// from that side above y = 0.2 (skin under a thin layer of hair there).

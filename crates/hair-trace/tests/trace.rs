@@ -18,15 +18,6 @@ fn box_domain() -> FnDomain<impl Fn(Vec3) -> bool + Sync, impl Fn(Vec3) -> bool 
     }
 }
 
-fn box_samples() -> Vec<Vec3> {
-    lattice(
-        Vec3::new(-0.05, 0.0, -0.05),
-        Vec3::new(0.05, 0.3, 0.05),
-        0.01,
-        |_| true,
-    )
-}
-
 #[test]
 fn uniform_field_gives_straight_strands_of_exactly_max_length() {
     let field = field_from(box_samples(), |_| Vec3::Y);
@@ -499,15 +490,6 @@ fn farthest_guides_spread_over_the_scalp() {
         r_far < 0.75 * r_every,
         "farthest {r_far} vs every-100th {r_every}"
     );
-}
-
-/// The box of [`box_domain`] as a signed distance (negative inside; exact inside, the box's
-/// outside distance outside).
-fn box_sdf(p: Vec3) -> f32 {
-    let c = Vec3::new(0.0, 0.15, 0.0);
-    let h = Vec3::new(0.05, 0.15, 0.05);
-    let q = (p - c).abs() - h;
-    q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
 }
 
 #[test]

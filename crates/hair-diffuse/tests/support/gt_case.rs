@@ -613,3 +613,14 @@ pub fn parting_strip(curve: &[Vec3], scalp: &TriMesh) -> Vec<[Vec3; 3]> {
     let top: Vec<Vec3> = curve.iter().map(|&p| p + normal_at(p) * 0.08).collect();
     hair_semantics::barrier::strip_triangles(&top, &bottom)
 }
+
+/// The examples' first two arguments: the case preset (`small` / `medium` / `full`, default
+/// `medium`) and the node count (default 10 000).
+pub fn preset_and_samples(args: &mut impl Iterator<Item = String>) -> (String, usize) {
+    let preset = args.next().unwrap_or_else(|| "medium".into());
+    let samples = args
+        .next()
+        .map(|s| s.parse().expect("samples is a number"))
+        .unwrap_or(10_000);
+    (preset, samples)
+}

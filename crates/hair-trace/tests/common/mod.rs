@@ -154,3 +154,22 @@ pub fn angle_deg(a: Vec3, b: Vec3) -> f32 {
         .acos()
         .to_degrees()
 }
+
+/// The box Ω `[-0.05, 0.05] × [0, 0.3] × [-0.05, 0.05]` as a signed distance (negative inside;
+/// exact inside, the box's outside distance outside).
+pub fn box_sdf(p: Vec3) -> f32 {
+    let c = Vec3::new(0.0, 0.15, 0.0);
+    let h = Vec3::new(0.05, 0.15, 0.05);
+    let q = (p - c).abs() - h;
+    q.max(Vec3::ZERO).length() + q.max_element().min(0.0)
+}
+
+/// Lattice samples (1 cm) filling the box of [`box_sdf`].
+pub fn box_samples() -> Vec<Vec3> {
+    lattice(
+        Vec3::new(-0.05, 0.0, -0.05),
+        Vec3::new(0.05, 0.3, 0.05),
+        0.01,
+        |_| true,
+    )
+}
