@@ -149,21 +149,9 @@ fn interface_trust(
         )));
     }
     let regions = &inputs.regions;
-    let group_of = |i: usize| match regions[i] {
-        Region::Gathering { group } | Region::Constrained { group } => Some(group),
-        _ => None,
-    };
-    let is_gathering = |i: usize| matches!(regions[i], Region::Gathering { .. });
-    // Interface nodes: a neighbour of the same group on the other side of the tie.
-    let interface = (0..m).filter(|&i| {
-        group_of(i).is_some()
-            && graph.neighbors(i).iter().any(|&j| {
-                let j = j as usize;
-                j < m && group_of(j) == group_of(i) && is_gathering(j) != is_gathering(i)
-            })
-    });
+    let interface = (0..m).filter(|&i| on_tie_interface(graph, regions, i));
     let (dist, _) = surface_dijkstra(graph, graph.positions(), m, interface, radius, |i, j| {
-        group_of(j).is_some() && group_of(j) == group_of(i)
+        regions[j].group().is_some() && regions[j].group() == regions[i].group()
     });
     let ln_floor = floor.ln();
     for (t, d) in trust.iter_mut().zip(&dist) {
@@ -173,6 +161,19 @@ fn interface_trust(
         }
     }
     Ok(trust)
+}
+
+/// Whether surface node `i` lies on its tie's interface: it belongs to a gathering/constrained
+/// group and has a surface neighbour of the same group on the other side of the tie.
+fn on_tie_interface(graph: &SampleGraph, regions: &[Region], i: usize) -> bool {
+    let m = graph.surface_count();
+    let gathering = |k: usize| matches!(regions[k], Region::Gathering { .. });
+    regions[i].group().is_some_and(|g| {
+        graph.neighbors(i).iter().any(|&j| {
+            let j = j as usize;
+            j < m && regions[j].group() == Some(g) && gathering(j) != gathering(i)
+        })
+    })
 }
 
 /// Result of Stage II.
@@ -346,13 +347,7 @@ pub fn stage2_orient_surface(
         let is_gathering =
             |i: usize| matches!(regions[i], Region::Gathering { group } if group == g);
         let interface: Vec<usize> = (0..m)
-            .filter(|&i| {
-                in_group(i)
-                    && graph.neighbors(i).iter().any(|&j| {
-                        let j = j as usize;
-                        j < m && in_group(j) && is_gathering(j) != is_gathering(i)
-                    })
-            })
+            .filter(|&i| in_group(i) && on_tie_interface(graph, regions, i))
             .collect();
         if interface.is_empty() {
             report.groups_without_interface += 1;
