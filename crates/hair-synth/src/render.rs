@@ -251,6 +251,16 @@ pub fn gray_image_top(
         order.swap(i, rng.random_range(0..=i));
     }
     let envelope: Vec<f32> = g.depth.iter().map(|d| d + GRAY_DEPTH_TOLERANCE).collect();
+    // Fraction of the hair pixels a strand image lights.
+    let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
+    let lit_fraction = |alpha: &[f32]| {
+        let lit = alpha
+            .iter()
+            .zip(hair_mask)
+            .filter(|(a, h)| **h && **a > 0.5)
+            .count();
+        lit as f32 / hair_n as f32
+    };
     let opts = StrandOptions::default()
         .with_shading(StrandShading::Flat)
         .with_color([1.0, 1.0, 1.0])
@@ -272,7 +282,6 @@ pub fn gray_image_top(
             })
             .collect();
         let rel = min_filter(&rel, w, h, window);
-        let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
         let mut chosen = Vec::new();
         for (k, f) in GRAY_TOP_LADDER.iter().enumerate() {
             let t = top * f;
@@ -287,13 +296,7 @@ pub fn gray_image_top(
             }
             // Can the layer reach the coverage target at all (every strand drawn)?
             let si = rasterize_strands(&all, cam, Some(&chosen), &opts).map_err(rerr)?;
-            let lit = si
-                .alpha
-                .iter()
-                .zip(hair_mask)
-                .filter(|(a, h)| **h && **a > 0.5)
-                .count();
-            if lit as f32 >= (GRAY_COVERAGE + 0.05) * hair_n as f32 {
+            if lit_fraction(&si.alpha) >= GRAY_COVERAGE + 0.05 {
                 break;
             }
         }
@@ -301,7 +304,6 @@ pub fn gray_image_top(
     } else {
         envelope
     };
-    let hair_n = hair_mask.iter().filter(|&&m| m).count().max(1);
     let mut m = n;
     let mut last = None;
     for _ in 0..6 {
@@ -313,13 +315,7 @@ pub fn gray_image_top(
         }
         let sub = Strands::new(&pts, &offs).map_err(rerr)?;
         let si = rasterize_strands(&sub, cam, Some(&occluder), &opts).map_err(rerr)?;
-        let lit = si
-            .alpha
-            .iter()
-            .zip(hair_mask)
-            .filter(|(a, h)| **h && **a > 0.5)
-            .count() as f32
-            / hair_n as f32;
+        let lit = lit_fraction(&si.alpha);
         last = Some(si);
         if lit <= GRAY_COVERAGE + 0.05 || m <= 1 {
             break;
