@@ -21,7 +21,8 @@
 //! principal curvature direction of Ω); `--gabor` adds `gray-gabor`.
 //!
 //! Lifting options (default [`LiftOptions::default`]): `--incidence P`, `--robust N`,
-//! `--scale S`, `--pooled` (no view balancing);
+//! `--scale S`, `--pooled` (no view balancing), `--spatial MM` (σ of the spatial consensus, 0 =
+//! off), `--rings N` (smoothing rings), `--no-project` (no tangent-plane projection);
 //! structure tensor kernel: `--kernel K` (a fixed K px; default: 19 px at 256² scaled with the
 //! view width, 29 px at 384², 39 px at 512²). `--sweep K1,K2,..`: per fixed kernel size one line
 //! per style with the gray and degraded cues' plane/coarse/raw means.
@@ -99,6 +100,12 @@ fn main() {
                     .map(|t| t.parse::<f32>().expect("mm") * 1e-3)
                     .collect()
             }
+            "--spatial" => {
+                lift = lift
+                    .with_spatial_sigma(args.next().expect("mm").parse::<f32>().expect("mm") * 1e-3)
+            }
+            "--rings" => lift = lift.with_smooth_rings(args.next().expect("n").parse().expect("n")),
+            "--no-project" => lift = lift.with_tangent_projection(false),
             "--pooled" => lift = lift.with_balance_views(false),
             "--scale" => lift = lift.with_robust_scale(args.next().expect("s").parse().expect("s")),
             s => styles.push(Style::from_name(s).unwrap_or_else(|| panic!("unknown style {s}"))),

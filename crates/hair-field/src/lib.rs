@@ -7,7 +7,9 @@
 //!   untextured render) for use without an LMM.
 //! - [`lift`]: lifting pixel directions onto the hair mesh's tangent planes along the camera
 //!   rays and the per-vertex inverse-distance aggregation of `d dᵀ` across views (views
-//!   balanced, robustly re-weighted against their consensus: [`LiftOptions`]).
+//!   balanced, robustly re-weighted against their consensus and against the spatial consensus
+//!   of their neighbourhood, projected onto the vertex tangent planes and smoothed over a few
+//!   rings: [`LiftOptions`]).
 //! - [`gabor`]: the Gabor filter bank estimator (180 orientations), selectable next to the
 //!   structure tensor with [`OrientationOptions`].
 //! - [`views`]: guidance images from a views folder ([`read_guidance`]).

@@ -32,6 +32,20 @@
 //!   a 2D error is amplified by up to `1/|l·n|` on obliquely seen faces; those samples can
 //!   count less (default `p = 0`: off, see [`DEFAULT_INCIDENCE_POWER`]).
 //!
+//! - **spatial consensus** (default σ 20 mm, [`LiftOptions::spatial_sigma`]): where the views
+//!   at a vertex disagree and none is a clear majority (two views, one wrong), their own
+//!   consensus cannot tell which is right. The per-vertex result is blurred in space (anisotropy-
+//!   weighted `d dᵀ`, Gaussian σ, on a grid of σ/2 voxels) and each vertex's views are then
+//!   re-weighted against that neighbourhood's direction instead of their own mean: the view that
+//!   continues the surrounding field wins. A guidance error smaller than σ (a mis-drawn patch)
+//!   is outvoted by the field around it; one view alone at a vertex is kept as it is.
+//! - **tangent projection and smoothing** (default on, 3 rings: [`LiftOptions::tangent_projection`],
+//!   [`LiftOptions::smooth_rings`]): every sample lies in its face's tangent plane, but a vertex
+//!   averages faces with different normals, so its tensor leans out of the surface; it is
+//!   projected onto the vertex's tangent plane (`P M P`, `P = I − n nᵀ`) after each of a few
+//!   Jacobi steps that add the observed edge neighbours' tensors (the per-vertex noise of sparse
+//!   guidance averages out over a few rings).
+//!
 //! Samples are produced in one parallel pass over pixels per view and scattered to the three
 //! corners of their face (no per-vertex search); views are accumulated in parallel, and each
 //! vertex combines its views' votes independently (in parallel, deterministic).
@@ -64,6 +78,17 @@ pub const DEFAULT_VIEW_SATURATION: f32 = 4.0;
 /// Default scale `s` of the robust (Cauchy) weight, as the sine of an angle: a sample (or a
 /// view's tensor) at `asin(s)` = 30° from the vertex direction keeps half its weight.
 pub const DEFAULT_ROBUST_SCALE: f32 = 0.5;
+
+/// Default σ of the spatial consensus ([`LiftOptions::spatial_sigma`], metres; 0 = off).
+/// Full-size synth cases, coarse metric, wrong-orientation guidance: short_crop 15.9° → 13.8°,
+/// wavy 15.8° → 14.2°, bun 16.1° → 13.7°, bob 12.5° → 10.2° (10 mm and 40 mm within 0.3° of
+/// that; perfect guidance 0.0–0.2° better).
+pub const DEFAULT_SPATIAL_SIGMA: f32 = 0.02;
+/// Default of [`LiftOptions::tangent_projection`].
+pub const DEFAULT_TANGENT_PROJECTION: bool = true;
+/// Default of [`LiftOptions::smooth_rings`]: 3 (1, 2, 5 measured within 0.2° of it on the
+/// full-size synth cases with perfect guidance).
+pub const DEFAULT_SMOOTH_RINGS: usize = 3;
 
 /// Options of [`aggregate_views`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -100,6 +125,27 @@ pub struct LiftOptions {
     /// `n₀` of the view votes, in samples (default [`DEFAULT_VIEW_SATURATION`]; large values
     /// approach the pooled mean).
     pub view_saturation: f32,
+    /// Spatial consensus (0 = off; default [`DEFAULT_SPATIAL_SIGMA`]): the per-vertex result is
+    /// blurred in space with a Gaussian of this σ, and each vertex's views are re-weighted
+    /// against that neighbourhood consensus instead of their own mean, so that where two views
+    /// disagree the one that continues the surrounding field wins.
+    ///
+    /// Acts with `balance_views` only (the pooled mean re-weights per sample).
+    ///
+    /// # Units
+    /// Metres.
+    pub spatial_sigma: f32,
+    /// Project each vertex's tensor onto the vertex's tangent plane, `P M P` with
+    /// `P = I − n nᵀ` (`n` = area-weighted vertex normal), and trace-normalise (default
+    /// [`DEFAULT_TANGENT_PROJECTION`]). Every sample lies in its face's tangent plane, but a
+    /// vertex averages the samples of faces with different normals, so without this its
+    /// direction leans out of the surface by the faces' spread.
+    pub tangent_projection: bool,
+    /// Smoothing rings (default [`DEFAULT_SMOOTH_RINGS`]; 0 = off): this many Jacobi steps in
+    /// which an observed vertex's tensor becomes the sum of its own and its observed edge
+    /// neighbours' (then projected as [`LiftOptions::tangent_projection`] says, and
+    /// trace-normalised). Unobserved vertices stay unobserved.
+    pub smooth_rings: usize,
 }
 
 impl Default for LiftOptions {
@@ -113,6 +159,9 @@ impl Default for LiftOptions {
             robust_scale: DEFAULT_ROBUST_SCALE,
             balance_views: DEFAULT_BALANCE_VIEWS,
             view_saturation: DEFAULT_VIEW_SATURATION,
+            spatial_sigma: DEFAULT_SPATIAL_SIGMA,
+            tangent_projection: DEFAULT_TANGENT_PROJECTION,
+            smooth_rings: DEFAULT_SMOOTH_RINGS,
         }
     }
 }
@@ -151,6 +200,21 @@ impl LiftOptions {
     /// Sets `n₀` of the view votes (samples).
     pub fn with_view_saturation(mut self, n0: f32) -> Self {
         self.view_saturation = n0;
+        self
+    }
+    /// Sets σ of the spatial consensus (metres; 0 = off).
+    pub fn with_spatial_sigma(mut self, sigma: f32) -> Self {
+        self.spatial_sigma = sigma;
+        self
+    }
+    /// Sets the projection of the vertex tensors onto the tangent planes.
+    pub fn with_tangent_projection(mut self, on: bool) -> Self {
+        self.tangent_projection = on;
+        self
+    }
+    /// Sets the smoothing rings.
+    pub fn with_smooth_rings(mut self, rings: usize) -> Self {
+        self.smooth_rings = rings;
         self
     }
     /// Sets the robust scale (sine of an angle).
@@ -413,6 +477,18 @@ pub fn aggregate_views(
             opts.view_saturation
         )));
     }
+    if !(opts.spatial_sigma.is_finite() && opts.spatial_sigma >= 0.0) {
+        return Err(FieldError::InvalidOption(format!(
+            "spatial_sigma must be non-negative metres, got {}",
+            opts.spatial_sigma
+        )));
+    }
+    if opts.smooth_rings > 64 {
+        return Err(FieldError::InvalidOption(format!(
+            "smooth_rings must be at most 64, got {}",
+            opts.smooth_rings
+        )));
+    }
     if opts.robust_iterations > 16 {
         return Err(FieldError::InvalidOption(format!(
             "robust_iterations must be at most 16, got {}",
@@ -505,13 +581,64 @@ pub fn aggregate_views(
         per_view.push(samples);
     }
     let nv = mesh.vertex_count();
-    let field = if opts.balance_views {
-        balanced(tris, nv, &per_view, opts)
+    let mut field = if opts.balance_views {
+        balanced(tris, pos, nv, &per_view, opts)
     } else {
         pooled(tris, nv, &per_view.concat(), opts)
     };
+    if opts.smooth_rings > 0 || opts.tangent_projection {
+        field = smooth_field(mesh, field, opts.smooth_rings, opts.tangent_projection);
+    }
     diags.observed_vertices = field.observed_count();
     Ok((field, diags))
+}
+
+/// `P M P` with `P = I − n nᵀ`: the tensor restricted to the plane with unit normal `n`.
+fn project_to_plane(m: &Sym3, n: Vec3) -> Sym3 {
+    let p = |a: Vec3| a - n * n.dot(a);
+    let [c0, c1, c2] = [Vec3::X, Vec3::Y, Vec3::Z].map(|e| p(m.mul_vec(p(e))));
+    Sym3([c0.x, c1.y, c2.z, c1.x, c2.x, c2.y])
+}
+
+/// [`LiftOptions::smooth_rings`] Jacobi steps of tensor averaging over the observed edge
+/// neighbours (each vertex with weight 1 and its observed neighbours with weight 1 each), each
+/// step (or, with no rings, the field once) projected onto the vertex tangent planes when
+/// `project`, trace-normalised. Vertices in parallel; deterministic.
+fn smooth_field(mesh: &TriMesh, field: VertexField, rings: usize, project: bool) -> VertexField {
+    let nb = (rings > 0).then(|| hair_mesh::topology::vertex_neighbors(mesh));
+    let normals = project.then(|| hair_mesh::differential::vertex_normals(mesh));
+    let observed = &field.observed;
+    let mut t = field.tensors;
+    for _ in 0..rings.max(1) {
+        t = (0..t.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|v| {
+                if !observed[v] {
+                    return Sym3::ZERO;
+                }
+                let mut m = t[v].0;
+                for &u in nb.as_ref().map_or(&[][..], |nb| nb.row(v)) {
+                    if observed[u as usize] {
+                        for (mi, ui) in m.iter_mut().zip(t[u as usize].0) {
+                            *mi += ui;
+                        }
+                    }
+                }
+                let m = Sym3(m);
+                match &normals {
+                    // (A tensor along the normal keeps its own direction: no tangent part.)
+                    Some(n) if n[v] != Vec3::ZERO => {
+                        let p = project_to_plane(&m, n[v]);
+                        if p.trace() > 1e-6 * m.trace() { p } else { m }
+                    }
+                    _ => m,
+                }
+                .normalized_trace()
+            })
+            .collect();
+    }
+    VertexField::from_tensors(t, field.samples)
 }
 
 /// One pooled weighted mean over all samples, then the per-sample robust re-weighting.
@@ -552,10 +679,181 @@ fn power_step(t: &Sym3, mut e: Vec3, iterations: usize) -> Vec3 {
     e
 }
 
+/// Combines the views' votes `(T_j, α_j, W_j)` at one vertex (see
+/// [`LiftOptions::balance_views`]); with `reference`, the robust re-weighting starts from that
+/// direction (the spatial consensus, [`LiftOptions::spatial_sigma`]) instead of the views' own
+/// mean.
+fn combine_views(vs: &[(Sym3, f64, f64)], opts: &LiftOptions, reference: Option<Vec3>) -> Sym3 {
+    let s2 = f64::from(opts.robust_scale) * f64::from(opts.robust_scale);
+    // `pooled`: weights `W_j` (as the pooled mean) instead of the votes `α_j`, with the robust
+    // factor squared.
+    let combine = |e: Option<Vec3>, pooled: bool| {
+        let mut m = [0.0f64; 6];
+        let mut ws = 0.0f64;
+        for (t, a, wj) in vs {
+            let mut w = if pooled { *wj } else { *a };
+            if let Some(e) = e {
+                let along = f64::from(t.mul_vec(e).dot(e));
+                let r = 1.0 / (1.0 + (1.0 - along).max(0.0) / s2);
+                w *= if pooled { r * r } else { r };
+            }
+            for (mi, ti) in m.iter_mut().zip(t.0) {
+                *mi += w * f64::from(ti);
+            }
+            ws += w;
+        }
+        if ws > 0.0 {
+            Sym3(m.map(|v| (v / ws) as f32))
+        } else {
+            Sym3::ZERO
+        }
+    };
+    if vs.len() == 1 {
+        return vs[0].0; // one view: every weighting gives its own mean
+    }
+    if vs.is_empty() || opts.robust_iterations == 0 {
+        return combine(None, false);
+    }
+    let mut e = match reference {
+        Some(e) if e != Vec3::ZERO => e,
+        _ => {
+            let t = combine(None, false);
+            if t == Sym3::ZERO {
+                return t;
+            }
+            // Seed: the column of the largest diagonal entry (not orthogonal to the principal
+            // eigenvector of a positive semi-definite tensor unless that one is degenerate).
+            let [xx, yy, zz, xy, xz, yz] = t.0;
+            let seed = if xx >= yy && xx >= zz {
+                Vec3::new(xx, xy, xz)
+            } else if yy >= zz {
+                Vec3::new(xy, yy, yz)
+            } else {
+                Vec3::new(xz, yz, zz)
+            };
+            power_step(&t, seed.normalize_or(Vec3::X), 12)
+        }
+    };
+    for _ in 1..opts.robust_iterations {
+        let t = combine(Some(e), false);
+        e = power_step(&t, e, 6);
+    }
+    // Final mean: the views that agree with the consensus, weighted like the pooled mean (a
+    // frontal view with many pixels is the more accurate one when it agrees).
+    combine(Some(e), true)
+}
+
+/// The spatial consensus direction at every vertex: the vertices' trace-1 tensors, weighted by
+/// their anisotropy, blurred with a Gaussian of `sigma` metres (splatted trilinearly on a grid
+/// of `sigma/2` voxels, blurred separably, read back trilinearly) and their principal
+/// eigenvectors (zero where nothing is near).
+fn spatial_reference(pos: &[Vec3], tensors: &[Sym3], sigma: f32) -> Vec<Vec3> {
+    let observed: Vec<usize> = (0..tensors.len())
+        .filter(|&k| tensors[k] != Sym3::ZERO)
+        .collect();
+    if observed.is_empty() {
+        return vec![Vec3::ZERO; tensors.len()];
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &k in &observed {
+        lo = lo.min(pos[k]);
+        hi = hi.max(pos[k]);
+    }
+    let voxel = sigma * 0.5;
+    let reach = (2.5 * sigma / voxel).ceil() as usize;
+    let Ok(grid) = hair_mesh::volume::Grid3::around(lo, hi, voxel, reach + 1, 1 << 26) else {
+        return vec![Vec3::ZERO; tensors.len()];
+    };
+    let [nx, ny, nz] = grid.dims;
+    let mut acc = vec![[0.0f32; 6]; grid.node_count()];
+    let cell = |p: Vec3| {
+        let g = (p - grid.origin) / voxel;
+        let i = g.floor();
+        let f = g - i;
+        ([i.x as usize, i.y as usize, i.z as usize], f)
+    };
+    for &k in &observed {
+        let t = tensors[k];
+        let (_, c) = principal_fast(&t);
+        let ([i, j, l], f) = cell(pos[k]);
+        for (dz, wz) in [(0, 1.0 - f.z), (1, f.z)] {
+            for (dy, wy) in [(0, 1.0 - f.y), (1, f.y)] {
+                for (dx, wx) in [(0, 1.0 - f.x), (1, f.x)] {
+                    let w = c * wx * wy * wz;
+                    let a = &mut acc[grid.index(i + dx, j + dy, l + dz)];
+                    for (ai, ti) in a.iter_mut().zip(t.0) {
+                        *ai += w * ti;
+                    }
+                }
+            }
+        }
+    }
+    // Separable Gaussian blur along x, y, z (lines in parallel).
+    let kernel: Vec<f32> = (0..=reach)
+        .map(|d| (-0.5 * (d as f32 * voxel / sigma).powi(2)).exp())
+        .collect();
+    let blur_axis = |acc: &[[f32; 6]], axis: usize| -> Vec<[f32; 6]> {
+        let dims = [nx, ny, nz];
+        let n = dims[axis];
+        let stride = [1, nx, nx * ny][axis];
+        let mut out = vec![[0.0f32; 6]; acc.len()];
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(idx, o)| {
+                let c = (idx / stride) % n;
+                let lo = c.saturating_sub(reach);
+                let hi = (c + reach).min(n - 1);
+                for q in lo..=hi {
+                    let w = kernel[q.abs_diff(c)];
+                    let src = &acc[idx - c * stride + q * stride];
+                    for (oi, si) in o.iter_mut().zip(src) {
+                        *oi += w * si;
+                    }
+                }
+            });
+        out
+    };
+    let acc = blur_axis(&acc, 0);
+    let acc = blur_axis(&acc, 1);
+    let acc = blur_axis(&acc, 2);
+    pos.par_iter()
+        .with_min_len(4096)
+        .map(|&p| {
+            let ([i, j, l], f) = cell(p);
+            if i + 1 >= nx
+                || j + 1 >= ny
+                || l + 1 >= nz
+                || !p.is_finite()
+                || p.cmplt(grid.origin).any()
+            {
+                return Vec3::ZERO;
+            }
+            let mut m = [0.0f32; 6];
+            for (dz, wz) in [(0, 1.0 - f.z), (1, f.z)] {
+                for (dy, wy) in [(0, 1.0 - f.y), (1, f.y)] {
+                    for (dx, wx) in [(0, 1.0 - f.x), (1, f.x)] {
+                        let w = wx * wy * wz;
+                        for (mi, ai) in m.iter_mut().zip(acc[grid.index(i + dx, j + dy, l + dz)]) {
+                            *mi += w * ai;
+                        }
+                    }
+                }
+            }
+            let t = Sym3(m);
+            if t.0[0] + t.0[1] + t.0[2] <= 0.0 {
+                return Vec3::ZERO;
+            }
+            principal_fast(&t).0
+        })
+        .collect()
+}
+
 /// Per-view means `T_j` with votes `α_j`, combined per vertex, then the per-view robust
 /// re-weighting (see [`LiftOptions::balance_views`]).
 fn balanced(
     tris: &[[u32; 3]],
+    pos: &[Vec3],
     nv: usize,
     per_view: &[Vec<Sample>],
     opts: &LiftOptions,
@@ -602,62 +900,22 @@ fn balanced(
             fill[k] += 1;
         }
     }
-    let s2 = f64::from(opts.robust_scale) * f64::from(opts.robust_scale);
-    let tensors: Vec<Sym3> = (0..nv)
+    let vote = |k: usize, reference: Option<Vec3>| {
+        combine_views(&flat[start[k]..start[k + 1]], opts, reference)
+    };
+    let mut tensors: Vec<Sym3> = (0..nv)
         .into_par_iter()
         .with_min_len(4096)
-        .map(|k| {
-            let vs = &flat[start[k]..start[k + 1]];
-            // `pooled`: weights `W_j` (as the pooled mean) instead of the votes `α_j`, with the
-            // robust factor squared.
-            let combine = |e: Option<Vec3>, pooled: bool| {
-                let mut m = [0.0f64; 6];
-                let mut ws = 0.0f64;
-                for (t, a, wj) in vs {
-                    let mut w = if pooled { *wj } else { *a };
-                    if let Some(e) = e {
-                        let along = f64::from(t.mul_vec(e).dot(e));
-                        let r = 1.0 / (1.0 + (1.0 - along).max(0.0) / s2);
-                        w *= if pooled { r * r } else { r };
-                    }
-                    for (mi, ti) in m.iter_mut().zip(t.0) {
-                        *mi += w * f64::from(ti);
-                    }
-                    ws += w;
-                }
-                if ws > 0.0 {
-                    Sym3(m.map(|v| (v / ws) as f32))
-                } else {
-                    Sym3::ZERO
-                }
-            };
-            if vs.len() == 1 {
-                return vs[0].0; // one view: every weighting gives its own mean
-            }
-            let mut t = combine(None, false);
-            if t == Sym3::ZERO || opts.robust_iterations == 0 {
-                return t;
-            }
-            // Seed: the column of the largest diagonal entry (not orthogonal to the principal
-            // eigenvector of a positive semi-definite tensor unless that one is degenerate).
-            let [xx, yy, zz, xy, xz, yz] = t.0;
-            let seed = if xx >= yy && xx >= zz {
-                Vec3::new(xx, xy, xz)
-            } else if yy >= zz {
-                Vec3::new(xy, yy, yz)
-            } else {
-                Vec3::new(xz, yz, zz)
-            };
-            let mut e = power_step(&t, seed.normalize_or(Vec3::X), 12);
-            for _ in 1..opts.robust_iterations {
-                t = combine(Some(e), false);
-                e = power_step(&t, e, 6);
-            }
-            // Final mean: the views that agree with the consensus, weighted like the pooled
-            // mean (a frontal view with many pixels is the more accurate one when it agrees).
-            combine(Some(e), true)
-        })
+        .map(|k| vote(k, None))
         .collect();
+    if opts.spatial_sigma > 0.0 {
+        let reference = spatial_reference(pos, &tensors, opts.spatial_sigma);
+        tensors = (0..nv)
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|k| vote(k, Some(reference[k])))
+            .collect();
+    }
     VertexField::from_tensors(tensors, count)
 }
 
@@ -719,13 +977,14 @@ mod tests {
     }
 
     /// The 2D field of a view of a plane whose true direction is `t`: at each covered pixel,
-    /// the image projection of `t` (rotated by 90° in the image when `rotate`), coherence 1.
+    /// the image projection of `t` (rotated by 90° in the image where `rotate(x)` holds for the
+    /// pixel's surface point `x`), coherence 1.
     fn projected_field(
         mesh: &TriMesh,
         cam: &Camera,
         g: &GBuffer,
         t: Vec3,
-        rotate: bool,
+        rotate: impl Fn(Vec3) -> bool,
     ) -> Orientation2d {
         let n = g.face_id.len();
         let mut direction = vec![[0.0f32; 2]; n];
@@ -737,7 +996,7 @@ mod tests {
             let (p0, _) = cam.project(x).unwrap();
             let (p1, _) = cam.project(x + t * 1e-3).unwrap();
             let d = (p1 - p0).normalize();
-            direction[i] = if rotate { [-d.y, d.x] } else { [d.x, d.y] };
+            direction[i] = if rotate(x) { [-d.y, d.x] } else { [d.x, d.y] };
             coherence[i] = 1.0;
         }
         Orientation2d {
@@ -765,7 +1024,7 @@ mod tests {
             let cam = Camera::look_at(eye, c, Vec3::Y, size, size, 0.8).unwrap();
             let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
                 .unwrap();
-            let o = projected_field(&mesh, &cam, &g, t, wrong);
+            let o = projected_field(&mesh, &cam, &g, t, |_| wrong);
             (cam, g, o)
         });
         let ev: Vec<ViewEvidence> = cams
@@ -816,6 +1075,136 @@ mod tests {
         assert_eq!(fp.samples, fb.samples);
     }
 
+    /// Two views see a plane; the one with more pixels is rotated by 90° inside a 1.5 cm disc.
+    /// Where both views see the disc they tie, and their own consensus follows the heavier,
+    /// wrong view; the spatial consensus (σ 2 cm) follows the field around the disc.
+    #[test]
+    fn spatial_consensus_breaks_a_tie_with_the_surrounding_field() {
+        let mesh = hair_mesh::primitives::grid(0.3, 0.3, 75, 75);
+        let c = Vec3::new(0.15, 0.15, 0.0);
+        let t = Vec3::new(1.0, 0.2, 0.0).normalize();
+        let in_disc = |x: Vec3| x.distance(c) < 0.015;
+        let views = [
+            (Vec3::new(0.15, 0.12, 0.5), 160, true),
+            (Vec3::new(0.45, 0.2, 0.4), 64, false),
+        ]
+        .map(|(eye, size, wrong)| {
+            let cam = Camera::look_at(eye, c, Vec3::Y, size, size, 0.9).unwrap();
+            let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
+                .unwrap();
+            let o = projected_field(&mesh, &cam, &g, t, |x| wrong && in_disc(x));
+            (cam, g, o)
+        });
+        let ev: Vec<ViewEvidence> = views
+            .iter()
+            .map(|(cam, g, o)| ViewEvidence {
+                name: "v",
+                camera: cam,
+                gbuffer: g,
+                orientation: o,
+            })
+            .collect();
+        // The disc's vertices that both views see.
+        let seen = |e: &ViewEvidence| {
+            aggregate_views(&mesh, &[*e], &LiftOptions::default())
+                .unwrap()
+                .0
+                .observed
+        };
+        let (s0, s1) = (seen(&ev[0]), seen(&ev[1]));
+        let disc: Vec<usize> = (0..mesh.vertex_count())
+            .filter(|&k| s0[k] && s1[k] && mesh.positions()[k].distance(c) < 0.012)
+            .collect();
+        let right = |sigma: f32| {
+            let o = LiftOptions::default()
+                .with_spatial_sigma(sigma)
+                .with_smooth_rings(0);
+            let (f, _) = aggregate_views(&mesh, &ev, &o).unwrap();
+            assert!(disc.iter().all(|&k| f.observed[k]));
+            let k = disc
+                .iter()
+                .filter(|&&k| f.directions[k].dot(t).abs().min(1.0).acos().to_degrees() < 5.0)
+                .count();
+            k as f32 / disc.len() as f32
+        };
+        let (own, spatial) = (right(0.0), right(0.02));
+        // Measured: 0 and 1 of 22 disc vertices.
+        assert!(disc.len() > 15, "{} disc vertices", disc.len());
+        assert!(own < 0.1, "own consensus: {own} right");
+        assert!(spatial > 0.95, "spatial consensus: {spatial} right");
+    }
+
+    /// A field on a sphere with directions leaning out of the surface: projected (with or
+    /// without smoothing rings) every observed direction is tangent, the unobserved vertices
+    /// stay unobserved, every tensor has trace 1.
+    #[test]
+    fn projected_directions_are_tangent() {
+        let mesh = hair_mesh::primitives::icosphere(0.1, 3);
+        let normals = hair_mesh::differential::vertex_normals(&mesh);
+        let n = mesh.vertex_count();
+        let tensors: Vec<Sym3> = (0..n)
+            .map(|k| {
+                if k % 7 == 0 {
+                    return Sym3::ZERO;
+                }
+                let tangent = normals[k].any_orthonormal_vector();
+                Sym3::from_direction(tangent + normals[k] * (0.2 + (k % 5) as f32 * 0.3))
+            })
+            .collect();
+        let samples = (0..n).map(|k| u32::from(k % 7 != 0)).collect();
+        let field = VertexField::from_tensors(tensors, samples);
+        for rings in [0, 1, 4] {
+            let f = smooth_field(&mesh, field.clone(), rings, true);
+            assert_eq!(f.observed, field.observed, "rings {rings}");
+            for (k, nk) in normals.iter().enumerate() {
+                if f.observed[k] {
+                    assert!(
+                        f.directions[k].dot(*nk).abs() < 1e-3,
+                        "rings {rings} vertex {k}"
+                    );
+                    assert!((f.tensors[k].trace() - 1.0).abs() < 1e-4);
+                } else {
+                    assert_eq!(f.tensors[k], Sym3::ZERO);
+                }
+            }
+        }
+    }
+
+    /// On a plane, a constant tangent field is a fixed point of the smoothing, and per-vertex
+    /// noise of ±25° shrinks.
+    #[test]
+    fn smoothing_fixes_a_constant_field_and_shrinks_noise() {
+        let mesh = hair_mesh::primitives::grid(0.2, 0.2, 20, 20);
+        let n = mesh.vertex_count();
+        let t = Vec3::new(0.8, 0.6, 0.0);
+        let constant = VertexField::from_tensors(vec![Sym3::from_direction(t); n], vec![1; n]);
+        let f = smooth_field(&mesh, constant.clone(), 3, true);
+        for k in 0..n {
+            assert!(f.directions[k].dot(t).abs() > 1.0 - 1e-5, "vertex {k}");
+        }
+        // Deterministic noise: a golden-ratio sequence of angles in ±25°.
+        let noisy: Vec<Sym3> = (0..n)
+            .map(|k| {
+                let a = ((k as f32 * 0.618_034).fract() - 0.5) * 50f32.to_radians();
+                let (s, c) = a.sin_cos();
+                Sym3::from_direction(Vec3::new(t.x * c - t.y * s, t.x * s + t.y * c, 0.0))
+            })
+            .collect();
+        let noisy = VertexField::from_tensors(noisy, vec![1; n]);
+        let err = |f: &VertexField| {
+            f.directions
+                .iter()
+                .map(|d| d.dot(t).abs().min(1.0).acos().to_degrees())
+                .sum::<f32>()
+                / n as f32
+        };
+        let (before, after) = (
+            err(&noisy),
+            err(&smooth_field(&mesh, noisy.clone(), 3, true)),
+        );
+        assert!(after < 0.5 * before, "{before}° → {after}°");
+    }
+
     #[test]
     fn out_of_range_options_are_errors() {
         let mesh = hair_mesh::primitives::grid(0.2, 0.2, 2, 2);
@@ -827,6 +1216,9 @@ mod tests {
             LiftOptions::default().with_robust_scale(1.5),
             LiftOptions::default().with_robust_iterations(100),
             LiftOptions::default().with_view_saturation(-1.0),
+            LiftOptions::default().with_spatial_sigma(-0.01),
+            LiftOptions::default().with_spatial_sigma(f32::INFINITY),
+            LiftOptions::default().with_smooth_rings(65),
         ] {
             let r = aggregate_views(&mesh, &[], &o);
             assert!(
