@@ -1007,6 +1007,39 @@ mod tests {
         }
     }
 
+    /// A view of the plane `mesh` per `(eye, size, wrong)`, looking at `c` with field of view
+    /// `fov`: its camera, G-buffer and the projected field of `t`, rotated by 90° where the view
+    /// is `wrong` and `rotate(x)` holds.
+    fn plane_views<const N: usize>(
+        mesh: &TriMesh,
+        c: Vec3,
+        t: Vec3,
+        fov: f32,
+        cams: [(Vec3, u32, bool); N],
+        rotate: impl Fn(Vec3) -> bool,
+    ) -> [(Camera, GBuffer, Orientation2d); N] {
+        cams.map(|(eye, size, wrong)| {
+            let cam = Camera::look_at(eye, c, Vec3::Y, size, size, fov).unwrap();
+            let g =
+                hair_render::rasterize(mesh, &cam, &hair_render::RasterOptions::default()).unwrap();
+            let o = projected_field(mesh, &cam, &g, t, |x| wrong && rotate(x));
+            (cam, g, o)
+        })
+    }
+
+    /// The views' evidence, in order.
+    fn evidence(views: &[(Camera, GBuffer, Orientation2d)]) -> Vec<ViewEvidence<'_>> {
+        views
+            .iter()
+            .map(|(cam, g, o)| ViewEvidence {
+                name: "v",
+                camera: cam,
+                gbuffer: g,
+                orientation: o,
+            })
+            .collect()
+    }
+
     /// One frontal view with many pixels says the plane's direction is wrong; two oblique views
     /// with few pixels agree on the right one. The pooled mean follows the pixel majority (the
     /// wrong view); balanced views + robust re-weighting follow the view majority.
@@ -1019,23 +1052,9 @@ mod tests {
             (Vec3::new(0.1, 0.1, 0.45), 128, true),
             (Vec3::new(0.4, 0.05, 0.3), 40, false),
             (Vec3::new(-0.15, 0.2, 0.3), 40, false),
-        ]
-        .map(|(eye, size, wrong)| {
-            let cam = Camera::look_at(eye, c, Vec3::Y, size, size, 0.8).unwrap();
-            let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
-                .unwrap();
-            let o = projected_field(&mesh, &cam, &g, t, |_| wrong);
-            (cam, g, o)
-        });
-        let ev: Vec<ViewEvidence> = cams
-            .iter()
-            .map(|(cam, g, o)| ViewEvidence {
-                name: "v",
-                camera: cam,
-                gbuffer: g,
-                orientation: o,
-            })
-            .collect();
+        ];
+        let cams = plane_views(&mesh, c, t, 0.8, cams, |_| true);
+        let ev = evidence(&cams);
         // Vertices every view sees.
         let mut seen_by_all = vec![true; mesh.vertex_count()];
         for e in &ev {
@@ -1087,23 +1106,9 @@ mod tests {
         let views = [
             (Vec3::new(0.15, 0.12, 0.5), 160, true),
             (Vec3::new(0.45, 0.2, 0.4), 64, false),
-        ]
-        .map(|(eye, size, wrong)| {
-            let cam = Camera::look_at(eye, c, Vec3::Y, size, size, 0.9).unwrap();
-            let g = hair_render::rasterize(&mesh, &cam, &hair_render::RasterOptions::default())
-                .unwrap();
-            let o = projected_field(&mesh, &cam, &g, t, |x| wrong && in_disc(x));
-            (cam, g, o)
-        });
-        let ev: Vec<ViewEvidence> = views
-            .iter()
-            .map(|(cam, g, o)| ViewEvidence {
-                name: "v",
-                camera: cam,
-                gbuffer: g,
-                orientation: o,
-            })
-            .collect();
+        ];
+        let views = plane_views(&mesh, c, t, 0.9, views, in_disc);
+        let ev = evidence(&views);
         // The disc's vertices that both views see.
         let seen = |e: &ViewEvidence| {
             aggregate_views(&mesh, &[*e], &LiftOptions::default())
