@@ -82,12 +82,13 @@ pub const DEFAULT_ROBUST_SCALE: f32 = 0.5;
 /// Default σ of the spatial consensus ([`LiftOptions::spatial_sigma`], metres; 0 = off).
 /// Full-size synth cases, coarse metric, wrong-orientation guidance: short_crop 15.9° → 13.8°,
 /// wavy 15.8° → 14.2°, bun 16.1° → 13.7°, bob 12.5° → 10.2° (10 mm and 40 mm within 0.3° of
-/// that; perfect guidance 0.0–0.2° better).
+/// that; perfect guidance 0.0–0.2° better; measured before the tangent smoothing, which takes
+/// them to 11.5°, 11.3°, 11.4° and 7.9°).
 pub const DEFAULT_SPATIAL_SIGMA: f32 = 0.02;
 /// Default of [`LiftOptions::tangent_projection`].
 pub const DEFAULT_TANGENT_PROJECTION: bool = true;
-/// Default of [`LiftOptions::smooth_rings`]: 3 (1, 2, 5 measured within 0.2° of it on the
-/// full-size synth cases with perfect guidance).
+/// Default of [`LiftOptions::smooth_rings`]: 3 (1, 2 and 5 rings measured within 0.3° of it on
+/// the full-size synth cases with perfect guidance; 1 ring is the worst of them).
 pub const DEFAULT_SMOOTH_RINGS: usize = 3;
 
 /// Options of [`aggregate_views`].
