@@ -10,7 +10,8 @@
 //! `wt` (`w_surface`), `wn` (`w_scalp`), `wobs` (`w_observed`), `seed` (`seed_threshold`), `coil=rev`,
 //! `ramp` (`interface_trust_radius`, m), `loose=vote` / `loose=seed`
 //! ([`LooseSigns`]). `SWEEP_SEEDS=0,1,2` repeats everything per node-sampler seed (the
-//! errors move by 1–2° between sample sets). `SWEEP_REPORT=1` prints Stage II's report. `SWEEP_DIAG=1` adds the error of each variant by distance from the
+//! errors move by 1–2° between sample sets); `SWEEP_K=8,12` per graph `k` (kNN neighbours,
+//! [`hair_diffuse::GraphOptions::k`]). `SWEEP_REPORT=1` prints Stage II's report. `SWEEP_DIAG=1` adds the error of each variant by distance from the
 //! nearest surface node (5 mm bins) and for surface-adjacent vs interior nodes.
 
 #[path = "../tests/support/gt_case.rs"]
@@ -117,13 +118,17 @@ fn main() {
         let seeds: Vec<u64> = std::env::var("SWEEP_SEEDS")
             .map(|s| s.split(',').map(|v| v.parse().expect("a seed")).collect())
             .unwrap_or_else(|_| vec![0]);
-        for &seed in &seeds {
-            let setup = Setup::with_node_options(
+        let ks: Vec<usize> = std::env::var("SWEEP_K")
+            .map(|s| s.split(',').map(|v| v.parse().expect("a k")).collect())
+            .unwrap_or_else(|_| vec![hair_diffuse::GraphOptions::default().k]);
+        for (&seed, &k) in seeds.iter().flat_map(|s| ks.iter().map(move |k| (s, k))) {
+            let mut setup = Setup::with_node_options(
                 &case,
                 &NodeOptions::default()
                     .with_target_samples(samples)
                     .with_seed(seed),
             );
+            setup.graph_options = hair_diffuse::GraphOptions::default().with_k(k);
             eprintln!(
                 "{name}: case + setup {:.1} s, radius {:.1} mm, {} surface + {} volume nodes",
                 t.elapsed().as_secs_f32(),
@@ -131,7 +136,7 @@ fn main() {
                 setup.nodes.surface.len(),
                 setup.nodes.volume.len()
             );
-            let name = format!("{name} s{seed}");
+            let name = format!("{name} s{seed} k{k}");
             for spec in &specs {
                 let opts = parse_variant(spec);
                 let s = setup.scored(Ablation::None, &opts, None);

@@ -249,6 +249,8 @@ pub struct Setup {
     pub gt: Gt,
     /// Parting barrier (empty without a parting).
     pub barrier: BarrierSet,
+    /// Options of the sample graph (default: [`GraphOptions::default`]).
+    pub graph_options: GraphOptions,
 }
 
 fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
@@ -322,6 +324,7 @@ impl Setup {
             nodes,
             gt,
             barrier,
+            graph_options: GraphOptions::default(),
         }
     }
 
@@ -335,7 +338,7 @@ impl Setup {
         build_graph(
             &self.nodes.surface,
             &self.nodes.volume,
-            &GraphOptions::default(),
+            &self.graph_options,
             &filter,
         )
         .expect("graph")
