@@ -582,14 +582,21 @@ pub fn aggregate_views(
         per_view.push(samples);
     }
     let nv = mesh.vertex_count();
-    let mut field = if opts.balance_views {
+    let (mut tensors, count) = if opts.balance_views {
         balanced(tris, pos, nv, &per_view, opts)
     } else {
         pooled(tris, nv, &per_view.concat(), opts)
     };
     if opts.smooth_rings > 0 || opts.tangent_projection {
-        field = smooth_field(mesh, field, opts.smooth_rings, opts.tangent_projection);
+        tensors = smooth_tensors(
+            mesh,
+            tensors,
+            &count,
+            opts.smooth_rings,
+            opts.tangent_projection,
+        );
     }
+    let field = VertexField::from_tensors(tensors, count);
     diags.observed_vertices = field.observed_count();
     Ok((field, diags))
 }
@@ -604,12 +611,29 @@ fn project_to_plane(m: &Sym3, n: Vec3) -> Sym3 {
 /// [`LiftOptions::smooth_rings`] Jacobi steps of tensor averaging over the observed edge
 /// neighbours (each vertex with weight 1 and its observed neighbours with weight 1 each), each
 /// step (or, with no rings, the field once) projected onto the vertex tangent planes when
-/// `project`, trace-normalised. Vertices in parallel; deterministic.
-fn smooth_field(mesh: &TriMesh, field: VertexField, rings: usize, project: bool) -> VertexField {
+/// `project`, trace-normalised. Observed as [`VertexField::from_tensors`] has it (samples and a
+/// non-zero tensor); the others stay zero. Vertices in parallel; deterministic.
+fn smooth_tensors(
+    mesh: &TriMesh,
+    tensors: Vec<Sym3>,
+    samples: &[u32],
+    rings: usize,
+    project: bool,
+) -> Vec<Sym3> {
     let nb = (rings > 0).then(|| hair_mesh::topology::vertex_neighbors(mesh));
     let normals = project.then(|| hair_mesh::differential::vertex_normals(mesh));
-    let observed = &field.observed;
-    let mut t = field.tensors;
+    let mut t: Vec<Sym3> = tensors
+        .into_iter()
+        .zip(samples)
+        .map(|(t, &n)| {
+            if n > 0 {
+                t.normalized_trace()
+            } else {
+                Sym3::ZERO
+            }
+        })
+        .collect();
+    let observed: Vec<bool> = t.iter().map(|t| *t != Sym3::ZERO).collect();
     for _ in 0..rings.max(1) {
         t = (0..t.len())
             .into_par_iter()
@@ -639,11 +663,17 @@ fn smooth_field(mesh: &TriMesh, field: VertexField, rings: usize, project: bool)
             })
             .collect();
     }
-    VertexField::from_tensors(t, field.samples)
+    t
 }
 
 /// One pooled weighted mean over all samples, then the per-sample robust re-weighting.
-fn pooled(tris: &[[u32; 3]], nv: usize, samples: &[Sample], opts: &LiftOptions) -> VertexField {
+/// Returns the per-vertex mean tensors and sample counts.
+fn pooled(
+    tris: &[[u32; 3]],
+    nv: usize,
+    samples: &[Sample],
+    opts: &LiftOptions,
+) -> (Vec<Sym3>, Vec<u32>) {
     let (acc, wsum, count) = scatter(tris, nv, samples, None);
     let mut tensors = mean_tensors(&acc, &wsum);
     for _ in 0..opts.robust_iterations {
@@ -661,7 +691,7 @@ fn pooled(tris: &[[u32; 3]], nv: usize, samples: &[Sample], opts: &LiftOptions) 
         let (acc, wsum, _) = scatter(tris, nv, samples, Some((&dirs, opts.robust_scale)));
         tensors = mean_tensors(&acc, &wsum);
     }
-    VertexField::from_tensors(tensors, count)
+    (tensors, count)
 }
 
 /// One view's vote at a vertex: `(vertex, T_j, α_j, W_j, n_j)`.
@@ -747,7 +777,7 @@ fn combine_views(vs: &[(Sym3, f64, f64)], opts: &LiftOptions, reference: Option<
 /// The spatial consensus direction at every vertex: the vertices' trace-1 tensors, weighted by
 /// their anisotropy, blurred with a Gaussian of `sigma` metres (splatted trilinearly on a grid
 /// of `sigma/2` voxels, blurred separably, read back trilinearly) and their principal
-/// eigenvectors (zero where nothing is near).
+/// eigenvectors, at the observed (non-zero) vertices; zero elsewhere.
 fn spatial_reference(pos: &[Vec3], tensors: &[Sym3], sigma: f32) -> Vec<Vec3> {
     let observed: Vec<usize> = (0..tensors.len())
         .filter(|&k| tensors[k] != Sym3::ZERO)
@@ -766,26 +796,29 @@ fn spatial_reference(pos: &[Vec3], tensors: &[Sym3], sigma: f32) -> Vec<Vec3> {
         return vec![Vec3::ZERO; tensors.len()];
     };
     let [nx, ny, nz] = grid.dims;
-    let mut acc = vec![[0.0f32; 6]; grid.node_count()];
-    let cell = |p: Vec3| {
-        let g = (p - grid.origin) / voxel;
-        let i = g.floor();
-        let f = g - i;
-        ([i.x as usize, i.y as usize, i.z as usize], f)
-    };
-    for &k in &observed {
-        let t = tensors[k];
-        let (_, c) = principal_fast(&t);
-        let ([i, j, l], f) = cell(pos[k]);
+    // The 8 nodes around `p` (inside the grid: the observed vertices are, with padding) and
+    // their trilinear weights times `scale`.
+    let corners = |p: Vec3, scale: f32| {
+        let ([i, j, l], f) = grid.locate(p);
+        let mut out = [(0usize, 0.0f32); 8];
+        let mut n = 0;
         for (dz, wz) in [(0, 1.0 - f.z), (1, f.z)] {
             for (dy, wy) in [(0, 1.0 - f.y), (1, f.y)] {
                 for (dx, wx) in [(0, 1.0 - f.x), (1, f.x)] {
-                    let w = c * wx * wy * wz;
-                    let a = &mut acc[grid.index(i + dx, j + dy, l + dz)];
-                    for (ai, ti) in a.iter_mut().zip(t.0) {
-                        *ai += w * ti;
-                    }
+                    out[n] = (grid.index(i + dx, j + dy, l + dz), scale * wx * wy * wz);
+                    n += 1;
                 }
+            }
+        }
+        out
+    };
+    let mut acc = vec![[0.0f32; 6]; grid.node_count()];
+    for &k in &observed {
+        let t = tensors[k];
+        let (_, c) = principal_fast(&t);
+        for (node, w) in corners(pos[k], c) {
+            for (ai, ti) in acc[node].iter_mut().zip(t.0) {
+                *ai += w * ti;
             }
         }
     }
@@ -818,27 +851,19 @@ fn spatial_reference(pos: &[Vec3], tensors: &[Sym3], sigma: f32) -> Vec<Vec3> {
     let acc = blur_axis(&acc, 0);
     let acc = blur_axis(&acc, 1);
     let acc = blur_axis(&acc, 2);
+    // Read back where it is used: at the observed vertices (the others have no views to
+    // re-weight).
     pos.par_iter()
+        .zip(tensors.par_iter())
         .with_min_len(4096)
-        .map(|&p| {
-            let ([i, j, l], f) = cell(p);
-            if i + 1 >= nx
-                || j + 1 >= ny
-                || l + 1 >= nz
-                || !p.is_finite()
-                || p.cmplt(grid.origin).any()
-            {
+        .map(|(&p, t)| {
+            if *t == Sym3::ZERO {
                 return Vec3::ZERO;
             }
             let mut m = [0.0f32; 6];
-            for (dz, wz) in [(0, 1.0 - f.z), (1, f.z)] {
-                for (dy, wy) in [(0, 1.0 - f.y), (1, f.y)] {
-                    for (dx, wx) in [(0, 1.0 - f.x), (1, f.x)] {
-                        let w = wx * wy * wz;
-                        for (mi, ai) in m.iter_mut().zip(acc[grid.index(i + dx, j + dy, l + dz)]) {
-                            *mi += w * ai;
-                        }
-                    }
+            for (node, w) in corners(p, 1.0) {
+                for (mi, ai) in m.iter_mut().zip(acc[node]) {
+                    *mi += w * ai;
                 }
             }
             let t = Sym3(m);
@@ -851,14 +876,15 @@ fn spatial_reference(pos: &[Vec3], tensors: &[Sym3], sigma: f32) -> Vec<Vec3> {
 }
 
 /// Per-view means `T_j` with votes `α_j`, combined per vertex, then the per-view robust
-/// re-weighting (see [`LiftOptions::balance_views`]).
+/// re-weighting (see [`LiftOptions::balance_views`]); returns the per-vertex tensors and sample
+/// counts.
 fn balanced(
     tris: &[[u32; 3]],
     pos: &[Vec3],
     nv: usize,
     per_view: &[Vec<Sample>],
     opts: &LiftOptions,
-) -> VertexField {
+) -> (Vec<Sym3>, Vec<u32>) {
     // Per view (views in parallel), only the vertices it reaches: (vertex, T_j, α_j, W_j, n_j).
     let votes: Vec<Vec<Vote>> = per_view
         .par_iter()
@@ -917,7 +943,7 @@ fn balanced(
             .map(|k| vote(k, Some(reference[k])))
             .collect();
     }
-    VertexField::from_tensors(tensors, count)
+    (tensors, count)
 }
 
 #[cfg(test)]
@@ -1138,6 +1164,12 @@ mod tests {
         assert!(disc.len() > 15, "{} disc vertices", disc.len());
         assert!(own < 0.1, "own consensus: {own} right");
         assert!(spatial > 0.95, "spatial consensus: {spatial} right");
+    }
+
+    /// [`smooth_tensors`] on a field.
+    fn smooth_field(mesh: &TriMesh, f: VertexField, rings: usize, project: bool) -> VertexField {
+        let t = smooth_tensors(mesh, f.tensors, &f.samples, rings, project);
+        VertexField::from_tensors(t, f.samples)
     }
 
     /// A field on a sphere with directions leaning out of the surface: projected (with or

@@ -184,6 +184,24 @@ impl Grid3 {
         self.origin + Vec3::new(i as f32, j as f32, k as f32) * self.voxel
     }
 
+    /// The cell holding `p` and `p`'s offset in it: `(c, f)` with `c` the cell's lowest node
+    /// (each `c[a] ≤ dims[a] − 2`) and `f ∈ [0, 1]³`, the trilinear weights' fractions. `p` is
+    /// clamped into the grid first.
+    pub fn locate(&self, p: Vec3) -> ([usize; 3], Vec3) {
+        let u = (p - self.origin) / self.voxel;
+        let mut cell = [0usize; 3];
+        let mut f = Vec3::ZERO;
+        for a in 0..3 {
+            let max_cell = self.dims[a] - 2;
+            let x = u[a].clamp(0.0, (max_cell + 1) as f32);
+            // `x ≥ 0`: truncation is `floor` (without a libm call on baseline x86-64).
+            let c = (x as usize).min(max_cell);
+            cell[a] = c;
+            f[a] = x - c as f32;
+        }
+        (cell, f)
+    }
+
     /// The far corner (position of the last node).
     ///
     /// # Units
@@ -347,23 +365,6 @@ impl SdfGrid {
         n as f64 * (self.grid.voxel as f64).powi(3)
     }
 
-    /// Cell `(i, j, k)` containing `p` (clamped into the grid) and local coordinates in `[0,1]³`.
-    #[inline]
-    fn locate(&self, p: Vec3) -> ([usize; 3], Vec3) {
-        let u = (p - self.grid.origin) / self.grid.voxel;
-        let mut cell = [0usize; 3];
-        let mut f = Vec3::ZERO;
-        for a in 0..3 {
-            let max_cell = self.grid.dims[a] - 2;
-            let x = u[a].clamp(0.0, (max_cell + 1) as f32);
-            // `x ≥ 0`: truncation is `floor` (without a libm call on baseline x86-64).
-            let c = (x as usize).min(max_cell);
-            cell[a] = c;
-            f[a] = x - c as f32;
-        }
-        (cell, f)
-    }
-
     #[inline]
     fn corners(&self, c: [usize; 3]) -> [f32; 8] {
         let g = &self.grid;
@@ -394,7 +395,7 @@ impl SdfGrid {
             return f32::NAN;
         }
         let clamped = p.clamp(self.grid.origin, self.grid.max_corner());
-        let (c, f) = self.locate(clamped);
+        let (c, f) = self.grid.locate(clamped);
         let v = self.corners(c);
         let x00 = v[0] + (v[1] - v[0]) * f.x;
         let x10 = v[2] + (v[3] - v[2]) * f.x;
@@ -417,7 +418,7 @@ impl SdfGrid {
             return Vec3::ZERO;
         }
         let clamped = p.clamp(self.grid.origin, self.grid.max_corner());
-        let (c, f) = self.locate(clamped);
+        let (c, f) = self.grid.locate(clamped);
         let v = self.corners(c);
         let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
         let dx = lerp(
