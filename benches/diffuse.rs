@@ -4,7 +4,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
 use hair_diffuse::{
-    DiffusionOptions, EdgeFilter, GraphOptions, Solver, SurfaceInputs, build_graph, diffuse,
+    DiffusionOptions, EdgeFilter, EdgeWeights, GraphOptions, Solver, SurfaceInputs, build_graph,
+    diffuse,
 };
 use hair_mesh::Sym3;
 use hair_semantics::Region;
@@ -142,6 +143,11 @@ fn bench(c: &mut Criterion) {
         paper_wt.w_surface = 10.0;
         group.bench_function("stages_jacobi_cg_wt10", |b| {
             b.iter(|| diffuse(black_box(&g), &inputs, &paper_wt).unwrap())
+        });
+        // The paper's unit edge weights (the default is inverse-square since session 8).
+        let uniform = DiffusionOptions::default().with_edge_weights(EdgeWeights::Uniform);
+        group.bench_function("stages_jacobi_cg_uniform_edges", |b| {
+            b.iter(|| diffuse(black_box(&g), &inputs, &uniform).unwrap())
         });
         // The same shell with its outer surface gathering above y = 5 cm and constrained
         // below (a tie group): Stage II's interface rule and Stage III's gathered scalp

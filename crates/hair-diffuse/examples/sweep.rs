@@ -8,7 +8,8 @@
 //! A variant is `key=value,key=value` over the defaults (`default` = no change): `lift` (°),
 //! `rim`, `root` (m) of [`ScalpBoundary::Gathered`], `normal=1` (the paper's scalp normal),
 //! `wt` (`w_surface`), `wn` (`w_scalp`), `wobs` (`w_observed`), `seed` (`seed_threshold`), `coil=rev`,
-//! `ramp` (`interface_trust_radius`, m), `loose=vote` / `loose=seed`
+//! `ramp` (`interface_trust_radius`, m), `edges=uniform` / `edges=inv2` ([`EdgeWeights`]),
+//! `loose=vote` / `loose=seed`
 //! ([`LooseSigns`]). `SWEEP_SEEDS=0,1,2` repeats everything per node-sampler seed (the
 //! errors move by 1–2° between sample sets); `SWEEP_K=8,12` per graph `k` (kNN neighbours,
 //! [`hair_diffuse::GraphOptions::k`]). `SWEEP_REPORT=1` prints Stage II's report. `SWEEP_DIAG=1` adds the error of each variant by distance from the
@@ -21,7 +22,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use gt_case::{Ablation, Case, Errors, Metric, Setup};
-use hair_diffuse::{CoilWrap, DiffusionOptions, LooseSigns, NodeOptions, ScalpBoundary};
+use hair_diffuse::{
+    CoilWrap, DiffusionOptions, EdgeWeights, LooseSigns, NodeOptions, ScalpBoundary,
+};
 use hair_synth::{Style, SynthOptions};
 
 fn parse_variant(spec: &str) -> DiffusionOptions {
@@ -57,6 +60,12 @@ fn parse_variant(spec: &str) -> DiffusionOptions {
             "seed" => o.seed_threshold = f() as f32,
             "coil" => o.coil_wrap = CoilWrap::Reverse,
             "ramp" => o.interface_trust_radius = f() as f32,
+            "edges" => {
+                o.edge_weights = match v {
+                    "uniform" => EdgeWeights::Uniform,
+                    _ => EdgeWeights::InverseSquare,
+                }
+            }
             "loose" => {
                 o.loose_signs = match v {
                     "vote" => LooseSigns::PieceVote,
@@ -162,7 +171,9 @@ fn main() {
     }
 }
 
-/// Coarse error by distance to the nearest surface node and to the scalp (5 mm bins).
+/// Coarse error by distance to the nearest surface node and to the scalp (5 mm bins), the
+/// surface stages against the coarse GT, and the GT's own variation.
+#[allow(clippy::needless_range_loop)] // diagnostics index several parallel arrays
 fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
     use hair_semantics::Region;
     let (g, f) = setup.run_with(Ablation::None, opts);
@@ -207,6 +218,80 @@ fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
             .collect::<Vec<_>>()
             .join(" ")
     };
+    // Surface nodes: the input and Stage I directions sign-folded, Stage II / III oriented, vs
+    // the coarse GT.
+    let d = hair_diffuse::diffuse(&g, inp, opts).expect("diffuse");
+    let (mut fin, mut fs1, mut fs2) = ((0.0f64, 0usize), (0.0f64, 0usize), (0.0f64, 0usize));
+    let mut flips = [0usize; 5];
+    let folded = |a: glam::Vec3, t: glam::Vec3| {
+        f64::from(a.dot(t).abs().clamp(0.0, 1.0))
+            .acos()
+            .to_degrees()
+    };
+    for i in 0..m {
+        if inp.regions[i] == Region::Scalp {
+            continue;
+        }
+        let Some(t) = setup.gt.coarse_at(pos[i]) else {
+            continue;
+        };
+        if inp.confidence[i] > 0.0 {
+            fin.0 += folded(inp.tensors[i].principal().0, t);
+            fin.1 += 1;
+        }
+        fs1.0 += folded(d.stage1.directions[i], t);
+        fs1.1 += 1;
+        fs2.0 += f64::from(d.stage2.orientations[i].dot(t).clamp(-1.0, 1.0))
+            .acos()
+            .to_degrees();
+        fs2.1 += 1;
+        let down = t.dot(opts.gravity);
+        let o2 = d.stage2.orientations[i];
+        let rule = d.stage1.directions[i] * d.stage1.directions[i].dot(opts.gravity).signum();
+        flips[0] += usize::from(o2.dot(t) < 0.0);
+        flips[1] += usize::from(rule.dot(t) < 0.0);
+        flips[2] += usize::from(down.abs() < 0.3);
+        flips[3] += usize::from(o2.dot(t) < 0.0 && rule.dot(t) > 0.0);
+        flips[4] += 1;
+    }
+    eprintln!(
+        "{spec}: surface sign: Stage II wrong {}, gravity rule wrong {}, |t·g| < 0.3 {}, \
+         Stage II wrong where the rule is right {} of {}",
+        flips[0], flips[1], flips[2], flips[3], flips[4]
+    );
+    eprintln!(
+        "{spec}: surface vs coarse GT: inputs folded {:.1}°, Stage I folded {:.1}°, Stage II {:.1}°",
+        fin.0 / fin.1.max(1) as f64,
+        fs1.0 / fs1.1.max(1) as f64,
+        fs2.0 / fs2.1.max(1) as f64
+    );
+    // Oracle signs: Stage I directions signed by the coarse GT (Stage II replaced), then Stage
+    // III; the volume error that a perfect sign assignment would leave.
+    let mut signed = d.stage2.clone();
+    for i in 0..m {
+        if inp.regions[i] == Region::Scalp {
+            continue;
+        }
+        if let Some(t) = setup.gt.coarse_at(pos[i]) {
+            let di = d.stage1.directions[i];
+            signed.orientations[i] = if di.dot(t) < 0.0 { -di } else { di };
+        }
+    }
+    let s3 = hair_diffuse::stage3_volume_orientations(&g, inp, &signed, opts).expect("stage III");
+    let oracle: Errors = (m..g.len())
+        .filter_map(|i| {
+            let t = setup.gt.coarse_at(pos[i])?;
+            Some(
+                f64::from(s3.orientations[i].dot(t).clamp(-1.0, 1.0))
+                    .acos()
+                    .to_degrees(),
+            )
+        })
+        .collect();
+    eprintln!(
+        "{spec}: volume with GT-signed surface directions (coarse): {}",
+        cell(&oracle)
+    );
     // Surface nodes too (their Stage III value vs coarse GT).
     let mut surf = (0.0f64, 0usize);
     for i in 0..m {
@@ -218,6 +303,42 @@ fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
             surf.1 += 1;
         }
     }
+    // The GT's own variation: coarse GT across each volume-volume edge, its coherence, and
+    // the 5 mm GT against a coarser one at the node spacing.
+    let (mut edge, mut coh, mut wide) = ((0.0f64, 0usize), (0.0f64, 0usize), (0.0f64, 0usize));
+    let r = setup.nodes.radius;
+    for (i, j) in g.edges() {
+        if i < m || j < m {
+            continue;
+        }
+        if let (Some(a), Some(b)) = (setup.gt.coarse_at(pos[i]), setup.gt.coarse_at(pos[j])) {
+            edge.0 += f64::from(a.dot(b).clamp(-1.0, 1.0)).acos().to_degrees();
+            edge.1 += 1;
+        }
+    }
+    for i in m..g.len() {
+        if let Some(c) = setup.gt.coarse(pos[i]) {
+            coh.0 += f64::from(c.coherence);
+            coh.1 += 1;
+            if let Some(w) = setup.gt.reference.coarse(pos[i], r)
+                && w.orientation != glam::Vec3::ZERO
+                && c.orientation != glam::Vec3::ZERO
+            {
+                wide.0 += f64::from(w.orientation.dot(c.orientation).clamp(-1.0, 1.0))
+                    .acos()
+                    .to_degrees();
+                wide.1 += 1;
+            }
+        }
+    }
+    eprintln!(
+        "{spec}: GT across volume edges {:.1}° ({}), coherence {:.2}, 5 mm vs {:.1} mm GT {:.1}°",
+        edge.0 / edge.1.max(1) as f64,
+        edge.1,
+        coh.0 / coh.1.max(1) as f64,
+        r * 1e3,
+        wide.0 / wide.1.max(1) as f64
+    );
     eprintln!(
         "{spec}: coarse by dist to outer surface (5 mm bins): {}",
         fmt(&by_out)

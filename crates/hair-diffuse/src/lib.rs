@@ -17,7 +17,11 @@
 //!    refinement: the paper's hard normal bends a thin gathered shell outward).
 //!
 //! [`diffuse`] runs the three stages. Systems are solved by [`Solver::Cholesky`] (faer) or
-//! [`Solver::JacobiCg`] (the paper's setting).
+//! [`Solver::JacobiCg`] (the paper's setting). The energies of Stages I and III weight each
+//! edge by its inverse squared length ([`EdgeWeights::InverseSquare`], our refinement: the
+//! paper's sums are unweighted, [`EdgeWeights::Uniform`]), so they sum the field's squared
+//! difference quotients along the edges; on the GT cases with perfect inputs this lowers the
+//! volume error of every style (wavy 15.4° → 13.9° coarse mean at 10k nodes).
 #![warn(missing_docs)]
 
 pub mod debug;
@@ -31,7 +35,7 @@ use glam::Vec3;
 pub use debug::{orientation_colour, write_field_ply};
 pub use graph::{EdgeFilter, GraphOptions, GraphStats, KeepAll, SampleGraph, build_graph};
 pub use nodes::{NodeOptions, Nodes, VertexData, sample_nodes};
-pub use solve::{SolveReport, Solver};
+pub use solve::{EdgeWeights, SolveReport, Solver};
 pub use stages::{
     MIN_PIECE_NODES, OrientReport, StageOne, StageThree, StageTwo, SurfaceInputs,
     stage1_surface_directions, stage2_orient_surface, stage3_volume_orientations,
@@ -42,7 +46,7 @@ pub const DEFAULT_W_PARTING: f64 = 1e6;
 /// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (DESIGN.md §5).
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
 /// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
-/// our kNN graph (unit edge weights) that lets the volume pull the surface nodes off their
+/// our kNN graph (edge weights near 1, see [`EdgeWeights`]) that lets the volume pull the surface nodes off their
 /// Stage II values and blurs the field near the surface. 1000 (session 5; GT, perfect inputs,
 /// full-size cases at 10k nodes, coarse metric mean/p90 °, with the gathered scalp's lift 5° /
 /// root 30 mm): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun 14.9/33.5 → 14.2/33.4,
@@ -103,7 +107,8 @@ pub const DEFAULT_HAIRLINE_RIM: f32 = 0.010;
 /// Metres.
 pub const DEFAULT_ROOT_LENGTH: f32 = 0.03;
 
-/// Options of the diffusion stages. Weights are dimensionless (edge weights are 1).
+/// Options of the diffusion stages. Weights are dimensionless (edge weights are near 1, see
+/// [`EdgeWeights`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 #[non_exhaustive]
@@ -134,6 +139,9 @@ pub struct DiffusionOptions {
     pub scalp_boundary: ScalpBoundary,
     /// Linear solver for Stages I and III.
     pub solver: Solver,
+    /// Edge weights of the Stage I and III energies (default [`EdgeWeights::InverseSquare`];
+    /// [`EdgeWeights::Uniform`] is the paper's).
+    pub edge_weights: EdgeWeights,
     /// Stage II: wrap sense of coils (default [`CoilWrap::Auto`]).
     pub coil_wrap: CoilWrap,
     /// Stage II: pieces of a constrained region with a rule-vote coherence below this are
@@ -263,6 +271,7 @@ impl Default for DiffusionOptions {
             parting_reach: DEFAULT_PARTING_REACH,
             scalp_boundary: ScalpBoundary::default(),
             solver: Solver::default(),
+            edge_weights: EdgeWeights::default(),
             coil_wrap: CoilWrap::Auto,
             coil_coherence: DEFAULT_COIL_COHERENCE,
             piece_agreement: DEFAULT_PIECE_AGREEMENT,
@@ -277,6 +286,11 @@ impl DiffusionOptions {
     /// Sets the solver.
     pub fn with_solver(mut self, solver: Solver) -> Self {
         self.solver = solver;
+        self
+    }
+    /// Sets the edge weights of the Stage I and III energies.
+    pub fn with_edge_weights(mut self, edge_weights: EdgeWeights) -> Self {
+        self.edge_weights = edge_weights;
         self
     }
     /// Sets the Stage III scalp boundary condition.

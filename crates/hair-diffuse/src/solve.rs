@@ -2,12 +2,13 @@
 //!
 //! Every diffusion stage minimises an energy of the form
 //!
-//! `E(x) = Σ_(i,j)∈edges ‖xᵢ − xⱼ‖² + Σᵢ aᵢ ‖xᵢ − tᵢ‖²`
+//! `E(x) = Σ_(i,j)∈edges wᵢⱼ ‖xᵢ − xⱼ‖² + Σᵢ aᵢ ‖xᵢ − tᵢ‖²`
 //!
 //! whose normal equations are `(L + diag(a) + εI) x = diag(a) t` for each component of `x`
-//! (`L` = unit-weight graph Laplacian, `ε` = [`REGULARISATION`] so that a connected component
-//! with no anchor is still SPD and goes to zero). One matrix, several right-hand sides (6 tensor
-//! components in Stage I, 3 vector components in Stage III), so a factorisation is reused.
+//! (`L` = the graph Laplacian with edge weights `wᵢⱼ` ([`EdgeWeights`]), `ε` =
+//! [`REGULARISATION`] so that a connected component with no anchor is still SPD and goes to
+//! zero). One matrix, several right-hand sides (6 tensor components in Stage I, 3 vector
+//! components in Stage III), so a factorisation is reused.
 //!
 //! Two solvers behind [`Solver`]: a sparse Cholesky (faer, supernodal/simplicial chosen by faer)
 //! and a Jacobi-preconditioned conjugate gradient written here because it advances all
@@ -19,8 +20,8 @@ use rayon::prelude::*;
 use crate::DiffuseError;
 use crate::graph::{SampleGraph, morton_order};
 
-/// Diagonal regularisation added to every system (dimensionless; tiny next to the unit edge
-/// weights, so it only matters for components without anchors).
+/// Diagonal regularisation added to every system (dimensionless; tiny next to the edge weights,
+/// which are near 1, so it only matters for components without anchors).
 pub const REGULARISATION: f64 = 1e-9;
 /// The paper's CG iteration cap.
 pub const DEFAULT_MAX_ITERATIONS: usize = 2000;
@@ -35,6 +36,49 @@ pub const PAPER_TOLERANCE: f64 = 1e-8;
 pub const DEFAULT_TOLERANCE: f64 = PAPER_TOLERANCE;
 /// Rows per rayon task in the CG passes.
 const CHUNK: usize = 2048;
+
+/// [`EdgeWeights::InverseSquare`]: edges shorter than this fraction of the mean edge length `h`
+/// weigh as if they were this long (weights ≤ 9). Measured: the same GT error as `h / 10` to
+/// 0.1°, and ~30% fewer Stage III CG iterations (bench shell, 10k nodes: 42–47 → 30–33).
+pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
+
+/// Edge weights `wᵢⱼ` of the diffusion energies (Stages I and III).
+///
+/// The paper's energies sum `‖xᵢ − xⱼ‖²` over the edges with unit weight. On our sample graph
+/// the edge lengths vary by a factor of several (surface nodes are a 2D Poisson set beside a 3D
+/// one, and kNN edges reach across gaps), so unit weights make long edges couple as strongly as
+/// short ones. [`EdgeWeights::InverseSquare`] (the default) sums the squared difference quotient
+/// `‖xᵢ − xⱼ‖² / dᵢⱼ²` instead — the field's squared derivative along each edge — scaled by the
+/// squared mean edge length `h²` of the system so that weights stay near 1 and the anchor
+/// weights (`w_p`, `w_t`, `w_n`) keep their meaning: `wᵢⱼ = h² / max(dᵢⱼ, h / 3)²` ([`MIN_WEIGHTED_LENGTH`]).
+///
+/// Measured with perfect surface inputs (`examples/sweep.rs … default edges=uniform`: GT
+/// cases at full size, 10k nodes, coarse metric mean/p90 °, sampler seed 0; seeds 1 and 2 move
+/// each cell by ≤ 1.4° and keep every ordering but curly's):
+///
+/// | style | unit | inverse square |
+/// |---|---|---|
+/// | bob | 9.8/20.0 | 9.2/20.1 |
+/// | ponytail | 10.3/25.7 | 10.1/25.4 |
+/// | bun | 14.0/32.9 | 13.6/32.1 |
+/// | long straight | 8.0/19.8 | 7.4/18.3 |
+/// | half up | 6.0/15.0 | 5.4/13.8 |
+/// | short crop | 10.5/20.1 | 10.3/21.0 |
+/// | wavy | 15.4/29.1 | 13.9/28.1 |
+/// | curly | 64.1/132.2 | 63.9/133.8 |
+///
+/// Jacobi-CG needs more iterations: all three stages on the bench shell (`benches/diffuse.rs`)
+/// take 16.5 → 20.4 ms at 10k nodes and 169 → 198 ms at 100k.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum EdgeWeights {
+    /// `wᵢⱼ = 1` (the paper's energies).
+    Uniform,
+    /// `wᵢⱼ = h² / max(dᵢⱼ, h / 3)²`, `h` the mean edge length of the system.
+    #[default]
+    InverseSquare,
+}
 
 /// Linear solver of the diffusion systems.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -91,53 +135,101 @@ fn sum_chunks<const K: usize>(parts: Vec<[f64; K]>) -> [f64; K] {
 pub(crate) struct AnchoredLaplacian<'g> {
     graph: &'g SampleGraph,
     m: usize,
+    /// Row offsets into `cols` / `weights` (the graph's CSR restricted to `[0, m)`).
+    offsets: Vec<u32>,
+    cols: Vec<u32>,
+    /// `wᵢⱼ`, stored as `f32` (the CG passes stream them once per iteration); every solver
+    /// and the diagonal use these same values.
+    weights: Vec<f32>,
     diag: Vec<f64>,
 }
 
 impl<'g> AnchoredLaplacian<'g> {
     /// Edges to nodes `>= m` are ignored. `anchor.len() == m`.
-    pub(crate) fn new(graph: &'g SampleGraph, m: usize, anchor: &[f64]) -> Self {
+    pub(crate) fn new(
+        graph: &'g SampleGraph,
+        m: usize,
+        anchor: &[f64],
+        edge_weights: EdgeWeights,
+    ) -> Self {
+        let mut offsets = Vec::with_capacity(m + 1);
+        offsets.push(0u32);
+        let mut cols = Vec::new();
+        for i in 0..m {
+            cols.extend(graph.neighbors(i).iter().filter(|&&j| (j as usize) < m));
+            offsets.push(cols.len() as u32);
+        }
+        let pos = graph.positions();
+        let length = |i: usize, k: usize| f64::from(pos[i].distance(pos[cols[k] as usize]));
+        let row = |i: usize| offsets[i] as usize..offsets[i + 1] as usize;
+        let weights: Vec<f32> = match edge_weights {
+            EdgeWeights::Uniform => vec![1.0; cols.len()],
+            EdgeWeights::InverseSquare => {
+                // Summed in row order (a parallel sum's order, and so its last bits, would
+                // depend on the thread schedule).
+                let total: f64 = (0..m)
+                    .map(|i| row(i).map(|k| length(i, k)).sum::<f64>())
+                    .sum();
+                let h = if cols.is_empty() || total <= 0.0 {
+                    1.0
+                } else {
+                    total / cols.len() as f64
+                };
+                // `length(i, k)` is bitwise symmetric (|pᵢ − pⱼ| = |pⱼ − pᵢ|), so is the matrix.
+                (0..m)
+                    .into_par_iter()
+                    .flat_map_iter(|i| {
+                        row(i).map(move |k| {
+                            (h / length(i, k).max(MIN_WEIGHTED_LENGTH * h)).powi(2) as f32
+                        })
+                    })
+                    .collect()
+            }
+        };
         let diag = (0..m)
             .into_par_iter()
             .map(|i| {
-                let deg = graph
-                    .neighbors(i)
-                    .iter()
-                    .filter(|&&j| (j as usize) < m)
-                    .count();
-                deg as f64 + anchor[i] + REGULARISATION
+                weights[row(i)].iter().map(|&w| f64::from(w)).sum::<f64>()
+                    + anchor[i]
+                    + REGULARISATION
             })
             .collect();
-        AnchoredLaplacian { graph, m, diag }
+        AnchoredLaplacian {
+            graph,
+            m,
+            offsets,
+            cols,
+            weights,
+            diag,
+        }
+    }
+
+    /// Row `i`'s off-diagonal entries: `(j, wᵢⱼ)` (the matrix holds `−wᵢⱼ`).
+    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.offsets[i] as usize..self.offsets[i + 1] as usize;
+        self.cols[r.clone()]
+            .iter()
+            .zip(&self.weights[r])
+            .map(|(&j, &w)| (j as usize, f64::from(w)))
     }
 
     fn nonzeros_lower(&self) -> usize {
         self.m
             + (0..self.m)
-                .map(|i| {
-                    self.graph
-                        .neighbors(i)
-                        .iter()
-                        .filter(|&&j| (j as usize) < i)
-                        .count()
-                })
+                .map(|i| self.row(i).filter(|&(j, _)| j < i).count())
                 .sum::<usize>()
     }
 
     /// `y = A x` for `K` columns stored row-major.
     fn apply<const K: usize>(&self, x: &[[f64; K]], y: &mut [[f64; K]]) {
-        let m = self.m;
         y.par_iter_mut()
             .enumerate()
             .with_min_len(256)
             .for_each(|(i, yi)| {
                 let mut acc = x[i].map(|v| v * self.diag[i]);
-                for &j in self.graph.neighbors(i) {
-                    let j = j as usize;
-                    if j < m {
-                        for c in 0..K {
-                            acc[c] -= x[j][c];
-                        }
+                for (j, w) in self.row(i) {
+                    for c in 0..K {
+                        acc[c] -= w * x[j][c];
                     }
                 }
                 *yi = acc;
@@ -178,11 +270,10 @@ impl<'g> AnchoredLaplacian<'g> {
         let mut triplets = Vec::with_capacity(self.nonzeros_lower());
         for i in 0..m {
             triplets.push(Triplet::new(i, i, self.diag[i]));
-            for &j in self.graph.neighbors(i) {
-                let j = j as usize;
+            for (j, w) in self.row(i) {
                 if j < i {
                     // Lower triangle: row i > column j.
-                    triplets.push(Triplet::new(i, j, -1.0));
+                    triplets.push(Triplet::new(i, j, -w));
                 }
             }
         }
@@ -254,24 +345,22 @@ impl<'g> AnchoredLaplacian<'g> {
         let mut offsets: Vec<u32> = Vec::with_capacity(m + 1);
         offsets.push(0);
         for &old in &order {
-            let deg = self
-                .graph
-                .neighbors(old as usize)
-                .iter()
-                .filter(|&&j| (j as usize) < m)
-                .count() as u32;
+            let o = old as usize;
+            let deg = self.offsets[o + 1] - self.offsets[o];
             offsets.push(offsets[offsets.len() - 1] + deg);
         }
-        let neighbors: Vec<u32> = order
+        let inv_ref = &inv;
+        let (neighbors, weights): (Vec<u32>, Vec<f32>) = order
             .par_iter()
             .flat_map_iter(|&old| {
-                self.graph
-                    .neighbors(old as usize)
+                let r =
+                    self.offsets[old as usize] as usize..self.offsets[old as usize + 1] as usize;
+                self.cols[r.clone()]
                     .iter()
-                    .filter(|&&j| (j as usize) < m)
-                    .map(|&j| inv[j as usize])
+                    .zip(&self.weights[r])
+                    .map(move |(&j, &w)| (inv_ref[j as usize], w))
             })
-            .collect();
+            .unzip();
         let diag: Vec<f64> = order.iter().map(|&o| self.diag[o as usize]).collect();
         let b: Vec<[f64; K]> = order.iter().map(|&o| b[o as usize]).collect();
         let b = &b[..];
@@ -286,9 +375,11 @@ impl<'g> AnchoredLaplacian<'g> {
                 for (k, yi) in yc.iter_mut().enumerate() {
                     let i = ci * CHUNK + k;
                     let mut v = x[i].map(|e| e * diag[i]);
-                    for &j in &neighbors[offsets[i] as usize..offsets[i + 1] as usize] {
+                    let r = offsets[i] as usize..offsets[i + 1] as usize;
+                    for (&j, &w) in neighbors[r.clone()].iter().zip(&weights[r]) {
+                        let w = f64::from(w);
                         for c in 0..K {
-                            v[c] -= x[j as usize][c];
+                            v[c] -= w * x[j as usize][c];
                         }
                     }
                     *yi = v;
@@ -345,10 +436,11 @@ impl<'g> AnchoredLaplacian<'g> {
                             let i = ci * CHUNK + k;
                             let pi = p[i];
                             let mut v = pi.map(|e| e * diag[i]);
-                            for &j in &neighbors[offsets[i] as usize..offsets[i + 1] as usize] {
-                                let pj = &p[j as usize];
+                            let r = offsets[i] as usize..offsets[i + 1] as usize;
+                            for (&j, &w) in neighbors[r.clone()].iter().zip(&weights[r]) {
+                                let (pj, w) = (&p[j as usize], f64::from(w));
                                 for c in 0..K {
-                                    v[c] -= pj[c];
+                                    v[c] -= w * pj[c];
                                 }
                             }
                             for c in 0..K {
@@ -447,7 +539,7 @@ mod tests {
         a[n - 1] = w;
         let mut b = vec![[0.0; 1]; n];
         b[n - 1] = [w * 1.0];
-        let sys = AnchoredLaplacian::new(&g, n, &a);
+        let sys = AnchoredLaplacian::new(&g, n, &a, EdgeWeights::Uniform);
         let cg = Solver::JacobiCg {
             max_iterations: DEFAULT_MAX_ITERATIONS,
             tolerance: PAPER_TOLERANCE,
@@ -466,10 +558,60 @@ mod tests {
         }
     }
 
+    /// On a path with uneven spacing `dₖ`, the anchored minimiser has a constant flux
+    /// `wₖ (xₖ − xₖ₋₁)`: with unit weights the steps are equal, with inverse-square weights
+    /// they grow as `dₖ²` (`xᵢ = Σ_{k≤i} dₖ² / Σ dₖ²`). Both solvers, both weightings.
+    #[test]
+    fn uneven_path_follows_the_edge_weights() {
+        let steps = [1.0f32, 2.0, 0.5, 3.0, 1.0, 1.5];
+        let n = steps.len() + 1;
+        let mut pos = vec![Vec3::ZERO];
+        for d in steps {
+            pos.push(pos[pos.len() - 1] + Vec3::new(0.0, d, 0.0));
+        }
+        let edges: Vec<(u32, u32)> = (0..n as u32 - 1).map(|i| (i, i + 1)).collect();
+        let g = SampleGraph::from_edges(pos, n, &edges).unwrap();
+        let w = 1e8;
+        let mut a = vec![0.0; n];
+        a[0] = w;
+        a[n - 1] = w;
+        let mut b = vec![[0.0; 1]; n];
+        b[n - 1] = [w];
+        let cg = Solver::JacobiCg {
+            max_iterations: DEFAULT_MAX_ITERATIONS,
+            tolerance: PAPER_TOLERANCE,
+        };
+        for weights in [EdgeWeights::Uniform, EdgeWeights::InverseSquare] {
+            let step: Vec<f64> = steps
+                .iter()
+                .map(|&d| match weights {
+                    EdgeWeights::Uniform => 1.0,
+                    EdgeWeights::InverseSquare => f64::from(d * d),
+                })
+                .collect();
+            let total: f64 = step.iter().sum();
+            let sys = AnchoredLaplacian::new(&g, n, &a, weights);
+            for solver in [Solver::Cholesky, cg] {
+                let (x, _) = sys.solve(&b, None, solver).unwrap();
+                let mut expected = 0.0;
+                for (i, xi) in x.iter().enumerate() {
+                    if i > 0 {
+                        expected += step[i - 1] / total;
+                    }
+                    assert!(
+                        (xi[0] - expected).abs() < 1e-6,
+                        "{weights:?} {solver:?} node {i}: {} vs {expected}",
+                        xi[0]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn bad_cg_options_are_errors() {
         let g = path(3);
-        let sys = AnchoredLaplacian::new(&g, 3, &[1.0, 0.0, 0.0]);
+        let sys = AnchoredLaplacian::new(&g, 3, &[1.0, 0.0, 0.0], EdgeWeights::default());
         let b = vec![[1.0; 1]; 3];
         assert!(
             sys.solve(

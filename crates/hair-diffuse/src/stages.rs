@@ -104,7 +104,7 @@ pub fn stage1_surface_directions(
     let b: Vec<[f64; 6]> = (0..m)
         .map(|i| inputs.tensors[i].0.map(|v| anchor[i] * f64::from(v)))
         .collect();
-    let sys = AnchoredLaplacian::new(graph, m, &anchor);
+    let sys = AnchoredLaplacian::new(graph, m, &anchor, opts.edge_weights);
     let x0: Vec<[f64; 6]> = inputs.tensors.iter().map(|t| t.0.map(f64::from)).collect();
     let (x, solve) = sys.solve(&b, Some(&x0), opts.solver)?;
     let tensors: Vec<Sym3> = x.iter().map(|v| Sym3(v.map(|c| c as f32))).collect();
@@ -760,7 +760,7 @@ pub fn stage3_volume_orientations(
     // Warm start: every node starts at the anchored surface value of its graph neighbourhood
     // (a breadth-first flood from the anchors), which cuts CG iterations several-fold.
     let x0 = flood_initial_guess(graph, &stage2.orientations);
-    let sys = AnchoredLaplacian::new(graph, n, &anchor);
+    let sys = AnchoredLaplacian::new(graph, n, &anchor, opts.edge_weights);
     let (x, solve) = sys.solve(&b, Some(&x0), opts.solver)?;
     let orientations = x
         .iter()

@@ -34,7 +34,7 @@ mod gt_case;
 use std::sync::OnceLock;
 
 use gt_case::{Ablation, Case, Errors, Metric, Setup};
-use hair_diffuse::{CoilWrap, DiffusionOptions, ScalpBoundary, diffuse};
+use hair_diffuse::{CoilWrap, DiffusionOptions, EdgeWeights, ScalpBoundary, diffuse};
 use hair_semantics::Region;
 use hair_synth::{Style, SynthOptions};
 
@@ -82,10 +82,12 @@ fn medium(style: Style) -> &'static Setup {
     static PONYTAIL: OnceLock<Setup> = OnceLock::new();
     static BUN: OnceLock<Setup> = OnceLock::new();
     static BOB: OnceLock<Setup> = OnceLock::new();
+    static WAVY: OnceLock<Setup> = OnceLock::new();
     let cell = match style {
         Style::Ponytail => &PONYTAIL,
         Style::Bun => &BUN,
         Style::Bob => &BOB,
+        Style::Wavy => &WAVY,
         other => panic!("no medium case cached for {other:?}"),
     };
     cell.get_or_init(|| Setup::new(&Case::generated_with(style, &SynthOptions::medium())))
@@ -204,6 +206,26 @@ fn bob_medium_accuracy() {
     let paper = setup.errors_with(Ablation::None, &paper_options());
     eprintln!("medium bob, paper's w_t = 10: {paper}");
     assert!(default.mean + 1.0 <= paper.mean, "{default} vs {paper}");
+}
+
+/// The wavy style meets the bounds on both metrics, and the default inverse-square edge
+/// weights beat the paper's unit weights there (medium case, 10k nodes: knn 15.5° → 14.2°,
+/// coarse 15.3° → 14.0° observed; the full-size case 15.8° → 14.3° / 15.4° → 13.9°).
+#[test]
+fn wavy_medium_accuracy_and_edge_weights() {
+    let setup = medium(Style::Wavy);
+    let (default, coarse) =
+        check_both("medium wavy, defaults", setup, &DiffusionOptions::default());
+    check_accuracy("medium wavy, defaults, coarse GT", &coarse);
+    let uniform = setup.errors_with(
+        Ablation::None,
+        &DiffusionOptions::default().with_edge_weights(EdgeWeights::Uniform),
+    );
+    eprintln!("medium wavy, unit edge weights: {uniform}");
+    assert!(
+        default.mean + 0.8 <= uniform.mean,
+        "inverse-square edge weights must beat unit ones: {default} vs {uniform}"
+    );
 }
 
 #[test]

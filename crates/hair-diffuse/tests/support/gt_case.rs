@@ -163,7 +163,8 @@ pub struct Gt {
     tree: ImmutableKdTree<f32, 3>,
     tangents: Vec<Vec3>,
     regions: Vec<GtRegion>,
-    reference: Arc<hair_synth::Reference>,
+    /// The GT reference (coarse-grained queries at any radius).
+    pub reference: Arc<hair_synth::Reference>,
 }
 
 impl Gt {
