@@ -68,7 +68,7 @@ pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
 /// | curly | 64.1/132.2 | 63.9/133.8 |
 ///
 /// Jacobi-CG needs more iterations: all three stages on the bench shell (`benches/diffuse.rs`)
-/// take 16.5 → 20.4 ms at 10k nodes and 169 → 198 ms at 100k.
+/// take 17.3 → 20.5 ms at 10k nodes and 154 → 198 ms at 100k (criterion medians).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]
