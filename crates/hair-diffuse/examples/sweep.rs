@@ -171,25 +171,52 @@ fn main() {
     }
 }
 
+/// Angle between unit vectors `a` and `b` (degrees); sign-folded (`|a·b|`) if `fold`.
+fn angle(a: glam::Vec3, b: glam::Vec3, fold: bool) -> f64 {
+    let c = a.dot(b);
+    f64::from(if fold { c.abs() } else { c }.clamp(-1.0, 1.0))
+        .acos()
+        .to_degrees()
+}
+
+/// A running mean.
+#[derive(Clone, Copy, Default)]
+struct Mean(f64, usize);
+
+impl Mean {
+    fn add(&mut self, v: f64) {
+        self.0 += v;
+        self.1 += 1;
+    }
+    fn get(&self) -> f64 {
+        self.0 / self.1.max(1) as f64
+    }
+}
+
 /// Coarse error by distance to the nearest surface node and to the scalp (5 mm bins), the
-/// surface stages against the coarse GT, and the GT's own variation.
+/// surface stages against the coarse GT, Stage III with GT-signed surface directions, and the
+/// GT's own variation.
 #[allow(clippy::needless_range_loop)] // diagnostics index several parallel arrays
 fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
     use hair_semantics::Region;
-    let (g, f) = setup.run_with(Ablation::None, opts);
+    let g = setup.graph(true, true);
+    let inp = &setup.nodes.inputs;
+    let d = hair_diffuse::diffuse(&g, inp, opts).expect("diffuse");
+    let f = &d.stage3.orientations;
     let m = g.surface_count();
     let pos = g.positions();
-    let inp = &setup.nodes.inputs;
-    let outer: Vec<[f32; 3]> = (0..m)
-        .filter(|&i| inp.regions[i] != Region::Scalp)
-        .map(|i| pos[i].to_array())
-        .collect();
-    let scalp: Vec<[f32; 3]> = (0..m)
-        .filter(|&i| inp.regions[i] == Region::Scalp)
-        .map(|i| pos[i].to_array())
-        .collect();
-    let t_out = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&outer).expect("tree");
-    let t_sc = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&scalp).expect("tree");
+    // The coarse GT of every node, once.
+    let gt: Vec<Option<glam::Vec3>> = pos.iter().map(|&p| setup.gt.coarse_at(p)).collect();
+    let outer_node = |i: usize| i < m && inp.regions[i] != Region::Scalp;
+    let tree = |keep: &dyn Fn(usize) -> bool| {
+        let pts: Vec<[f32; 3]> = (0..m)
+            .filter(|&i| keep(i))
+            .map(|i| pos[i].to_array())
+            .collect();
+        kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts).expect("tree")
+    };
+    let t_out = tree(&outer_node);
+    let t_sc = tree(&|i| !outer_node(i));
     let one = std::num::NonZero::new(1).expect("1");
     let dist = |t: &kiddo::ImmutableKdTree<f32, 3>, p: glam::Vec3| {
         t.query(&p.to_array())
@@ -198,61 +225,45 @@ fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
             .first()
             .map_or(f32::INFINITY, |n| n.distance.sqrt())
     };
-    let mut by_out = [(0.0f64, 0usize); 6];
-    let mut by_sc = [(0.0f64, 0usize); 6];
+    let bin = |t, p| ((dist(t, p) / 0.005) as usize).min(5);
+    let (mut by_out, mut by_sc) = ([Mean::default(); 6], [Mean::default(); 6]);
     for i in m..g.len() {
-        let Some(t) = setup.gt.coarse_at(pos[i]) else {
-            continue;
-        };
-        let e = f64::from(f[i].dot(t).clamp(-1.0, 1.0)).acos().to_degrees();
-        let b = ((dist(&t_out, pos[i]) / 0.005) as usize).min(5);
-        by_out[b].0 += e;
-        by_out[b].1 += 1;
-        let b = ((dist(&t_sc, pos[i]) / 0.005) as usize).min(5);
-        by_sc[b].0 += e;
-        by_sc[b].1 += 1;
+        if let Some(t) = gt[i] {
+            let e = angle(f[i], t, false);
+            by_out[bin(&t_out, pos[i])].add(e);
+            by_sc[bin(&t_sc, pos[i])].add(e);
+        }
     }
-    let fmt = |v: &[(f64, usize)]| {
+    let fmt = |v: &[Mean]| {
         v.iter()
-            .map(|(e, n)| format!("{:.1}°({n})", e / (*n).max(1) as f64))
+            .map(|e| format!("{:.1}°({})", e.get(), e.1))
             .collect::<Vec<_>>()
             .join(" ")
     };
-    // Surface nodes: the input and Stage I directions sign-folded, Stage II / III oriented, vs
-    // the coarse GT.
-    let d = hair_diffuse::diffuse(&g, inp, opts).expect("diffuse");
-    let (mut fin, mut fs1, mut fs2) = ((0.0f64, 0usize), (0.0f64, 0usize), (0.0f64, 0usize));
+    // Outer surface nodes: the inputs and Stage I sign-folded, Stage II / III oriented, against
+    // the coarse GT; Stage II's signs against the gravity rule; and the GT-signed Stage I
+    // directions (Stage II replaced by an oracle) for Stage III.
+    let [mut fin, mut fs1, mut fs2, mut surf] = [Mean::default(); 4];
     let mut flips = [0usize; 5];
-    let folded = |a: glam::Vec3, t: glam::Vec3| {
-        f64::from(a.dot(t).abs().clamp(0.0, 1.0))
-            .acos()
-            .to_degrees()
-    };
-    for i in 0..m {
-        if inp.regions[i] == Region::Scalp {
-            continue;
-        }
-        let Some(t) = setup.gt.coarse_at(pos[i]) else {
+    let mut signed = d.stage2.clone();
+    for i in (0..m).filter(|&i| outer_node(i)) {
+        let Some(t) = gt[i] else {
             continue;
         };
         if inp.confidence[i] > 0.0 {
-            fin.0 += folded(inp.tensors[i].principal().0, t);
-            fin.1 += 1;
+            fin.add(angle(inp.tensors[i].principal().0, t, true));
         }
-        fs1.0 += folded(d.stage1.directions[i], t);
-        fs1.1 += 1;
-        fs2.0 += f64::from(d.stage2.orientations[i].dot(t).clamp(-1.0, 1.0))
-            .acos()
-            .to_degrees();
-        fs2.1 += 1;
-        let down = t.dot(opts.gravity);
-        let o2 = d.stage2.orientations[i];
-        let rule = d.stage1.directions[i] * d.stage1.directions[i].dot(opts.gravity).signum();
+        let (d1, o2) = (d.stage1.directions[i], d.stage2.orientations[i]);
+        fs1.add(angle(d1, t, true));
+        fs2.add(angle(o2, t, false));
+        surf.add(angle(f[i], t, false));
+        let rule = d1 * d1.dot(opts.gravity).signum();
         flips[0] += usize::from(o2.dot(t) < 0.0);
         flips[1] += usize::from(rule.dot(t) < 0.0);
-        flips[2] += usize::from(down.abs() < 0.3);
+        flips[2] += usize::from(t.dot(opts.gravity).abs() < 0.3);
         flips[3] += usize::from(o2.dot(t) < 0.0 && rule.dot(t) > 0.0);
         flips[4] += 1;
+        signed.orientations[i] = if d1.dot(t) < 0.0 { -d1 } else { d1 };
     }
     eprintln!(
         "{spec}: surface sign: Stage II wrong {}, gravity rule wrong {}, |t·g| < 0.3 {}, \
@@ -261,83 +272,47 @@ fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
     );
     eprintln!(
         "{spec}: surface vs coarse GT: inputs folded {:.1}°, Stage I folded {:.1}°, Stage II {:.1}°",
-        fin.0 / fin.1.max(1) as f64,
-        fs1.0 / fs1.1.max(1) as f64,
-        fs2.0 / fs2.1.max(1) as f64
+        fin.get(),
+        fs1.get(),
+        fs2.get()
     );
-    // Oracle signs: Stage I directions signed by the coarse GT (Stage II replaced), then Stage
-    // III; the volume error that a perfect sign assignment would leave.
-    let mut signed = d.stage2.clone();
-    for i in 0..m {
-        if inp.regions[i] == Region::Scalp {
-            continue;
-        }
-        if let Some(t) = setup.gt.coarse_at(pos[i]) {
-            let di = d.stage1.directions[i];
-            signed.orientations[i] = if di.dot(t) < 0.0 { -di } else { di };
-        }
-    }
     let s3 = hair_diffuse::stage3_volume_orientations(&g, inp, &signed, opts).expect("stage III");
     let oracle: Errors = (m..g.len())
-        .filter_map(|i| {
-            let t = setup.gt.coarse_at(pos[i])?;
-            Some(
-                f64::from(s3.orientations[i].dot(t).clamp(-1.0, 1.0))
-                    .acos()
-                    .to_degrees(),
-            )
-        })
+        .filter_map(|i| Some(angle(s3.orientations[i], gt[i]?, false)))
         .collect();
     eprintln!(
         "{spec}: volume with GT-signed surface directions (coarse): {}",
         cell(&oracle)
     );
-    // Surface nodes too (their Stage III value vs coarse GT).
-    let mut surf = (0.0f64, 0usize);
-    for i in 0..m {
-        if inp.regions[i] == Region::Scalp {
-            continue;
-        }
-        if let Some(t) = setup.gt.coarse_at(pos[i]) {
-            surf.0 += f64::from(f[i].dot(t).clamp(-1.0, 1.0)).acos().to_degrees();
-            surf.1 += 1;
-        }
-    }
     // The GT's own variation: coarse GT across each volume-volume edge, its coherence, and
     // the 5 mm GT against a coarser one at the node spacing.
-    let (mut edge, mut coh, mut wide) = ((0.0f64, 0usize), (0.0f64, 0usize), (0.0f64, 0usize));
+    let (mut edge, mut coh, mut wide) = (Mean::default(), Mean::default(), Mean::default());
     let r = setup.nodes.radius;
     for (i, j) in g.edges() {
-        if i < m || j < m {
-            continue;
-        }
-        if let (Some(a), Some(b)) = (setup.gt.coarse_at(pos[i]), setup.gt.coarse_at(pos[j])) {
-            edge.0 += f64::from(a.dot(b).clamp(-1.0, 1.0)).acos().to_degrees();
-            edge.1 += 1;
+        if i >= m
+            && j >= m
+            && let (Some(a), Some(b)) = (gt[i], gt[j])
+        {
+            edge.add(angle(a, b, false));
         }
     }
     for i in m..g.len() {
         if let Some(c) = setup.gt.coarse(pos[i]) {
-            coh.0 += f64::from(c.coherence);
-            coh.1 += 1;
-            if let Some(w) = setup.gt.reference.coarse(pos[i], r)
+            coh.add(f64::from(c.coherence));
+            if let (Some(t), Some(w)) = (gt[i], setup.gt.reference.coarse(pos[i], r))
                 && w.orientation != glam::Vec3::ZERO
-                && c.orientation != glam::Vec3::ZERO
             {
-                wide.0 += f64::from(w.orientation.dot(c.orientation).clamp(-1.0, 1.0))
-                    .acos()
-                    .to_degrees();
-                wide.1 += 1;
+                wide.add(angle(w.orientation, t, false));
             }
         }
     }
     eprintln!(
         "{spec}: GT across volume edges {:.1}° ({}), coherence {:.2}, 5 mm vs {:.1} mm GT {:.1}°",
-        edge.0 / edge.1.max(1) as f64,
+        edge.get(),
         edge.1,
-        coh.0 / coh.1.max(1) as f64,
+        coh.get(),
         r * 1e3,
-        wide.0 / wide.1.max(1) as f64
+        wide.get()
     );
     eprintln!(
         "{spec}: coarse by dist to outer surface (5 mm bins): {}",
@@ -349,7 +324,7 @@ fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
     );
     eprintln!(
         "{spec}: outer surface nodes' Stage III vs coarse: {:.1}° ({})",
-        surf.0 / surf.1.max(1) as f64,
+        surf.get(),
         surf.1
     );
 }

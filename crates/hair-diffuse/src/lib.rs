@@ -46,8 +46,8 @@ pub const DEFAULT_W_PARTING: f64 = 1e6;
 /// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (DESIGN.md §5).
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
 /// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
-/// our kNN graph (edge weights near 1, see [`EdgeWeights`]) that lets the volume pull the surface nodes off their
-/// Stage II values and blurs the field near the surface. 1000 (session 5; GT, perfect inputs,
+/// our kNN graph that lets the volume pull the surface nodes off their Stage II values and
+/// blurs the field near the surface. 1000 (session 5, with unit edge weights; GT, perfect inputs,
 /// full-size cases at 10k nodes, coarse metric mean/p90 °, with the gathered scalp's lift 5° /
 /// root 30 mm): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun 14.9/33.5 → 14.2/33.4,
 /// ponytail 10.6/25.5 → 10.0/25.1; every style but curly (63.0 → 63.7) improves; 100 gets

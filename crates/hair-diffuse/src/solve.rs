@@ -352,13 +352,10 @@ impl<'g> AnchoredLaplacian<'g> {
         let inv_ref = &inv;
         let (neighbors, weights): (Vec<u32>, Vec<f32>) = order
             .par_iter()
+            // `row` widens the stored f32 weights; narrowing them back is exact.
             .flat_map_iter(|&old| {
-                let r =
-                    self.offsets[old as usize] as usize..self.offsets[old as usize + 1] as usize;
-                self.cols[r.clone()]
-                    .iter()
-                    .zip(&self.weights[r])
-                    .map(move |(&j, &w)| (inv_ref[j as usize], w))
+                self.row(old as usize)
+                    .map(move |(j, w)| (inv_ref[j], w as f32))
             })
             .unzip();
         let diag: Vec<f64> = order.iter().map(|&o| self.diag[o as usize]).collect();
@@ -563,7 +560,8 @@ mod tests {
     /// they grow as `dₖ²` (`xᵢ = Σ_{k≤i} dₖ² / Σ dₖ²`). Both solvers, both weightings.
     #[test]
     fn uneven_path_follows_the_edge_weights() {
-        let steps = [1.0f32, 2.0, 0.5, 3.0, 1.0, 1.5];
+        // No step is shorter than `MIN_WEIGHTED_LENGTH` times the mean (1.54), so none is clamped.
+        let steps = [1.0f32, 2.0, 0.75, 3.0, 1.0, 1.5];
         let n = steps.len() + 1;
         let mut pos = vec![Vec3::ZERO];
         for d in steps {
