@@ -441,14 +441,24 @@ impl Ord for OrdF64 {
     }
 }
 
-struct IcpResult {
-    sim: Similarity,
-    rms: f64,
-    inliers: usize,
-    iterations: usize,
+pub(crate) struct IcpResult {
+    pub(crate) sim: Similarity,
+    pub(crate) rms: f64,
+    pub(crate) inliers: usize,
+    pub(crate) iterations: usize,
 }
 
-fn subsample(points: &[Vec3], cap: usize) -> Vec<Vec3> {
+/// Which ICP pairs are kept each iteration.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Trim {
+    /// Pairs within `max(factor · median distance, min)` (metres).
+    Median { factor: f64, min: f64 },
+    /// The closest `share` of the pairs (trimmed ICP with a known overlap), at least `min`
+    /// metres.
+    Quantile { share: f64, min: f64 },
+}
+
+pub(crate) fn subsample(points: &[Vec3], cap: usize) -> Vec<Vec3> {
     if points.len() <= cap || cap == 0 {
         return points.to_vec();
     }
@@ -471,6 +481,23 @@ fn icp(
     iterations: usize,
     opts: &AlignOptions,
 ) -> IcpResult {
+    let trim = Trim::Median {
+        factor: opts.trim_factor as f64,
+        min: opts.min_trim as f64,
+    };
+    icp_with(src, bust, init, iterations, trim, opts.inlier_distance)
+}
+
+/// Point-to-plane similarity ICP of `src` onto `bust` from `init` (see the module docs), with
+/// the pair selection `trim`; the final score counts points within `inlier_distance` (metres).
+pub(crate) fn icp_with(
+    src: &[Vec3],
+    bust: &MeshQuery,
+    init: Similarity,
+    iterations: usize,
+    trim: Trim,
+    inlier_distance: f32,
+) -> IcpResult {
     let mut sim = init;
     let mut it_done = 0;
     for _ in 0..iterations {
@@ -491,8 +518,15 @@ fn icp(
             .collect();
         let mut ds: Vec<f64> = pairs.iter().map(|p| p.3).collect();
         ds.sort_by(f64::total_cmp);
-        let med = ds.get(ds.len() / 2).copied().unwrap_or(0.0);
-        let trim = (opts.trim_factor as f64 * med).max(opts.min_trim as f64);
+        let trim = match trim {
+            Trim::Median { factor, min } => {
+                (factor * ds.get(ds.len() / 2).copied().unwrap_or(0.0)).max(min)
+            }
+            Trim::Quantile { share, min } => {
+                let k = ((share.clamp(0.0, 1.0) * ds.len() as f64) as usize).min(ds.len());
+                ds.get(k.saturating_sub(1)).copied().unwrap_or(0.0).max(min)
+            }
+        };
         let kept: Vec<&(DVec3, DVec3, DVec3, f64)> = pairs
             .iter()
             .filter(|p| p.3 <= trim && p.2 != DVec3::ZERO)
@@ -500,35 +534,12 @@ fn icp(
         if kept.len() < 7 {
             break;
         }
-        let c = kept.iter().map(|p| p.0).sum::<DVec3>() / kept.len() as f64;
-        let mut ata = nalgebra::SMatrix::<f64, 7, 7>::zeros();
-        let mut atb = nalgebra::SVector::<f64, 7>::zeros();
-        let mut ext2 = 0.0;
-        for (x, q, n, _) in &kept {
-            let r = *x - c;
-            ext2 += r.length_squared();
-            let cr = r.cross(*n);
-            let j = nalgebra::SVector::<f64, 7>::from([cr.x, cr.y, cr.z, n.x, n.y, n.z, r.dot(*n)]);
-            let b = -(*x - *q).dot(*n);
-            ata += j * j.transpose();
-            atb += j * b;
-        }
-        // Tikhonov on the scale and rotation terms, relative to the data's extent.
-        let reg = 1e-9 * ext2.max(1e-12);
-        for k in 0..7 {
-            ata[(k, k)] += reg;
-        }
-        let Some(ch) = ata.cholesky() else { break };
-        let x = ch.solve(&atb);
-        let omega = DVec3::new(x[0], x[1], x[2]);
-        let tau = DVec3::new(x[3], x[4], x[5]);
-        let sigma = x[6].clamp(-0.2, 0.2);
-        let rot = DQuat::from_scaled_axis(omega);
-        let s1 = 1.0 + sigma;
-        let upd = Similarity::new(s1, rot, c - rot * c * s1 + tau);
+        let pairs: Vec<(DVec3, DVec3, DVec3)> = kept.iter().map(|p| (p.0, p.1, p.2)).collect();
+        let Some((upd, converged)) = point_to_plane_step(&pairs) else {
+            break;
+        };
         sim = upd.after(&sim);
-        let extent = (ext2 / kept.len() as f64).sqrt().max(1e-9);
-        if omega.length() < 1e-6 && tau.length() < 1e-6 * extent && sigma.abs() < 1e-6 {
+        if converged {
             break;
         }
     }
@@ -540,7 +551,7 @@ fn icp(
     let inl: Vec<f64> = ds
         .iter()
         .copied()
-        .filter(|d| *d <= opts.inlier_distance as f64)
+        .filter(|d| *d <= inlier_distance as f64)
         .collect();
     let rms = if inl.is_empty() {
         f64::INFINITY
@@ -553,6 +564,45 @@ fn icp(
         inliers: inl.len(),
         iterations: it_done,
     }
+}
+
+/// One linearised point-to-plane similarity step on pairs `(x, q, n)` (moving point, target
+/// point, target unit normal; see the module docs, step 3): the update to apply after the
+/// current transform, and whether it is below the convergence threshold. `None` with fewer
+/// than 7 pairs or a singular system.
+pub(crate) fn point_to_plane_step(pairs: &[(DVec3, DVec3, DVec3)]) -> Option<(Similarity, bool)> {
+    if pairs.len() < 7 {
+        return None;
+    }
+    let c = pairs.iter().map(|p| p.0).sum::<DVec3>() / pairs.len() as f64;
+    let mut ata = nalgebra::SMatrix::<f64, 7, 7>::zeros();
+    let mut atb = nalgebra::SVector::<f64, 7>::zeros();
+    let mut ext2 = 0.0;
+    for (x, q, n) in pairs {
+        let r = *x - c;
+        ext2 += r.length_squared();
+        let cr = r.cross(*n);
+        let j = nalgebra::SVector::<f64, 7>::from([cr.x, cr.y, cr.z, n.x, n.y, n.z, r.dot(*n)]);
+        let b = -(*x - *q).dot(*n);
+        ata += j * j.transpose();
+        atb += j * b;
+    }
+    // Tikhonov on the scale and rotation terms, relative to the data's extent.
+    let reg = 1e-9 * ext2.max(1e-12);
+    for k in 0..7 {
+        ata[(k, k)] += reg;
+    }
+    let ch = ata.cholesky()?;
+    let x = ch.solve(&atb);
+    let omega = DVec3::new(x[0], x[1], x[2]);
+    let tau = DVec3::new(x[3], x[4], x[5]);
+    let sigma = x[6].clamp(-0.2, 0.2);
+    let rot = DQuat::from_scaled_axis(omega);
+    let s1 = 1.0 + sigma;
+    let upd = Similarity::new(s1, rot, c - rot * c * s1 + tau);
+    let extent = (ext2 / pairs.len() as f64).sqrt().max(1e-9);
+    let converged = omega.length() < 1e-6 && tau.length() < 1e-6 * extent && sigma.abs() < 1e-6;
+    Some((upd, converged))
 }
 
 /// Share of `face` points within `radius` of some `sim(pts[i])` (brute force, parallel).
@@ -669,18 +719,44 @@ fn landmark_guess(src: [Option<Vec3>; 4], bust: &Landmarks) -> Option<Similarity
     Similarity::umeyama(&a, &b, None, Some(scale))
 }
 
-/// Aligns `full` (its own frame) to `bust`. See the module docs for the method.
+/// Where the ICP starts when no landmarks are given (or theirs fails).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Start {
+    /// Bounding-box guesses under the grid of start rotations (the module docs, step 2): the
+    /// mesh is roughly upright in its own frame.
+    BoundingBox,
+    /// This similarity (e.g. the identity for a mesh [`crate::canonical_frame`] has already
+    /// brought near the bust); the bounding-box guesses run only when its ICP fails the
+    /// checks.
+    Given(Similarity),
+}
+
+/// Aligns `full` (its own frame) to `bust` from bounding-box starts ([`Start::BoundingBox`]).
+/// See the module docs for the method and [`align_to_bust_from`].
+pub fn align_to_bust(
+    full: &TriMesh,
+    hair: &HairRegion,
+    bust: &BustRef,
+    landmarks: LandmarkInput,
+    opts: &AlignOptions,
+) -> Result<Alignment, AlignError> {
+    align_to_bust_from(full, hair, bust, landmarks, Start::BoundingBox, opts)
+}
+
+/// Aligns `full` (its own frame) to `bust` from `start` (landmarks, when given, go first). See
+/// the module docs for the method.
 ///
 /// # Errors
 /// [`AlignError::NoHair`]-free inputs only: `hair` must come from [`crate::hair_region`] on
 /// `full`. [`AlignError::NotAHead`] when too few non-hair points, or when the best alignment
 /// leaves fewer than `min_inlier_fraction` of them on the bust; [`AlignError::Landmarks`] for
 /// unusable landmark input.
-pub fn align_to_bust(
+pub fn align_to_bust_from(
     full: &TriMesh,
     hair: &HairRegion,
     bust: &BustRef,
     landmarks: LandmarkInput,
+    start: Start,
     opts: &AlignOptions,
 ) -> Result<Alignment, AlignError> {
     if hair.hair.len() != full.vertex_count() {
@@ -751,6 +827,23 @@ pub fn align_to_bust(
                 source.name()
             ));
             best = None;
+        }
+    }
+    if best.is_none()
+        && let Start::Given(g) = start
+    {
+        let r = icp(&small, q, g, opts.start_iterations, opts);
+        candidates.push((g, r.rms));
+        let ok = r.inliers as f64 >= opts.min_inlier_fraction as f64 * small.len() as f64
+            && face_coverage(&face_pts, &big, &r.sim, opts.face_radius)
+                >= opts.min_face_coverage as f64;
+        if ok {
+            initial_scale = g.scale;
+            best = Some(r);
+        } else {
+            report
+                .warnings
+                .push("the given start gave a poor fit; bounding-box starts used".into());
         }
     }
     if best.is_none() {

@@ -22,14 +22,18 @@
 #![warn(missing_docs)]
 
 pub mod align;
+pub mod canonical;
+pub mod prior;
 pub mod region;
 pub mod repair;
 pub mod similarity;
 
 pub use align::{
-    AlignOptions, AlignReport, Alignment, BustRef, LandmarkInput, LandmarkSource, Landmarks,
-    ViewLandmarks, align_to_bust, back_project, detect_landmarks,
+    AlignOptions, AlignReport, Alignment, BustRef, LandmarkInput, LandmarkSource, Landmarks, Start,
+    ViewLandmarks, align_to_bust, align_to_bust_from, back_project, detect_landmarks,
 };
+pub use canonical::{BodyExtent, CanonicalFrame, CanonicalOptions, canonical_frame};
+pub use prior::{ScalpPriorOptions, ScalpPriorReport, scalp_prior};
 pub use region::{ColourSource, HairRegion, HairRegionOptions, hair_region};
 pub use similarity::Similarity;
 
@@ -134,6 +138,16 @@ pub enum AlignError {
     NotAHead {
         /// Why.
         reason: String,
+    },
+    /// An option is out of range.
+    #[error("option {name} = {value} is invalid: expected {expected}")]
+    InvalidOption {
+        /// The option's name (with its section, e.g. `canonical.samples`).
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: &'static str,
     },
     /// Unusable landmarks.
     #[error("invalid landmarks: {0}")]
@@ -360,13 +374,32 @@ pub fn envelope_minus_bust(
     finish(hair, db, scalp_patch, opts)
 }
 
+/// How [`hair_volume_from_full`] finds the frame of its input.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameSearch {
+    /// Any frame, any extent: [`canonical_frame`] finds up, facing, scale and the head, and
+    /// the mesh is cropped to the bust's extent before the hair region and the bust ICP.
+    #[default]
+    Canonical,
+    /// The mesh is a head (and neck) already roughly upright in its own frame (+Y up, face
+    /// toward +Z, any scale, tilts of ±20°): the bust ICP starts from bounding-box guesses.
+    Upright,
+}
+
 /// Options of [`hair_volume_from_full`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct FromFullOptions {
+    /// How the input's frame is found.
+    pub frame: FrameSearch,
+    /// Canonical-frame options ([`FrameSearch::Canonical`]).
+    pub canonical: CanonicalOptions,
     /// Hair region options.
     pub region: HairRegionOptions,
+    /// The scalp prior that tells hair from beards, brows and shirts of the hair's colour.
+    pub scalp_prior: ScalpPriorOptions,
     /// Alignment options.
     pub align: AlignOptions,
     /// Subtraction options.
@@ -378,8 +411,7 @@ pub struct FromFullOptions {
     /// The subtraction grid covers the aligned hair region's bounding box grown by
     /// `hair_box_margin_voxels · subtract.voxel` on every side ([`subtract_bust_within`];
     /// default [`DEFAULT_HAIR_BOX_MARGIN_VOXELS`]); `None` = the whole aligned mesh's box
-    /// ([`subtract_bust`]). Parts of `full \ bust` away from the hair (e.g. a torso the bust
-    /// lacks) are then not part of Ω.
+    /// ([`subtract_bust`]).
     pub hair_box_margin_voxels: Option<f32>,
 }
 
@@ -392,7 +424,10 @@ pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
 impl Default for FromFullOptions {
     fn default() -> Self {
         FromFullOptions {
+            frame: FrameSearch::default(),
+            canonical: CanonicalOptions::default(),
             region: HairRegionOptions::default(),
+            scalp_prior: ScalpPriorOptions::default(),
             align: AlignOptions::default(),
             subtract: SubtractOptions::default(),
             sdf_cell_voxels: DEFAULT_SDF_CELL_VOXELS,
@@ -402,9 +437,24 @@ impl Default for FromFullOptions {
 }
 
 impl FromFullOptions {
+    /// Sets [`FromFullOptions::frame`].
+    pub fn with_frame(mut self, v: FrameSearch) -> Self {
+        self.frame = v;
+        self
+    }
+    /// Sets [`FromFullOptions::canonical`].
+    pub fn with_canonical(mut self, v: CanonicalOptions) -> Self {
+        self.canonical = v;
+        self
+    }
     /// Sets [`FromFullOptions::region`].
     pub fn with_region(mut self, v: HairRegionOptions) -> Self {
         self.region = v;
+        self
+    }
+    /// Sets [`FromFullOptions::scalp_prior`].
+    pub fn with_scalp_prior(mut self, v: ScalpPriorOptions) -> Self {
+        self.scalp_prior = v;
         self
     }
     /// Sets [`FromFullOptions::align`].
@@ -429,49 +479,138 @@ impl FromFullOptions {
     }
 }
 
+/// What the clean-up of Ω removed ([`hair_volume_from_full`]).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OmegaCleanup {
+    /// Grid nodes of `full \ bust` whose nearest input surface is not hair (face, ears, neck,
+    /// torso, clothes poking out of the bust), removed.
+    pub non_hair_nodes: usize,
+    /// Their volume (cubic metres).
+    pub non_hair_m3: f64,
+    /// Connected pieces of Ω that touch no part of the scalp patch, removed.
+    pub dropped_pieces: usize,
+    /// Their volume (cubic metres).
+    pub dropped_m3: f64,
+}
+
 /// What [`hair_volume_from_full`] produced.
 #[derive(Clone, Debug)]
 pub struct FromFull {
     /// Ω in the bust frame, its scalp labels, volume and scalp coverage.
     pub volume: HairVolume,
-    /// The hair region on the input mesh.
+    /// The hair region on the input mesh (after the scalp prior): `hair` per input vertex;
+    /// `welded`, `welded_hair` on the input welded and cropped (in the input's frame).
     pub region: HairRegion,
-    /// The alignment input → bust frame.
+    /// The alignment input → bust frame (canonical frame and bust ICP composed).
     pub alignment: Alignment,
-    /// What was subtracted: the input welded ([`HairRegion::welded`]), consistently re-oriented
-    /// ([`repair::orient_outward`]) and moved into the bust frame.
+    /// The canonical frame found ([`FrameSearch::Canonical`]).
+    pub frame: Option<CanonicalFrame>,
+    /// What the scalp prior kept and excluded.
+    pub prior: ScalpPriorReport,
+    /// What the clean-up of Ω removed.
+    pub cleanup: OmegaCleanup,
+    /// What was subtracted: the input welded, cropped to the bust's extent, consistently
+    /// re-oriented ([`repair::orient_outward`]) and moved into the bust frame, with its
+    /// attributes (colours, UVs, texture).
     pub aligned: TriMesh,
+    /// Per vertex of `aligned`: hair (the same labels as `region.welded_hair`).
+    pub aligned_hair: Vec<bool>,
     /// Faces the orientation repair flipped.
     pub flipped_faces: usize,
 }
 
-/// The whole stage: [`hair_region`] → [`align_to_bust`] → `Ω = aligned full \ bust` within
-/// the hair region's box ([`subtract_bust_within`]), Ω's scalp labels, volume and scalp
+/// The whole stage: frame ([`canonical_frame`], crop) → [`hair_region`] → [`align_to_bust`] →
+/// [`scalp_prior`] → `Ω = aligned \ bust` within the hair region's box, where the nearest
+/// input surface is hair, in pieces that touch the scalp; Ω's scalp labels, volume and scalp
 /// coverage.
 ///
+/// `landmarks` are in the input's frame (points, or views whose cameras see the input).
+///
 /// # Errors
-/// [`AlignError::NoColours`], [`AlignError::NoHair`] (no hair told apart),
-/// [`AlignError::NotAHead`] (e.g. a cube), [`AlignError::EmptyHair`] /
-/// [`AlignError::NoScalpContact`] (the hair does not reach the scalp), [`AlignError::Grid`].
+/// [`AlignError::NoColours`], [`AlignError::NoHair`] (no hair told apart, or none connected to
+/// the scalp), [`AlignError::NotAHead`] (no face found: a cube, a chair, a head seen from the
+/// back), [`AlignError::EmptyHair`] / [`AlignError::NoScalpContact`] (the hair does not reach
+/// the scalp), [`AlignError::Grid`], [`AlignError::InvalidOption`].
 pub fn hair_volume_from_full(
     full: &TriMesh,
     bust: &BustRef,
     landmarks: LandmarkInput,
     opts: &FromFullOptions,
 ) -> Result<FromFull, AlignError> {
-    let region = hair_region(full, &opts.region)?;
-    let alignment = align_to_bust(full, &region, bust, landmarks, &opts.align)?;
+    if full.colors().is_none() && (full.uvs().is_none() || full.texture().is_none()) {
+        return Err(AlignError::NoColours {
+            has_uvs: full.uvs().is_some(),
+            has_texture: full.texture().is_some(),
+        });
+    }
+    // Landmarks given on views are resolved on the input itself, in its frame.
+    let landmarks = match landmarks {
+        LandmarkInput::Views(v) => {
+            let pts = back_project(full, &v)?;
+            match (pts[0], pts[1]) {
+                (Some(left_eye), Some(right_eye)) => LandmarkInput::Points(Landmarks {
+                    left_eye,
+                    right_eye,
+                    nose_tip: pts[2],
+                    chin: pts[3],
+                }),
+                _ => LandmarkInput::None,
+            }
+        }
+        other => other,
+    };
+    let (frame, head, head_to_input, to_coarse) = match opts.frame {
+        FrameSearch::Upright => (None, full.clone(), None, Similarity::IDENTITY),
+        FrameSearch::Canonical => {
+            let (lo, hi) = full.bounding_box();
+            let diag = (hi - lo).length();
+            let (welded, remap) =
+                hair_mesh::topology::weld_vertices(full, opts.region.weld_relative.max(0.0) * diag)
+                    .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
+            let frame = canonical_frame(&welded, bust, &opts.canonical)?;
+            let coarse = frame.similarity.apply_mesh(&welded);
+            let (head, old_of) = canonical::crop_below(&coarse, frame.crop_below_y_m)?;
+            let sim = frame.similarity;
+            (Some(frame), head, Some((remap, old_of)), sim)
+        }
+    };
+    let landmarks = match landmarks {
+        LandmarkInput::Points(l) => LandmarkInput::Points(Landmarks {
+            left_eye: to_coarse.apply(l.left_eye),
+            right_eye: to_coarse.apply(l.right_eye),
+            nose_tip: l.nose_tip.map(|p| to_coarse.apply(p)),
+            chin: l.chin.map(|p| to_coarse.apply(p)),
+        }),
+        other => other,
+    };
+    let region = hair_region(&head, &opts.region)?;
+    let start = if frame.is_some() {
+        align::Start::Given(Similarity::IDENTITY)
+    } else {
+        align::Start::BoundingBox
+    };
+    let mut alignment =
+        align::align_to_bust_from(&head, &region, bust, landmarks, start, &opts.align)?;
     let (oriented, flipped_faces) = repair::orient_outward(&region.welded)?;
     let aligned = alignment.similarity.apply_mesh(&oriented);
     drop(oriented);
+    let (aligned_hair, prior) =
+        prior::scalp_prior(&aligned, &region.welded_hair, bust, &opts.scalp_prior)?;
+    if prior.hair == 0 {
+        return Err(AlignError::NoHair {
+            reason: format!(
+                "{} vertices have the hair's colour but none is connected to the scalp ({} on the beard zone, {} on the torso, {} elsewhere); is the head bald?",
+                prior.coloured, prior.beard, prior.torso, prior.unconnected
+            ),
+        });
+    }
     let thin = repair::cluster_vertices(&aligned, opts.sdf_cell_voxels * opts.subtract.voxel)?;
     let bounds = match opts.hair_box_margin_voxels {
         Some(m) => {
-            // `aligned` keeps the welded vertex order, so `welded_hair` indexes it.
             let (lo, hi) = aligned
                 .positions()
                 .iter()
-                .zip(&region.welded_hair)
+                .zip(&aligned_hair)
                 .filter(|(_, h)| **h)
                 .fold(
                     (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
@@ -482,18 +621,200 @@ pub fn hair_volume_from_full(
         }
         None => thin.bounding_box(),
     };
-    let volume = subtract_bust_within(
+    let labels = HairLabels::new(aligned.positions(), &aligned_hair)?;
+    let (volume, cleanup) = subtract_labelled(
         &thin,
         bust.query(),
         &bust.scalp_patch,
         bounds,
+        &labels,
         &opts.subtract,
     )?;
+    // The region, after the prior, per input vertex and per welded (cropped) vertex.
+    let mut region = region;
+    region.welded_hair = aligned_hair.clone();
+    region.hair = match &head_to_input {
+        None => region
+            .weld_remap
+            .iter()
+            .map(|&r| aligned_hair[r as usize])
+            .collect(),
+        Some((remap, old_of)) => {
+            // input vertex → welded vertex → cropped vertex (→ region's own weld, the identity
+            // up to coincident vertices the crop kept).
+            let mut of_welded =
+                vec![u32::MAX; old_of.iter().map(|&o| o as usize + 1).max().unwrap_or(0)];
+            for (k, &o) in old_of.iter().enumerate() {
+                of_welded[o as usize] = k as u32;
+            }
+            remap
+                .iter()
+                .map(|&w| {
+                    of_welded
+                        .get(w as usize)
+                        .filter(|&&k| k != u32::MAX)
+                        .is_some_and(|&k| aligned_hair[region.weld_remap[k as usize] as usize])
+                })
+                .collect()
+        }
+    };
+    region.share =
+        region.hair.iter().filter(|h| **h).count() as f64 / region.hair.len().max(1) as f64;
+    alignment.similarity = alignment.similarity.after(&to_coarse);
     Ok(FromFull {
         volume,
         region,
         alignment,
+        frame,
+        prior,
+        cleanup,
         aligned,
+        aligned_hair,
         flipped_faces,
     })
+}
+
+/// Hair labels of a point set (the aligned input's vertices), for "is the nearest input
+/// surface hair?".
+struct HairLabels {
+    tree: kiddo::ImmutableKdTree<f32, 3>,
+    hair: Vec<bool>,
+}
+
+impl HairLabels {
+    fn new(points: &[Vec3], hair: &[bool]) -> Result<HairLabels, AlignError> {
+        let pts: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
+        let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts)
+            .map_err(|e| AlignError::Mesh(format!("kd-tree of the aligned mesh: {e:?}")))?;
+        Ok(HairLabels {
+            tree,
+            hair: hair.to_vec(),
+        })
+    }
+    fn is_hair(&self, p: Vec3) -> bool {
+        let r = self
+            .tree
+            .query(&p.to_array())
+            .nearest_one::<kiddo::SquaredEuclidean<f32>>()
+            .execute();
+        self.hair[r.item as usize]
+    }
+}
+
+/// [`subtract_bust_within`], then the clean-up: nodes whose nearest input vertex is not hair
+/// leave Ω, and so do the connected pieces of Ω (6-connected inside nodes) that come within
+/// the scalp tolerance of no scalp-patch point.
+fn subtract_labelled(
+    full: &TriMesh,
+    bust: &MeshQuery,
+    scalp_patch: &TriMesh,
+    bounds: (Vec3, Vec3),
+    labels: &HairLabels,
+    opts: &SubtractOptions,
+) -> Result<(HairVolume, OmegaCleanup), AlignError> {
+    let (flo, fhi) = full.bounding_box();
+    let (lo, hi) = (flo.max(bounds.0), fhi.min(bounds.1));
+    if !(lo.cmple(hi).all() && lo.is_finite() && hi.is_finite()) {
+        return Err(AlignError::EmptyHair);
+    }
+    let grid = sub_grid(flo, lo, hi, opts)?;
+    let qf = full_query(full, opts);
+    let sdf_opts = SdfOptions::default();
+    let (df, db) = rayon::join(
+        || sdf_on_grid(&qf, &grid, &sdf_opts),
+        || sdf_on_grid(bust, &grid, &sdf_opts),
+    );
+    let mut values: Vec<f32> = df
+        .values()
+        .par_iter()
+        .zip(db.values().par_iter())
+        .map(|(a, b)| a.max(-b))
+        .collect();
+    let cut = 0.5 * opts.voxel;
+    let node_m3 = (opts.voxel as f64).powi(3);
+    // Nodes inside Ω whose nearest input surface is not hair.
+    let non_hair: Vec<usize> = values
+        .par_iter()
+        .enumerate()
+        .filter(|(n, v)| {
+            **v < 0.0 && {
+                let [i, j, k] = grid.coords(*n);
+                !labels.is_hair(grid.position(i, j, k))
+            }
+        })
+        .map(|(n, _)| n)
+        .collect();
+    for &n in &non_hair {
+        values[n] = cut;
+    }
+    let mut cleanup = OmegaCleanup {
+        non_hair_nodes: non_hair.len(),
+        non_hair_m3: non_hair.len() as f64 * node_m3,
+        ..OmegaCleanup::default()
+    };
+    // Pieces of inside nodes; a piece is kept when one of its nodes lies within the scalp
+    // tolerance (plus a voxel: nodes sit up to a voxel off the surface) of the scalp patch.
+    let [nx, ny, nz] = grid.dims;
+    let scalp_q = MeshQuery::new(scalp_patch);
+    let reach = (opts.scalp_tolerance_voxels + 1.0) * opts.voxel;
+    let mut piece = vec![u32::MAX; values.len()];
+    let mut pieces: Vec<(bool, usize)> = Vec::new();
+    let mut stack: Vec<usize> = Vec::new();
+    for s in 0..values.len() {
+        if values[s] >= 0.0 || piece[s] != u32::MAX {
+            continue;
+        }
+        let id = pieces.len() as u32;
+        let (mut touches, mut count) = (false, 0usize);
+        piece[s] = id;
+        stack.push(s);
+        while let Some(n) = stack.pop() {
+            count += 1;
+            let [i, j, k] = grid.coords(n);
+            if !touches && db.values()[n].abs() <= reach {
+                touches = scalp_q
+                    .closest_point_within(grid.position(i, j, k), reach)
+                    .is_some();
+            }
+            let mut visit = |m: usize| {
+                if values[m] < 0.0 && piece[m] == u32::MAX {
+                    piece[m] = id;
+                    stack.push(m);
+                }
+            };
+            if i > 0 {
+                visit(grid.index(i - 1, j, k));
+            }
+            if i + 1 < nx {
+                visit(grid.index(i + 1, j, k));
+            }
+            if j > 0 {
+                visit(grid.index(i, j - 1, k));
+            }
+            if j + 1 < ny {
+                visit(grid.index(i, j + 1, k));
+            }
+            if k > 0 {
+                visit(grid.index(i, j, k - 1));
+            }
+            if k + 1 < nz {
+                visit(grid.index(i, j, k + 1));
+            }
+        }
+        pieces.push((touches, count));
+    }
+    for (n, v) in values.iter_mut().enumerate() {
+        if piece[n] != u32::MAX && !pieces[piece[n] as usize].0 {
+            *v = cut;
+        }
+    }
+    for (touches, count) in &pieces {
+        if !touches {
+            cleanup.dropped_pieces += 1;
+            cleanup.dropped_m3 += *count as f64 * node_m3;
+        }
+    }
+    let hair = SdfGrid::from_values(grid, values, df.band())
+        .ok_or_else(|| AlignError::Grid("the cleaned hair SDF has the wrong size".into()))?;
+    Ok((finish(hair, db, scalp_patch, opts)?, cleanup))
 }

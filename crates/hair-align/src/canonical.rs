@@ -1,0 +1,965 @@
+//! The canonical head frame: from the frame an image-to-3D model chose to a coarse bust frame.
+//!
+//! Image-to-3D models write their meshes in frames of their own: +Y or +Z up, the subject facing
+//! ±X or ±Z, in metres, centimetres or normalised into a unit cube, tilted by a few degrees, and
+//! holding a head, a bust, a half body or a whole body. [`canonical_frame`] finds, with geometry
+//! alone (no colours, no landmarks), the similarity that brings such a mesh roughly into the
+//! bust frame (metres, +Y up, face toward +Z, head on the template's head), so that the hair
+//! region, the bust ICP and the subtraction can run on the head alone.
+//!
+//! 1. **Pieces**: connected pieces of the (welded) mesh; pieces with less than
+//!    `min_piece_share` of the largest piece's area (floaters, background specks) are ignored.
+//! 2. **Samples**: `samples` points spread over the kept faces in proportion to area
+//!    (systematic sampling of the cumulative area, a fixed low-discrepancy point per face visit:
+//!    no random numbers).
+//! 3. **Lateral axis**: a body is mirror-symmetric about its sagittal plane. For each input axis
+//!    `a`, the samples are reflected about a plane normal to `a` whose offset is refined three
+//!    times (the mean mid-point of each reflected sample and its nearest sample); the score is
+//!    the median nearest-sample distance of the reflected samples over their RMS radius. The
+//!    axes are tried in order of that score.
+//! 4. **Up and scale by the width profile**: for each of the four up directions `±b, ±c`
+//!    normal to the lateral axis, the lateral half-width of the samples per 1 cm height bin
+//!    (95th percentile of `|x − x_sym|`, clipped at the template's widest half-width) is
+//!    compared, from the top down, with the bust template's over a log grid of scales (metres
+//!    per input unit, mesh heights of `min_height_m`…`max_height_m`) and hair heights above the
+//!    crown (0–`max_hair_top_m`): `E = mean_j min(|w_mesh(j + h₀) − w_bust(j)|, cap)`, bins
+//!    below the mesh's bottom counted with a fixed penalty (a head-only mesh has no
+//!    shoulders). The `scales_per_up` best local minima of `E` per up direction are kept.
+//! 5. **Verification by ICP**: each kept (up, scale, hair height) with both facings `±` (the
+//!    third axis) starts a similarity ICP (point-to-plane, the closest `icp_keep` share of the
+//!    pairs: hair and clothes are outliers) of samples of the faces inside the template's box
+//!    onto the bust. The **face score** of the result is the mean over the bust's face
+//!    vertices ([`BustRef::face_vertices`]) of `exp(−d²/2σ²)`, `d` the distance to the
+//!    tangent plane of the nearest aligned sample (0 when none is within 2 cm), `σ` =
+//!    `face_sigma_m`: the nose, lips and chin match only in the right frame. The best score
+//!    wins; below `min_face_score` the mesh is not a head seen from the front
+//!    ([`AlignError::NotAHead`]).
+//!
+//! The result's crop height is the template's bottom minus `crop_margin_m`: below it lie
+//! torso, arms and legs, which the bust does not model and which must not reach ICP or Ω.
+
+use glam::{DMat3, DQuat, DVec3, Vec3};
+use hair_mesh::TriMesh;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+
+use crate::AlignError;
+use crate::align::{BustRef, Trim, icp_with, point_to_plane_step};
+use crate::similarity::Similarity;
+
+/// Default number of area samples for the profile and the symmetry.
+pub const DEFAULT_SAMPLES: usize = 16_000;
+/// Default number of samples of the faces inside the template's box per ICP hypothesis.
+pub const DEFAULT_ICP_SAMPLES: usize = 3_000;
+/// Default smallest piece area kept, relative to the largest piece.
+pub const DEFAULT_MIN_PIECE_SHARE: f32 = 0.02;
+/// Default smallest mesh height considered (metres): a head without neck.
+pub const DEFAULT_MIN_HEIGHT_M: f32 = 0.2;
+/// Default largest mesh height considered (metres): a tall full body with raised hair.
+pub const DEFAULT_MAX_HEIGHT_M: f32 = 2.3;
+/// Default largest hair height above the crown (metres): a high bun or spikes.
+pub const DEFAULT_MAX_HAIR_TOP_M: f32 = 0.2;
+/// Default scale hypotheses kept per up direction.
+pub const DEFAULT_SCALES_PER_UP: usize = 3;
+/// Default ICP iterations per hypothesis.
+pub const DEFAULT_ICP_ITERATIONS: usize = 12;
+/// Default share of the closest ICP pairs kept.
+pub const DEFAULT_ICP_KEEP: f32 = 0.5;
+/// Default width of the face score's kernel (metres).
+pub const DEFAULT_FACE_SIGMA_M: f32 = 0.003;
+/// Default smallest face score of a head.
+pub const DEFAULT_MIN_FACE_SCORE: f32 = 0.35;
+/// Default crop margin below the template's bottom (metres).
+pub const DEFAULT_CROP_MARGIN_M: f32 = 0.04;
+
+/// Height bin of the width profiles (metres).
+const BIN_M: f64 = 0.01;
+/// Number of log-spaced scales searched.
+const SCALE_STEPS: usize = 96;
+/// Cap of a bin's width error (metres).
+const PROFILE_CAP_M: f64 = 0.06;
+/// Error of a template bin that lies below the mesh's bottom, in units of the cap.
+const MISSING_PENALTY: f64 = 0.35;
+/// A face vertex with no aligned sample within this distance scores 0 (metres).
+const FACE_GATE_M: f32 = 0.02;
+
+/// Options of [`canonical_frame`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct CanonicalOptions {
+    /// Area samples of the whole mesh ([`DEFAULT_SAMPLES`]).
+    pub samples: usize,
+    /// Samples of the faces inside the template's box per hypothesis ([`DEFAULT_ICP_SAMPLES`]).
+    pub icp_samples: usize,
+    /// Smallest kept piece area relative to the largest ([`DEFAULT_MIN_PIECE_SHARE`]).
+    pub min_piece_share: f32,
+    /// Smallest mesh height considered ([`DEFAULT_MIN_HEIGHT_M`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub min_height_m: f32,
+    /// Largest mesh height considered ([`DEFAULT_MAX_HEIGHT_M`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub max_height_m: f32,
+    /// Largest hair height above the crown ([`DEFAULT_MAX_HAIR_TOP_M`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub max_hair_top_m: f32,
+    /// Scale hypotheses kept per up direction ([`DEFAULT_SCALES_PER_UP`]).
+    pub scales_per_up: usize,
+    /// ICP iterations per hypothesis ([`DEFAULT_ICP_ITERATIONS`]).
+    pub icp_iterations: usize,
+    /// Share of the closest ICP pairs kept ([`DEFAULT_ICP_KEEP`]).
+    pub icp_keep: f32,
+    /// Kernel width of the face score ([`DEFAULT_FACE_SIGMA_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub face_sigma_m: f32,
+    /// Smallest face score of a head ([`DEFAULT_MIN_FACE_SCORE`]).
+    pub min_face_score: f32,
+    /// Crop margin below the template's bottom ([`DEFAULT_CROP_MARGIN_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub crop_margin_m: f32,
+}
+
+impl Default for CanonicalOptions {
+    fn default() -> Self {
+        CanonicalOptions {
+            samples: DEFAULT_SAMPLES,
+            icp_samples: DEFAULT_ICP_SAMPLES,
+            min_piece_share: DEFAULT_MIN_PIECE_SHARE,
+            min_height_m: DEFAULT_MIN_HEIGHT_M,
+            max_height_m: DEFAULT_MAX_HEIGHT_M,
+            max_hair_top_m: DEFAULT_MAX_HAIR_TOP_M,
+            scales_per_up: DEFAULT_SCALES_PER_UP,
+            icp_iterations: DEFAULT_ICP_ITERATIONS,
+            icp_keep: DEFAULT_ICP_KEEP,
+            face_sigma_m: DEFAULT_FACE_SIGMA_M,
+            min_face_score: DEFAULT_MIN_FACE_SCORE,
+            crop_margin_m: DEFAULT_CROP_MARGIN_M,
+        }
+    }
+}
+
+impl CanonicalOptions {
+    /// Sets [`CanonicalOptions::min_face_score`].
+    pub fn with_min_face_score(mut self, v: f32) -> Self {
+        self.min_face_score = v;
+        self
+    }
+    /// Sets [`CanonicalOptions::crop_margin_m`] (metres).
+    pub fn with_crop_margin_m(mut self, v: f32) -> Self {
+        self.crop_margin_m = v;
+        self
+    }
+
+    fn validate(&self) -> Result<(), AlignError> {
+        let bad = |name: &'static str, value: f64, expected: &'static str| {
+            Err(AlignError::InvalidOption {
+                name,
+                value: value.to_string(),
+                expected,
+            })
+        };
+        if self.samples < 500 {
+            return bad("canonical.samples", self.samples as f64, "at least 500");
+        }
+        if self.icp_samples < 200 {
+            return bad(
+                "canonical.icp_samples",
+                self.icp_samples as f64,
+                "at least 200",
+            );
+        }
+        if !(self.min_height_m > 0.0 && self.max_height_m > self.min_height_m) {
+            return bad(
+                "canonical.max_height_m",
+                self.max_height_m as f64,
+                "min_height_m > 0 and max_height_m > min_height_m (metres)",
+            );
+        }
+        if !(0.0..=1.0).contains(&self.min_piece_share) {
+            return bad(
+                "canonical.min_piece_share",
+                self.min_piece_share as f64,
+                "a share in [0, 1]",
+            );
+        }
+        if !(self.icp_keep > 0.05 && self.icp_keep <= 1.0) {
+            return bad(
+                "canonical.icp_keep",
+                self.icp_keep as f64,
+                "a share in (0.05, 1]",
+            );
+        }
+        if !(self.face_sigma_m > 0.0 && self.face_sigma_m.is_finite()) {
+            return bad(
+                "canonical.face_sigma_m",
+                self.face_sigma_m as f64,
+                "a positive length in metres",
+            );
+        }
+        if !(self.max_hair_top_m >= 0.0 && self.crop_margin_m >= 0.0) {
+            return bad(
+                "canonical.max_hair_top_m",
+                self.max_hair_top_m as f64,
+                "non-negative lengths in metres (also crop_margin_m)",
+            );
+        }
+        Ok(())
+    }
+}
+
+/// How much of a body the mesh holds, judged by how far it reaches below the chin after the
+/// canonical alignment (in head heights `h` = crown − chin of the template).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyExtent {
+    /// Ends above `chin − 0.6 h` (a head with its neck).
+    Head,
+    /// Ends above `chin − 1.8 h` (head and shoulders).
+    Bust,
+    /// Ends above `chin − 4 h` (down to the waist or hips).
+    HalfBody,
+    /// Reaches further down.
+    FullBody,
+}
+
+/// The frame [`canonical_frame`] found.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CanonicalFrame {
+    /// Input frame → coarse bust frame (the ICP result of the winning hypothesis).
+    pub similarity: Similarity,
+    /// The subject's up direction in the input frame (unit).
+    pub up: Vec3,
+    /// The direction the face looks toward in the input frame (unit).
+    pub facing: Vec3,
+    /// The input axis nearest to `up`, e.g. `+Y`.
+    pub up_axis: String,
+    /// The input axis nearest to `facing`, e.g. `-Z`.
+    pub facing_axis: String,
+    /// Input units per metre (`1 / similarity.scale`).
+    pub units_per_metre: f64,
+    /// The kept mesh's height along `up`.
+    ///
+    /// # Units
+    /// Metres.
+    pub height_m: f64,
+    /// What the mesh holds.
+    pub extent: BodyExtent,
+    /// Bust-frame height below which the mesh is cropped away.
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub crop_below_y_m: f32,
+    /// Pieces ignored as floaters.
+    pub ignored_pieces: usize,
+    /// Their share of the total area, in `[0, 1]`.
+    pub ignored_area_share: f64,
+    /// Face score of the winner, in `[0, 1]`.
+    pub face_score: f64,
+    /// Best face score of a hypothesis with another up or facing direction, in `[0, 1]`.
+    pub runner_up_score: f64,
+    /// Hypotheses verified by ICP.
+    pub hypotheses: usize,
+}
+
+/// An oriented surface sample: position and unit normal (input frame).
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    p: Vec3,
+    n: Vec3,
+}
+
+/// Connected pieces of faces (union-find over shared vertices): per face its piece, per piece
+/// its area.
+fn pieces(mesh: &TriMesh, areas: &[f64]) -> (Vec<u32>, Vec<f64>) {
+    let nv = mesh.vertex_count();
+    let mut parent: Vec<u32> = (0..nv as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            let q = p[x as usize];
+            p[x as usize] = p[q as usize];
+            x = q;
+        }
+        x
+    }
+    for t in mesh.triangles() {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2])] {
+            let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    let mut id = vec![u32::MAX; nv];
+    let mut area: Vec<f64> = Vec::new();
+    let face_piece: Vec<u32> = mesh
+        .triangles()
+        .iter()
+        .zip(areas)
+        .map(|(t, a)| {
+            let r = find(&mut parent, t[0]) as usize;
+            if id[r] == u32::MAX {
+                id[r] = area.len() as u32;
+                area.push(0.0);
+            }
+            area[id[r] as usize] += a;
+            id[r]
+        })
+        .collect();
+    (face_piece, area)
+}
+
+/// `n` samples over the faces with `keep[f]`, in proportion to area: systematic sampling of
+/// the cumulative area (offset ½), each visit placed at the `k`-th point of the R2
+/// low-discrepancy sequence folded into the triangle. Deterministic.
+fn area_samples(
+    mesh: &TriMesh,
+    areas: &[f64],
+    keep: impl Fn(usize) -> bool,
+    n: usize,
+) -> Vec<Sample> {
+    let total: f64 = areas
+        .iter()
+        .enumerate()
+        .filter(|(f, _)| keep(*f))
+        .map(|(_, a)| *a)
+        .sum();
+    if !(total > 0.0) || n == 0 {
+        return Vec::new();
+    }
+    let step = total / n as f64;
+    let (a1, a2) = (0.754_877_666_246_692_7_f64, 0.569_840_290_998_053_3_f64);
+    let mut out = Vec::with_capacity(n);
+    let mut acc = 0.0;
+    let mut next = 0.5 * step;
+    let mut k = 0usize;
+    for (f, a) in areas.iter().enumerate() {
+        if !keep(f) {
+            continue;
+        }
+        acc += a;
+        if acc <= next {
+            continue;
+        }
+        let [p0, p1, p2] = mesh.face_positions(f);
+        let nrm = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        while next < acc && out.len() < n {
+            let (mut u, mut v) = (
+                (0.5 + a1 * k as f64).fract() as f32,
+                (0.5 + a2 * k as f64).fract() as f32,
+            );
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            out.push(Sample {
+                p: p0 + (p1 - p0) * u + (p2 - p0) * v,
+                n: nrm,
+            });
+            k += 1;
+            next += step;
+        }
+    }
+    out
+}
+
+fn tree_of(points: &[Vec3]) -> Option<ImmutableKdTree<f32, 3>> {
+    let pts: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
+    ImmutableKdTree::<f32, 3>::new_from_slice(&pts).ok()
+}
+
+fn nearest(tree: &ImmutableKdTree<f32, 3>, q: Vec3) -> (usize, f32) {
+    let r = tree
+        .query(&q.to_array())
+        .nearest_one::<SquaredEuclidean<f32>>()
+        .execute();
+    (r.item as usize, r.distance.sqrt())
+}
+
+/// Mirror-symmetry score of `points` about a plane normal to `axis` (unit) and the plane's
+/// offset along `axis`: see the module docs, step 3.
+fn symmetry(points: &[Vec3], tree: &ImmutableKdTree<f32, 3>, axis: Vec3, rms: f64) -> (f64, f64) {
+    let probe: Vec<Vec3> = crate::align::subsample(points, 2000);
+    let mut offset = {
+        let mut v: Vec<f32> = points.iter().map(|p| p.dot(axis)).collect();
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2] as f64
+    };
+    let mut score = f64::INFINITY;
+    for round in 0..4 {
+        let pairs: Vec<(f32, f64)> = probe
+            .par_iter()
+            .map(|p| {
+                let r = *p - axis * (2.0 * (p.dot(axis) - offset as f32));
+                let (j, d) = nearest(tree, r);
+                (d, 0.5 * (p.dot(axis) + points[j].dot(axis)) as f64)
+            })
+            .collect();
+        let mut ds: Vec<f32> = pairs.iter().map(|x| x.0).collect();
+        ds.sort_by(f32::total_cmp);
+        let med = ds[ds.len() / 2];
+        score = med as f64 / rms.max(1e-12);
+        if round == 3 {
+            break;
+        }
+        // Offset update from the better half of the pairs.
+        let (s, n) = pairs
+            .iter()
+            .filter(|x| x.0 <= med)
+            .fold((0.0, 0usize), |(s, n), x| (s + x.1, n + 1));
+        if n > 0 {
+            offset = s / n as f64;
+        }
+    }
+    (score, offset)
+}
+
+/// Lateral half-width per height bin below `top` (bin `j` covers `[top − (j+1)·b, top − j·b)`
+/// in metres), of points given as `(height below top in metres, |lateral offset| in metres)`:
+/// the 95th percentile of the clipped offsets, `None` for a bin with fewer than 3 points.
+fn profile(depth_offset: &mut [(f64, f64)], bins: usize, clip: f64) -> Vec<Option<f64>> {
+    depth_offset.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = vec![None; bins];
+    let mut i = 0;
+    for (j, slot) in out.iter_mut().enumerate() {
+        let hi = (j + 1) as f64 * BIN_M;
+        let start = i;
+        while i < depth_offset.len() && depth_offset[i].0 < hi {
+            i += 1;
+        }
+        let n = i - start;
+        if n >= 3 {
+            let mut w: Vec<f64> = depth_offset[start..i]
+                .iter()
+                .map(|x| x.1.min(clip))
+                .collect();
+            w.sort_by(f64::total_cmp);
+            *slot = Some(w[((n as f64 * 0.95) as usize).min(n - 1)]);
+        }
+    }
+    out
+}
+
+/// The template's profile error `E(h₀)` of a mesh profile (module docs, step 4).
+fn profile_error(mesh: &[Option<f64>], bust: &[Option<f64>], h0: usize) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for (j, wb) in bust.iter().enumerate() {
+        let Some(wb) = wb else { continue };
+        let e = match mesh.get(j + h0).copied().flatten() {
+            Some(wm) => (wm - wb).abs().min(PROFILE_CAP_M) / PROFILE_CAP_M,
+            None => MISSING_PENALTY,
+        };
+        sum += e;
+        n += 1;
+    }
+    // Hair above the crown must show as hair: bins above the template's top count as missing
+    // when empty (a too-large h₀ slides the template down the mesh for free otherwise).
+    for j in 0..h0 {
+        if mesh.get(j).copied().flatten().is_none() {
+            sum += MISSING_PENALTY;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        f64::INFINITY
+    } else {
+        sum / n as f64
+    }
+}
+
+/// One verified hypothesis.
+#[derive(Clone, Copy, Debug)]
+struct Hypothesis {
+    up: Vec3,
+    facing: Vec3,
+    sim: Similarity,
+    score: f64,
+}
+
+fn axis_name(d: Vec3) -> String {
+    let a = d.abs();
+    let (k, name) = if a.x >= a.y && a.x >= a.z {
+        (d.x, "X")
+    } else if a.y >= a.z {
+        (d.y, "Y")
+    } else {
+        (d.z, "Z")
+    };
+    format!("{}{name}", if k < 0.0 { "-" } else { "+" })
+}
+
+/// Rotation taking `up` to +Y and `facing` to +Z (both unit, orthogonal), +X = up × facing.
+fn rotation_to_bust(up: Vec3, facing: Vec3) -> DQuat {
+    let (u, f) = (up.as_dvec3(), facing.as_dvec3());
+    let l = u.cross(f);
+    // Columns: the images in the input frame of the bust axes; the inverse maps input → bust.
+    DQuat::from_mat3(&DMat3::from_cols(l, u, f).transpose())
+}
+
+/// Face score (module docs, step 5) of samples mapped by `sim`, against `face` (bust frame).
+fn face_score(face: &[Vec3], samples: &[Sample], sim: &Similarity, sigma: f32) -> f64 {
+    if samples.is_empty() || face.is_empty() {
+        return 0.0;
+    }
+    let moved: Vec<Vec3> = samples.iter().map(|s| sim.apply(s.p)).collect();
+    let Some(tree) = tree_of(&moved) else {
+        return 0.0;
+    };
+    let inv2s2 = 1.0 / (2.0 * (sigma as f64).powi(2));
+    let sum: f64 = face
+        .par_iter()
+        .map(|v| {
+            let (j, d) = nearest(&tree, *v);
+            if d > FACE_GATE_M {
+                return 0.0;
+            }
+            let n = sim.rotate(samples[j].n);
+            let pd = ((*v - moved[j]).dot(n) as f64).abs();
+            (-pd * pd * inv2s2).exp()
+        })
+        .sum();
+    sum / face.len() as f64
+}
+
+/// Finds the canonical head frame of `mesh` (any frame, any extent; welded, so that pieces are
+/// connected): see the module docs.
+///
+/// # Errors
+/// [`AlignError::InvalidOption`] for bad options; [`AlignError::NotAHead`] when no hypothesis
+/// reaches `min_face_score` (no face in the mesh: a cube, a chair, a head seen from the back
+/// only), with the best score found.
+pub fn canonical_frame(
+    mesh: &TriMesh,
+    bust: &BustRef,
+    opts: &CanonicalOptions,
+) -> Result<CanonicalFrame, AlignError> {
+    opts.validate()?;
+    let areas = hair_mesh::sampling::face_areas(mesh);
+    let (face_piece, piece_area) = pieces(mesh, &areas);
+    let largest = piece_area.iter().copied().fold(0.0, f64::max);
+    if !(largest > 0.0) {
+        return Err(AlignError::NotAHead {
+            reason: "the mesh has no surface area".into(),
+        });
+    }
+    let keep_piece: Vec<bool> = piece_area
+        .iter()
+        .map(|a| *a >= opts.min_piece_share as f64 * largest)
+        .collect();
+    let total_area: f64 = piece_area.iter().sum();
+    let ignored_area: f64 = piece_area
+        .iter()
+        .zip(&keep_piece)
+        .filter(|(_, k)| !**k)
+        .map(|(a, _)| *a)
+        .sum();
+    let ignored_pieces = keep_piece.iter().filter(|k| !**k).count();
+    let kept_face = |f: usize| keep_piece[face_piece[f] as usize];
+    let samples = area_samples(mesh, &areas, kept_face, opts.samples);
+    let pts: Vec<Vec3> = samples.iter().map(|s| s.p).collect();
+    let Some(tree) = tree_of(&pts) else {
+        return Err(AlignError::NotAHead {
+            reason: "the mesh has too few faces to sample".into(),
+        });
+    };
+    let centre = pts.iter().map(|p| p.as_dvec3()).sum::<DVec3>() / pts.len() as f64;
+    let rms = (pts
+        .iter()
+        .map(|p| (p.as_dvec3() - centre).length_squared())
+        .sum::<f64>()
+        / pts.len() as f64)
+        .sqrt();
+
+    // The bust's own samples and profile (bust frame: +Y up, x lateral, symmetric about x = 0).
+    let bust_areas = hair_mesh::sampling::face_areas(&bust.mesh);
+    let bust_samples = area_samples(&bust.mesh, &bust_areas, |_| true, opts.samples);
+    let (blo, bhi) = bust.mesh.bounding_box();
+    let bust_top = bhi.y as f64;
+    let bust_height = (bhi.y - blo.y) as f64;
+    let clip = (blo.x.abs().max(bhi.x.abs())) as f64;
+    let bust_bins = (bust_height / BIN_M).ceil() as usize;
+    let mut bust_do: Vec<(f64, f64)> = bust_samples
+        .iter()
+        .map(|s| (bust_top - s.p.y as f64, (s.p.x as f64).abs()))
+        .collect();
+    let bust_profile = profile(&mut bust_do, bust_bins, clip);
+    // The template's head (top 0.25 m) depth centre, where the mesh's is matched to it.
+    let head_band = 0.25f64;
+    let bust_head_z = {
+        let (s, n) = bust_samples
+            .iter()
+            .filter(|s| bust_top - (s.p.y as f64) < head_band)
+            .fold((0.0, 0usize), |(s, n), x| (s + x.p.z as f64, n + 1));
+        s / n.max(1) as f64
+    };
+    let face_pts: Vec<Vec3> = bust
+        .face_vertices()
+        .iter()
+        .map(|&i| bust.mesh.positions()[i as usize])
+        .collect();
+    let face_normals: Vec<Vec3> = face_pts
+        .iter()
+        .map(|v| {
+            let c = bust.query().closest_point(*v);
+            let [a, b, cc] = bust.mesh.face_positions(c.face as usize);
+            (b - a).cross(cc - a).normalize_or_zero()
+        })
+        .collect();
+
+    // Lateral axis candidates, most symmetric first.
+    let axes = [Vec3::X, Vec3::Y, Vec3::Z];
+    let mut lateral: Vec<(f64, usize, f64)> = axes
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            let (s, off) = symmetry(&pts, &tree, *a, rms);
+            (s, k, off)
+        })
+        .collect();
+    lateral.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+
+    let hair_bins = (opts.max_hair_top_m as f64 / BIN_M).round() as usize;
+    let mut best: Option<Hypothesis> = None;
+    let mut all: Vec<Hypothesis> = Vec::new();
+    for (rank, &(_, lat, offset)) in lateral.iter().enumerate() {
+        // The most symmetric axis is verified first; the others only when it found no face.
+        if rank > 0 && best.is_some_and(|b| b.score >= opts.min_face_score as f64) {
+            break;
+        }
+        let l = axes[lat];
+        let others: Vec<Vec3> = axes
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != lat)
+            .map(|(_, a)| *a)
+            .collect();
+        let ups = [others[0], -others[0], others[1], -others[1]];
+        let hyps: Vec<(Vec3, Vec3, f64, usize)> = ups
+            .par_iter()
+            .flat_map_iter(|&up| {
+                let depth_axis = if up.abs() == others[0] {
+                    others[1]
+                } else {
+                    others[0]
+                };
+                let heights: Vec<f64> = pts.iter().map(|p| p.dot(up) as f64).collect();
+                let top = heights.iter().copied().fold(f64::MIN, f64::max);
+                let bottom = heights.iter().copied().fold(f64::MAX, f64::min);
+                let h_units = (top - bottom).max(1e-12);
+                let lat_off: Vec<f64> = pts
+                    .iter()
+                    .map(|p| (p.dot(l) as f64 - offset).abs())
+                    .collect();
+                let (s0, s1) = (
+                    opts.min_height_m as f64 / h_units,
+                    opts.max_height_m as f64 / h_units,
+                );
+                let mut curve: Vec<(f64, f64, usize)> = (0..SCALE_STEPS)
+                    .map(|i| {
+                        let s = s0 * (s1 / s0).powf(i as f64 / (SCALE_STEPS - 1) as f64);
+                        let bins = bust_bins + hair_bins + 1;
+                        let mut dof: Vec<(f64, f64)> = heights
+                            .iter()
+                            .zip(&lat_off)
+                            .map(|(h, o)| ((top - h) * s, o * s))
+                            .filter(|(d, _)| *d < bins as f64 * BIN_M)
+                            .collect();
+                        let prof = profile(&mut dof, bins, clip);
+                        let (e, h0) = (0..=hair_bins)
+                            .map(|h0| (profile_error(&prof, &bust_profile, h0), h0))
+                            .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
+                        (s, e, h0)
+                    })
+                    .collect();
+                // Local minima of E over the scale grid, best first.
+                let mut minima: Vec<(f64, f64, usize)> = (0..curve.len())
+                    .filter(|&i| {
+                        let e = curve[i].1;
+                        (i == 0 || curve[i - 1].1 >= e)
+                            && (i + 1 == curve.len() || curve[i + 1].1 > e)
+                    })
+                    .map(|i| curve[i])
+                    .collect();
+                minima.sort_by(|a, b| a.1.total_cmp(&b.1));
+                minima.truncate(opts.scales_per_up.max(1));
+                curve.clear();
+                minima
+                    .into_iter()
+                    .flat_map(move |(s, _, h0)| {
+                        [depth_axis, -depth_axis]
+                            .into_iter()
+                            .map(move |f| (up, f, s, h0))
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let verified: Vec<Hypothesis> = hyps
+            .par_iter()
+            .map(|&(up, facing, s, h0)| {
+                verify(
+                    mesh,
+                    &areas,
+                    &kept_face,
+                    &pts,
+                    up,
+                    facing,
+                    l,
+                    offset,
+                    s,
+                    h0,
+                    bust,
+                    bust_top,
+                    bust_head_z,
+                    &face_pts,
+                    &face_normals,
+                    opts,
+                )
+            })
+            .collect();
+        if std::env::var_os("HAIRGEN_CANON_DEBUG").is_some() {
+            for (h, v) in hyps.iter().zip(&verified) {
+                eprintln!(
+                    "  up {:?} facing {:?} s {:.4} h0 {} -> score {:.3} scale {:.4}",
+                    h.0, h.1, h.2, h.3, v.score, v.sim.scale
+                );
+            }
+        }
+        for h in verified {
+            if best.is_none_or(|b| h.score > b.score) {
+                best = Some(h);
+            }
+            all.push(h);
+        }
+    }
+    let hypotheses = all.len();
+    let Some(best) = best.filter(|b| b.score >= opts.min_face_score as f64) else {
+        return Err(AlignError::NotAHead {
+            reason: format!(
+                "no face found in any frame: the best of {hypotheses} up/facing/scale hypotheses matches the bust's face with a score of {:.2} (need {:.2}); is it a person's head seen from the front?",
+                best.map_or(0.0, |b| b.score),
+                opts.min_face_score
+            ),
+        });
+    };
+    let runner_up_score = all
+        .iter()
+        .filter(|h| h.up.dot(best.up) < 0.9 || h.facing.dot(best.facing) < 0.9)
+        .map(|h| h.score)
+        .fold(0.0, f64::max);
+    // Height and extent of the kept mesh in the found frame.
+    let (lo_y, hi_y) = pts.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+        let y = best.sim.apply(*p).y as f64;
+        (lo.min(y), hi.max(y))
+    });
+    let l = &bust.landmarks;
+    let chin = l
+        .chin
+        .map(|c| c.y as f64)
+        .unwrap_or(0.5 * (l.left_eye.y + l.right_eye.y) as f64 - 1.2 * l.ipd() as f64);
+    let head_h = (bust_top - chin).max(1e-6);
+    let extent = if lo_y > chin - 0.6 * head_h {
+        BodyExtent::Head
+    } else if lo_y > chin - 1.8 * head_h {
+        BodyExtent::Bust
+    } else if lo_y > chin - 4.0 * head_h {
+        BodyExtent::HalfBody
+    } else {
+        BodyExtent::FullBody
+    };
+    Ok(CanonicalFrame {
+        similarity: best.sim,
+        up: best.up,
+        facing: best.facing,
+        up_axis: axis_name(best.up),
+        facing_axis: axis_name(best.facing),
+        units_per_metre: 1.0 / best.sim.scale,
+        height_m: hi_y - lo_y,
+        extent,
+        crop_below_y_m: blo.y - opts.crop_margin_m,
+        ignored_pieces,
+        ignored_area_share: ignored_area / total_area.max(1e-300),
+        face_score: best.score,
+        runner_up_score,
+        hypotheses,
+    })
+}
+
+/// Refines `sim` (input → bust) by ICP from the bust's side: each face vertex `v` (normal
+/// `n`) pairs with the aligned sample nearest to it, and the samples move onto the planes of
+/// their vertices (point-to-plane, similarity). Pairs beyond [`FACE_GATE_M`] and the farthest
+/// fifth (a beard, bangs over the forehead) are dropped. The face is skin in every extent, so
+/// hair and clothes never enter these pairs.
+fn face_icp(
+    face: &[Vec3],
+    normals: &[Vec3],
+    samples: &[Sample],
+    mut sim: Similarity,
+    iterations: usize,
+) -> Similarity {
+    let pts: Vec<Vec3> = samples.iter().map(|s| s.p).collect();
+    let Some(tree) = tree_of(&pts) else {
+        return sim;
+    };
+    for _ in 0..iterations {
+        let inv = sim.inverse();
+        let mut pairs: Vec<(f32, DVec3, DVec3, DVec3)> = face
+            .par_iter()
+            .zip(normals)
+            .filter_map(|(v, n)| {
+                let (j, _) = nearest(&tree, inv.apply(*v));
+                let x = sim.apply(pts[j]);
+                let d = (x - *v).length();
+                (d < FACE_GATE_M && *n != Vec3::ZERO)
+                    .then(|| (d, x.as_dvec3(), v.as_dvec3(), n.as_dvec3()))
+            })
+            .collect();
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pairs.truncate((pairs.len() * 4).div_ceil(5));
+        let p: Vec<(DVec3, DVec3, DVec3)> = pairs.iter().map(|x| (x.1, x.2, x.3)).collect();
+        let Some((upd, converged)) = point_to_plane_step(&p) else {
+            break;
+        };
+        sim = upd.after(&sim);
+        if converged {
+            break;
+        }
+    }
+    sim
+}
+
+/// Starts one hypothesis (up, facing, scale `s` metres per unit, hair height `h0` bins) at the
+/// template, runs the trimmed ICP on samples of the faces inside the template's box and scores
+/// the face.
+#[allow(clippy::too_many_arguments)] // private: the hypothesis and the shared precomputations
+fn verify(
+    mesh: &TriMesh,
+    areas: &[f64],
+    kept_face: &(dyn Fn(usize) -> bool + Sync),
+    pts: &[Vec3],
+    up: Vec3,
+    facing: Vec3,
+    lateral: Vec3,
+    lateral_offset: f64,
+    s: f64,
+    h0: usize,
+    bust: &BustRef,
+    bust_top: f64,
+    bust_head_z: f64,
+    face_pts: &[Vec3],
+    face_normals: &[Vec3],
+    opts: &CanonicalOptions,
+) -> Hypothesis {
+    let rot = rotation_to_bust(up, facing);
+    let top = pts
+        .iter()
+        .map(|p| p.dot(up) as f64)
+        .fold(f64::MIN, f64::max);
+    let crown = top - h0 as f64 * BIN_M / s;
+    // Depth centre of the mesh's head band.
+    let (zs, zn) = pts
+        .iter()
+        .filter(|p| {
+            let h = p.dot(up) as f64;
+            h <= crown && (crown - h) * s < 0.25
+        })
+        .fold((0.0, 0usize), |(a, n), p| (a + p.dot(facing) as f64, n + 1));
+    let z_centre = if zn > 0 { zs / zn as f64 } else { 0.0 };
+    // The similarity: rotate, scale, then translate so that the lateral symmetry plane goes to
+    // x = 0, the crown to the template's top and the head band's depth centre to the
+    // template's.
+    // (lateral, up, facing) are orthonormal input axes: the point with those coordinates.
+    let p_in =
+        lateral.as_dvec3() * lateral_offset + up.as_dvec3() * crown + facing.as_dvec3() * z_centre;
+    let target = DVec3::new(0.0, bust_top, bust_head_z);
+    let start = Similarity::new(s, rot, target - rot * p_in * s);
+    // Samples of the faces that land inside the template's box (with a margin).
+    let (blo, bhi) = bust.mesh.bounding_box();
+    let pad = Vec3::splat(0.05);
+    let (blo, bhi) = (blo - pad, bhi + pad);
+    let inside = |f: usize| {
+        if !kept_face(f) {
+            return false;
+        }
+        let [a, b, c] = mesh.face_positions(f);
+        let m = start.apply((a + b + c) / 3.0);
+        m.cmpge(blo).all() && m.cmple(bhi).all()
+    };
+    let local = area_samples(mesh, areas, inside, opts.icp_samples);
+    if local.len() < 50 {
+        return Hypothesis {
+            up,
+            facing,
+            sim: start,
+            score: 0.0,
+        };
+    }
+    let lp: Vec<Vec3> = local.iter().map(|x| x.p).collect();
+    let trim = Trim::Quantile {
+        share: opts.icp_keep as f64,
+        min: 0.002,
+    };
+    let sim = icp_with(&lp, bust.query(), start, opts.icp_iterations, trim, 0.004).sim;
+    let _ = face_normals;
+    let score = face_score(face_pts, &local, &sim, opts.face_sigma_m);
+    Hypothesis {
+        up,
+        facing,
+        sim,
+        score,
+    }
+}
+
+/// The faces of `mesh` with every corner at or above `min_y` (bust frame), with their vertices
+/// (attributes kept, texture shared), and per kept vertex its index in `mesh`.
+///
+/// # Errors
+/// [`AlignError::NotAHead`] when no face is left.
+pub fn crop_below(mesh: &TriMesh, min_y: f32) -> Result<(TriMesh, Vec<u32>), AlignError> {
+    let p = mesh.positions();
+    let keep_v: Vec<bool> = p.iter().map(|q| q.y >= min_y).collect();
+    let mut new_of = vec![u32::MAX; p.len()];
+    let mut old_of: Vec<u32> = Vec::new();
+    let mut tris: Vec<[u32; 3]> = Vec::new();
+    for t in mesh.triangles() {
+        if t.iter().all(|&i| keep_v[i as usize]) {
+            tris.push(t.map(|i| {
+                let i = i as usize;
+                if new_of[i] == u32::MAX {
+                    new_of[i] = old_of.len() as u32;
+                    old_of.push(i as u32);
+                }
+                new_of[i]
+            }));
+        }
+    }
+    if tris.is_empty() {
+        return Err(AlignError::NotAHead {
+            reason: format!("nothing of the mesh lies above the crop height {min_y} m"),
+        });
+    }
+    let pick = |v: &[Vec3]| old_of.iter().map(|&i| v[i as usize]).collect::<Vec<_>>();
+    let attributes = hair_mesh::VertexAttributes {
+        normals: mesh.normals().map(pick),
+        colors: mesh
+            .colors()
+            .map(|c| old_of.iter().map(|&i| c[i as usize]).collect()),
+        uvs: mesh
+            .uvs()
+            .map(|u| old_of.iter().map(|&i| u[i as usize]).collect()),
+        texture: mesh.texture().cloned(),
+    };
+    let (out, _) =
+        TriMesh::with_attributes(pick(p), tris, attributes, hair_mesh::Validation::Clean)
+            .map_err(|e| AlignError::Mesh(format!("crop: {e}")))?;
+    // `Clean` may drop degenerate faces but keeps every vertex in order.
+    Ok((out, old_of))
+}

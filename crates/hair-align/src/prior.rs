@@ -1,0 +1,226 @@
+//! The scalp prior: which hair-coloured surface is hair.
+//!
+//! Colour alone cannot tell hair from a beard, eyebrows, eyelashes, a dark collar or shirt, or a
+//! dark background blob: they all have the hair's colour. Hair grows from the scalp and hangs
+//! from it, so on the aligned mesh (bust frame) hair is the hair-coloured surface **connected
+//! to the scalp** through hair-coloured surface, and not lying flat on the skin where the bust
+//! grows a beard or wears a shirt:
+//!
+//! 1. Every bust face gets a **zone** from its centroid `c` and the bust's landmarks (eyes `e`
+//!    (midpoint), IPD `i`, chin `k`): *scalp* (within 2 mm of the scalp patch), *beard*
+//!    (`c.y < e.y − ½ i`, `c.y > k.y − 0.12 m`, `c.z > e.z − i`: cheeks, lips, chin and the
+//!    front of the neck), *torso* (`c.y < k.y − 0.06 m`), else *skin*.
+//! 2. Each mesh vertex finds its closest bust point (zone of that face, distance `d`); below
+//!    the bust's bottom (+2 cm) the bust is extended as a vertical prism: the zone is *torso*
+//!    and `d` the horizontal distance to the bust's surface samples in its bottom 2 cm.
+//! 3. **Blocked**: hair-coloured vertices lying on the skin in the beard zone (`d <
+//!    beard_hug_m`) or on the torso (`d < torso_hug_m`): a beard and a shirt cover the skin
+//!    closely; hair that falls over the shoulders or frames the face stands off it.
+//! 4. **Seeds**: unblocked hair-coloured vertices whose closest bust point is in the scalp
+//!    zone within `seed_distance_m`.
+//! 5. **Growth**: a flood over mesh edges between unblocked hair-coloured vertices from the
+//!    seeds. The reached vertices are the hair; the other hair-coloured vertices are excluded
+//!    and counted by reason (blocked as beard, blocked as torso/shirt, not connected to the
+//!    scalp: eyebrows, floaters, background blobs).
+
+use glam::Vec3;
+use hair_mesh::{MeshQuery, TriMesh};
+use rayon::prelude::*;
+
+use crate::AlignError;
+use crate::align::BustRef;
+
+/// Default distance within which a hair-coloured vertex above the scalp seeds the growth
+/// (metres, bust frame).
+pub const DEFAULT_SEED_DISTANCE_M: f32 = 0.12;
+/// Default thickness of a beard over the skin (metres, bust frame).
+pub const DEFAULT_BEARD_HUG_M: f32 = 0.02;
+/// Default thickness of a shirt over the skin (metres, bust frame).
+pub const DEFAULT_TORSO_HUG_M: f32 = 0.015;
+
+/// Options of [`scalp_prior`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ScalpPriorOptions {
+    /// Seed distance above the scalp ([`DEFAULT_SEED_DISTANCE_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub seed_distance_m: f32,
+    /// Beard thickness ([`DEFAULT_BEARD_HUG_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub beard_hug_m: f32,
+    /// Shirt thickness ([`DEFAULT_TORSO_HUG_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub torso_hug_m: f32,
+}
+
+impl Default for ScalpPriorOptions {
+    fn default() -> Self {
+        ScalpPriorOptions {
+            seed_distance_m: DEFAULT_SEED_DISTANCE_M,
+            beard_hug_m: DEFAULT_BEARD_HUG_M,
+            torso_hug_m: DEFAULT_TORSO_HUG_M,
+        }
+    }
+}
+
+/// What [`scalp_prior`] kept and dropped (vertex counts of the welded, aligned mesh).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScalpPriorReport {
+    /// Hair-coloured vertices (the colour step's hair).
+    pub coloured: usize,
+    /// Seeds above the scalp.
+    pub seeds: usize,
+    /// Kept as hair.
+    pub hair: usize,
+    /// Excluded: on the skin of the beard zone.
+    pub beard: usize,
+    /// Excluded: on the torso (shirt, collar).
+    pub torso: usize,
+    /// Excluded: not connected to the scalp (eyebrows, floaters, background).
+    pub unconnected: usize,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Zone {
+    Scalp,
+    Beard,
+    Torso,
+    Skin,
+}
+
+fn bust_zones(bust: &BustRef) -> Vec<Zone> {
+    let scalp_q = MeshQuery::new(&bust.scalp_patch);
+    let l = &bust.landmarks;
+    let ipd = l.ipd();
+    let eyes = 0.5 * (l.left_eye + l.right_eye);
+    let chin_y = l.chin.map_or(eyes.y - 1.7 * ipd, |c| c.y);
+    let m = &bust.mesh;
+    (0..m.face_count())
+        .into_par_iter()
+        .map(|f| {
+            let [a, b, c] = m.face_positions(f);
+            let p = (a + b + c) / 3.0;
+            if scalp_q.closest_point_within(p, 0.002).is_some() {
+                Zone::Scalp
+            } else if p.y < eyes.y - 0.5 * ipd && p.y > chin_y - 0.12 && p.z > eyes.z - ipd {
+                Zone::Beard
+            } else if p.y < chin_y - 0.06 {
+                Zone::Torso
+            } else {
+                Zone::Skin
+            }
+        })
+        .collect()
+}
+
+/// Hair on `aligned` (a welded mesh in the bust frame) from its hair-coloured vertices
+/// `coloured` (see the module docs). Returns the hair flag per vertex and the report.
+///
+/// # Errors
+/// [`AlignError::Mismatch`] when `coloured` is not per vertex of `aligned`.
+pub fn scalp_prior(
+    aligned: &TriMesh,
+    coloured: &[bool],
+    bust: &BustRef,
+    opts: &ScalpPriorOptions,
+) -> Result<(Vec<bool>, ScalpPriorReport), AlignError> {
+    let nv = aligned.vertex_count();
+    if coloured.len() != nv {
+        return Err(AlignError::Mismatch {
+            region_vertices: coloured.len(),
+            mesh_vertices: nv,
+        });
+    }
+    let zones = bust_zones(bust);
+    let (blo, _) = bust.mesh.bounding_box();
+    let prism_top = blo.y + 0.02;
+    // The bust's bottom band, for the prism extension (x, z only).
+    let band: Vec<[f32; 2]> = bust
+        .mesh
+        .positions()
+        .iter()
+        .filter(|p| p.y < prism_top)
+        .map(|p| [p.x, p.z])
+        .collect();
+    let q = bust.query();
+    let p = aligned.positions();
+    let reach = opts
+        .seed_distance_m
+        .max(opts.beard_hug_m)
+        .max(opts.torso_hug_m);
+    // Per coloured vertex: (zone, distance); others are not needed.
+    let near: Vec<Option<(Zone, f32)>> = (0..nv)
+        .into_par_iter()
+        .map(|i| {
+            if !coloured[i] {
+                return None;
+            }
+            let v = p[i];
+            if v.y < prism_top && !band.is_empty() {
+                let d = band
+                    .iter()
+                    .map(|b| ((v.x - b[0]).powi(2) + (v.z - b[1]).powi(2)).sqrt())
+                    .fold(f32::MAX, f32::min);
+                return Some((Zone::Torso, d));
+            }
+            Some(match q.closest_point_within(v, reach) {
+                Some(c) => (zones[c.face as usize], c.distance),
+                None => (Zone::Skin, f32::INFINITY),
+            })
+        })
+        .collect();
+    let mut report = ScalpPriorReport {
+        coloured: coloured.iter().filter(|c| **c).count(),
+        ..ScalpPriorReport::default()
+    };
+    let blocked = |i: usize| match near[i] {
+        Some((Zone::Beard, d)) => d < opts.beard_hug_m,
+        Some((Zone::Torso, d)) => d < opts.torso_hug_m,
+        _ => false,
+    };
+    let open: Vec<bool> = (0..nv).map(|i| coloured[i] && !blocked(i)).collect();
+    let mut hair = vec![false; nv];
+    let mut stack: Vec<u32> = Vec::new();
+    for i in 0..nv {
+        if open[i] && matches!(near[i], Some((Zone::Scalp, d)) if d <= opts.seed_distance_m) {
+            hair[i] = true;
+            stack.push(i as u32);
+        }
+    }
+    report.seeds = stack.len();
+    let adj = hair_mesh::topology::vertex_neighbors(aligned);
+    while let Some(i) = stack.pop() {
+        for &j in adj.row(i as usize) {
+            let j = j as usize;
+            if open[j] && !hair[j] {
+                hair[j] = true;
+                stack.push(j as u32);
+            }
+        }
+    }
+    for i in 0..nv {
+        if !coloured[i] || hair[i] {
+            continue;
+        }
+        match near[i] {
+            Some((Zone::Beard, d)) if d < opts.beard_hug_m => report.beard += 1,
+            Some((Zone::Torso, d)) if d < opts.torso_hug_m => report.torso += 1,
+            _ => report.unconnected += 1,
+        }
+    }
+    report.hair = hair.iter().filter(|h| **h).count();
+    Ok((hair, report))
+}
+
+/// Whether `p` (bust frame) lies below the bust's bottom band, where [`scalp_prior`] extends
+/// the bust as a vertical prism.
+pub fn below_bust(bust: &BustRef, p: Vec3) -> bool {
+    p.y < bust.mesh.bounding_box().0.y + 0.02
+}

@@ -1,0 +1,93 @@
+//! The canonical head frame on meshes written in the frames image-to-3D models use.
+
+mod common;
+
+use common::*;
+use glam::{DMat3, DQuat, DVec3};
+use hair_align::{CanonicalOptions, Similarity, canonical_frame};
+
+/// `p_input = s·R·p_bust + t` for a convention given by where the bust's up (+Y) and facing
+/// (+Z) go in the input frame, a tilt (degrees, about a fixed oblique axis), a scale and an
+/// offset.
+pub fn convention(
+    up: DVec3,
+    facing: DVec3,
+    tilt_deg: f64,
+    scale: f64,
+    offset: DVec3,
+) -> Similarity {
+    let lateral = up.cross(facing);
+    let r = DQuat::from_mat3(&DMat3::from_cols(lateral, up, facing));
+    let tilt = DQuat::from_axis_angle(
+        DVec3::new(0.6, 0.3, 0.74).normalize(),
+        tilt_deg.to_radians(),
+    );
+    Similarity::new(scale, tilt * r, offset)
+}
+
+#[test]
+fn finds_the_frame_of_every_convention() {
+    let bust = bust();
+    let full = fixture_full("ponytail");
+    let (welded, _) = hair_mesh::topology::weld_vertices(&full, 1e-6).expect("weld");
+    let cases = [
+        ("y_up_face_pz", DVec3::Y, DVec3::Z, 0.0, 1.0),
+        ("y_up_face_nz", DVec3::Y, -DVec3::Z, 8.0, 1.0),
+        ("z_up_face_ny", DVec3::Z, -DVec3::Y, 12.0, 100.0),
+        ("z_up_face_px", DVec3::Z, DVec3::X, 6.0, 2.2),
+        ("y_up_face_px", DVec3::Y, DVec3::X, 10.0, 10.0),
+        ("y_up_face_nx", DVec3::Y, -DVec3::X, 15.0, 0.9),
+    ];
+    for (name, up, facing, tilt, scale) in cases {
+        let t = convention(up, facing, tilt, scale, DVec3::new(0.3, -1.0, 2.0) * scale);
+        let moved = t.apply_mesh(&welded);
+        let f = canonical_frame(&moved, &bust, &CanonicalOptions::default()).expect(name);
+        let e = face_rms(&bust, &t, &f.similarity);
+        eprintln!(
+            "{name}: up {} facing {} scale err {:.3} face rms {:.2} mm, score {:.3} runner-up {:.3}, {} hyps, extent {:?}",
+            f.up_axis,
+            f.facing_axis,
+            f.similarity.scale * scale,
+            e * 1e3,
+            f.face_score,
+            f.runner_up_score,
+            f.hypotheses,
+            f.extent
+        );
+    }
+}
+
+#[test]
+fn whole_stage_on_every_convention() {
+    let bust = bust();
+    let full = fixture_full("ponytail");
+    let o = hair_align::FromFullOptions::default()
+        .with_subtract(hair_align::SubtractOptions::default().with_voxel(0.006));
+    let cases = [
+        ("y_up_face_pz", DVec3::Y, DVec3::Z, 0.0, 1.0),
+        ("y_up_face_nz", DVec3::Y, -DVec3::Z, 8.0, 1.0),
+        ("z_up_face_ny", DVec3::Z, -DVec3::Y, 12.0, 100.0),
+        ("z_up_face_px", DVec3::Z, DVec3::X, 6.0, 2.2),
+        ("y_up_face_px", DVec3::Y, DVec3::X, 10.0, 10.0),
+        ("y_up_face_nx", DVec3::Y, -DVec3::X, 15.0, 0.9),
+    ];
+    for (name, up, facing, tilt, scale) in cases {
+        let t = convention(up, facing, tilt, scale, DVec3::new(0.3, -1.0, 2.0) * scale);
+        let moved = t.apply_mesh(&full);
+        let tm = std::time::Instant::now();
+        let f =
+            hair_align::hair_volume_from_full(&moved, &bust, hair_align::LandmarkInput::None, &o)
+                .expect(name);
+        let e = face_rms(&bust, &t, &f.alignment.similarity);
+        let fr = f.frame.as_ref().expect("frame");
+        eprintln!(
+            "{name}: coarse {:.2} mm, final {:.2} mm, vol {:.3} L, prior {:?}, cleanup {:?}, {:.2}s",
+            face_rms(&bust, &t, &fr.similarity) * 1e3,
+            e * 1e3,
+            f.volume.volume_m3 * 1e3,
+            f.prior,
+            f.cleanup,
+            tm.elapsed().as_secs_f32()
+        );
+    }
+}
