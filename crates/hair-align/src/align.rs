@@ -453,9 +453,6 @@ pub(crate) struct IcpResult {
 pub(crate) enum Trim {
     /// Pairs within `max(factor · median distance, min)` (metres).
     Median { factor: f64, min: f64 },
-    /// The closest `share` of the pairs (trimmed ICP with a known overlap), at least `min`
-    /// metres.
-    Quantile { share: f64, min: f64 },
 }
 
 pub(crate) fn subsample(points: &[Vec3], cap: usize) -> Vec<Vec3> {
@@ -498,6 +495,39 @@ pub(crate) fn icp_with(
     trim: Trim,
     inlier_distance: f32,
 ) -> IcpResult {
+    let (sim, it_done) = icp_iterate(src, bust, init, iterations, trim);
+    // Final score.
+    let ds: Vec<f64> = src
+        .par_iter()
+        .map(|p| bust.closest_point(sim.apply(*p)).distance as f64)
+        .collect();
+    let inl: Vec<f64> = ds
+        .iter()
+        .copied()
+        .filter(|d| *d <= inlier_distance as f64)
+        .collect();
+    let rms = if inl.is_empty() {
+        f64::INFINITY
+    } else {
+        (inl.iter().map(|d| d * d).sum::<f64>() / inl.len() as f64).sqrt()
+    };
+    IcpResult {
+        sim,
+        rms,
+        inliers: inl.len(),
+        iterations: it_done,
+    }
+}
+
+/// The iterations of [`icp_with`] without its final score: the transform and the iterations
+/// run.
+pub(crate) fn icp_iterate(
+    src: &[Vec3],
+    bust: &MeshQuery,
+    init: Similarity,
+    iterations: usize,
+    trim: Trim,
+) -> (Similarity, usize) {
     let mut sim = init;
     let mut it_done = 0;
     for _ in 0..iterations {
@@ -522,10 +552,6 @@ pub(crate) fn icp_with(
             Trim::Median { factor, min } => {
                 (factor * ds.get(ds.len() / 2).copied().unwrap_or(0.0)).max(min)
             }
-            Trim::Quantile { share, min } => {
-                let k = ((share.clamp(0.0, 1.0) * ds.len() as f64) as usize).min(ds.len());
-                ds.get(k.saturating_sub(1)).copied().unwrap_or(0.0).max(min)
-            }
         };
         let kept: Vec<&(DVec3, DVec3, DVec3, f64)> = pairs
             .iter()
@@ -543,27 +569,7 @@ pub(crate) fn icp_with(
             break;
         }
     }
-    // Final score.
-    let ds: Vec<f64> = src
-        .par_iter()
-        .map(|p| bust.closest_point(sim.apply(*p)).distance as f64)
-        .collect();
-    let inl: Vec<f64> = ds
-        .iter()
-        .copied()
-        .filter(|d| *d <= inlier_distance as f64)
-        .collect();
-    let rms = if inl.is_empty() {
-        f64::INFINITY
-    } else {
-        (inl.iter().map(|d| d * d).sum::<f64>() / inl.len() as f64).sqrt()
-    };
-    IcpResult {
-        sim,
-        rms,
-        inliers: inl.len(),
-        iterations: it_done,
-    }
+    (sim, it_done)
 }
 
 /// One linearised point-to-plane similarity step on pairs `(x, q, n)` (moving point, target
@@ -571,22 +577,51 @@ pub(crate) fn icp_with(
 /// current transform, and whether it is below the convergence threshold. `None` with fewer
 /// than 7 pairs or a singular system.
 pub(crate) fn point_to_plane_step(pairs: &[(DVec3, DVec3, DVec3)]) -> Option<(Similarity, bool)> {
+    weighted_point_to_plane_step(pairs, None)
+}
+
+/// [`point_to_plane_step`] with a weight per pair (`None` = all 1): minimises
+/// `Σ wᵢ (residualᵢ)²`.
+pub(crate) fn weighted_point_to_plane_step(
+    pairs: &[(DVec3, DVec3, DVec3)],
+    weights: Option<&[f64]>,
+) -> Option<(Similarity, bool)> {
     if pairs.len() < 7 {
         return None;
     }
-    let c = pairs.iter().map(|p| p.0).sum::<DVec3>() / pairs.len() as f64;
+    let w = |i: usize| weights.map_or(1.0, |w| w[i]);
+    let wsum: f64 = (0..pairs.len()).map(w).sum();
+    if !(wsum > 0.0) {
+        return None;
+    }
+    let c = match weights {
+        None => pairs.iter().map(|p| p.0).sum::<DVec3>() / pairs.len() as f64,
+        Some(_) => {
+            pairs
+                .iter()
+                .enumerate()
+                .map(|(i, p)| p.0 * w(i))
+                .sum::<DVec3>()
+                / wsum
+        }
+    };
     let mut ata = nalgebra::SMatrix::<f64, 7, 7>::zeros();
     let mut atb = nalgebra::SVector::<f64, 7>::zeros();
     let mut ext2 = 0.0;
-    for (x, q, n) in pairs {
+    for (i, (x, q, n)) in pairs.iter().enumerate() {
         let r = *x - c;
-        ext2 += r.length_squared();
+        let wi = w(i);
+        ext2 += wi * r.length_squared();
         let cr = r.cross(*n);
         let j = nalgebra::SVector::<f64, 7>::from([cr.x, cr.y, cr.z, n.x, n.y, n.z, r.dot(*n)]);
         let b = -(*x - *q).dot(*n);
-        ata += j * j.transpose();
-        atb += j * b;
+        ata += j * j.transpose() * wi;
+        atb += j * (b * wi);
     }
+    let ext2 = match weights {
+        None => ext2,
+        Some(_) => ext2 * pairs.len() as f64 / wsum,
+    };
     // Tikhonov on the scale and rotation terms, relative to the data's extent.
     let reg = 1e-9 * ext2.max(1e-12);
     for k in 0..7 {
@@ -603,6 +638,51 @@ pub(crate) fn point_to_plane_step(pairs: &[(DVec3, DVec3, DVec3)]) -> Option<(Si
     let extent = (ext2 / pairs.len() as f64).sqrt().max(1e-9);
     let converged = omega.length() < 1e-6 && tau.length() < 1e-6 * extent && sigma.abs() < 1e-6;
     Some((upd, converged))
+}
+
+/// Robust similarity ICP of `src` onto `bust` (point-to-plane, IRLS with Cauchy weights
+/// `w = 1 / (1 + (d/c)²)`, `d` the point-to-plane residual), the kernel width `c` annealed
+/// from `c0` by ×0.7 per iteration down to `c_min` (metres): far points (hair, clothes) weigh
+/// little once near, and the start may be centimetres off. Returns the transform.
+pub(crate) fn icp_robust(
+    src: &[Vec3],
+    bust: &MeshQuery,
+    init: Similarity,
+    iterations: usize,
+    c0: f64,
+    c_min: f64,
+) -> Similarity {
+    let mut sim = init;
+    let mut c = c0;
+    for _ in 0..iterations {
+        let pairs: Vec<(DVec3, DVec3, DVec3)> = src
+            .par_iter()
+            .map(|p| {
+                let x = sim.apply(*p);
+                let cp = bust.closest_point(x);
+                let n = face_normal(bust, cp.face);
+                (x.as_dvec3(), cp.point.as_dvec3(), n.as_dvec3())
+            })
+            .filter(|p| p.2 != DVec3::ZERO)
+            .collect();
+        let inv_c2 = 1.0 / (c * c);
+        let weights: Vec<f64> = pairs
+            .iter()
+            .map(|(x, q, n)| {
+                let d = (*x - *q).dot(*n);
+                1.0 / (1.0 + d * d * inv_c2)
+            })
+            .collect();
+        let Some((upd, converged)) = weighted_point_to_plane_step(&pairs, Some(&weights)) else {
+            break;
+        };
+        sim = upd.after(&sim);
+        if converged && c <= c_min {
+            break;
+        }
+        c = (c * 0.7).max(c_min);
+    }
+    sim
 }
 
 /// Share of `face` points within `radius` of some `sim(pts[i])` (brute force, parallel).

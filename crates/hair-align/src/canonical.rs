@@ -24,7 +24,9 @@
 //!    per input unit, mesh heights of `min_height_m`…`max_height_m`) and hair heights above the
 //!    crown (0–`max_hair_top_m`): `E = mean_j min(|w_mesh(j + h₀) − w_bust(j)|, cap)`, bins
 //!    below the mesh's bottom counted with a fixed penalty (a head-only mesh has no
-//!    shoulders). The `scales_per_up` best local minima of `E` per up direction are kept.
+//!    shoulders). The best scale of each band of ratio `scale_band_ratio` with `E` below
+//!    [`MAX_PROFILE_ERROR`] is kept: the ICP converges from within ±15 % of the scale, and
+//!    hair changes the head's outline, so the global minimum is not always the right one.
 //! 5. **Verification by ICP**: each kept (up, scale, hair height) with both facings `±` (the
 //!    third axis) starts a similarity ICP (point-to-plane, the closest `icp_keep` share of the
 //!    pairs: hair and clothes are outliers) of samples of the faces inside the template's box
@@ -44,7 +46,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 
 use crate::AlignError;
-use crate::align::{BustRef, Trim, icp_with, point_to_plane_step};
+use crate::align::{BustRef, icp_robust};
 use crate::similarity::Similarity;
 
 /// Default number of area samples for the profile and the symmetry.
@@ -59,8 +61,10 @@ pub const DEFAULT_MIN_HEIGHT_M: f32 = 0.2;
 pub const DEFAULT_MAX_HEIGHT_M: f32 = 2.3;
 /// Default largest hair height above the crown (metres): a high bun or spikes.
 pub const DEFAULT_MAX_HAIR_TOP_M: f32 = 0.2;
-/// Default scale hypotheses kept per up direction.
-pub const DEFAULT_SCALES_PER_UP: usize = 3;
+/// Default ratio of the scale bands that each keep their best scale.
+pub const DEFAULT_SCALE_BAND_RATIO: f64 = 1.3;
+/// Profile errors (in units of the cap) at or above which a scale is not tried.
+pub const MAX_PROFILE_ERROR: f64 = 0.6;
 /// Default ICP iterations per hypothesis.
 pub const DEFAULT_ICP_ITERATIONS: usize = 12;
 /// Default share of the closest ICP pairs kept.
@@ -80,6 +84,17 @@ const SCALE_STEPS: usize = 96;
 const PROFILE_CAP_M: f64 = 0.06;
 /// Error of a template bin that lies below the mesh's bottom, in units of the cap.
 const MISSING_PENALTY: f64 = 0.35;
+/// A face score this high on the most symmetric axis ends the search (right frames score
+/// 0.68–0.78 on the synth fixtures, wrong ones at most 0.47).
+const CONFIDENT_FACE_SCORE: f64 = 0.6;
+/// Starting width of the robust ICP's kernel (metres).
+const ROBUST_C0_M: f64 = 0.03;
+/// Smallest width of the robust ICP's kernel (metres).
+const ROBUST_C_MIN_M: f64 = 0.003;
+/// ICP iterations of every hypothesis before pruning.
+const ROUND1_ITERATIONS: usize = 4;
+/// Hypotheses refined after the first round, per lateral axis.
+const REFINED: usize = 4;
 /// A face vertex with no aligned sample within this distance scores 0 (metres).
 const FACE_GATE_M: f32 = 0.02;
 
@@ -109,8 +124,9 @@ pub struct CanonicalOptions {
     /// # Units
     /// Metres.
     pub max_hair_top_m: f32,
-    /// Scale hypotheses kept per up direction ([`DEFAULT_SCALES_PER_UP`]).
-    pub scales_per_up: usize,
+    /// Ratio of the scale bands that each keep their best scale
+    /// ([`DEFAULT_SCALE_BAND_RATIO`]; larger = fewer hypotheses).
+    pub scale_band_ratio: f64,
     /// ICP iterations per hypothesis ([`DEFAULT_ICP_ITERATIONS`]).
     pub icp_iterations: usize,
     /// Share of the closest ICP pairs kept ([`DEFAULT_ICP_KEEP`]).
@@ -138,7 +154,7 @@ impl Default for CanonicalOptions {
             min_height_m: DEFAULT_MIN_HEIGHT_M,
             max_height_m: DEFAULT_MAX_HEIGHT_M,
             max_hair_top_m: DEFAULT_MAX_HAIR_TOP_M,
-            scales_per_up: DEFAULT_SCALES_PER_UP,
+            scale_band_ratio: DEFAULT_SCALE_BAND_RATIO,
             icp_iterations: DEFAULT_ICP_ITERATIONS,
             icp_keep: DEFAULT_ICP_KEEP,
             face_sigma_m: DEFAULT_FACE_SIGMA_M,
@@ -183,6 +199,13 @@ impl CanonicalOptions {
                 "canonical.max_height_m",
                 self.max_height_m as f64,
                 "min_height_m > 0 and max_height_m > min_height_m (metres)",
+            );
+        }
+        if !(self.scale_band_ratio > 1.01 && self.scale_band_ratio < 4.0) {
+            return bad(
+                "canonical.scale_band_ratio",
+                self.scale_band_ratio,
+                "a ratio in (1.01, 4)",
             );
         }
         if !(0.0..=1.0).contains(&self.min_piece_share) {
@@ -384,65 +407,85 @@ fn nearest(tree: &ImmutableKdTree<f32, 3>, q: Vec3) -> (usize, f32) {
     (r.item as usize, r.distance.sqrt())
 }
 
-/// Mirror-symmetry score of `points` about a plane normal to `axis` (unit) and the plane's
-/// offset along `axis`: see the module docs, step 3.
-fn symmetry(points: &[Vec3], tree: &ImmutableKdTree<f32, 3>, axis: Vec3, rms: f64) -> (f64, f64) {
+/// Mirror symmetry of `points` about a plane `{x : n·x = o}` started normal to `axis` (unit):
+/// the samples of a probe subset are reflected, paired with their nearest sample `q`, and the
+/// plane is re-fitted six times from the better half of the pairs (`n` along the mean of the
+/// sign-aligned `p − q`, `o` the mean of `n·(p + q)/2`), which takes out tilts about the other
+/// two axes. Returns the score (median pair distance over `rms`), `n` and `o`.
+fn symmetry(
+    points: &[Vec3],
+    tree: &ImmutableKdTree<f32, 3>,
+    axis: Vec3,
+    rms: f64,
+) -> (f64, Vec3, f64) {
     let probe: Vec<Vec3> = crate::align::subsample(points, 2000);
+    let mut n = axis.as_dvec3();
     let mut offset = {
         let mut v: Vec<f32> = points.iter().map(|p| p.dot(axis)).collect();
         v.sort_by(f32::total_cmp);
         v[v.len() / 2] as f64
     };
     let mut score = f64::INFINITY;
-    for round in 0..4 {
-        let pairs: Vec<(f32, f64)> = probe
+    const ROUNDS: usize = 7;
+    for round in 0..ROUNDS {
+        let nf = n.as_vec3();
+        let pairs: Vec<(f32, DVec3, DVec3)> = probe
             .par_iter()
             .map(|p| {
-                let r = *p - axis * (2.0 * (p.dot(axis) - offset as f32));
+                let r = *p - nf * (2.0 * (p.dot(nf) - offset as f32));
                 let (j, d) = nearest(tree, r);
-                (d, 0.5 * (p.dot(axis) + points[j].dot(axis)) as f64)
+                (d, p.as_dvec3(), points[j].as_dvec3())
             })
             .collect();
         let mut ds: Vec<f32> = pairs.iter().map(|x| x.0).collect();
         ds.sort_by(f32::total_cmp);
         let med = ds[ds.len() / 2];
         score = med as f64 / rms.max(1e-12);
-        if round == 3 {
+        if round + 1 == ROUNDS {
             break;
         }
-        // Offset update from the better half of the pairs.
-        let (s, n) = pairs
-            .iter()
-            .filter(|x| x.0 <= med)
-            .fold((0.0, 0usize), |(s, n), x| (s + x.1, n + 1));
-        if n > 0 {
-            offset = s / n as f64;
+        let good = || pairs.iter().filter(|x| x.0 <= med);
+        let dir: DVec3 = good()
+            .map(|(_, p, q)| {
+                let d = *p - *q;
+                if d.dot(n) < 0.0 { -d } else { d }
+            })
+            .sum();
+        if let Some(u) = dir.try_normalize()
+            && u.dot(axis.as_dvec3()) > 0.8
+        {
+            n = u;
+        }
+        let (sum, cnt) = good().fold((0.0, 0usize), |(s, c), (_, p, q)| {
+            (s + n.dot(0.5 * (*p + *q)), c + 1)
+        });
+        if cnt > 0 {
+            offset = sum / cnt as f64;
         }
     }
-    (score, offset)
+    (score, n.as_vec3(), offset)
 }
 
-/// Lateral half-width per height bin below `top` (bin `j` covers `[top − (j+1)·b, top − j·b)`
-/// in metres), of points given as `(height below top in metres, |lateral offset| in metres)`:
-/// the 95th percentile of the clipped offsets, `None` for a bin with fewer than 3 points.
-fn profile(depth_offset: &mut [(f64, f64)], bins: usize, clip: f64) -> Vec<Option<f64>> {
-    depth_offset.sort_by(|a, b| a.0.total_cmp(&b.0));
+/// Lateral half-width per height bin below the top (bin `j` covers depths
+/// `[j·b, (j+1)·b)` in metres), of points given as `(depth below the top, |lateral offset|)`
+/// in input units **sorted by depth**, at `s` metres per unit: the 95th percentile of the
+/// clipped offsets, `None` for a bin with fewer than 3 points.
+fn profile(sorted: &[(f64, f64)], s: f64, bins: usize, clip: f64) -> Vec<Option<f64>> {
     let mut out = vec![None; bins];
     let mut i = 0;
+    let mut w: Vec<f64> = Vec::new();
     for (j, slot) in out.iter_mut().enumerate() {
-        let hi = (j + 1) as f64 * BIN_M;
+        let hi = (j + 1) as f64 * BIN_M / s;
         let start = i;
-        while i < depth_offset.len() && depth_offset[i].0 < hi {
+        while i < sorted.len() && sorted[i].0 < hi {
             i += 1;
         }
         let n = i - start;
         if n >= 3 {
-            let mut w: Vec<f64> = depth_offset[start..i]
-                .iter()
-                .map(|x| x.1.min(clip))
-                .collect();
-            w.sort_by(f64::total_cmp);
-            *slot = Some(w[((n as f64 * 0.95) as usize).min(n - 1)]);
+            w.clear();
+            w.extend(sorted[start..i].iter().map(|x| (x.1 * s).min(clip)));
+            let k = ((n as f64 * 0.95) as usize).min(n - 1);
+            *slot = Some(*w.select_nth_unstable_by(k, f64::total_cmp).1);
         }
     }
     out
@@ -591,7 +634,8 @@ pub fn canonical_frame(
         .iter()
         .map(|s| (bust_top - s.p.y as f64, (s.p.x as f64).abs()))
         .collect();
-    let bust_profile = profile(&mut bust_do, bust_bins, clip);
+    bust_do.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let bust_profile = profile(&bust_do, 1.0, bust_bins, clip);
     // The template's head (top 0.25 m) depth centre, where the mesh's is matched to it.
     let head_band = 0.25f64;
     let bust_head_z = {
@@ -606,23 +650,15 @@ pub fn canonical_frame(
         .iter()
         .map(|&i| bust.mesh.positions()[i as usize])
         .collect();
-    let face_normals: Vec<Vec3> = face_pts
-        .iter()
-        .map(|v| {
-            let c = bust.query().closest_point(*v);
-            let [a, b, cc] = bust.mesh.face_positions(c.face as usize);
-            (b - a).cross(cc - a).normalize_or_zero()
-        })
-        .collect();
 
     // Lateral axis candidates, most symmetric first.
     let axes = [Vec3::X, Vec3::Y, Vec3::Z];
-    let mut lateral: Vec<(f64, usize, f64)> = axes
+    let mut lateral: Vec<(f64, usize, Vec3, f64)> = axes
         .iter()
         .enumerate()
         .map(|(k, a)| {
-            let (s, off) = symmetry(&pts, &tree, *a, rms);
-            (s, k, off)
+            let (s, n, off) = symmetry(&pts, &tree, *a, rms);
+            (s, k, n, off)
         })
         .collect();
     lateral.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -630,23 +666,22 @@ pub fn canonical_frame(
     let hair_bins = (opts.max_hair_top_m as f64 / BIN_M).round() as usize;
     let mut best: Option<Hypothesis> = None;
     let mut all: Vec<Hypothesis> = Vec::new();
-    for (rank, &(_, lat, offset)) in lateral.iter().enumerate() {
-        // The most symmetric axis is verified first; the others only when it found no face.
-        if rank > 0 && best.is_some_and(|b| b.score >= opts.min_face_score as f64) {
+    for (rank, &(_, lat, l, offset)) in lateral.iter().enumerate() {
+        // The most symmetric axis is verified first; the others only when it found no clear
+        // face.
+        if rank > 0 && best.is_some_and(|b| b.score >= CONFIDENT_FACE_SCORE) {
             break;
         }
-        let l = axes[lat];
-        let others: Vec<Vec3> = axes
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| *k != lat)
-            .map(|(_, a)| *a)
-            .collect();
+        // The other two input axes, made orthogonal to the fitted plane normal `l`.
+        let a = axes[(lat + 1) % 3];
+        let a = (a - l * a.dot(l)).normalize();
+        let b = l.cross(a);
+        let others = [a, b];
         let ups = [others[0], -others[0], others[1], -others[1]];
         let hyps: Vec<(Vec3, Vec3, f64, usize)> = ups
             .par_iter()
             .flat_map_iter(|&up| {
-                let depth_axis = if up.abs() == others[0] {
+                let depth_axis = if up.dot(others[0]).abs() > 0.5 {
                     others[1]
                 } else {
                     others[0]
@@ -663,34 +698,40 @@ pub fn canonical_frame(
                     opts.min_height_m as f64 / h_units,
                     opts.max_height_m as f64 / h_units,
                 );
+                let mut sorted: Vec<(f64, f64)> = heights
+                    .iter()
+                    .zip(&lat_off)
+                    .map(|(h, o)| (top - h, *o))
+                    .collect();
+                sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let bins = bust_bins + hair_bins + 1;
                 let mut curve: Vec<(f64, f64, usize)> = (0..SCALE_STEPS)
                     .map(|i| {
                         let s = s0 * (s1 / s0).powf(i as f64 / (SCALE_STEPS - 1) as f64);
-                        let bins = bust_bins + hair_bins + 1;
-                        let mut dof: Vec<(f64, f64)> = heights
-                            .iter()
-                            .zip(&lat_off)
-                            .map(|(h, o)| ((top - h) * s, o * s))
-                            .filter(|(d, _)| *d < bins as f64 * BIN_M)
-                            .collect();
-                        let prof = profile(&mut dof, bins, clip);
+                        let prof = profile(&sorted, s, bins, clip);
                         let (e, h0) = (0..=hair_bins)
                             .map(|h0| (profile_error(&prof, &bust_profile, h0), h0))
                             .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
                         (s, e, h0)
                     })
                     .collect();
-                // Local minima of E over the scale grid, best first.
-                let mut minima: Vec<(f64, f64, usize)> = (0..curve.len())
-                    .filter(|&i| {
-                        let e = curve[i].1;
-                        (i == 0 || curve[i - 1].1 >= e)
-                            && (i + 1 == curve.len() || curve[i + 1].1 > e)
+                // The best scale of each band of ratio `scale_band_ratio` (the ICP converges
+                // from within about ±15 % of the scale; the profile's global minimum is not
+                // always the right one: hair changes the head's outline).
+                let per_band = ((SCALE_STEPS - 1) as f64 * opts.scale_band_ratio.ln()
+                    / (s1 / s0).ln())
+                .round()
+                .max(1.0) as usize;
+                let mut minima: Vec<(f64, f64, usize)> = curve
+                    .chunks(per_band)
+                    .filter_map(|band| {
+                        band.iter()
+                            .copied()
+                            .filter(|c| c.1 < MAX_PROFILE_ERROR)
+                            .min_by(|a, b| a.1.total_cmp(&b.1))
                     })
-                    .map(|i| curve[i])
                     .collect();
                 minima.sort_by(|a, b| a.1.total_cmp(&b.1));
-                minima.truncate(opts.scales_per_up.max(1));
                 curve.clear();
                 minima
                     .into_iter()
@@ -702,37 +743,55 @@ pub fn canonical_frame(
                     .collect::<Vec<_>>()
             })
             .collect();
-        let verified: Vec<Hypothesis> = hyps
+        // Round 1: a few ICP iterations on a third of the samples for every hypothesis; round
+        // 2: the best `REFINED` continue on all of them.
+        let mut round1: Vec<(Hypothesis, Vec<Sample>)> = hyps
             .par_iter()
             .map(|&(up, facing, s, h0)| {
-                verify(
-                    mesh,
-                    &areas,
-                    &kept_face,
-                    &pts,
+                let start = start_pose(&pts, up, facing, l, offset, s, h0, bust_top, bust_head_z);
+                let local = box_samples(mesh, &areas, &kept_face, &start, bust, opts.icp_samples);
+                let h = refine(
                     up,
                     facing,
-                    l,
-                    offset,
-                    s,
-                    h0,
+                    start,
+                    &local,
+                    3,
+                    ROUND1_ITERATIONS,
+                    ROBUST_C0_M,
                     bust,
-                    bust_top,
-                    bust_head_z,
                     &face_pts,
-                    &face_normals,
                     opts,
-                )
+                );
+                (h, local)
             })
             .collect();
-        if std::env::var_os("HAIRGEN_CANON_DEBUG").is_some() {
-            for (h, v) in hyps.iter().zip(&verified) {
-                eprintln!(
-                    "  up {:?} facing {:?} s {:.4} h0 {} -> score {:.3} scale {:.4}",
-                    h.0, h.1, h.2, h.3, v.score, v.sim.scale
-                );
-            }
-        }
+        round1.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+        let verified: Vec<Hypothesis> = round1
+            .par_iter()
+            .enumerate()
+            .map(|(rank, (h, local))| {
+                if rank < REFINED {
+                    refine(
+                        h.up,
+                        h.facing,
+                        h.sim,
+                        local,
+                        1,
+                        opts.icp_iterations,
+                        ROBUST_C0_M * 0.7f64.powi(ROUND1_ITERATIONS as i32),
+                        bust,
+                        &face_pts,
+                        opts,
+                    )
+                } else {
+                    *h
+                }
+            })
+            .collect();
+        let hyps: Vec<(Vec3, Vec3, f64, usize)> = round1
+            .iter()
+            .map(|(h, _)| (h.up, h.facing, h.sim.scale, 0))
+            .collect();
         for h in verified {
             if best.is_none_or(|b| h.score > b.score) {
                 best = Some(h);
@@ -793,57 +852,12 @@ pub fn canonical_frame(
     })
 }
 
-/// Refines `sim` (input → bust) by ICP from the bust's side: each face vertex `v` (normal
-/// `n`) pairs with the aligned sample nearest to it, and the samples move onto the planes of
-/// their vertices (point-to-plane, similarity). Pairs beyond [`FACE_GATE_M`] and the farthest
-/// fifth (a beard, bangs over the forehead) are dropped. The face is skin in every extent, so
-/// hair and clothes never enter these pairs.
-fn face_icp(
-    face: &[Vec3],
-    normals: &[Vec3],
-    samples: &[Sample],
-    mut sim: Similarity,
-    iterations: usize,
-) -> Similarity {
-    let pts: Vec<Vec3> = samples.iter().map(|s| s.p).collect();
-    let Some(tree) = tree_of(&pts) else {
-        return sim;
-    };
-    for _ in 0..iterations {
-        let inv = sim.inverse();
-        let mut pairs: Vec<(f32, DVec3, DVec3, DVec3)> = face
-            .par_iter()
-            .zip(normals)
-            .filter_map(|(v, n)| {
-                let (j, _) = nearest(&tree, inv.apply(*v));
-                let x = sim.apply(pts[j]);
-                let d = (x - *v).length();
-                (d < FACE_GATE_M && *n != Vec3::ZERO)
-                    .then(|| (d, x.as_dvec3(), v.as_dvec3(), n.as_dvec3()))
-            })
-            .collect();
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        pairs.truncate((pairs.len() * 4).div_ceil(5));
-        let p: Vec<(DVec3, DVec3, DVec3)> = pairs.iter().map(|x| (x.1, x.2, x.3)).collect();
-        let Some((upd, converged)) = point_to_plane_step(&p) else {
-            break;
-        };
-        sim = upd.after(&sim);
-        if converged {
-            break;
-        }
-    }
-    sim
-}
-
-/// Starts one hypothesis (up, facing, scale `s` metres per unit, hair height `h0` bins) at the
-/// template, runs the trimmed ICP on samples of the faces inside the template's box and scores
-/// the face.
+/// The start of a hypothesis (up, facing, scale `s` metres per unit, hair height `h0` bins):
+/// rotate, scale, then translate so that the lateral symmetry plane goes to x = 0, the crown to
+/// the template's top and the depth centre of the mesh's head band (the 0.25 m below the
+/// crown) to the template's.
 #[allow(clippy::too_many_arguments)] // private: the hypothesis and the shared precomputations
-fn verify(
-    mesh: &TriMesh,
-    areas: &[f64],
-    kept_face: &(dyn Fn(usize) -> bool + Sync),
+fn start_pose(
     pts: &[Vec3],
     up: Vec3,
     facing: Vec3,
@@ -851,20 +865,15 @@ fn verify(
     lateral_offset: f64,
     s: f64,
     h0: usize,
-    bust: &BustRef,
     bust_top: f64,
     bust_head_z: f64,
-    face_pts: &[Vec3],
-    face_normals: &[Vec3],
-    opts: &CanonicalOptions,
-) -> Hypothesis {
+) -> Similarity {
     let rot = rotation_to_bust(up, facing);
     let top = pts
         .iter()
         .map(|p| p.dot(up) as f64)
         .fold(f64::MIN, f64::max);
     let crown = top - h0 as f64 * BIN_M / s;
-    // Depth centre of the mesh's head band.
     let (zs, zn) = pts
         .iter()
         .filter(|p| {
@@ -873,43 +882,65 @@ fn verify(
         })
         .fold((0.0, 0usize), |(a, n), p| (a + p.dot(facing) as f64, n + 1));
     let z_centre = if zn > 0 { zs / zn as f64 } else { 0.0 };
-    // The similarity: rotate, scale, then translate so that the lateral symmetry plane goes to
-    // x = 0, the crown to the template's top and the head band's depth centre to the
-    // template's.
     // (lateral, up, facing) are orthonormal input axes: the point with those coordinates.
     let p_in =
         lateral.as_dvec3() * lateral_offset + up.as_dvec3() * crown + facing.as_dvec3() * z_centre;
     let target = DVec3::new(0.0, bust_top, bust_head_z);
-    let start = Similarity::new(s, rot, target - rot * p_in * s);
-    // Samples of the faces that land inside the template's box (with a margin).
+    Similarity::new(s, rot, target - rot * p_in * s)
+}
+
+/// `n` samples of the kept faces whose centroid `start` maps into the template's box (5 cm
+/// margin).
+fn box_samples(
+    mesh: &TriMesh,
+    areas: &[f64],
+    kept_face: &(dyn Fn(usize) -> bool + Sync),
+    start: &Similarity,
+    bust: &BustRef,
+    n: usize,
+) -> Vec<Sample> {
     let (blo, bhi) = bust.mesh.bounding_box();
     let pad = Vec3::splat(0.05);
     let (blo, bhi) = (blo - pad, bhi + pad);
-    let inside = |f: usize| {
-        if !kept_face(f) {
-            return false;
-        }
-        let [a, b, c] = mesh.face_positions(f);
-        let m = start.apply((a + b + c) / 3.0);
-        m.cmpge(blo).all() && m.cmple(bhi).all()
-    };
-    let local = area_samples(mesh, areas, inside, opts.icp_samples);
+    let inside: Vec<bool> = (0..mesh.face_count())
+        .into_par_iter()
+        .map(|f| {
+            kept_face(f) && {
+                let [a, b, c] = mesh.face_positions(f);
+                let m = start.apply((a + b + c) / 3.0);
+                m.cmpge(blo).all() && m.cmple(bhi).all()
+            }
+        })
+        .collect();
+    area_samples(mesh, areas, |f| inside[f], n)
+}
+
+/// Runs the trimmed ICP from `sim` on every `stride`-th sample of `local` for `iterations` and
+/// scores the face on all of `local`.
+#[allow(clippy::too_many_arguments)] // private: the hypothesis and the shared precomputations
+fn refine(
+    up: Vec3,
+    facing: Vec3,
+    sim: Similarity,
+    local: &[Sample],
+    stride: usize,
+    iterations: usize,
+    c0: f64,
+    bust: &BustRef,
+    face_pts: &[Vec3],
+    opts: &CanonicalOptions,
+) -> Hypothesis {
     if local.len() < 50 {
         return Hypothesis {
             up,
             facing,
-            sim: start,
+            sim,
             score: 0.0,
         };
     }
-    let lp: Vec<Vec3> = local.iter().map(|x| x.p).collect();
-    let trim = Trim::Quantile {
-        share: opts.icp_keep as f64,
-        min: 0.002,
-    };
-    let sim = icp_with(&lp, bust.query(), start, opts.icp_iterations, trim, 0.004).sim;
-    let _ = face_normals;
-    let score = face_score(face_pts, &local, &sim, opts.face_sigma_m);
+    let lp: Vec<Vec3> = local.iter().step_by(stride.max(1)).map(|x| x.p).collect();
+    let sim = icp_robust(&lp, bust.query(), sim, iterations, c0, ROBUST_C_MIN_M);
+    let score = face_score(face_pts, local, &sim, opts.face_sigma_m);
     Hypothesis {
         up,
         facing,

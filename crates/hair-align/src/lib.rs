@@ -498,8 +498,9 @@ pub struct OmegaCleanup {
 pub struct FromFull {
     /// Ω in the bust frame, its scalp labels, volume and scalp coverage.
     pub volume: HairVolume,
-    /// The hair region on the input mesh (after the scalp prior): `hair` per input vertex;
-    /// `welded`, `welded_hair` on the input welded and cropped (in the input's frame).
+    /// The hair region on the input mesh after the scalp prior: `hair` per input vertex,
+    /// `welded` the input welded (its frame), `welded_hair` per welded vertex; the colour
+    /// centroids and component counts are those of the head's 2-means.
     pub region: HairRegion,
     /// The alignment input → bust frame (canonical frame and bust ICP composed).
     pub alignment: Alignment,
@@ -509,12 +510,10 @@ pub struct FromFull {
     pub prior: ScalpPriorReport,
     /// What the clean-up of Ω removed.
     pub cleanup: OmegaCleanup,
-    /// What was subtracted: the input welded, cropped to the bust's extent, consistently
-    /// re-oriented ([`repair::orient_outward`]) and moved into the bust frame, with its
-    /// attributes (colours, UVs, texture).
+    /// What was subtracted: the input welded ([`HairRegion::welded`]), consistently re-oriented
+    /// ([`repair::orient_outward`]) and moved into the bust frame, with its attributes (colours,
+    /// UVs, texture).
     pub aligned: TriMesh,
-    /// Per vertex of `aligned`: hair (the same labels as `region.welded_hair`).
-    pub aligned_hair: Vec<bool>,
     /// Faces the orientation repair flipped.
     pub flipped_faces: usize,
 }
@@ -559,19 +558,21 @@ pub fn hair_volume_from_full(
         }
         other => other,
     };
-    let (frame, head, head_to_input, to_coarse) = match opts.frame {
-        FrameSearch::Upright => (None, full.clone(), None, Similarity::IDENTITY),
+    let (lo, hi) = full.bounding_box();
+    let diag = (hi - lo).length();
+    let (welded, remap) =
+        hair_mesh::topology::weld_vertices(full, opts.region.weld_relative.max(0.0) * diag)
+            .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
+    // The head (cropped to the bust's extent) is what the colour seeds, the 2-means and the bust
+    // ICP see; hair below the crop (long hair down the back) comes back with the whole mesh.
+    let (frame, to_coarse, head) = match opts.frame {
+        FrameSearch::Upright => (None, Similarity::IDENTITY, welded.clone()),
         FrameSearch::Canonical => {
-            let (lo, hi) = full.bounding_box();
-            let diag = (hi - lo).length();
-            let (welded, remap) =
-                hair_mesh::topology::weld_vertices(full, opts.region.weld_relative.max(0.0) * diag)
-                    .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
             let frame = canonical_frame(&welded, bust, &opts.canonical)?;
             let coarse = frame.similarity.apply_mesh(&welded);
-            let (head, old_of) = canonical::crop_below(&coarse, frame.crop_below_y_m)?;
+            let (head, _) = canonical::crop_below(&coarse, frame.crop_below_y_m)?;
             let sim = frame.similarity;
-            (Some(frame), head, Some((remap, old_of)), sim)
+            (Some(frame), sim, head)
         }
     };
     let landmarks = match landmarks {
@@ -583,19 +584,24 @@ pub fn hair_volume_from_full(
         }),
         other => other,
     };
-    let region = hair_region(&head, &opts.region)?;
-    let start = if frame.is_some() {
-        align::Start::Given(Similarity::IDENTITY)
-    } else {
-        align::Start::BoundingBox
+    // The head is welded already: the region's weld must not merge further.
+    let region_opts = opts.region.clone().with_weld_relative(0.0);
+    let head_region = hair_region(&head, &region_opts)?;
+    let start = match frame {
+        Some(_) => align::Start::Given(Similarity::IDENTITY),
+        None => align::Start::BoundingBox,
     };
     let mut alignment =
-        align::align_to_bust_from(&head, &region, bust, landmarks, start, &opts.align)?;
-    let (oriented, flipped_faces) = repair::orient_outward(&region.welded)?;
+        align::align_to_bust_from(&head, &head_region, bust, landmarks, start, &opts.align)?;
+    alignment.similarity = alignment.similarity.after(&to_coarse);
+    drop(head);
+    // The whole welded input in the bust frame, labelled by the head's two colour centroids.
+    let coloured =
+        region::colour_labels(&welded, head_region.hair_colour, head_region.skin_colour)?;
+    let (oriented, flipped_faces) = repair::orient_outward(&welded)?;
     let aligned = alignment.similarity.apply_mesh(&oriented);
     drop(oriented);
-    let (aligned_hair, prior) =
-        prior::scalp_prior(&aligned, &region.welded_hair, bust, &opts.scalp_prior)?;
+    let (aligned_hair, prior) = prior::scalp_prior(&aligned, &coloured, bust, &opts.scalp_prior)?;
     if prior.hair == 0 {
         return Err(AlignError::NoHair {
             reason: format!(
@@ -621,7 +627,7 @@ pub fn hair_volume_from_full(
         }
         None => thin.bounding_box(),
     };
-    let labels = HairLabels::new(aligned.positions(), &aligned_hair)?;
+    let labels = HairLabels::new(aligned.positions(), &aligned_hair);
     let (volume, cleanup) = subtract_labelled(
         &thin,
         bust.query(),
@@ -630,37 +636,16 @@ pub fn hair_volume_from_full(
         &labels,
         &opts.subtract,
     )?;
-    // The region, after the prior, per input vertex and per welded (cropped) vertex.
-    let mut region = region;
-    region.welded_hair = aligned_hair.clone();
-    region.hair = match &head_to_input {
-        None => region
-            .weld_remap
-            .iter()
-            .map(|&r| aligned_hair[r as usize])
-            .collect(),
-        Some((remap, old_of)) => {
-            // input vertex → welded vertex → cropped vertex (→ region's own weld, the identity
-            // up to coincident vertices the crop kept).
-            let mut of_welded =
-                vec![u32::MAX; old_of.iter().map(|&o| o as usize + 1).max().unwrap_or(0)];
-            for (k, &o) in old_of.iter().enumerate() {
-                of_welded[o as usize] = k as u32;
-            }
-            remap
-                .iter()
-                .map(|&w| {
-                    of_welded
-                        .get(w as usize)
-                        .filter(|&&k| k != u32::MAX)
-                        .is_some_and(|&k| aligned_hair[region.weld_remap[k as usize] as usize])
-                })
-                .collect()
-        }
+    let hair: Vec<bool> = remap.iter().map(|&w| aligned_hair[w as usize]).collect();
+    let share = hair.iter().filter(|h| **h).count() as f64 / hair.len().max(1) as f64;
+    let region = HairRegion {
+        hair,
+        weld_remap: remap,
+        welded,
+        welded_hair: aligned_hair.clone(),
+        share,
+        ..head_region
     };
-    region.share =
-        region.hair.iter().filter(|h| **h).count() as f64 / region.hair.len().max(1) as f64;
-    alignment.similarity = alignment.similarity.after(&to_coarse);
     Ok(FromFull {
         volume,
         region,
@@ -669,40 +654,51 @@ pub fn hair_volume_from_full(
         prior,
         cleanup,
         aligned,
-        aligned_hair,
         flipped_faces,
     })
 }
 
-/// Hair labels of a point set (the aligned input's vertices), for "is the nearest input
-/// surface hair?".
+/// Hair labels of a point set (the aligned input's vertices), for "is the input surface
+/// nearest to this point hair?".
 struct HairLabels {
-    tree: kiddo::ImmutableKdTree<f32, 3>,
-    hair: Vec<bool>,
+    hair: Option<kiddo::ImmutableKdTree<f32, 3>>,
+    other: Option<kiddo::ImmutableKdTree<f32, 3>>,
 }
 
 impl HairLabels {
-    fn new(points: &[Vec3], hair: &[bool]) -> Result<HairLabels, AlignError> {
-        let pts: Vec<[f32; 3]> = points.iter().map(|p| p.to_array()).collect();
-        let tree = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts)
-            .map_err(|e| AlignError::Mesh(format!("kd-tree of the aligned mesh: {e:?}")))?;
-        Ok(HairLabels {
-            tree,
-            hair: hair.to_vec(),
+    fn new(points: &[Vec3], hair: &[bool]) -> HairLabels {
+        let tree = |want: bool| {
+            let pts: Vec<[f32; 3]> = points
+                .iter()
+                .zip(hair)
+                .filter(|(_, h)| **h == want)
+                .map(|(p, _)| p.to_array())
+                .collect();
+            kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts).ok()
+        };
+        HairLabels {
+            hair: tree(true),
+            other: tree(false),
+        }
+    }
+    fn distance(tree: &Option<kiddo::ImmutableKdTree<f32, 3>>, p: Vec3) -> f32 {
+        tree.as_ref().map_or(f32::INFINITY, |t| {
+            t.query(&p.to_array())
+                .nearest_one::<kiddo::SquaredEuclidean<f32>>()
+                .execute()
+                .distance
+                .sqrt()
         })
     }
-    fn is_hair(&self, p: Vec3) -> bool {
-        let r = self
-            .tree
-            .query(&p.to_array())
-            .nearest_one::<kiddo::SquaredEuclidean<f32>>()
-            .execute();
-        self.hair[r.item as usize]
+    /// Whether a non-hair vertex is nearer to `p` than every hair vertex by more than `band`
+    /// (metres): the hairline keeps a band of that width.
+    fn is_other(&self, p: Vec3, band: f32) -> bool {
+        Self::distance(&self.other, p) + band < Self::distance(&self.hair, p)
     }
 }
 
-/// [`subtract_bust_within`], then the clean-up: nodes whose nearest input vertex is not hair
-/// leave Ω, and so do the connected pieces of Ω (6-connected inside nodes) that come within
+/// [`subtract_bust_within`], then the clean-up: nodes nearer to a non-hair input vertex than
+/// to every hair vertex by more than a voxel leave Ω, and so do the connected pieces of Ω (6-connected inside nodes) that come within
 /// the scalp tolerance of no scalp-patch point.
 fn subtract_labelled(
     full: &TriMesh,
@@ -739,7 +735,7 @@ fn subtract_labelled(
         .filter(|(n, v)| {
             **v < 0.0 && {
                 let [i, j, k] = grid.coords(*n);
-                !labels.is_hair(grid.position(i, j, k))
+                labels.is_other(grid.position(i, j, k), opts.voxel)
             }
         })
         .map(|(n, _)| n)
@@ -813,6 +809,12 @@ fn subtract_labelled(
             cleanup.dropped_pieces += 1;
             cleanup.dropped_m3 += *count as f64 * node_m3;
         }
+    }
+    if !pieces.is_empty() && pieces.iter().all(|(t, _)| !t) {
+        return Err(AlignError::NoScalpContact {
+            vertices: pieces.iter().map(|p| p.1).sum(),
+            tolerance_m: opts.scalp_tolerance_voxels * opts.voxel,
+        });
     }
     let hair = SdfGrid::from_values(grid, values, df.band())
         .ok_or_else(|| AlignError::Grid("the cleaned hair SDF has the wrong size".into()))?;

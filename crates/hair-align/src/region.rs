@@ -342,6 +342,23 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
     })
 }
 
+/// Per vertex of `mesh`: its colour (vertex colours, else the texture at its UV) is nearer to
+/// `hair` than to `skin` (RGB in `[0, 1]`), the assignment rule of [`hair_region`]'s 2-means.
+///
+/// # Errors
+/// [`AlignError::NoColours`] without vertex colours or a texture with UVs.
+pub fn colour_labels(
+    mesh: &TriMesh,
+    hair: [f32; 3],
+    skin: [f32; 3],
+) -> Result<Vec<bool>, AlignError> {
+    let (colours, _) = colour_of(mesh)?;
+    Ok(colours
+        .iter()
+        .map(|c| d2(*c, hair) < d2(*c, skin))
+        .collect())
+}
+
 /// The centroid of points (f64 sum); `None` when empty.
 pub(crate) fn centroid(points: impl Iterator<Item = Vec3>) -> Option<Vec3> {
     let (mut s, mut n) = (glam::DVec3::ZERO, 0usize);

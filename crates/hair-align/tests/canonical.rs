@@ -91,3 +91,61 @@ fn whole_stage_on_every_convention() {
         );
     }
 }
+
+#[test]
+fn timing_probe() {
+    if std::env::var_os("CANON_TIME").is_none() {
+        return;
+    }
+    let bust = bust();
+    let full = fixture_full("ponytail");
+    let (welded, _) = hair_mesh::topology::weld_vertices(&full, 1e-6).expect("weld");
+    let t = convention(DVec3::Z, -DVec3::Y, 12.0, 100.0, DVec3::ZERO);
+    let moved = t.apply_mesh(&welded);
+    for _ in 0..3 {
+        let tm = std::time::Instant::now();
+        let f = canonical_frame(&moved, &bust, &CanonicalOptions::default()).expect("frame");
+        eprintln!(
+            "canonical {:.3}s ({} hyps)",
+            tm.elapsed().as_secs_f32(),
+            f.hypotheses
+        );
+    }
+}
+
+#[test]
+fn random_similarities_probe() {
+    if std::env::var_os("CANON_PROBE").is_none() {
+        return;
+    }
+    let bust = bust();
+    for style in ["ponytail", "bob"] {
+        let full = fixture_full(style);
+        let (welded, _) = hair_mesh::topology::weld_vertices(&full, 1e-6).expect("weld");
+        let only: Option<u64> = std::env::var("CANON_SEED")
+            .ok()
+            .and_then(|s| s.parse().ok());
+        for seed in 0..20u64 {
+            if only.is_some_and(|o| o != seed) || (only.is_some() && style != "bob") {
+                continue;
+            }
+            let t = random_similarity(seed);
+            let moved = t.apply_mesh(&welded);
+            match canonical_frame(&moved, &bust, &CanonicalOptions::default()) {
+                Ok(f) => eprintln!(
+                    "{style} {seed}: angle {:.1}°, up {} facing {}, coarse rms {:.1} mm, score {:.3}/{:.3}",
+                    t.angle().to_degrees(),
+                    f.up_axis,
+                    f.facing_axis,
+                    face_rms(&bust, &t, &f.similarity) * 1e3,
+                    f.face_score,
+                    f.runner_up_score
+                ),
+                Err(e) => eprintln!(
+                    "{style} {seed}: angle {:.1}° ERROR {e}",
+                    t.angle().to_degrees()
+                ),
+            }
+        }
+    }
+}

@@ -20,7 +20,9 @@ fn moved_fixture_gives_the_volume_of_the_unmoved_one() {
     let bust = bust();
     let full = fixture_full("ponytail");
     let o = opts();
-    let reference = subtract_bust(&full, &bust.mesh, &bust.scalp_patch, &o.subtract).expect("ref");
+    let reference = hair_volume_from_full(&full, &bust, LandmarkInput::None, &o)
+        .expect("unmoved")
+        .volume;
     {
         let seed = 1u64;
         let t = random_similarity(seed);
@@ -245,9 +247,17 @@ fn hair_box_subtraction_is_the_whole_box_result_inside_the_box() {
         let off_opts = opts()
             .with_hair_box_margin_voxels(None)
             .with_sdf_cell_voxels(0.0);
+        // The stage with the box off is the whole-box subtraction of its aligned mesh less the
+        // nodes its clean-up removed (face slivers, pieces off the scalp).
         let f = hair_volume_from_full(&full, &bust, LandmarkInput::None, &off_opts).expect("off");
         let w2 = subtract_bust(&f.aligned, &bust.mesh, &bust.scalp_patch, &sub).expect("w2");
-        assert_eq!(f.volume.volume_m3, w2.volume_m3);
+        let removed = f.cleanup.non_hair_m3 + f.cleanup.dropped_m3;
+        eprintln!("{style}: clean-up {:?}", f.cleanup);
+        assert!((w2.volume_m3 - f.volume.volume_m3 - removed).abs() < 1e-9);
+        assert!(
+            removed < 0.05 * w2.volume_m3,
+            "{style}: removed {removed} m³"
+        );
     }
     // A box that misses the mesh.
     let full = fixture_full("bob");
