@@ -788,10 +788,6 @@ pub fn canonical_frame(
                 }
             })
             .collect();
-        let hyps: Vec<(Vec3, Vec3, f64, usize)> = round1
-            .iter()
-            .map(|(h, _)| (h.up, h.facing, h.sim.scale, 0))
-            .collect();
         for h in verified {
             if best.is_none_or(|b| h.score > b.score) {
                 best = Some(h);
