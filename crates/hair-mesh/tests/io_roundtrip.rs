@@ -1,5 +1,6 @@
 //! Write → read round-trips for OBJ, PLY (ascii, binary LE/BE) and GLB, with colours, UVs,
-//! normals and textures; dispatch by extension; glTF read-back by the `gltf` crate itself.
+//! normals and textures (GLB's vertex colours come back multiplied by the texture, glTF's
+//! base colour); dispatch by extension; glTF read-back by the `gltf` crate itself.
 
 use std::path::Path;
 
@@ -39,6 +40,37 @@ fn full_mesh() -> TriMesh {
         uvs: Some(uvs),
         texture: Some(texture),
     };
+    TriMesh::with_attributes(p, t, attrs, Validation::Strict)
+        .unwrap()
+        .0
+}
+
+/// The sRGB transfer function, 8-bit code → linear.
+fn srgb_to_linear(c: u8) -> f32 {
+    let s = c as f32 / 255.0;
+    if s <= 0.04045 {
+        s / 12.92
+    } else {
+        ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// `m` as a glTF reader sees it: glTF's base colour is `COLOR_0 × texture(uv)` (texture sRGB),
+/// and hair-mesh's reader puts that whole product into the vertex colours.
+fn as_gltf_base_colour(m: &TriMesh) -> TriMesh {
+    let (p, t, mut attrs) = m.clone().into_parts();
+    if let (Some(cs), Some(uvs), Some(tex)) = (&mut attrs.colors, &attrs.uvs, &attrs.texture) {
+        for (c, uv) in cs.iter_mut().zip(uvs) {
+            let s = tex.sample(*uv).map(|x| (x * 255.0).round() as u8);
+            let texel = [
+                srgb_to_linear(s[0]),
+                srgb_to_linear(s[1]),
+                srgb_to_linear(s[2]),
+                s[3] as f32 / 255.0,
+            ];
+            *c = std::array::from_fn(|k| c[k] * texel[k]);
+        }
+    }
     TriMesh::with_attributes(p, t, attrs, Validation::Strict)
         .unwrap()
         .0
@@ -94,8 +126,14 @@ fn every_format_round_trips_all_attributes() {
         io::write_mesh(&path, &m).unwrap();
         let (back, diag) = io::read_mesh(&path, Validation::Strict).unwrap();
         assert!(diag.is_clean());
-        // OBJ and GLB keep float colours; PLY stores 8 bits (exact for k/255 values).
-        assert_same(&m, &back, 1e-6, name);
+        // OBJ and GLB keep float colours; PLY stores 8 bits (exact for k/255 values). glTF
+        // multiplies COLOR_0 by the texture.
+        let expected = if name.to_ascii_lowercase().ends_with(".glb") {
+            as_gltf_base_colour(&m)
+        } else {
+            m.clone()
+        };
+        assert_same(&expected, &back, 1e-6, name);
     }
     let path = dir.path().join("a.ply");
     io::write_ply_ascii(&path, &m).unwrap();
@@ -128,7 +166,7 @@ fn glb_in_memory_and_read_by_gltf_crate() {
     let m = full_mesh();
     let bytes = io::write_glb_to_vec(&m).unwrap();
     let (back, _) = io::read_glb_from_slice(&bytes, Validation::Strict).unwrap();
-    assert_same(&m, &back, 1e-6, "glb slice");
+    assert_same(&as_gltf_base_colour(&m), &back, 1e-6, "glb slice");
 
     // The gltf crate's own importer reads it, with the image decoded.
     let (doc, buffers, images) = gltf::import_slice(&bytes).unwrap();

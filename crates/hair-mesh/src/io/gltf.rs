@@ -6,6 +6,12 @@
 //! accessor index and on an image without `mimeType`), and it rejects POSITION accessors
 //! without `min`/`max`, which real exporters omit. The GLB container, buffers, accessors and
 //! images are decoded here with explicit bounds checks.
+//!
+//! What image-to-3D tools write and how it is read: several primitives and nodes (merged),
+//! base-colour factors, textures and `KHR_texture_transform` (`material`: one texture per
+//! mesh, an atlas when the parts have several), WebP images (`EXT_texture_webp`, the `image`
+//! crate's pure-Rust decoder), quantised attributes (`KHR_mesh_quantization`) and compressed
+//! geometry (`compressed`: `KHR_draco_mesh_compression`, `EXT_meshopt_compression`).
 
 use std::borrow::Cow;
 use std::path::Path;
@@ -23,21 +29,40 @@ use super::{
 };
 use crate::io::ply::dir_of;
 use crate::mesh::{MeshDiagnostics, Texture, TriMesh, Validation, VertexAttributes};
+use material::Part;
+
+mod compressed;
+mod material;
 
 /// Reads a `.gltf` or `.glb` file: every triangle primitive of every node of the default
-/// scene (else the first scene, else every root node), with node transforms applied to
-/// positions (and the inverse-transpose to normals; winding flipped under mirroring).
-/// Attributes: `POSITION`, `NORMAL`, `TEXCOORD_0` (v flipped to v-up), `COLOR_0` (float,
-/// normalised u8/u16; RGB or RGBA). The base-colour texture (buffer view, data URI or file next
-/// to the glTF) becomes the mesh texture.
+/// scene (else the first scene, else every root node; depth first, in file order), with node
+/// transforms applied to positions (and the inverse-transpose to normals; winding flipped
+/// under mirroring). Attributes: `POSITION`, `NORMAL`, the base-colour texture's `TEXCOORD_n`
+/// (v flipped to v-up), `COLOR_0` (float, normalised u8/u16; RGB or RGBA), each as floats,
+/// normalised or not per the accessor (`KHR_mesh_quantization`), or decoded from Draco
+/// (`KHR_draco_mesh_compression`) or meshopt (`EXT_meshopt_compression`) data.
 ///
-/// Primitives are merged; a primitive without `COLOR_0` gets white, one without `TEXCOORD_0`
-/// gets `(0, 0)`, and if any primitive lacks `NORMAL` the merged mesh has no normals.
+/// Colour follows glTF's base colour, `baseColorFactor × texture(uv) × COLOR_0`, with the
+/// texture's `KHR_texture_transform` and sampler wrap modes applied to the UVs; the images
+/// (PNG, JPEG, WebP; buffer view, data URI or file next to the glTF) become one texture. One
+/// image keeps its size (the factor multiplied into its texels); several images, or textured
+/// next to untextured primitives, become an atlas of at most 8192 px a side (tiles downscaled
+/// by a common factor when they would not fit), each primitive's UVs mapped into its tile.
+/// Vertex colours, when any primitive has `COLOR_0` (or, without textures, a factor other
+/// than white), carry the whole base colour at each vertex (the rules in full:
+/// `src/io/gltf/material.rs`).
+///
+/// Primitives are merged; a primitive without `COLOR_0` gets white, one without UVs gets
+/// `(0, 0)`, and if any primitive lacks `NORMAL` the merged mesh has no normals.
 ///
 /// # Errors
 /// [`IoError`] naming the file (byte offsets for GLB container errors, lines for JSON syntax
-/// errors in `.gltf`); non-triangle modes, sparse accessors, compressed meshes (Draco,
-/// meshopt) and several different base-colour textures are [`IoError::Unsupported`].
+/// errors in `.gltf`) and the mesh, primitive, accessor, buffer view, material, texture or
+/// image at fault; non-triangle modes, sparse accessors, required extensions other than the
+/// ones above and `KHR_materials_*`, and images in formats other than PNG, JPEG and WebP
+/// (`KHR_texture_basisu`) are [`IoError::Unsupported`]; an image that does not decode is
+/// [`IoError::GltfImage`]; Draco or meshopt data that does not decode is
+/// [`IoError::Malformed`].
 pub fn read_gltf(
     path: &Path,
     validation: Validation,
@@ -368,17 +393,33 @@ fn decode_indices(v: &View<'_>, doc: &Doc<'_>) -> Result<Vec<u32>, IoError> {
     Ok(out)
 }
 
+/// One primitive's vertex data before merging, in the primitive's own frame.
+struct PrimitiveData {
+    /// Positions.
+    positions: Vec<Vec3>,
+    /// Normals, if the primitive has them.
+    normals: Option<Vec<Vec3>>,
+    /// `COLOR_0` as linear RGBA, if present.
+    colors: Option<Vec<[f32; 4]>>,
+    /// The material's `TEXCOORD_n` set, glTF convention (v down), if present.
+    uvs: Option<Vec<Vec2>>,
+    /// Triangle indices (`None`: vertices in order).
+    indices: Option<Vec<u32>>,
+}
+
 #[derive(Default)]
 struct Merged {
     positions: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
     normals: Vec<Vec3>,
     all_normals: bool,
+    /// `COLOR_0` per vertex (white where a primitive has none).
     colors: Vec<[f32; 4]>,
     any_colors: bool,
+    /// The material's UV set per vertex, glTF convention (`(0, 0)` where a primitive has none).
     uvs: Vec<Vec2>,
     any_uvs: bool,
-    image: Option<usize>,
+    parts: Vec<Part>,
 }
 
 fn dims_of(doc: &Doc<'_>, index: &json::Index<json::Accessor>) -> Option<Type> {
@@ -388,21 +429,37 @@ fn dims_of(doc: &Doc<'_>, index: &json::Index<json::Accessor>) -> Option<Type> {
     }
 }
 
-fn add_primitive(
+/// The bytes of buffer view `index`, bounds-checked; `what` names it in errors.
+fn view_bytes<'a>(doc: &'a Doc<'_>, index: usize, what: &str) -> Result<&'a [u8], IoError> {
+    let view = doc
+        .root
+        .buffer_views
+        .get(index)
+        .ok_or_else(|| doc.bad(format!("{what}: buffer view index out of range")))?;
+    let buf = doc
+        .buffers
+        .get(view.buffer.value())
+        .ok_or_else(|| doc.bad(format!("{what}: buffer index out of range")))?;
+    let s = view.byte_offset.map(|o| o.0).unwrap_or(0);
+    usize::try_from(s)
+        .ok()
+        .and_then(|s| Some((s, s.checked_add(usize::try_from(view.byte_length.0).ok()?)?)))
+        .and_then(|(s, e)| buf.get(s..e))
+        .ok_or_else(|| {
+            truncated(
+                doc.format,
+                Location::File,
+                format!("{what} in bounds of its buffer of {} bytes", buf.len()),
+            )
+        })
+}
+
+/// Reads a primitive's attributes from its accessors.
+fn read_accessors(
     doc: &Doc<'_>,
     prim: &json::mesh::Primitive,
-    world: Mat4,
-    m: &mut Merged,
-) -> Result<(), IoError> {
-    match prim.mode {
-        Checked::Valid(Mode::Triangles) => {}
-        Checked::Valid(mode) => {
-            return Err(doc.unsupported(format!(
-                "primitive mode {mode:?} (only TRIANGLES; re-export with triangulation)"
-            )));
-        }
-        Checked::Invalid => return Err(doc.bad("invalid primitive mode")),
-    }
+    uv_set: u32,
+) -> Result<PrimitiveData, IoError> {
     let attr = |s: Semantic| prim.attributes.get(&Checked::Valid(s));
     let Some(pos_index) = attr(Semantic::Positions) else {
         return Err(doc.bad("a primitive has no POSITION attribute"));
@@ -412,7 +469,10 @@ fn add_primitive(
         return Err(doc.bad("POSITION is not VEC3"));
     }
     let n = pv.count;
-    let pos = decode_floats(&pv, false);
+    let positions = decode_floats(&pv, false)
+        .chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect();
     let check_count = |name: &str, c: usize| {
         if c == n {
             Ok(())
@@ -420,39 +480,23 @@ fn add_primitive(
             Err(doc.bad(format!("{name} has {c} elements but POSITION has {n}")))
         }
     };
-    let base = m.positions.len();
-    if base + n > u32::MAX as usize {
-        return Err(doc.unsupported("more than 2^32 vertices"));
-    }
-    m.positions.extend(
-        pos.chunks_exact(3)
-            .map(|c| world.transform_point3(Vec3::new(c[0], c[1], c[2]))),
-    );
-
-    // Normals.
-    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-    match attr(Semantic::Normals) {
-        Some(acc) if m.all_normals => {
+    let normals = match attr(Semantic::Normals) {
+        Some(acc) => {
             let v = accessor_view(doc, acc, "NORMAL")?;
             if dims_of(doc, acc) != Some(Type::Vec3) {
                 return Err(doc.bad("NORMAL is not VEC3"));
             }
             check_count("NORMAL", v.count)?;
             let f = decode_floats(&v, false);
-            m.normals.extend(
+            Some(
                 f.chunks_exact(3)
-                    .map(|c| (normal_matrix * Vec3::new(c[0], c[1], c[2])).normalize_or_zero()),
-            );
+                    .map(|c| Vec3::new(c[0], c[1], c[2]))
+                    .collect(),
+            )
         }
-        Some(_) => {}
-        None => {
-            m.all_normals = false;
-            m.normals = Vec::new();
-        }
-    }
-
-    // Colours.
-    match attr(Semantic::Colors(0)) {
+        None => None,
+    };
+    let colors = match attr(Semantic::Colors(0)) {
         Some(acc) => {
             let v = accessor_view(doc, acc, "COLOR_0")?;
             let dims = match dims_of(doc, acc) {
@@ -462,53 +506,129 @@ fn add_primitive(
             };
             check_count("COLOR_0", v.count)?;
             let f = decode_floats(&v, true);
-            if !m.any_colors {
-                m.colors.resize(base, [1.0; 4]);
-                m.any_colors = true;
-            }
-            m.colors.extend(
+            Some(
                 f.chunks_exact(dims)
-                    .map(|c| [c[0], c[1], c[2], if dims == 4 { c[3] } else { 1.0 }]),
+                    .map(|c| [c[0], c[1], c[2], if dims == 4 { c[3] } else { 1.0 }])
+                    .collect(),
+            )
+        }
+        None => None,
+    };
+    let uv_name = format!("TEXCOORD_{uv_set}");
+    let uvs = match attr(Semantic::TexCoords(uv_set)) {
+        Some(acc) => {
+            let v = accessor_view(doc, acc, &uv_name)?;
+            if dims_of(doc, acc) != Some(Type::Vec2) {
+                return Err(doc.bad(format!("{uv_name} is not VEC2")));
+            }
+            check_count(&uv_name, v.count)?;
+            let f = decode_floats(&v, false);
+            Some(f.chunks_exact(2).map(|c| Vec2::new(c[0], c[1])).collect())
+        }
+        None => None,
+    };
+    let indices = match &prim.indices {
+        Some(acc) => Some(decode_indices(&accessor_view(doc, acc, "indices")?, doc)?),
+        None => None,
+    };
+    Ok(PrimitiveData {
+        positions,
+        normals,
+        colors,
+        uvs,
+        indices,
+    })
+}
+
+/// Reads one primitive (from accessors, or from its Draco data) and appends it, transformed
+/// by `world`, to `m`. `what` names the primitive in errors.
+fn add_primitive(
+    doc: &Doc<'_>,
+    prim: &json::mesh::Primitive,
+    world: Mat4,
+    m: &mut Merged,
+    what: &str,
+) -> Result<(), IoError> {
+    match prim.mode {
+        Checked::Valid(Mode::Triangles) => {}
+        Checked::Valid(mode) => {
+            return Err(doc.unsupported(format!(
+                "{what}: primitive mode {mode:?} (only TRIANGLES; re-export with triangulation)"
+            )));
+        }
+        Checked::Invalid => return Err(doc.bad(format!("{what}: invalid primitive mode"))),
+    }
+    let colour = material::base_colour(doc, prim.material.as_ref())?;
+    let data = match compressed::draco_extension(prim) {
+        Some(ext) => compressed::read_draco(doc, prim, ext, colour.uv_set(), what)?,
+        None => read_accessors(doc, prim, colour.uv_set())?,
+    };
+    let PrimitiveData {
+        positions,
+        normals,
+        colors,
+        uvs,
+        indices,
+    } = data;
+    let n = positions.len();
+    let base = m.positions.len();
+    if base + n > u32::MAX as usize {
+        return Err(doc.unsupported("more than 2^32 vertices"));
+    }
+    let count = |name: &str, c: usize| {
+        if c == n {
+            Ok(())
+        } else {
+            Err(doc.bad(format!(
+                "{what}: {name} has {c} elements but POSITION has {n}"
+            )))
+        }
+    };
+    m.positions
+        .extend(positions.iter().map(|p| world.transform_point3(*p)));
+
+    // Normals (inverse-transpose of the node transform).
+    let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+    match normals {
+        Some(ns) if m.all_normals => {
+            count("NORMAL", ns.len())?;
+            m.normals.extend(
+                ns.iter()
+                    .map(|nv| (normal_matrix * *nv).normalize_or_zero()),
             );
         }
+        Some(_) => {}
         None => {
-            if m.any_colors {
-                m.colors.resize(base + n, [1.0; 4]);
-            }
+            m.all_normals = false;
+            m.normals = Vec::new();
         }
     }
 
-    // UVs (glTF v down → v up).
-    match attr(Semantic::TexCoords(0)) {
-        Some(acc) => {
-            let v = accessor_view(doc, acc, "TEXCOORD_0")?;
-            if dims_of(doc, acc) != Some(Type::Vec2) {
-                return Err(doc.bad("TEXCOORD_0 is not VEC2"));
-            }
-            check_count("TEXCOORD_0", v.count)?;
-            let f = decode_floats(&v, false);
-            if !m.any_uvs {
-                m.uvs.resize(base, Vec2::ZERO);
-                m.any_uvs = true;
-            }
-            m.uvs
-                .extend(f.chunks_exact(2).map(|c| Vec2::new(c[0], 1.0 - c[1])));
+    match colors {
+        Some(cs) => {
+            count("COLOR_0", cs.len())?;
+            m.colors.extend(cs);
+            m.any_colors = true;
         }
-        None => {
-            if m.any_uvs {
-                m.uvs.resize(base + n, Vec2::ZERO);
-            }
+        None => m.colors.resize(base + n, [1.0; 4]),
+    }
+    match uvs {
+        Some(uv) => {
+            count("TEXCOORD", uv.len())?;
+            m.uvs.extend(uv);
+            m.any_uvs = true;
         }
+        None => m.uvs.resize(base + n, Vec2::ZERO),
     }
 
     // Triangles.
     let flip = world.determinant() < 0.0;
-    let idx: Vec<u32> = match &prim.indices {
-        Some(acc) => decode_indices(&accessor_view(doc, acc, "indices")?, doc)?,
-        None => (0..n as u32).collect(),
-    };
+    let idx = indices.unwrap_or_else(|| (0..n as u32).collect());
     if !idx.len().is_multiple_of(3) {
-        return Err(doc.bad(format!("{} indices is not a multiple of 3", idx.len())));
+        return Err(doc.bad(format!(
+            "{what}: {} indices is not a multiple of 3",
+            idx.len()
+        )));
     }
     let b = base as u32;
     m.triangles.extend(idx.chunks_exact(3).map(|c| {
@@ -520,32 +640,11 @@ fn add_primitive(
             [g(c[0]), g(c[1]), g(c[2])]
         }
     }));
-
-    // Base-colour texture.
-    if let Some(mat) = &prim.material {
-        let mat = doc
-            .root
-            .materials
-            .get(mat.value())
-            .ok_or_else(|| doc.bad("material index out of range"))?;
-        if let Some(info) = &mat.pbr_metallic_roughness.base_color_texture {
-            let tex = doc
-                .root
-                .textures
-                .get(info.index.value())
-                .ok_or_else(|| doc.bad("texture index out of range"))?;
-            let img = tex.source.value();
-            match m.image {
-                None => m.image = Some(img),
-                Some(i) if i != img => {
-                    return Err(doc.unsupported(
-                        "several different base-colour textures; a TriMesh has one texture: bake them into one atlas",
-                    ));
-                }
-                _ => {}
-            }
-        }
-    }
+    m.parts.push(Part {
+        start: base,
+        len: n,
+        colour,
+    });
     Ok(())
 }
 
@@ -561,6 +660,39 @@ fn node_matrix(node: &json::Node) -> Mat4 {
         .filter(|q| q.is_finite())
         .unwrap_or(Quat::IDENTITY);
     Mat4::from_scale_rotation_translation(s, r, t)
+}
+
+/// Extensions a file may require that this reader handles.
+const EXTENSIONS_READ: [&str; 5] = [
+    "KHR_texture_transform",
+    "KHR_mesh_quantization",
+    "EXT_texture_webp",
+    compressed::DRACO,
+    compressed::MESHOPT,
+];
+
+/// Decodes glTF image `i` (buffer view, data URI or file next to the glTF).
+fn load_image(doc: &Doc<'_>, i: usize, base: Option<&Path>) -> Result<Texture, IoError> {
+    let root = &doc.root;
+    let image = root
+        .images
+        .get(i)
+        .ok_or_else(|| doc.bad(format!("image index {i} out of range")))?;
+    material::check_mime(doc, i)?;
+    let what = material::describe_image(doc, i);
+    let encoded: Cow<'_, [u8]> = match (&image.buffer_view, &image.uri) {
+        (Some(view), _) => Cow::Borrowed(view_bytes(doc, view.value(), &what)?),
+        (None, Some(uri)) => Cow::Owned(read_uri(uri, base, doc.format)?),
+        (None, None) => return Err(doc.bad(format!("{what} has neither bufferView nor uri"))),
+    };
+    decode_texture(&encoded, &memory_path()).map_err(|e| match e {
+        IoError::Image { path, source } => IoError::GltfImage {
+            path,
+            image: what,
+            source,
+        },
+        other => other,
+    })
 }
 
 fn read_gltf_bytes(
@@ -587,26 +719,31 @@ fn read_gltf_bytes(
         malformed(format, location, format!("the glTF JSON {kind}: {e}"))
     })?;
     for ext in &root.extensions_required {
-        let ok = ext.starts_with("KHR_materials_")
-            || ext == "KHR_texture_transform"
-            || ext == "KHR_mesh_quantization";
+        let ok = ext.starts_with("KHR_materials_") || EXTENSIONS_READ.contains(&ext.as_str());
         if !ok {
             return Err(unsupported(
                 format,
                 Location::File,
-                format!(
-                    "required extension {ext} (re-export without it, e.g. without mesh compression)"
-                ),
+                format!("required extension {ext} (re-export without it)"),
             ));
         }
     }
 
-    // Buffers: the GLB BIN chunk (no uri), data URIs or files.
+    // Buffers: the GLB BIN chunk (no uri), data URIs or files; a meshopt fallback buffer
+    // without a uri has no data.
     let mut buffers: Vec<Cow<'_, [u8]>> = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
         let data: Cow<'_, [u8]> = match &buffer.uri {
+            None if i > 0 && compressed::is_fallback_buffer(buffer) => {
+                buffers.push(Cow::Borrowed(&[]));
+                continue;
+            }
             None => match bin {
                 Some(b) => Cow::Borrowed(b),
+                None if compressed::is_fallback_buffer(buffer) => {
+                    buffers.push(Cow::Borrowed(&[]));
+                    continue;
+                }
                 None => {
                     return Err(malformed(
                         format,
@@ -630,11 +767,13 @@ fn read_gltf_bytes(
         }
         buffers.push(data);
     }
-    let doc = Doc {
+    let mut doc = Doc {
         root,
         buffers,
         format,
     };
+    compressed::decode_meshopt_views(&mut doc)?;
+    let doc = doc;
     let root = &doc.root;
 
     // Nodes to visit, with their world transforms.
@@ -665,8 +804,12 @@ fn read_gltf_bytes(
         }
     };
     let node_count = root.nodes.len();
-    let mut stack: Vec<(usize, Mat4, usize)> =
-        roots.into_iter().map(|n| (n, Mat4::IDENTITY, 0)).collect();
+    // Depth first, children in file order (the stack holds them reversed).
+    let mut stack: Vec<(usize, Mat4, usize)> = roots
+        .into_iter()
+        .rev()
+        .map(|n| (n, Mat4::IDENTITY, 0))
+        .collect();
     let mut merged = Merged {
         all_normals: true,
         ..Default::default()
@@ -686,57 +829,23 @@ fn read_gltf_bytes(
             return Err(doc.bad(format!("node {index} has a non-finite transform")));
         }
         if let Some(mesh) = &node.mesh {
+            let mi = mesh.value();
             let mesh = root
                 .meshes
-                .get(mesh.value())
+                .get(mi)
                 .ok_or_else(|| doc.bad(format!("node {index}: mesh index out of range")))?;
-            for prim in &mesh.primitives {
-                add_primitive(&doc, prim, world, &mut merged)?;
+            for (pi, prim) in mesh.primitives.iter().enumerate() {
+                let what = format!("mesh {mi} primitive {pi}");
+                add_primitive(&doc, prim, world, &mut merged, &what)?;
             }
         }
-        for child in node.children.iter().flatten() {
+        for child in node.children.iter().flatten().rev() {
             stack.push((child.value(), world, depth + 1));
         }
     }
     if merged.positions.is_empty() {
         return Err(mesh_error(crate::mesh::MeshError::Empty));
     }
-
-    let texture: Option<Texture> = match merged.image {
-        Some(i) => {
-            let image = root
-                .images
-                .get(i)
-                .ok_or_else(|| doc.bad(format!("image index {i} out of range")))?;
-            let encoded: Cow<'_, [u8]> = match (&image.buffer_view, &image.uri) {
-                (Some(view), _) => {
-                    let view = root
-                        .buffer_views
-                        .get(view.value())
-                        .ok_or_else(|| doc.bad("image buffer view index out of range"))?;
-                    let buf = doc
-                        .buffers
-                        .get(view.buffer.value())
-                        .ok_or_else(|| doc.bad("image buffer index out of range"))?;
-                    let s = view.byte_offset.map(|o| o.0).unwrap_or(0);
-                    let slice = usize::try_from(s)
-                        .ok()
-                        .and_then(|s| {
-                            Some((s, s.checked_add(usize::try_from(view.byte_length.0).ok()?)?))
-                        })
-                        .and_then(|(s, e)| buf.get(s..e))
-                        .ok_or_else(|| {
-                            truncated(format, Location::File, "the image buffer view in bounds")
-                        })?;
-                    Cow::Borrowed(slice)
-                }
-                (None, Some(uri)) => Cow::Owned(read_uri(uri, base, format)?),
-                (None, None) => return Err(doc.bad("an image has neither bufferView nor uri")),
-            };
-            Some(decode_texture(&encoded, &memory_path())?)
-        }
-        None => None,
-    };
 
     let Merged {
         positions,
@@ -747,13 +856,16 @@ fn read_gltf_bytes(
         any_colors,
         uvs,
         any_uvs,
-        ..
+        parts,
     } = merged;
+    let resolved = material::resolve(&parts, colors, any_colors, uvs, any_uvs, |i| {
+        load_image(&doc, i, base)
+    })?;
     let attributes = VertexAttributes {
         normals: (all_normals && normals.len() == positions.len()).then_some(normals),
-        colors: any_colors.then_some(colors),
-        uvs: any_uvs.then_some(uvs),
-        texture: if any_uvs { texture } else { None },
+        colors: resolved.colors,
+        uvs: resolved.uvs,
+        texture: resolved.texture,
     };
     TriMesh::with_attributes(positions, triangles, attributes, validation).map_err(mesh_error)
 }
@@ -774,6 +886,9 @@ fn pad4(v: &mut Vec<u8>, byte: u8) {
 /// (with min/max), `NORMAL`, `COLOR_0` (float RGBA), `TEXCOORD_0` (v flipped to glTF's v down)
 /// when present, `u32` indices, and, with a texture, a material whose base-colour texture is
 /// an embedded PNG.
+///
+/// glTF multiplies `COLOR_0` by the texture, so a mesh with both reads back (by
+/// [`read_gltf`] or any glTF viewer) with that product as its colour.
 pub fn write_glb_to_vec(mesh: &TriMesh) -> Result<Vec<u8>, IoError> {
     use serde_json::{Value, json};
     let mut bin: Vec<u8> = Vec::with_capacity(mesh.vertex_count() * 48 + mesh.face_count() * 12);

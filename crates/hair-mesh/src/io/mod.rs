@@ -1,4 +1,5 @@
-//! Mesh file IO: OBJ (+MTL texture), glTF/GLB (+embedded textures, vertex colours), PLY
+//! Mesh file IO: OBJ (+MTL texture), glTF/GLB (+embedded textures, vertex colours, Draco and
+//! meshopt compression), PLY
 //! (ascii, binary little/big endian).
 //!
 //! [`read_mesh`] and [`write_mesh`] dispatch on the file extension. Every format also has
@@ -26,6 +27,7 @@ use std::path::{Path, PathBuf};
 
 use crate::mesh::{MeshDiagnostics, MeshError, Texture, TriMesh, Validation};
 
+mod atlas;
 mod gltf;
 mod obj;
 mod ply;
@@ -196,6 +198,21 @@ pub enum IoError {
         #[source]
         source: image::ImageError,
     },
+    /// An image of a glTF file (embedded or referenced) could not be decoded.
+    #[error(
+        "{}: cannot decode glTF {image}: {source}; re-encode it as PNG, JPEG or WebP",
+        path.display()
+    )]
+    GltfImage {
+        /// The glTF file.
+        path: PathBuf,
+        /// The image: its index, MIME type and where its bytes are, e.g.
+        /// `image 2 (image/webp, buffer view 5)`.
+        image: String,
+        /// The underlying error.
+        #[source]
+        source: image::ImageError,
+    },
     /// The data parsed but does not make a valid mesh (see [`MeshError`]).
     #[error("{}: {source}", path.display())]
     Mesh {
@@ -218,6 +235,7 @@ impl IoError {
             | IoError::Unsupported { path, .. }
             | IoError::MissingResource { path, .. }
             | IoError::Image { path, .. }
+            | IoError::GltfImage { path, .. }
             | IoError::Mesh { path, .. } => path,
         }
     }
@@ -243,6 +261,7 @@ impl IoError {
             | IoError::Unsupported { path, .. }
             | IoError::MissingResource { path, .. }
             | IoError::Image { path, .. }
+            | IoError::GltfImage { path, .. }
             | IoError::Mesh { path, .. } => path,
         };
         if p.as_os_str() == MEMORY_PATH {
@@ -310,7 +329,7 @@ pub(crate) fn read_file(path: &Path) -> Result<Vec<u8>, IoError> {
     std::fs::read(path).map_err(|e| io_error(path, e))
 }
 
-/// Decodes an encoded image (PNG or JPEG, detected from its bytes) into a [`Texture`].
+/// Decodes an encoded image (PNG, JPEG or WebP, detected from its bytes) into a [`Texture`].
 /// `path` names the image (or the file embedding it) in errors.
 pub(crate) fn decode_texture(bytes: &[u8], path: &Path) -> Result<Texture, IoError> {
     let img = image::load_from_memory(bytes).map_err(|source| IoError::Image {
