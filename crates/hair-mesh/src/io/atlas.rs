@@ -17,9 +17,9 @@
 //! conventions). [`tinted`] multiplies an image by a linear factor the way a renderer does:
 //! decode to linear, multiply, encode back (alpha is linear and multiplied as is).
 //!
-//! Written by hand: packing a handful of rectangles on shelves is a few lines, and the atlas
-//! crates on crates.io (`texture_packer`, `guillotiere`, `etagere`) either pull in their own
-//! image types or only place rectangles, leaving the blit, the scaling and the UV mapping here.
+//! Written by hand: packing a handful of rectangles on shelves is a few lines, and rectangle
+//! allocators such as `guillotiere` or `etagere` would only place them: the blit, the common
+//! downscale and the half-texel UV mapping would still be ours.
 
 use glam::Vec2;
 
