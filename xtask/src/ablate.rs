@@ -19,8 +19,8 @@ use glam::Vec3;
 use hair_synth::{GT_FIELD_RADIUS, Reference, Region as GtRegion};
 use hairgen::mesh::Sym3;
 use hairgen::pipeline::{
-    Report, Silent, direction_field, hair_volume, orientation_field, read_guidance, render_views,
-    semantic_partition, trace_strands,
+    Report, Shown, Silent, direction_field, hair_volume, orientation_field, read_guidance,
+    render_views, semantic_partition, trace_strands,
 };
 use hairgen::render::ViewsDir;
 use hairgen::semantics::Region;
@@ -61,8 +61,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 .map_err(|e| err(&e))?;
         let gt = Reference::load(&dir).map_err(|e| err(&e))?;
         let views = ViewsDir::open(&dir.join("views")).map_err(|e| err(&e))?;
-        let (vol, _) = hair_volume(&full, &bust, &cfg).map_err(|e| err(&e))?;
-        let scene = render_views(&vol.mesh, &bust.mesh, views.views()).map_err(|e| err(&e))?;
+        let stage1 = hair_volume(&full, &bust, &cfg).map_err(|e| err(&e))?;
+        let scene = render_views(
+            &stage1.volume.mesh,
+            &bust.mesh,
+            Shown::Mesh(&stage1.input),
+            views.views(),
+        )
+        .map_err(|e| err(&e))?;
+        let vol = stage1.volume;
         let guidance = read_guidance(&views).map_err(|e| err(&e))?;
         let field = direction_field(&vol.mesh, &scene, &guidance, &cfg)
             .map_err(|e| err(&e))?

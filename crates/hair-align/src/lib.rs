@@ -34,7 +34,9 @@ pub use align::{
 };
 pub use canonical::{BodyExtent, CanonicalFrame, CanonicalOptions, canonical_frame};
 pub use prior::{ScalpPriorOptions, ScalpPriorReport, scalp_prior};
-pub use region::{ColourSource, HairRegion, HairRegionOptions, hair_region};
+pub use region::{
+    ColourSource, HairRegion, HairRegionOptions, SkinSeeds, hair_region, hair_region_seeded,
+};
 pub use similarity::Similarity;
 
 use glam::Vec3;
@@ -586,7 +588,11 @@ pub fn hair_volume_from_full(
     };
     // The head is welded already: the region's weld must not merge further.
     let region_opts = opts.region.clone().with_weld_relative(0.0);
-    let head_region = hair_region(&head, &region_opts)?;
+    let skin = match frame {
+        Some(_) => region::SkinSeeds::BustFrame(bust),
+        None => region::SkinSeeds::Relative,
+    };
+    let head_region = region::hair_region_seeded(&head, &region_opts, skin)?;
     let start = match frame {
         Some(_) => align::Start::Given(Similarity::IDENTITY),
         None => align::Start::BoundingBox,

@@ -189,6 +189,31 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
 /// [`AlignError::NoColours`] without vertex colours or a texture with UVs;
 /// [`AlignError::NoHair`] when the crown and the face have the same colour or nothing is hair.
 pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegion, AlignError> {
+    hair_region_seeded(mesh, opts, SkinSeeds::Relative)
+}
+
+/// Where [`hair_region_seeded`] takes the skin colour's seed.
+#[derive(Clone, Copy, Debug)]
+pub enum SkinSeeds<'a> {
+    /// The most frontal vertices of a central slab at 55–80 % of the height (the module docs,
+    /// step 3): the nose and cheeks of an upright head and neck.
+    Relative,
+    /// The mesh is (roughly) in this bust's frame: the vertices within 1 cm of the bust below
+    /// the eyes and above the nose tip, in front of the eyes' depth minus half an IPD (cheeks
+    /// and the nose: skin even under a moustache, brows or a fringe); the relative slab when
+    /// none is found.
+    BustFrame(&'a crate::align::BustRef),
+}
+
+/// [`hair_region`] with the skin colour seeded by `skin` (the hair seed stays the crown).
+///
+/// # Errors
+/// As [`hair_region`].
+pub fn hair_region_seeded(
+    mesh: &TriMesh,
+    opts: &HairRegionOptions,
+    skin: SkinSeeds<'_>,
+) -> Result<HairRegion, AlignError> {
     let (colours, source) = colour_of(mesh)?;
     let (lo, hi) = mesh.bounding_box();
     let diag = (hi - lo).length();
@@ -235,7 +260,31 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
     slab.sort_by(|&a, &b| wp[b].z.total_cmp(&wp[a].z));
     let take = ((slab.len() as f32 * opts.front_fraction.clamp(1e-4, 1.0)).ceil() as usize)
         .clamp(1.min(slab.len()), slab.len());
-    let skin_seed = mean(slab[..take].iter().map(|&i| wc[i]));
+    let bust_seeds: Vec<usize> = match skin {
+        SkinSeeds::Relative => Vec::new(),
+        SkinSeeds::BustFrame(b) => {
+            let l = &b.landmarks;
+            let ipd = l.ipd();
+            let eyes = 0.5 * (l.left_eye + l.right_eye);
+            let nose_y = l.nose_tip.map_or(eyes.y - 0.6 * ipd, |n| n.y);
+            let q = b.query();
+            (0..nw)
+                .filter(|&i| {
+                    let p = wp[i];
+                    used[i]
+                        && p.y < eyes.y - 0.15 * ipd
+                        && p.y > nose_y
+                        && p.z > eyes.z - 0.5 * ipd
+                        && q.closest_point_within(p, 0.01).is_some()
+                })
+                .collect()
+        }
+    };
+    let skin_seed = if bust_seeds.is_empty() {
+        mean(slab[..take].iter().map(|&i| wc[i]))
+    } else {
+        mean(bust_seeds.iter().map(|&i| wc[i]))
+    };
     let (Some(mut ch), Some(mut cs)) = (hair_seed, skin_seed) else {
         return Err(AlignError::NoHair {
             reason: "the mesh has no vertices at the crown or at face height".into(),
@@ -260,7 +309,7 @@ pub fn hair_region(mesh: &TriMesh, opts: &HairRegionOptions) -> Result<HairRegio
     if sep.is_nan() || sep < opts.min_separation {
         return Err(AlignError::NoHair {
             reason: format!(
-                "the crown colour {ch:.2?} and the face colour {cs:.2?} differ by {sep:.3} < min_separation {}; is the hair a different colour from the skin, and is the mesh upright (+Y up, face +Z)?",
+                "the crown colour {ch:.2?} and the face colour {cs:.2?} differ by {sep:.3} < min_separation {}: is the head bald, or the hair the skin's colour? (the mesh must be roughly upright here: +Y up, face +Z)",
                 opts.min_separation
             ),
         });

@@ -266,3 +266,95 @@ fn hair_box_subtraction_is_the_whole_box_result_inside_the_box() {
         .expect_err("empty box");
     assert!(matches!(e, AlignError::EmptyHair), "{e}");
 }
+
+/// A box `[lo, hi]` as a closed mesh (a subdivided icosphere pushed onto the box).
+fn cuboid(lo: Vec3, hi: Vec3) -> TriMesh {
+    let s = hair_mesh::primitives::icosphere(1.0, 3);
+    let (p, t, _) = s.into_parts();
+    let c = 0.5 * (lo + hi);
+    let h = 0.5 * (hi - lo);
+    let p: Vec<Vec3> = p
+        .iter()
+        .map(|v| c + *v / v.abs().max_element() * h)
+        .collect();
+    TriMesh::new(p, t, Validation::Clean).expect("box").0
+}
+
+fn concat(parts: &[TriMesh]) -> TriMesh {
+    let (mut p, mut t) = (Vec::new(), Vec::new());
+    for m in parts {
+        let n = p.len() as u32;
+        p.extend_from_slice(m.positions());
+        t.extend(m.triangles().iter().map(|f| f.map(|i| i + n)));
+    }
+    TriMesh::new(p, t, Validation::Clean).expect("concat").0
+}
+
+#[test]
+fn a_chair_is_not_a_head() {
+    let bust = bust();
+    // Seat, back and four legs (metres), the back's top hair-coloured: no face anywhere.
+    let mut parts = vec![
+        cuboid(Vec3::new(-0.22, 0.43, -0.22), Vec3::new(0.22, 0.47, 0.22)),
+        cuboid(Vec3::new(-0.22, 0.47, -0.22), Vec3::new(0.22, 0.95, -0.18)),
+    ];
+    for (x, z) in [(-0.2, -0.2), (0.2, -0.2), (-0.2, 0.2), (0.2, 0.2)] {
+        parts.push(cuboid(
+            Vec3::new(x - 0.02, 0.0, z - 0.02),
+            Vec3::new(x + 0.02, 0.43, z + 0.02),
+        ));
+    }
+    let chair = recolour(&concat(&parts), |p| if p.y > 0.85 { HAIR } else { SKIN });
+    let e = hair_volume_from_full(&chair, &bust, LandmarkInput::None, &opts()).expect_err("chair");
+    eprintln!("{e}");
+    assert!(matches!(e, AlignError::NotAHead { .. }), "{e}");
+    assert!(e.to_string().contains("no face found"), "{e}");
+}
+
+#[test]
+fn a_head_seen_from_the_back_only_is_not_a_head() {
+    let bust = bust();
+    // The ponytail fixture without its front half: hair and the back of the neck only.
+    let full = fixture_full("ponytail");
+    let p = full.positions();
+    let keep: Vec<[u32; 3]> = full
+        .triangles()
+        .iter()
+        .copied()
+        .filter(|t| t.iter().all(|&i| p[i as usize].z < 0.02))
+        .collect();
+    let back = TriMesh::with_attributes(
+        p.to_vec(),
+        keep,
+        hair_mesh::VertexAttributes {
+            colors: full.colors().map(<[_]>::to_vec),
+            ..Default::default()
+        },
+        Validation::Clean,
+    )
+    .expect("back")
+    .0;
+    let e = hair_volume_from_full(&back, &bust, LandmarkInput::None, &opts()).expect_err("back");
+    eprintln!("{e}");
+    assert!(matches!(e, AlignError::NotAHead { .. }), "{e}");
+}
+
+#[test]
+fn a_bald_head_with_a_beard_and_brows_is_no_hair() {
+    let bust = bust();
+    let l = bust.landmarks;
+    let eyes = 0.5 * (l.left_eye + l.right_eye);
+    let chin = l.chin.expect("chin");
+    let nose = l.nose_tip.expect("nose");
+    // Skin everywhere, hair-coloured below the nose on the lips, chin and jaw (a beard) and
+    // over the eyes (brows).
+    let m = recolour(&bust.mesh, |p| {
+        let beard = p.y < nose.y - 0.02 && p.y > chin.y - 0.03 && p.z > eyes.z - 0.04;
+        let brows = (p.y - (eyes.y + 0.02)).abs() < 0.006 && p.z > eyes.z && p.x.abs() < 0.05;
+        if beard || brows { HAIR } else { SKIN }
+    });
+    let e = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect_err("bald");
+    eprintln!("{e}");
+    assert!(matches!(e, AlignError::NoHair { .. }), "{e}");
+    assert!(e.to_string().contains("bald"), "{e}");
+}

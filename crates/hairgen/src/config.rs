@@ -1,6 +1,9 @@
 //! [`Config`]: every stage's options in one serde document (TOML file + CLI overrides).
 
-use hair_align::{AlignOptions, HairRegionOptions, Landmarks, SubtractOptions};
+use hair_align::{
+    AlignOptions, CanonicalOptions, FrameSearch, HairRegionOptions, Landmarks, ScalpPriorOptions,
+    SubtractOptions,
+};
 use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
 use hair_field::{GuidanceOptions, LiftOptions, OrientationOptions};
 use hair_semantics::{PartingHint, SemanticsOptions};
@@ -71,8 +74,15 @@ pub struct Config {
     pub bust_erosion_voxels: f32,
     /// Alignment of the input mesh to the bust (default [`AlignMode::Auto`]).
     pub align_mode: AlignMode,
+    /// How the input's frame is found (default [`FrameSearch::Canonical`]: any up axis,
+    /// facing, scale and extent; `upright`: a head already roughly upright in its own frame).
+    pub frame: FrameSearch,
+    /// Canonical-frame options (symmetry, width profile, ICP-verified hypotheses).
+    pub canonical: CanonicalOptions,
     /// Hair-region (colour) options.
     pub region: HairRegionOptions,
+    /// The scalp prior (hair connected to the scalp; beards, brows, shirts excluded).
+    pub scalp_prior: ScalpPriorOptions,
     /// Alignment options.
     pub align: AlignOptions,
     /// Landmarks on the input mesh (its own frame), if known: refine the alignment.
@@ -106,7 +116,10 @@ impl Default for Config {
             detect_constrained: true,
             bust_erosion_voxels: DEFAULT_BUST_EROSION_VOXELS,
             align_mode: AlignMode::Auto,
+            frame: FrameSearch::default(),
+            canonical: CanonicalOptions::default(),
             region: HairRegionOptions::default(),
+            scalp_prior: ScalpPriorOptions::default(),
             align: AlignOptions::default(),
             mesh_landmarks: None,
             subtract: SubtractOptions::default(),

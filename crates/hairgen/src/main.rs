@@ -627,13 +627,18 @@ fn run_cmd(
     // LMM: render the views, ask the model, then reconstruct from the filled views folder.
     let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
     // Ω once: its renders go to the LMM, then the reconstruction continues from it.
-    let (vol, align) =
-        hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)
-            .map_err(|e| e.to_string())?;
+    let stage1 = hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)
+        .map_err(|e| e.to_string())?;
+    let vol = &stage1.volume;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
-    let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
-        .map_err(|e| e.to_string())?;
+    let scene = hairgen::pipeline::render_views(
+        &vol.mesh,
+        &bust_t.mesh,
+        hairgen::pipeline::Shown::Mesh(&stage1.input),
+        &views,
+    )
+    .map_err(|e| e.to_string())?;
     let renders: Vec<_> = scene.iter().map(|s| s.render.clone()).collect();
     let staging = tempfile::tempdir().map_err(|e| e.to_string())?;
     let vdir = staging.path().join("views");
@@ -653,8 +658,7 @@ fn run_cmd(
     let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;
     let spin = Spinner::new("run (LMM)");
     let rec = hairgen::pipeline::reconstruct_from_volume(
-        vol,
-        align,
+        stage1,
         Some(&vd),
         Some(scene),
         &bust_t,
@@ -693,12 +697,17 @@ fn views_cmd(mesh: &Path, out: &Path, bust: &BustArgs, common: &Common) -> Resul
     let cfg = config_from(common, Config::default())?;
     let bust_t = load_bust(bust)?;
     let full = read_mesh(mesh)?;
-    let (vol, _) =
-        hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let stage1 = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let vol = &stage1.volume;
     let views =
         hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
-    let scene = hairgen::pipeline::render_views(&vol.mesh, &bust_t.mesh, &views)
-        .map_err(|e| e.to_string())?;
+    let scene = hairgen::pipeline::render_views(
+        &vol.mesh,
+        &bust_t.mesh,
+        hairgen::pipeline::Shown::Mesh(&stage1.input),
+        &views,
+    )
+    .map_err(|e| e.to_string())?;
     let renders: Vec<_> = scene.into_iter().map(|s| s.render).collect();
     let dir = write_dir_atomically(out, existing(common.force), |tmp| {
         write_views_folder(tmp, &views, &renders)

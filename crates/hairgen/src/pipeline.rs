@@ -189,7 +189,8 @@ pub struct SceneView {
     pub view: View,
     /// G-buffer of Ω ∪ bust: face ids `< Ω.face_count()` are hair, larger ones the bust.
     pub gbuffer: GBuffer,
-    /// Untextured grey render of Ω ∪ bust (the LMM's input).
+    /// Untextured grey render (the LMM's input): of the aligned input, or of Ω ∪ bust for
+    /// hair cards ([`Shown`]).
     pub render: RgbImage,
     /// Depth of the bust alone (strand previews are occluded by it).
     pub bust_depth: Vec<f32>,
@@ -235,19 +236,40 @@ pub struct AlignSummary {
     pub hair_share: f64,
     /// Faces re-oriented by the soup repair.
     pub flipped_faces: usize,
+    /// The input's own frame as found (up, facing, units, extent, crop; `None` with
+    /// [`hair_align::FrameSearch::Upright`] or alignment off).
+    pub frame: Option<hair_align::CanonicalFrame>,
+    /// What the scalp prior kept as hair and excluded (beard, torso/shirt, unconnected).
+    pub hair_prior: Option<hair_align::ScalpPriorReport>,
+    /// What the clean-up of Ω removed (non-hair slivers, pieces off the scalp).
+    pub omega_cleanup: Option<hair_align::OmegaCleanup>,
     /// The stage's warnings.
     pub warnings: Vec<String>,
 }
 
+/// What step 1 produced: Ω, the report's summary and the input in the bust frame.
+#[derive(Clone, Debug)]
+pub struct VolumeStage {
+    /// Ω in the bust frame.
+    pub volume: HairVolume,
+    /// For `report.json`.
+    pub summary: AlignSummary,
+    /// The input mesh moved into the bust frame (welded, re-oriented, with its colours or
+    /// texture): the views show it, as the paper's views show the image-to-3D mesh.
+    pub input: TriMesh,
+}
+
 /// Step 1: Ω = the input mesh brought into the bust frame, minus the bust (hair-align), with
-/// scalp labels. With [`AlignMode::Auto`] the hair region is found from the mesh's colours and
-/// the mesh is aligned to the bust by a similarity (landmarks from `cfg.mesh_landmarks` when
-/// given); with [`AlignMode::Off`] the mesh is taken as already in the bust frame.
+/// scalp labels. With [`AlignMode::Auto`] the input's frame and head are found
+/// (`cfg.frame`: any frame and extent by default), the hair region comes from the mesh's
+/// colours and the scalp prior, and the mesh is aligned to the bust by a similarity (landmarks
+/// from `cfg.mesh_landmarks` when given); with [`AlignMode::Off`] the mesh is taken as already
+/// in the bust frame.
 pub fn hair_volume(
     full: &TriMesh,
     bust: &BustTemplate,
     cfg: &Config,
-) -> Result<(HairVolume, AlignSummary), PipelineError> {
+) -> Result<VolumeStage, PipelineError> {
     hair_volume_with_landmarks(full, bust, cfg, config_landmarks(cfg))
 }
 
@@ -267,23 +289,27 @@ pub fn hair_volume_with_landmarks(
     bust: &BustTemplate,
     cfg: &Config,
     landmarks: hair_align::LandmarkInput,
-) -> Result<(HairVolume, AlignSummary), PipelineError> {
+) -> Result<VolumeStage, PipelineError> {
     match cfg.align_mode {
         AlignMode::Off => {
             let v = hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
                 .map_err(stage("subtract"))?;
-            Ok((
-                v,
-                AlignSummary {
+            Ok(VolumeStage {
+                volume: v,
+                summary: AlignSummary {
                     mode: "off".into(),
                     scale: 1.0,
                     ..AlignSummary::default()
                 },
-            ))
+                input: full.clone(),
+            })
         }
         AlignMode::Auto => {
             let opts = hair_align::FromFullOptions::default()
+                .with_frame(cfg.frame)
+                .with_canonical(cfg.canonical.clone())
                 .with_region(cfg.region.clone())
+                .with_scalp_prior(cfg.scalp_prior.clone())
                 .with_align(cfg.align.clone())
                 .with_subtract(cfg.subtract.clone());
             let f = hair_align::hair_volume_from_full(full, &bust.align_ref(), landmarks, &opts)
@@ -297,9 +323,16 @@ pub fn hair_volume_with_landmarks(
                 rms_m: f.alignment.rms_m,
                 hair_share: f.region.share,
                 flipped_faces: f.flipped_faces,
+                frame: f.frame,
+                hair_prior: Some(f.prior),
+                omega_cleanup: Some(f.cleanup),
                 warnings: f.alignment.report.warnings.clone(),
             };
-            Ok((f.volume, summary))
+            Ok(VolumeStage {
+                volume: f.volume,
+                summary,
+                input: f.aligned,
+            })
         }
     }
 }
@@ -311,24 +344,38 @@ pub fn standard_views_for(omega: &TriMesh, cfg: &Config) -> Result<Vec<View>, Pi
     hair_render::standard_views(lo, hi, &vopts).map_err(stage("views"))
 }
 
-/// Step 2: G-buffers and grey renders of Ω ∪ bust for every view.
+/// What the grey renders of [`render_views`] show.
+#[derive(Clone, Copy, Debug)]
+pub enum Shown<'a> {
+    /// Ω ∪ bust (hair given as cards has no input surface of its own).
+    Scene,
+    /// This mesh in the bust frame: the aligned input ([`VolumeStage::input`]), with its own
+    /// relief, face and body, as the paper sends the image-to-3D mesh to the LMM.
+    Mesh(&'a TriMesh),
+}
+
+/// Step 2: G-buffers of Ω ∪ bust (pixels to Ω's faces, for lifting) and untextured grey
+/// renders of `shown` (what the LMM sees) for every view.
 pub fn render_views(
     omega: &TriMesh,
     bust: &TriMesh,
+    shown: Shown<'_>,
     views: &[View],
 ) -> Result<Vec<SceneView>, PipelineError> {
     let scene = concat(omega, bust)?;
     let raster = RasterOptions::default();
+    let shade = hair_render::ShadeOptions::default();
     views
         .iter()
         .map(|v| {
             let g = rasterize(&scene, &v.camera, &raster).map_err(stage("render"))?;
-            let render = hair_render::shade_grey(
-                &scene,
-                &v.camera,
-                &g,
-                &hair_render::ShadeOptions::default(),
-            )
+            let render = match shown {
+                Shown::Scene => hair_render::shade_grey(&scene, &v.camera, &g, &shade),
+                Shown::Mesh(m) => {
+                    let gm = rasterize(m, &v.camera, &raster).map_err(stage("render"))?;
+                    hair_render::shade_grey(m, &v.camera, &gm, &shade)
+                }
+            }
             .map_err(stage("render"))?;
             let gb = rasterize(bust, &v.camera, &raster).map_err(stage("render"))?;
             Ok(SceneView {
@@ -746,10 +793,10 @@ pub fn reconstruct_with_landmarks(
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
     let mut report = Report::for_config(cfg);
-    let (vol, align) = report.time(p, "align+subtract", || {
+    let stage1 = report.time(p, "align+subtract", || {
         hair_volume_with_landmarks(full, bust, cfg, landmarks)
     })?;
-    volume_to_strands(vol, align, views_dir, None, bust, cfg, report, p)
+    volume_to_strands(stage1, views_dir, None, bust, cfg, report, p)
 }
 
 /// The rest of [`reconstruct_with`] for a hair volume the caller already has from
@@ -757,8 +804,7 @@ pub fn reconstruct_with_landmarks(
 /// subtraction. `scene`: the renders of those views from [`render_views`], if the caller has
 /// them (one per view of `views_dir`, same cameras), so they are not rendered again.
 pub fn reconstruct_from_volume(
-    vol: HairVolume,
-    align: AlignSummary,
+    stage1: VolumeStage,
     views_dir: Option<&ViewsDir>,
     scene: Option<Vec<SceneView>>,
     bust: &BustTemplate,
@@ -767,8 +813,7 @@ pub fn reconstruct_from_volume(
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Input)?;
     volume_to_strands(
-        vol,
-        align,
+        stage1,
         views_dir,
         scene,
         bust,
@@ -780,8 +825,7 @@ pub fn reconstruct_from_volume(
 
 #[allow(clippy::too_many_arguments)]
 fn volume_to_strands(
-    vol: HairVolume,
-    align: AlignSummary,
+    stage1: VolumeStage,
     views_dir: Option<&ViewsDir>,
     scene: Option<Vec<SceneView>>,
     bust: &BustTemplate,
@@ -789,6 +833,11 @@ fn volume_to_strands(
     mut report: Report,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
+    let VolumeStage {
+        volume: vol,
+        summary: align,
+        input,
+    } = stage1;
     report
         .warnings
         .extend(align.warnings.iter().map(|w| format!("alignment: {w}")));
@@ -809,8 +858,11 @@ fn volume_to_strands(
     });
     let scene = match scene {
         Some(s) => s,
-        None => report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?,
+        None => report.time(p, "render", || {
+            render_views(&vol.mesh, &bust.mesh, Shown::Mesh(&input), &views)
+        })?,
     };
+    drop(input);
     let guidance = match views_dir {
         Some(d) => report.time(p, "read views", || read_guidance(d))?,
         None => vec![ViewGuidance::default(); scene.len()],
@@ -854,7 +906,9 @@ pub fn reconstruct_cards_with(
     report.hair_faces = vol.mesh.face_count();
     report.scalp_vertices = vol.scalp.iter().filter(|s| **s).count();
     let views = standard_views_for(&vol.mesh, cfg)?;
-    let scene = report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?;
+    let scene = report.time(p, "render", || {
+        render_views(&vol.mesh, &bust.mesh, Shown::Scene, &views)
+    })?;
     let nf = vol.mesh.face_count();
     let raster = RasterOptions::default();
     let field = report.time(p, "field", || -> Result<_, PipelineError> {

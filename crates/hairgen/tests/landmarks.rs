@@ -62,9 +62,10 @@ fn detector_landmarks_drive_the_alignment() {
     };
     assert!(v[0].points.iter().all(Option::is_some));
 
-    let (vol, summary) =
+    let stage1 =
         hairgen::pipeline::hair_volume_with_landmarks(&moved, &bust, &Config::default(), input)
             .unwrap();
+    let (vol, summary) = (stage1.volume, stage1.summary);
     assert_eq!(summary.landmark_source, "views");
     // The recovered scale undoes the 1.4 of the move.
     assert!((summary.scale * 1.4 - 1.0).abs() < 0.01, "{summary:?}");
