@@ -13,13 +13,15 @@
 //!    (systematic sampling of the cumulative area, a fixed low-discrepancy point per face visit:
 //!    no random numbers).
 //! 3. **Lateral axis**: a body is mirror-symmetric about its sagittal plane. For each input axis
-//!    `a`, the samples are reflected about a plane normal to `a` whose offset is refined three
-//!    times (the mean mid-point of each reflected sample and its nearest sample); the score is
-//!    the median nearest-sample distance of the reflected samples over their RMS radius. The
-//!    axes are tried in order of that score.
+//!    `a`, the samples are reflected about a plane started normal to `a` and re-fitted six
+//!    times from the better half of (sample, nearest sample to its reflection) pairs: normal
+//!    along their mean sign-aligned difference, offset the mean of their mid-points (this takes
+//!    out tilts about the other two axes). The score is the median pair distance over the
+//!    samples' RMS radius; the axes are tried in order of it, the next ones only while no
+//!    hypothesis reached a clear face ([`CONFIDENT_FACE_SCORE`]).
 //! 4. **Up and scale by the width profile**: for each of the four up directions `±b, ±c`
-//!    normal to the lateral axis, the lateral half-width of the samples per 1 cm height bin
-//!    (95th percentile of `|x − x_sym|`, clipped at the template's widest half-width) is
+//!    normal to the fitted lateral axis, the lateral half-width of the samples per 1 cm height
+//!    bin (95th percentile of `|x − x_sym|`, clipped at the template's widest half-width) is
 //!    compared, from the top down, with the bust template's over a log grid of scales (metres
 //!    per input unit, mesh heights of `min_height_m`…`max_height_m`) and hair heights above the
 //!    crown (0–`max_hair_top_m`): `E = mean_j min(|w_mesh(j + h₀) − w_bust(j)|, cap)`, bins
@@ -28,14 +30,17 @@
 //!    [`MAX_PROFILE_ERROR`] is kept: the ICP converges from within ±15 % of the scale, and
 //!    hair changes the head's outline, so the global minimum is not always the right one.
 //! 5. **Verification by ICP**: each kept (up, scale, hair height) with both facings `±` (the
-//!    third axis) starts a similarity ICP (point-to-plane, the closest `icp_keep` share of the
-//!    pairs: hair and clothes are outliers) of samples of the faces inside the template's box
-//!    onto the bust. The **face score** of the result is the mean over the bust's face
-//!    vertices ([`BustRef::face_vertices`]) of `exp(−d²/2σ²)`, `d` the distance to the
-//!    tangent plane of the nearest aligned sample (0 when none is within 2 cm), `σ` =
-//!    `face_sigma_m`: the nose, lips and chin match only in the right frame. The best score
-//!    wins; below `min_face_score` the mesh is not a head seen from the front
-//!    ([`AlignError::NotAHead`]).
+//!    third axis) is started at the template (symmetry plane on x = 0, crown on the template's
+//!    top, head depth centres matched) and runs a robust similarity ICP onto the bust
+//!    (point-to-plane, Cauchy weights whose width anneals from 3 cm to 3 mm: hair and clothes
+//!    weigh little once near): a few iterations on the whole-mesh samples inside the
+//!    template's box for every hypothesis, then `icp_iterations` on `icp_samples` fresh
+//!    samples of the faces inside the box for the best four. The **face score** of a result
+//!    is the mean over the bust's face vertices ([`BustRef::face_vertices`]) of
+//!    `exp(−d²/2σ²)`, `d` the distance to the tangent plane of the nearest aligned sample (0
+//!    when none is within 2 cm), `σ` = `face_sigma_m`: the nose, lips and chin match only in
+//!    the right frame. The best score wins; below `min_face_score` the mesh is not a head seen
+//!    from the front ([`AlignError::NotAHead`]).
 //!
 //! The result's crop height is the template's bottom minus `crop_margin_m`: below it lie
 //! torso, arms and legs, which the bust does not model and which must not reach ICP or Ω.
@@ -67,8 +72,6 @@ pub const DEFAULT_SCALE_BAND_RATIO: f64 = 1.3;
 pub const MAX_PROFILE_ERROR: f64 = 0.6;
 /// Default ICP iterations per hypothesis.
 pub const DEFAULT_ICP_ITERATIONS: usize = 12;
-/// Default share of the closest ICP pairs kept.
-pub const DEFAULT_ICP_KEEP: f32 = 0.5;
 /// Default width of the face score's kernel (metres).
 pub const DEFAULT_FACE_SIGMA_M: f32 = 0.003;
 /// Default smallest face score of a head.
@@ -129,8 +132,6 @@ pub struct CanonicalOptions {
     pub scale_band_ratio: f64,
     /// ICP iterations per hypothesis ([`DEFAULT_ICP_ITERATIONS`]).
     pub icp_iterations: usize,
-    /// Share of the closest ICP pairs kept ([`DEFAULT_ICP_KEEP`]).
-    pub icp_keep: f32,
     /// Kernel width of the face score ([`DEFAULT_FACE_SIGMA_M`]).
     ///
     /// # Units
@@ -156,7 +157,6 @@ impl Default for CanonicalOptions {
             max_hair_top_m: DEFAULT_MAX_HAIR_TOP_M,
             scale_band_ratio: DEFAULT_SCALE_BAND_RATIO,
             icp_iterations: DEFAULT_ICP_ITERATIONS,
-            icp_keep: DEFAULT_ICP_KEEP,
             face_sigma_m: DEFAULT_FACE_SIGMA_M,
             min_face_score: DEFAULT_MIN_FACE_SCORE,
             crop_margin_m: DEFAULT_CROP_MARGIN_M,
@@ -213,13 +213,6 @@ impl CanonicalOptions {
                 "canonical.min_piece_share",
                 self.min_piece_share as f64,
                 "a share in [0, 1]",
-            );
-        }
-        if !(self.icp_keep > 0.05 && self.icp_keep <= 1.0) {
-            return bad(
-                "canonical.icp_keep",
-                self.icp_keep as f64,
-                "a share in (0.05, 1]",
             );
         }
         if !(self.face_sigma_m > 0.0 && self.face_sigma_m.is_finite()) {
@@ -608,6 +601,13 @@ pub fn canonical_frame(
     let ignored_pieces = keep_piece.iter().filter(|k| !**k).count();
     let kept_face = |f: usize| keep_piece[face_piece[f] as usize];
     let samples = area_samples(mesh, &areas, kept_face, opts.samples);
+    let centroids: Vec<Vec3> = (0..mesh.face_count())
+        .into_par_iter()
+        .map(|f| {
+            let [a, b, c] = mesh.face_positions(f);
+            (a + b + c) / 3.0
+        })
+        .collect();
     let pts: Vec<Vec3> = samples.iter().map(|s| s.p).collect();
     let Some(tree) = tree_of(&pts) else {
         return Err(AlignError::NotAHead {
@@ -745,43 +745,49 @@ pub fn canonical_frame(
             .collect();
         // Round 1: a few ICP iterations on a third of the samples for every hypothesis; round
         // 2: the best `REFINED` continue on all of them.
-        let mut round1: Vec<(Hypothesis, Vec<Sample>)> = hyps
+        let mut round1: Vec<Hypothesis> = hyps
             .par_iter()
             .map(|&(up, facing, s, h0)| {
                 let start = start_pose(&pts, up, facing, l, offset, s, h0, bust_top, bust_head_z);
-                let local = box_samples(mesh, &areas, &kept_face, &start, bust, opts.icp_samples);
-                let h = refine(
+                let local = in_box(&samples, &start, bust);
+                refine(
                     up,
                     facing,
                     start,
                     &local,
-                    3,
                     ROUND1_ITERATIONS,
                     ROBUST_C0_M,
                     bust,
                     &face_pts,
-                    opts,
-                );
-                (h, local)
+                    opts.face_sigma_m,
+                )
             })
             .collect();
-        round1.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+        round1.sort_by(|a, b| b.score.total_cmp(&a.score));
         let verified: Vec<Hypothesis> = round1
             .par_iter()
             .enumerate()
-            .map(|(rank, (h, local))| {
+            .map(|(rank, h)| {
                 if rank < REFINED {
+                    let local = box_samples(
+                        mesh,
+                        &areas,
+                        &kept_face,
+                        &centroids,
+                        &h.sim,
+                        bust,
+                        opts.icp_samples,
+                    );
                     refine(
                         h.up,
                         h.facing,
                         h.sim,
-                        local,
-                        1,
+                        &local,
                         opts.icp_iterations,
                         ROBUST_C0_M * 0.7f64.powi(ROUND1_ITERATIONS as i32),
                         bust,
                         &face_pts,
-                        opts,
+                        opts.face_sigma_m,
                     )
                 } else {
                     *h
@@ -891,19 +897,18 @@ fn box_samples(
     mesh: &TriMesh,
     areas: &[f64],
     kept_face: &(dyn Fn(usize) -> bool + Sync),
+    centroids: &[Vec3],
     start: &Similarity,
     bust: &BustRef,
     n: usize,
 ) -> Vec<Sample> {
-    let (blo, bhi) = bust.mesh.bounding_box();
-    let pad = Vec3::splat(0.05);
-    let (blo, bhi) = (blo - pad, bhi + pad);
-    let inside: Vec<bool> = (0..mesh.face_count())
-        .into_par_iter()
-        .map(|f| {
+    let (blo, bhi) = padded_box(bust);
+    let inside: Vec<bool> = centroids
+        .par_iter()
+        .enumerate()
+        .map(|(f, c)| {
             kept_face(f) && {
-                let [a, b, c] = mesh.face_positions(f);
-                let m = start.apply((a + b + c) / 3.0);
+                let m = start.apply(*c);
                 m.cmpge(blo).all() && m.cmple(bhi).all()
             }
         })
@@ -911,20 +916,39 @@ fn box_samples(
     area_samples(mesh, areas, |f| inside[f], n)
 }
 
-/// Runs the trimmed ICP from `sim` on every `stride`-th sample of `local` for `iterations` and
-/// scores the face on all of `local`.
+/// The template's bounding box with a 5 cm margin (bust frame).
+fn padded_box(bust: &BustRef) -> (Vec3, Vec3) {
+    let (blo, bhi) = bust.mesh.bounding_box();
+    let pad = Vec3::splat(0.05);
+    (blo - pad, bhi + pad)
+}
+
+/// The samples that `start` maps into the template's box (5 cm margin).
+fn in_box(samples: &[Sample], start: &Similarity, bust: &BustRef) -> Vec<Sample> {
+    let (blo, bhi) = padded_box(bust);
+    samples
+        .iter()
+        .filter(|s| {
+            let m = start.apply(s.p);
+            m.cmpge(blo).all() && m.cmple(bhi).all()
+        })
+        .copied()
+        .collect()
+}
+
+/// Runs the robust ICP from `sim` on `local` for `iterations` (kernel from `c0`) and scores
+/// the face.
 #[allow(clippy::too_many_arguments)] // private: the hypothesis and the shared precomputations
 fn refine(
     up: Vec3,
     facing: Vec3,
     sim: Similarity,
     local: &[Sample],
-    stride: usize,
     iterations: usize,
     c0: f64,
     bust: &BustRef,
     face_pts: &[Vec3],
-    opts: &CanonicalOptions,
+    sigma: f32,
 ) -> Hypothesis {
     if local.len() < 50 {
         return Hypothesis {
@@ -934,9 +958,9 @@ fn refine(
             score: 0.0,
         };
     }
-    let lp: Vec<Vec3> = local.iter().step_by(stride.max(1)).map(|x| x.p).collect();
+    let lp: Vec<Vec3> = local.iter().map(|x| x.p).collect();
     let sim = icp_robust(&lp, bust.query(), sim, iterations, c0, ROBUST_C_MIN_M);
-    let score = face_score(face_pts, local, &sim, opts.face_sigma_m);
+    let score = face_score(face_pts, local, &sim, sigma);
     Hypothesis {
         up,
         facing,

@@ -544,7 +544,9 @@ pub fn hair_volume_from_full(
             has_texture: full.texture().is_some(),
         });
     }
-    // Landmarks given on views are resolved on the input itself, in its frame.
+    // Landmarks given on views are resolved on the input itself, in its frame (and reported
+    // as coming from the views).
+    let from_views = matches!(landmarks, LandmarkInput::Views(_));
     let landmarks = match landmarks {
         LandmarkInput::Views(v) => {
             let pts = back_project(full, &v)?;
@@ -600,6 +602,9 @@ pub fn hair_volume_from_full(
     let mut alignment =
         align::align_to_bust_from(&head, &head_region, bust, landmarks, start, &opts.align)?;
     alignment.similarity = alignment.similarity.after(&to_coarse);
+    if from_views && alignment.landmark_source == LandmarkSource::Points {
+        alignment.landmark_source = LandmarkSource::Views;
+    }
     drop(head);
     // The whole welded input in the bust frame, labelled by the head's two colour centroids.
     let coloured =

@@ -41,6 +41,11 @@ pub enum Guidance {
     Lmm,
     /// The classical cue only: difference of Gaussians + local contrast of the grey render.
     Classical,
+    /// The structure tensor of the aligned input's colours (its base-colour texture or vertex
+    /// colours) rendered in each view: the strand-like streaks image-to-3D models paint on
+    /// hair. Views without a textured render (hair cards, inputs without colours) give no
+    /// evidence.
+    Texture,
     /// The surface's minimum principal curvature direction (no images).
     Curvature,
 }

@@ -40,7 +40,7 @@ struct Common {
     /// Size of the rendered views in pixels (paper: 1024).
     #[arg(long)]
     view_size: Option<u32>,
-    /// Direction evidence: auto (gray.png where present, else classical), lmm, classical, curvature.
+    /// Direction evidence: auto (gray.png where present, else classical), lmm, classical, texture (the input's painted texture), curvature.
     #[arg(long, value_parser = parse_guidance)]
     guidance: Option<Guidance>,
     /// Parting without an LMM: none, centre, left, right, or a JSON file with a polyline
@@ -248,7 +248,10 @@ fn parse_guidance(s: &str) -> Result<Guidance, String> {
         "lmm" => Ok(Guidance::Lmm),
         "classical" => Ok(Guidance::Classical),
         "curvature" => Ok(Guidance::Curvature),
-        _ => Err(format!("{s:?}: expected auto, lmm, classical or curvature")),
+        "texture" => Ok(Guidance::Texture),
+        _ => Err(format!(
+            "{s:?}: expected auto, lmm, classical, texture or curvature"
+        )),
     }
 }
 

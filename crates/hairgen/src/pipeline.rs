@@ -192,6 +192,12 @@ pub struct SceneView {
     /// Untextured grey render (the LMM's input): of the aligned input, or of Ω ∪ bust for
     /// hair cards ([`Shown`]).
     pub render: RgbImage,
+    /// The aligned input's colours rendered unlit where it is visible and covers Ω
+    /// ([`Shown::Mesh`] with colours or a texture; `None` otherwise): the texture cue.
+    pub texture: Option<RgbImage>,
+    /// Per pixel: the shown mesh is visible there (`[width · height]`; `None` for
+    /// [`Shown::Scene`]).
+    pub shown_mask: Option<Vec<bool>>,
     /// Depth of the bust alone (strand previews are occluded by it).
     pub bust_depth: Vec<f32>,
 }
@@ -369,19 +375,41 @@ pub fn render_views(
         .iter()
         .map(|v| {
             let g = rasterize(&scene, &v.camera, &raster).map_err(stage("render"))?;
-            let render = match shown {
-                Shown::Scene => hair_render::shade_grey(&scene, &v.camera, &g, &shade),
+            let (render, texture, shown_mask) = match shown {
+                Shown::Scene => (
+                    hair_render::shade_grey(&scene, &v.camera, &g, &shade)
+                        .map_err(stage("render"))?,
+                    None,
+                    None,
+                ),
                 Shown::Mesh(m) => {
                     let gm = rasterize(m, &v.camera, &raster).map_err(stage("render"))?;
-                    hair_render::shade_grey(m, &v.camera, &gm, &shade)
+                    let grey = hair_render::shade_grey(m, &v.camera, &gm, &shade)
+                        .map_err(stage("render"))?;
+                    let coloured =
+                        m.colors().is_some() || (m.uvs().is_some() && m.texture().is_some());
+                    let texture = coloured
+                        .then(|| {
+                            hair_render::shade_textured(
+                                m,
+                                &v.camera,
+                                &gm,
+                                &hair_render::TextureOptions::default(),
+                            )
+                        })
+                        .transpose()
+                        .map_err(stage("render"))?;
+                    let mask = gm.face_id.iter().map(|f| *f != NO_FACE).collect();
+                    (grey, texture, Some(mask))
                 }
-            }
-            .map_err(stage("render"))?;
+            };
             let gb = rasterize(bust, &v.camera, &raster).map_err(stage("render"))?;
             Ok(SceneView {
                 view: v.clone(),
                 gbuffer: g,
                 render,
+                texture,
+                shown_mask,
                 bust_depth: gb.depth,
             })
         })
@@ -457,11 +485,25 @@ pub fn direction_field(
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let mask = s.hair_mask(nf);
+            let mut mask = s.hair_mask(nf);
+            if cfg.guidance == Guidance::Texture
+                && let Some(shown) = &s.shown_mask
+            {
+                // The structure tensor must not see the background behind the input.
+                for (m, v) in mask.iter_mut().zip(shown) {
+                    *m &= *v;
+                }
+            }
             let gray = guidance.get(i).and_then(|g| g.gray.as_ref());
             let source = match (cfg.guidance, gray) {
                 (Guidance::Auto | Guidance::Lmm, Some(g)) => Some((g.clone(), "gray.png")),
                 (Guidance::Lmm, None) => None,
+                (Guidance::Texture, _) => s.texture.as_ref().map(|t| {
+                    (
+                        ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(t.clone())),
+                        "texture",
+                    )
+                }),
                 _ => {
                     let r =
                         ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(s.render.clone()));
