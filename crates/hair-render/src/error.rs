@@ -91,6 +91,29 @@ pub enum RenderError {
         /// Image size `(width, height)`.
         got: (u32, u32),
     },
+    /// An answer image's aspect ratio is not its camera's (an answer of another size with the
+    /// camera's aspect ratio is resampled; this one cannot be without distorting it).
+    #[error(
+        "view {view:?}: {} is {}x{} but the camera is {}x{}: another aspect ratio ({:.3} vs {:.3}); \
+         crop or pad the answer to the camera's aspect ratio (any size), or fix cameras.json",
+        file.display(),
+        got.0,
+        got.1,
+        expected.0,
+        expected.1,
+        f64::from(got.0) / f64::from(got.1.max(1)),
+        f64::from(expected.0) / f64::from(expected.1.max(1))
+    )]
+    AspectRatio {
+        /// Name of the view.
+        view: String,
+        /// The answer's file.
+        file: PathBuf,
+        /// Camera size `(width, height)`.
+        expected: (u32, u32),
+        /// Answer size `(width, height)`.
+        got: (u32, u32),
+    },
     /// Strand input is malformed (offsets not a CSR index, non-finite points).
     #[error("strands: {reason}")]
     InvalidStrands {

@@ -7,6 +7,8 @@
 //!   `+0.5`), [`View`], `cameras.json` read/write with validation (DESIGN.md §4).
 //! - [`views`]: the paper's six standard views framing a bounding box, and user views.
 //! - [`views_dir`]: the views folder (`cameras.json` + per-view render/guidance images).
+//! - [`answer`]: image-model answers of another size or slightly off position, resampled to
+//!   the camera and registered to the render.
 //! - [`raster`]: the triangle rasterizer → [`GBuffer`] (depth, face id, barycentrics, normals).
 //! - [`shade`]: the untextured grey render for the LMM (headlight + soft key + screen-space
 //!   AO) and the textured / vertex-colour render.
@@ -20,6 +22,7 @@
 //! with row 0 at the top.
 #![warn(missing_docs)]
 
+pub mod answer;
 pub mod camera;
 pub mod error;
 pub mod io;
@@ -30,6 +33,10 @@ pub mod strands;
 pub mod views;
 pub mod views_dir;
 
+pub use answer::{
+    AnswerOptions, AnswerOutcome, AnswerReport, Registered, Registration, RegistrationMode,
+    RegistrationTarget, RenderSilhouettes, check_answer_size, register_answer, resample_answer,
+};
 pub use camera::{
     Camera, View, parse_cameras_json, read_cameras_json, to_cameras_json, write_cameras_json,
 };
@@ -41,4 +48,4 @@ pub use views::{
     STANDARD_VIEW_NAMES, ViewOptions, frame_points, frame_view, standard_views,
     standard_views_for_points,
 };
-pub use views_dir::{ViewImageKind, ViewsDir, write_views_dir};
+pub use views_dir::{ViewAnswer, ViewImageKind, ViewsDir, write_views_dir};

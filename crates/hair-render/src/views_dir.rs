@@ -9,14 +9,19 @@
 //! ```
 //!
 //! Any subset of views and images works: a missing image means "no evidence from that view",
-//! never an error. An image whose size differs from its camera's is an error naming the view.
-//! Image models often answer with JPEG, so `<name>.<kind>.jpg` / `.jpeg` are accepted when
-//! the `.png` is absent.
+//! never an error. An image of another size with its camera's aspect ratio is resampled to the
+//! camera's size ([`crate::answer::resample_answer`]); another aspect ratio is an error naming
+//! the view and the file. Image models often answer with JPEG, so `<name>.<kind>.jpg` / `.jpeg`
+//! are accepted when the `.png` is absent.
 
 use std::path::{Path, PathBuf};
 
 use image::{DynamicImage, RgbImage};
 
+use crate::answer::{
+    AnswerOptions, AnswerReport, RenderSilhouettes, check_answer_size, register_answer,
+    resample_answer,
+};
 use crate::camera::{View, read_cameras_json, write_cameras_json};
 use crate::error::RenderError;
 use crate::io::{read_image, write_png_rgb8};
@@ -112,16 +117,34 @@ impl ViewsDir {
             .find(|p| p.is_file())
     }
 
-    /// Reads the image of `kind` for view `index`: `Ok(None)` when the file is absent.
+    /// Reads the image of `kind` for view `index`, resampled to the camera's size with the
+    /// default [`AnswerOptions`]: `Ok(None)` when the file is absent.
     ///
     /// # Errors
-    /// An unreadable/undecodable file ([`RenderError::Image`] naming it), or an image whose
-    /// size differs from the camera's ([`RenderError::ImageSize`] naming the view).
+    /// As [`ViewsDir::read_answer`].
     pub fn read(
         &self,
         index: usize,
         kind: ViewImageKind,
     ) -> Result<Option<DynamicImage>, RenderError> {
+        Ok(self
+            .read_answer(index, kind, &AnswerOptions::default())?
+            .map(|a| a.image))
+    }
+
+    /// Reads the image of `kind` for view `index` and brings it to the camera's size
+    /// ([`resample_answer`]): `Ok(None)` when the file is absent.
+    ///
+    /// # Errors
+    /// An unreadable/undecodable file ([`RenderError::Image`] naming it), an image whose aspect
+    /// ratio is not the camera's ([`RenderError::AspectRatio`] naming the view, the file and
+    /// both sizes), an out-of-range `index`.
+    pub fn read_answer(
+        &self,
+        index: usize,
+        kind: ViewImageKind,
+        opts: &AnswerOptions,
+    ) -> Result<Option<ViewAnswer>, RenderError> {
         let Some(view) = self.views.get(index) else {
             return Err(RenderError::InvalidOption {
                 option: "view index",
@@ -132,8 +155,48 @@ impl ViewsDir {
             return Ok(None);
         };
         let img = read_image(&path)?;
-        view.check_image_size(img.width(), img.height())?;
-        Ok(Some(img))
+        let size_in = (img.width(), img.height());
+        let resampled = check_answer_size(view, &path, size_in, opts.aspect_tolerance)?;
+        let image = if resampled {
+            resample_answer(&img, kind, view.camera.width, view.camera.height, opts)
+        } else {
+            img
+        };
+        Ok(Some(ViewAnswer {
+            image,
+            path,
+            size_in,
+            resampled,
+        }))
+    }
+
+    /// Reads the answer of `kind` for view `index`, resamples it to the camera's size and
+    /// registers it to the render's silhouettes `target` ([`register_answer`]): `Ok(None)` when
+    /// the file is absent; otherwise the image on the camera's pixels (`None` when refused:
+    /// blank, or it cannot be registered) and the report of what was done.
+    ///
+    /// # Errors
+    /// As [`ViewsDir::read_answer`].
+    pub fn read_registered(
+        &self,
+        index: usize,
+        kind: ViewImageKind,
+        target: &RenderSilhouettes,
+        opts: &AnswerOptions,
+    ) -> Result<Option<(Option<DynamicImage>, AnswerReport)>, RenderError> {
+        let Some(answer) = self.read_answer(index, kind, opts)? else {
+            return Ok(None);
+        };
+        let reg = register_answer(&answer.image, kind, target, opts);
+        let report = AnswerReport {
+            view: self.views[index].name.clone(),
+            kind: kind.suffix().to_string(),
+            file: answer.path.display().to_string(),
+            size_in: [answer.size_in.0, answer.size_in.1],
+            resampled: answer.resampled,
+            registration: reg.registration,
+        };
+        Ok(Some((reg.image, report)))
     }
 
     /// Which kinds exist for each view (for reports): `[views][kinds]` in
@@ -144,6 +207,19 @@ impl ViewsDir {
             .map(|v| ViewImageKind::ALL.map(|k| self.find(v, k).is_some()))
             .collect()
     }
+}
+
+/// One image of a views folder, on its camera's pixels.
+#[derive(Clone, Debug)]
+pub struct ViewAnswer {
+    /// The image at the camera's size (the file's pixels when its size was the camera's).
+    pub image: DynamicImage,
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The file's size `(width, height)` in pixels.
+    pub size_in: (u32, u32),
+    /// Whether it was resampled (its size was not the camera's).
+    pub resampled: bool,
 }
 
 /// Writes a views folder: `cameras.json` and `<name>.render.png` per view (`renders[i]` belongs

@@ -4,10 +4,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SemanticsError;
 
-/// Default [`SemanticsOptions::red_min_excess`].
-pub const DEFAULT_RED_MIN_EXCESS: f32 = 96.0;
-/// Default [`SemanticsOptions::blue_min_excess`].
-pub const DEFAULT_BLUE_MIN_EXCESS: f32 = 96.0;
+/// Default [`SemanticsOptions::mark_min_coverage`].
+pub const DEFAULT_MARK_MIN_COVERAGE: f32 = 0.25;
+/// Default [`SemanticsOptions::mark_max_hue_deg`].
+pub const DEFAULT_MARK_MAX_HUE_DEG: f32 = 20.0;
 /// Default [`SemanticsOptions::speck_px`].
 pub const DEFAULT_SPECK_PX: u32 = 12;
 /// Default [`SemanticsOptions::min_parting_length_fraction`].
@@ -80,17 +80,23 @@ pub const DEFAULT_MIN_GROUP_RELATIVE_SIZE: f32 = 0.2;
 
 /// Thresholds of overlay parsing, projection, parting fitting, regions, hints and the detector.
 ///
-/// Colour thresholds are in 8-bit levels (0–255). "Excess" of a pixel is
-/// `r − max(g, b)` for red and `b − max(r, g)` for blue: a grey render has excess ≈ 0, pure
-/// `#FF0000` has 255, and an anti-aliased blend with coverage `a` over grey has ≈ `255·a`.
+/// Marks are found by their chroma ([`crate::overlay`]): a blend of a pure mark colour with
+/// coverage `a` over the grey render has mark coverage `a` and hue offset 0°. Levels are 8-bit
+/// (0–255).
 #[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SemanticsOptions {
-    /// Minimum red excess of a parting pixel (default [`DEFAULT_RED_MIN_EXCESS`]).
-    pub red_min_excess: f32,
-    /// Minimum blue excess of a constrained pixel (default [`DEFAULT_BLUE_MIN_EXCESS`]).
-    pub blue_min_excess: f32,
+    /// Minimum mark coverage of a parting (red) or constrained (blue) pixel: the pixel's
+    /// chroma relative to the image's cast, projected on the pure mark's chroma, as a fraction
+    /// of it (default [`DEFAULT_MARK_MIN_COVERAGE`]; see [`crate::overlay`]).
+    pub mark_min_coverage: f32,
+    /// Largest angle between a mark pixel's chroma (relative to the cast) and the pure mark's
+    /// chroma in the Cb–Cr plane (default [`DEFAULT_MARK_MAX_HUE_DEG`]).
+    ///
+    /// # Units
+    /// Degrees.
+    pub mark_max_hue_deg: f32,
     /// Components (8-connected) with fewer pixels are specks and removed (default
     /// [`DEFAULT_SPECK_PX`]); in a parting overlay, a small component within `speck_px / 2`
     /// pixels of a kept one stays (a line drawn in pieces; see
@@ -262,8 +268,8 @@ pub struct SemanticsOptions {
 impl Default for SemanticsOptions {
     fn default() -> Self {
         SemanticsOptions {
-            red_min_excess: DEFAULT_RED_MIN_EXCESS,
-            blue_min_excess: DEFAULT_BLUE_MIN_EXCESS,
+            mark_min_coverage: DEFAULT_MARK_MIN_COVERAGE,
+            mark_max_hue_deg: DEFAULT_MARK_MAX_HUE_DEG,
             speck_px: DEFAULT_SPECK_PX,
             min_parting_length_fraction: DEFAULT_MIN_PARTING_LENGTH_FRACTION,
             min_constrained_area_fraction: DEFAULT_MIN_CONSTRAINED_AREA_FRACTION,
@@ -317,8 +323,8 @@ macro_rules! setters {
 }
 
 setters! {
-    with_red_min_excess: red_min_excess: f32,
-    with_blue_min_excess: blue_min_excess: f32,
+    with_mark_min_coverage: mark_min_coverage: f32,
+    with_mark_max_hue_deg: mark_max_hue_deg: f32,
     with_speck_px: speck_px: u32,
     with_min_parting_length_fraction: min_parting_length_fraction: f32,
     with_min_constrained_area_fraction: min_constrained_area_fraction: f32,
@@ -391,7 +397,8 @@ impl SemanticsOptions {
                 });
             }
         }
-        let fractions: [(&'static str, f32); 10] = [
+        let fractions: [(&'static str, f32); 11] = [
+            ("mark_min_coverage", self.mark_min_coverage),
             ("min_group_relative_size", self.min_group_relative_size),
             ("detector_min_fraction", self.detector_min_fraction),
             (
@@ -423,11 +430,13 @@ impl SemanticsOptions {
                 });
             }
         }
-        let levels: [(&'static str, f32); 3] = [
-            ("red_min_excess", self.red_min_excess),
-            ("blue_min_excess", self.blue_min_excess),
-            ("blank_max_level", self.blank_max_level),
-        ];
+        if !(self.mark_max_hue_deg.is_finite() && (0.0..=90.0).contains(&self.mark_max_hue_deg)) {
+            return Err(SemanticsError::InvalidOption {
+                option: "mark_max_hue_deg",
+                reason: format!("must be in [0, 90] degrees, got {}", self.mark_max_hue_deg),
+            });
+        }
+        let levels: [(&'static str, f32); 1] = [("blank_max_level", self.blank_max_level)];
         for (option, v) in levels {
             if !(0.0..=255.0).contains(&v) {
                 return Err(SemanticsError::InvalidOption {

@@ -1,10 +1,21 @@
 //! Parsing the red parting / blue constrained overlays an image model draws over a render.
 //!
-//! A pixel is a **parting** pixel when its red excess `r − max(g, b)` reaches
-//! [`SemanticsOptions::red_min_excess`], a **constrained** pixel when its blue excess
-//! `b − max(r, g)` reaches [`SemanticsOptions::blue_min_excess`]. The renders are grey, so
-//! excess is ≈ 0 on the render and ≈ `255·a` on an anti-aliased stroke of coverage `a`: the
-//! test survives JPEG-like colour drift of tens of levels. Then:
+//! Marks are found by their **chroma** in JPEG's colour plane (ITU-R BT.601 / JFIF),
+//! `u = (Cb, Cr) = (−0.1687 r − 0.3313 g + 0.5 b, 0.5 r − 0.4187 g − 0.0813 b)`, which is
+//! zero on grey and linear in the colour. The renders are grey, so an anti-aliased stroke of
+//! pure mark colour `m` with coverage `a` over the render has chroma `a · u(m)`; JPEG moves
+//! chroma (subsampling spreads a 1-px line's chroma over 2 × 2 blocks, quantisation shifts it)
+//! and a tone change adds a cast. So, with the image's **cast** `κ` — the per-component median
+//! of `u` over the covered pixels whose `|u|` is below half a mark's (no mark at coverage ≥ ½
+//! can be among them) — a pixel's chroma relative to the render is `v = u − κ`, and it is a
+//! mark of colour `m` when
+//!
+//! - its **mark coverage** `a = v · u(m) / |u(m)|²` reaches
+//!   [`SemanticsOptions::mark_min_coverage`], and
+//! - its **hue offset** `∠(v, u(m))` is at most [`SemanticsOptions::mark_max_hue_deg`].
+//!
+//! Red `#FF0000` has `u = (−43.0, 127.5)`, blue `#0000FF` `u = (127.5, −20.7)`: 118° apart, so
+//! the two tests never claim one pixel for both. Then:
 //!
 //! - parting: 8-connected components with fewer than `speck_px` pixels are removed, the rest is
 //!   thinned to a one-pixel skeleton (Zhang–Suen), and skeleton components shorter than
@@ -63,10 +74,96 @@ impl OverlayMask {
     }
 }
 
-/// Red excess `r − max(g, b)` and blue excess `b − max(r, g)` of a pixel, in levels.
-pub fn colour_excess(px: [u8; 3]) -> (f32, f32) {
+/// Chroma `(Cb, Cr)` of a pixel in JPEG's colour plane (BT.601 / JFIF, without the +128
+/// offset): zero on grey.
+///
+/// # Units
+/// 8-bit levels.
+pub fn chroma_cbcr(px: [u8; 3]) -> [f32; 2] {
     let [r, g, b] = px.map(f32::from);
-    (r - g.max(b), b - r.max(g))
+    [
+        -0.168_736 * r - 0.331_264 * g + 0.5 * b,
+        0.5 * r - 0.418_688 * g - 0.081_312 * b,
+    ]
+}
+
+impl OverlayKind {
+    /// The chroma of the pure mark colour (`#FF0000` or `#0000FF`), in levels.
+    pub fn mark_chroma(self) -> [f32; 2] {
+        match self {
+            OverlayKind::Parting => chroma_cbcr([255, 0, 0]),
+            OverlayKind::Constrained => chroma_cbcr([0, 0, 255]),
+        }
+    }
+
+    fn other(self) -> OverlayKind {
+        match self {
+            OverlayKind::Parting => OverlayKind::Constrained,
+            OverlayKind::Constrained => OverlayKind::Parting,
+        }
+    }
+}
+
+/// The image's colour cast `κ` (module docs): per-component median chroma of the covered
+/// pixels whose chroma magnitude is below half the smaller pure mark's; zero when there is
+/// none.
+///
+/// # Units
+/// 8-bit levels.
+pub fn colour_cast(image: &RgbImage, coverage: Option<&[bool]>) -> [f32; 2] {
+    let half = 0.5
+        * [OverlayKind::Parting, OverlayKind::Constrained]
+            .map(|k| {
+                let [a, b] = k.mark_chroma();
+                a.hypot(b)
+            })
+            .into_iter()
+            .fold(f32::INFINITY, f32::min);
+    let covered = |i: usize| coverage.is_none_or(|c| c.get(i).copied().unwrap_or(false));
+    let (mut cb, mut cr): (Vec<f32>, Vec<f32>) = image
+        .pixels()
+        .enumerate()
+        .filter(|(i, _)| covered(*i))
+        .map(|(_, p)| chroma_cbcr(p.0))
+        .filter(|u| u[0].hypot(u[1]) < half)
+        .map(|u| (u[0], u[1]))
+        .unzip();
+    if cb.is_empty() {
+        return [0.0, 0.0];
+    }
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    [median(&mut cb), median(&mut cr)]
+}
+
+/// Mark coverage `a = v · u(m) / |u(m)|²` and hue offset `∠(v, u(m))` (degrees, 0 when
+/// `v = 0`) of a pixel for mark `kind`, with `v = u(px) − cast` (module docs).
+pub fn mark_coverage(px: [u8; 3], cast: [f32; 2], kind: OverlayKind) -> (f32, f32) {
+    let u = chroma_cbcr(px);
+    let v = [u[0] - cast[0], u[1] - cast[1]];
+    let m = kind.mark_chroma();
+    let mm = m[0] * m[0] + m[1] * m[1];
+    let dot = v[0] * m[0] + v[1] * m[1];
+    let cross = v[0] * m[1] - v[1] * m[0];
+    let hue = if v == [0.0, 0.0] {
+        0.0
+    } else {
+        cross.abs().atan2(dot).to_degrees()
+    };
+    (dot / mm, hue)
+}
+
+/// Whether a pixel is a mark of `kind` under `opts` (module docs).
+fn is_mark(px: [u8; 3], cast: [f32; 2], kind: OverlayKind, opts: &SemanticsOptions) -> bool {
+    let (a, hue) = mark_coverage(px, cast, kind);
+    a >= opts.mark_min_coverage && hue <= opts.mark_max_hue_deg
 }
 
 /// Parses one overlay image of view `view` with `(width, height)` camera size.
@@ -100,20 +197,16 @@ pub fn parse_overlay(
     let n = (w as usize) * (h as usize);
     let covered = |i: usize| coverage.is_none_or(|c| c.get(i).copied().unwrap_or(false));
     let (mut n_cov, mut level_sum, mut own, mut foreign) = (0usize, 0f64, 0usize, 0usize);
+    let cast = colour_cast(image, coverage);
     let mut raw = vec![false; n];
     for (i, px) in image.pixels().enumerate() {
-        let (red, blue) = colour_excess(px.0);
-        let (mine, other, thr) = match kind {
-            OverlayKind::Parting => (red, blue, opts.red_min_excess),
-            OverlayKind::Constrained => (blue, red, opts.blue_min_excess),
-        };
-        let is_own = mine >= thr;
+        let is_own = is_mark(px.0, cast, kind, opts);
         raw[i] = is_own;
         if covered(i) {
             n_cov += 1;
             level_sum += f64::from(*px.0.iter().max().expect("3 channels"));
             own += usize::from(is_own);
-            foreign += usize::from(other >= thr);
+            foreign += usize::from(is_mark(px.0, cast, kind.other(), opts));
         }
     }
     let code = match kind {
@@ -671,6 +764,125 @@ mod tests {
         .unwrap();
         assert_eq!(m.count(), 600);
         assert_eq!(d.last().unwrap().code, DiagnosticCode::SpecksRemoved);
+    }
+
+    /// What a typical JPEG encoder does to colour: chroma averaged over 2 × 2 blocks (4:2:0),
+    /// then baseline JPEG at `quality`.
+    fn jpeg_420(img: &RgbImage, quality: u8) -> RgbImage {
+        let (w, h) = img.dimensions();
+        let ycc: Vec<[f32; 3]> = img
+            .pixels()
+            .map(|p| {
+                let [r, g, b] = p.0.map(f32::from);
+                let [cb, cr] = chroma_cbcr(p.0);
+                [0.299 * r + 0.587 * g + 0.114 * b, cb, cr]
+            })
+            .collect();
+        let sub = RgbImage::from_fn(w, h, |x, y| {
+            let (bx, by) = (x / 2 * 2, y / 2 * 2);
+            let (mut cb, mut cr, mut k) = (0.0, 0.0, 0.0);
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                if bx + dx < w && by + dy < h {
+                    let q = ycc[((by + dy) * w + bx + dx) as usize];
+                    cb += q[1];
+                    cr += q[2];
+                    k += 1.0;
+                }
+            }
+            let (cb, cr) = (cb / k, cr / k);
+            let l = ycc[(y * w + x) as usize][0];
+            let c = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+            Rgb([
+                c(l + 1.402 * cr),
+                c(l - 0.344_136 * cb - 0.714_136 * cr),
+                c(l + 1.772 * cb),
+            ])
+        });
+        let mut bytes = Vec::new();
+        let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality);
+        image::DynamicImage::ImageRgb8(sub)
+            .write_with_encoder(enc)
+            .expect("encode");
+        image::load_from_memory(&bytes).expect("decode").to_rgb8()
+    }
+
+    /// A grey render with 1-px red lines: vertical at x = 50 and diagonal `x = 20 + y / 2`.
+    fn thin_red_lines() -> RgbImage {
+        let mut img = grey(128, 128);
+        for y in 8..120 {
+            img.put_pixel(50, y, Rgb([255, 0, 0]));
+            img.put_pixel(20 + y / 2, y, Rgb([255, 0, 0]));
+        }
+        img
+    }
+
+    /// Rows 12..116 where the parsed skeleton has a pixel within 1 px of each line, in that row.
+    fn rows_found(m: &OverlayMask) -> (usize, usize) {
+        let near = |y: usize, x0: usize| (x0 - 1..=x0 + 1).any(|x| m.mask[y * 128 + x]);
+        (
+            (12..116).filter(|&y| near(y, 50)).count(),
+            (12..116).filter(|&y| near(y, 20 + y / 2)).count(),
+        )
+    }
+
+    #[test]
+    fn thin_lines_survive_jpeg_with_chroma_subsampling() {
+        let img = jpeg_420(&thin_red_lines(), 75);
+        let parse = |o: &SemanticsOptions| {
+            let mut d = vec![];
+            parse_overlay("v", OverlayKind::Parting, &img, (128, 128), None, o, &mut d)
+                .expect("right size")
+                .expect("plausible")
+        };
+        let (vertical, diagonal) = rows_found(&parse(&SemanticsOptions::default()));
+        // A stricter test, coverage ≥ 0.376 with any red-ish hue (what `r − max(g, b) ≥ 96`
+        // accepts), loses
+        // the diagonal where its chroma is shared with a 2 × 2 block's three grey pixels.
+        let strict = SemanticsOptions::default()
+            .with_mark_min_coverage(96.0 / 255.0)
+            .with_mark_max_hue_deg(60.0);
+        let (v_strict, d_strict) = rows_found(&parse(&strict));
+        // Measured: 104 and 103 of 104 rows; the strict test keeps 104 and 89.
+        assert!(
+            vertical >= 102 && diagonal >= 100,
+            "{vertical}, {diagonal} of 104 rows"
+        );
+        assert!(
+            v_strict >= 100 && d_strict <= 95,
+            "strict {v_strict}, {d_strict}"
+        );
+    }
+
+    #[test]
+    fn a_colour_cast_is_not_a_mark() {
+        // A strong warm cast over the whole image (r − max(g, b) = 100 everywhere) and a red
+        // line on it: the cast is the image's, the line is the mark.
+        let mut img = RgbImage::from_pixel(96, 96, Rgb([230, 130, 120]));
+        for y in 10..86 {
+            img.put_pixel(40, y, Rgb([255, 10, 10]));
+        }
+        let cast = colour_cast(&img, None);
+        let (a, _) = mark_coverage([230, 130, 120], cast, OverlayKind::Parting);
+        assert!(a.abs() < 1e-3, "{a}");
+        let mut d = vec![];
+        let m = parse_overlay(
+            "v",
+            OverlayKind::Parting,
+            &img,
+            (96, 96),
+            None,
+            &SemanticsOptions::default(),
+            &mut d,
+        )
+        .expect("right size")
+        .expect("plausible");
+        assert!((70..=78).contains(&m.count()), "{} {d:?}", m.count());
+        assert!((12..=83).all(|y| m.mask[y * 96 + 40]));
+        // Blended strokes: coverage is linear in the blend, hue offset 0.
+        let (a, hue) = mark_coverage([192, 96, 96], [0.0, 0.0], OverlayKind::Parting);
+        assert!((a - 96.0 / 255.0).abs() < 0.01 && hue < 0.5, "{a} {hue}");
+        let (a, _) = mark_coverage([0, 0, 255], [0.0, 0.0], OverlayKind::Parting);
+        assert!(a < 0.0, "blue is not red: {a}");
     }
 
     #[test]

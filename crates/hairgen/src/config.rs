@@ -3,6 +3,7 @@
 use hair_align::{AlignOptions, HairRegionOptions, Landmarks, SubtractOptions};
 use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
 use hair_field::{GuidanceOptions, LiftOptions, OrientationOptions};
+use hair_render::AnswerOptions;
 use hair_semantics::{PartingHint, SemanticsOptions};
 use hair_trace::TraceOptions;
 
@@ -58,6 +59,9 @@ pub struct Config {
     pub guidance: Guidance,
     /// Classical guidance (DoG) options.
     pub classical: GuidanceOptions,
+    /// How answers of a views folder are brought onto the cameras' pixels (resampling,
+    /// registration to the render).
+    pub answers: AnswerOptions,
     /// Semantic partition options.
     pub semantics: SemanticsOptions,
     /// A parting given without an LMM (`none`, `centre`, `left`, `right` or a polyline);
@@ -101,6 +105,7 @@ impl Default for Config {
             card_thickness: DEFAULT_CARD_THICKNESS,
             guidance: Guidance::Auto,
             classical: GuidanceOptions::default(),
+            answers: AnswerOptions::default(),
             semantics: SemanticsOptions::default(),
             parting_hint: None,
             detect_constrained: true,
@@ -145,6 +150,9 @@ impl Config {
                 self.trace.strands
             ));
         }
+        self.answers
+            .validate()
+            .map_err(|e| format!("answers: {e}"))?;
         if !(0.0..=10.0).contains(&self.bust_erosion_voxels) {
             return Err(format!(
                 "bust_erosion_voxels must be in 0..=10, got {}",

@@ -648,6 +648,7 @@ fn run_cmd(
         &renders,
         &editor,
         &hairgen::clients::PromptSet::default(),
+        &cfg.answers,
     )
     .map_err(|e| e.to_string())?;
     let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;

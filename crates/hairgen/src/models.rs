@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use foundation_clients::{
     CommandOptions, DynImageEditor, DynImageTo3d, DynLandmarkDetector, EditOutcome, EditRequest,
     GeminiOptions, ImageInput, LandmarkConfig, LmmConfig, LrmConfig, MeshFormat, PromptKind,
-    PromptSet, SelfHostedOptions,
+    PromptSet, SelfHostedOptions, SizeCheck,
 };
 use glam::Vec2;
 use hair_align::align::LANDMARK_NAMES;
@@ -292,14 +292,18 @@ pub struct LmmReport {
 }
 
 /// Sends every view's render with each of the three prompts to `editor` and writes the answers
-/// into the views folder `dir` as `<view>.<gray|parting|constrained>.png`. A view or prompt that
-/// fails is recorded in the report (no evidence from it), not fatal.
+/// into the views folder `dir` as `<view>.<gray|parting|constrained>.png`, at the size the
+/// model answered (reading the folder resamples them to the camera's and registers them,
+/// [`hair_render::answer`]). An answer whose aspect ratio is not the camera's (within
+/// `answers.aspect_tolerance`) is not written. A view or prompt that fails is recorded in the
+/// report (no evidence from it), not fatal.
 pub fn fill_views_with_lmm(
     dir: &Path,
     views: &[View],
     renders: &[RgbImage],
     editor: &DynImageEditor,
     prompts: &PromptSet,
+    answers: &hair_render::AnswerOptions,
 ) -> Result<LmmReport, PipelineError> {
     let mut report = LmmReport {
         backend: format!("{:?}", editor.id()),
@@ -314,8 +318,11 @@ pub fn fill_views_with_lmm(
                 PromptKind::Parting => &prompts.parting,
                 PromptKind::Constrained => &prompts.constrained,
             };
+            // Any size: the paper's prompt asks for "1024×1024 or higher"; the aspect ratio is
+            // checked below, the size is the views folder's business.
             let req = EditRequest::new(ImageInput::new(&png, "image/png"), prompt)
-                .with_target(&v.name, kind);
+                .with_target(&v.name, kind)
+                .with_size(SizeCheck::Any);
             let outcome = match editor.edit_image(&req) {
                 Ok(EditOutcome::Image(img)) => {
                     let decoded =
@@ -324,9 +331,15 @@ pub fn fill_views_with_lmm(
                             message: format!("view {}: {}: {e}", v.name, kind.title()),
                         })?;
                     let path = dir.join(kind.file_name(&v.name));
-                    hair_render::io::write_png_rgb8(&path, &decoded.to_rgb8())
-                        .map_err(|e| PipelineError::Internal(e.to_string()))?;
-                    "image".to_string()
+                    let size = (decoded.width(), decoded.height());
+                    match hair_render::check_answer_size(v, &path, size, answers.aspect_tolerance) {
+                        Ok(_) => {
+                            hair_render::io::write_png_rgb8(&path, &decoded.to_rgb8())
+                                .map_err(|e| PipelineError::Internal(e.to_string()))?;
+                            "image".to_string()
+                        }
+                        Err(e) => format!("error: {e}"),
+                    }
                 }
                 Ok(EditOutcome::NoEvidence { reason }) => format!("no evidence: {reason}"),
                 Err(e) => format!("error: {e}"),

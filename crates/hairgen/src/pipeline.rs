@@ -118,6 +118,9 @@ pub struct Report {
     pub orientation: hair_diffuse::OrientReport,
     /// Tracing report.
     pub trace: Option<hair_trace::TraceReport>,
+    /// Per answer of the views folder: its size, whether it was resampled to the camera's,
+    /// its registration to the render (shift, scale, silhouette IoU before/after, outcome).
+    pub answers: Vec<hair_render::AnswerReport>,
     /// What the landmark detector found, when one ran (`run --detect-landmarks`).
     pub landmark_detector: Option<crate::models::LandmarkReport>,
     /// Warnings.
@@ -352,21 +355,59 @@ pub struct ViewGuidance {
     pub constrained: Option<RgbImage>,
 }
 
-/// Reads the guidance of every view from a views folder (missing files = no evidence).
-pub fn read_guidance(dir: &ViewsDir) -> Result<Vec<ViewGuidance>, PipelineError> {
-    (0..dir.views().len())
-        .map(|i| {
-            let read = |k| {
-                dir.read(i, k)
-                    .map_err(|e| PipelineError::Input(e.to_string()))
-            };
-            Ok(ViewGuidance {
-                gray: read(ViewImageKind::Gray)?.map(|g| ImageF32::from_dynamic(&g)),
-                parting: read(ViewImageKind::Parting)?.map(|g| g.to_rgb8()),
-                constrained: read(ViewImageKind::Constrained)?.map(|g| g.to_rgb8()),
-            })
-        })
-        .collect()
+/// The guidance of a views folder, on the cameras' pixels, and what reading it did.
+#[derive(Clone, Debug, Default)]
+pub struct GuidanceRead {
+    /// Per view, in the folder's order.
+    pub guidance: Vec<ViewGuidance>,
+    /// Per answer file found: size, resampling, registration.
+    pub answers: Vec<hair_render::AnswerReport>,
+}
+
+/// Reads the guidance of every view from a views folder (missing files = no evidence): each
+/// answer is resampled to its camera's size and registered to the render `scene[i]` (its hair
+/// are the faces `< hair_faces`), per `opts` ([`hair_render::answer`]). A refused answer (blank,
+/// or it cannot be registered) gives no evidence; its report says why.
+///
+/// # Errors
+/// An unreadable file, an answer of another aspect ratio (naming the view and the file), a
+/// `scene` that is not one render per view of `dir`.
+pub fn read_guidance(
+    dir: &ViewsDir,
+    scene: &[SceneView],
+    hair_faces: usize,
+    opts: &hair_render::AnswerOptions,
+) -> Result<GuidanceRead, PipelineError> {
+    if scene.len() != dir.views().len() {
+        return Err(PipelineError::Internal(format!(
+            "read_guidance: {} renders for {} views",
+            scene.len(),
+            dir.views().len()
+        )));
+    }
+    let mut out = GuidanceRead::default();
+    for (i, s) in scene.iter().enumerate() {
+        let target = hair_render::RenderSilhouettes::from_gbuffer(&s.gbuffer, hair_faces);
+        let mut read = |k| -> Result<Option<image::DynamicImage>, PipelineError> {
+            match dir
+                .read_registered(i, k, &target, opts)
+                .map_err(|e| PipelineError::Input(e.to_string()))?
+            {
+                Some((img, report)) => {
+                    out.answers.push(report);
+                    Ok(img)
+                }
+                None => Ok(None),
+            }
+        };
+        let g = ViewGuidance {
+            gray: read(ViewImageKind::Gray)?.map(|g| ImageF32::from_dynamic(&g)),
+            parting: read(ViewImageKind::Parting)?.map(|g| g.to_rgb8()),
+            constrained: read(ViewImageKind::Constrained)?.map(|g| g.to_rgb8()),
+        };
+        out.guidance.push(g);
+    }
+    Ok(out)
 }
 
 /// The per-vertex direction field with its lifting statistics and, per view, the cue used.
@@ -812,7 +853,16 @@ fn volume_to_strands(
         None => report.time(p, "render", || render_views(&vol.mesh, &bust.mesh, &views))?,
     };
     let guidance = match views_dir {
-        Some(d) => report.time(p, "read views", || read_guidance(d))?,
+        Some(d) => {
+            let read = report.time(p, "read views", || {
+                read_guidance(d, &scene, vol.mesh.face_count(), &cfg.answers)
+            })?;
+            report
+                .warnings
+                .extend(read.answers.iter().filter_map(|a| a.warning()));
+            report.answers = read.answers;
+            read.guidance
+        }
         None => vec![ViewGuidance::default(); scene.len()],
     };
     from_volume(vol, bust, scene, &guidance, None, None, cfg, report, p)
