@@ -23,8 +23,10 @@ pub fn prompts_markdown(views: &[&str], prompts: &PromptSet, width: u32, height:
     );
     s.push_str(&format!(
         "Rules:\n\n\
-         - Every answer must be exactly **{width}×{height} pixels**, like the render; otherwise hairgen \
-         stops with a size error (resize it without cropping).\n\
+         - Every answer must have the render's **aspect ratio** (the render is {width}×{height} pixels); \
+         any size works, such as the 1024 px or more image models return: hairgen resamples it, and \
+         registers an answer whose subject moved or grew a little back onto the render. Another aspect \
+         ratio stops hairgen with an error naming the file (crop or pad it, do not stretch it).\n\
          - Save as **PNG** with the exact file name.\n\
          - Skipping is fine: a missing file means \"no evidence from that view\". A view without a parting \
          line or without tied hair needs no `.parting.png` / `.constrained.png`.\n\

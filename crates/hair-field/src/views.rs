@@ -2,8 +2,10 @@
 //!
 //! `views/<name>.gray.png` (an LMM's grayscale guidance) or `views/<name>.render.png` (the
 //! untextured render, for [`crate::classical_guidance`]) as an [`ImageF32`] in `[0, 1]` (8-bit
-//! luma / 255). A missing file is `Ok(None)`: no evidence from that view. An image whose size
-//! differs from its camera's is [`FieldError::ViewSize`] naming the view and both sizes.
+//! luma / 255). A missing file is `Ok(None)`: no evidence from that view. An image of another
+//! size with its camera's aspect ratio is resampled to the camera's size
+//! ([`hair_render::answer`]); another aspect ratio is [`FieldError::ViewSize`] naming the view
+//! and both sizes.
 
 use hair_render::{RenderError, ViewImageKind, ViewsDir};
 
@@ -14,7 +16,7 @@ use crate::orient2d::ImageF32;
 /// the file is absent.
 ///
 /// # Errors
-/// [`FieldError::ViewSize`] when the image's size is not the camera's;
+/// [`FieldError::ViewSize`] when the image's aspect ratio is not the camera's;
 /// [`FieldError::ReadImage`] when the file cannot be read or decoded, or `index` is out of range.
 pub fn read_guidance(
     views: &ViewsDir,
@@ -28,11 +30,19 @@ pub fn read_guidance(
     match views.read(index, kind) {
         Ok(Some(img)) => Ok(Some(ImageF32::from_dynamic(&img))),
         Ok(None) => Ok(None),
-        Err(RenderError::ImageSize {
-            view,
-            expected,
-            got,
-        }) => Err(FieldError::ViewSize {
+        Err(
+            RenderError::ImageSize {
+                view,
+                expected,
+                got,
+            }
+            | RenderError::AspectRatio {
+                view,
+                expected,
+                got,
+                ..
+            },
+        ) => Err(FieldError::ViewSize {
             view,
             expected,
             got,
@@ -75,7 +85,16 @@ mod tests {
         // Missing file: no evidence, no error.
         assert_eq!(read_guidance(&dir, 1, ViewImageKind::Gray).unwrap(), None);
         assert_eq!(read_guidance(&dir, 0, ViewImageKind::Render).unwrap(), None);
-        // Wrong size: an error naming the view and both sizes.
+        // Twice the size: resampled to the camera's (the lit pixel spreads over its footprint).
+        let mut big = image::GrayImage::new(16, 12);
+        big.put_pixel(7, 5, image::Luma([255]));
+        big.save(tmp.path().join("side.gray.png")).unwrap();
+        let g = read_guidance(&dir, 1, ViewImageKind::Gray)
+            .unwrap()
+            .unwrap();
+        assert_eq!((g.width, g.height), (8, 6));
+        assert!(g.data[2 * 8 + 3] > 0.0);
+        // Another aspect ratio: an error naming the view and both sizes.
         image::GrayImage::new(5, 5)
             .save(tmp.path().join("side.gray.png"))
             .unwrap();

@@ -51,10 +51,10 @@
 //!      the medians only, so it does not read as a smaller scale, as it does for the IoU;
 //!      misplacement and misscale spread the distances.
 //!    - *Decision*: the inset `−median d − ½` (rounded, ≤ [`AnswerOptions::max_growth_fraction`]
-//!      · W) grows the answer's silhouette before the reported IoUs. An answer whose IoU after
-//!      is below [`AnswerOptions::min_iou_gray`] / [`AnswerOptions::min_iou_overlay`], whose
-//!      residual after is above [`AnswerOptions::max_residual_fraction`] · W, or whose
-//!      silhouette is (nearly) empty ([`AnswerOptions::blank_fraction`]) is **refused**: no
+//!      · W) grows the answer's silhouette before the reported IoUs. An answer whose silhouette
+//!      is (nearly) empty ([`AnswerOptions::blank_fraction`]), or whose best pose still has an
+//!      IoU below [`AnswerOptions::min_iou_gray`] / [`AnswerOptions::min_iou_overlay`] or a
+//!      residual above [`AnswerOptions::max_residual_fraction`] · W, is **refused**: no
 //!      evidence from it, with the reason. Otherwise the warp is applied when it lowers the
 //!      residual by at least [`AnswerOptions::min_residual_gain_fraction`] · W; below, the
 //!      answer is **kept** as it is (bit for bit).
@@ -62,10 +62,13 @@
 //! The defaults were measured on the committed fixture views (`fixtures/synth/{ponytail,bob}`,
 //! 256², each answer also upscaled 2× and 4×, shifted by (7, −5) px, scaled 1.05 and
 //! JPEG'd at quality 75): answers in place gain ≤ 0.29 px of residual, moved ones ≥ 0.90 px
-//! (threshold 0.51 px); the residual after is ≤ 2.41 px for the right answers and ≥ 2.77 px for
-//! another view's or another hairstyle's (threshold 2.69 px); the IoU after is ≥ 0.787 for gray
-//! answers (noise ≤ 0.634; threshold 0.75) and ≥ 0.950 for overlays (another view's ≤ 0.852;
-//! threshold 0.9).
+//! (threshold 0.51 px); at the best pose the residual is ≤ 2.41 px for the right answers and
+//! ≥ 2.77 px for another view's or another hairstyle's (threshold 2.59 px), the IoU ≥ 0.787 for
+//! gray answers (noise ≤ 0.634; threshold 0.75) and ≥ 0.950 for overlays (another view's
+//! ≤ 0.852; threshold 0.9). The registered pose of a gray answer is as good as its silhouette's
+//! agreement with the hair: up to 2.3 px and 0.043 in scale off on these fixtures, whose line
+//! art is drawn from strands and does not follow the render's outline; overlays, which are the
+//! render, come within 0.55 px and 0.0065.
 
 use std::path::Path;
 
@@ -95,7 +98,7 @@ pub const DEFAULT_MAX_GROWTH_FRACTION: f32 = 0.03;
 /// Default [`AnswerOptions::residual_cap_fraction`].
 pub const DEFAULT_RESIDUAL_CAP_FRACTION: f32 = 0.016;
 /// Default [`AnswerOptions::max_residual_fraction`].
-pub const DEFAULT_MAX_RESIDUAL_FRACTION: f32 = 0.0105;
+pub const DEFAULT_MAX_RESIDUAL_FRACTION: f32 = 0.0101;
 /// Default [`AnswerOptions::min_iou_gray`].
 pub const DEFAULT_MIN_IOU_GRAY: f32 = 0.75;
 /// Default [`AnswerOptions::min_iou_overlay`].
@@ -160,7 +163,7 @@ pub struct AnswerOptions {
     /// counterpart (hair the line art left out) count as the cap, not as their distance.
     pub residual_cap_fraction: f32,
     /// An answer whose outline residual after registration is above this fraction of the
-    /// width is refused (default [`DEFAULT_MAX_RESIDUAL_FRACTION`]; 2.69 px at 256²).
+    /// width is refused (default [`DEFAULT_MAX_RESIDUAL_FRACTION`]; 2.59 px at 256²).
     pub max_residual_fraction: f32,
     /// A gray answer whose best silhouette IoU stays below this is refused (default
     /// [`DEFAULT_MIN_IOU_GRAY`]).
@@ -1069,17 +1072,13 @@ pub fn register_answer(
         note,
     };
     let max_residual = opts.max_residual_fraction * w.max(h) as f32;
-    let warp = residual_before - residual_after >= min_gain;
-    let (iou_used, residual_used) = if warp {
-        (after, residual_after)
-    } else {
-        (before, residual_before)
-    };
-    let why_not = if iou_used < min_iou {
-        Some(format!("silhouette IoU {iou_used:.3} < {min_iou:.3}"))
-    } else if residual_used > max_residual {
+    // Refused when even the best pose does not fit; else warped when that pose fits enough
+    // better than the identity.
+    let why_not = if after < min_iou {
+        Some(format!("silhouette IoU {after:.3} < {min_iou:.3}"))
+    } else if residual_after > max_residual {
         Some(format!(
-            "outline residual {residual_used:.2} px > {max_residual:.2} px"
+            "outline residual {residual_after:.2} px > {max_residual:.2} px"
         ))
     } else {
         None
@@ -1097,7 +1096,7 @@ pub fn register_answer(
             ),
         };
     }
-    if !warp {
+    if residual_before - residual_after < min_gain {
         return Registered {
             image: Some(answer.clone()),
             registration: reg(

@@ -152,8 +152,8 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         .assert()
         .success();
     assert_output_folder(&out);
-    // A guidance image of the wrong size is an error naming the view; nothing is written.
-    image::RgbImage::new(64, 64)
+    // A guidance image of another aspect ratio is an error naming the view; nothing is written.
+    image::RgbImage::new(64, 48)
         .save(views.join("front.gray.png"))
         .unwrap();
     let out2 = tmp.path().join("rec2");
@@ -167,8 +167,88 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         .args(SMALL_NO_VIEW)
         .assert()
         .failure()
-        .stderr(contains("front").and(contains("64")));
+        .stderr(contains("front").and(contains("64x48")));
     assert!(!out2.exists());
+    no_leftovers(tmp.path());
+}
+
+#[test]
+fn reconstruct_resamples_answers_at_twice_the_size_and_registers_a_shifted_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fixture_views = case().join("views");
+    let views = tmp.path().join("views");
+    std::fs::create_dir_all(&views).unwrap();
+    std::fs::copy(
+        fixture_views.join("cameras.json"),
+        views.join("cameras.json"),
+    )
+    .unwrap();
+    // Every answer at 512² (the cameras are 256²), as an image model returns them.
+    for v in ["front", "left", "back", "right", "top_left", "top_right"] {
+        for kind in ["gray", "parting", "constrained"] {
+            let name = format!("{v}.{kind}.png");
+            let img = image::open(fixture_views.join(&name)).unwrap();
+            let up = img.resize_exact(512, 512, image::imageops::FilterType::CatmullRom);
+            let up = if kind == "gray" && v == "back" {
+                // The subject moved by (+7, −5) camera pixels.
+                let mut moved = image::GrayImage::new(512, 512);
+                image::imageops::overlay(&mut moved, &up.to_luma8(), 14, -10);
+                image::DynamicImage::ImageLuma8(moved)
+            } else {
+                up
+            };
+            up.save(views.join(&name)).unwrap();
+        }
+    }
+    let out = tmp.path().join("rec");
+    hairgen()
+        .args(["reconstruct", "--mesh"])
+        .arg(case().join("full.glb"))
+        .arg("--views")
+        .arg(&views)
+        .arg("--out")
+        .arg(&out)
+        .args(SMALL_NO_VIEW)
+        .assert()
+        .success();
+    assert_output_folder(&out);
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let answers = report["answers"].as_array().unwrap();
+    assert_eq!(answers.len(), 18, "{}", report["answers"]);
+    for a in answers {
+        assert_eq!(a["resampled"], true, "{a}");
+        assert_eq!(a["size_in"], serde_json::json!([512, 512]), "{a}");
+        let moved = a["view"] == "back" && a["kind"] == "gray";
+        let outcome = if moved { "warped" } else { "kept" };
+        assert_eq!(a["outcome"], outcome, "{a}");
+        if moved {
+            let t = &a["shift_px"];
+            let (tx, ty) = (t[0].as_f64().unwrap(), t[1].as_f64().unwrap());
+            assert!((tx - 7.0).abs() < 2.0 && (ty + 5.0).abs() < 2.0, "{a}");
+        }
+    }
+    assert!(
+        report["guidance"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v[1] == "gray.png"),
+        "{}",
+        report["guidance"]
+    );
+    let warnings: Vec<&str> = report["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|w| w.as_str())
+        .collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("back.gray.png") && w.contains("registered")),
+        "{warnings:?}"
+    );
     no_leftovers(tmp.path());
 }
 
@@ -200,13 +280,18 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .args(["--view-size", "128"])
         .assert()
         .success();
+    // At twice the cameras' size, as image models answer (any size with the camera's aspect
+    // ratio is resampled); one answer of another aspect ratio is not used, with a warning.
     for v in ["front", "left", "back", "right", "top_left", "top_right"] {
-        std::fs::copy(
-            answers.join(format!("{v}.render.png")),
-            answers.join(format!("{v}.gray.png")),
-        )
-        .unwrap();
+        image::open(answers.join(format!("{v}.render.png")))
+            .unwrap()
+            .resize_exact(256, 256, image::imageops::FilterType::Triangle)
+            .save(answers.join(format!("{v}.gray.png")))
+            .unwrap();
     }
+    image::RgbImage::from_pixel(256, 200, image::Rgb([128, 128, 128]))
+        .save(answers.join("left.parting.png"))
+        .unwrap();
     let out = tmp.path().join("replay");
     hairgen()
         .args(["run", "--image"])
@@ -230,6 +315,25 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
             .all(|v| v[1] == "gray.png"),
         "{}",
         report["guidance"]
+    );
+    assert!(
+        report["answers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["kind"] == "gray")
+            .all(|a| a["resampled"] == true && a["size_in"] == serde_json::json!([256, 256])),
+        "{}",
+        report["answers"]
+    );
+    assert!(
+        report["warnings"].as_array().unwrap().iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains("left.parting")
+            && w.as_str().unwrap().contains("aspect ratio")),
+        "{}",
+        report["warnings"]
     );
     assert!(
         report["inputs"][0][0]
