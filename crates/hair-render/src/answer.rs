@@ -156,7 +156,8 @@ pub struct AnswerOptions {
     /// at 256²); below, the answer is kept as it is.
     pub min_residual_gain_fraction: f32,
     /// Largest inset of an answer's outline undone by growing its silhouette, as a fraction
-    /// of the width (default [`DEFAULT_MAX_GROWTH_FRACTION`]; 8 px at 256²).
+    /// of the width (default [`DEFAULT_MAX_GROWTH_FRACTION`]; 8 px at 256²; the fixture line
+    /// art's insets are 0–5 px).
     pub max_growth_fraction: f32,
     /// Cap on one outline point's deviation in the residual, as a fraction of the width
     /// (default [`DEFAULT_RESIDUAL_CAP_FRACTION`]; 4 px at 256²): outline pieces with no
@@ -172,7 +173,9 @@ pub struct AnswerOptions {
     /// (default [`DEFAULT_MIN_IOU_OVERLAY`]).
     pub min_iou_overlay: f32,
     /// A pixel is the answer's foreground when a channel differs from the answer's background
-    /// colour by more than this (default [`DEFAULT_FOREGROUND_LEVEL`]).
+    /// colour by more than this (default [`DEFAULT_FOREGROUND_LEVEL`]: above JPEG noise on a flat
+    /// background; ≤ 1 % of the fixture renders' surface pixels are this close to their white
+    /// background).
     ///
     /// # Units
     /// 8-bit levels.
@@ -181,7 +184,8 @@ pub struct AnswerOptions {
     /// a fraction of the width (default [`DEFAULT_CLOSE_RADIUS_FRACTION`]; 3 px at 256²).
     pub close_radius_fraction: f32,
     /// Chroma `max(r,g,b) − min(r,g,b)` from which an overlay pixel is a mark when resampling
-    /// (default [`DEFAULT_MARK_CHROMA`]).
+    /// (default [`DEFAULT_MARK_CHROMA`]: a quarter of pure red's or blue's 255, the smallest
+    /// mark coverage the overlay parser accepts).
     ///
     /// # Units
     /// 8-bit levels.

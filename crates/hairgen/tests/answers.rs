@@ -254,6 +254,17 @@ fn upscaled_shifted_scaled_jpeg_answers_are_registered() {
         let read = c.read(&dir);
         let original = c.read(&c.views);
         assert_eq!(read.answers.len(), 18);
+        for (a, a0) in read.answers.iter().zip(&original.answers) {
+            if a.kind != "gray" {
+                continue;
+            }
+            // A gray answer fits the hair as well as in place (measured: −0.014 to +0.04).
+            let in_place = a0.registration.iou_after.unwrap_or(1.0);
+            assert!(
+                a.registration.iou_after.unwrap_or(0.0) >= in_place - 0.02,
+                "{a:?} vs in place {in_place}"
+            );
+        }
         for a in &read.answers {
             let r = &a.registration;
             assert!(a.resampled && a.size_in == [256 * k, 256 * k], "{a:?}");
