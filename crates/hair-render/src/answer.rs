@@ -66,7 +66,7 @@
 //! ≥ 2.77 px for another view's or another hairstyle's (threshold 2.59 px), the IoU ≥ 0.787 for
 //! gray answers (noise ≤ 0.634; threshold 0.75) and ≥ 0.950 for overlays (another view's
 //! ≤ 0.852; threshold 0.9). The registered pose of a gray answer is as good as its silhouette's
-//! agreement with the hair: up to 2.3 px and 0.043 in scale off on these fixtures, whose line
+//! agreement with the hair: up to 2.5 px and 0.043 in scale off on these fixtures, whose line
 //! art is drawn from strands and does not follow the render's outline; overlays, which are the
 //! render, come within 0.55 px and 0.0065.
 

@@ -224,8 +224,30 @@ fn fixture_answers_in_place_give_the_same_guidance_bit_for_bit() {
             assert!(!a.resampled, "{a:?}");
             assert_eq!(a.registration.outcome, AnswerOutcome::Kept, "{name}: {a:?}");
         }
-        for (v, g) in c.views.views().iter().zip(&read.guidance) {
+        for (i, (v, g)) in c.views.views().iter().zip(&read.guidance).enumerate() {
             let raw = |kind| image::open(c.views.find(v, kind).expect("fixture file")).unwrap();
+            // The fixture overlays are pure colours on the grey render: the chroma test labels
+            // exactly the pixels a plain excess test `r − max(g, b) ≥ 96` (`b − max(r, g)`)
+            // labels, so the partition is the same as well.
+            let coverage = c.scene[i].hair_mask(c.hair_faces());
+            for (kind, ok) in [
+                (ViewImageKind::Parting, OverlayKind::Parting),
+                (ViewImageKind::Constrained, OverlayKind::Constrained),
+            ] {
+                let img = raw(kind).to_rgb8();
+                let cast = hairgen::semantics::overlay::colour_cast(&img, Some(&coverage));
+                let o = SemanticsOptions::default();
+                for p in img.pixels() {
+                    let [r, gg, b] = p.0.map(i32::from);
+                    let excess = match ok {
+                        OverlayKind::Parting => r - gg.max(b),
+                        OverlayKind::Constrained => b - r.max(gg),
+                    };
+                    let (a, hue) = hairgen::semantics::overlay::mark_coverage(p.0, cast, ok);
+                    let chroma = a >= o.mark_min_coverage && hue <= o.mark_max_hue_deg;
+                    assert_eq!(chroma, excess >= 96, "{name} {} {kind:?} {p:?}", v.name);
+                }
+            }
             let gray = ImageF32::from_dynamic(&raw(ViewImageKind::Gray));
             assert_eq!(g.gray.as_ref().map(|x| &x.data), Some(&gray.data));
             assert_eq!(
@@ -275,9 +297,10 @@ fn upscaled_shifted_scaled_jpeg_answers_are_registered() {
                 (r.scale - 1.05).abs(),
             );
             if a.kind == "gray" {
-                // Line art drawn from strands does not fill the hair's outline: measured IoU
-                // after ≥ 0.793 (ponytail front) and pose error ≤ 2.3 px, 0.043 in scale
-                // (bob right, whose answer in place is itself best matched 2 px off).
+                // Line art drawn from strands does not follow the hair's outline: measured IoU
+                // after ≥ 0.793 (ponytail front), pose error ≤ 2.4 px (ponytail left) and
+                // 0.043 in scale (bob right, whose answer in place is itself best matched 2 px
+                // off).
                 assert!(iou_after >= 0.78, "{a:?}");
                 assert!(dt <= 2.6 && ds <= 0.045, "{a:?}");
             } else {
