@@ -70,7 +70,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         )
         .map_err(|e| err(&e))?;
         let vol = stage1.volume;
-        let guidance = read_guidance(&views).map_err(|e| err(&e))?;
+        let guidance = read_guidance(&views, &scene, vol.mesh.face_count(), &cfg.answers)
+            .map_err(|e| err(&e))?
+            .guidance;
         let field = direction_field(&vol.mesh, &scene, &guidance, &cfg)
             .map_err(|e| err(&e))?
             .field;

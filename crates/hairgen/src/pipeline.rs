@@ -462,7 +462,12 @@ pub fn read_guidance(
     }
     let mut out = GuidanceRead::default();
     for (i, s) in scene.iter().enumerate() {
-        let target = hair_render::RenderSilhouettes::from_gbuffer(&s.gbuffer, hair_faces);
+        let mut target = hair_render::RenderSilhouettes::from_gbuffer(&s.gbuffer, hair_faces);
+        if let Some(shown) = &s.shown_mask {
+            // The render shows the aligned input: its silhouette, not Ω ∪ bust's, is what an
+            // answer painted over the render carries.
+            target.scene = shown.clone();
+        }
         let mut read = |k| -> Result<Option<image::DynamicImage>, PipelineError> {
             match dir
                 .read_registered(i, k, &target, opts)

@@ -62,11 +62,17 @@ fn case(name: &'static str) -> &'static Case {
                 .expect("fixture reads")
                 .0;
         let bust = BustTemplate::bundled().expect("bundled bust");
-        let (vol, _) = hair_volume(&full, &bust, &Config::default()).expect("Ω");
+        let stage1 = hair_volume(&full, &bust, &Config::default()).expect("Ω");
         let views = ViewsDir::open(&dir.join("views")).expect("fixture views");
-        let scene = render_views(&vol.mesh, &bust.mesh, views.views()).expect("renders");
+        let scene = render_views(
+            &stage1.volume.mesh,
+            &bust.mesh,
+            hairgen::pipeline::Shown::Mesh(&stage1.input),
+            views.views(),
+        )
+        .expect("renders");
         Case {
-            omega: vol.mesh,
+            omega: stage1.volume.mesh,
             views,
             scene,
         }
