@@ -697,15 +697,22 @@ fn build_all(dir: &Path, out: &Path) -> Result<(), String> {
         ));
     }
     let joints = body::joints(&base)?;
+    let hidden = body::hidden_faces(&body_mesh);
     let mut body_json = String::from("{\n  \"units\": \"m\",\n  \"joints\": {\n");
     for (k, (key, c)) in joints.iter().enumerate() {
         let sep = if k + 1 < joints.len() { "," } else { "" };
         let _ = writeln!(body_json, "    \"{key}\": {}{sep}", point(*c));
     }
     let (blo, bhi) = bbox(body_mesh.positions());
+    let hidden_list = hidden
+        .iter()
+        .map(u32::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
     let _ = write!(
         body_json,
-        "  }},\n  \"bbox_min\": [{}, {}, {}],\n  \"bbox_max\": [{}, {}, {}]\n}}\n",
+        "  }},\n  \"bbox_min\": [{}, {}, {}],\n  \"bbox_max\": [{}, {}, {}],\n  \
+         \"hidden_faces\": [{hidden_list}]\n}}\n",
         blo.x, blo.y, blo.z, bhi.x, bhi.y, bhi.z
     );
     serde_json::from_str::<serde_json::Value>(&body_json)
@@ -742,7 +749,8 @@ fn build_all(dir: &Path, out: &Path) -> Result<(), String> {
     );
     let _ = writeln!(
         summary,
-        "- `body/body.json` (m): {}.",
+        "- `body/body.json` (m): {} hidden faces (cavities); joints {}.",
+        hidden.len(),
         joints
             .iter()
             .map(|(k, c)| format!("{k} {}", fmt_v(*c)))
@@ -794,12 +802,22 @@ fn build_all(dir: &Path, out: &Path) -> Result<(), String> {
         licence: cc0_quote.clone(),
         processing: format!(
             "joint centres: centroid of the vertices of each hm08 joint group ({}), ×0.1 to \
-             metres; `bbox_min`/`bbox_max`: of `body.glb`.",
+             metres; `bbox_min`/`bbox_max`: of `body.glb`; `hidden_faces`: the `body.glb` \
+             faces inside cavities (eye sockets, mouth, nostrils, deep folds), whose texture \
+             is not seen from outside: of {} Fibonacci-sphere directions, those at more than \
+             0.15 (cosine) from the face's tangent plane on the outer side, cast from the \
+             centroid lifted 0.2 mm, at least {}% hit the body within {} m, or at least {}% \
+             where the texel at the face's UV centroid is the inner-mouth red (r − g > 0.4 and \
+             r − b > 0.4).",
             body::JOINTS
                 .iter()
                 .map(|(k, g)| format!("`{k}` = `{g}`"))
                 .collect::<Vec<_>>()
-                .join(", ")
+                .join(", "),
+            body::HIDDEN_RAYS,
+            body::HIDDEN_FRACTION * 100.0,
+            body::HIDDEN_RAY_M,
+            body::HIDDEN_RED_FRACTION * 100.0
         ),
     });
 

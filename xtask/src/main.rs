@@ -6,12 +6,14 @@
 //! - `eval`: the whole pipeline on every ground-truth case, scored → docs/benchmark.md.
 //! - `ablate`: which pipeline input costs the volume field its accuracy (GT substituted per input).
 //! - `dcc-check`: check our `.usda` / `.abc` grooms in Pixar USD and Blender (installed into a venv).
+//! - `lrm`: the matrix of LRM-like test inputs with ground truth (see xtask/src/lrm.rs).
 
 mod ablate;
 mod assets;
 mod dcc_check;
 mod eval;
 mod fixtures;
+mod lrm;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -21,8 +23,9 @@ fn main() {
         Some("dcc-check") => dcc_check::run(&args[1..]),
         Some("fixtures") => fixtures::run(&args[1..]),
         Some("eval") => eval::run(&args[1..]),
+        Some("lrm") => lrm::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval> [options]");
+            eprintln!("usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|lrm> [options]");
             std::process::exit(2);
         }
     };

@@ -6,11 +6,16 @@
 //! the LRM-like `full.glb` surface ([`envelope`]) and the six standard views with "perfect LMM"
 //! guidance ([`render`]). [`write_case`] writes them to a directory.
 //!
+//! [`lrm`] builds realistic image-to-3D ("LRM") outputs of a whole person with known ground
+//! truth (frame, parts, hair volume): any frame, units, extent, fused soups or node
+//! hierarchies, textures or vertex colours.
+//!
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
 
 pub mod bust;
 pub mod envelope;
 pub mod grow;
+pub mod lrm;
 pub mod reference;
 pub mod render;
 
@@ -76,6 +81,27 @@ pub enum SynthError {
         /// What went wrong.
         message: String,
     },
+    /// An LRM spec names a hair proxy that the fixtures do not have.
+    #[error("unknown hair proxy {name:?}; the fixtures have {available:?} (see fixtures/hair/)")]
+    UnknownProxy {
+        /// The name asked for.
+        name: String,
+        /// The proxies found.
+        available: Vec<String>,
+    },
+    /// An LRM spec's frame has parallel up and facing axes.
+    #[error(
+        "frame convention with up {up:?} and facing {facing:?}: the two axes must be perpendicular"
+    )]
+    InvalidFrame {
+        /// The up axis.
+        up: lrm::Axis,
+        /// The facing axis.
+        facing: lrm::Axis,
+    },
+    /// A bug in this crate; please report it.
+    #[error("internal error (please report): {0}")]
+    Internal(String),
 }
 
 /// The hairstyles.

@@ -110,3 +110,84 @@ pub fn joints(base: &GroupedObj) -> Result<Vec<(&'static str, DVec3)>, String> {
         })
         .collect()
 }
+
+/// Directions on the unit sphere (a Fibonacci lattice of `n` points).
+fn sphere_directions(n: usize) -> Vec<glam::Vec3> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let phi = golden * i as f64;
+            glam::DVec3::new(r * phi.cos(), r * phi.sin(), z).as_vec3()
+        })
+        .collect()
+}
+
+/// Number of ray directions of [`hidden_faces`] (of which about half face outward).
+pub const HIDDEN_RAYS: usize = 48;
+/// Rays stop after this distance.
+///
+/// # Units
+/// Metres.
+pub const HIDDEN_RAY_M: f32 = 0.08;
+/// A face is hidden when at least this fraction of its outward rays hit the body.
+pub const HIDDEN_FRACTION: f32 = 0.9;
+/// A face whose texture is the red of the inner mouth and nostrils is hidden from this
+/// fraction on (half-open cavities: the nostrils open downward, the mouth corners).
+pub const HIDDEN_RED_FRACTION: f32 = 0.5;
+
+/// The red of the inner surfaces in the skin texture (also the lips', which stay exposed: most
+/// of their rays escape): `r − g > 0.4` and `r − b > 0.4` (sRGB in `[0, 1]`).
+fn interior_red(c: [f32; 4]) -> bool {
+    c[0] - c[1] > 0.4 && c[0] - c[2] > 0.4
+}
+
+/// Faces inside cavities (the eye sockets behind the eyelids, the mouth, the nostrils, deep
+/// folds): of the [`HIDDEN_RAYS`] directions with `d·n > 0.15` (`n` the outward face normal),
+/// cast from the centroid lifted 0.2 mm along `n`, at least [`HIDDEN_FRACTION`] hit the body
+/// within [`HIDDEN_RAY_M`], or at least [`HIDDEN_RED_FRACTION`] where the texture at the
+/// face's UV centroid is the inner red. Sorted face indices.
+pub fn hidden_faces(mesh: &hair_mesh::TriMesh) -> Vec<u32> {
+    let q = hair_mesh::MeshQuery::new(mesh);
+    let dirs = sphere_directions(HIDDEN_RAYS);
+    let mut rays = Vec::new();
+    let mut owner = Vec::new();
+    for f in 0..mesh.face_count() {
+        let [a, b, c] = mesh.face_positions(f);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        let o = (a + b + c) / 3.0 + n * 2e-4;
+        for d in &dirs {
+            if d.dot(n) > 0.15 {
+                rays.push((o, *d));
+                owner.push(f as u32);
+            }
+        }
+    }
+    let hits = q.ray_hits(&rays, HIDDEN_RAY_M);
+    let mut count = vec![(0u32, 0u32); mesh.face_count()];
+    for (f, h) in owner.iter().zip(&hits) {
+        let c = &mut count[*f as usize];
+        c.0 += 1;
+        c.1 += u32::from(h.is_some());
+    }
+    let red = |f: usize| -> bool {
+        match (mesh.uvs(), mesh.texture()) {
+            (Some(uvs), Some(t)) => {
+                let tri = mesh.triangles()[f];
+                let uv = (uvs[tri[0] as usize] + uvs[tri[1] as usize] + uvs[tri[2] as usize]) / 3.0;
+                interior_red(t.sample(uv))
+            }
+            _ => false,
+        }
+    };
+    count
+        .iter()
+        .enumerate()
+        .filter(|&(f, &(n, hit))| {
+            let frac = hit as f32 / n.max(1) as f32;
+            n > 0 && (frac >= HIDDEN_FRACTION || (frac >= HIDDEN_RED_FRACTION && red(f)))
+        })
+        .map(|(f, _)| f as u32)
+        .collect()
+}

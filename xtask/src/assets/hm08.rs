@@ -6,6 +6,9 @@
 
 use glam::{DVec2, DVec3};
 
+/// A group's faces and, parallel to them, their corners' `vt` indices.
+pub type FacesWithUvs<'a> = (&'a [Vec<u32>], &'a [Vec<u32>]);
+
 /// The parsed file: every `v` and `vt` line, and the faces (0-based vertex indices, any arity)
 /// of each group in first-appearance order (a group that appears twice is merged), with each
 /// face's 0-based texture-coordinate indices where the file gives them.
@@ -139,7 +142,7 @@ impl GroupedObj {
     }
 
     /// The faces of group `name` with their corners' `vt` indices (parallel lists).
-    pub fn group_with_uvs(&self, name: &str) -> Result<(&[Vec<u32>], &[Vec<u32>]), String> {
+    pub fn group_with_uvs(&self, name: &str) -> Result<FacesWithUvs<'_>, String> {
         let g = self
             .groups
             .iter()
