@@ -289,7 +289,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 .with_units(Units::Centimetres)
                 .with_tilt_deg(8.0)
                 .with_colour(ColourStorage::Texture)
-                .with_voxel_m(0.0022)
+                .with_voxel_m(0.003)
                 .with_seed(3000),
         ));
     }

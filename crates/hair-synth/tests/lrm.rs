@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use hair_mesh::{MeshQuery, Validation};
 use hair_synth::SynthError;
 use hair_synth::lrm::{
@@ -354,17 +354,91 @@ fn committed_lrm_fixtures_are_current() {
     }
 }
 
+/// The nodes layout stores its meshes in their own frames under a matrix node, a rotation
+/// node and per-mesh translation nodes: with the node transforms removed from the file, the
+/// same vertices read back elsewhere.
 #[test]
 fn the_nodes_layout_carries_the_frame_in_its_nodes() {
-    let (_, case) = small_cases()
+    let (id, case) = small_cases()
         .iter()
         .find(|(_, c)| c.spec.layout == Layout::Nodes)
         .expect("a nodes variant");
-    let text = String::from_utf8_lossy(&case.glb);
-    assert!(text.contains("\"matrix\"") && text.contains("\"rotation\""));
-    // The stored vertices are not in the input frame: without the node transforms the mesh
-    // would be elsewhere.
-    let bust_c: DVec3 = case.landmarks.nose_tip.as_dvec3();
-    let input_c = case.input_from_bust.apply(bust_c);
-    assert!((input_c - bust_c).length() > 1e-3 || case.input_from_bust.rotation.w.abs() < 0.999);
+    let glb = &case.glb;
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let mut doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let nodes = doc["nodes"].as_array().unwrap().clone();
+    assert!(nodes[0].get("matrix").is_some(), "{id}: {nodes:?}");
+    assert!(nodes[1].get("rotation").is_some(), "{id}");
+    assert!(nodes.len() > 3, "{id}: several meshes");
+    assert!(
+        nodes[2..]
+            .iter()
+            .all(|n| n.get("translation").is_some() && n.get("mesh").is_some())
+    );
+    // Strip the transforms and re-encode.
+    for n in doc["nodes"].as_array_mut().unwrap() {
+        let o = n.as_object_mut().unwrap();
+        o.remove("matrix");
+        o.remove("rotation");
+        o.remove("translation");
+    }
+    let mut json = serde_json::to_vec(&doc).unwrap();
+    while json.len() % 4 != 0 {
+        json.push(b' ');
+    }
+    let bin = &glb[20 + json_len..];
+    let mut out = Vec::new();
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&((12 + 8 + json.len() + bin.len()) as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(bin);
+    let (raw, _) = hair_mesh::io::read_gltf_from_slice(&out, Validation::Strict).unwrap();
+    assert_eq!(raw.vertex_count(), case.mesh.vertex_count());
+    let (lo, hi) = case.mesh.bounding_box();
+    let (rlo, rhi) = raw.bounding_box();
+    assert!(
+        (rlo - lo).length() + (rhi - hi).length() > 0.2 * (hi - lo).length(),
+        "{id}: the stored vertices are already in the input frame ({rlo} {rhi} vs {lo} {hi})"
+    );
+    // With the transforms, the read mesh is the truth's: the nose tip is on it.
+    let q = MeshQuery::new(&case.mesh);
+    let nose = case
+        .input_from_bust
+        .apply(case.landmarks.nose_tip.as_dvec3())
+        .as_vec3();
+    let s = case.input_from_bust.scale as f32;
+    assert!(q.closest_point(nose).distance < s * 2.0 * case.spec.voxel_m);
+}
+
+/// The procedural ringlets hang beside the face: hair below the eyes at the cheeks' sides,
+/// in front of the ears.
+#[test]
+fn ringlets_frame_the_face() {
+    let spec = LrmSpec::small(HairSource::Ringlets, Extent::Head)
+        .with_voxel_m(0.005)
+        .with_truth_voxel_m(0.004)
+        .with_seed(3);
+    let case = lrm_case(assets(), &spec).unwrap();
+    let eye = assets().landmarks().mid_eye();
+    let beside_face = case
+        .mesh
+        .positions()
+        .iter()
+        .zip(&case.parts)
+        .filter(|(_, p)| **p == Part::Hair)
+        .map(|(v, _)| to_bust(&case, *v))
+        .filter(|p| p.y < eye.y - 0.04 && p.x.abs() > 0.06 && p.z > eye.z - 0.08)
+        .count();
+    assert!(
+        beside_face > 200,
+        "{beside_face} hair vertices beside the face"
+    );
+    assert!(
+        (0.0003..0.003).contains(&case.hair_volume_m3),
+        "{}",
+        case.hair_volume_m3
+    );
 }

@@ -258,17 +258,17 @@ pub(crate) struct Lock {
 ///
 /// # Units
 /// Metres.
-pub const RINGLET_HELIX_M: f32 = 0.009;
+pub const RINGLET_HELIX_M: f32 = 0.01;
 /// Tube radius of a ringlet.
 ///
 /// # Units
 /// Metres.
-pub const RINGLET_TUBE_M: f32 = 0.0065;
+pub const RINGLET_TUBE_M: f32 = 0.008;
 /// Pitch of a ringlet's helix.
 ///
 /// # Units
 /// Metres.
-pub const RINGLET_PITCH_M: f32 = 0.03;
+pub const RINGLET_PITCH_M: f32 = 0.034;
 /// Thickness of the ringlets' cap over the scalp.
 ///
 /// # Units
