@@ -383,7 +383,7 @@ fn the_nodes_layout_carries_the_frame_in_its_nodes() {
         o.remove("translation");
     }
     let mut json = serde_json::to_vec(&doc).unwrap();
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(b' ');
     }
     let bin = &glb[20 + json_len..];
