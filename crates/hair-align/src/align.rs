@@ -641,9 +641,10 @@ pub(crate) fn weighted_point_to_plane_step(
 }
 
 /// Robust similarity ICP of `src` onto `bust` (point-to-plane, IRLS with Cauchy weights
-/// `w = 1 / (1 + (d/c)²)`, `d` the point-to-plane residual), the kernel width `c` annealed
-/// from `c0` by ×0.7 per iteration down to `c_min` (metres): far points (hair, clothes) weigh
-/// little once near, and the start may be centimetres off. Returns the transform.
+/// `w = 1 / (1 + (d/c)²)`, `d` the signed point-to-plane residual, positive outside the bust;
+/// inside, the kernel is `3c`), the kernel width `c` annealed from `c0` by ×0.7 per iteration
+/// down to `c_min` (metres): far points (hair, clothes) weigh little once near, the start may
+/// be centimetres off, and skin pushed inside the bust keeps its pull. Returns the transform.
 pub(crate) fn icp_robust(
     src: &[Vec3],
     bust: &MeshQuery,
@@ -665,12 +666,15 @@ pub(crate) fn icp_robust(
             })
             .filter(|p| p.2 != DVec3::ZERO)
             .collect();
-        let inv_c2 = 1.0 / (c * c);
+        // Outside the bust (d > 0) lie hair and clothes as well as skin: the kernel is `c`.
+        // Inside it lies nothing the mesh should have there, so those residuals keep a kernel
+        // three times wider: this stops the inward pull of hair from shrinking the fit.
+        let (inv_out, inv_in) = (1.0 / (c * c), 1.0 / (9.0 * c * c));
         let weights: Vec<f64> = pairs
             .iter()
             .map(|(x, q, n)| {
                 let d = (*x - *q).dot(*n);
-                1.0 / (1.0 + d * d * inv_c2)
+                1.0 / (1.0 + d * d * if d > 0.0 { inv_out } else { inv_in })
             })
             .collect();
         let Some((upd, converged)) = weighted_point_to_plane_step(&pairs, Some(&weights)) else {

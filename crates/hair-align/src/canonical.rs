@@ -7,8 +7,10 @@
 //! bust frame (metres, +Y up, face toward +Z, head on the template's head), so that the hair
 //! region, the bust ICP and the subtraction can run on the head alone.
 //!
-//! 1. **Pieces**: connected pieces of the (welded) mesh; pieces with less than
-//!    `min_piece_share` of the largest piece's area (floaters, background specks) are ignored.
+//! 1. **Pieces**: connected pieces of the (welded) mesh; flat pieces (the spread of their
+//!    surface along its thinnest principal axis below 8 % of the widest: a background slab, a
+//!    card) and pieces with less than `min_piece_share` of the largest other piece's area
+//!    (floaters, background specks) are ignored.
 //! 2. **Samples**: `samples` points spread over the kept faces in proportion to area
 //!    (systematic sampling of the cumulative area, a fixed low-discrepancy point per face visit:
 //!    no random numbers).
@@ -94,6 +96,9 @@ const CONFIDENT_FACE_SCORE: f64 = 0.6;
 const ROBUST_C0_M: f64 = 0.03;
 /// Smallest width of the robust ICP's kernel (metres).
 const ROBUST_C_MIN_M: f64 = 0.003;
+/// A piece whose thinnest spread is below this share of its widest is flat (module docs, step
+/// 1).
+const FLAT_RATIO: f64 = 0.08;
 /// ICP iterations of every hypothesis before pruning.
 const ROUND1_ITERATIONS: usize = 4;
 /// Hypotheses refined after the first round, per lateral axis.
@@ -240,7 +245,7 @@ impl CanonicalOptions {
 pub enum BodyExtent {
     /// Ends above `chin − 0.6 h` (a head with its neck).
     Head,
-    /// Ends above `chin − 1.8 h` (head and shoulders).
+    /// Ends above `chin − 1.2 h` (head, shoulders and upper chest).
     Bust,
     /// Ends above `chin − 4 h` (down to the waist or hips).
     HalfBody,
@@ -285,6 +290,9 @@ pub struct CanonicalFrame {
     pub runner_up_score: f64,
     /// Hypotheses verified by ICP.
     pub hypotheses: usize,
+    /// Per face of the mesh: in an ignored piece (floater, flat slab).
+    #[serde(skip)]
+    pub ignored_faces: Vec<bool>,
 }
 
 /// An oriented surface sample: position and unit normal (input frame).
@@ -332,6 +340,35 @@ fn pieces(mesh: &TriMesh, areas: &[f64]) -> (Vec<u32>, Vec<f64>) {
         })
         .collect();
     (face_piece, area)
+}
+
+/// Per piece: flat (its area-weighted spread of face centroids along its thinnest principal
+/// axis is below [`FLAT_RATIO`] of the spread along its widest: a background slab or a card,
+/// not a body).
+fn flat_pieces(mesh: &TriMesh, areas: &[f64], face_piece: &[u32], n: usize) -> Vec<bool> {
+    // Per piece: Σw, Σw·c, Σw·c·cᵀ (f64, in face order).
+    let mut acc = vec![(0.0f64, DVec3::ZERO, DMat3::ZERO); n];
+    for (f, (&piece, &a)) in face_piece.iter().zip(areas).enumerate() {
+        let [p0, p1, p2] = mesh.face_positions(f);
+        let c = ((p0 + p1 + p2) / 3.0).as_dvec3();
+        let e = &mut acc[piece as usize];
+        e.0 += a;
+        e.1 += c * a;
+        e.2 += DMat3::from_cols(c * c.x, c * c.y, c * c.z) * a;
+    }
+    acc.iter()
+        .map(|(w, s1, s2)| {
+            if !(*w > 0.0) {
+                return false;
+            }
+            let m = *s1 / *w;
+            let cov = *s2 / *w - DMat3::from_cols(m * m.x, m * m.y, m * m.z);
+            let sym = nalgebra::Matrix3::from_fn(|i, j| cov.col(j)[i]);
+            let ev = sym.symmetric_eigenvalues();
+            let (lo, hi) = (ev.min().max(0.0), ev.max().max(0.0));
+            hi > 0.0 && lo.sqrt() < FLAT_RATIO * hi.sqrt()
+        })
+        .collect()
 }
 
 /// `n` samples over the faces with `keep[f]`, in proportion to area: systematic sampling of
@@ -587,10 +624,23 @@ pub fn canonical_frame(
             reason: "the mesh has no surface area".into(),
         });
     }
+    let flat = flat_pieces(mesh, &areas, &face_piece, piece_area.len());
+    let largest = piece_area
+        .iter()
+        .zip(&flat)
+        .filter(|(_, f)| !**f)
+        .map(|(a, _)| *a)
+        .fold(0.0, f64::max);
     let keep_piece: Vec<bool> = piece_area
         .iter()
-        .map(|a| *a >= opts.min_piece_share as f64 * largest)
+        .zip(&flat)
+        .map(|(a, f)| !*f && *a >= opts.min_piece_share as f64 * largest)
         .collect();
+    if !keep_piece.iter().any(|k| *k) {
+        return Err(AlignError::NotAHead {
+            reason: "every piece of the mesh is flat (a plane or a card, no body)".into(),
+        });
+    }
     let total_area: f64 = piece_area.iter().sum();
     let ignored_area: f64 = piece_area
         .iter()
@@ -769,6 +819,7 @@ pub fn canonical_frame(
             .enumerate()
             .map(|(rank, h)| {
                 if rank < REFINED {
+                    // A refinement that lowers the score keeps the round-1 result.
                     let local = box_samples(
                         mesh,
                         &areas,
@@ -778,7 +829,7 @@ pub fn canonical_frame(
                         bust,
                         opts.icp_samples,
                     );
-                    refine(
+                    let r = refine(
                         h.up,
                         h.facing,
                         h.sim,
@@ -788,7 +839,8 @@ pub fn canonical_frame(
                         bust,
                         &face_pts,
                         opts.face_sigma_m,
-                    )
+                    );
+                    if r.score >= h.score { r } else { *h }
                 } else {
                     *h
                 }
@@ -829,7 +881,7 @@ pub fn canonical_frame(
     let head_h = (bust_top - chin).max(1e-6);
     let extent = if lo_y > chin - 0.6 * head_h {
         BodyExtent::Head
-    } else if lo_y > chin - 1.8 * head_h {
+    } else if lo_y > chin - 1.2 * head_h {
         BodyExtent::Bust
     } else if lo_y > chin - 4.0 * head_h {
         BodyExtent::HalfBody
@@ -851,6 +903,10 @@ pub fn canonical_frame(
         face_score: best.score,
         runner_up_score,
         hypotheses,
+        ignored_faces: face_piece
+            .iter()
+            .map(|&p| !keep_piece[p as usize])
+            .collect(),
     })
 }
 
@@ -969,19 +1025,24 @@ fn refine(
     }
 }
 
-/// The faces of `mesh` with every corner at or above `min_y` (bust frame), with their vertices
+/// The faces of `mesh` with every corner at or above `min_y` (bust frame) and not flagged in
+/// `drop` (per face; e.g. [`CanonicalFrame::ignored_faces`], or empty), with their vertices
 /// (attributes kept, texture shared), and per kept vertex its index in `mesh`.
 ///
 /// # Errors
 /// [`AlignError::NotAHead`] when no face is left.
-pub fn crop_below(mesh: &TriMesh, min_y: f32) -> Result<(TriMesh, Vec<u32>), AlignError> {
+pub fn crop_below(
+    mesh: &TriMesh,
+    min_y: f32,
+    drop: &[bool],
+) -> Result<(TriMesh, Vec<u32>), AlignError> {
     let p = mesh.positions();
     let keep_v: Vec<bool> = p.iter().map(|q| q.y >= min_y).collect();
     let mut new_of = vec![u32::MAX; p.len()];
     let mut old_of: Vec<u32> = Vec::new();
     let mut tris: Vec<[u32; 3]> = Vec::new();
-    for t in mesh.triangles() {
-        if t.iter().all(|&i| keep_v[i as usize]) {
+    for (f, t) in mesh.triangles().iter().enumerate() {
+        if !drop.get(f).copied().unwrap_or(false) && t.iter().all(|&i| keep_v[i as usize]) {
             tris.push(t.map(|i| {
                 let i = i as usize;
                 if new_of[i] == u32::MAX {

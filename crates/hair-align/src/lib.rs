@@ -574,7 +574,8 @@ pub fn hair_volume_from_full(
         FrameSearch::Canonical => {
             let frame = canonical_frame(&welded, bust, &opts.canonical)?;
             let coarse = frame.similarity.apply_mesh(&welded);
-            let (head, _) = canonical::crop_below(&coarse, frame.crop_below_y_m)?;
+            let (head, _) =
+                canonical::crop_below(&coarse, frame.crop_below_y_m, &frame.ignored_faces)?;
             let sim = frame.similarity;
             (Some(frame), sim, head)
         }

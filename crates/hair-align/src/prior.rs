@@ -12,10 +12,14 @@
 //!    front of the neck), *torso* (`c.y < k.y − 0.06 m`), else *skin*.
 //! 2. Each mesh vertex finds its closest bust point (zone of that face, distance `d`); below
 //!    the bust's bottom (+2 cm) the bust is extended as a vertical prism: the zone is *torso*
-//!    and `d` the horizontal distance to the bust's surface samples in its bottom 2 cm.
+//!    and `d` the horizontal distance to the bust's surface samples in its bottom 2 cm. Below
+//!    the neck (`k.y − 0.06 m`) and beyond the bust's sides (its lateral bounds, 5 mm in), where
+//!    a bust template has cut off the shoulders and arms, the zone is *torso* with `d = 0`.
 //! 3. **Blocked**: hair-coloured vertices lying on the skin in the beard zone (`d <
-//!    beard_hug_m`) or on the torso (`d < torso_hug_m`): a beard and a shirt cover the skin
-//!    closely; hair that falls over the shoulders or frames the face stands off it.
+//!    beard_hug_m`), on the torso (`d < torso_hug_m`) or on other skin outside the scalp
+//!    (`d < skin_hug_m`: shadowed or dark-painted ears and necks, eyebrows): a beard, a shirt
+//!    and skin cover the bust closely; hair that falls over the shoulders or frames the face
+//!    stands off it.
 //! 4. **Seeds**: unblocked hair-coloured vertices whose closest bust point is in the scalp
 //!    zone within `seed_distance_m`.
 //! 5. **Growth**: a flood over mesh edges between unblocked hair-coloured vertices from the
@@ -36,7 +40,12 @@ pub const DEFAULT_SEED_DISTANCE_M: f32 = 0.12;
 /// Default thickness of a beard over the skin (metres, bust frame).
 pub const DEFAULT_BEARD_HUG_M: f32 = 0.02;
 /// Default thickness of a shirt over the skin (metres, bust frame).
-pub const DEFAULT_TORSO_HUG_M: f32 = 0.015;
+pub const DEFAULT_TORSO_HUG_M: f32 = 0.012;
+/// Default thickness below which hair-coloured surface on non-scalp skin is skin (metres).
+pub const DEFAULT_SKIN_HUG_M: f32 = 0.004;
+/// Inset of the bust's sides (its lateral bounding planes) beyond which, below the neck, the
+/// surface is an arm or a sleeve (metres).
+const SIDE_MARGIN_M: f32 = 0.005;
 
 /// Options of [`scalp_prior`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,6 +67,13 @@ pub struct ScalpPriorOptions {
     /// # Units
     /// Metres (bust frame).
     pub torso_hug_m: f32,
+    /// Thickness below which a hair-coloured surface on the skin outside the scalp (forehead,
+    /// temples, ears, neck) is skin (shadowed, or painted dark) or eyebrows
+    /// ([`DEFAULT_SKIN_HUG_M`]).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub skin_hug_m: f32,
 }
 
 impl Default for ScalpPriorOptions {
@@ -66,6 +82,7 @@ impl Default for ScalpPriorOptions {
             seed_distance_m: DEFAULT_SEED_DISTANCE_M,
             beard_hug_m: DEFAULT_BEARD_HUG_M,
             torso_hug_m: DEFAULT_TORSO_HUG_M,
+            skin_hug_m: DEFAULT_SKIN_HUG_M,
         }
     }
 }
@@ -81,8 +98,11 @@ pub struct ScalpPriorReport {
     pub hair: usize,
     /// Excluded: on the skin of the beard zone.
     pub beard: usize,
-    /// Excluded: on the torso (shirt, collar).
+    /// Excluded: on the torso (shirt, collar) or the arms.
     pub torso: usize,
+    /// Excluded: lying on the skin of the forehead, temples, ears or neck.
+    #[serde(default)]
+    pub skin: usize,
     /// Excluded: not connected to the scalp (eyebrows, floaters, background).
     pub unconnected: usize,
 }
@@ -139,8 +159,7 @@ pub fn scalp_prior(
         });
     }
     let zones = bust_zones(bust);
-    let (blo, _) = bust.mesh.bounding_box();
-    let prism_top = blo.y + 0.02;
+    let prism_top = bust.mesh.bounding_box().0.y + 0.02;
     // The bust's bottom band, for the prism extension (x, z only).
     let band: Vec<[f32; 2]> = bust
         .mesh
@@ -151,6 +170,13 @@ pub fn scalp_prior(
         .collect();
     let q = bust.query();
     let p = aligned.positions();
+    // Below the neck and beyond the bust's sides lie the shoulders and arms the template does
+    // not have: hair-coloured surface there is a sleeve or an arm, not hair.
+    let (blo, bhi) = bust.mesh.bounding_box();
+    let (side_lo, side_hi) = (blo.x + SIDE_MARGIN_M, bhi.x - SIDE_MARGIN_M);
+    let l = &bust.landmarks;
+    let eyes_y = 0.5 * (l.left_eye.y + l.right_eye.y);
+    let neck_y = l.chin.map_or(eyes_y - 1.7 * l.ipd(), |c| c.y) - 0.06;
     let reach = opts
         .seed_distance_m
         .max(opts.beard_hug_m)
@@ -163,6 +189,9 @@ pub fn scalp_prior(
                 return None;
             }
             let v = p[i];
+            if v.y < neck_y && (v.x < side_lo || v.x > side_hi) {
+                return Some((Zone::Torso, 0.0));
+            }
             if v.y < prism_top && !band.is_empty() {
                 let d = band
                     .iter()
@@ -183,6 +212,7 @@ pub fn scalp_prior(
     let blocked = |i: usize| match near[i] {
         Some((Zone::Beard, d)) => d < opts.beard_hug_m,
         Some((Zone::Torso, d)) => d < opts.torso_hug_m,
+        Some((Zone::Skin, d)) => d < opts.skin_hug_m,
         _ => false,
     };
     let open: Vec<bool> = (0..nv).map(|i| coloured[i] && !blocked(i)).collect();
@@ -212,6 +242,7 @@ pub fn scalp_prior(
         match near[i] {
             Some((Zone::Beard, d)) if d < opts.beard_hug_m => report.beard += 1,
             Some((Zone::Torso, d)) if d < opts.torso_hug_m => report.torso += 1,
+            Some((Zone::Skin, d)) if d < opts.skin_hug_m => report.skin += 1,
             _ => report.unconnected += 1,
         }
     }
