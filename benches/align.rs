@@ -6,7 +6,9 @@
 //! components) → alignment (no landmarks: 27 bounding-box starts + ICP, then the geometric
 //! landmark detector's start) → orientation repair → vertex clustering (0.5 voxel) →
 //! `Ω = aligned full \ bust` on the hair region's box (3 mm voxels) with scalp labels and
-//! coverage. Also the stages alone (region; align) on the decoded mesh.
+//! coverage. Also the stages alone (region; align) on the decoded mesh. Group `align_lrm`: the
+//! same stage on hair-synth's ~1.07M-face textured LRM-like half body, and its canonical frame
+//! alone.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
@@ -152,5 +154,49 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// The first stage on a real-like image-to-3D mesh: hair-synth's ~1.07M-face textured half
+/// body (`lrm::million_face_spec`: long01 hair, +Z up facing −Y, centimetres, 8° tilt), decoded
+/// from its GLB bytes. Canonical frame (symmetry, width profile, ICP-verified hypotheses) →
+/// crop → hair region → bust ICP → scalp prior on the whole mesh → Ω with its clean-up; and
+/// the canonical frame alone.
+fn bench_lrm(c: &mut Criterion) {
+    let bust = bust();
+    let assets = hair_synth::lrm::LrmAssets::load(fixtures()).expect("lrm assets");
+    let (id, spec) = hair_synth::lrm::million_face_spec();
+    let case = hair_synth::lrm::lrm_case(&assets, &spec).expect("1M case");
+    let decoded = hair_mesh::io::read_glb_from_slice(&case.glb, Validation::Clean)
+        .expect("decode")
+        .0;
+    eprintln!(
+        "align bench LRM input {id}: {} faces, {} vertices, {:.1} MB GLB",
+        decoded.face_count(),
+        decoded.vertex_count(),
+        case.glb.len() as f64 / 1e6
+    );
+    let mut group = c.benchmark_group("align_lrm");
+    group.sample_size(10);
+    let opts = FromFullOptions::default();
+    group.bench_function("whole_stage_half_body_1m_faces", |b| {
+        b.iter(|| {
+            let out = hair_volume_from_full(&decoded, &bust, LandmarkInput::None, &opts)
+                .expect("stage");
+            black_box(out.volume.volume_m3)
+        })
+    });
+    let (lo, hi) = decoded.bounding_box();
+    let (welded, _) =
+        hair_mesh::topology::weld_vertices(&decoded, 1e-5 * (hi - lo).length()).expect("weld");
+    group.bench_function("canonical_frame_half_body_1m_faces", |b| {
+        b.iter(|| {
+            black_box(
+                hair_align::canonical_frame(&welded, &bust, &Default::default())
+                    .expect("frame")
+                    .face_score,
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_lrm);
 criterion_main!(benches);

@@ -282,16 +282,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let mut variants = matrix();
     if faces_1m {
-        variants.push((
-            "1m-half_body".into(),
-            LrmSpec::new(HairSource::Proxy("long01".into()), Extent::HalfBody)
-                .with_frame(FrameConvention::Z_UP_FACE_NY)
-                .with_units(Units::Centimetres)
-                .with_tilt_deg(8.0)
-                .with_colour(ColourStorage::Texture)
-                .with_voxel_m(0.003)
-                .with_seed(3000),
-        ));
+        variants.push(hair_synth::lrm::million_face_spec());
     }
     if small {
         variants = variants

@@ -7,11 +7,13 @@
 //! - `ablate`: which pipeline input costs the volume field its accuracy (GT substituted per input).
 //! - `dcc-check`: check our `.usda` / `.abc` grooms in Pixar USD and Blender (installed into a venv).
 //! - `lrm`: the matrix of LRM-like test inputs with ground truth (see xtask/src/lrm.rs).
+//! - `eval-lrm`: the first stage on every LRM-like case, scored → docs/benchmark_lrm.md.
 
 mod ablate;
 mod assets;
 mod dcc_check;
 mod eval;
+mod eval_lrm;
 mod fixtures;
 mod lrm;
 
@@ -23,9 +25,12 @@ fn main() {
         Some("dcc-check") => dcc_check::run(&args[1..]),
         Some("fixtures") => fixtures::run(&args[1..]),
         Some("eval") => eval::run(&args[1..]),
+        Some("eval-lrm") => eval_lrm::run(&args[1..]),
         Some("lrm") => lrm::run(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|lrm> [options]");
+            eprintln!(
+                "usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|eval-lrm|lrm> [options]"
+            );
             std::process::exit(2);
         }
     };

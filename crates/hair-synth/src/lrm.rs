@@ -850,6 +850,21 @@ pub fn small_specs() -> Vec<(String, LrmSpec)> {
         .collect()
 }
 
+/// A textured half body (long01, +Z up facing −Y, centimetres, 8° tilt) at 3 mm voxels:
+/// about 1.07M faces, the size of the paper's LRM meshes; for benchmarks.
+pub fn million_face_spec() -> (String, LrmSpec) {
+    (
+        "1m-half_body".into(),
+        LrmSpec::new(HairSource::Proxy("long01".into()), Extent::HalfBody)
+            .with_frame(FrameConvention::Z_UP_FACE_NY)
+            .with_units(Units::Centimetres)
+            .with_tilt_deg(8.0)
+            .with_colour(ColourStorage::Texture)
+            .with_voxel_m(0.003)
+            .with_seed(3000),
+    )
+}
+
 /// The variants committed under `fixtures/lrm/` (regenerate byte for byte with
 /// `cargo xtask lrm --fixtures`), coarse enough to stay under 1.5 MB together: a head in
 /// centimetres facing −Z with vertex colours (15 mm voxel), a half body in a unit cube, z up,
@@ -903,4 +918,102 @@ pub(crate) fn tilt_rotation(angle_deg: f64, seed: u64) -> DQuat {
     let r = (1.0 - z * z).max(0.0).sqrt();
     let axis = DVec3::new(r * phi.cos(), z, r * phi.sin()).normalize();
     DQuat::from_axis_angle(axis, angle_deg.to_radians())
+}
+
+/// How well a first stage (frame, alignment, hair region, Ω) did on a case.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FirstStageScore {
+    /// RMS over the given face points `v` (bust frame) of `|A(T(v)) − v|`, `T` the truth
+    /// (`input_from_bust`) and `A` the found input → bust similarity.
+    ///
+    /// # Units
+    /// Metres.
+    pub face_rms_m: f64,
+    /// IoU of the found hair vertices with the [`Part::Hair`] vertices. Skin within 5 mm of
+    /// the scalp patch is left out of both: the skin texture paints stubble there, and a
+    /// hair-coloured surface lying on the scalp is short hair to any observer (it adds no
+    /// volume to Ω either way).
+    pub hair_iou: f64,
+    /// Found Ω volume over the true Ω inside the crop
+    /// ([`HairVolumes::hair_minus_bust_in_extent_m3`]).
+    pub omega_ratio: f64,
+    /// Found hair vertices that are a beard, a shirt or eyebrows.
+    pub kept_beard_shirt_brows: usize,
+}
+
+/// What [`score_first_stage`] compares against: a case's parts, frame and volumes (from an
+/// [`LrmCase`], or from `truth.json` via [`LrmTruth`]).
+#[derive(Clone, Copy, Debug)]
+pub struct CaseTruth<'a> {
+    /// Per vertex of the case's mesh.
+    pub parts: &'a [Part],
+    /// The frame conversion.
+    pub input_from_bust: &'a FrameTruth,
+    /// The hair volumes.
+    pub volumes: &'a HairVolumes,
+}
+
+impl LrmCase {
+    /// The case's truth for [`score_first_stage`].
+    pub fn truth(&self) -> CaseTruth<'_> {
+        CaseTruth {
+            parts: &self.parts,
+            input_from_bust: &self.input_from_bust,
+            volumes: &self.volumes,
+        }
+    }
+}
+
+/// Scores a first-stage result: `positions` the case mesh's vertices (input frame),
+/// `found_bust_from_input` the similarity found (input → bust frame), `found_hair` per vertex,
+/// `omega_m3` the found Ω volume; `face_points` the bust's face vertices and `scalp` the scalp
+/// patch (bust frame).
+///
+/// # Errors
+/// [`SynthError::InvalidOption`] when `positions` or `found_hair` is not one entry per part.
+#[allow(clippy::too_many_arguments)] // the truth, the result, and the bust's two references
+pub fn score_first_stage(
+    truth: CaseTruth<'_>,
+    positions: &[glam::Vec3],
+    found_bust_from_input: &FrameTruth,
+    found_hair: &[bool],
+    omega_m3: f64,
+    face_points: &[glam::Vec3],
+    scalp: &hair_mesh::MeshQuery,
+) -> Result<FirstStageScore, SynthError> {
+    if found_hair.len() != truth.parts.len() || positions.len() != truth.parts.len() {
+        return Err(SynthError::InvalidOption {
+            name: "found_hair",
+            value: found_hair.len() as f64,
+            hint: "one flag and one position per vertex of the case's mesh",
+        });
+    }
+    let t = truth.input_from_bust;
+    let sq: f64 = face_points
+        .iter()
+        .map(|v| {
+            let v = v.as_dvec3();
+            (found_bust_from_input.apply(t.apply(v)) - v).length_squared()
+        })
+        .sum();
+    let face_rms_m = (sq / face_points.len().max(1) as f64).sqrt();
+    let (mut inter, mut union, mut kept) = (0usize, 0usize, 0usize);
+    for ((f, p), v) in found_hair.iter().zip(truth.parts).zip(positions) {
+        if *p == Part::Skin {
+            let b = t.apply_inverse(v.as_dvec3()).as_vec3();
+            if scalp.closest_point_within(b, 0.005).is_some() {
+                continue;
+            }
+        }
+        let is_hair = *p == Part::Hair;
+        inter += (*f && is_hair) as usize;
+        union += (*f || is_hair) as usize;
+        kept += (*f && matches!(p, Part::Beard | Part::Shirt | Part::Eyebrow)) as usize;
+    }
+    Ok(FirstStageScore {
+        face_rms_m,
+        hair_iou: inter as f64 / union.max(1) as f64,
+        omega_ratio: omega_m3 / truth.volumes.hair_minus_bust_in_extent_m3.max(1e-300),
+        kept_beard_shirt_brows: kept,
+    })
 }

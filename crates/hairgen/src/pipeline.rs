@@ -237,6 +237,8 @@ pub struct AlignSummary {
     pub landmark_source: String,
     /// Scale applied to the input.
     pub scale: f64,
+    /// Rotation applied to the input (unit quaternion `[x, y, z, w]`).
+    pub rotation: glam::DQuat,
     /// Translation applied (metres).
     pub translation_m: [f64; 3],
     /// RMS of the face/neck ICP residuals (metres).
@@ -266,6 +268,8 @@ pub struct VolumeStage {
     /// The input mesh moved into the bust frame (welded, re-oriented, with its colours or
     /// texture): the views show it, as the paper's views show the image-to-3D mesh.
     pub input: TriMesh,
+    /// Per vertex of the input as given: hair (`None` with alignment off).
+    pub input_hair: Option<Vec<bool>>,
 }
 
 /// Step 1: Ω = the input mesh brought into the bust frame, minus the bust (hair-align), with
@@ -311,6 +315,7 @@ pub fn hair_volume_with_landmarks(
                     ..AlignSummary::default()
                 },
                 input: full.clone(),
+                input_hair: None,
             })
         }
         AlignMode::Auto => {
@@ -328,6 +333,7 @@ pub fn hair_volume_with_landmarks(
                 mode: "auto".into(),
                 landmark_source: f.alignment.landmark_source.name().to_string(),
                 scale: sim.scale,
+                rotation: sim.rotation,
                 translation_m: sim.translation.to_array(),
                 rms_m: f.alignment.rms_m,
                 hair_share: f.region.share,
@@ -341,6 +347,7 @@ pub fn hair_volume_with_landmarks(
                 volume: f.volume,
                 summary,
                 input: f.aligned,
+                input_hair: Some(f.region.hair),
             })
         }
     }
@@ -925,6 +932,7 @@ fn volume_to_strands(
         volume: vol,
         summary: align,
         input,
+        ..
     } = stage1;
     report
         .warnings

@@ -1,0 +1,216 @@
+//! `cargo xtask eval-lrm [--cases DIR] [--only S] [--out FILE] [--no-write]`: the first stage
+//! (`hairgen::pipeline::hair_volume`: canonical frame, hair region, scalp prior, bust ICP,
+//! Ω = aligned input \ bust with its clean-up) on every LRM-like case of `cargo xtask lrm`
+//! (generated into DIR, default `target/lrm`, when it holds none), scored against each case's
+//! `truth.json` (hair-synth `score_first_stage`): face RMS of the alignment, hair-region IoU,
+//! Ω volume over the true Ω in the crop, beard/shirt/eyebrow vertices kept as hair, the frame
+//! found and the wall seconds. Prints one table and writes it to `docs/benchmark_lrm.md`.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use hair_synth::lrm::{CaseTruth, FrameTruth, read_lrm_truth, score_first_stage};
+use hairgen::{BustTemplate, Config};
+
+struct Row {
+    id: String,
+    faces: usize,
+    up: String,
+    facing: String,
+    extent: String,
+    face_rms_mm: f64,
+    iou: f64,
+    omega_ratio: f64,
+    kept: usize,
+    seconds: f64,
+    error: Option<String>,
+}
+
+/// Runs the command.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let root = crate::workspace_root();
+    let mut cases = root.join("target/lrm");
+    let mut out = Some(root.join("docs/benchmark_lrm.md"));
+    let mut only: Option<String> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
+        match a.as_str() {
+            "--cases" => cases = val("--cases")?.into(),
+            "--only" => only = Some(val("--only")?),
+            "--out" => out = Some(val("--out")?.into()),
+            "--no-write" => out = None,
+            other => return Err(format!("unknown option {other}; see xtask/src/eval_lrm.rs")),
+        }
+    }
+    if !cases.is_dir() {
+        println!(
+            "xtask eval-lrm: no cases in {}; generating them (cargo xtask lrm)…",
+            cases.display()
+        );
+        crate::lrm::run(&["--out".into(), cases.display().to_string()])?;
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&cases)
+        .map_err(|e| format!("{}: {e}", cases.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("truth.json").is_file() && p.join("mesh.glb").is_file())
+        .filter(|p| {
+            only.as_ref().is_none_or(|s| {
+                p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().contains(s.as_str()))
+            })
+        })
+        .collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(format!(
+            "no LRM cases (mesh.glb + truth.json) in {}",
+            cases.display()
+        ));
+    }
+    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let bref = bust.align_ref();
+    let face: Vec<glam::Vec3> = bref
+        .face_vertices()
+        .iter()
+        .map(|&i| bref.mesh.positions()[i as usize])
+        .collect();
+    let scalp = hairgen::mesh::MeshQuery::new(&bref.scalp_patch);
+    let cfg = Config::default();
+    let mut rows = Vec::new();
+    for dir in &dirs {
+        let id = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let truth = read_lrm_truth(&dir.join("truth.json")).map_err(|e| e.to_string())?;
+        let parts = truth.parts().map_err(|e| e.to_string())?;
+        let (mesh, _) =
+            hairgen::mesh::io::read_mesh(&dir.join("mesh.glb"), hairgen::mesh::Validation::Clean)
+                .map_err(|e| format!("{id}: {e}"))?;
+        let t = Instant::now();
+        let result = hairgen::pipeline::hair_volume(&mesh, &bust, &cfg);
+        let seconds = t.elapsed().as_secs_f64();
+        let mut row = Row {
+            id: id.clone(),
+            faces: mesh.face_count(),
+            up: String::new(),
+            facing: String::new(),
+            extent: String::new(),
+            face_rms_mm: f64::NAN,
+            iou: f64::NAN,
+            omega_ratio: f64::NAN,
+            kept: 0,
+            seconds,
+            error: None,
+        };
+        match result {
+            Err(e) => row.error = Some(e.to_string()),
+            Ok(stage) => {
+                let s = &stage.summary;
+                if let Some(f) = &s.frame {
+                    row.up = f.up_axis.clone();
+                    row.facing = f.facing_axis.clone();
+                    row.extent = format!("{:?}", f.extent);
+                }
+                let found = FrameTruth {
+                    scale: s.scale,
+                    rotation: s.rotation,
+                    translation: glam::DVec3::from_array(s.translation_m),
+                };
+                let score = score_first_stage(
+                    CaseTruth {
+                        parts: &parts,
+                        input_from_bust: &truth.input_from_bust,
+                        volumes: &truth.volumes,
+                    },
+                    mesh.positions(),
+                    &found,
+                    stage.input_hair.as_deref().unwrap_or(&[]),
+                    stage.volume.volume_m3,
+                    &face,
+                    &scalp,
+                )
+                .map_err(|e| format!("{id}: {e}"))?;
+                row.face_rms_mm = score.face_rms_m * 1e3;
+                row.iou = score.hair_iou;
+                row.omega_ratio = score.omega_ratio;
+                row.kept = score.kept_beard_shirt_brows;
+            }
+        }
+        println!(
+            "{id}: {} faces, {:.2} s, face RMS {:.2} mm, hair IoU {:.3}, Ω ratio {:.3}{}",
+            row.faces,
+            row.seconds,
+            row.face_rms_mm,
+            row.iou,
+            row.omega_ratio,
+            row.error
+                .as_ref()
+                .map(|e| format!(", ERROR {e}"))
+                .unwrap_or_default()
+        );
+        rows.push(row);
+    }
+    let md = markdown(&rows);
+    println!("\n{md}");
+    if let Some(path) = out {
+        std::fs::write(&path, md).map_err(|e| format!("{}: {e}", path.display()))?;
+        println!("xtask eval-lrm: wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn markdown(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Benchmark: the first stage on LRM-like inputs\n\nWritten by `cargo xtask eval-lrm` (xtask/src/eval_lrm.rs); do not edit by hand. Cases: `cargo xtask lrm` (hair-synth `lrm`: the hm08 body with hair, eyebrows, beards, shirts, floaters and background slabs, fused into one soup or packed as nodes, coloured by texture or vertex colours, in 6 frame conventions, 4 units and 4 extents, tilted 5–15°). Machine: {}. Stage: `hairgen::pipeline::hair_volume` with the default configuration (3 mm subtraction voxels), release build.\n",
+        crate::eval::machine()
+    );
+    let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();
+    let pass = ok
+        .iter()
+        .filter(|r| r.face_rms_mm <= 3.0 && r.iou >= 0.9 && (0.9..=1.1).contains(&r.omega_ratio))
+        .count();
+    let _ = writeln!(
+        s,
+        "Columns: face RMS = RMS distance over the bust's face vertices between the found and the true alignment; hair IoU over vertices (skin within 5 mm of the scalp patch left out: stubble painted on the scalp); Ω ratio = found Ω volume / true Ω = vol(H \\ bust) inside the crop; kept = beard, shirt and eyebrow vertices labelled hair.\n\n{} cases, {} reconstructed, {} within all three bounds (face RMS ≤ 3 mm, IoU ≥ 0.9, Ω within 10 %).\n",
+        rows.len(),
+        ok.len(),
+        pass
+    );
+    let _ = writeln!(
+        s,
+        "| case | faces | up | facing | extent found | face RMS mm | hair IoU | Ω ratio | kept | seconds |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        match &r.error {
+            Some(e) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | – | – | – | – | – | – | – | {:.2} (error: {}) |",
+                    r.id, r.faces, r.seconds, e
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {} | {:.2} |",
+                    r.id,
+                    r.faces,
+                    r.up,
+                    r.facing,
+                    r.extent,
+                    r.face_rms_mm,
+                    r.iou,
+                    r.omega_ratio,
+                    r.kept,
+                    r.seconds
+                );
+            }
+        }
+    }
+    s
+}
