@@ -18,6 +18,9 @@ use serde::{Deserialize, Serialize};
 use crate::bust::Bust;
 use crate::{Region, Style};
 
+pub mod coily;
+pub mod spiky;
+
 /// Lift length over which strands leave along the scalp normal.
 ///
 /// # Units
@@ -65,6 +68,95 @@ pub struct StyleParams {
     pub gather_above: Option<f32>,
     /// Bun: torus major radius (0 when not a bun).
     pub bun_radius: f32,
+    /// Spiky: the clumped spikes (absent for other styles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spikes: Option<SpikeParams>,
+    /// Coily: the rounded volume the coiled strands fill (absent for other styles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume: Option<VolumeParams>,
+    /// Face locks: the front locks that frame the face (absent for other styles).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub face_locks: Option<FaceLockParams>,
+}
+
+/// Parameters of the spiky style ([`spiky`]): strands gathered in clumps around seeded clump
+/// centres on the scalp; each clump is a cone along its spike axis that tapers to a point.
+///
+/// # Units
+/// Lengths in metres, angles in radians.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpikeParams {
+    /// Minimum distance between clump centres on the scalp (dart throwing).
+    pub clump_spacing: f32,
+    /// Spike length: `length[0]` at the lowest roots, up to `length[1]` on the crest.
+    pub length: [f32; 2],
+    /// Upward bias `k_up` of the spike axis `a = normalize(n + k_up·Ŷ − k_back·Ẑ + jitter)`.
+    pub rise: f32,
+    /// Backward bias `k_back` of the spike axis.
+    pub back: f32,
+    /// Half-width `w` of the crest: the length weight is `h·(0.35 + 0.65·exp(−(x/w)²))`, `h`
+    /// the clump centre's height weight, `x` its offset from the midline.
+    pub crest_width: f32,
+    /// Taper exponent `γ`: a strand's offset from the clump spine shrinks as
+    /// `(1 − t)^γ (1 + γt)` along the spike parameter `t ∈ [0, 1]`.
+    pub taper: f32,
+    /// Radius of the disc the random tilt of a spike axis is drawn from (uniform by area).
+    pub tilt: f32,
+    /// Curvature of the spike: the spine is `a·L·t + k_bend·L·t²·b`, `b` the axis' downward
+    /// perpendicular.
+    pub bend: f32,
+}
+
+/// Parameters of the coily style ([`coily`]): a macro path leaves the scalp along the
+/// normal, turns toward the radial direction of the shell centre (front strands up), runs inside
+/// a sphere and slides along it once it gets there ("curves over"); the coil (a helix of
+/// [`StyleParams::curl_period`], [`StyleParams::curl_amplitude`]) winds around that path.
+///
+/// # Units
+/// Lengths in metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VolumeParams {
+    /// Centre of the outer sphere relative to [`Bust::head_centre`].
+    pub centre_offset: Vec3,
+    /// Radius of the outer sphere.
+    pub radius: f32,
+    /// Lift length `λ`: the macro direction blends the root normal with weight `exp(−s/λ)`.
+    pub lift: f32,
+    /// Bending length of the direction relaxation.
+    pub bend: f32,
+    /// Upward bias of strands rooted at the front (hairline hair rises before it curves back).
+    pub front_rise: f32,
+    /// Macro length as a fraction of the arc length at which the path reaches the sphere
+    /// (`[min, max]`, uniform per strand; < 1 fills the inside, > 1 slides along the sphere).
+    pub reach: [f32; 2],
+    /// Arc length over which the coil amplitude ramps up from the root (smoothstep from 0).
+    pub coil_ramp: f32,
+}
+
+/// Parameters of the face locks: strands rooted in front of [`FaceLockParams::root_z`] sweep
+/// sideways from the parting over the temples, then hang down beside the face at a distance
+/// from the bust in [`FaceLockParams::gap`] within a depth band in front of the ears, and fall
+/// in front of the shoulders below the chin.
+///
+/// # Units
+/// Lengths in metres.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FaceLockParams {
+    /// Roots with `z ≥ root_z` (± 5 mm jitter) form the locks.
+    pub root_z: f32,
+    /// Above the eyes a lock sweeps sideways (dropping slowly) until `|x − parting_x|` exceeds
+    /// this half-width of the face.
+    pub face_half_width: f32,
+    /// Depth band `[min, max]` (`z`) in which each lock (uniform pick) hangs beside the face.
+    pub depth: [f32; 2],
+    /// Distance range `[min, max]` to the bust a lock keeps beside the face (uniform pick).
+    pub gap: [f32; 2],
+    /// Strength of the pull toward that distance, along the direction to the closest bust point.
+    pub hug: f32,
+    /// Forward (`+Z`) bias below the chin, so the locks fall in front of the shoulders.
+    pub forward: f32,
+    /// The depth (`z`) below the chin up to which the forward bias acts.
+    pub chest_depth: f32,
 }
 
 /// One grown strand with its labels.
@@ -106,6 +198,9 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
         helical: false,
         gather_above: None,
         bun_radius: 0.0,
+        spikes: None,
+        volume: None,
+        face_locks: None,
     };
     match style {
         Style::ShortCrop => StyleParams {
@@ -173,6 +268,59 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
             tail_length: 0.2,
             gather_above: Some(0.02),
             sweep: 0.0,
+            ..base
+        },
+        Style::Spiky => StyleParams {
+            length: [0.03, 0.08],
+            stop_y: c.y - 0.09,
+            clearance: [0.001, 0.003],
+            sweep: 0.0,
+            back: 0.0,
+            spikes: Some(SpikeParams {
+                clump_spacing: 0.016,
+                length: [0.03, 0.08],
+                rise: 1.0,
+                back: 0.15,
+                crest_width: 0.035,
+                taper: 1.5,
+                tilt: 0.12,
+                bend: 0.1,
+            }),
+            ..base
+        },
+        Style::Coily => StyleParams {
+            length: [0.06, 0.2],
+            stop_y: c.y - 0.105,
+            clearance: [0.002, 0.006],
+            sweep: 0.0,
+            back: 0.0,
+            curl_amplitude: 0.004,
+            curl_period: 0.008,
+            helical: true,
+            volume: Some(VolumeParams {
+                centre_offset: Vec3::new(0.0, 0.02, -0.03),
+                radius: 0.19,
+                lift: 0.015,
+                bend: 0.03,
+                front_rise: 1.0,
+                reach: [0.8, 1.3],
+                coil_ramp: 0.01,
+            }),
+            ..base
+        },
+        Style::FaceLocks => StyleParams {
+            parting_x: Some(0.0),
+            length: [0.42, 0.5],
+            stop_y: 0.46,
+            face_locks: Some(FaceLockParams {
+                root_z: c.z + 0.045,
+                face_half_width: 0.065,
+                depth: [0.075, 0.105],
+                gap: [0.008, 0.018],
+                hug: 1.0,
+                forward: 1.0,
+                chest_depth: 0.1,
+            }),
             ..base
         },
     }
@@ -285,6 +433,12 @@ pub fn grow(
     ds: f32,
     seed: u64,
 ) -> Vec<GrownStrand> {
+    if let Some(sp) = &params.spikes {
+        return spiky::grow(params, sp, bust, roots, ds, seed);
+    }
+    if let Some(vp) = &params.volume {
+        return coily::grow(params, vp, bust, roots, ds, seed);
+    }
     let tail = params.tie.and_then(|t| {
         (params.tail_length > 0.0)
             .then(|| tail_centreline(bust, t, params.tail_length, params.tie_radius, ds))
@@ -293,13 +447,26 @@ pub fn grow(
         .par_iter()
         .enumerate()
         .map(|(i, root)| {
-            let mut rng = Pcg64Mcg::seed_from_u64(
-                seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)
-                    ^ (i as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
-            );
+            let mut rng = strand_rng(seed, i);
             grow_one(style, params, bust, root, tail.as_ref(), ds, &mut rng)
         })
         .collect()
+}
+
+/// The random stream of strand `i` (independent of the thread that grows it).
+fn strand_rng(seed: u64, i: usize) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(
+        seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ (i as u64).wrapping_mul(0xd1b5_4a32_d192_ed03),
+    )
+}
+
+/// A face lock's per-strand choices.
+struct Lock<'a> {
+    params: &'a FaceLockParams,
+    /// Depth (`z`) it hangs at beside the face.
+    depth: f32,
+    /// Distance it keeps from the bust there.
+    gap: f32,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -334,6 +501,16 @@ fn grow_one(
     };
     // Parting only governs roots in front of the crown.
     let part_w = smoothstep(c.z - 0.07, c.z - 0.02, root.p.z);
+    let lock = prm.face_locks.as_ref().and_then(|fl| {
+        let z0 = fl.root_z + (rng.random::<f32>() - 0.5) * 0.01;
+        let depth = fl.depth[0] + (fl.depth[1] - fl.depth[0]) * rng.random::<f32>();
+        let gap = fl.gap[0] + (fl.gap[1] - fl.gap[0]) * rng.random::<f32>();
+        (root.p.z >= z0).then_some(Lock {
+            params: fl,
+            depth,
+            gap,
+        })
+    });
     // Bundle slot at the tie (disk perpendicular to the tail's first direction).
     let (slot, slot_off) = match prm.tie {
         Some(t) if gathered => {
@@ -376,10 +553,14 @@ fn grow_one(
             // the head, so the hair falls there instead of flaring out sideways.
             let side_w = 1.0 - smoothstep(0.55 * r, 0.95 * r, (p.x - c.x).abs());
             f.x += sigma * prm.sweep * top_w * part_w * side_w;
-            f.z -= prm.back * (0.3 + front_w);
-            // Hair in front of the ears is kept off the face.
-            if p.z > c.z + 0.02 && p.y < c.y + 0.02 {
-                f.x += (p.x - 0.0).signum() * 0.6 * front_w;
+            if let Some(lk) = &lock {
+                lock_flow(&mut f, lk, prm, bust, p, sigma);
+            } else {
+                f.z -= prm.back * (0.3 + front_w);
+                // Hair in front of the ears is kept off the face.
+                if p.z > c.z + 0.02 && p.y < c.y + 0.02 {
+                    f.x += (p.x - 0.0).signum() * 0.6 * front_w;
+                }
             }
             f
         };
@@ -387,7 +568,13 @@ fn grow_one(
         let want =
             (root.n * w + flow.normalize_or(Vec3::NEG_Y) * (1.0 - w)).normalize_or(Vec3::NEG_Y);
         dir = (dir + (want - dir) * k).normalize_or(want);
-        let cl = clearance.min(0.5 * s + 0.0005);
+        let mut cl = clearance.min(0.5 * s + 0.0005);
+        if let Some(lk) = &lock
+            && p.y < c.y + 0.01
+        {
+            // Locks beside the face never touch it.
+            cl = cl.max(0.5 * lk.gap);
+        }
         let mut q = bust.push_out(p + dir * ds, cl);
         q = bust.exact_out(q, 0.0005);
         dir = (q - p).normalize_or(dir);
@@ -460,7 +647,7 @@ fn grow_one(
             pts = resample_polyline(&pts, fine);
             regions = vec![regions[0]; pts.len()];
         }
-        add_curl(&mut pts, &regions, prm, bust, rng);
+        add_curl(&mut pts, &regions, prm, bust, CURL_RAMP, rng);
     }
     // Phase: root coordinate across the local flow.
     let across = if sigma != 0.0 && part_w > 0.5 {
@@ -477,11 +664,65 @@ fn grow_one(
     }
 }
 
+/// Arc-length ramp `[start, end]` over which curls and waves grow from zero to full amplitude
+/// (smoothstep), for the styles grown by the guide-curve model.
+///
+/// # Units
+/// Metres.
+pub const CURL_RAMP: [f32; 2] = [0.03, 0.07];
+
+/// Adds helical curls or planar waves of `prm`'s amplitude and period to the loose points of
+/// `pts`, the amplitude ramping up over the arc lengths `ramp` (metres).
+/// The steering of a face lock at `p`, added to the guide-curve flow `f` (gravity and the
+/// sweep away from the parting; `sigma` is the lock's side of the parting):
+/// * across the forehead (between the eyes and the top of the head, in front,
+///   `|x − x_p| <` the face half-width `w`): sideways, `f.x += 1.5 σ a`, `f.y ← f.y (1 − 0.8 a)`,
+///   `a` the product of the four smoothstep weights;
+/// * beside the face (below the temples, above the chin): toward the lock's depth,
+///   `f.z += clamp((z_l − z) / 2 cm, ±1)`, and sideways toward its distance `g` from the bust,
+///   `f.x += hug · clamp((d − g) / 1 cm, ±1) · (c − p).x / d`, `c` the closest bust point,
+///   `d = |c − p|` (sideways only, so a lock does not wrap around the chin);
+/// * below the chin (weight `b = smoothstep(y_chin + 3 cm, y_chin − 2 cm, y)`): forward until
+///   the chest depth `z_c`, `f.z += forward · b · clamp((z_c − z) / 2 cm, 0, 1)`, and no closer
+///   to the midline than the face's half-width, `f.x += σ b clamp((w − |x − x_p|) / 2 cm, 0, 1)`.
+fn lock_flow(f: &mut Vec3, lk: &Lock<'_>, prm: &StyleParams, bust: &Bust, p: Vec3, sigma: f32) {
+    let fl = lk.params;
+    let c = bust.head_centre;
+    let eye = bust.mid_eye.y;
+    let chin = bust.chin.y;
+    let xp = prm.parting_x.unwrap_or(0.0);
+    let inside = 1.0
+        - smoothstep(
+            fl.face_half_width - 0.01,
+            fl.face_half_width + 0.005,
+            (p.x - xp).abs(),
+        );
+    let across = inside
+        * smoothstep(eye + 0.01, eye + 0.04, p.y)
+        * (1.0 - smoothstep(c.y + 0.02, c.y + 0.05, p.y))
+        * smoothstep(c.z, c.z + 0.04, p.z);
+    f.x += sigma * 1.5 * across;
+    f.y *= 1.0 - 0.8 * across;
+    let face_w = (1.0 - smoothstep(c.y, c.y + 0.04, p.y)) * smoothstep(chin - 0.03, chin, p.y);
+    if face_w > 0.0 {
+        f.z += ((lk.depth - p.z) / 0.02).clamp(-1.0, 1.0) * face_w;
+        let cp = bust.query.closest_point(p);
+        if cp.distance > 1e-5 {
+            let to = (cp.point.x - p.x) / cp.distance;
+            f.x += to * fl.hug * ((cp.distance - lk.gap) / 0.01).clamp(-1.0, 1.0) * face_w;
+        }
+    }
+    let chest_w = smoothstep(chin + 0.03, chin - 0.02, p.y);
+    f.z += fl.forward * chest_w * ((fl.chest_depth - p.z) / 0.02).clamp(0.0, 1.0);
+    f.x += sigma * chest_w * ((fl.face_half_width - (p.x - xp).abs()) / 0.02).clamp(0.0, 1.0);
+}
+
 fn add_curl(
     pts: &mut [Vec3],
     regions: &[Region],
     prm: &StyleParams,
     bust: &Bust,
+    ramp: [f32; 2],
     rng: &mut Pcg64Mcg,
 ) {
     let (e1, e2) = transport_frames(pts, Vec3::X);
@@ -503,7 +744,7 @@ fn add_curl(
         if regions[j] != Region::Loose {
             continue;
         }
-        let ramp = smoothstep(0.03, 0.07, s);
+        let ramp = smoothstep(ramp[0], ramp[1], s);
         // Curls advance with arc length; waves with height, so that neighbouring strands of
         // different lengths above a point are in phase there (waves read as bands).
         let ph = if prm.helical {

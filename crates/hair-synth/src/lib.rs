@@ -98,10 +98,20 @@ pub enum Style {
     Bun,
     /// Half-up: the upper hair gathered to a tie with a short tail, the rest falls loose.
     HalfUp,
+    /// Short gelled spikes (3–8 cm) standing up and out from the crown in tapering clumps,
+    /// longest along a mohawk-like crest: a tall, jagged top outline.
+    Spiky,
+    /// Voluminous afro-textured hair: tight coils (period ≈ 8 mm, amplitude ≈ 4 mm) around
+    /// paths that fill a large rounded volume 8–14 cm deep around the head.
+    Coily,
+    /// Long hair, centre parting, whose front locks frame the face (beside the cheeks and jaw,
+    /// in front of the ears and shoulders); the rest falls down the back.
+    FaceLocks,
 }
 
 impl Style {
-    /// Every style, in a fixed order.
+    /// The benchmark styles, in a fixed order: what `cargo xtask fixtures` and `cargo xtask eval`
+    /// run by default and what the stage crates' accuracy tests and tables iterate.
     pub const ALL: [Style; 8] = [
         Style::ShortCrop,
         Style::Bob,
@@ -111,6 +121,27 @@ impl Style {
         Style::Ponytail,
         Style::Bun,
         Style::HalfUp,
+    ];
+
+    /// Styles whose hair changes the head's outline (a tall jagged top, a large rounded volume,
+    /// locks beside the face), stress cases of the first stage (head alignment, hair region from
+    /// colours). Not in [`Style::ALL`]: `cargo xtask fixtures --extra` / `--styles` generates
+    /// them, `cargo xtask eval` then scores them with the others.
+    pub const EXTRA: [Style; 3] = [Style::Spiky, Style::Coily, Style::FaceLocks];
+
+    /// [`Style::ALL`] followed by [`Style::EXTRA`].
+    pub const EVERY: [Style; 11] = [
+        Style::ShortCrop,
+        Style::Bob,
+        Style::LongStraight,
+        Style::Wavy,
+        Style::Curly,
+        Style::Ponytail,
+        Style::Bun,
+        Style::HalfUp,
+        Style::Spiky,
+        Style::Coily,
+        Style::FaceLocks,
     ];
 
     /// The snake_case name (directory name of the case).
@@ -124,12 +155,15 @@ impl Style {
             Style::Ponytail => "ponytail",
             Style::Bun => "bun",
             Style::HalfUp => "half_up",
+            Style::Spiky => "spiky",
+            Style::Coily => "coily",
+            Style::FaceLocks => "face_locks",
         }
     }
 
-    /// The style of a name produced by [`Style::name`].
+    /// The style of a name produced by [`Style::name`] (any of [`Style::EVERY`]).
     pub fn from_name(name: &str) -> Option<Style> {
-        Style::ALL.into_iter().find(|s| s.name() == name)
+        Style::EVERY.into_iter().find(|s| s.name() == name)
     }
 }
 

@@ -43,7 +43,7 @@ fn same_seed_same_bytes_other_seed_differs() {
 
 #[test]
 fn every_style_has_requested_strands_roots_on_scalp_and_labels() {
-    for style in Style::ALL {
+    for style in Style::EVERY {
         let case = generate_with_bust(style, bust(), &groom_opts(120)).unwrap();
         assert_eq!(case.groom.strand_count(), 120, "{style:?}");
         assert_eq!(case.regions.len(), case.groom.point_count());
@@ -81,7 +81,7 @@ fn every_style_has_requested_strands_roots_on_scalp_and_labels() {
             _ => assert_eq!(constrained, 0, "{style:?}"),
         }
         match style {
-            Style::Bob | Style::LongStraight | Style::Wavy | Style::Curly => {
+            Style::Bob | Style::LongStraight | Style::Wavy | Style::Curly | Style::FaceLocks => {
                 let p = case.parting.as_ref().expect("parted style has a parting");
                 assert!(p.len() >= 20, "{style:?}: {} parting points", p.len());
                 let xp = case.params.parting_x.unwrap();
@@ -106,6 +106,9 @@ fn no_strand_point_inside_the_bust() {
         Style::Bob,
         Style::LongStraight,
         Style::Curly,
+        Style::Spiky,
+        Style::Coily,
+        Style::FaceLocks,
     ] {
         let case = generate_with_bust(style, bust(), &groom_opts(80)).unwrap();
         let inside = bust().query.are_inside(case.groom.points());
@@ -160,6 +163,7 @@ fn invalid_options_are_typed_errors() {
     .unwrap_err();
     assert!(matches!(e, SynthError::Bust { .. }), "{e}");
     assert_eq!(Style::from_name("half_up"), Some(Style::HalfUp));
+    assert_eq!(Style::from_name("face_locks"), Some(Style::FaceLocks));
     assert_eq!(Style::from_name("mohawk"), None);
 }
 
