@@ -1,6 +1,8 @@
-//! `cargo xtask eval [--cases DIR] [--styles a,b] [--strands N] [--samples N] [--config FILE.toml]
-//! [--out FILE] [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`) on every ground-truth case
-//! (hair-synth; generated with `cargo xtask fixtures` into `target/synth` when DIR has none) in
+//! `cargo xtask eval [--cases DIR] [--styles a,b] [--extra] [--strands N] [--samples N]
+//! [--config FILE.toml] [--out FILE] [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`)
+//! on every ground-truth case in DIR (hair-synth; generated with `cargo xtask fixtures` into
+//! `target/synth` when DIR has none; the `Style::EXTRA` cases only with `--extra`, which first
+//! generates those DIR lacks, or when `--styles` names them) in
 //! two modes — the case's perfect LMM guidance (`views/`), and the classical cues only (no
 //! overlays, DoG of the renders) — scores each result against `gt.hair` with hair-eval, prints
 //! one table and writes it to `docs/benchmark.md` with the machine it ran on.
@@ -39,6 +41,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut cases = root.join("target/synth");
     let mut out = Some(root.join("docs/benchmark.md"));
     let mut styles: Option<Vec<String>> = None;
+    let mut extra = false;
     let mut cfg = Config::default();
     cfg.trace.strands = 50_000;
     let mut it = args.iter();
@@ -48,6 +51,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--cases" => cases = val("--cases")?.into(),
             "--out" => out = Some(val("--out")?.into()),
             "--no-write" => out = None,
+            "--extra" => extra = true,
             "--styles" => {
                 styles = Some(val("--styles")?.split(',').map(str::to_string).collect());
             }
@@ -77,15 +81,40 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         crate::fixtures::run(&["--out".into(), cases.display().to_string()])?;
     }
+    if extra {
+        let missing: Vec<&str> = hair_synth::Style::EXTRA
+            .iter()
+            .map(|s| s.name())
+            .filter(|n| !cases.join(n).join("full.glb").is_file())
+            .collect();
+        if !missing.is_empty() {
+            println!(
+                "xtask eval: generating {} (cargo xtask fixtures)…",
+                missing.join(", ")
+            );
+            crate::fixtures::run(&[
+                "--out".into(),
+                cases.display().to_string(),
+                "--no-sheets".into(),
+                "--styles".into(),
+                missing.join(","),
+            ])?;
+        }
+    }
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(&cases)
         .map_err(|e| format!("{}: {e}", cases.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("full.glb").is_file() && p.join("gt.hair").is_file())
         .filter(|p| {
-            styles.as_ref().is_none_or(|s| {
-                s.iter()
-                    .any(|n| p.file_name().is_some_and(|f| f.to_string_lossy() == *n))
-            })
+            let name = p
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            match &styles {
+                Some(s) => s.contains(&name),
+                // The outline styles only on request (they are not in the benchmark table).
+                None => extra || !hair_synth::Style::EXTRA.iter().any(|s| s.name() == name),
+            }
         })
         .collect();
     dirs.sort();

@@ -1,8 +1,9 @@
-//! `cargo xtask fixtures [--out DIR] [--small] [--no-sheets] [--styles a,b] [--seed N]`:
-//! generates the procedural ground-truth cases of hair-synth (every style by default, full
-//! size) deterministically, one directory per style, plus contact sheets (`grooms.png`: GT
-//! strands, `inputs.png`: grey renders of `full.glb`) in DIR unless `--no-sheets`. Default DIR:
-//! `target/synth` (`fixtures/synth` is the small committed subset:
+//! `cargo xtask fixtures [--out DIR] [--small] [--no-sheets] [--styles a,b] [--extra] [--seed N]`:
+//! generates the procedural ground-truth cases of hair-synth (the benchmark styles
+//! `Style::ALL` by default, full size; `--extra` adds the outline-changing `Style::EXTRA`;
+//! `--styles` names any of them) deterministically, one directory per style, plus contact sheets
+//! (`grooms.png`: GT strands, `inputs.png`: grey renders of `full.glb`) in DIR unless
+//! `--no-sheets`. Default DIR: `target/synth` (`fixtures/synth` is the small committed subset:
 //! `--small --no-sheets --styles ponytail,bob --out fixtures/synth`).
 
 use hair_synth::{Style, SynthOptions, generate_with_bust, write_case};
@@ -22,6 +23,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 opts = SynthOptions::small().with_seed(seed);
             }
             "--no-sheets" => sheets = false,
+            "--extra" => {
+                for style in Style::EXTRA {
+                    if !styles.contains(&style) {
+                        styles.push(style);
+                    }
+                }
+            }
             "--seed" => {
                 let s = it.next().ok_or("--seed needs a number")?;
                 opts = opts.with_seed(s.parse().map_err(|e| format!("--seed {s}: {e}"))?);

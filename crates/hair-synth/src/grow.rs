@@ -7,7 +7,9 @@
 //! then down under gravity. After every step the point is pushed out of the bust along the SDF
 //! gradient to a per-strand clearance (layering gives the hair volume). Tied strands then
 //! follow a shared tail centreline (ponytail, half-up) or coil around a torus (bun). Waves and
-//! curls are offsets in a parallel-transported frame, added after growing.
+//! curls are offsets in a parallel-transported frame, added after growing. Face locks are a
+//! steering term of the same model ([`FaceLockParams`]); the spiky and coily styles have their
+//! own growth models ([`spiky`], [`coily`]).
 
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
@@ -86,11 +88,12 @@ pub struct StyleParams {
 /// Lengths in metres, angles in radians.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SpikeParams {
-    /// Minimum distance between clump centres on the scalp (dart throwing).
+    /// Minimum distance between clump centres on the scalp (dart throwing). The spike lengths
+    /// are [`StyleParams::length`]: `length[0]` at the lowest roots, up to `length[1]` on the
+    /// crest.
     pub clump_spacing: f32,
-    /// Spike length: `length[0]` at the lowest roots, up to `length[1]` on the crest.
-    pub length: [f32; 2],
-    /// Upward bias `k_up` of the spike axis `a = normalize(n + k_up·Ŷ − k_back·Ẑ + jitter)`.
+    /// Upward bias `k_up` of the spike axis `a = normalize(n + k_up (0.3 + 0.7h)·Ŷ − k_back·Ẑ +
+    /// jitter)`, `h` the clump's height weight.
     pub rise: f32,
     /// Backward bias `k_back` of the spike axis.
     pub back: f32,
@@ -100,7 +103,8 @@ pub struct SpikeParams {
     /// Taper exponent `γ`: a strand's offset from the clump spine shrinks as
     /// `(1 − t)^γ (1 + γt)` along the spike parameter `t ∈ [0, 1]`.
     pub taper: f32,
-    /// Radius of the disc the random tilt of a spike axis is drawn from (uniform by area).
+    /// Radius of the disc (across the normal, uniform by area) of the random vector added to a
+    /// spike axis before normalising (about the tilt in radians).
     pub tilt: f32,
     /// Curvature of the spike: the spine is `a·L·t + k_bend·L·t²·b`, `b` the axis' downward
     /// perpendicular.
@@ -120,6 +124,8 @@ pub struct VolumeParams {
     pub centre_offset: Vec3,
     /// Radius of the outer sphere.
     pub radius: f32,
+    /// Relative shrink `κ` of that radius toward the bottom (`0`: a sphere).
+    pub tuck: f32,
     /// Lift length `λ`: the macro direction blends the root normal with weight `exp(−s/λ)`.
     pub lift: f32,
     /// Bending length of the direction relaxation.
@@ -157,6 +163,9 @@ pub struct FaceLockParams {
     pub forward: f32,
     /// The depth (`z`) below the chin up to which the forward bias acts.
     pub chest_depth: f32,
+    /// Range `[min, max]` of the distance from the parting plane (uniform pick) at which a lock
+    /// falls below the chin, in front of the shoulder.
+    pub chest_x: [f32; 2],
 }
 
 /// One grown strand with its labels.
@@ -278,8 +287,7 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
             back: 0.0,
             spikes: Some(SpikeParams {
                 clump_spacing: 0.016,
-                length: [0.03, 0.08],
-                rise: 1.0,
+                rise: 2.0,
                 back: 0.15,
                 crest_width: 0.035,
                 taper: 1.5,
@@ -300,6 +308,7 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
             volume: Some(VolumeParams {
                 centre_offset: Vec3::new(0.0, 0.02, -0.03),
                 radius: 0.19,
+                tuck: 0.25,
                 lift: 0.015,
                 bend: 0.03,
                 front_rise: 1.0,
@@ -313,13 +322,14 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
             length: [0.42, 0.5],
             stop_y: 0.46,
             face_locks: Some(FaceLockParams {
-                root_z: c.z + 0.045,
+                root_z: c.z + 0.035,
                 face_half_width: 0.065,
                 depth: [0.075, 0.105],
                 gap: [0.008, 0.018],
                 hug: 1.0,
                 forward: 1.0,
                 chest_depth: 0.1,
+                chest_x: [0.065, 0.11],
             }),
             ..base
         },
@@ -467,6 +477,8 @@ struct Lock<'a> {
     depth: f32,
     /// Distance it keeps from the bust there.
     gap: f32,
+    /// Distance from the parting plane below the chin.
+    chest_x: f32,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -505,10 +517,12 @@ fn grow_one(
         let z0 = fl.root_z + (rng.random::<f32>() - 0.5) * 0.01;
         let depth = fl.depth[0] + (fl.depth[1] - fl.depth[0]) * rng.random::<f32>();
         let gap = fl.gap[0] + (fl.gap[1] - fl.gap[0]) * rng.random::<f32>();
+        let chest_x = fl.chest_x[0] + (fl.chest_x[1] - fl.chest_x[0]) * rng.random::<f32>();
         (root.p.z >= z0).then_some(Lock {
             params: fl,
             depth,
             gap,
+            chest_x,
         })
     });
     // Bundle slot at the tie (disk perpendicular to the tail's first direction).
@@ -683,8 +697,8 @@ pub const CURL_RAMP: [f32; 2] = [0.03, 0.07];
 ///   `f.x += hug · clamp((d − g) / 1 cm, ±1) · (c − p).x / d`, `c` the closest bust point,
 ///   `d = |c − p|` (sideways only, so a lock does not wrap around the chin);
 /// * below the chin (weight `b = smoothstep(y_chin + 3 cm, y_chin − 2 cm, y)`): forward until
-///   the chest depth `z_c`, `f.z += forward · b · clamp((z_c − z) / 2 cm, 0, 1)`, and no closer
-///   to the midline than the face's half-width, `f.x += σ b clamp((w − |x − x_p|) / 2 cm, 0, 1)`.
+///   the chest depth `z_c`, `f.z += forward · b · clamp((z_c − z) / 2 cm, 0, 1)`, and toward the
+///   lock's distance `x_c` from the parting plane, `f.x += σ b clamp((x_c − |x − x_p|) / 2 cm, ±1)`.
 fn lock_flow(f: &mut Vec3, lk: &Lock<'_>, prm: &StyleParams, bust: &Bust, p: Vec3, sigma: f32) {
     let fl = lk.params;
     let c = bust.head_centre;
@@ -714,7 +728,7 @@ fn lock_flow(f: &mut Vec3, lk: &Lock<'_>, prm: &StyleParams, bust: &Bust, p: Vec
     }
     let chest_w = smoothstep(chin + 0.03, chin - 0.02, p.y);
     f.z += fl.forward * chest_w * ((fl.chest_depth - p.z) / 0.02).clamp(0.0, 1.0);
-    f.x += sigma * chest_w * ((fl.face_half_width - (p.x - xp).abs()) / 0.02).clamp(0.0, 1.0);
+    f.x += sigma * chest_w * ((lk.chest_x - (p.x - xp).abs()) / 0.02).clamp(-1.0, 1.0);
 }
 
 fn add_curl(

@@ -102,29 +102,52 @@ fn spiky_strands_rise_steeply_to_a_tall_jagged_top() {
         .collect();
     let max_len = lengths.iter().copied().fold(0.0f32, f32::max);
     let min_len = lengths.iter().copied().fold(f32::INFINITY, f32::min);
-    println!("spiky: strand lengths {min_len:.3}–{max_len:.3} m");
-    assert!(min_len >= 0.02 && max_len <= 0.085, "{min_len} {max_len}");
-    // The top outline (front view): the highest point per 1 cm column over the head. It
-    // stands well above the scalp and is jagged: many columns are local peaks.
-    let cx = b.head_centre.x;
+    let short = lengths.iter().filter(|&&l| l < 0.0295).count();
+    println!("spiky: strand lengths {min_len:.3}–{max_len:.3} m, {short} under 3 cm");
+    assert!(
+        short == 0 && max_len <= 0.085,
+        "{short} under 3 cm, max {max_len}"
+    );
+    // The top outline seen from the front stands well above the scalp and is jagged, where a
+    // smooth crop's is a single dome.
+    let (top, jag) = top_outline(c);
+    let crop = generate_with_bust(Style::ShortCrop, b, &small()).expect("generates");
+    let (crop_top, crop_jag) = top_outline(&crop);
+    println!(
+        "spiky: top {:.3} m above the scalp, outline jaggedness {jag:.3} m (short crop: {:.3} m, {crop_jag:.3} m)",
+        top - b.top,
+        crop_top - b.top
+    );
+    assert!(top - b.top >= 0.06, "{}", top - b.top);
+    assert!(jag >= 0.02 && crop_jag <= 0.005, "{jag} vs {crop_jag}");
+}
+
+/// The top outline of a groom seen from the front, from the highest points `yᵢ` of 1 cm columns
+/// across the head (`x` within ±8 cm of the head centre): its highest point and its jaggedness,
+/// the total variation beyond that of a single dome, `Σ|yᵢ₊₁ − yᵢ| − (2 max yᵢ − y₀ − y_last)`
+/// (twice the summed depth of its dips; 0 for a dome), both in metres.
+fn top_outline(case: &SynthCase) -> (f32, f32) {
+    let cx = bust().head_centre.x;
     let cols: Vec<f32> = (0..16)
-        .map(|i| {
+        .filter_map(|i| {
             let x0 = cx - 0.08 + 0.01 * i as f32;
-            c.groom
+            case.groom
                 .points()
                 .iter()
                 .filter(|p| p.x >= x0 && p.x < x0 + 0.01)
                 .map(|p| p.y)
-                .fold(f32::NEG_INFINITY, f32::max)
+                .reduce(f32::max)
         })
         .collect();
-    let top = cols.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    println!(
-        "spiky: top {:.3} m above the scalp; outline {:?}",
-        top - b.top,
-        cols.iter().map(|y| (y - b.top) * 100.0).collect::<Vec<_>>()
+    assert!(
+        cols.len() >= 12,
+        "{} columns hold strand points",
+        cols.len()
     );
-    assert!(top - b.top >= 0.05, "{}", top - b.top);
+    let top = cols.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let variation: f32 = cols.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+    let dome = 2.0 * top - cols[0] - cols[cols.len() - 1];
+    (top, variation - dome)
 }
 
 /// Largest `|x − x_head|` of `points` within 1.5 cm of eye height.

@@ -5,15 +5,18 @@
 //! `want = normalize(n·w + f·(1 − w))`, `w = exp(−s/λ)` ([`VolumeParams::lift`]), and the
 //! direction relaxes toward it, `dir ← normalize(dir + k·(want − dir))`,
 //! `k = 1 − exp(−ds / bend)`. Until the path reaches the outer sphere (centre
-//! `o = head_centre + centre_offset`, radius `R` jittered by −3 %…0 per strand)
+//! `o = head_centre + centre_offset`, radius `R` jittered by −3 %…0 per strand, drawn in below
+//! its equator: `R(û) = R·(1 − κ·smoothstep(0, 0.8, −û.y))` in direction `û` from `o`, `κ`
+//! [`VolumeParams::tuck`], so the volume's lower edge rounds in toward the neck)
 //! `f = normalize(r̂ + ρ·φ·Ŷ)`, `r̂ = normalize(p − o)`, `ρ` [`VolumeParams::front_rise`] and
 //! `φ = smoothstep(z_head, z_head + 6 cm, p₀.z)` (hairline hair rises); a step that would
 //! leave the sphere is projected onto it. From then on (arc length `s_hit`) the path slides along
 //! the sphere: `f` is the part across `r̂` of `dir + ½·g`, `g = normalize(−Ŷ(1 − φ) − Ẑφ)`
 //! (side and back hair curves down, front hair curves over the top toward the back). Every
 //! point is pushed out of the bust to the strand's clearance. The path ends at
-//! `s = reach·s_hit` (`reach` uniform in [`VolumeParams::reach`]; below 1 it is cut back inside
-//! the sphere), below the style's stop height, or at the style's maximum length.
+//! `s = max(reach·s_hit, MIN_LENGTH)` (`reach` uniform in [`VolumeParams::reach`]; below 1 it
+//! is cut back inside the sphere), below the style's stop height, or at the style's maximum
+//! length.
 //!
 //! **Coil.** The path is resampled at `curl_period / CURL_SAMPLES` and the helix of
 //! [`StyleParams::curl_amplitude`] and [`StyleParams::curl_period`] (per-strand jitter as for
@@ -113,8 +116,10 @@ fn macro_path(
         let want = (normal * w + flow * (1.0 - w)).normalize_or(flow);
         dir = (dir + (want - dir) * k).normalize_or(want);
         let mut q = p + dir * ds;
-        if (q - o).length() > radius {
-            q = o + (q - o).normalize_or(radial) * radius;
+        let out = (q - o).normalize_or(radial);
+        let bound = radius * (1.0 - vp.tuck * smoothstep(0.0, 0.8, -out.y));
+        if (q - o).length() > bound {
+            q = o + out * bound;
             hit.get_or_insert(s + ds);
         }
         let cl = clearance.min(0.5 * s + 0.0005);
@@ -123,7 +128,7 @@ fn macro_path(
         p = q;
         pts.push(p);
         s += ds;
-        if hit.is_some_and(|h| s >= h * reach) {
+        if hit.is_some_and(|h| s >= (h * reach).max(MIN_LENGTH)) {
             break;
         }
         if s >= MIN_LENGTH && p.y < stop_y {
@@ -134,7 +139,8 @@ fn macro_path(
         && reach < 1.0
     {
         // Cut back inside the sphere: keep the points within arc length reach·s_hit.
-        let keep = ((h * reach / ds).floor() as usize + 1).clamp(3, pts.len());
+        let keep = ((h * reach).max(MIN_LENGTH) / ds).floor() as usize + 1;
+        let keep = keep.max(3).min(pts.len());
         pts.truncate(keep);
     }
     pts
