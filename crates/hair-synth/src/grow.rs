@@ -306,7 +306,7 @@ pub fn style_params(style: Style, bust: &Bust) -> StyleParams {
             curl_period: 0.008,
             helical: true,
             volume: Some(VolumeParams {
-                centre_offset: Vec3::new(0.0, 0.02, -0.03),
+                centre_offset: Vec3::new(0.0, 0.02, -0.02),
                 radius: 0.19,
                 tuck: 0.25,
                 lift: 0.015,

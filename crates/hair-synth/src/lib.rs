@@ -125,8 +125,9 @@ impl Style {
 
     /// Styles whose hair changes the head's outline (a tall jagged top, a large rounded volume,
     /// locks beside the face), stress cases of the first stage (head alignment, hair region from
-    /// colours). Not in [`Style::ALL`]: `cargo xtask fixtures --extra` / `--styles` generates
-    /// them, `cargo xtask eval` then scores them with the others.
+    /// colours). Not in [`Style::ALL`], so that the benchmark table and the per-style tables of
+    /// the stage crates keep their styles: `cargo xtask fixtures --extra` and
+    /// `cargo xtask eval --extra` add them, `--styles` names them.
     pub const EXTRA: [Style; 3] = [Style::Spiky, Style::Coily, Style::FaceLocks];
 
     /// [`Style::ALL`] followed by [`Style::EXTRA`].

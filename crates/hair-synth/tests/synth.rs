@@ -100,6 +100,16 @@ fn every_style_has_requested_strands_roots_on_scalp_and_labels() {
 }
 
 #[test]
+fn style_lists_partition_every_style_and_names_round_trip() {
+    assert_eq!(Style::EVERY[..Style::ALL.len()], Style::ALL);
+    assert_eq!(Style::EVERY[Style::ALL.len()..], Style::EXTRA);
+    for (i, s) in Style::EVERY.into_iter().enumerate() {
+        assert_eq!(Style::from_name(s.name()), Some(s));
+        assert!(Style::EVERY[..i].iter().all(|t| t.name() != s.name()));
+    }
+}
+
+#[test]
 fn no_strand_point_inside_the_bust() {
     for style in [
         Style::Ponytail,
