@@ -178,8 +178,8 @@ fn bench_lrm(c: &mut Criterion) {
     let opts = FromFullOptions::default();
     group.bench_function("whole_stage_half_body_1m_faces", |b| {
         b.iter(|| {
-            let out = hair_volume_from_full(&decoded, &bust, LandmarkInput::None, &opts)
-                .expect("stage");
+            let out =
+                hair_volume_from_full(&decoded, &bust, LandmarkInput::None, &opts).expect("stage");
             black_box(out.volume.volume_m3)
         })
     });

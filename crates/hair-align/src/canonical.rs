@@ -28,14 +28,18 @@
 //!    per input unit, mesh heights of `min_height_m`…`max_height_m`) and hair heights above the
 //!    crown (0–`max_hair_top_m`): `E = mean_j min(|w_mesh(j + h₀) − w_bust(j)|, cap)`, bins
 //!    below the mesh's bottom counted with a fixed penalty (a head-only mesh has no
-//!    shoulders). The best scale of each band of ratio `scale_band_ratio` with `E` below
-//!    [`MAX_PROFILE_ERROR`] is kept: the ICP converges from within ±15 % of the scale, and
-//!    hair changes the head's outline, so the global minimum is not always the right one.
+//!    shoulders). The best scale of each band of ratio `scale_band_ratio` is kept, however
+//!    poor its `E`: the ICP converges from within ±15 % of the scale, and hair changes the
+//!    head's outline (a big afro or curls match no bust profile), so the global minimum is not
+//!    always the right one.
 //! 5. **Verification by ICP**: each kept (up, scale, hair height) with both facings `±` (the
 //!    third axis) is started at the template (symmetry plane on x = 0, crown on the template's
 //!    top, head depth centres matched) and runs a robust similarity ICP onto the bust
 //!    (point-to-plane, Cauchy weights whose width anneals from 3 cm to 3 mm: hair and clothes
-//!    weigh little once near): a few iterations on the whole-mesh samples inside the
+//!    weigh little once near; when the mesh has colours, the samples of the colour cluster
+//!    that holds the hypothesis' crown — the hair's — are left out of the ICP and the face
+//!    score, the two clusters coming from a seedless 2-means of the vertex colours): a few
+//!    iterations on the whole-mesh samples inside the
 //!    template's box for every hypothesis, then `icp_iterations` on `icp_samples` fresh
 //!    samples of the faces inside the box for the best four. The **face score** of a result
 //!    is the mean over the bust's face vertices ([`BustRef::face_vertices`]) of
@@ -70,8 +74,6 @@ pub const DEFAULT_MAX_HEIGHT_M: f32 = 2.3;
 pub const DEFAULT_MAX_HAIR_TOP_M: f32 = 0.2;
 /// Default ratio of the scale bands that each keep their best scale.
 pub const DEFAULT_SCALE_BAND_RATIO: f64 = 1.3;
-/// Profile errors (in units of the cap) at or above which a scale is not tried.
-pub const MAX_PROFILE_ERROR: f64 = 0.6;
 /// Default ICP iterations per hypothesis.
 pub const DEFAULT_ICP_ITERATIONS: usize = 12;
 /// Default width of the face score's kernel (metres).
@@ -300,6 +302,8 @@ pub struct CanonicalFrame {
 struct Sample {
     p: Vec3,
     n: Vec3,
+    /// The face's colour cluster (module docs, step 5).
+    cluster: bool,
 }
 
 /// Connected pieces of faces (union-find over shared vertices): per face its piece, per piece
@@ -373,11 +377,13 @@ fn flat_pieces(mesh: &TriMesh, areas: &[f64], face_piece: &[u32], n: usize) -> V
 
 /// `n` samples over the faces with `keep[f]`, in proportion to area: systematic sampling of
 /// the cumulative area (offset ½), each visit placed at the `k`-th point of the R2
-/// low-discrepancy sequence folded into the triangle. Deterministic.
+/// low-discrepancy sequence folded into the triangle, carrying `cluster(face)`.
+/// Deterministic.
 fn area_samples(
     mesh: &TriMesh,
     areas: &[f64],
     keep: impl Fn(usize) -> bool,
+    cluster: &(dyn Fn(usize) -> bool + Sync),
     n: usize,
 ) -> Vec<Sample> {
     let total: f64 = areas
@@ -416,6 +422,7 @@ fn area_samples(
             out.push(Sample {
                 p: p0 + (p1 - p0) * u + (p2 - p0) * v,
                 n: nrm,
+                cluster: cluster(f),
             });
             k += 1;
             next += step;
@@ -650,7 +657,20 @@ pub fn canonical_frame(
         .sum();
     let ignored_pieces = keep_piece.iter().filter(|k| !**k).count();
     let kept_face = |f: usize| keep_piece[face_piece[f] as usize];
-    let samples = area_samples(mesh, &areas, kept_face, opts.samples);
+    // Two colour clusters (no frame needed); per face the majority of its corners.
+    let face_cluster: Vec<bool> = match crate::region::colour_of(mesh)
+        .ok()
+        .and_then(|(c, _)| crate::region::two_clusters(&c))
+    {
+        Some(label) => mesh
+            .triangles()
+            .iter()
+            .map(|t| t.iter().filter(|&&i| label[i as usize]).count() >= 2)
+            .collect(),
+        None => vec![false; mesh.face_count()],
+    };
+    let cluster = |f: usize| face_cluster[f];
+    let samples = area_samples(mesh, &areas, kept_face, &cluster, opts.samples);
     let centroids: Vec<Vec3> = (0..mesh.face_count())
         .into_par_iter()
         .map(|f| {
@@ -674,7 +694,7 @@ pub fn canonical_frame(
 
     // The bust's own samples and profile (bust frame: +Y up, x lateral, symmetric about x = 0).
     let bust_areas = hair_mesh::sampling::face_areas(&bust.mesh);
-    let bust_samples = area_samples(&bust.mesh, &bust_areas, |_| true, opts.samples);
+    let bust_samples = area_samples(&bust.mesh, &bust_areas, |_| true, &|_| false, opts.samples);
     let (blo, bhi) = bust.mesh.bounding_box();
     let bust_top = bhi.y as f64;
     let bust_height = (bhi.y - blo.y) as f64;
@@ -777,7 +797,7 @@ pub fn canonical_frame(
                     .filter_map(|band| {
                         band.iter()
                             .copied()
-                            .filter(|c| c.1 < MAX_PROFILE_ERROR)
+                            .filter(|c| c.1.is_finite())
                             .min_by(|a, b| a.1.total_cmp(&b.1))
                     })
                     .collect();
@@ -824,6 +844,7 @@ pub fn canonical_frame(
                         mesh,
                         &areas,
                         &kept_face,
+                        &cluster,
                         &centroids,
                         &h.sim,
                         bust,
@@ -953,6 +974,7 @@ fn box_samples(
     mesh: &TriMesh,
     areas: &[f64],
     kept_face: &(dyn Fn(usize) -> bool + Sync),
+    cluster: &(dyn Fn(usize) -> bool + Sync),
     centroids: &[Vec3],
     start: &Similarity,
     bust: &BustRef,
@@ -969,7 +991,7 @@ fn box_samples(
             }
         })
         .collect();
-    area_samples(mesh, areas, |f| inside[f], n)
+    area_samples(mesh, areas, |f| inside[f], cluster, n)
 }
 
 /// The template's bounding box with a 5 cm margin (bust frame).
@@ -1014,9 +1036,30 @@ fn refine(
             score: 0.0,
         };
     }
-    let lp: Vec<Vec3> = local.iter().map(|x| x.p).collect();
+    // The colour cluster of the crown (the top 5 cm in this hypothesis' frame) is the hair's:
+    // the ICP and the face score use the other one (skin, clothes), when it has enough samples.
+    let top = bust.mesh.bounding_box().1.y - 0.05;
+    let (crown, crown_hair) = local.iter().fold((0usize, 0usize), |(n, h), x| {
+        if sim.apply(x.p).y > top {
+            (n + 1, h + x.cluster as usize)
+        } else {
+            (n, h)
+        }
+    });
+    let hair_cluster = 2 * crown_hair > crown;
+    let skin: Vec<Sample> = local
+        .iter()
+        .filter(|x| x.cluster != hair_cluster)
+        .copied()
+        .collect();
+    let used: &[Sample] = if crown > 0 && skin.len() >= 50 {
+        &skin
+    } else {
+        local
+    };
+    let lp: Vec<Vec3> = used.iter().map(|x| x.p).collect();
     let sim = icp_robust(&lp, bust.query(), sim, iterations, c0, ROBUST_C_MIN_M);
-    let score = face_score(face_pts, local, &sim, sigma);
+    let score = face_score(face_pts, used, &sim, sigma);
     Hypothesis {
         up,
         facing,

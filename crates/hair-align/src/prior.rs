@@ -40,7 +40,7 @@ pub const DEFAULT_SEED_DISTANCE_M: f32 = 0.12;
 /// Default thickness of a beard over the skin (metres, bust frame).
 pub const DEFAULT_BEARD_HUG_M: f32 = 0.02;
 /// Default thickness of a shirt over the skin (metres, bust frame).
-pub const DEFAULT_TORSO_HUG_M: f32 = 0.012;
+pub const DEFAULT_TORSO_HUG_M: f32 = 0.007;
 /// Default thickness below which hair-coloured surface on non-scalp skin is skin (metres).
 pub const DEFAULT_SKIN_HUG_M: f32 = 0.004;
 /// Inset of the bust's sides (its lateral bounding planes) beyond which, below the neck, the

@@ -135,7 +135,7 @@ pub struct HairRegion {
     pub share: f64,
 }
 
-fn colour_of(mesh: &TriMesh) -> Result<(Vec<[f32; 3]>, ColourSource), AlignError> {
+pub(crate) fn colour_of(mesh: &TriMesh) -> Result<(Vec<[f32; 3]>, ColourSource), AlignError> {
     if let Some(c) = mesh.colors() {
         return Ok((
             c.iter().map(|c| [c[0], c[1], c[2]]).collect(),
@@ -159,11 +159,11 @@ fn colour_of(mesh: &TriMesh) -> Result<(Vec<[f32; 3]>, ColourSource), AlignError
     })
 }
 
-fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+pub(crate) fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)
 }
 
-fn mean(cols: impl Iterator<Item = [f32; 3]>) -> Option<[f32; 3]> {
+pub(crate) fn mean(cols: impl Iterator<Item = [f32; 3]>) -> Option<[f32; 3]> {
     let (mut s, mut n) = ([0f64; 3], 0usize);
     for c in cols {
         for k in 0..3 {
@@ -406,6 +406,49 @@ pub fn colour_labels(
         .iter()
         .map(|c| d2(*c, hair) < d2(*c, skin))
         .collect())
+}
+
+/// Two colour clusters of `colours` without seeds (frame-free): 2-means started at the colour
+/// farthest from the mean and the colour farthest from that one, 10 Lloyd iterations. Per
+/// colour: in the second cluster. `None` when the two starts coincide (one colour).
+pub(crate) fn two_clusters(colours: &[[f32; 3]]) -> Option<Vec<bool>> {
+    let m = mean(colours.iter().copied())?;
+    let far = |from: [f32; 3]| {
+        colours
+            .iter()
+            .copied()
+            .max_by(|a, b| d2(*a, from).total_cmp(&d2(*b, from)))
+    };
+    let mut a = far(m)?;
+    let mut b = far(a)?;
+    if d2(a, b) < 1e-6 {
+        return None;
+    }
+    let mut label = vec![false; colours.len()];
+    for _ in 0..10 {
+        for (l, c) in label.iter_mut().zip(colours) {
+            *l = d2(*c, b) < d2(*c, a);
+        }
+        let na = mean(
+            colours
+                .iter()
+                .zip(&label)
+                .filter(|(_, l)| !**l)
+                .map(|(c, _)| *c),
+        );
+        let nb = mean(
+            colours
+                .iter()
+                .zip(&label)
+                .filter(|(_, l)| **l)
+                .map(|(c, _)| *c),
+        );
+        match (na, nb) {
+            (Some(x), Some(y)) => (a, b) = (x, y),
+            _ => break,
+        }
+    }
+    Some(label)
 }
 
 /// The centroid of points (f64 sum); `None` when empty.

@@ -30,7 +30,8 @@ fn score(
         .collect();
     let scalp = hair_mesh::MeshQuery::new(&bust.scalp_patch);
     score_first_stage(
-        case,
+        case.truth(),
+        case.mesh.positions(),
         &found,
         &out.region.hair,
         out.volume.volume_m3,
