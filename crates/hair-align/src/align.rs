@@ -591,7 +591,7 @@ pub(crate) fn weighted_point_to_plane_step(
     }
     let w = |i: usize| weights.map_or(1.0, |w| w[i]);
     let wsum: f64 = (0..pairs.len()).map(w).sum();
-    if !(wsum > 0.0) {
+    if wsum.is_nan() || wsum <= 0.0 {
         return None;
     }
     let c = match weights {

@@ -362,7 +362,7 @@ fn flat_pieces(mesh: &TriMesh, areas: &[f64], face_piece: &[u32], n: usize) -> V
     }
     acc.iter()
         .map(|(w, s1, s2)| {
-            if !(*w > 0.0) {
+            if w.is_nan() || *w <= 0.0 {
                 return false;
             }
             let m = *s1 / *w;
@@ -392,7 +392,7 @@ fn area_samples(
         .filter(|(f, _)| keep(*f))
         .map(|(_, a)| *a)
         .sum();
-    if !(total > 0.0) || n == 0 {
+    if total.is_nan() || total <= 0.0 || n == 0 {
         return Vec::new();
     }
     let step = total / n as f64;
@@ -626,7 +626,7 @@ pub fn canonical_frame(
     let areas = hair_mesh::sampling::face_areas(mesh);
     let (face_piece, piece_area) = pieces(mesh, &areas);
     let largest = piece_area.iter().copied().fold(0.0, f64::max);
-    if !(largest > 0.0) {
+    if largest.is_nan() || largest <= 0.0 {
         return Err(AlignError::NotAHead {
             reason: "the mesh has no surface area".into(),
         });
@@ -970,6 +970,7 @@ fn start_pose(
 
 /// `n` samples of the kept faces whose centroid `start` maps into the template's box (5 cm
 /// margin).
+#[allow(clippy::too_many_arguments)] // private: the hypothesis and the shared precomputations
 fn box_samples(
     mesh: &TriMesh,
     areas: &[f64],
