@@ -19,6 +19,8 @@ struct Row {
     up: String,
     facing: String,
     extent: String,
+    face_score: f64,
+    runner_up: f64,
     face_rms_mm: f64,
     iou: f64,
     omega_ratio: f64,
@@ -98,6 +100,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
             up: String::new(),
             facing: String::new(),
             extent: String::new(),
+            face_score: f64::NAN,
+            runner_up: f64::NAN,
             face_rms_mm: f64::NAN,
             iou: f64::NAN,
             omega_ratio: f64::NAN,
@@ -111,6 +115,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 let s = &stage.summary;
                 if let Some(f) = &s.frame {
                     row.up = f.up_axis.clone();
+                    row.face_score = f.face_score;
+                    row.runner_up = f.runner_up_score;
                     row.facing = f.facing_axis.clone();
                     row.extent = format!("{:?}", f.extent);
                 }
@@ -176,33 +182,35 @@ fn markdown(rows: &[Row]) -> String {
         .count();
     let _ = writeln!(
         s,
-        "Columns: face RMS = RMS distance over the bust's face vertices between the found and the true alignment; hair IoU over vertices (skin within 5 mm of the scalp patch left out: stubble painted on the scalp); Ω ratio = found Ω volume / true Ω = vol(H \\ bust) inside the crop; kept = beard, shirt and eyebrow vertices labelled hair.\n\n{} cases, {} reconstructed, {} within all three bounds (face RMS ≤ 3 mm, IoU ≥ 0.9, Ω within 10 %).\n",
+        "Columns: face RMS = RMS distance over the bust's face vertices between the found and the true alignment; hair IoU over vertices (skin within 5 mm of the scalp patch left out: stubble painted on the scalp); Ω ratio = found Ω volume / true Ω = vol(H \\ bust) inside the crop; kept = beard, shirt and eyebrow vertices labelled hair; face score = the canonical frame's score of the frame found and of the best frame with another up or facing (a head needs 0.45).\n\n{} cases, {} reconstructed, {} within all three bounds (face RMS ≤ 3 mm, IoU ≥ 0.9, Ω within 10 %).\n",
         rows.len(),
         ok.len(),
         pass
     );
     let _ = writeln!(
         s,
-        "| case | faces | up | facing | extent found | face RMS mm | hair IoU | Ω ratio | kept | seconds |\n|---|---|---|---|---|---|---|---|---|---|"
+        "| case | faces | up | facing | extent found | face score (runner-up) | face RMS mm | hair IoU | Ω ratio | kept | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         match &r.error {
             Some(e) => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | – | – | – | – | – | – | – | {:.2} (error: {}) |",
+                    "| {} | {} | – | – | – | – | – | – | – | – | {:.2} (error: {}) |",
                     r.id, r.faces, r.seconds, e
                 );
             }
             None => {
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {} | {:.2} | {:.3} | {:.3} | {} | {:.2} |",
+                    "| {} | {} | {} | {} | {} | {:.2} ({:.2}) | {:.2} | {:.3} | {:.3} | {} | {:.2} |",
                     r.id,
                     r.faces,
                     r.up,
                     r.facing,
                     r.extent,
+                    r.face_score,
+                    r.runner_up,
                     r.face_rms_mm,
                     r.iou,
                     r.omega_ratio,

@@ -320,7 +320,11 @@ pub struct AlignOptions {
     /// # Units
     /// Metres (bust frame).
     pub inlier_distance: f32,
-    /// Smallest inlier share ([`DEFAULT_MIN_INLIER_FRACTION`]).
+    /// Smallest inlier share ([`DEFAULT_MIN_INLIER_FRACTION`]) of a bounding-box or landmark
+    /// start and of the final fit from one. A [`Start::Given`] (a frame that
+    /// [`crate::canonical_frame`] verified on the face) answers to the face coverage alone:
+    /// in a half body's crop the shirt, the arms and the hair on the shoulders are non-hair
+    /// points off the bust, so a right fit can have under 60 % inliers.
     pub min_inlier_fraction: f32,
     /// Coverage radius of the face check ([`DEFAULT_FACE_RADIUS`]).
     ///
@@ -913,21 +917,26 @@ pub fn align_to_bust_from(
             best = None;
         }
     }
+    // A given start whose fit failed the inlier share (clothes, arms or hair filling the crop)
+    // still competes with the bounding-box starts on face coverage.
+    let mut given: Option<(Similarity, IcpResult)> = None;
+    let mut from_given = false;
     if best.is_none()
         && let Start::Given(g) = start
     {
         let r = icp(&small, q, g, opts.start_iterations, opts);
         candidates.push((g, r.rms));
-        let ok = r.inliers as f64 >= opts.min_inlier_fraction as f64 * small.len() as f64
-            && face_coverage(&face_pts, &big, &r.sim, opts.face_radius)
-                >= opts.min_face_coverage as f64;
+        let ok = face_coverage(&face_pts, &big, &r.sim, opts.face_radius)
+            >= opts.min_face_coverage as f64;
         if ok {
             initial_scale = g.scale;
             best = Some(r);
+            from_given = true;
         } else {
             report
                 .warnings
                 .push("the given start gave a poor fit; bounding-box starts used".into());
+            given = Some((g, r));
         }
     }
     if best.is_none() {
@@ -970,6 +979,16 @@ pub fn align_to_bust_from(
             }
         }
     }
+    if let Some((g, r)) = given {
+        let cov = |b: &IcpResult| face_coverage(&face_pts, &big, &b.sim, opts.face_radius);
+        if best.as_ref().is_none_or(|b| cov(&r) > cov(b)) {
+            report.warnings.push(
+                "the given start covers the face better than the bounding-box starts; kept".into(),
+            );
+            initial_scale = g.scale;
+            best = Some(r);
+        }
+    }
     // Geometric landmarks: detected on the coarsely aligned input and, by the same detector,
     // on the bust; their start competes with the coarse result like user landmarks would.
     let mut lm_targets = bust.landmarks;
@@ -1001,7 +1020,7 @@ pub fn align_to_bust_from(
                     lm_targets = db;
                 } else {
                     report.warnings.push(format!(
-                        "the geometric landmarks' start did no better than the bounding-box starts ({} vs {} inliers, RMS {:.3} vs {:.3} mm); not used",
+                        "the geometric landmarks' start did no better than the coarse start ({} vs {} inliers, RMS {:.3} vs {:.3} mm); not used",
                         r.inliers,
                         coarse_inliers,
                         r.rms * 1e3,
@@ -1037,7 +1056,7 @@ pub fn align_to_bust_from(
             ),
         });
     }
-    if report.inlier_fraction < opts.min_inlier_fraction as f64 {
+    if !from_given && report.inlier_fraction < opts.min_inlier_fraction as f64 {
         return Err(AlignError::NotAHead {
             reason: format!(
                 "after alignment only {:.0}% of the {} non-hair points lie within {} m of the bust (need {:.0}%): the mesh does not look like a head on a bust",

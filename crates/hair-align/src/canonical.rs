@@ -33,8 +33,13 @@
 //!    head's outline (a big afro or curls match no bust profile), so the global minimum is not
 //!    always the right one.
 //! 5. **Verification by ICP**: each kept (up, scale, hair height) with both facings `±` (the
-//!    third axis) is started at the template (symmetry plane on x = 0, crown on the template's
-//!    top, head depth centres matched) and runs a robust similarity ICP onto the bust
+//!    third axis) is started twice at the template, the symmetry plane on x = 0 and the most
+//!    frontal sample of the midline strip (±3 cm) between the eyes and the chin on the
+//!    template's (the nose: hair hangs behind or beside it; the head's depth centre when the
+//!    strip is empty), once with the profile's crown on the template's top and once with the
+//!    most frontal midline sample of a band 4 cm wider on the template's nose height (big
+//!    curls, an afro or long hair put the profile's crown centimetres off; the nose does not
+//!    move with the hair). Each start runs a robust similarity ICP onto the bust
 //!    (point-to-plane, Cauchy weights whose width anneals from 3 cm to 3 mm: hair and clothes
 //!    weigh little once near; when the mesh has colours, the samples of the colour cluster
 //!    that holds the hypothesis' crown — the hair's — are left out of the ICP and the face
@@ -78,8 +83,9 @@ pub const DEFAULT_SCALE_BAND_RATIO: f64 = 1.3;
 pub const DEFAULT_ICP_ITERATIONS: usize = 12;
 /// Default width of the face score's kernel (metres).
 pub const DEFAULT_FACE_SIGMA_M: f32 = 0.003;
-/// Default smallest face score of a head.
-pub const DEFAULT_MIN_FACE_SCORE: f32 = 0.35;
+/// Default smallest face score of a head (right frames of the LRM-like cases score 0.62–0.90,
+/// the best wrong frame of a head at most 0.52, a chair 0.39).
+pub const DEFAULT_MIN_FACE_SCORE: f32 = 0.45;
 /// Default crop margin below the template's bottom (metres).
 pub const DEFAULT_CROP_MARGIN_M: f32 = 0.04;
 
@@ -91,8 +97,8 @@ const SCALE_STEPS: usize = 96;
 const PROFILE_CAP_M: f64 = 0.06;
 /// Error of a template bin that lies below the mesh's bottom, in units of the cap.
 const MISSING_PENALTY: f64 = 0.35;
-/// A face score this high on the most symmetric axis ends the search (right frames score
-/// 0.68–0.78 on the synth fixtures, wrong ones at most 0.47).
+/// A face score this high on the most symmetric axis ends the search (see
+/// [`DEFAULT_MIN_FACE_SCORE`]).
 const CONFIDENT_FACE_SCORE: f64 = 0.6;
 /// Starting width of the robust ICP's kernel (metres).
 const ROBUST_C0_M: f64 = 0.03;
@@ -715,6 +721,32 @@ pub fn canonical_frame(
             .fold((0.0, 0usize), |(s, n), x| (s + x.p.z as f64, n + 1));
         s / n.max(1) as f64
     };
+    let front_band = {
+        let lm = &bust.landmarks;
+        let eye_y = 0.5 * (lm.left_eye.y + lm.right_eye.y) as f64;
+        let chin_y = lm
+            .chin
+            .map_or(eye_y - 1.2 * lm.ipd() as f64, |c| c.y as f64);
+        let below_top_m = (bust_top - eye_y + 0.01, bust_top - chin_y);
+        let half_width_m = 0.03;
+        let (front_z, nose_y) = bust_samples
+            .iter()
+            .filter(|s| {
+                let below = bust_top - s.p.y as f64;
+                below >= below_top_m.0
+                    && below <= below_top_m.1
+                    && (s.p.x as f64).abs() <= half_width_m
+            })
+            .map(|s| (s.p.z as f64, s.p.y as f64))
+            .fold((bust_head_z, eye_y), |a, b| if b.0 > a.0 { b } else { a });
+        FrontBand {
+            below_top_m,
+            half_width_m,
+            front_z,
+            nose_y,
+            head_z: bust_head_z,
+        }
+    };
     let face_pts: Vec<Vec3> = bust
         .face_vertices()
         .iter()
@@ -748,7 +780,7 @@ pub fn canonical_frame(
         let b = l.cross(a);
         let others = [a, b];
         let ups = [others[0], -others[0], others[1], -others[1]];
-        let hyps: Vec<(Vec3, Vec3, f64, usize)> = ups
+        let hyps: Vec<(Vec3, Vec3, f64, usize, bool)> = ups
             .par_iter()
             .flat_map_iter(|&up| {
                 let depth_axis = if up.dot(others[0]).abs() > 0.5 {
@@ -808,7 +840,7 @@ pub fn canonical_frame(
                     .flat_map(move |(s, _, h0)| {
                         [depth_axis, -depth_axis]
                             .into_iter()
-                            .map(move |f| (up, f, s, h0))
+                            .flat_map(move |f| [false, true].map(|n| (up, f, s, h0, n)))
                     })
                     .collect::<Vec<_>>()
             })
@@ -817,8 +849,19 @@ pub fn canonical_frame(
         // 2: the best `REFINED` continue on all of them.
         let mut round1: Vec<Hypothesis> = hyps
             .par_iter()
-            .map(|&(up, facing, s, h0)| {
-                let start = start_pose(&pts, up, facing, l, offset, s, h0, bust_top, bust_head_z);
+            .map(|&(up, facing, s, h0, nose)| {
+                let start = start_pose(
+                    &pts,
+                    up,
+                    facing,
+                    l,
+                    offset,
+                    s,
+                    h0,
+                    bust_top,
+                    &front_band,
+                    nose,
+                );
                 let local = in_box(&samples, &start, bust);
                 refine(
                     up,
@@ -945,27 +988,75 @@ fn start_pose(
     s: f64,
     h0: usize,
     bust_top: f64,
-    bust_head_z: f64,
+    front: &FrontBand,
+    nose: bool,
 ) -> Similarity {
     let rot = rotation_to_bust(up, facing);
     let top = pts
         .iter()
         .map(|p| p.dot(up) as f64)
         .fold(f64::MIN, f64::max);
-    let crown = top - h0 as f64 * BIN_M / s;
-    let (zs, zn) = pts
+    let mut crown = top - h0 as f64 * BIN_M / s;
+    if nose {
+        // The crown put where the most frontal midline point of a wider band (±4 cm) goes onto
+        // the template's nose: the face's height, whatever the hair above it.
+        let nose_pt = pts
+            .iter()
+            .filter(|p| {
+                let below = (crown - p.dot(up) as f64) * s;
+                below >= front.below_top_m.0 - 0.04
+                    && below <= front.below_top_m.1 + 0.04
+                    && ((p.dot(lateral) as f64 - lateral_offset) * s).abs() <= front.half_width_m
+            })
+            .max_by(|a, b| a.dot(facing).total_cmp(&b.dot(facing)));
+        if let Some(q) = nose_pt {
+            crown = q.dot(up) as f64 + (bust_top - front.nose_y) / s;
+        }
+    }
+    // The most frontal point of the midline strip between the eyes and the chin: the nose (hair
+    // hangs behind or beside it, bangs above it).
+    let z_front = pts
         .iter()
         .filter(|p| {
-            let h = p.dot(up) as f64;
-            h <= crown && (crown - h) * s < 0.25
+            let below = (crown - p.dot(up) as f64) * s;
+            below >= front.below_top_m.0
+                && below <= front.below_top_m.1
+                && ((p.dot(lateral) as f64 - lateral_offset) * s).abs() <= front.half_width_m
         })
-        .fold((0.0, 0usize), |(a, n), p| (a + p.dot(facing) as f64, n + 1));
-    let z_centre = if zn > 0 { zs / zn as f64 } else { 0.0 };
+        .map(|p| p.dot(facing) as f64)
+        .fold(f64::NAN, f64::max);
+    let (z_in, z_target) = if z_front.is_finite() {
+        (z_front, front.front_z)
+    } else {
+        let (zs, zn) = pts
+            .iter()
+            .filter(|p| {
+                let h = p.dot(up) as f64;
+                h <= crown && (crown - h) * s < 0.25
+            })
+            .fold((0.0, 0usize), |(a, n), p| (a + p.dot(facing) as f64, n + 1));
+        (if zn > 0 { zs / zn as f64 } else { 0.0 }, front.head_z)
+    };
     // (lateral, up, facing) are orthonormal input axes: the point with those coordinates.
     let p_in =
-        lateral.as_dvec3() * lateral_offset + up.as_dvec3() * crown + facing.as_dvec3() * z_centre;
-    let target = DVec3::new(0.0, bust_top, bust_head_z);
+        lateral.as_dvec3() * lateral_offset + up.as_dvec3() * crown + facing.as_dvec3() * z_in;
+    let target = DVec3::new(0.0, bust_top, z_target);
     Similarity::new(s, rot, target - rot * p_in * s)
+}
+
+/// The template's midline strip between the eyes and the chin, where a start pose puts the
+/// mesh's most frontal point on the template's (the nose).
+struct FrontBand {
+    /// Depth range below the crown (metres).
+    below_top_m: (f64, f64),
+    /// Half-width of the strip about the symmetry plane (metres).
+    half_width_m: f64,
+    /// The template's most frontal z in the strip.
+    front_z: f64,
+    /// The height of that point.
+    nose_y: f64,
+    /// The template's head depth centre (fallback when the mesh has no sample in the strip).
+    head_z: f64,
 }
 
 /// `n` samples of the kept faces whose centroid `start` maps into the template's box (5 cm

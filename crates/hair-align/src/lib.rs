@@ -489,10 +489,25 @@ pub struct OmegaCleanup {
     pub non_hair_nodes: usize,
     /// Their volume (cubic metres).
     pub non_hair_m3: f64,
-    /// Connected pieces of Ω that touch no part of the scalp patch, removed.
+    /// Grid nodes of `full \ bust` below the bust inside its torso prism (the bust's bottom
+    /// section continued down: the torso of a half or full body, which hair lying on the back
+    /// would otherwise claim), removed.
+    #[serde(default)]
+    pub torso_nodes: usize,
+    /// Their volume (cubic metres).
+    #[serde(default)]
+    pub torso_m3: f64,
+    /// Connected pieces of Ω that touch no part of the scalp patch and come within the scalp
+    /// prior's `bridge_m` of no kept piece, removed.
     pub dropped_pieces: usize,
     /// Their volume (cubic metres).
     pub dropped_m3: f64,
+    /// Pieces kept across a bridge (fragments of locks that touch no scalp).
+    #[serde(default)]
+    pub bridged_pieces: usize,
+    /// Their volume (cubic metres).
+    #[serde(default)]
+    pub bridged_m3: f64,
 }
 
 /// What [`hair_volume_from_full`] produced.
@@ -647,6 +662,8 @@ pub fn hair_volume_from_full(
         bounds,
         &labels,
         &opts.subtract,
+        opts.scalp_prior.bridge_m,
+        &prior::TorsoPrism::of(bust),
     )?;
     let hair: Vec<bool> = remap.iter().map(|&w| aligned_hair[w as usize]).collect();
     let share = hair.iter().filter(|h| **h).count() as f64 / hair.len().max(1) as f64;
@@ -709,9 +726,69 @@ impl HairLabels {
     }
 }
 
+/// Per piece of Ω (`piece` per grid node, `pieces` (touches the scalp, nodes)): kept when it
+/// touches the scalp or, repeatedly, has a node within `bridge_m` plus two voxels of a kept
+/// piece's node.
+fn bridge_pieces(
+    grid: &Grid3,
+    piece: &[u32],
+    pieces: &[(bool, usize)],
+    bridge_m: f32,
+    voxel: f32,
+) -> Vec<bool> {
+    let mut kept: Vec<bool> = pieces.iter().map(|p| p.0).collect();
+    if bridge_m.is_nan() || bridge_m <= 0.0 || kept.iter().all(|k| *k) {
+        return kept;
+    }
+    // Inside nodes sit up to a voxel inside each of the two surfaces the bridge spans.
+    let r = (bridge_m / voxel + 2.0).floor() as i64;
+    let r2 = r * r;
+    let [nx, ny, nz] = grid.dims.map(|d| d as i64);
+    let mut nodes: Vec<Vec<usize>> = vec![Vec::new(); pieces.len()];
+    for (n, &p) in piece.iter().enumerate() {
+        if p != u32::MAX && !kept[p as usize] {
+            nodes[p as usize].push(n);
+        }
+    }
+    loop {
+        let reach: Vec<usize> = (0..pieces.len())
+            .into_par_iter()
+            .filter(|&k| {
+                !kept[k]
+                    && nodes[k].iter().any(|&n| {
+                        let [i, j, l] = grid.coords(n).map(|c| c as i64);
+                        (-r..=r).any(|di| {
+                            (-r..=r).any(|dj| {
+                                (-r..=r).any(|dl| {
+                                    let (a, b, c) = (i + di, j + dj, l + dl);
+                                    di * di + dj * dj + dl * dl <= r2
+                                        && (0..nx).contains(&a)
+                                        && (0..ny).contains(&b)
+                                        && (0..nz).contains(&c)
+                                        && {
+                                            let m = grid.index(a as usize, b as usize, c as usize);
+                                            piece[m] != u32::MAX && kept[piece[m] as usize]
+                                        }
+                                })
+                            })
+                        })
+                    })
+            })
+            .collect();
+        if reach.is_empty() {
+            return kept;
+        }
+        for k in reach {
+            kept[k] = true;
+        }
+    }
+}
+
 /// [`subtract_bust_within`], then the clean-up: nodes nearer to a non-hair input vertex than
-/// to every hair vertex by more than a voxel leave Ω, and so do the connected pieces of Ω (6-connected inside nodes) that come within
-/// the scalp tolerance of no scalp-patch point.
+/// to every hair vertex by more than a voxel leave Ω, and so do the connected pieces of Ω
+/// (6-connected inside nodes) that come within the scalp tolerance of no scalp-patch point,
+/// and the nodes inside the torso prism below the bust ([`prior::TorsoPrism`]),
+/// unless they come within `bridge_m` of a kept piece (repeatedly; the scalp prior's bridges).
 fn subtract_labelled(
     full: &TriMesh,
     bust: &MeshQuery,
@@ -719,6 +796,8 @@ fn subtract_labelled(
     bounds: (Vec3, Vec3),
     labels: &HairLabels,
     opts: &SubtractOptions,
+    bridge_m: f32,
+    torso: &prior::TorsoPrism,
 ) -> Result<(HairVolume, OmegaCleanup), AlignError> {
     let (flo, fhi) = full.bounding_box();
     let (lo, hi) = (flo.max(bounds.0), fhi.min(bounds.1));
@@ -755,9 +834,26 @@ fn subtract_labelled(
     for &n in &non_hair {
         values[n] = cut;
     }
+    // Nodes inside the torso below the bust.
+    let in_torso: Vec<usize> = values
+        .par_iter()
+        .enumerate()
+        .filter(|(n, v)| {
+            **v < 0.0 && {
+                let [i, j, k] = grid.coords(*n);
+                torso.contains(grid.position(i, j, k))
+            }
+        })
+        .map(|(n, _)| n)
+        .collect();
+    for &n in &in_torso {
+        values[n] = cut;
+    }
     let mut cleanup = OmegaCleanup {
         non_hair_nodes: non_hair.len(),
         non_hair_m3: non_hair.len() as f64 * node_m3,
+        torso_nodes: in_torso.len(),
+        torso_m3: in_torso.len() as f64 * node_m3,
         ..OmegaCleanup::default()
     };
     // Pieces of inside nodes; a piece is kept when one of its nodes lies within the scalp
@@ -811,15 +907,19 @@ fn subtract_labelled(
         }
         pieces.push((touches, count));
     }
+    let kept = bridge_pieces(&grid, &piece, &pieces, bridge_m, opts.voxel);
     for (n, v) in values.iter_mut().enumerate() {
-        if piece[n] != u32::MAX && !pieces[piece[n] as usize].0 {
+        if piece[n] != u32::MAX && !kept[piece[n] as usize] {
             *v = cut;
         }
     }
-    for (touches, count) in &pieces {
-        if !touches {
+    for ((touches, count), k) in pieces.iter().zip(&kept) {
+        if !k {
             cleanup.dropped_pieces += 1;
             cleanup.dropped_m3 += *count as f64 * node_m3;
+        } else if !touches {
+            cleanup.bridged_pieces += 1;
+            cleanup.bridged_m3 += *count as f64 * node_m3;
         }
     }
     if !pieces.is_empty() && pieces.iter().all(|(t, _)| !t) {

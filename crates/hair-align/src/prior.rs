@@ -23,9 +23,17 @@
 //! 4. **Seeds**: unblocked hair-coloured vertices whose closest bust point is in the scalp
 //!    zone within `seed_distance_m`.
 //! 5. **Growth**: a flood over mesh edges between unblocked hair-coloured vertices from the
-//!    seeds. The reached vertices are the hair; the other hair-coloured vertices are excluded
-//!    and counted by reason (blocked as beard, blocked as torso/shirt, not connected to the
-//!    scalp: eyebrows, floaters, background blobs).
+//!    seeds.
+//! 6. **Bridges**: the other pieces of unblocked hair-coloured surface (connected over such
+//!    edges) join the hair when one of their vertices above the bust's bottom lies within
+//!    `bridge_m` of a hair vertex, repeatedly (a piece that joined brings the next in reach).
+//!    Image-to-3D meshes break thin locks (ringlets, strands beside the face) into floating
+//!    fragments, and a lock rooted beside the face reaches the cap only across the skin it
+//!    grows from; eyebrows, floaters and background blobs lie farther from the hair.
+//!
+//! The reached vertices are the hair; the other hair-coloured vertices are excluded and
+//! counted by reason (blocked as beard, blocked as torso/shirt, blocked on the skin, not
+//! connected to the scalp: eyebrows, floaters, background blobs).
 
 use glam::Vec3;
 use hair_mesh::{MeshQuery, TriMesh};
@@ -43,6 +51,9 @@ pub const DEFAULT_BEARD_HUG_M: f32 = 0.02;
 pub const DEFAULT_TORSO_HUG_M: f32 = 0.007;
 /// Default thickness below which hair-coloured surface on non-scalp skin is skin (metres).
 pub const DEFAULT_SKIN_HUG_M: f32 = 0.004;
+/// Default distance across which a separate piece of hair-coloured surface joins the hair
+/// (metres, bust frame).
+pub const DEFAULT_BRIDGE_M: f32 = 0.01;
 /// Inset of the bust's sides (its lateral bounding planes) beyond which, below the neck, the
 /// surface is an arm or a sleeve (metres).
 const SIDE_MARGIN_M: f32 = 0.005;
@@ -74,6 +85,12 @@ pub struct ScalpPriorOptions {
     /// # Units
     /// Metres (bust frame).
     pub skin_hug_m: f32,
+    /// Distance across which a separate piece of hair-coloured surface joins the hair
+    /// ([`DEFAULT_BRIDGE_M`]; 0 joins nothing).
+    ///
+    /// # Units
+    /// Metres (bust frame).
+    pub bridge_m: f32,
 }
 
 impl Default for ScalpPriorOptions {
@@ -83,6 +100,7 @@ impl Default for ScalpPriorOptions {
             beard_hug_m: DEFAULT_BEARD_HUG_M,
             torso_hug_m: DEFAULT_TORSO_HUG_M,
             skin_hug_m: DEFAULT_SKIN_HUG_M,
+            bridge_m: DEFAULT_BRIDGE_M,
         }
     }
 }
@@ -105,6 +123,9 @@ pub struct ScalpPriorReport {
     pub skin: usize,
     /// Excluded: not connected to the scalp (eyebrows, floaters, background).
     pub unconnected: usize,
+    /// Of the hair, the vertices of pieces that joined across a bridge.
+    #[serde(default)]
+    pub bridged: usize,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -235,6 +256,7 @@ pub fn scalp_prior(
             }
         }
     }
+    report.bridged = bridge(p, &adj, &open, &mut hair, prism_top, opts.bridge_m);
     for i in 0..nv {
         if !coloured[i] || hair[i] {
             continue;
@@ -248,6 +270,156 @@ pub fn scalp_prior(
     }
     report.hair = hair.iter().filter(|h| **h).count();
     Ok((hair, report))
+}
+
+/// Step 6 of the module docs: joins the pieces of `open` vertices not yet in `hair` that come
+/// within `bridge_m` of it (from a vertex at or above `min_y`), until none does; returns the
+/// number of vertices joined.
+fn bridge(
+    p: &[Vec3],
+    adj: &hair_mesh::topology::VertexNeighbors,
+    open: &[bool],
+    hair: &mut [bool],
+    min_y: f32,
+    bridge_m: f32,
+) -> usize {
+    if bridge_m.is_nan() || bridge_m <= 0.0 {
+        return 0;
+    }
+    // Pieces of open, not-yet-hair vertices.
+    let nv = p.len();
+    let mut piece = vec![u32::MAX; nv];
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    let mut stack: Vec<u32> = Vec::new();
+    for s in 0..nv {
+        if !open[s] || hair[s] || piece[s] != u32::MAX {
+            continue;
+        }
+        let id = members.len() as u32;
+        let mut m = Vec::new();
+        piece[s] = id;
+        stack.push(s as u32);
+        while let Some(i) = stack.pop() {
+            m.push(i);
+            for &j in adj.row(i as usize) {
+                if open[j as usize] && !hair[j as usize] && piece[j as usize] == u32::MAX {
+                    piece[j as usize] = id;
+                    stack.push(j);
+                }
+            }
+        }
+        members.push(m);
+    }
+    if members.is_empty() {
+        return 0;
+    }
+    let mut joined = vec![false; members.len()];
+    let mut total = 0usize;
+    let mut front: Vec<Vec3> = (0..nv).filter(|&i| hair[i]).map(|i| p[i]).collect();
+    while !front.is_empty() {
+        let pts: Vec<[f32; 3]> = front.iter().map(|v| v.to_array()).collect();
+        let Ok(q) = kiddo::ImmutableKdTree::<f32, 3>::new_from_slice(&pts) else {
+            break;
+        };
+        let r2 = bridge_m * bridge_m;
+        let newly: Vec<usize> = members
+            .par_iter()
+            .enumerate()
+            .filter(|(k, m)| {
+                !joined[*k]
+                    && m.iter().any(|&i| {
+                        let v = p[i as usize];
+                        v.y >= min_y
+                            && q.query(&v.to_array())
+                                .nearest_one::<kiddo::SquaredEuclidean<f32>>()
+                                .execute()
+                                .distance
+                                <= r2
+                    })
+            })
+            .map(|(k, _)| k)
+            .collect();
+        front.clear();
+        for k in newly {
+            joined[k] = true;
+            for &i in &members[k] {
+                hair[i as usize] = true;
+                front.push(p[i as usize]);
+            }
+            total += members[k].len();
+        }
+    }
+    total
+}
+
+/// The torso below the bust, as [`scalp_prior`] and the clean-up of Ω model it: a vertical
+/// prism over the convex hull (x, z) of the bust's vertices in its bottom 2 cm, from 2 cm
+/// above the bust's bottom down.
+#[derive(Clone, Debug)]
+pub(crate) struct TorsoPrism {
+    top_y: f32,
+    /// Counter-clockwise hull in (x, z).
+    hull: Vec<[f32; 2]>,
+}
+
+impl TorsoPrism {
+    pub(crate) fn of(bust: &BustRef) -> TorsoPrism {
+        let top_y = bust.mesh.bounding_box().0.y + 0.02;
+        let pts: Vec<[f32; 2]> = bust
+            .mesh
+            .positions()
+            .iter()
+            .filter(|p| p.y < top_y)
+            .map(|p| [p.x, p.z])
+            .collect();
+        TorsoPrism {
+            top_y,
+            hull: convex_hull(pts),
+        }
+    }
+
+    /// Whether `p` lies inside the prism.
+    pub(crate) fn contains(&self, p: Vec3) -> bool {
+        p.y < self.top_y
+            && self.hull.len() >= 3
+            && (0..self.hull.len()).all(|k| {
+                let a = self.hull[k];
+                let b = self.hull[(k + 1) % self.hull.len()];
+                (b[0] - a[0]) * (p.z - a[1]) - (b[1] - a[1]) * (p.x - a[0]) >= 0.0
+            })
+    }
+}
+
+/// Counter-clockwise convex hull (Andrew's monotone chain; a few hundred points, no crate
+/// needed).
+fn convex_hull(mut pts: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let cross = |o: [f32; 2], a: [f32; 2], b: [f32; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f32; 2]> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &[f32; 2]>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// Whether `p` (bust frame) lies below the bust's bottom band, where [`scalp_prior`] extends

@@ -358,3 +358,85 @@ fn a_bald_head_with_a_beard_and_brows_is_no_hair() {
     assert!(matches!(e, AlignError::NoHair { .. }), "{e}");
     assert!(e.to_string().contains("bald"), "{e}");
 }
+
+/// `mesh` with `balls` (centre, radius) appended, coloured: the mesh's own vertices by `truth`,
+/// the balls' as hair.
+fn with_hair_balls(mesh: &TriMesh, hair: &[bool], balls: &[(Vec3, f32)]) -> TriMesh {
+    let mut parts = vec![mesh.clone()];
+    for &(c, r) in balls {
+        let (p, t, _) = hair_mesh::primitives::icosphere(r, 3).into_parts();
+        let p = p.iter().map(|v| *v + c).collect();
+        parts.push(TriMesh::new(p, t, Validation::Clean).expect("ball").0);
+    }
+    let n = mesh.vertex_count();
+    let m = concat(&parts);
+    let cols = (0..m.vertex_count())
+        .map(|i| if i >= n || hair[i] { HAIR } else { SKIN })
+        .collect();
+    TriMesh::with_attributes(
+        m.positions().to_vec(),
+        m.triangles().to_vec(),
+        VertexAttributes {
+            colors: Some(cols),
+            ..Default::default()
+        },
+        Validation::Clean,
+    )
+    .expect("mesh")
+    .0
+}
+
+/// A fragment of hair floating 5 mm off the hair (a lock an image-to-3D model broke off) joins
+/// the hair and Ω across the bridge; one 4 cm off does not; with `bridge_m = 0` neither does.
+#[test]
+fn hair_fragments_join_across_the_bridge() {
+    let bust = bust();
+    let full = fixture_full("bob");
+    let hair = truth(&full);
+    let p = full.positions();
+    let side = |sign: f32| {
+        (0..p.len())
+            .filter(|&i| hair[i])
+            .max_by(|&a, &b| (sign * p[a].x).total_cmp(&(sign * p[b].x)))
+            .map(|i| p[i])
+            .expect("hair")
+    };
+    let r = 0.015;
+    let near = side(1.0) + Vec3::X * (r + 0.005);
+    let far = side(-1.0) - Vec3::X * (r + 0.04);
+    let m = with_hair_balls(&full, &hair, &[(near, r), (far, r)]);
+    let n = full.vertex_count();
+    let ball = m.vertex_count() - n;
+    let nb = ball / 2;
+    let hair_in = |h: &[bool], range: std::ops::Range<usize>| range.filter(|&i| h[i]).count();
+
+    let out = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect("stage");
+    eprintln!("prior {:?}, cleanup {:?}", out.prior, out.cleanup);
+    assert_eq!(
+        hair_in(&out.region.hair, n..n + nb),
+        nb,
+        "the near fragment is hair"
+    );
+    assert_eq!(
+        hair_in(&out.region.hair, n + nb..n + ball),
+        0,
+        "the far ball is not"
+    );
+    assert!(out.prior.bridged >= nb, "{:?}", out.prior);
+    assert!(out.cleanup.bridged_pieces >= 1, "{:?}", out.cleanup);
+    assert!(out.prior.unconnected >= nb, "{:?}", out.prior);
+
+    let mut o = opts();
+    o.scalp_prior.bridge_m = 0.0;
+    let off = hair_volume_from_full(&m, &bust, LandmarkInput::None, &o).expect("stage");
+    assert_eq!(hair_in(&off.region.hair, n..n + ball), 0);
+    assert_eq!(off.prior.bridged, 0);
+    assert_eq!(off.cleanup.bridged_pieces, 0);
+    // The fragment's volume (a 1.5 cm ball, 14 cm³) is what the bridge adds to Ω.
+    let added = out.volume.volume_m3 - off.volume.volume_m3;
+    let ball_m3 = 4.0 / 3.0 * std::f64::consts::PI * (r as f64).powi(3);
+    assert!(
+        (added - ball_m3).abs() < 0.35 * ball_m3,
+        "added {added:.2e} m³, ball {ball_m3:.2e} m³"
+    );
+}
