@@ -83,8 +83,8 @@ pub const DEFAULT_SCALE_BAND_RATIO: f64 = 1.3;
 pub const DEFAULT_ICP_ITERATIONS: usize = 12;
 /// Default width of the face score's kernel (metres).
 pub const DEFAULT_FACE_SIGMA_M: f32 = 0.003;
-/// Default smallest face score of a head (right frames of the LRM-like cases score 0.62–0.90,
-/// the best wrong frame of a head at most 0.52, a chair 0.39).
+/// Default smallest face score of a head (right frames of the LRM-like cases score 0.62–0.96,
+/// the best wrong frame of a head at most 0.51, a chair 0.39).
 pub const DEFAULT_MIN_FACE_SCORE: f32 = 0.45;
 /// Default crop margin below the template's bottom (metres).
 pub const DEFAULT_CROP_MARGIN_M: f32 = 0.04;

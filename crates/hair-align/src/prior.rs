@@ -12,7 +12,8 @@
 //!    front of the neck), *torso* (`c.y < k.y − 0.06 m`), else *skin*.
 //! 2. Each mesh vertex finds its closest bust point (zone of that face, distance `d`); below
 //!    the bust's bottom (+2 cm) the bust is extended as a vertical prism: the zone is *torso*
-//!    and `d` the horizontal distance to the bust's surface samples in its bottom 2 cm. Below
+//!    and `d` the horizontal distance to the bust's surface samples in its bottom 2 cm, or 0
+//!    inside the convex hull of those samples (a waist, hips, legs). Below
 //!    the neck (`k.y − 0.06 m`) and beyond the bust's sides (its lateral bounds, 5 mm in), where
 //!    a bust template has cut off the shoulders and arms, the zone is *torso* with `d = 0`.
 //! 3. **Blocked**: hair-coloured vertices lying on the skin in the beard zone (`d <
@@ -30,6 +31,11 @@
 //!    Image-to-3D meshes break thin locks (ringlets, strands beside the face) into floating
 //!    fragments, and a lock rooted beside the face reaches the cap only across the skin it
 //!    grows from; eyebrows, floaters and background blobs lie farther from the hair.
+//!
+//! 7. **Holes**: a piece of other vertices (connected over mesh edges; every edge leaving it
+//!    ends on hair, and one does) with at most `hole_area_m2` of surface is hair: painted
+//!    highlights and streaks that the 2-means put with the skin, a parting's strip of scalp.
+//!    The face, the ears and the neck are larger or touch other skin.
 //!
 //! The reached vertices are the hair; the other hair-coloured vertices are excluded and
 //! counted by reason (blocked as beard, blocked as torso/shirt, blocked on the skin, not
@@ -54,6 +60,8 @@ pub const DEFAULT_SKIN_HUG_M: f32 = 0.004;
 /// Default distance across which a separate piece of hair-coloured surface joins the hair
 /// (metres, bust frame).
 pub const DEFAULT_BRIDGE_M: f32 = 0.01;
+/// Default largest surface of a hole in the hair that becomes hair (square metres: 4 cm²).
+pub const DEFAULT_HOLE_AREA_M2: f32 = 4e-4;
 /// Inset of the bust's sides (its lateral bounding planes) beyond which, below the neck, the
 /// surface is an arm or a sleeve (metres).
 const SIDE_MARGIN_M: f32 = 0.005;
@@ -91,6 +99,12 @@ pub struct ScalpPriorOptions {
     /// # Units
     /// Metres (bust frame).
     pub bridge_m: f32,
+    /// Largest surface of a hole in the hair that becomes hair ([`DEFAULT_HOLE_AREA_M2`]; 0
+    /// fills nothing).
+    ///
+    /// # Units
+    /// Square metres (bust frame).
+    pub hole_area_m2: f32,
 }
 
 impl Default for ScalpPriorOptions {
@@ -101,6 +115,7 @@ impl Default for ScalpPriorOptions {
             torso_hug_m: DEFAULT_TORSO_HUG_M,
             skin_hug_m: DEFAULT_SKIN_HUG_M,
             bridge_m: DEFAULT_BRIDGE_M,
+            hole_area_m2: DEFAULT_HOLE_AREA_M2,
         }
     }
 }
@@ -126,6 +141,9 @@ pub struct ScalpPriorReport {
     /// Of the hair, the vertices of pieces that joined across a bridge.
     #[serde(default)]
     pub bridged: usize,
+    /// Of the hair, the vertices of holes filled (not hair-coloured).
+    #[serde(default)]
+    pub filled: usize,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -180,6 +198,7 @@ pub fn scalp_prior(
         });
     }
     let zones = bust_zones(bust);
+    let torso = TorsoPrism::of(bust);
     let prism_top = bust.mesh.bounding_box().0.y + 0.02;
     // The bust's bottom band, for the prism extension (x, z only).
     let band: Vec<[f32; 2]> = bust
@@ -211,6 +230,9 @@ pub fn scalp_prior(
             }
             let v = p[i];
             if v.y < neck_y && (v.x < side_lo || v.x > side_hi) {
+                return Some((Zone::Torso, 0.0));
+            }
+            if torso.contains(v) {
                 return Some((Zone::Torso, 0.0));
             }
             if v.y < prism_top && !band.is_empty() {
@@ -257,6 +279,7 @@ pub fn scalp_prior(
         }
     }
     report.bridged = bridge(p, &adj, &open, &mut hair, prism_top, opts.bridge_m);
+    report.filled = fill_holes(aligned, &adj, &mut hair, opts.hole_area_m2);
     for i in 0..nv {
         if !coloured[i] || hair[i] {
             continue;
@@ -270,6 +293,64 @@ pub fn scalp_prior(
     }
     report.hair = hair.iter().filter(|h| **h).count();
     Ok((hair, report))
+}
+
+/// Step 7 of the module docs: pieces of non-`hair` vertices next to hair with at most
+/// `max_area` of surface (a third of each incident face per vertex), become
+/// hair; returns the number of vertices filled.
+fn fill_holes(
+    mesh: &TriMesh,
+    adj: &hair_mesh::topology::VertexNeighbors,
+    hair: &mut [bool],
+    max_area: f32,
+) -> usize {
+    if max_area.is_nan() || max_area <= 0.0 {
+        return 0;
+    }
+    let nv = mesh.vertex_count();
+    let mut area = vec![0f32; nv];
+    for (f, t) in mesh.triangles().iter().enumerate() {
+        let [a, b, c] = mesh.face_positions(f);
+        let third = (b - a).cross(c - a).length() / 6.0;
+        for &i in t {
+            area[i as usize] += third;
+        }
+    }
+    let mut seen = vec![false; nv];
+    let mut stack: Vec<u32> = Vec::new();
+    let mut piece: Vec<u32> = Vec::new();
+    let mut filled = 0usize;
+    for s in 0..nv {
+        if hair[s] || seen[s] {
+            continue;
+        }
+        piece.clear();
+        // Every edge leaving the piece ends on hair by construction; it must have one (a
+        // separate mesh piece is not a hole).
+        let (mut sum, mut touches) = (0f32, false);
+        seen[s] = true;
+        stack.push(s as u32);
+        while let Some(i) = stack.pop() {
+            piece.push(i);
+            sum += area[i as usize];
+            for &j in adj.row(i as usize) {
+                let j = j as usize;
+                if hair[j] {
+                    touches = true;
+                } else if !seen[j] {
+                    seen[j] = true;
+                    stack.push(j as u32);
+                }
+            }
+        }
+        if touches && sum <= max_area {
+            for &i in &piece {
+                hair[i as usize] = true;
+            }
+            filled += piece.len();
+        }
+    }
+    filled
 }
 
 /// Step 6 of the module docs: joins the pieces of `open` vertices not yet in `hair` that come

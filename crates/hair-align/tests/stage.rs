@@ -359,8 +359,8 @@ fn a_bald_head_with_a_beard_and_brows_is_no_hair() {
     assert!(e.to_string().contains("bald"), "{e}");
 }
 
-/// `mesh` with `balls` (centre, radius) appended, coloured: the mesh's own vertices by `truth`,
-/// the balls' as hair.
+/// `mesh` with `balls` (centre, radius) appended, coloured: the mesh's own vertices hair where
+/// `hair`, the balls' hair.
 fn with_hair_balls(mesh: &TriMesh, hair: &[bool], balls: &[(Vec3, f32)]) -> TriMesh {
     let mut parts = vec![mesh.clone()];
     for &(c, r) in balls {
@@ -386,17 +386,34 @@ fn with_hair_balls(mesh: &TriMesh, hair: &[bool], balls: &[(Vec3, f32)]) -> TriM
     .0
 }
 
-/// A fragment of hair floating 5 mm off the hair (a lock an image-to-3D model broke off) joins
-/// the hair and Ω across the bridge; one 4 cm off does not; with `bridge_m = 0` neither does.
+/// Two repairs of the scalp prior on one mesh. A fragment of hair floating 5 mm off the hair
+/// (a lock an image-to-3D model broke off) joins the hair and Ω across the bridge, a ball 4 cm
+/// off does not. A highlight painted in the hair (a 1.2 cm patch of skin colour on the crown)
+/// is a hole the hair fills, the face (far larger) is not. With `bridge_m = 0` and
+/// `hole_area_m2 = 0` neither repair happens.
 #[test]
-fn hair_fragments_join_across_the_bridge() {
+fn hair_fragments_join_and_small_holes_fill() {
     let bust = bust();
     let full = fixture_full("bob");
-    let hair = truth(&full);
     let p = full.positions();
-    let side = |sign: f32| {
+    let top = {
+        let hair = truth(&full);
         (0..p.len())
             .filter(|&i| hair[i])
+            .max_by(|&a, &b| p[a].y.total_cmp(&p[b].y))
+            .map(|i| p[i])
+            .expect("hair")
+    };
+    let spot = |v: Vec3| (v - top).length() < 0.012;
+    let truth_hair = truth(&full);
+    let painted: Vec<bool> = (0..p.len()).map(|i| truth_hair[i] && !spot(p[i])).collect();
+    let spot_idx: Vec<usize> = (0..p.len())
+        .filter(|&i| truth_hair[i] && !painted[i])
+        .collect();
+    assert!(spot_idx.len() >= 5, "{} spot vertices", spot_idx.len());
+    let side = |sign: f32| {
+        (0..p.len())
+            .filter(|&i| truth_hair[i])
             .max_by(|&a, &b| (sign * p[a].x).total_cmp(&(sign * p[b].x)))
             .map(|i| p[i])
             .expect("hair")
@@ -404,10 +421,9 @@ fn hair_fragments_join_across_the_bridge() {
     let r = 0.015;
     let near = side(1.0) + Vec3::X * (r + 0.005);
     let far = side(-1.0) - Vec3::X * (r + 0.04);
-    let m = with_hair_balls(&full, &hair, &[(near, r), (far, r)]);
+    let m = with_hair_balls(&full, &painted, &[(near, r), (far, r)]);
     let n = full.vertex_count();
-    let ball = m.vertex_count() - n;
-    let nb = ball / 2;
+    let nb = (m.vertex_count() - n) / 2;
     let hair_in = |h: &[bool], range: std::ops::Range<usize>| range.filter(|&i| h[i]).count();
 
     let out = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect("stage");
@@ -418,21 +434,34 @@ fn hair_fragments_join_across_the_bridge() {
         "the near fragment is hair"
     );
     assert_eq!(
-        hair_in(&out.region.hair, n + nb..n + ball),
+        hair_in(&out.region.hair, n + nb..n + 2 * nb),
         0,
         "the far ball is not"
     );
     assert!(out.prior.bridged >= nb, "{:?}", out.prior);
-    assert!(out.cleanup.bridged_pieces >= 1, "{:?}", out.cleanup);
     assert!(out.prior.unconnected >= nb, "{:?}", out.prior);
+    assert!(out.cleanup.bridged_pieces >= 1, "{:?}", out.cleanup);
+    assert!(
+        spot_idx.iter().all(|&i| out.region.hair[i]),
+        "{:?}",
+        out.prior
+    );
+    assert!(out.prior.filled >= spot_idx.len(), "{:?}", out.prior);
+    let skin_hair = (0..n)
+        .filter(|&i| !truth_hair[i] && out.region.hair[i])
+        .count();
+    assert!(skin_hair * 100 < n, "{skin_hair} skin vertices became hair");
 
     let mut o = opts();
     o.scalp_prior.bridge_m = 0.0;
+    o.scalp_prior.hole_area_m2 = 0.0;
     let off = hair_volume_from_full(&m, &bust, LandmarkInput::None, &o).expect("stage");
-    assert_eq!(hair_in(&off.region.hair, n..n + ball), 0);
-    assert_eq!(off.prior.bridged, 0);
+    assert_eq!(hair_in(&off.region.hair, n..n + 2 * nb), 0);
+    assert!(spot_idx.iter().all(|&i| !off.region.hair[i]));
+    assert_eq!((off.prior.bridged, off.prior.filled), (0, 0));
     assert_eq!(off.cleanup.bridged_pieces, 0);
-    // The fragment's volume (a 1.5 cm ball, 14 cm³) is what the bridge adds to Ω.
+    // What the two repairs add to Ω is about the fragment's volume (a 1.5 cm ball, 14 cm³; the
+    // spot's few nodes are within the tolerance).
     let added = out.volume.volume_m3 - off.volume.volume_m3;
     let ball_m3 = 4.0 / 3.0 * std::f64::consts::PI * (r as f64).powi(3);
     assert!(
