@@ -657,13 +657,11 @@ pub fn hair_volume_from_full(
     let labels = HairLabels::new(aligned.positions(), &aligned_hair);
     let (volume, cleanup) = subtract_labelled(
         &thin,
-        bust.query(),
-        &bust.scalp_patch,
+        bust,
         bounds,
         &labels,
         &opts.subtract,
         opts.scalp_prior.bridge_m,
-        &prior::TorsoPrism::of(bust),
     )?;
     let hair: Vec<bool> = remap.iter().map(|&w| aligned_hair[w as usize]).collect();
     let share = hair.iter().filter(|h| **h).count() as f64 / hair.len().max(1) as f64;
@@ -723,6 +721,54 @@ impl HairLabels {
     /// (metres): the hairline keeps a band of that width.
     fn is_other(&self, p: Vec3, band: f32) -> bool {
         Self::distance(&self.other, p) + band < Self::distance(&self.hair, p)
+    }
+
+    /// The inside nodes (`values < 0`) of `grid` that are [`Self::is_other`] with a band of one
+    /// `voxel`, ascending. Exact, with two queries per 2×2×2 block of nodes instead of two per
+    /// node: the distances at the block's centre bound those at its nodes (within `√3/2` of a
+    /// voxel, the triangle inequality), so only blocks near the hairline query their nodes.
+    fn other_nodes(&self, grid: &Grid3, values: &[f32], voxel: f32) -> Vec<usize> {
+        let [nx, ny, nz] = grid.dims;
+        let (bx, by, bz) = (nx.div_ceil(2), ny.div_ceil(2), nz.div_ceil(2));
+        // Slightly more than √3/2 voxel, for the rounding of positions.
+        let delta = 0.8661 * voxel + 1e-6;
+        let mut out: Vec<usize> = (0..bx * by * bz)
+            .into_par_iter()
+            .flat_map_iter(|b| {
+                let (bi, bj, bk) = (b % bx, (b / bx) % by, b / (bx * by));
+                let nodes: Vec<usize> = (0..8)
+                    .filter_map(|c| {
+                        let (i, j, k) =
+                            (2 * bi + (c & 1), 2 * bj + ((c >> 1) & 1), 2 * bk + (c >> 2));
+                        (i < nx && j < ny && k < nz).then(|| grid.index(i, j, k))
+                    })
+                    .filter(|&n| values[n] < 0.0)
+                    .collect();
+                if nodes.is_empty() {
+                    return Vec::new();
+                }
+                let centre = grid.position(2 * bi, 2 * bj, 2 * bk) + Vec3::splat(0.5 * voxel);
+                let (d_o, d_h) = (
+                    Self::distance(&self.other, centre),
+                    Self::distance(&self.hair, centre),
+                );
+                if d_o + delta + voxel < d_h - delta {
+                    nodes
+                } else if d_o - delta + voxel >= d_h + delta {
+                    Vec::new()
+                } else {
+                    nodes
+                        .into_iter()
+                        .filter(|&n| {
+                            let [i, j, k] = grid.coords(n);
+                            self.is_other(grid.position(i, j, k), voxel)
+                        })
+                        .collect()
+                }
+            })
+            .collect();
+        out.sort_unstable();
+        out
     }
 }
 
@@ -791,14 +837,14 @@ fn bridge_pieces(
 /// unless they come within `bridge_m` of a kept piece (repeatedly; the scalp prior's bridges).
 fn subtract_labelled(
     full: &TriMesh,
-    bust: &MeshQuery,
-    scalp_patch: &TriMesh,
+    bust_ref: &BustRef,
     bounds: (Vec3, Vec3),
     labels: &HairLabels,
     opts: &SubtractOptions,
     bridge_m: f32,
-    torso: &prior::TorsoPrism,
 ) -> Result<(HairVolume, OmegaCleanup), AlignError> {
+    let (bust, scalp_patch) = (bust_ref.query(), &bust_ref.scalp_patch);
+    let torso = prior::TorsoPrism::of(bust_ref);
     let (flo, fhi) = full.bounding_box();
     let (lo, hi) = (flo.max(bounds.0), fhi.min(bounds.1));
     if !(lo.cmple(hi).all() && lo.is_finite() && hi.is_finite()) {
@@ -820,17 +866,7 @@ fn subtract_labelled(
     let cut = 0.5 * opts.voxel;
     let node_m3 = (opts.voxel as f64).powi(3);
     // Nodes inside Ω whose nearest input surface is not hair.
-    let non_hair: Vec<usize> = values
-        .par_iter()
-        .enumerate()
-        .filter(|(n, v)| {
-            **v < 0.0 && {
-                let [i, j, k] = grid.coords(*n);
-                labels.is_other(grid.position(i, j, k), opts.voxel)
-            }
-        })
-        .map(|(n, _)| n)
-        .collect();
+    let non_hair = labels.other_nodes(&grid, &values, opts.voxel);
     for &n in &non_hair {
         values[n] = cut;
     }
