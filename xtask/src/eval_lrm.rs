@@ -172,7 +172,7 @@ fn markdown(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# Benchmark: the first stage on LRM-like inputs\n\nWritten by `cargo xtask eval-lrm` (xtask/src/eval_lrm.rs); do not edit by hand. Cases: `cargo xtask lrm` (hair-synth `lrm`: the hm08 body with hair, eyebrows, beards, shirts, floaters and background slabs, fused into one soup or packed as nodes, coloured by texture or vertex colours, in 6 frame conventions, 4 units and 4 extents, tilted 5–15°). Machine: {}. Stage: `hairgen::pipeline::hair_volume` with the default configuration (3 mm subtraction voxels), release build.\n",
+        "# Benchmark: the first stage on LRM-like inputs\n\nWritten by `cargo xtask eval-lrm` (xtask/src/eval_lrm.rs); do not edit by hand. Cases: `cargo xtask lrm` (hair-synth `lrm`: the hm08 body with hair, eyebrows, beards, shirts, floaters and background slabs, fused into one soup or packed as nodes, coloured by texture or vertex colours, in 7 frame conventions, 4 units and 4 extents, tilted 5–15°). Machine: {}. Stage: `hairgen::pipeline::hair_volume` with the default configuration (3 mm subtraction voxels), release build.\n",
         crate::eval::machine()
     );
     let ok: Vec<&Row> = rows.iter().filter(|r| r.error.is_none()).collect();

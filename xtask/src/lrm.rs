@@ -150,6 +150,14 @@ pub fn matrix() -> Vec<(String, LrmSpec)> {
                 .with_tilt_deg(15.0)
                 .with_colour(ColourStorage::Texture),
         ),
+        (
+            "triposr",
+            LrmSpec::new(p("bob01"), Extent::Bust)
+                .with_frame(FrameConvention::Z_UP_FACE_PX)
+                .with_units(Units::UnitCube)
+                .with_tilt_deg(8.0)
+                .with_colour(ColourStorage::VertexColours),
+        ),
     ];
     for (name, spec) in extras {
         let spec = spec.with_seed(2000 + k as u64);

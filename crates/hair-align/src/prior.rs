@@ -199,15 +199,7 @@ pub fn scalp_prior(
     }
     let zones = bust_zones(bust);
     let torso = TorsoPrism::of(bust);
-    let prism_top = bust.mesh.bounding_box().0.y + 0.02;
-    // The bust's bottom band, for the prism extension (x, z only).
-    let band: Vec<[f32; 2]> = bust
-        .mesh
-        .positions()
-        .iter()
-        .filter(|p| p.y < prism_top)
-        .map(|p| [p.x, p.z])
-        .collect();
+    let (prism_top, band) = (torso.top_y, &torso.band);
     let q = bust.query();
     let p = aligned.positions();
     // Below the neck and beyond the bust's sides lie the shoulders and arms the template does
@@ -439,14 +431,16 @@ fn bridge(
 #[derive(Clone, Debug)]
 pub(crate) struct TorsoPrism {
     top_y: f32,
-    /// Counter-clockwise hull in (x, z).
+    /// The bust's vertices in its bottom 2 cm, (x, z).
+    band: Vec<[f32; 2]>,
+    /// Their counter-clockwise convex hull.
     hull: Vec<[f32; 2]>,
 }
 
 impl TorsoPrism {
     pub(crate) fn of(bust: &BustRef) -> TorsoPrism {
         let top_y = bust.mesh.bounding_box().0.y + 0.02;
-        let pts: Vec<[f32; 2]> = bust
+        let band: Vec<[f32; 2]> = bust
             .mesh
             .positions()
             .iter()
@@ -455,7 +449,8 @@ impl TorsoPrism {
             .collect();
         TorsoPrism {
             top_y,
-            hull: convex_hull(pts),
+            hull: convex_hull(band.clone()),
+            band,
         }
     }
 

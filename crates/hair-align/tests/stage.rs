@@ -74,7 +74,10 @@ fn soups_give_the_same_alignment_and_volume() {
 }
 
 fn recolour(mesh: &TriMesh, f: impl Fn(Vec3) -> [f32; 4]) -> TriMesh {
-    let cols = mesh.positions().iter().map(|p| f(*p)).collect();
+    with_colours(mesh, mesh.positions().iter().map(|p| f(*p)).collect())
+}
+
+fn with_colours(mesh: &TriMesh, cols: Vec<[f32; 4]>) -> TriMesh {
     TriMesh::with_attributes(
         mesh.positions().to_vec(),
         mesh.triangles().to_vec(),
@@ -82,7 +85,7 @@ fn recolour(mesh: &TriMesh, f: impl Fn(Vec3) -> [f32; 4]) -> TriMesh {
             colors: Some(cols),
             ..Default::default()
         },
-        Validation::Strict,
+        Validation::Clean,
     )
     .expect("mesh")
     .0
@@ -373,17 +376,7 @@ fn with_hair_balls(mesh: &TriMesh, hair: &[bool], balls: &[(Vec3, f32)]) -> TriM
     let cols = (0..m.vertex_count())
         .map(|i| if i >= n || hair[i] { HAIR } else { SKIN })
         .collect();
-    TriMesh::with_attributes(
-        m.positions().to_vec(),
-        m.triangles().to_vec(),
-        VertexAttributes {
-            colors: Some(cols),
-            ..Default::default()
-        },
-        Validation::Clean,
-    )
-    .expect("mesh")
-    .0
+    with_colours(&m, cols)
 }
 
 /// Two repairs of the scalp prior on one mesh. A fragment of hair floating 5 mm off the hair

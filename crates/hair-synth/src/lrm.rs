@@ -244,6 +244,11 @@ impl FrameConvention {
         up: Axis::PosZ,
         facing: Axis::PosY,
     };
+    /// +Z up, face toward +X (TripoSR's own `run.py` export).
+    pub const Z_UP_FACE_PX: FrameConvention = FrameConvention {
+        up: Axis::PosZ,
+        facing: Axis::PosX,
+    };
     /// +Y up, face toward +X.
     pub const Y_UP_FACE_PX: FrameConvention = FrameConvention {
         up: Axis::PosY,
@@ -255,11 +260,12 @@ impl FrameConvention {
         facing: Axis::NegX,
     };
     /// The named presets.
-    pub const PRESETS: [FrameConvention; 6] = [
+    pub const PRESETS: [FrameConvention; 7] = [
         Self::Y_UP_FACE_PZ,
         Self::Y_UP_FACE_NZ,
         Self::Z_UP_FACE_NY,
         Self::Z_UP_FACE_PY,
+        Self::Z_UP_FACE_PX,
         Self::Y_UP_FACE_PX,
         Self::Y_UP_FACE_NX,
     ];
