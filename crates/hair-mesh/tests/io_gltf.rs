@@ -256,6 +256,20 @@ fn textured_hair_and_factor_only_skin_keep_their_colours() {
     }
 }
 
+/// A texture whose `mimeType` does not match its bytes (Hunyuan3D 2.1 labels its images so):
+/// the bytes decide, and the mesh reads exactly as with the right label.
+#[test]
+fn a_mislabelled_texture_is_decoded_by_its_bytes() {
+    let (glb, _) = hair_and_skin([1.0; 4], None);
+    let (mut doc, bin) = split(&glb);
+    assert_eq!(doc["images"][0]["mimeType"], "image/png");
+    doc["images"][0]["mimeType"] = json!("image/jpeg");
+    let m = read(&glb_of(&doc, &bin));
+    let want = read(&glb);
+    assert_eq!(m.texture(), want.texture());
+    assert_eq!(m.uvs(), want.uvs());
+}
+
 #[test]
 fn with_color0_vertex_colours_carry_the_whole_base_colour() {
     let factor = [1.0, 0.5, 1.0, 1.0];
