@@ -157,19 +157,19 @@ impl Style {
     pub const EXTRA: [Style; 3] = [Style::Spiky, Style::Coily, Style::FaceLocks];
 
     /// [`Style::ALL`] followed by [`Style::EXTRA`].
-    pub const EVERY: [Style; 11] = [
-        Style::ShortCrop,
-        Style::Bob,
-        Style::LongStraight,
-        Style::Wavy,
-        Style::Curly,
-        Style::Ponytail,
-        Style::Bun,
-        Style::HalfUp,
-        Style::Spiky,
-        Style::Coily,
-        Style::FaceLocks,
-    ];
+    pub const EVERY: [Style; 11] = {
+        let mut out = [Style::ShortCrop; 11];
+        let mut i = 0;
+        while i < Style::ALL.len() {
+            out[i] = Style::ALL[i];
+            i += 1;
+        }
+        while i < out.len() {
+            out[i] = Style::EXTRA[i - Style::ALL.len()];
+            i += 1;
+        }
+        out
+    };
 
     /// The snake_case name (directory name of the case).
     pub fn name(self) -> &'static str {
