@@ -109,6 +109,9 @@ const ROBUST_C_MIN_M: f64 = 0.003;
 const FLAT_RATIO: f64 = 0.08;
 /// ICP iterations of every hypothesis before pruning.
 const ROUND1_ITERATIONS: usize = 4;
+/// Most samples (evenly strided) of the ICP of every hypothesis before pruning; its face score
+/// sees all of them.
+const ROUND1_ICP_SAMPLES: usize = 2000;
 /// Hypotheses refined after the first round, per lateral axis.
 const REFINED: usize = 4;
 /// A face vertex with no aligned sample within this distance scores 0 (metres).
@@ -869,6 +872,7 @@ pub fn canonical_frame(
                     start,
                     &local,
                     ROUND1_ITERATIONS,
+                    ROUND1_ICP_SAMPLES,
                     ROBUST_C0_M,
                     bust,
                     &face_pts,
@@ -899,6 +903,7 @@ pub fn canonical_frame(
                         h.sim,
                         &local,
                         opts.icp_iterations,
+                        usize::MAX,
                         ROBUST_C0_M * 0.7f64.powi(ROUND1_ITERATIONS as i32),
                         bust,
                         &face_pts,
@@ -1115,6 +1120,7 @@ fn refine(
     sim: Similarity,
     local: &[Sample],
     iterations: usize,
+    icp_max: usize,
     c0: f64,
     bust: &BustRef,
     face_pts: &[Vec3],
@@ -1149,7 +1155,8 @@ fn refine(
     } else {
         local
     };
-    let lp: Vec<Vec3> = used.iter().map(|x| x.p).collect();
+    let stride = used.len().div_ceil(icp_max.max(1)).max(1);
+    let lp: Vec<Vec3> = used.iter().step_by(stride).map(|x| x.p).collect();
     let sim = icp_robust(&lp, bust.query(), sim, iterations, c0, ROBUST_C_MIN_M);
     let score = face_score(face_pts, used, &sim, sigma);
     Hypothesis {

@@ -48,9 +48,11 @@ use rayon::prelude::*;
 /// Default voxel size of the subtraction grid (metres).
 pub const DEFAULT_VOXEL: f32 = 0.003;
 /// Default acceptance ratio `β` of the full mesh's winding-number expansion in the subtraction
-/// (hair-mesh's default is 2): on the synth fixtures (ponytail, curly at 3 mm) 1.5 gives the
-/// same inside/outside sign at every grid node and a ~25 % cheaper full-mesh SDF.
-pub const DEFAULT_WINDING_BETA: f32 = 1.5;
+/// (hair-mesh's default is 2). Only the nodes within about half a voxel of the surface take
+/// their sign from their own winding number, and their nearest triangles are in the leaves
+/// evaluated exactly; on the 44 LRM-like cases (`cargo xtask eval-lrm`) 1.0 gives the same
+/// hair volumes as 1.5 to 0.1 % with the full mesh's shell signs twice as fast.
+pub const DEFAULT_WINDING_BETA: f32 = 1.0;
 /// Default scalp tolerance in voxels: Ω vertices closer than this to the scalp patch are scalp.
 pub const DEFAULT_SCALP_TOLERANCE_VOXELS: f32 = 1.5;
 
@@ -420,8 +422,10 @@ pub struct FromFullOptions {
 /// Default [`FromFullOptions::hair_box_margin_voxels`], in subtraction voxels.
 pub const DEFAULT_HAIR_BOX_MARGIN_VOXELS: f32 = 4.0;
 
-/// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
-pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
+/// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels:
+/// 0.75 keeps Ω of ringlets and spikes within 0.5 % of 0.5 cells (1.0 loses 1–1.5 %) and
+/// takes the 1M-face half body's full-mesh SDF from 0.79M to 0.47M faces.
+pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.75;
 
 impl Default for FromFullOptions {
     fn default() -> Self {

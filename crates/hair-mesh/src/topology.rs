@@ -444,14 +444,17 @@ fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
     }
 }
 
-/// Merges vertices closer than `tolerance`: each vertex, in index order, joins the first
-/// earlier representative within the tolerance, searched in a grid of `tolerance`-cubes over
-/// the 27 cells `(dx, dy, dz) ∈ {−1, 0, 1}³` in that lexicographic order and by index within a
-/// cell; a vertex with none becomes a representative. The merge is not transitive beyond one
-/// tolerance. `tolerance <= 0` (or NaN) merges exact duplicates only (`+0.0 = −0.0`).
+/// Merges vertices closer than `tolerance`. Vertices at the same position (`+0.0 = −0.0`)
+/// always merge, into the first of them; then each distinct position, in order of first
+/// occurrence, joins the first earlier representative within the tolerance, searched in a
+/// grid of `tolerance`-cubes over the 27 cells `(dx, dy, dz) ∈ {−1, 0, 1}³` in that
+/// lexicographic order and by index within a cell; one with none becomes a representative.
+/// The merge is not transitive beyond one tolerance. `tolerance <= 0` (or NaN) merges exact
+/// duplicates only.
 ///
-/// Computed in parallel (the result does not depend on the thread count): the vertices are
-/// sorted into cells of [`WELD_CELL_TOLERANCES`] tolerances (packed u64 keys), every vertex
+/// Computed in parallel (the result does not depend on the thread count): exact duplicates by
+/// a sort of the positions' bits (a triangle soup holds each position about six times); the
+/// distinct positions are sorted into cells of [`WELD_CELL_TOLERANCES`] tolerances (packed u64 keys), every vertex
 /// lists its earlier neighbours within the tolerance (in the search order above; flat lists,
 /// in index order), and one serial pass over those short lists decides the representatives.
 /// Meshes whose cells hold more than [`WELD_MAX_CELL_VERTICES`] vertices (a tolerance large
@@ -471,13 +474,27 @@ fn gather_attributes(mesh: &TriMesh, old: &[u32]) -> VertexAttributes {
 /// [`MeshError::Empty`] if every face collapsed.
 pub fn weld_vertices(mesh: &TriMesh, tolerance: f32) -> Result<(TriMesh, Vec<u32>), MeshError> {
     let p = mesh.positions();
+    let (exact_remap, exact_reps) = weld_exact(p);
     let (remap, reps) = if tolerance > 0.0 {
-        match weld_near_parallel(p, tolerance) {
+        // The near merge runs on the distinct positions (a triangle soup holds each about six
+        // times): `reps` and `remap` compose the two merges.
+        let distinct: Vec<Vec3> = exact_reps.par_iter().map(|&i| p[i as usize]).collect();
+        let (near_remap, near_reps) = match weld_near_parallel(&distinct, tolerance) {
             Some(r) => r,
-            None => weld_near_serial(p, tolerance),
-        }
+            None => weld_near_serial(&distinct, tolerance),
+        };
+        (
+            exact_remap
+                .par_iter()
+                .map(|&d| near_remap[d as usize])
+                .collect(),
+            near_reps
+                .par_iter()
+                .map(|&d| exact_reps[d as usize])
+                .collect(),
+        )
     } else {
-        weld_exact(p)
+        (exact_remap, exact_reps)
     };
     let positions = reps.par_iter().map(|&i| p[i as usize]).collect();
     let triangles = mesh

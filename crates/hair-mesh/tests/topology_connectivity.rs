@@ -266,16 +266,21 @@ proptest! {
     }
 }
 
-/// The welding rule as the serial hash-grid walk defines it, by brute force: vertex `i` joins
-/// the earlier representative `r` within the tolerance whose tolerance-cube offset `(dx, dy,
-/// dz)` from `i`'s, then index, is smallest; else it becomes one. Exact mode: the first
-/// bit-identical position (`+0.0 = −0.0`).
+/// The welding rule by brute force: vertex `i` at the bit-identical position (`+0.0 = −0.0`)
+/// of an earlier vertex goes where that one went; otherwise it joins the earlier
+/// representative `r` within the tolerance whose tolerance-cube offset `(dx, dy, dz)` from
+/// `i`'s, then index, is smallest; else it becomes one. Exact mode: duplicates only.
 fn reference_weld(p: &[Vec3], tol: f32) -> Vec<u32> {
     let mut reps: Vec<usize> = Vec::new();
-    let mut remap = Vec::with_capacity(p.len());
+    let mut remap: Vec<u32> = Vec::with_capacity(p.len());
     let inv = 1.0 / tol as f64;
     let cell = |q: Vec3| [q.x, q.y, q.z].map(|c| (c as f64 * inv).floor() as i64);
+    let key = |v: Vec3| (v + Vec3::ZERO).to_array().map(f32::to_bits);
     for (i, &q) in p.iter().enumerate() {
+        if let Some(j) = (0..i).find(|&j| key(p[j]) == key(q)) {
+            remap.push(remap[j]);
+            continue;
+        }
         let best = if tol > 0.0 {
             let c = cell(q);
             reps.iter()
@@ -289,8 +294,7 @@ fn reference_weld(p: &[Vec3], tol: f32) -> Vec<u32> {
                 .min()
                 .map(|e| e.1)
         } else {
-            let key = |v: Vec3| (v + Vec3::ZERO).to_array().map(f32::to_bits);
-            reps.iter().position(|r| key(p[*r]) == key(q))
+            None
         };
         remap.push(match best {
             Some(n) => n as u32,
