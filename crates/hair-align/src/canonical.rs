@@ -44,9 +44,9 @@
 //!    weigh little once near; when the mesh has colours, the samples of the colour cluster
 //!    that holds the hypothesis' crown — the hair's — are left out of the ICP and the face
 //!    score, the two clusters coming from a seedless 2-means of the vertex colours): a few
-//!    iterations on the whole-mesh samples inside the
-//!    template's box for every hypothesis, then `icp_iterations` on `icp_samples` fresh
-//!    samples of the faces inside the box for the best four. The **face score** of a result
+//!    iterations for every hypothesis on at most 2000 (evenly strided) of the whole-mesh
+//!    samples inside the template's box, scored on all of them, then `icp_iterations` on
+//!    `icp_samples` fresh samples of the faces inside the box for the best four. The **face score** of a result
 //!    is the mean over the bust's face vertices ([`BustRef::face_vertices`]) of
 //!    `exp(−d²/2σ²)`, `d` the distance to the tangent plane of the nearest aligned sample (0
 //!    when none is within 2 cm), `σ` = `face_sigma_m`: the nose, lips and chin match only in
