@@ -58,6 +58,14 @@
 //!      evidence from it, with the reason. Otherwise the warp is applied when it lowers the
 //!      residual by at least [`AnswerOptions::min_residual_gain_fraction`] · W; below, the
 //!      answer is **kept** as it is (bit for bit).
+//!    - *In place* (before the start): the residual is ≥ 0, so when the identity's residual is
+//!      already below [`AnswerOptions::min_residual_gain_fraction`] · W no warp can lower it by
+//!      that much: the answer is not warped, whatever the search would find. The identity is
+//!      therefore evaluated first — on the target of the higher identity IoU on the ≤ 256-px
+//!      grid (gray answers; overlays have the one target) — and an answer below the least gain
+//!      whose identity passes the refusal tests (grown IoU, residual) is kept without
+//!      searching, its growth, IoUs and residuals those of the identity. Every other answer is
+//!      searched as above.
 //!
 //! The defaults were measured on the committed fixture views (`fixtures/synth/{ponytail,bob}`,
 //! 256², each answer also upscaled 2× and 4×, shifted by (7, −5) px, scaled 1.05 and
@@ -70,6 +78,7 @@
 //! art is drawn from strands and does not follow the render's outline; overlays, which are the
 //! render, come within 0.55 px and 0.0065.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use image::imageops::FilterType;
@@ -832,6 +841,26 @@ fn median_spread(mut d: Vec<f32>, cap: f32) -> (f32, f32) {
 }
 
 impl Outline {
+    /// The outlines of the answer's silhouette `fg` and of the render's silhouette `render`
+    /// (a grid of the camera's size; inside where it is above ½), deviations capped at `cap`.
+    fn new(fg: &GrayImage, render: &Grid, cap: f32) -> Outline {
+        let (w, h) = fg.dimensions();
+        let render_mask = GrayImage::from_fn(w, h, |x, y| {
+            Luma([if render.v[(y * w + x) as usize] > 0.5 {
+                255
+            } else {
+                0
+            }])
+        });
+        Outline {
+            points: outline_points(fg),
+            sd: Grid::full(w, h, signed_distance(&render_mask)),
+            back_points: outline_points(&render_mask),
+            back_sd: Grid::full(w, h, signed_distance(fg)),
+            cap,
+        }
+    }
+
     fn residual(&self, t: [f32; 2], s: f32) -> (f32, f32) {
         let [cx, cy] = self.sd.centre;
         let d: Vec<f32> = self
@@ -927,6 +956,16 @@ fn refused(note: String) -> Registered {
 /// Registers an answer of `kind` (already at the camera's size, e.g. from
 /// [`resample_answer`]) to the render's silhouettes `target` (module docs, step 2).
 ///
+/// An answer already in place is kept without the search (module docs, *In place*): the
+/// target is the one of the higher IoU at the identity on the fine grid (for gray answers,
+/// hair before whole subject on a tie), and when the outline residual there is below the least
+/// gain `min_residual_gain_fraction · max(W, H)` and that pose is not refused (grown IoU ≥
+/// the kind's minimum, residual ≤ `max_residual_fraction · max(W, H)`), the answer is
+/// [`AnswerOutcome::Kept`] with the identity's IoU, residual and growth. The residual is ≥ 0,
+/// so no warp could have lowered it by the least gain: the searched decision would be to keep
+/// it too. Other answers go through the coarse search (which picks the target by its best
+/// IoU) and both pattern searches.
+///
 /// Never fails on user data: a blank or unrelated answer is [`AnswerOutcome::Refused`] with
 /// the reason; a size that differs from `target`'s is refused too (resample first).
 pub fn register_answer(
@@ -1002,6 +1041,88 @@ pub fn register_answer(
     let f_fine = (w.max(h) / FINE_WIDTH).max(1) as usize;
     let max_shift = opts.max_shift_fraction * w as f32;
     let (lo, hi) = (opts.min_scale, opts.max_scale);
+    let cap = opts.residual_cap_fraction * w.max(h) as f32;
+    let min_gain = opts.min_residual_gain_fraction * w.max(h) as f32;
+    let max_residual = opts.max_residual_fraction * w.max(h) as f32;
+    let min_iou = if gray {
+        opts.min_iou_gray
+    } else {
+        opts.min_iou_overlay
+    };
+    // Why a pose of silhouette IoU `iou` and outline residual `residual` does not fit; `None`
+    // when it does.
+    let misfit = |iou: f32, residual: f32| {
+        if iou < min_iou {
+            Some(format!("silhouette IoU {iou:.3} < {min_iou:.3}"))
+        } else if residual > max_residual {
+            Some(format!(
+                "outline residual {residual:.2} px > {max_residual:.2} px"
+            ))
+        } else {
+            None
+        }
+    };
+    // The answer's outline inset at a pose of outline median `median` (line art stops short of
+    // the hair's outline; an outline that matches has median −½, the outline pixels' centres),
+    // undone by growing its silhouette before the IoU: the growth and the grown silhouette.
+    let grow = |median: f32| {
+        let growth_px = (-median - 0.5)
+            .round()
+            .clamp(0.0, f32::from(px(opts.max_growth_fraction))) as u8;
+        let grown = if growth_px > 0 {
+            Cow::Owned(grid_of(&imageproc::morphology::dilate(
+                &fg,
+                Norm::LInf,
+                growth_px,
+            )))
+        } else {
+            Cow::Borrowed(&answer_grid)
+        };
+        (growth_px, grown)
+    };
+    // The identity first: the target of the higher identity IoU on the fine grid. An answer
+    // whose residual there is below the least gain is in place (the residual is ≥ 0: no warp
+    // can lower it by that much), unless it does not fit there.
+    let a_fine = answer_grid.reduce(f_fine);
+    let mut at_identity: Option<(RegistrationTarget, &Grid, Grid, f32)> = None;
+    for (target_kind, render) in &renders {
+        let r_fine = render.reduce(f_fine);
+        let v = iou(&a_fine, &r_fine, [0.0, 0.0], 1.0);
+        if at_identity.as_ref().is_none_or(|b| v > b.3) {
+            at_identity = Some((*target_kind, render, r_fine, v));
+        }
+    }
+    let (identity_kind, identity_render, identity_fine, ungrown_iou) =
+        at_identity.expect("at least one target is tried");
+    let identity_outline = Outline::new(&fg, identity_render, cap);
+    let (identity_median, identity_residual) = identity_outline.residual([0.0, 0.0], 1.0);
+    if identity_residual < min_gain {
+        let (growth_px, grown) = grow(identity_median);
+        let identity_iou = match grown {
+            Cow::Borrowed(_) => ungrown_iou,
+            Cow::Owned(g) => iou(&g.reduce(f_fine), &identity_fine, [0.0, 0.0], 1.0),
+        };
+        if misfit(identity_iou, identity_residual).is_none() {
+            return Registered {
+                image: Some(answer.clone()),
+                registration: Registration {
+                    outcome: AnswerOutcome::Kept,
+                    target: identity_kind,
+                    growth_px: f32::from(growth_px),
+                    shift_px: [0.0, 0.0],
+                    scale: 1.0,
+                    iou_before: Some(identity_iou),
+                    iou_after: Some(identity_iou),
+                    residual_before_px: Some(identity_residual),
+                    residual_after_px: Some(identity_residual),
+                    note: format!(
+                        "in place: the outline residual at the identity is {identity_residual:.2} px \
+                         (< {min_gain:.2}, the least gain of a warp)"
+                    ),
+                },
+            };
+        }
+    }
     // The target whose coarse IoU optimum is highest.
     let a_c = answer_grid.reduce(f_coarse);
     let mut best: Option<(RegistrationTarget, Grid, Warp)> = None;
@@ -1013,19 +1134,10 @@ pub fn register_answer(
     }
     let (target_kind, render, start) = best.expect("at least one target is searched");
     // Refinement on the outline residual, from the coarse optimum and from the identity.
-    let render_mask = GrayImage::from_fn(w, h, |x, y| {
-        Luma([if render.v[(y * w + x) as usize] > 0.5 {
-            255
-        } else {
-            0
-        }])
-    });
-    let outline = Outline {
-        points: outline_points(&fg),
-        sd: Grid::full(w, h, signed_distance(&render_mask)),
-        back_points: outline_points(&render_mask),
-        back_sd: Grid::full(w, h, signed_distance(&fg)),
-        cap: opts.residual_cap_fraction * w.max(h) as f32,
+    let outline = if target_kind == identity_kind {
+        identity_outline
+    } else {
+        Outline::new(&fg, &render, cap)
     };
     let objective = |t: [f32; 2], s: f32| -outline.residual(t, s).1;
     let min_step = MIN_SHIFT_STEP * f_fine as f32;
@@ -1039,30 +1151,13 @@ pub fn register_answer(
     } else {
         from_coarse
     };
-    // The answer's outline inset at that pose (line art stops short of the hair's outline;
-    // an outline that matches has median −½, the outline pixels' centres), undone by growing
-    // its silhouette before the IoU.
     let (median, _) = outline.residual(t, s);
-    let growth_px = (-median - 0.5)
-        .round()
-        .clamp(0.0, f32::from(px(opts.max_growth_fraction)));
-    let growth_px = growth_px as u8;
-    let grown = if growth_px > 0 {
-        grid_of(&imageproc::morphology::dilate(&fg, Norm::LInf, growth_px))
-    } else {
-        answer_grid.clone()
-    };
+    let (growth_px, grown) = grow(median);
     let (a_f, r_f) = (grown.reduce(f_fine), render.reduce(f_fine));
     let before = iou(&a_f, &r_f, [0.0, 0.0], 1.0);
     let after = iou(&a_f, &r_f, t, s);
     let residual_before = outline.residual([0.0, 0.0], 1.0).1;
     let residual_after = outline.residual(t, s).1;
-    let min_gain = opts.min_residual_gain_fraction * w.max(h) as f32;
-    let min_iou = if gray {
-        opts.min_iou_gray
-    } else {
-        opts.min_iou_overlay
-    };
     let reg = |outcome, shift_px, scale, iou_after, residual_px, note: String| Registration {
         outcome,
         target: target_kind,
@@ -1075,19 +1170,9 @@ pub fn register_answer(
         residual_after_px: Some(residual_px),
         note,
     };
-    let max_residual = opts.max_residual_fraction * w.max(h) as f32;
     // Refused when even the best pose does not fit; else warped when that pose fits enough
     // better than the identity.
-    let why_not = if after < min_iou {
-        Some(format!("silhouette IoU {after:.3} < {min_iou:.3}"))
-    } else if residual_after > max_residual {
-        Some(format!(
-            "outline residual {residual_after:.2} px > {max_residual:.2} px"
-        ))
-    } else {
-        None
-    };
-    if let Some(why) = why_not {
+    if let Some(why) = misfit(after, residual_after) {
         return Registered {
             image: None,
             registration: reg(
@@ -1392,6 +1477,100 @@ mod tests {
             "{reg:?}"
         );
         assert!((reg.scale - 0.95).abs() < 0.006, "{reg:?}");
+    }
+
+    /// An overlay answer that is the render of `t` itself: grey hair and body on white.
+    fn overlay_render(t: &RenderSilhouettes) -> DynamicImage {
+        DynamicImage::ImageRgb8(RgbImage::from_fn(t.width, t.height, |x, y| {
+            let i = (y * t.width + x) as usize;
+            if t.hair[i] {
+                Rgb([170, 170, 170])
+            } else if t.scene[i] {
+                Rgb([120, 120, 120])
+            } else {
+                Rgb([255, 255, 255])
+            }
+        }))
+    }
+
+    #[test]
+    fn answers_in_place_are_kept_at_the_identity_without_the_search() {
+        let t = synthetic_target(256);
+        let opts = AnswerOptions::default();
+        let min_gain = opts.min_residual_gain_fraction * 256.0;
+        for (answer, kind, target) in [
+            (
+                overlay_render(&t),
+                ViewImageKind::Constrained,
+                RegistrationTarget::Scene,
+            ),
+            (strokes(&t), ViewImageKind::Gray, RegistrationTarget::Hair),
+        ] {
+            let r = register_answer(&answer, kind, &t, &opts);
+            let reg = &r.registration;
+            assert_eq!(reg.outcome, AnswerOutcome::Kept, "{kind:?}: {reg:?}");
+            assert!(
+                reg.note.contains("in place") && reg.note.contains("at the identity"),
+                "{kind:?}: {reg:?}"
+            );
+            assert_eq!(reg.target, target, "{reg:?}");
+            assert_eq!((reg.shift_px, reg.scale), ([0.0, 0.0], 1.0), "{reg:?}");
+            let residual = reg.residual_before_px.unwrap_or(f32::NAN);
+            assert!(residual < min_gain, "{reg:?}");
+            assert_eq!(reg.residual_after_px, reg.residual_before_px, "{reg:?}");
+            assert_eq!(reg.iou_after, reg.iou_before, "{reg:?}");
+            assert_eq!(
+                r.image.as_ref().map(DynamicImage::as_bytes),
+                Some(answer.as_bytes())
+            );
+            // With a least gain below that residual the search runs, and it keeps the answer
+            // with the same identity IoU, residual, growth and target (an exact copy has
+            // residual 0: no least gain is below it).
+            let searched = register_answer(
+                &answer,
+                kind,
+                &t,
+                &opts
+                    .clone()
+                    .with_min_residual_gain_fraction(0.5 * residual / 256.0),
+            );
+            let s = &searched.registration;
+            if residual > 0.0 {
+                assert_eq!(s.outcome, AnswerOutcome::Kept, "{s:?}");
+                assert!(s.note.contains("the best warp lowers"), "{s:?}");
+                assert_eq!(
+                    (s.target, s.growth_px, s.iou_before, s.residual_before_px),
+                    (
+                        reg.target,
+                        reg.growth_px,
+                        reg.iou_before,
+                        reg.residual_before_px
+                    ),
+                    "{s:?} vs {reg:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn answers_shifted_by_6_px_are_still_warped() {
+        let t = synthetic_target(256);
+        let opts = AnswerOptions::default();
+        for (answer, kind, bg) in [
+            (overlay_render(&t), ViewImageKind::Parting, [255; 3]),
+            (strokes(&t), ViewImageKind::Gray, [0; 3]),
+        ] {
+            let m = moved(&answer, kind, [6.0, 0.0], 1.0, bg);
+            let r = register_answer(&m, kind, &t, &opts);
+            let reg = &r.registration;
+            assert_eq!(reg.outcome, AnswerOutcome::Warped, "{kind:?}: {reg:?}");
+            assert!(reg.note.starts_with("warped"), "{reg:?}");
+            assert!(
+                (reg.shift_px[0] - 6.0).abs() < 1.0 && reg.shift_px[1].abs() < 1.0,
+                "{kind:?}: {reg:?}"
+            );
+            assert!((reg.scale - 1.0).abs() < 0.01, "{kind:?}: {reg:?}");
+        }
     }
 
     #[test]
