@@ -422,10 +422,11 @@ pub struct FromFullOptions {
 /// Default [`FromFullOptions::hair_box_margin_voxels`], in subtraction voxels.
 pub const DEFAULT_HAIR_BOX_MARGIN_VOXELS: f32 = 4.0;
 
-/// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels:
-/// 0.75 keeps Ω of ringlets and spikes within 0.5 % of 0.5 cells (1.0 loses 1–1.5 %) and
-/// takes the 1M-face half body's full-mesh SDF from 0.79M to 0.47M faces.
-pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.75;
+/// Default clustering cell of [`FromFullOptions::sdf_cell_voxels`], in subtraction voxels.
+/// Coarser cells barely move Ω (0.75: within 0.5 % on the LRM-like cases; 1.0 loses 1–1.5 %
+/// of ringlets and spikes) and save a tenth of the 1M-face stage, but they move the demo's
+/// ponytail F1@2 mm by up to 0.09 through the strands that reach the tie: not worth it.
+pub const DEFAULT_SDF_CELL_VOXELS: f32 = 0.5;
 
 impl Default for FromFullOptions {
     fn default() -> Self {
