@@ -4,14 +4,15 @@
 //! `target/synth` when DIR has none; the `Style::EXTRA` cases only with `--extra`, which first
 //! generates those DIR lacks, or when `--styles` names them) in
 //! two modes — the case's perfect LMM guidance (`views/`), and the classical cues only (no
-//! overlays, DoG of the renders) — scores each result against `gt.hair` with hair-eval, prints
-//! one table and writes it to `docs/benchmark.md` with the machine it ran on.
+//! overlays, DoG of the renders) — scores each result against `gt.hair` with hair-eval (the
+//! oriented strand error per GT region from `gt.json`'s labels), prints one table and writes it
+//! to `docs/benchmark.md` with the machine it ran on.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use hairgen::eval::{EvalContext, EvalOptions, Threshold, evaluate};
+use hairgen::eval::{EvalContext, EvalOptions, HairRegion, Threshold, evaluate};
 use hairgen::render::ViewsDir;
 use hairgen::{BustTemplate, Config, Guidance};
 
@@ -21,6 +22,9 @@ struct Row {
     f1_2: f64,
     f1_3: f64,
     f1_4: f64,
+    reversed: f64,
+    oriented_mean: f64,
+    reversed_last: f64,
     ori_mean: f64,
     ori_p90: f64,
     iou: f64,
@@ -130,12 +134,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
         for mode in ["lmm", "classical"] {
             let row = run_case(dir, mode, &bust, &cfg)?;
             println!(
-                "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}% (deep {:.2}%, p90 {:.1} mm)  {:.1} s",
+                "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  reversed {:.1}% (last third {:.1}%) oriented {:.1}°  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}% (deep {:.2}%, p90 {:.1} mm)  {:.1} s",
                 row.case,
                 row.mode,
                 row.f1_2,
                 row.f1_3,
                 row.f1_4,
+                row.reversed,
+                row.reversed_last,
+                row.oriented_mean,
                 row.ori_mean,
                 row.ori_p90,
                 row.iou,
@@ -170,7 +177,17 @@ fn run_case(
     let err = |e: &dyn std::fmt::Display| format!("{name} ({mode}): {e}");
     let (full, _) = hair_mesh::io::read_mesh(&dir.join("full.glb"), hair_mesh::Validation::Clean)
         .map_err(|e| err(&e))?;
-    let gt = hair_groom::read_groom(dir.join("gt.hair")).map_err(|e| err(&e))?;
+    let reference = hair_synth::Reference::load(dir).map_err(|e| err(&e))?;
+    let gt = reference.groom();
+    let gt_regions: Vec<HairRegion> = reference
+        .regions()
+        .iter()
+        .map(|r| match r {
+            hair_synth::Region::Loose => HairRegion::Loose,
+            hair_synth::Region::Gathering => HairRegion::Gathering,
+            hair_synth::Region::Constrained => HairRegion::Constrained,
+        })
+        .collect();
     let views = ViewsDir::open(&dir.join("views")).map_err(|e| err(&e))?;
     let mut cfg = base.clone();
     let t = Instant::now();
@@ -198,19 +215,48 @@ fn run_case(
         .with_bust(&bust.mesh)
         .with_scalp(&bust.scalp_patch)
         .with_views(&front)
-        .with_field(&rec.samples.positions, &rec.samples.orientations);
+        .with_field(&rec.samples.positions, &rec.samples.orientations)
+        .with_gt_regions(&gt_regions);
     let opts = EvalOptions::default().with_thresholds(vec![
         Threshold::from_mm_deg(2.0, 20.0),
         Threshold::from_mm_deg(3.0, 30.0),
         Threshold::from_mm_deg(4.0, 40.0),
     ]);
-    let r = evaluate(&rec.groom, &gt, &ctx, &opts).map_err(|e| err(&e))?;
+    let r = evaluate(&rec.groom, gt, &ctx, &opts).map_err(|e| err(&e))?;
     let f1 = |i: usize| r.f1.get(i).map(|f| f.f1).unwrap_or(f64::NAN);
     let (ori_mean, ori_p90) = r
         .field_orientation
         .as_ref()
         .map(|o| (o.oriented_deg.mean, o.oriented_deg.p90))
         .unwrap_or((f64::NAN, f64::NAN));
+    let percent = |f: Option<f64>| f.map_or(f64::NAN, |f| 100.0 * f);
+    let oriented = &r.oriented;
+    let thirds = &oriented.by_arc_length;
+    let mut breakdown = format!(
+        "{name} ({mode}) oriented: matched {:.1}%, reversed by third {:.1}/{:.1}/{:.1}%",
+        100.0 * oriented.overall.matched_fraction,
+        percent(thirds.first.reversed_fraction),
+        percent(thirds.middle.reversed_fraction),
+        percent(thirds.last.reversed_fraction),
+    );
+    if let Some(by) = &oriented.by_region {
+        for (label, st) in [
+            ("loose", &by.loose),
+            ("gathering", &by.gathering),
+            ("constrained", &by.constrained),
+        ] {
+            if st.gt_points > 0 {
+                let _ = write!(
+                    breakdown,
+                    ", {label} {:.1}% ({} GT points)",
+                    percent(st.reversed_fraction),
+                    st.gt_points
+                );
+            }
+        }
+    }
+    println!("{breakdown}");
+    let oriented_mean = oriented.overall.oriented_deg.map_or(f64::NAN, |o| o.mean);
     let (iou, ori2d) = r
         .views
         .first()
@@ -222,6 +268,9 @@ fn run_case(
         f1_2: f1(0),
         f1_3: f1(1),
         f1_4: f1(2),
+        reversed: percent(oriented.overall.reversed_fraction),
+        oriented_mean,
+        reversed_last: percent(oriented.by_arc_length.last.reversed_fraction),
         ori_mean,
         ori_p90,
         iou,
@@ -301,23 +350,27 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
     );
     let _ = writeln!(
         s,
-        "Columns: F1 of strand points (1 mm resampling) at radius/angle; oriented angle error of \
+        "Columns: F1 of strand points (1 mm resampling) at radius/angle; strand orientation \
+         (hair-eval `oriented`: each GT point matched to the most parallel, sign ignored, of its \
+         8 nearest predicted points within 3 mm): reversed % = matches running tip → root, \
+         oriented mean° = mean root → tip angle of the matches, reversed % on the last third of \
+         the GT strands' arc length; oriented angle error of \
          the diffused volume field vs the GT tangents (mean / p90, degrees); silhouette IoU and \
          2D orientation error (degrees) in the front view; roots on the scalp; bust penetration \
          (points inside; deeper than 2 mm; p90 depth of the inside points, mm); wall seconds of `reconstruct`.\n"
     );
     let _ = writeln!(
         s,
-        "| case | mode | faces | strands | F1@2mm/20° | F1@3mm/30° | F1@4mm/40° | ori mean | ori p90 | IoU | 2D ori-err | rooted % | inside % | deep % | p90 depth mm | seconds |"
+        "| case | mode | faces | strands | F1@2mm/20° | F1@3mm/30° | F1@4mm/40° | reversed % | oriented mean° | reversed % last third | ori mean | ori p90 | IoU | 2D ori-err | rooted % | inside % | deep % | p90 depth mm | seconds |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | {:.1} |",
             r.case,
             r.mode,
             r.faces,
@@ -325,6 +378,9 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
             r.f1_2,
             r.f1_3,
             r.f1_4,
+            r.reversed,
+            r.oriented_mean,
+            r.reversed_last,
             r.ori_mean,
             r.ori_p90,
             r.iou,

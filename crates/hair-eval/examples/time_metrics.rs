@@ -4,16 +4,17 @@
 //! cargo run --release -p hair-eval --example time_metrics -- PRED.hair GT.hair [BUST.obj]
 //! ```
 //!
-//! Prints one line per stage (resampling, point sets, F1 at each default threshold, field
-//! orientation error and volume coverage on 10k of the GT points, bust penetration) with its
-//! seconds and result.
+//! Prints one line per stage (resampling, point sets, F1 at each default threshold, oriented
+//! strand error, field orientation error and volume coverage on 10k of the GT points, bust
+//! penetration) with its seconds and result.
 
 use std::path::Path;
 use std::time::Instant;
 
 use hair_eval::{
-    DEFAULT_COVERAGE_RADIUS, DEFAULT_RESAMPLE_SPACING, OrientedPoints, bust_penetration,
-    default_thresholds, field_orientation_error, precision_recall_f1_points, volume_coverage,
+    DEFAULT_COVERAGE_RADIUS, DEFAULT_RESAMPLE_SPACING, OrientedOptions, OrientedPoints,
+    bust_penetration, default_thresholds, field_orientation_error, oriented_strand_error,
+    precision_recall_f1_points, volume_coverage,
 };
 use hair_mesh::{MeshQuery, Validation};
 
@@ -51,6 +52,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.f1
         );
     }
+    let t = Instant::now();
+    let o = oriented_strand_error(
+        &pred,
+        &gt,
+        None,
+        DEFAULT_RESAMPLE_SPACING,
+        &OrientedOptions::default(),
+    )?;
+    println!(
+        "oriented strand error (resampling included): {:.2} s (matched {:.4}, reversed {:.2} %, \
+         last third {:.2} %, oriented mean {:.1}°)",
+        t.elapsed().as_secs_f64(),
+        o.overall.matched_fraction,
+        100.0 * o.overall.reversed_fraction.unwrap_or(f64::NAN),
+        100.0 * o.by_arc_length.last.reversed_fraction.unwrap_or(f64::NAN),
+        o.overall.oriented_deg.map_or(f64::NAN, |d| d.mean)
+    );
     // A stand-in field: every 500th GT point with its own tangent (nonzero ones).
     let (x, o): (Vec<_>, Vec<_>) = gp
         .positions()

@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::f1::rename_empty;
 use crate::image::{DEFAULT_MASK_THRESHOLD, ImageMetrics, image_metrics};
+use crate::oriented::{
+    HairRegion, OrientedOptions, OrientedReport, check_regions, oriented_strand_error_resampled,
+};
 use crate::physical::{
     CoverageReport, LengthStats, PenetrationReport, RootReport, bust_penetration, length_stats,
     roots_on_scalp, volume_coverage,
@@ -52,6 +55,9 @@ pub struct EvalOptions {
     /// ([`DEFAULT_PENETRATION_SPACING`]; the robust inside test costs a winding-number query
     /// per point, so it runs on a coarser resampling than the F1).
     pub penetration_spacing: f32,
+    /// Options of the oriented strand error (radius 3 mm, 8 neighbours; the points are those of
+    /// [`EvalOptions::resample_spacing`]).
+    pub oriented: OrientedOptions,
 }
 
 /// Default [`EvalOptions::penetration_spacing`].
@@ -70,6 +76,7 @@ impl Default for EvalOptions {
             mask_threshold: DEFAULT_MASK_THRESHOLD,
             render: StrandOptions::default().with_width(DEFAULT_RENDER_WIDTH),
             penetration_spacing: DEFAULT_PENETRATION_SPACING,
+            oriented: OrientedOptions::default(),
         }
     }
 }
@@ -105,6 +112,11 @@ impl EvalOptions {
         self.penetration_spacing = spacing;
         self
     }
+    /// Sets [`EvalOptions::oriented`].
+    pub fn with_oriented(mut self, oriented: OrientedOptions) -> Self {
+        self.oriented = oriented;
+        self
+    }
     /// Sets [`EvalOptions::render`].
     pub fn with_render(mut self, render: StrandOptions) -> Self {
         self.render = render;
@@ -128,6 +140,9 @@ pub struct EvalContext<'a> {
     /// A predicted volume field `(positions, oriented unit vectors)`: its orientation error
     /// against the reference groom's tangents.
     pub field: Option<(&'a [Vec3], &'a [Vec3])>,
+    /// Region label of every reference-groom point (`gt.point_count()` entries, before
+    /// resampling): the oriented strand error per region.
+    pub gt_regions: Option<&'a [HairRegion]>,
 }
 
 impl<'a> EvalContext<'a> {
@@ -160,6 +175,11 @@ impl<'a> EvalContext<'a> {
         self.field = Some((positions, orientations));
         self
     }
+    /// Sets [`EvalContext::gt_regions`].
+    pub fn with_gt_regions(mut self, regions: &'a [HairRegion]) -> Self {
+        self.gt_regions = Some(regions);
+        self
+    }
 }
 
 /// Image metrics of one named view.
@@ -187,6 +207,9 @@ pub struct EvalReport {
     pub pred_lengths: LengthStats,
     /// Reference strand lengths.
     pub reference_lengths: LengthStats,
+    /// Oriented strand error: reference points matched unoriented, then checked for predicted
+    /// strands that run tip → root (per region with [`EvalContext::gt_regions`]).
+    pub oriented: OrientedReport,
     /// Field orientation error (with [`EvalContext::field`]).
     pub field_orientation: Option<OrientationError>,
     /// Predicted roots on the scalp (with [`EvalContext::scalp`]).
@@ -208,11 +231,12 @@ impl EvalReport {
 }
 
 /// Scores `pred` against the reference `gt` (DESIGN.md §7): F1 at every threshold, lengths,
-/// and each context-dependent metric whose input `ctx` provides.
+/// the oriented strand error, and each context-dependent metric whose input `ctx` provides.
 ///
 /// # Errors
 /// [`EvalError::Empty`] for a groom without strands, [`EvalError::BadOption`] for a bad option,
-/// and the errors of the individual metrics (bad field samples, invalid camera).
+/// [`EvalError::LengthMismatch`] for GT region labels that are not one per GT point, and the
+/// errors of the individual metrics (bad field samples, invalid camera).
 pub fn evaluate(
     pred: &Groom,
     gt: &Groom,
@@ -222,6 +246,8 @@ pub fn evaluate(
     for t in &opts.thresholds {
         t.validate()?;
     }
+    opts.oriented.validate()?;
+    check_regions(gt, ctx.gt_regions)?;
     let pred_r = pred.resampled(opts.resample_spacing)?;
     let gt_r = gt.resampled(opts.resample_spacing)?;
     let pp = OrientedPoints::from_groom_points(&pred_r)
@@ -229,6 +255,8 @@ pub fn evaluate(
     let gp =
         OrientedPoints::from_groom_points(&gt_r).map_err(|e| rename_empty(e, "reference groom"))?;
     let f1 = precision_recall_f1_points(&pp, &gp, &opts.thresholds)?;
+    let oriented =
+        oriented_strand_error_resampled(&pp, gt, &gt_r, &gp, ctx.gt_regions, &opts.oriented)?;
     let field_orientation = ctx
         .field
         .map(|(x, o)| field_orientation_error(x, o, &gp))
@@ -265,6 +293,7 @@ pub fn evaluate(
         f1,
         pred_lengths: length_stats(pred)?,
         reference_lengths: length_stats(gt)?,
+        oriented,
         field_orientation,
         roots,
         penetration,

@@ -4,6 +4,9 @@
 //!
 //! - [`evaluate()`]: every metric in one call ([`EvalContext`], [`EvalOptions`], [`EvalReport`]).
 //! - [`f1`]: 3D precision / recall / F1 of strand points at `(r, θ)` thresholds.
+//! - [`oriented`]: oriented strand error — GT points matched unoriented, then checked for
+//!   strands that run tip → root (reversed fraction, oriented angle; per arc-length third and
+//!   GT region).
 //! - [`points`]: [`OrientedPoints`], points + unit tangents + k-d tree, shared by the metrics.
 //! - [`image`]: silhouette IoU and 2D orientation error from a view.
 //! - [`orientation`]: oriented / unoriented error of a volume field against a reference.
@@ -21,6 +24,7 @@ pub mod f1;
 pub mod image;
 mod match_grid;
 pub mod orientation;
+pub mod oriented;
 pub mod physical;
 pub mod points;
 pub mod stats;
@@ -35,6 +39,10 @@ pub use f1::{
 };
 pub use image::{DEFAULT_MASK_THRESHOLD, ImageMetrics, image_metrics};
 pub use orientation::{OrientationError, field_orientation_error};
+pub use oriented::{
+    ArcThirds, DEFAULT_ORIENTED_NEIGHBOURS, DEFAULT_ORIENTED_RADIUS, HairRegion, OrientedOptions,
+    OrientedReport, OrientedStats, RegionStats, oriented_strand_error,
+};
 pub use physical::{
     CoverageReport, DEFAULT_DEPTH_TOLERANCE, LengthStats, PenetrationReport, RootReport,
     bust_penetration, bust_penetration_mesh, bust_penetration_within, length_stats, roots_on_scalp,

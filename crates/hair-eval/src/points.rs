@@ -1,5 +1,7 @@
 //! Strand points with tangents: the common input of the point-based metrics.
 
+use std::num::NonZeroUsize;
+
 use glam::Vec3;
 use hair_groom::Groom;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -134,6 +136,20 @@ impl OrientedPoints {
             .nearest_one::<SquaredEuclidean<f32>>()
             .execute();
         (n.item as usize, n.distance)
+    }
+
+    /// Indices and squared distances of the `k` points nearest to `q`, nearest first (fewer
+    /// when the set is smaller).
+    ///
+    /// # Units
+    /// Squared metres.
+    pub fn nearest_k(&self, q: Vec3, k: NonZeroUsize) -> impl Iterator<Item = (usize, f32)> {
+        self.tree
+            .query(&q.to_array())
+            .nearest_n::<SquaredEuclidean<f32>>(k)
+            .execute()
+            .into_iter()
+            .map(|n| (n.item as usize, n.distance))
     }
 
     /// Whether some point lies within `radius` of `q` (inclusive) with unit tangent `t`

@@ -2,9 +2,11 @@
 
 mod common;
 
-use common::{head_groom, jittered};
+use common::{flipped, head_groom, jittered};
 use glam::Vec3;
-use hair_eval::{EvalContext, EvalOptions, EvalReport, OrientedPoints, evaluate, image_metrics};
+use hair_eval::{
+    EvalContext, EvalOptions, EvalReport, HairRegion, OrientedPoints, evaluate, image_metrics,
+};
 use hair_render::{ViewOptions, standard_views_for_points};
 
 fn views(g: &hair_groom::Groom) -> Vec<hair_render::View> {
@@ -26,6 +28,10 @@ fn gt_vs_gt_scores_perfect() {
         .with_volume_samples(&samples);
     let r = evaluate(&g, &g, &ctx, &EvalOptions::default()).unwrap();
     assert!(r.f1.iter().all(|s| s.f1 == 1.0));
+    assert_eq!(r.oriented.overall.matched_fraction, 1.0);
+    assert_eq!(r.oriented.overall.reversed_fraction, Some(0.0));
+    assert!(r.oriented.overall.oriented_deg.unwrap().p90 < 0.05);
+    assert!(r.oriented.by_region.is_none());
     let fo = r.field_orientation.unwrap();
     assert!(fo.oriented_deg.mean < 1e-2 && fo.unoriented_deg.p90 < 1e-2);
     assert_eq!(r.coverage.unwrap().covered_fraction, 1.0);
@@ -48,6 +54,10 @@ fn gt_vs_gt_scores_perfect() {
     assert_eq!((back.views.len(), back.f1.len()), (6, 3));
     assert!((back.pred_lengths.mean_mm - r.pred_lengths.mean_mm).abs() < 1e-9);
     assert_eq!(back.views[0].metrics.iou, 1.0);
+    assert_eq!(
+        back.oriented.overall.gt_points,
+        r.oriented.overall.gt_points
+    );
 }
 
 #[test]
@@ -78,4 +88,38 @@ fn evaluate_uses_bust_and_scalp() {
     assert_eq!(r.roots.unwrap().rooted_fraction, 0.0);
     let opts = EvalOptions::default().with_resample_spacing(0.0);
     assert!(evaluate(&g, &g, &ctx, &opts).is_err());
+}
+
+#[test]
+fn evaluate_reports_oriented_error_per_gt_region() {
+    // Every strand reversed; labels: the first half of each strand's points gathering, the
+    // rest constrained.
+    let g = head_groom(40, 5);
+    let half = |i: usize| {
+        let s = g.offsets().partition_point(|&o| o <= i) - 1;
+        i - g.offsets()[s] < g.strand_len(s) / 2
+    };
+    let labels: Vec<HairRegion> = (0..g.point_count())
+        .map(|i| {
+            if half(i) {
+                HairRegion::Gathering
+            } else {
+                HairRegion::Constrained
+            }
+        })
+        .collect();
+    let ctx = EvalContext::new().with_gt_regions(&labels);
+    let r = evaluate(&flipped(&g, 100), &g, &ctx, &EvalOptions::default()).unwrap();
+    // Reversed strands lie on the GT points: the F1 is perfect, every match is reversed.
+    assert!(r.f1.iter().all(|s| s.f1 == 1.0));
+    assert_eq!(r.oriented.overall.reversed_fraction, Some(1.0));
+    let by = r.oriented.by_region.unwrap();
+    assert_eq!(by.loose.gt_points, 0);
+    assert_eq!(by.gathering.reversed_fraction, Some(1.0));
+    assert_eq!(by.constrained.reversed_fraction, Some(1.0));
+    let n = by.gathering.gt_points as f64 / r.oriented.overall.gt_points as f64;
+    assert!((n - 0.5).abs() < 0.02, "gathering share {n}");
+    // Labels that do not cover the GT points are an error.
+    let ctx = EvalContext::new().with_gt_regions(&labels[1..]);
+    assert!(evaluate(&g, &g, &ctx, &EvalOptions::default()).is_err());
 }
