@@ -4,30 +4,48 @@
 //! query point `x`:
 //!
 //! ```text
-//! o(x) = normalize( Σᵢ wᵢ σᵢ oᵢ / Σᵢ wᵢ ),   wᵢ = 1 / max(‖x − sᵢ‖, ε),   σᵢ = sign(oᵢ · h)
+//! o(x) = normalize( Σᵢ wᵢ oᵢ / Σᵢ wᵢ ),   wᵢ = 1 / max(‖x − sᵢ‖, ε)
 //! ```
 //!
-//! where `r` is the mean nearest-neighbour distance of the **volume** samples, `h` is the current
-//! heading of the strand (each sample is sign-aligned to it, so antiparallel neighbours reinforce
-//! instead of cancelling) and `ε = 10⁻³ r` keeps the weight of a sample under the query finite.
+//! where `r` is the mean nearest-neighbour distance of the **volume** samples and `ε = 10⁻³ r`
+//! keeps the weight of a sample under the query finite. The samples are **oriented** (root →
+//! tip: diffusion Stages II and III resolve the signs), each keeps its own sign, and the strand
+//! follows `o` as it is. That is [`crate::Blend::Oriented`].
+//!
+//! [`crate::Blend::Aligned`] (the default) departs from it: each sample is first sign-aligned
+//! to the strand's current heading `h`,
+//!
+//! ```text
+//! o(x, h) = normalize( Σᵢ wᵢ σᵢ oᵢ ),   σᵢ = sign(oᵢ · h),
+//! ```
+//!
+//! so the result never points against `h`. Where Stage II's signs are inconsistent (antiparallel
+//! samples in one neighbourhood), antiparallel neighbours then reinforce instead of cancelling;
+//! the price is that tracing reads the field as unoriented: a strand keeps the sense it started
+//! with and can run against the oriented field (the wrong way round a bun's coil, back up a
+//! tail).
+//!
 //! Every sample kind (volume, surface, scalp) takes part in the blend; only the volume samples
 //! define `r`. The normalisation by `Σ wᵢ` does not change the direction and is skipped.
 //!
-//! Two evaluators implement that rule (see [`crate::Interpolation`]):
+//! Two evaluators implement either blend (see [`crate::Interpolation`]):
 //! - [`DirectField`]: the exact blend, from a uniform grid of cell size ≥ `r` over the samples
 //!   (counting-sorted, so the samples of a row of cells are contiguous; no allocation per query).
-//!   Where no sample lies within `r` it falls back to the nearest sample (kiddo), or reports
-//!   "no field" ([`crate::Fallback`]).
-//! - [`BakedField`]: the same blend evaluated once at the nodes of a regular grid of spacing
-//!   `h = bake_spacing_factor · r`, each node sign-aligned to its nearest sample within `r`; a
-//!   query is the trilinear blend of the 8 surrounding node vectors, each sign-aligned to the
-//!   heading, normalised. Only blocks of `8³` nodes that meet the `r + 2h` neighbourhood of a
-//!   sample are stored (quantised to `i16`). Stored nodes with no sample within `r` take the value
-//!   of the nearest non-empty node (breadth-first over the stored nodes, a city-block
-//!   approximation of "nearest sample") under [`crate::Fallback::Nearest`], and a query whose cell
-//!   touches an unstored block takes the nearest sample's orientation; under
-//!   [`crate::Fallback::Stop`] such nodes stay empty (a query whose
-//!   non-empty corners carry less than half the trilinear weight reports "no field").
+//!   Where no sample lies within `r` it falls back to the nearest sample (kiddo; aligned to `h`
+//!   under `Aligned`), or reports "no field" ([`crate::Fallback`]).
+//! - [`BakedField`]: the blend evaluated once at the nodes of a regular grid of spacing
+//!   `h = bake_spacing_factor · r` and a query is the trilinear blend of the 8 surrounding node
+//!   vectors, normalised. `Aligned`: each node is the blend sign-aligned to its nearest sample
+//!   within `r`, and each node vector is sign-aligned to the heading in the query. `Oriented`:
+//!   each node is the plain oriented blend (its nearest sample's orientation where that blend
+//!   cancels), and the query blends the node vectors as they are. Only blocks of `8³` nodes that
+//!   meet the `r + 2h` neighbourhood of a sample are stored (quantised to `i16`). Stored nodes
+//!   with no sample within `r` take the value of the nearest non-empty node (breadth-first over
+//!   the stored nodes, a city-block approximation of "nearest sample") under
+//!   [`crate::Fallback::Nearest`], and a query whose cell touches an unstored block takes the
+//!   nearest sample's orientation; under [`crate::Fallback::Stop`] such nodes stay empty (a
+//!   query whose non-empty corners carry less than half the trilinear weight reports "no
+//!   field").
 
 use std::collections::VecDeque;
 use std::num::NonZero;
@@ -37,7 +55,7 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::Fallback;
+use crate::{Blend, Fallback};
 
 /// What a sample of the orientation field stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -237,11 +255,13 @@ impl OrientationField {
     }
 }
 
-/// Evaluates the interpolated orientation at a point, sign-aligned to a heading.
+/// Evaluates the interpolated orientation at a point (see the module docs for the two blends).
 pub trait FieldSampler: Sync {
-    /// The unit orientation at `x` with a non-negative dot product with `heading`, or `None` when
-    /// the field is undefined there (no sample within `r` under [`Fallback::Stop`], or a blend
-    /// that cancels exactly).
+    /// The unit orientation at `x`, or `None` when the field is undefined there (no sample
+    /// within `r` under [`Fallback::Stop`], or a blend that cancels exactly). Under
+    /// [`Blend::Aligned`] it has a non-negative dot product with `heading`; under
+    /// [`Blend::Oriented`] it is the field's own orientation (root → tip) and `heading` is
+    /// unused.
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3>;
 
     /// [`FieldSampler::orientation`], allowed to keep data between the calls of one strand in
@@ -411,11 +431,24 @@ impl SampleGrid {
         any.then_some(acc)
     }
 
-    /// The paper's blend at `x` (module docs), sign-aligned to `heading`; `None` when no sample
-    /// lies within `r` or the blend cancels.
+    /// The blend at `x` (module docs), sign-aligned to `heading` ([`Blend::Aligned`]); `None`
+    /// when no sample lies within `r` or the blend cancels.
     #[inline]
     pub(crate) fn blend(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
         self.sum(x, heading, true)?.try_normalize()
+    }
+
+    /// The paper's oriented blend at `x` ([`Blend::Oriented`]: every sample with its own sign);
+    /// `None` when no sample lies within `r` or the blend cancels.
+    #[inline]
+    pub(crate) fn blend_oriented(&self, x: Vec3) -> Option<Vec3> {
+        self.sum(x, Vec3::ZERO, false)?.try_normalize()
+    }
+
+    /// A baked node's value under [`Blend::Oriented`]: the oriented blend at `x`, or the nearest
+    /// sample's orientation where it cancels; `None` when no sample is within `r`.
+    fn node_oriented(&self, x: Vec3) -> Option<Vec3> {
+        self.blend_oriented(x).or_else(|| self.nearest_within(x))
     }
 
     /// The blend at `x` sign-aligned to the nearest sample within `r` (the baked node value), or
@@ -499,14 +532,17 @@ pub struct DirectField {
     tree: ImmutableKdTree<f32, 3>,
     orientations: Vec<Vec3>,
     fallback: Fallback,
+    blend: Blend,
 }
 
 impl DirectField {
     /// Builds the evaluator for `field` (non-empty) with blend radius `r > 0` (metres).
+    /// `oriented_scalp` applies under [`Blend::Aligned`] only.
     pub(crate) fn new(
         field: &OrientationField,
         r: f32,
         fallback: Fallback,
+        blend: Blend,
         oriented_scalp: bool,
     ) -> Self {
         let pts: Vec<[f32; 3]> = field.positions.iter().map(|p| p.to_array()).collect();
@@ -517,7 +553,7 @@ impl DirectField {
                 .unzip();
             (!p.is_empty()).then(|| SampleGrid::new(&p, &o, r))
         };
-        let split = if oriented_scalp {
+        let split = if oriented_scalp && blend == Blend::Aligned {
             part(false).zip(part(true))
         } else {
             None
@@ -529,6 +565,7 @@ impl DirectField {
                 .expect("a k-d tree over a non-empty set of finite points builds"),
             orientations: field.orientations.clone(),
             fallback,
+            blend,
         }
     }
 
@@ -558,12 +595,19 @@ impl FieldSampler for DirectField {
 
     #[inline]
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
-        match self.grid.blend(x, heading) {
+        let blended = match self.blend {
+            Blend::Aligned => self.grid.blend(x, heading),
+            Blend::Oriented => self.grid.blend_oriented(x),
+        };
+        match blended {
             Some(o) => Some(o),
             None => match self.fallback {
                 Fallback::Nearest => {
                     let o = self.nearest(x);
-                    Some(if o.dot(heading) < 0.0 { -o } else { o })
+                    Some(match self.blend {
+                        Blend::Aligned if o.dot(heading) < 0.0 => -o,
+                        _ => o,
+                    })
                 }
                 Fallback::Stop => None,
             },
@@ -605,12 +649,20 @@ pub struct BakedField {
     has_empty: bool,
     /// The samples for far queries under [`Fallback::Nearest`].
     nearest: Option<(ImmutableKdTree<f32, 3>, Vec<Vec3>)>,
+    /// How nodes and queries blend.
+    blend: Blend,
 }
 
 impl BakedField {
     /// Bakes `field` (non-empty) with blend radius `r` at node spacing `≈ spacing` (made coarser if
     /// more than [`MAX_BAKE_NODES`] nodes would be stored; see [`BakedField::spacing`]).
-    pub(crate) fn new(field: &OrientationField, r: f32, spacing: f32, fallback: Fallback) -> Self {
+    pub(crate) fn new(
+        field: &OrientationField,
+        r: f32,
+        spacing: f32,
+        fallback: Fallback,
+        blend: Blend,
+    ) -> Self {
         let grid = SampleGrid::new(&field.positions, &field.orientations, r);
         let (lo, hi) = bounds(&field.positions);
         // A margin of r + 2 spacings: the outermost nodes are farther than r from every sample,
@@ -671,7 +723,11 @@ impl BakedField {
                     let y = (by << BLOCK_SHIFT) + ((k >> BLOCK_SHIFT) & (BLOCK - 1));
                     let z = (bz << BLOCK_SHIFT) + (k >> (2 * BLOCK_SHIFT));
                     let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
-                    if let Some(v) = grid.blend_self_aligned(p) {
+                    let node = match blend {
+                        Blend::Aligned => grid.blend_self_aligned(p),
+                        Blend::Oriented => grid.node_oriented(p),
+                    };
+                    if let Some(v) = node {
                         *slot = quantise(v);
                     }
                 }
@@ -686,6 +742,7 @@ impl BakedField {
             values,
             has_empty: false,
             nearest: None,
+            blend,
         };
         if fallback == Fallback::Nearest {
             baked.flood_fill_empty(&blocks);
@@ -785,8 +842,8 @@ impl BakedField {
         }
     }
 
-    /// The orientation of the nearest sample, aligned to `heading` (far queries under
-    /// [`Fallback::Nearest`]), or `None` under [`Fallback::Stop`].
+    /// The orientation of the nearest sample (far queries under [`Fallback::Nearest`]; aligned
+    /// to `heading` under [`Blend::Aligned`]), or `None` under [`Fallback::Stop`].
     #[cold]
     fn far(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
         let (tree, orientations) = self.nearest.as_ref()?;
@@ -795,7 +852,10 @@ impl BakedField {
             .nearest_one::<SquaredEuclidean<f32>>()
             .execute();
         let o = orientations[hit.item as usize];
-        Some(if o.dot(heading) < 0.0 { -o } else { o })
+        Some(match self.blend {
+            Blend::Aligned if o.dot(heading) < 0.0 => -o,
+            _ => o,
+        })
     }
 }
 
@@ -838,6 +898,7 @@ impl FieldSampler for BakedField {
         }
         let f = g - Vec3::new(ix as f32, iy as f32, iz as f32);
         let h = Vec3A::from(heading);
+        let aligned = self.blend == Blend::Aligned;
         let mut acc = Vec3A::ZERO;
         let mut valid_weight = 0.0f32;
         for (k, v) in cache.corners.iter().enumerate() {
@@ -845,8 +906,8 @@ impl FieldSampler for BakedField {
             let wy = if k & 2 == 0 { 1.0 - f.y } else { f.y };
             let wz = if k & 4 == 0 { 1.0 - f.z } else { f.z };
             let w = wx * wy * wz;
-            // Sign-aligned to the heading, branch-free.
-            acc += *v * w.copysign(v.dot(h));
+            // Aligned: each node sign-aligned to the heading, branch-free; oriented: as it is.
+            acc += *v * if aligned { w.copysign(v.dot(h)) } else { w };
             if self.has_empty && *v != Vec3A::ZERO {
                 valid_weight += w;
             }
@@ -881,7 +942,7 @@ mod tests {
     fn sparse_bake_stores_only_blocks_near_samples() {
         let field = two_clusters();
         let r = 0.005;
-        let baked = BakedField::new(&field, r, 0.5 * r, Fallback::Nearest);
+        let baked = BakedField::new(&field, r, 0.5 * r, Fallback::Nearest, Blend::Aligned);
         let dense: usize = baked.dims().iter().product();
         // The slab's blocks and the lone sample's: a sliver of the 0.5 m box.
         assert!(
@@ -898,7 +959,7 @@ mod tests {
         let mid_lone_side = Vec3::new(0.45, 0.4, 0.45);
         assert_eq!(baked.orientation(mid_lone_side, Vec3::Z), Some(Vec3::Z));
         // Under `Stop` the same far queries have no field, the near one keeps it.
-        let stop = BakedField::new(&field, r, 0.5 * r, Fallback::Stop);
+        let stop = BakedField::new(&field, r, 0.5 * r, Fallback::Stop, Blend::Aligned);
         assert_eq!(stop.orientation(mid_slab_side, Vec3::X), None);
         assert_eq!(stop.orientation(mid_lone_side, Vec3::Z), None);
         assert!(
@@ -910,7 +971,7 @@ mod tests {
     #[test]
     fn cached_and_uncached_lookups_agree_along_a_path() {
         let field = two_clusters();
-        let baked = BakedField::new(&field, 0.005, 0.0025, Fallback::Nearest);
+        let baked = BakedField::new(&field, 0.005, 0.0025, Fallback::Nearest, Blend::Aligned);
         let mut cache = FieldCache::default();
         for i in 0..2000 {
             let t = i as f32 / 2000.0;
@@ -946,9 +1007,9 @@ mod oriented_scalp_tests {
         let x = Vec3::new(0.0005, 0.0, 0.0);
         // Heading along +X and slightly into the scalp (−Y).
         let h = Vec3::new(1.0, -0.2, 0.0).normalize();
-        let plain = DirectField::new(&field, r, Fallback::Nearest, false);
-        let oriented = DirectField::new(&field, r, Fallback::Nearest, true);
-        // The paper's blend flips the scalp normal toward the heading: it points into the scalp.
+        let plain = DirectField::new(&field, r, Fallback::Nearest, Blend::Aligned, false);
+        let oriented = DirectField::new(&field, r, Fallback::Nearest, Blend::Aligned, true);
+        // The aligned blend flips the scalp normal toward the heading: it points into the scalp.
         let a = plain
             .orientation_cached(x, h, &mut FieldCache::rooted())
             .expect("field");

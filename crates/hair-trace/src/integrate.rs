@@ -3,15 +3,26 @@
 //! One step from `x` with heading `h` and step length `s`:
 //!
 //! ```text
-//! k₁ = o(x, h)            x_m = x + ½ s k₁
-//! k₂ = o(x_m, k₁)         x'  = x + s k₂          h' = k₂
+//! k₁ = d(x, h)            x_m = x + ½ s k₁
+//! k₂ = d(x_m, k₁)         x'  = x + s k₂          h' = k₂
 //! ```
 //!
-//! where `o(·, h)` is the field sign-aligned to `h`. Stops, in the order tested:
-//! the field is undefined at `x` or `x_m` ([`StopReason::NoField`]); `∠(h, k₂)` exceeds the turn
-//! limit ([`StopReason::SharpTurn`]); `x'` is inside the bust ([`StopReason::EnteredBust`]);
-//! `x'` is outside Ω past the root grace length ([`StopReason::LeftHair`]); the arc length reached
-//! the maximum ([`StopReason::MaxLength`], the last step is shortened to land on it exactly).
+//! where `d` is the direction the strand follows (see [`crate::field`] and [`crate::Blend`]):
+//! - [`crate::Blend::Oriented`], the paper's: `d(x, h) = σ o(x)`, the oriented field itself with
+//!   the half's sense `σ`: `+1` from a root toward the tip and on the tip side of a gap-filled
+//!   strand, `−1` on its scalp side (traced from the seed toward the root). `d` does not depend
+//!   on `h`, so the field can reverse under the strand; where it does, `k₁ · h < 0` or
+//!   `k₂ · h < 0`, the strand stops ([`StopReason::AgainstField`]);
+//! - [`crate::Blend::Aligned`] (the default; a departure from the paper): `d(x, h) = o(x, h)`,
+//!   the blend with every sample sign-aligned to `h`, which never points against `h`: the strand
+//!   keeps the sense it started with whatever the field's signs.
+//!
+//! Stops, in the order tested: the field is undefined at `x` or `x_m` ([`StopReason::NoField`]);
+//! (oriented only) `k₁` or `k₂` points against `h` ([`StopReason::AgainstField`]); `∠(h, k₂)`
+//! exceeds the turn limit ([`StopReason::SharpTurn`]); `x'` is inside the bust
+//! ([`StopReason::EnteredBust`]); `x'` is outside Ω past the root grace length
+//! ([`StopReason::LeftHair`]); the arc length reached the maximum ([`StopReason::MaxLength`], the
+//! last step is shortened to land on it exactly).
 //! On a boundary stop the segment `x → x'` is bisected so that the last point lies within
 //! `s / 2ⁿ` of the boundary (inside). Rejected points are never stored.
 //!
@@ -39,8 +50,8 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::Domain;
 use crate::field::{FieldCache, FieldSampler};
+use crate::{Blend, Domain};
 
 /// Why a strand (or one half of a gap-filled strand) stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -64,6 +75,9 @@ pub enum StopReason {
     TurnedBack,
     /// One slide reached `max_slide_length`.
     SlideLimit,
+    /// Under [`crate::Blend::Oriented`]: the followed field pointed against the strand's
+    /// heading (dot < 0): the oriented field reverses under the strand.
+    AgainstField,
 }
 
 /// How many strands stopped for each [`StopReason`].
@@ -89,6 +103,9 @@ pub struct StopCounts {
     /// [`StopReason::SlideLimit`].
     #[serde(default)]
     pub slide_limit: usize,
+    /// [`StopReason::AgainstField`].
+    #[serde(default)]
+    pub against_field: usize,
 }
 
 impl StopCounts {
@@ -103,6 +120,7 @@ impl StopCounts {
             StopReason::Hairline => self.hairline += 1,
             StopReason::TurnedBack => self.turned_back += 1,
             StopReason::SlideLimit => self.slide_limit += 1,
+            StopReason::AgainstField => self.against_field += 1,
         }
     }
 
@@ -116,6 +134,7 @@ impl StopCounts {
         self.hairline += other.hairline;
         self.turned_back += other.turned_back;
         self.slide_limit += other.slide_limit;
+        self.against_field += other.against_field;
     }
 
     /// Sum of all counts.
@@ -128,13 +147,26 @@ impl StopCounts {
             + self.hairline
             + self.turned_back
             + self.slide_limit
+            + self.against_field
     }
+}
+
+/// Which way along the oriented field a strand (or half of a gap-filled strand) is traced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Sense {
+    /// Along `+o`: from a root toward the tip, or the tip side of a gap-filled strand.
+    Downstream,
+    /// Along `−o`: the scalp side of a gap-filled strand, traced from its seed toward the root.
+    Upstream,
 }
 
 /// The integrator's fixed parameters.
 pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     pub field: &'a F,
     pub domain: &'a D,
+    /// How `field` blends (it was built with the same): under [`Blend::Oriented`] the
+    /// integrator applies the half's [`Sense`] and the [`StopReason::AgainstField`] rule.
+    pub blend: Blend,
     /// Step length (metres).
     pub step: f32,
     /// Longest arc length (metres).
@@ -204,14 +236,16 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
 
     /// Traces from `start` (not stored) with unit `heading`, appending each accepted point to
     /// `out`. `grace` is the arc length (metres) before which leaving Ω does not stop the strand;
-    /// `rooted`: traced from a root toward the tip (see [`FieldCache::rooted`]).
-    /// Returns the stop reason and the arc length traced.
+    /// `rooted`: traced from a root toward the tip (see [`FieldCache::rooted`]); `sense`: which
+    /// way along the oriented field (used under [`Blend::Oriented`]; under [`Blend::Aligned`]
+    /// the heading decides). Returns the stop reason and the arc length traced.
     pub fn run(
         &self,
         start: Vec3,
         heading: Vec3,
         grace: f32,
         rooted: bool,
+        sense: Sense,
         out: &mut Vec<Vec3>,
     ) -> (StopReason, f32) {
         let mut x = start;
@@ -226,6 +260,13 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
         } else {
             FieldCache::default()
         };
+        let oriented = self.blend == Blend::Oriented;
+        // σ: the oriented field is followed as is downstream, reversed upstream.
+        let sigma = if oriented && sense == Sense::Upstream {
+            -1.0
+        } else {
+            1.0
+        };
         loop {
             let s = self.step.min(self.max_length - len);
             if s <= min_step {
@@ -234,12 +275,20 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             let Some(k1) = self.field.orientation_cached(x, h, &mut cache) else {
                 return (StopReason::NoField, len);
             };
+            let k1 = sigma * k1;
+            if oriented && k1.dot(h) < 0.0 {
+                return (StopReason::AgainstField, len);
+            }
             let Some(k2) = self
                 .field
                 .orientation_cached(x + 0.5 * s * k1, k1, &mut cache)
             else {
                 return (StopReason::NoField, len);
             };
+            let k2 = sigma * k2;
+            if oriented && k2.dot(h) < 0.0 {
+                return (StopReason::AgainstField, len);
+            }
             if k2.dot(h) < self.cos_max_turn {
                 return (StopReason::SharpTurn, len);
             }

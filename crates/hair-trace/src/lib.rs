@@ -5,9 +5,11 @@
 //! bust) and the [`Scalp`] patch. Output: a [`hair_groom::Groom`] plus a [`TraceReport`].
 //!
 //! - [`field`]: the inverse-distance blend within `r` (the volume samples' mean nearest-neighbour
-//!   distance), sign-aligned to the heading, exact ([`Interpolation::Direct`]) or baked on a grid
-//!   ([`Interpolation::Baked`]).
-//! - [`integrate`]: RK2 streamlines and the stop rules ([`StopReason`]).
+//!   distance), with every sample's own sign as the paper blends ([`Blend::Oriented`]) or
+//!   sign-aligned to the strand's heading ([`Blend::Aligned`], the default; a departure), exact
+//!   ([`Interpolation::Direct`]) or baked on a grid ([`Interpolation::Baked`]).
+//! - [`integrate`]: RK2 streamlines and the stop rules ([`StopReason`]; under
+//!   [`Blend::Oriented`] a strand stops where the field reverses under it).
 //! - [`domain`]: [`Domain`], [`FnDomain`] (predicates), [`GridDomain`] ([`OccupancyGrid`]s).
 //! - [`scalp`]: root sampling uniform by area, closest points.
 //! - [`trace`]: the stage — forward tracing from the scalp, gap filling from uncovered volume

@@ -127,10 +127,37 @@ pub enum Fallback {
     Stop,
 }
 
+/// How the samples within `r` are blended into the orientation the strand follows (see
+/// [`crate::field`]).
+///
+/// Spelt `"aligned"` / `"oriented"` in the config file (`[trace] blend = "oriented"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum Blend {
+    /// Each sample is sign-aligned to the strand's heading `h` before the blend,
+    /// `o(x, h) = normalize(Σ wᵢ σᵢ oᵢ)`, `σᵢ = sign(oᵢ · h)`, and the strand keeps the sense it
+    /// started with: tracing reads the field as unoriented. A departure from the paper: where
+    /// Stage II's signs are inconsistent, antiparallel neighbours reinforce instead of
+    /// cancelling, but a strand can run against the oriented field (the wrong way round a bun's
+    /// coil, back up a tail).
+    #[default]
+    Aligned,
+    /// The paper's blend, `o(x) = normalize(Σ wᵢ oᵢ / Σ wᵢ)`: every sample keeps its own sign
+    /// and the strand follows the field as it is, `+o` from a root and on the tip side of a
+    /// gap-filled strand, `−o` on its scalp side. Where the field reverses under the strand
+    /// (the followed direction against the heading) the strand stops with
+    /// [`crate::StopReason::AgainstField`].
+    Oriented,
+}
+
 /// Options of [`crate::trace`]. Lengths that depend on the input's scale are given as multiples of
 /// the derived blend radius `r` (reported in [`crate::TraceReport`]).
+///
+/// In a config file every key is optional (missing ones take their defaults); an unknown key
+/// is an error naming it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct TraceOptions {
     /// Number of roots sampled uniformly by area on the scalp ([`DEFAULT_STRANDS`]).
@@ -148,6 +175,9 @@ pub struct TraceOptions {
     pub max_turn_degrees: f32,
     /// Field evaluation ([`Interpolation::Baked`]).
     pub interpolation: Interpolation,
+    /// How the samples are blended: sign-aligned to the heading, or with their own signs as the
+    /// paper does ([`Blend::Aligned`]).
+    pub blend: Blend,
     /// Node spacing of the baked field `= bake_spacing_factor × r`
     /// ([`DEFAULT_BAKE_SPACING_FACTOR`]).
     pub bake_spacing_factor: f32,
@@ -193,9 +223,10 @@ pub struct TraceOptions {
     pub guide_every: usize,
     /// How guides are chosen ([`GuideSelection::Farthest`] with [`DEFAULT_GUIDE_COUNT`]).
     pub guides: GuideSelection,
-    /// Experimental, [`Interpolation::Direct`] only (false): forward strands (traced root → tip)
-    /// blend [`crate::SampleKind::Scalp`] samples with their own sign instead of aligning them to
-    /// the heading, so a scalp normal never pulls a strand into the scalp.
+    /// Experimental, [`Interpolation::Direct`] and [`Blend::Aligned`] only (false): forward
+    /// strands (traced root → tip) blend [`crate::SampleKind::Scalp`] samples with their own
+    /// sign instead of aligning them to the heading, so a scalp normal never pulls a strand into
+    /// the scalp ([`Blend::Oriented`] keeps every sample's sign anyway).
     pub oriented_scalp: bool,
 }
 
@@ -209,6 +240,7 @@ impl Default for TraceOptions {
             max_length: DEFAULT_MAX_LENGTH,
             max_turn_degrees: DEFAULT_MAX_TURN_DEGREES,
             interpolation: Interpolation::Baked,
+            blend: Blend::Aligned,
             bake_spacing_factor: DEFAULT_BAKE_SPACING_FACTOR,
             fallback: Fallback::Nearest,
             gap_fill: true,
@@ -258,6 +290,8 @@ setters! {
     with_max_turn_degrees: max_turn_degrees: f32;
     /// Sets [`TraceOptions::interpolation`].
     with_interpolation: interpolation: Interpolation;
+    /// Sets [`TraceOptions::blend`].
+    with_blend: blend: Blend;
     /// Sets [`TraceOptions::bake_spacing_factor`].
     with_bake_spacing_factor: bake_spacing_factor: f32;
     /// Sets [`TraceOptions::fallback`].

@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::coverage::{Cells, PointMap, StrandGrid};
 use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
-use crate::integrate::{Integrator, StopCounts, StopReason};
-use crate::{Domain, GuideSelection, Interpolation, Scalp, ScalpPoint, TraceOptions};
+use crate::integrate::{Integrator, Sense, StopCounts, StopReason};
+use crate::{Blend, Domain, GuideSelection, Interpolation, Scalp, ScalpPoint, TraceOptions};
 
 /// Most roots one call may seed.
 pub const MAX_STRANDS: usize = 50_000_000;
@@ -102,6 +102,11 @@ pub struct TraceReport {
     pub gap_rejected: usize,
     /// Gap seeds skipped because an earlier gap-filled strand covered them.
     pub gap_skipped: usize,
+    /// Under [`Blend::Oriented`]: gap seeds dropped because only the end of their `+o` (tip)
+    /// half reached the scalp (the field flows into the scalp there; rooting the strand at that
+    /// end would run it against the field). A subset of `gap_dropped`.
+    #[serde(default)]
+    pub gap_wrong_end: usize,
     /// Why the halves of the traced gap strands stopped (two counts per traced seed).
     pub gap_stops: StopCounts,
     /// Fraction of volume samples with any output strand point within `r`.
@@ -245,20 +250,24 @@ fn strand_rng(seed: u64, i: u64) -> Pcg64Mcg {
 ///
 /// 1. `r = radius_factor × mean NN distance of the volume samples`; `step = step_factor × r`.
 /// 2. **Forward**: `strands` roots uniform by area on the scalp (strand `i` seeded from
-///    `(seed, i)`); the initial heading is the field at the root sign-aligned to the scalp's
-///    outward normal; RK2 until a stop rule fires ([`crate::integrate`]). A root lies exactly on
-///    a scalp triangle (no offset) and is never tested against the domain; a strand that stops
-///    before its first step is dropped (`dropped_short`).
+///    `(seed, i)`); the initial heading is the field at the root, sign-aligned to the scalp's
+///    outward normal under [`Blend::Aligned`], as it is under [`Blend::Oriented`] (`+o`); RK2
+///    until a stop rule fires ([`crate::integrate`]). A root lies exactly on a scalp triangle (no
+///    offset) and is never tested against the domain; a strand that stops before its first step
+///    is dropped (`dropped_short`).
 /// 3. **Gap filling** (if enabled): each volume sample, in index order, with no strand point
-///    within `r` seeds a strand traced both ways (`+o` and `−o`, no root grace). It is kept when
-///    an end lies within `scalp_tolerance_factor × r` of the scalp (both: the nearer, ties to
-///    the `+o` end); that end is snapped to its closest scalp point, which becomes the root, and
-///    the strand is cut at `max_length` of arc length from it. Otherwise the seed is dropped. A
-///    seed already covered by an earlier kept gap strand is skipped, and one within
-///    `gap_reject_factor × r` of the path (seed and both halves) of an earlier dropped gap strand
-///    is dropped without tracing (`gap_rejected`: its streamline follows the dropped one),
-///    exactly as a sequential loop would (seeds are traced in fixed-size parallel rounds and
-///    accepted in order, so the output does not depend on the round size).
+///    within `r` seeds a strand traced both ways (`+o` and `−o`, no root grace). Under
+///    [`Blend::Aligned`] it is kept when an end lies within `scalp_tolerance_factor × r` of the
+///    scalp (both: the nearer, ties to the `+o` end); under [`Blend::Oriented`] only when the
+///    end of the `−o` half does (the root is upstream; a strand whose `+o` end alone reaches
+///    the scalp is dropped, `gap_wrong_end`). That end is snapped to its closest scalp point,
+///    which becomes the root, and the strand is cut at `max_length` of arc length from it.
+///    Otherwise the seed is dropped. A seed already covered by an earlier kept gap strand is
+///    skipped, and one within `gap_reject_factor × r` of the path (seed and both halves) of an
+///    earlier dropped gap strand is dropped without tracing (`gap_rejected`: its streamline
+///    follows the dropped one), exactly as a sequential loop would (seeds are traced in
+///    fixed-size parallel rounds and accepted in order, so the output does not depend on the
+///    round size).
 /// 4. Coverage = fraction of volume samples with an output strand point within `r`.
 /// 5. Guides: [`GuideSelection::Farthest`] (default) flags `count` strands by farthest-point
 ///    sampling of the roots (first one from `seed`), [`GuideSelection::Every`] every
@@ -285,15 +294,26 @@ pub fn trace<D: Domain + ?Sized>(
     }
     match options.interpolation {
         Interpolation::Baked => {
-            let baked =
-                BakedField::new(field, r, options.bake_spacing_factor * r, options.fallback);
+            let baked = BakedField::new(
+                field,
+                r,
+                options.bake_spacing_factor * r,
+                options.fallback,
+                options.blend,
+            );
             let spacing = baked.spacing();
             let mut out = trace_with(&baked, field, domain, scalp, options, mean_nn, r, step)?;
             out.report.bake_spacing = Some(spacing);
             Ok(out)
         }
         Interpolation::Direct => {
-            let direct = DirectField::new(field, r, options.fallback, options.oriented_scalp);
+            let direct = DirectField::new(
+                field,
+                r,
+                options.fallback,
+                options.blend,
+                options.oriented_scalp,
+            );
             trace_with(&direct, field, domain, scalp, options, mean_nn, r, step)
         }
     }
@@ -322,6 +342,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     let integrator = Integrator {
         field: sampler,
         domain,
+        blend: options.blend,
         step,
         max_length: options.max_length,
         cos_max_turn: options.max_turn_degrees.to_radians().cos(),
@@ -375,7 +396,14 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                 let reason = match sampler.orientation(root.position, root.normal) {
                     Some(h) => {
                         integrator
-                            .run(root.position, h, grace, true, &mut batch.points)
+                            .run(
+                                root.position,
+                                h,
+                                grace,
+                                true,
+                                Sense::Downstream,
+                                &mut batch.points,
+                            )
                             .0
                     }
                     None => StopReason::NoField,
@@ -515,6 +543,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
                     }
                     None => {
                         gap.dropped += 1;
+                        gap.wrong_end += usize::from(cand.wrong_end);
                         if let Some(d) = doomed.as_mut() {
                             d.extend(&cand.path);
                         }
@@ -583,6 +612,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         gap_dropped: gap.dropped,
         gap_rejected: gap.rejected,
         gap_skipped: gap.skipped,
+        gap_wrong_end: gap.wrong_end,
         gap_stops: gap.stops,
         coverage: frac(n_covered),
         strands,
@@ -602,6 +632,7 @@ struct GapTally {
     dropped: usize,
     rejected: usize,
     skipped: usize,
+    wrong_end: usize,
     stops: StopCounts,
 }
 
@@ -612,6 +643,8 @@ struct GapCandidate {
     /// The seed and both traced halves, when the strand was dropped (they doom later seeds).
     path: Vec<Vec3>,
     stops: StopCounts,
+    /// Dropped under [`Blend::Oriented`] because only the `+o` end reached the scalp.
+    wrong_end: bool,
 }
 
 /// Traces both ways from a seed sample and assembles the strand (see [`trace`], step 3).
@@ -630,19 +663,31 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
         .unwrap_or(seed_orientation);
     let mut forward = Vec::new();
     let mut backward = Vec::new();
-    let (reason_f, _) = integrator.run(seed, o, 0.0, false, &mut forward);
-    let (reason_b, _) = integrator.run(seed, -o, 0.0, false, &mut backward);
+    let (reason_f, _) = integrator.run(seed, o, 0.0, false, Sense::Downstream, &mut forward);
+    let (reason_b, _) = integrator.run(seed, -o, 0.0, false, Sense::Upstream, &mut backward);
     stops.add(reason_f);
     stops.add(reason_b);
     let end_f = forward.last().copied().unwrap_or(seed);
     let end_b = backward.last().copied().unwrap_or(seed);
     let (root_f, dist_f) = scalp.closest_point(end_f);
     let (root_b, dist_b) = scalp.closest_point(end_b);
-    let (root, root_half, tip_half, tip_stop) = match (dist_f <= tolerance, dist_b <= tolerance) {
-        (true, true) if dist_b < dist_f => (root_b, &backward, &forward, reason_f),
-        (true, _) => (root_f, &forward, &backward, reason_b),
-        (false, true) => (root_b, &backward, &forward, reason_f),
-        (false, false) => {
+    let (at_f, at_b) = (dist_f <= tolerance, dist_b <= tolerance);
+    // Which end becomes the root: `Some(true)` the −o half's, `Some(false)` the +o half's.
+    let root_upstream = match integrator.blend {
+        Blend::Aligned => match (at_f, at_b) {
+            (true, true) => Some(dist_b < dist_f),
+            (true, false) => Some(false),
+            (false, true) => Some(true),
+            (false, false) => None,
+        },
+        // The root is upstream: the +o end alone reaching the scalp makes no strand.
+        Blend::Oriented => at_b.then_some(true),
+    };
+    let wrong_end = integrator.blend == Blend::Oriented && at_f && !at_b;
+    let (root, root_half, tip_half, tip_stop) = match root_upstream {
+        Some(true) => (root_b, &backward, &forward, reason_f),
+        Some(false) => (root_f, &forward, &backward, reason_b),
+        None => {
             let mut path = forward;
             path.push(seed);
             path.extend_from_slice(&backward);
@@ -650,6 +695,7 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
                 strand: None,
                 path,
                 stops,
+                wrong_end,
             };
         }
     };
@@ -674,12 +720,14 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
             strand: None,
             path: strand,
             stops,
+            wrong_end: false,
         };
     }
     GapCandidate {
         strand: Some((strand, root.uv, tip_stop)),
         path: Vec::new(),
         stops,
+        wrong_end: false,
     }
 }
 
@@ -744,11 +792,13 @@ pub fn field_sampler(
             r,
             options.bake_spacing_factor * r,
             options.fallback,
+            options.blend,
         )),
         Interpolation::Direct => Box::new(DirectField::new(
             field,
             r,
             options.fallback,
+            options.blend,
             options.oriented_scalp,
         )),
     };

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{
-    FieldError, Interpolation, OrientationField, SampleKind, TraceError, TraceOptions,
+    Blend, FieldError, Interpolation, OrientationField, SampleKind, TraceError, TraceOptions,
     field_sampler,
 };
 use rand::{RngExt, SeedableRng};
@@ -124,7 +124,8 @@ fn bad_options_are_typed_errors() {
     ));
 }
 
-/// The paper's blend by brute force over every sample.
+/// The aligned blend (`Blend::Aligned`: each sample sign-aligned to `heading`) by brute force over
+/// every sample.
 fn brute_blend(field: &OrientationField, r: f32, x: Vec3, heading: Vec3) -> Option<Vec3> {
     let mut acc = Vec3::ZERO;
     let mut any = false;
@@ -185,10 +186,66 @@ fn direct_blend_matches_brute_force_and_aligns_with_the_heading() {
     assert!(nearest_used > 0, "the test should exercise the fallback");
 }
 
-/// Angles (degrees) between the baked and direct evaluations, and of each against the analytic
-/// field, at random points of a helical field sampled on a lattice of spacing 6 mm jittered by
-/// `jitter · spacing`.
-fn baked_vs_direct(jitter: f32) -> (Vec<f32>, f64, f64) {
+/// The paper's oriented blend (`Blend::Oriented`: every sample with its own sign) by brute force.
+fn brute_blend_oriented(field: &OrientationField, r: f32, x: Vec3) -> Option<Vec3> {
+    let mut acc = Vec3::ZERO;
+    let mut any = false;
+    for (p, o) in field.positions().iter().zip(field.orientations()) {
+        let d = p.distance(x);
+        if d <= r {
+            acc += *o / d.max(1e-3 * r);
+            any = true;
+        }
+    }
+    if any { acc.try_normalize() } else { None }
+}
+
+#[test]
+fn oriented_direct_blend_matches_brute_force_and_ignores_the_heading() {
+    let points = random_points(Vec3::ZERO, Vec3::splat(0.1), 3000, 21, |_| true);
+    let mut rng = Pcg64Mcg::seed_from_u64(6);
+    // A smooth field with a few flipped samples: they must pull against their neighbours.
+    let orientations = points
+        .iter()
+        .map(|p| {
+            let s = if rng.random::<f32>() < 0.1 { -1.0 } else { 1.0 };
+            s * Vec3::new(1.0 + 5.0 * p.y, 0.3, -4.0 * p.x).normalize()
+        })
+        .collect();
+    let field = OrientationField::from_volume(points, orientations).unwrap();
+    let opts = TraceOptions::default()
+        .with_interpolation(Interpolation::Direct)
+        .with_blend(Blend::Oriented);
+    let (sampler, r) = field_sampler(&field, &opts).unwrap();
+    let mut nearest_used = 0;
+    for _ in 0..2000 {
+        let x = Vec3::new(rng.random(), rng.random(), rng.random()) * 0.1;
+        let heading = Vec3::new(rng.random::<f32>() - 0.5, rng.random(), rng.random()).normalize();
+        let got = sampler.orientation(x, heading).expect("nearest fallback");
+        assert_eq!(sampler.orientation(x, -heading), Some(got));
+        match brute_blend_oriented(&field, r, x) {
+            Some(want) => assert!(angle_deg(got, want) < 0.05, "{got:?} vs {want:?}"),
+            None => {
+                // Fallback: the nearest sample's orientation, as it is.
+                let (i, _) = field
+                    .positions()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (i, p.distance(x)))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap();
+                assert!(angle_deg(got, field.orientations()[i]) < 0.01);
+                nearest_used += 1;
+            }
+        }
+    }
+    assert!(nearest_used > 0, "the test should exercise the fallback");
+}
+
+/// Angles (degrees) between the baked and direct evaluations (both with `blend`), and of each
+/// against the analytic field, at random points of a helical field sampled on a lattice of
+/// spacing 6 mm jittered by `jitter · spacing`.
+fn baked_vs_direct(jitter: f32, blend: Blend) -> (Vec<f32>, f64, f64) {
     let mut rng = Pcg64Mcg::seed_from_u64(9);
     let h = 0.006;
     let pitch = 0.04;
@@ -201,12 +258,13 @@ fn baked_vs_direct(jitter: f32) -> (Vec<f32>, f64, f64) {
         })
         .collect();
     let field = field_from(points, exact);
+    let options = TraceOptions::default().with_blend(blend);
     let (direct, r) = field_sampler(
         &field,
-        &TraceOptions::default().with_interpolation(Interpolation::Direct),
+        &options.clone().with_interpolation(Interpolation::Direct),
     )
     .unwrap();
-    let (baked, r2) = field_sampler(&field, &TraceOptions::default()).unwrap();
+    let (baked, r2) = field_sampler(&field, &options).unwrap();
     assert_eq!(r, r2);
     let mut diffs = Vec::new();
     let (mut direct_err, mut baked_err) = (0.0f64, 0.0f64);
@@ -229,24 +287,30 @@ fn baked_vs_direct(jitter: f32) -> (Vec<f32>, f64, f64) {
 
 #[test]
 fn baked_field_matches_the_direct_blend_within_two_degrees() {
+    for blend in [Blend::Aligned, Blend::Oriented] {
+        baked_matches_direct(blend);
+    }
+}
+
+fn baked_matches_direct(blend: Blend) {
     // Samples on a lattice: everywhere within 2°.
-    let (diffs, _, baked_err) = baked_vs_direct(0.0);
+    let (diffs, _, baked_err) = baked_vs_direct(0.0, blend);
     assert!(
         *diffs.last().unwrap() < 2.0,
-        "worst {}°",
+        "{blend:?}: worst {}°",
         diffs.last().unwrap()
     );
-    assert!(baked_err < 0.2, "baked vs exact {baked_err}°");
+    assert!(baked_err < 0.2, "{blend:?}: baked vs exact {baked_err}°");
     // Jittered samples: the direct blend itself jumps by a few degrees where a sample crosses
     // the r-sphere, which a continuous bake cannot follow; 95 % of points are within 2°, and the
     // bake is no farther from the analytic field than the direct blend.
-    let (diffs, direct_err, baked_err) = baked_vs_direct(0.3);
+    let (diffs, direct_err, baked_err) = baked_vs_direct(0.3, blend);
     let p95 = diffs[diffs.len() * 95 / 100];
     let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
-    assert!(p95 < 2.0, "p95 {p95}°");
-    assert!(mean < 1.0, "mean {mean}°");
+    assert!(p95 < 2.0, "{blend:?}: p95 {p95}°");
+    assert!(mean < 1.0, "{blend:?}: mean {mean}°");
     assert!(
         baked_err <= direct_err,
-        "baked {baked_err}° vs direct {direct_err}°"
+        "{blend:?}: baked {baked_err}° vs direct {direct_err}°"
     );
 }
