@@ -20,7 +20,16 @@
 //!    beard_hug_m`), on the torso (`d < torso_hug_m`) or on other skin outside the scalp
 //!    (`d < skin_hug_m`: shadowed or dark-painted ears and necks, eyebrows): a beard, a shirt
 //!    and skin cover the bust closely; hair that falls over the shoulders or frames the face
-//!    stands off it.
+//!    mostly stands off it. Hair can lie as close (1–9 mm on the shoulders and cheeks), so
+//!    the beard and torso hugs apply only when there is something of the hair's colour to
+//!    block: a **probe** on the midline — the chest (torso zone, `|x| < 6 cm`, 2–15 cm
+//!    below the neck, front-facing bust faces) and the lips and chin (beard zone, `|x| < ½ i`,
+//!    from `e.y − 1.1 i` to 1 cm below the chin), where hair rarely falls and a top or a beard always covers — is at
+//!    least half hair-coloured ([`COVER_SHARE`]; with fewer than 20 probe vertices the hug
+//!    applies; below the neck line the beard zone, over the collar, takes the torso's hug when
+//!    that is larger; the arms beyond the bust's sides are torso at distance 0, blocked with a
+//!    covered chest: sleeves). The torso prism's inside is blocked whatever the colour of the
+//!    chest (trousers).
 //! 4. **Seeds**: unblocked hair-coloured vertices whose closest bust point is in the scalp
 //!    zone within `seed_distance_m`.
 //! 5. **Growth**: a flood over mesh edges between unblocked hair-coloured vertices from the
@@ -144,7 +153,21 @@ pub struct ScalpPriorReport {
     /// Of the hair, the vertices of holes filled (not hair-coloured).
     #[serde(default)]
     pub filled: usize,
+    /// Hair-coloured share of the surface on the chest's midline (the torso probe, module
+    /// docs step 3); `None` when the probe holds too few vertices (the torso hug then applies).
+    #[serde(default)]
+    pub torso_cover: Option<f64>,
+    /// Hair-coloured share of the surface on the lips and chin (the beard probe); `None` when
+    /// too few vertices (the beard hug then applies).
+    #[serde(default)]
+    pub beard_cover: Option<f64>,
 }
+
+/// A probe (module docs, step 3) whose hair-coloured share is at least this wears hair-coloured
+/// clothes (torso) or a beard (chin): the hug of that zone applies.
+pub const COVER_SHARE: f64 = 0.5;
+/// Fewest probe vertices for a cover decision; with fewer the hug applies.
+const MIN_PROBE_VERTICES: usize = 20;
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 enum Zone {
@@ -152,6 +175,9 @@ enum Zone {
     Beard,
     Torso,
     Skin,
+    /// Inside the torso prism below the bust (waist, hips, legs): hair-coloured surface there
+    /// is never hair's to grow over.
+    Body,
 }
 
 fn bust_zones(bust: &BustRef) -> Vec<Zone> {
@@ -225,7 +251,7 @@ pub fn scalp_prior(
                 return Some((Zone::Torso, 0.0));
             }
             if torso.contains(v) {
-                return Some((Zone::Torso, 0.0));
+                return Some((Zone::Body, 0.0));
             }
             if v.y < prism_top && !band.is_empty() {
                 let d = band
@@ -240,14 +266,38 @@ pub fn scalp_prior(
             })
         })
         .collect();
+    let (torso_cover, beard_cover) = covers(aligned, coloured, bust, &zones, opts);
+    let hug = |cover: Option<f64>, m: f32| {
+        if cover.is_none_or(|c| c >= COVER_SHARE) {
+            m
+        } else {
+            0.0
+        }
+    };
+    let (torso_hug, beard_hug) = (
+        hug(torso_cover, opts.torso_hug_m),
+        hug(beard_cover, opts.beard_hug_m),
+    );
+    // The beard zone reaches 12 cm below the chin, over the collar: below the neck line a top
+    // of the hair's colour is blocked there as on the torso.
+    let beard_hug_at = |i: usize| {
+        if p[i].y < neck_y {
+            beard_hug.max(torso_hug)
+        } else {
+            beard_hug
+        }
+    };
     let mut report = ScalpPriorReport {
         coloured: coloured.iter().filter(|c| **c).count(),
+        torso_cover,
+        beard_cover,
         ..ScalpPriorReport::default()
     };
     let blocked = |i: usize| match near[i] {
-        Some((Zone::Beard, d)) => d < opts.beard_hug_m,
-        Some((Zone::Torso, d)) => d < opts.torso_hug_m,
+        Some((Zone::Beard, d)) => d < beard_hug_at(i),
+        Some((Zone::Torso, d)) => d < torso_hug,
         Some((Zone::Skin, d)) => d < opts.skin_hug_m,
+        Some((Zone::Body, _)) => true,
         _ => false,
     };
     let open: Vec<bool> = (0..nv).map(|i| coloured[i] && !blocked(i)).collect();
@@ -277,14 +327,71 @@ pub fn scalp_prior(
             continue;
         }
         match near[i] {
-            Some((Zone::Beard, d)) if d < opts.beard_hug_m => report.beard += 1,
-            Some((Zone::Torso, d)) if d < opts.torso_hug_m => report.torso += 1,
+            Some((Zone::Beard, d)) if d < beard_hug_at(i) => report.beard += 1,
+            Some((Zone::Torso, d)) if d < torso_hug => report.torso += 1,
+            Some((Zone::Body, _)) => report.torso += 1,
             Some((Zone::Skin, d)) if d < opts.skin_hug_m => report.skin += 1,
             _ => report.unconnected += 1,
         }
     }
     report.hair = hair.iter().filter(|h| **h).count();
     Ok((hair, report))
+}
+
+/// The torso and beard probes of step 3 (module docs): the hair-coloured shares of the mesh
+/// vertices within the hug of the bust's chest midline (torso zone, `|x| < 6 cm`, from 2 to 15
+/// cm below the neck, facing forward) and of its lips and chin (beard zone, `|x| < ½ IPD`,
+/// from the mouth line `e.y − 1.1 IPD` to 1 cm below the chin), each `None` with fewer than
+/// [`MIN_PROBE_VERTICES`].
+fn covers(
+    aligned: &TriMesh,
+    coloured: &[bool],
+    bust: &BustRef,
+    zones: &[Zone],
+    opts: &ScalpPriorOptions,
+) -> (Option<f64>, Option<f64>) {
+    let l = &bust.landmarks;
+    let ipd = l.ipd();
+    let eyes = 0.5 * (l.left_eye + l.right_eye);
+    let chin_y = l.chin.map_or(eyes.y - 1.7 * ipd, |c| c.y);
+    let neck_y = chin_y - 0.06;
+    let q = bust.query();
+    let m = &bust.mesh;
+    let reach = opts.torso_hug_m.max(opts.beard_hug_m);
+    // Per vertex: 0 = in no probe, 1 = chest, 2 = chin.
+    let (counts, cols) = aligned
+        .positions()
+        .par_iter()
+        .zip(coloured)
+        .map(|(v, c)| {
+            let chest = v.x.abs() < 0.06 && v.y < neck_y - 0.02 && v.y > neck_y - 0.15;
+            let chin = v.x.abs() < 0.5 * ipd && v.y < eyes.y - 1.1 * ipd && v.y > chin_y - 0.01;
+            if !(chest || chin) {
+                return ([0usize; 2], [0usize; 2]);
+            }
+            let Some(cp) = q.closest_point_within(*v, reach) else {
+                return ([0; 2], [0; 2]);
+            };
+            let [a, b, cc] = m.face_positions(cp.face as usize);
+            let front = (b - a).cross(cc - a).normalize_or_zero().z > 0.5;
+            let k = match zones[cp.face as usize] {
+                Zone::Torso if chest && front && cp.distance < opts.torso_hug_m => 0,
+                Zone::Beard if chin && cp.distance < opts.beard_hug_m => 1,
+                _ => return ([0; 2], [0; 2]),
+            };
+            let mut n = [0usize; 2];
+            let mut h = [0usize; 2];
+            n[k] = 1;
+            h[k] = usize::from(*c);
+            (n, h)
+        })
+        .reduce(
+            || ([0; 2], [0; 2]),
+            |(a, b), (c, d)| ([a[0] + c[0], a[1] + c[1]], [b[0] + d[0], b[1] + d[1]]),
+        );
+    let share =
+        |k: usize| (counts[k] >= MIN_PROBE_VERTICES).then(|| cols[k] as f64 / counts[k] as f64);
+    (share(0), share(1))
 }
 
 /// Step 7 of the module docs: pieces of non-`hair` vertices next to hair with at most

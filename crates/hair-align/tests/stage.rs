@@ -462,3 +462,54 @@ fn hair_fragments_join_and_small_holes_fill() {
         "added {added:.2e} m³, ball {ball_m3:.2e} m³"
     );
 }
+
+/// The cover probes of the scalp prior: on the bob fixture (skin everywhere but the hair) the
+/// chest and the chin read uncovered, so hair lying on the skin is not blocked; a top of the
+/// hair's colour (the chest below the neck) and a beard (lips and chin) read covered, and the
+/// top's vertices are then excluded as torso.
+#[test]
+fn the_chest_and_chin_probes_see_a_top_and_a_beard_of_the_hairs_colour() {
+    let bust = bust();
+    let full = fixture_full("bob");
+    let hair = truth(&full);
+    let out = hair_volume_from_full(&full, &bust, LandmarkInput::None, &opts()).expect("bob");
+    let (t, b) = (out.prior.torso_cover, out.prior.beard_cover);
+    assert!(
+        t.is_some_and(|c| c < 0.05) && b.is_some_and(|c| c < 0.05),
+        "{:?}",
+        out.prior
+    );
+    assert_eq!(out.prior.torso, 0, "{:?}", out.prior);
+
+    let l = bust.landmarks;
+    let eyes = 0.5 * (l.left_eye + l.right_eye);
+    let chin = l.chin.expect("chin");
+    let neck_y = chin.y - 0.06;
+    let p = full.positions();
+    let top = |v: Vec3| v.y < neck_y - 0.01;
+    let beard =
+        |v: Vec3| v.y < eyes.y - 1.0 * l.ipd() && v.y > chin.y - 0.03 && v.z > eyes.z - 0.04;
+    for (what, pick) in [("top", &top as &dyn Fn(Vec3) -> bool), ("beard", &beard)] {
+        let cols = (0..p.len())
+            .map(|i| if hair[i] || pick(p[i]) { HAIR } else { SKIN })
+            .collect();
+        let m = with_colours(&full, cols);
+        let out = hair_volume_from_full(&m, &bust, LandmarkInput::None, &opts()).expect(what);
+        eprintln!("{what}: {:?}", out.prior);
+        let cover = if what == "top" {
+            out.prior.torso_cover
+        } else {
+            out.prior.beard_cover
+        };
+        // The probes are wider than the paint (the beard zone's jaw, the chest's sides).
+        assert!(cover.is_some_and(|c| c > 0.6), "{what}: {:?}", out.prior);
+        let painted_hair = (0..p.len())
+            .filter(|&i| !hair[i] && pick(p[i]) && out.region.hair[i])
+            .count();
+        let painted = (0..p.len()).filter(|&i| !hair[i] && pick(p[i])).count();
+        assert!(
+            painted_hair * 20 < painted,
+            "{what}: {painted_hair} of {painted} painted vertices became hair"
+        );
+    }
+}

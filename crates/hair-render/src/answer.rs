@@ -53,7 +53,9 @@
 //!    - *Decision*: the inset `−median d − ½` (rounded, ≤ [`AnswerOptions::max_growth_fraction`]
 //!      · W) grows the answer's silhouette before the reported IoUs. An answer whose silhouette
 //!      is (nearly) empty ([`AnswerOptions::blank_fraction`]), or whose best pose still has an
-//!      IoU below [`AnswerOptions::min_iou_gray`] / [`AnswerOptions::min_iou_overlay`] or a
+//!      IoU below [`AnswerOptions::min_iou_gray`] / [`AnswerOptions::min_iou_overlay`] (a gray
+//!      answer with less than [`AnswerOptions::min_inside_gray`] of its silhouette on the
+//!      hair: sparse line art covers the hair only partly, and its strokes all lie on it), or a
 //!      residual above [`AnswerOptions::max_residual_fraction`] · W, is **refused**: no
 //!      evidence from it, with the reason. Otherwise the warp is applied when it lowers the
 //!      residual by at least [`AnswerOptions::min_residual_gain_fraction`] · W; below, the
@@ -112,6 +114,8 @@ pub const DEFAULT_MAX_RESIDUAL_FRACTION: f32 = 0.0101;
 pub const DEFAULT_MIN_IOU_GRAY: f32 = 0.75;
 /// Default [`AnswerOptions::min_iou_overlay`].
 pub const DEFAULT_MIN_IOU_OVERLAY: f32 = 0.9;
+/// Default [`AnswerOptions::min_inside_gray`].
+pub const DEFAULT_MIN_INSIDE_GRAY: f32 = 0.9;
 /// Default [`AnswerOptions::foreground_level`], in 8-bit levels.
 pub const DEFAULT_FOREGROUND_LEVEL: f32 = 32.0;
 /// Default [`AnswerOptions::close_radius_fraction`].
@@ -181,6 +185,12 @@ pub struct AnswerOptions {
     /// A parting / constrained answer whose best silhouette IoU stays below this is refused
     /// (default [`DEFAULT_MIN_IOU_OVERLAY`]).
     pub min_iou_overlay: f32,
+    /// A gray answer below [`AnswerOptions::min_iou_gray`] is still accepted when at least
+    /// this share of its (grown) silhouette lies inside the target's at the best pose (default
+    /// [`DEFAULT_MIN_INSIDE_GRAY`]): line art that leaves hair out (strands seen end-on on the
+    /// crown, dark regions without strokes) covers the hair silhouette only partly, but every
+    /// stroke it has lies on the hair; unrelated content does not.
+    pub min_inside_gray: f32,
     /// A pixel is the answer's foreground when a channel differs from the answer's background
     /// colour by more than this (default [`DEFAULT_FOREGROUND_LEVEL`]: above JPEG noise on a flat
     /// background; ≤ 1 % of the fixture renders' surface pixels are this close to their white
@@ -218,6 +228,7 @@ impl Default for AnswerOptions {
             max_residual_fraction: DEFAULT_MAX_RESIDUAL_FRACTION,
             min_iou_gray: DEFAULT_MIN_IOU_GRAY,
             min_iou_overlay: DEFAULT_MIN_IOU_OVERLAY,
+            min_inside_gray: DEFAULT_MIN_INSIDE_GRAY,
             foreground_level: DEFAULT_FOREGROUND_LEVEL,
             close_radius_fraction: DEFAULT_CLOSE_RADIUS_FRACTION,
             mark_chroma: DEFAULT_MARK_CHROMA,
@@ -252,6 +263,7 @@ setters! {
     with_max_residual_fraction: max_residual_fraction: f32,
     with_min_iou_gray: min_iou_gray: f32,
     with_min_iou_overlay: min_iou_overlay: f32,
+    with_min_inside_gray: min_inside_gray: f32,
     with_foreground_level: foreground_level: f32,
     with_close_radius_fraction: close_radius_fraction: f32,
     with_mark_chroma: mark_chroma: f32,
@@ -304,6 +316,7 @@ impl AnswerOptions {
             ("max_residual_fraction", self.max_residual_fraction),
             ("min_iou_gray", self.min_iou_gray),
             ("min_iou_overlay", self.min_iou_overlay),
+            ("min_inside_gray", self.min_inside_gray),
             ("close_radius_fraction", self.close_radius_fraction),
             ("blank_fraction", self.blank_fraction),
         ] {
@@ -677,28 +690,33 @@ struct Warp {
 /// (same grid) over the whole frame; beyond its edges the answer continues as its edge pixels
 /// (a subject cut by the frame stays cut).
 fn iou(a: &Grid, r: &Grid, t: [f32; 2], s: f32) -> f32 {
+    overlap(a, r, t, s).0
+}
+
+/// `(IoU, inside)` of answer `a` mapped by `(t, s)` onto target `r` (the same grid factor):
+/// `inside` = |a ∩ r| / |a|, the share of the answer's silhouette on the target's (0 for an
+/// empty answer).
+fn overlap(a: &Grid, r: &Grid, t: [f32; 2], s: f32) -> (f32, f32) {
     let [cx, cy] = a.centre;
     let (tx, ty) = (t[0] / a.factor, t[1] / a.factor);
-    let (mut inter, mut union) = (0f64, 0f64);
+    let (mut inter, mut union, mut area) = (0f64, 0f64, 0f64);
     for y in 0..r.h {
         let qy = cy + s * (y as f32 - cy) + ty;
-        let mut row_i = 0f32;
-        let mut row_u = 0f32;
+        let (mut row_i, mut row_u, mut row_a) = (0f32, 0f32, 0f32);
         for x in 0..r.w {
             let qx = cx + s * (x as f32 - cx) + tx;
             let av = a.bilinear(qx, qy);
             let rv = r.v[y * r.w + x];
             row_i += av.min(rv);
             row_u += av.max(rv);
+            row_a += av;
         }
         inter += f64::from(row_i);
         union += f64::from(row_u);
+        area += f64::from(row_a);
     }
-    if union > 0.0 {
-        (inter / union) as f32
-    } else {
-        0.0
-    }
+    let share = |n: f64, d: f64| if d > 0.0 { (n / d) as f32 } else { 0.0 };
+    (share(inter, union), share(inter, area))
 }
 
 /// The best `(t, s, IoU)` of an exhaustive search on the coarse grids (module docs).
@@ -1049,11 +1067,19 @@ pub fn register_answer(
     } else {
         opts.min_iou_overlay
     };
-    // Why a pose of silhouette IoU `iou` and outline residual `residual` does not fit; `None`
-    // when it does.
-    let misfit = |iou: f32, residual: f32| {
-        if iou < min_iou {
-            Some(format!("silhouette IoU {iou:.3} < {min_iou:.3}"))
+    // Why a pose of silhouette IoU `iou` (and share `inside` of the answer on the target) and
+    // outline residual `residual` does not fit; `None` when it does.
+    let misfit = |(iou, inside): (f32, f32), residual: f32| {
+        if iou < min_iou && !(gray && inside >= opts.min_inside_gray) {
+            Some(if gray {
+                format!(
+                    "silhouette IoU {iou:.3} < {min_iou:.3} and {:.0}% of it on the hair < {:.0}%",
+                    100.0 * inside,
+                    100.0 * opts.min_inside_gray
+                )
+            } else {
+                format!("silhouette IoU {iou:.3} < {min_iou:.3}")
+            })
         } else if residual > max_residual {
             Some(format!(
                 "outline residual {residual:.2} px > {max_residual:.2} px"
@@ -1084,25 +1110,26 @@ pub fn register_answer(
     // whose residual there is below the least gain is in place (the residual is ≥ 0: no warp
     // can lower it by that much), unless it does not fit there.
     let a_fine = answer_grid.reduce(f_fine);
-    let mut at_identity: Option<(RegistrationTarget, &Grid, Grid, f32)> = None;
+    let mut at_identity: Option<(RegistrationTarget, &Grid, Grid, (f32, f32))> = None;
     for (target_kind, render) in &renders {
         let r_fine = render.reduce(f_fine);
-        let v = iou(&a_fine, &r_fine, [0.0, 0.0], 1.0);
-        if at_identity.as_ref().is_none_or(|b| v > b.3) {
+        let v = overlap(&a_fine, &r_fine, [0.0, 0.0], 1.0);
+        if at_identity.as_ref().is_none_or(|b| v.0 > b.3.0) {
             at_identity = Some((*target_kind, render, r_fine, v));
         }
     }
-    let (identity_kind, identity_render, identity_fine, ungrown_iou) =
+    let (identity_kind, identity_render, identity_fine, ungrown_overlap) =
         at_identity.expect("at least one target is tried");
     let identity_outline = Outline::new(&fg, identity_render, cap);
     let (identity_median, identity_residual) = identity_outline.residual([0.0, 0.0], 1.0);
     if identity_residual < min_gain {
         let (growth_px, grown) = grow(identity_median);
-        let identity_iou = match grown {
-            Cow::Borrowed(_) => ungrown_iou,
-            Cow::Owned(g) => iou(&g.reduce(f_fine), &identity_fine, [0.0, 0.0], 1.0),
+        let identity_overlap = match grown {
+            Cow::Borrowed(_) => ungrown_overlap,
+            Cow::Owned(g) => overlap(&g.reduce(f_fine), &identity_fine, [0.0, 0.0], 1.0),
         };
-        if misfit(identity_iou, identity_residual).is_none() {
+        let identity_iou = identity_overlap.0;
+        if misfit(identity_overlap, identity_residual).is_none() {
             return Registered {
                 image: Some(answer.clone()),
                 registration: Registration {
@@ -1155,7 +1182,8 @@ pub fn register_answer(
     let (growth_px, grown) = grow(median);
     let (a_f, r_f) = (grown.reduce(f_fine), render.reduce(f_fine));
     let before = iou(&a_f, &r_f, [0.0, 0.0], 1.0);
-    let after = iou(&a_f, &r_f, t, s);
+    let after_overlap = overlap(&a_f, &r_f, t, s);
+    let after = after_overlap.0;
     let residual_before = outline.residual([0.0, 0.0], 1.0).1;
     let residual_after = outline.residual(t, s).1;
     let reg = |outcome, shift_px, scale, iou_after, residual_px, note: String| Registration {
@@ -1172,7 +1200,7 @@ pub fn register_answer(
     };
     // Refused when even the best pose does not fit; else warped when that pose fits enough
     // better than the identity.
-    if let Some(why) = misfit(after, residual_after) {
+    if let Some(why) = misfit(after_overlap, residual_after) {
         return Registered {
             image: None,
             registration: reg(
@@ -1571,6 +1599,48 @@ mod tests {
             );
             assert!((reg.scale - 1.0).abs() < 0.01, "{kind:?}: {reg:?}");
         }
+    }
+
+    /// Line art that leaves the top half of the hair out (strands seen end-on on a crown) has a
+    /// silhouette IoU far below `min_iou_gray`, but every stroke lies on the hair: in place, it
+    /// is kept; with `min_inside_gray` above its share it is refused, naming both numbers.
+    #[test]
+    fn sparse_line_art_on_the_hair_is_kept() {
+        let t = synthetic_target(256);
+        let half = match strokes(&t) {
+            DynamicImage::ImageLuma8(mut g) => {
+                for (_, y, p) in g.enumerate_pixels_mut() {
+                    if y < 100 {
+                        p.0[0] = 0;
+                    }
+                }
+                DynamicImage::ImageLuma8(g)
+            }
+            _ => unreachable!("strokes are Luma8"),
+        };
+        let opts = AnswerOptions::default();
+        let r = register_answer(&half, ViewImageKind::Gray, &t, &opts);
+        let iou = r.registration.iou_after.expect("iou");
+        assert!(iou < opts.min_iou_gray, "{:?}", r.registration);
+        assert_eq!(
+            r.registration.outcome,
+            AnswerOutcome::Kept,
+            "{:?}",
+            r.registration
+        );
+        let strict = opts.clone().with_min_inside_gray(1.0);
+        let r = register_answer(&half, ViewImageKind::Gray, &t, &strict);
+        assert_eq!(
+            r.registration.outcome,
+            AnswerOutcome::Refused,
+            "{:?}",
+            r.registration
+        );
+        assert!(
+            r.registration.note.contains("on the hair"),
+            "{}",
+            r.registration.note
+        );
     }
 
     #[test]
