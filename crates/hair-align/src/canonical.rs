@@ -46,8 +46,9 @@
 //!    score, the two clusters coming from a seedless 2-means of the vertex colours): a few
 //!    iterations for every hypothesis on at most 2000 (evenly strided) of the whole-mesh
 //!    samples inside the template's box, scored on all of them, then `icp_iterations` on
-//!    `icp_samples` fresh samples of the faces inside the box for the best four. The **face score** of a result
-//!    is the mean over the bust's face vertices ([`BustRef::face_vertices`]) of
+//!    `icp_samples` fresh samples of the faces inside the box for the best four. The **face
+//!    score** of a result is the mean over the bust's face vertices
+//!    ([`BustRef::face_vertices`]) of
 //!    `exp(−d²/2σ²)`, `d` the distance to the tangent plane of the nearest aligned sample (0
 //!    when none is within 2 cm), `σ` = `face_sigma_m`: the nose, lips and chin match only in
 //!    the right frame. The best score wins; below `min_face_score` the mesh is not a head seen

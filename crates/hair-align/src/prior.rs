@@ -24,8 +24,8 @@
 //!    the beard and torso hugs apply only when there is something of the hair's colour to
 //!    block: a **probe** on the midline — the chest (torso zone, `|x| < 6 cm`, 2–15 cm
 //!    below the neck, front-facing bust faces) and the lips and chin (beard zone, `|x| < ½ i`,
-//!    from `e.y − 1.1 i` to 1 cm below the chin), where hair rarely falls and a top or a beard always covers — is at
-//!    least half hair-coloured ([`COVER_SHARE`]; with fewer than 20 probe vertices the hug
+//!    from `e.y − 1.1 i` to 1 cm below the chin), where hair rarely falls and a top or a
+//!    beard always covers — is at least half hair-coloured ([`COVER_SHARE`]; with fewer than 20 probe vertices the hug
 //!    applies; below the neck line the beard zone, over the collar, takes the torso's hug when
 //!    that is larger; the arms beyond the bust's sides are torso at distance 0, blocked with a
 //!    covered chest: sleeves). The torso prism's inside is blocked whatever the colour of the
@@ -327,10 +327,9 @@ pub fn scalp_prior(
             continue;
         }
         match near[i] {
-            Some((Zone::Beard, d)) if d < beard_hug_at(i) => report.beard += 1,
-            Some((Zone::Torso, d)) if d < torso_hug => report.torso += 1,
-            Some((Zone::Body, _)) => report.torso += 1,
-            Some((Zone::Skin, d)) if d < opts.skin_hug_m => report.skin += 1,
+            Some((Zone::Beard, _)) if blocked(i) => report.beard += 1,
+            Some((Zone::Torso | Zone::Body, _)) if blocked(i) => report.torso += 1,
+            Some((Zone::Skin, _)) if blocked(i) => report.skin += 1,
             _ => report.unconnected += 1,
         }
     }
