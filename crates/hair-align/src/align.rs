@@ -46,6 +46,7 @@ use crate::{AlignError, region::centroid};
 
 /// Facial landmarks (metres): eyes required, nose tip and chin optional (DESIGN.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Landmarks {
     /// The subject's left eye centre (+X side in the bust frame).
     pub left_eye: Vec3,
@@ -297,7 +298,7 @@ pub const DEFAULT_START_ANGLES_DEG: [f32; 3] = [-20.0, 0.0, 20.0];
 
 /// Options of [`align_to_bust`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct AlignOptions {
     /// Cap on non-hair points in the final ICP ([`DEFAULT_MAX_POINTS`]).

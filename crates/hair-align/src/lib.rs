@@ -58,7 +58,7 @@ pub const DEFAULT_SCALP_TOLERANCE_VOXELS: f32 = 1.5;
 
 /// Options of the subtraction.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct SubtractOptions {
     /// Voxel size of the SDF grid.

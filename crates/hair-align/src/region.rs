@@ -42,7 +42,7 @@ pub const DEFAULT_WELD_RELATIVE: f32 = 1e-5;
 
 /// Options of [`hair_region`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct HairRegionOptions {
     /// Share of the height (from the top) seeding the hair colour ([`DEFAULT_TOP_FRACTION`]).

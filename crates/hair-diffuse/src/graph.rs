@@ -18,6 +18,7 @@ pub const DEFAULT_K: usize = 12;
 
 /// Options of [`build_graph`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct GraphOptions {
     /// Nearest neighbours per node before symmetrisation (default [`DEFAULT_K`]).

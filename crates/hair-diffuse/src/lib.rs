@@ -110,7 +110,7 @@ pub const DEFAULT_ROOT_LENGTH: f32 = 0.03;
 /// Options of the diffusion stages. Weights are dimensionless (edge weights are near 1, see
 /// [`EdgeWeights`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct DiffusionOptions {
     /// Stage I parting anchor weight (default [`DEFAULT_W_PARTING`]).
@@ -218,7 +218,7 @@ pub enum CoilWrap {
 /// tangent plane under gathering hair away from it (same fixture, session 5 defaults: 11.2° / 25.2°); see
 /// `stage3_volume_orientations`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 #[non_exhaustive]
 pub enum ScalpBoundary {
     /// The paper: every scalp node is anchored to its outward normal with weight `w_n`.

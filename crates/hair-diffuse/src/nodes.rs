@@ -23,7 +23,7 @@ pub const DEFAULT_TARGET_SAMPLES: usize = 10_000;
 
 /// Options of [`sample_nodes`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct NodeOptions {
     /// Target total node count (volume + surface), default [`DEFAULT_TARGET_SAMPLES`].

@@ -82,7 +82,7 @@ pub enum EdgeWeights {
 
 /// Linear solver of the diffusion systems.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 #[non_exhaustive]
 pub enum Solver {
     /// Sparse Cholesky `L Lᵀ` (faer); exact up to round-off, factor once per stage.

@@ -42,7 +42,7 @@ pub const DEFAULT_WAVELENGTH: f32 = 4.0;
 
 /// Options of [`gabor_orientation`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct GaborOptions {
     /// Number of orientations in `[0, π)` (2..=720; default [`DEFAULT_ORIENTATIONS`]).
@@ -324,7 +324,7 @@ pub enum OrientationMethod {
 
 /// Options of [`estimate_orientation`]: the method and each method's options.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct OrientationOptions {
     /// The estimator (default: structure tensor).

@@ -93,7 +93,7 @@ pub const DEFAULT_SMOOTH_RINGS: usize = 3;
 
 /// Options of [`aggregate_views`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct LiftOptions {
     /// Skip pixels with `|l·n|` below this (default [`DEFAULT_MIN_COS_INCIDENCE`]).

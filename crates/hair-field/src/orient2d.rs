@@ -29,7 +29,7 @@ pub const DEFAULT_REFERENCE_WIDTH: u32 = 256;
 
 /// How the structure tensor's kernel follows the image size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 #[non_exhaustive]
 pub enum KernelScaling {
     /// `kernel_size` and σ are pixels at every image size.
@@ -100,7 +100,7 @@ impl ImageF32 {
 
 /// Options of [`structure_tensor_orientation`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct StructureTensorOptions {
     /// Gaussian kernel size (odd; paper: 19). Default [`DEFAULT_KERNEL_SIZE`], in pixels at
@@ -383,7 +383,7 @@ pub fn structure_tensor_orientation(
 
 /// Options of [`classical_guidance`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct GuidanceOptions {
     /// Inner σ of the difference of Gaussians (pixels).

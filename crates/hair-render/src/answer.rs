@@ -148,7 +148,7 @@ pub enum RegistrationMode {
 
 /// Options of [`resample_answer`] and [`register_answer`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct AnswerOptions {
     /// Largest relative difference of the aspect ratios `w/h` of answer and camera that is still

@@ -85,7 +85,7 @@ pub const DEFAULT_MIN_GROUP_RELATIVE_SIZE: f32 = 0.2;
 /// (0–255).
 #[non_exhaustive]
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SemanticsOptions {
     /// Minimum mark coverage of a parting (red) or constrained (blue) pixel: the pixel's
     /// chroma relative to the image's cast, projected on the pure mark's chroma, as a fraction

@@ -144,9 +144,31 @@ impl Default for Config {
 }
 
 impl Config {
-    /// Parses a TOML configuration; unknown keys are errors naming the key.
+    /// Parses a TOML configuration. Every table is strict: an unknown key is an error naming
+    /// the key, its table and the closest valid key.
     pub fn from_toml(text: &str) -> Result<Config, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        toml::from_str(text).map_err(|e| with_suggestion(&e.to_string()))
+    }
+
+    /// The complete default configuration as commented TOML (`hairgen config --defaults`):
+    /// every key with its default value; [`Config::from_toml`] reads it back as
+    /// [`Config::default`].
+    pub fn defaults_toml() -> String {
+        let body = toml::to_string(&Config::default())
+            .expect("the default configuration serialises to TOML");
+        let mut out = String::from(DEFAULTS_HEADER);
+        for line in body.lines() {
+            let key = line
+                .strip_prefix('[')
+                .and_then(|l| l.strip_suffix(']'))
+                .or_else(|| line.split_once(" = ").map(|(k, _)| k));
+            if let Some(doc) = key.and_then(|k| KEY_DOCS.iter().find(|(name, _)| *name == k)) {
+                out.push_str(&format!("# {}\n", doc.1));
+            }
+            out.push_str(line);
+            out.push('\n');
+        }
+        out
     }
     /// Checks ranges the stages would otherwise report late.
     pub fn validate(&self) -> Result<(), String> {
@@ -178,5 +200,125 @@ impl Config {
             ));
         }
         Ok(())
+    }
+}
+
+/// The opening comment of [`Config::defaults_toml`].
+const DEFAULTS_HEADER: &str = "\
+# hairgen configuration: every key with its default value. Lengths in metres, angles in degrees.
+# Pass it with `--config FILE` (or `--config -` for standard input); command-line flags override it.
+# Unknown keys are errors. Optional keys, unset by default:
+#   parting_hint = \"centre\"   # none, centre, left, right, or { polyline = [[x, y, z], ...] }
+#   mesh_landmarks = { left_eye = [x, y, z], right_eye = [x, y, z], nose_tip = [x, y, z], chin = [x, y, z] }
+
+";
+
+/// One-line documentation of the top-level keys and tables, written above them.
+const KEY_DOCS: &[(&str, &str)] = &[
+    (
+        "seed",
+        "Master seed: same inputs + seed give identical output.",
+    ),
+    (
+        "view_size",
+        "Side of the six rendered views in pixels (paper: 1024).",
+    ),
+    (
+        "card_thickness",
+        "Envelope thickness around hair cards (metres).",
+    ),
+    (
+        "guidance",
+        "Direction evidence: auto, lmm, classical, texture or curvature.",
+    ),
+    (
+        "detect_constrained",
+        "Run the geometric ponytail/bun detector when no view marks tied hair.",
+    ),
+    (
+        "bust_erosion_voxels",
+        "Bust erosion for the tracer's stop, in subtraction-grid voxels.",
+    ),
+    (
+        "align_mode",
+        "auto: find the hair and align the mesh to the bust; off: already in the bust frame.",
+    ),
+    (
+        "frame",
+        "How the input's frame is found: canonical (any up axis, facing, units) or upright.",
+    ),
+    (
+        "classical",
+        "Classical direction cue (difference of Gaussians) on the grey renders.",
+    ),
+    (
+        "answers",
+        "How answer images of a views folder are brought onto the cameras' pixels.",
+    ),
+    (
+        "semantics",
+        "Semantic partition: parting line, tied hair, regions.",
+    ),
+    (
+        "canonical",
+        "Canonical frame search: symmetry, width profile, ICP-verified hypotheses.",
+    ),
+    ("region", "Hair region from the input's colours."),
+    (
+        "scalp_prior",
+        "The scalp prior: hair is connected to the scalp; beards, brows and shirts are not.",
+    ),
+    ("align", "Similarity alignment of the input to the bust."),
+    (
+        "subtract",
+        "The hair volume: the input minus the bust, on a grid.",
+    ),
+    (
+        "orientation",
+        "2D orientation estimator of the guidance images.",
+    ),
+    ("lift", "Lifting the 2D directions onto the 3D surface."),
+    (
+        "nodes",
+        "Graph samples in the hair volume and on its surface.",
+    ),
+    ("graph", "The k-nearest-neighbour graph over the samples."),
+    ("diffusion", "Stages I-III of the orientation diffusion."),
+    ("trace", "Strand tracing from the scalp."),
+];
+
+/// Appends "did you mean `key`?" to an unknown-key message of serde ("unknown field (or
+/// variant) `x`, expected one of `a`, `b`") or of the TOML parser ("unexpected keys in table:
+/// x, available keys: a, b") when one valid name is within a third of the typo's length (at
+/// least 2) in edit distance.
+fn with_suggestion(msg: &str) -> String {
+    let serde = msg
+        .split("unknown field `")
+        .nth(1)
+        .or_else(|| msg.split("unknown variant `").nth(1))
+        .and_then(|rest| rest.split_once('`'))
+        .map(|(typo, rest)| {
+            let valid: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
+            (typo, valid)
+        });
+    let parser = || {
+        let rest = msg.split("unexpected keys in table: ").nth(1)?;
+        let (typos, valid) = rest.split_once(", available keys: ")?;
+        let typo = typos.split(", ").next()?;
+        let valid = valid.lines().next()?.split(", ").map(str::trim).collect();
+        Some((typo, valid))
+    };
+    let Some((typo, valid)) = serde.or_else(parser) else {
+        return msg.to_string();
+    };
+    let best = valid
+        .into_iter()
+        .map(|k| (strsim::levenshtein(typo, k), k))
+        .min();
+    match best {
+        Some((d, key)) if d <= (typo.len() / 3).max(2) => {
+            format!("{}; did you mean `{key}`?", msg.trim_end())
+        }
+        _ => msg.to_string(),
     }
 }

@@ -54,7 +54,8 @@ struct Common {
     /// nose_tip, chin): refine the alignment.
     #[arg(long)]
     mesh_landmarks: Option<PathBuf>,
-    /// A TOML configuration file (flags override it; see `Config` in the docs).
+    /// A TOML configuration file, `-` for standard input (flags override it; `hairgen config
+    /// --defaults` prints every key).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Replace the output folder if it exists.
@@ -221,6 +222,16 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Prints the complete default configuration as commented TOML (`--defaults`), or checks a
+    /// configuration file (`--check FILE`, `-` for standard input).
+    Config {
+        /// Print every key with its default value.
+        #[arg(long, conflicts_with = "check", required_unless_present = "check")]
+        defaults: bool,
+        /// Parse and validate this file; print nothing when it is valid.
+        #[arg(long)]
+        check: Option<PathBuf>,
+    },
     /// Times every stage on the bundled ground-truth fixture at 10k/100k samples and 10k/50k
     /// strands; prints a table (medians of --runs).
     Bench {
@@ -283,10 +294,7 @@ fn parse_parting(s: &str) -> Result<hairgen::semantics::PartingHint, String> {
 
 fn config_from(common: &Common, base: Config) -> Result<Config, String> {
     let mut cfg = match &common.config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            Config::from_toml(&text).map_err(|e| format!("{}: {e}", p.display()))?
-        }
+        Some(p) => read_config(p)?,
         None => base,
     };
     if let Some(n) = common.strands {
@@ -319,6 +327,21 @@ fn config_from(common: &Common, base: Config) -> Result<Config, String> {
     }
     cfg.validate()?;
     Ok(cfg)
+}
+
+/// A TOML configuration from a file, or from standard input for `-`.
+fn read_config(p: &Path) -> Result<Config, String> {
+    let text = if p == Path::new("-") {
+        std::io::read_to_string(std::io::stdin()).map_err(|e| format!("standard input: {e}"))?
+    } else {
+        std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?
+    };
+    let name = if p == Path::new("-") {
+        "standard input".to_string()
+    } else {
+        p.display().to_string()
+    };
+    Config::from_toml(&text).map_err(|e| format!("{name}: {e}"))
 }
 
 fn load_bust(b: &BustArgs) -> Result<BustTemplate, String> {
@@ -986,6 +1009,15 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Eval { pred, gt, out } => eval_cmd(&pred, &gt, out.as_deref()),
         Command::Bench { runs, quick, size } => bench_cmd(runs, quick, &size),
+        Command::Config { defaults, check } => {
+            if defaults {
+                print!("{}", Config::defaults_toml());
+            }
+            if let Some(p) = check {
+                read_config(&p)?.validate()?;
+            }
+            Ok(())
+        }
     }
 }
 

@@ -139,7 +139,10 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
     assert!(views.join("cameras.json").is_file());
     assert!(views.join("PROMPTS.md").is_file());
     assert!(views.join("top_left.render.png").is_file());
-    // Nothing filled in: the views give no LMM evidence; reconstruct falls back per view.
+    // Nothing filled in: the views give no LMM evidence; reconstruct falls back per view. The
+    // configuration is the printed defaults on standard input (the flags override it).
+    let defaults = hairgen().args(["config", "--defaults"]).output().unwrap();
+    assert!(defaults.status.success());
     let out = tmp.path().join("rec");
     hairgen()
         .args(["reconstruct", "--mesh"])
@@ -149,6 +152,8 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         .arg("--out")
         .arg(&out)
         .args(SMALL_NO_VIEW)
+        .args(["--config", "-"])
+        .write_stdin(defaults.stdout)
         .assert()
         .success();
     assert_output_folder(&out);
@@ -573,4 +578,43 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
         .stderr(contains("garbage.hair"));
     assert!(!x.exists());
     no_leftovers(tmp.path());
+}
+
+#[test]
+fn config_prints_the_defaults_and_a_typo_is_an_error_naming_the_key() {
+    let defaults = hairgen().args(["config", "--defaults"]).output().unwrap();
+    assert!(defaults.status.success());
+    let text = String::from_utf8(defaults.stdout).unwrap();
+    assert!(text.contains("[trace]\n") && text.contains("strands = 50000"));
+    hairgen()
+        .args(["config", "--check", "-"])
+        .write_stdin(text)
+        .assert()
+        .success()
+        .stdout("");
+    hairgen()
+        .args(["config", "--check", "-"])
+        .write_stdin("[trace]\nstrand = 5000\n")
+        .assert()
+        .failure()
+        .stderr(
+            contains("standard input")
+                .and(contains("`strand`"))
+                .and(contains("did you mean `strands`?")),
+        );
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("my.toml");
+    std::fs::write(&cfg, "[nodes]\ntarget_sample = 5000\n").unwrap();
+    let out = tmp.path().join("out");
+    hairgen()
+        .args(["run", "--mesh"])
+        .arg(case().join("full.glb"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--config")
+        .arg(&cfg)
+        .assert()
+        .failure()
+        .stderr(contains("my.toml").and(contains("did you mean `target_samples`?")));
+    assert!(!out.exists());
 }

@@ -31,3 +31,79 @@ fn a_misspelt_trace_value_or_key_is_an_error_naming_it() {
     let err = Config::from_toml("[trace]\nblnd = \"oriented\"\n").unwrap_err();
     assert!(err.contains("blnd"), "{err}");
 }
+
+/// Every table of the default configuration, as dotted paths (`""` is the top level).
+fn tables(t: &toml::Table, path: &str, out: &mut Vec<String>) {
+    out.push(path.to_string());
+    for (k, v) in t {
+        if let toml::Value::Table(sub) = v {
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            tables(sub, &p, out);
+        }
+    }
+}
+
+fn table_at<'a>(root: &'a mut toml::Table, path: &str) -> &'a mut toml::Table {
+    path.split('.')
+        .filter(|s| !s.is_empty())
+        .fold(root, |t, k| {
+            t.get_mut(k).and_then(toml::Value::as_table_mut).unwrap()
+        })
+}
+
+#[test]
+fn a_misspelt_key_in_any_table_is_an_error_naming_it_and_the_closest_key() {
+    let defaults: toml::Table = toml::from_str(&Config::defaults_toml()).unwrap();
+    let mut paths = Vec::new();
+    tables(&defaults, "", &mut paths);
+    assert!(paths.len() >= 15, "{paths:?}");
+    for path in &paths {
+        // An unknown key.
+        let mut doc = defaults.clone();
+        table_at(&mut doc, path).insert("zzq_unknown".into(), toml::Value::Integer(1));
+        let Err(err) = Config::from_toml(&toml::to_string(&doc).unwrap()) else {
+            panic!("[{path}] accepts an unknown key");
+        };
+        // A table holding one table is an enum's variant (`[scaling.view_width]`): a second
+        // key is an error, which the TOML parser words without the key.
+        let variant = {
+            let t = table_at(&mut defaults.clone(), path).clone();
+            t.len() == 1 && t.values().all(toml::Value::is_table)
+        };
+        assert!(variant || err.contains("zzq_unknown"), "[{path}] {err}");
+        // A real key with one letter dropped: the error suggests the real key.
+        let mut doc = defaults.clone();
+        let t = table_at(&mut doc, path);
+        let Some(key) = t.keys().find(|k| k.len() > 4).cloned() else {
+            continue;
+        };
+        let v = t.remove(&key).unwrap();
+        let typo = format!("{}{}", &key[..2], &key[3..]);
+        t.insert(typo.clone(), v);
+        let Err(err) = Config::from_toml(&toml::to_string(&doc).unwrap()) else {
+            panic!("[{path}] accepts the misspelt key {typo}");
+        };
+        assert!(
+            err.contains(&typo) && err.contains(&format!("did you mean `{key}`")),
+            "[{path}] {typo}: {err}"
+        );
+    }
+}
+
+#[test]
+fn the_printed_defaults_read_back_as_the_default_config() {
+    let text = Config::defaults_toml();
+    assert!(
+        text.contains("[trace]") && text.contains("strands = 50000"),
+        "{text}"
+    );
+    assert!(
+        text.lines().any(|l| l.starts_with("# ")),
+        "commented: {text}"
+    );
+    assert_eq!(Config::from_toml(&text).unwrap(), Config::default());
+}

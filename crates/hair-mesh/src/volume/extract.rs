@@ -19,7 +19,7 @@ const EDGE_T_MARGIN: f32 = 1e-3;
 /// Options of [`extract_surface`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[non_exhaustive]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SurfaceOptions {
     /// Taubin iterations (each a `λ` step and a `μ` step of the umbrella Laplacian). The
     /// connectivity is untouched, so the result stays closed and manifold (should smoothing
