@@ -545,6 +545,12 @@ impl DirectField {
         blend: Blend,
         oriented_scalp: bool,
     ) -> Self {
+        // `Guided` follows the aligned blend; its sign reference is the tracer's.
+        let blend = if blend == Blend::Guided {
+            Blend::Aligned
+        } else {
+            blend
+        };
         let pts: Vec<[f32; 3]> = field.positions.iter().map(|p| p.to_array()).collect();
         let part = |scalp: bool| {
             let (p, o): (Vec<Vec3>, Vec<Vec3>) = (0..field.len())
@@ -596,7 +602,7 @@ impl FieldSampler for DirectField {
     #[inline]
     fn orientation(&self, x: Vec3, heading: Vec3) -> Option<Vec3> {
         let blended = match self.blend {
-            Blend::Aligned => self.grid.blend(x, heading),
+            Blend::Aligned | Blend::Guided => self.grid.blend(x, heading),
             Blend::Oriented => self.grid.blend_oriented(x),
         };
         match blended {
@@ -663,6 +669,12 @@ impl BakedField {
         fallback: Fallback,
         blend: Blend,
     ) -> Self {
+        // `Guided` follows the aligned blend; its sign reference is the tracer's.
+        let blend = if blend == Blend::Guided {
+            Blend::Aligned
+        } else {
+            blend
+        };
         let grid = SampleGrid::new(&field.positions, &field.orientations, r);
         let (lo, hi) = bounds(&field.positions);
         // A margin of r + 2 spacings: the outermost nodes are farther than r from every sample,
@@ -724,7 +736,7 @@ impl BakedField {
                     let z = (bz << BLOCK_SHIFT) + (k >> (2 * BLOCK_SHIFT));
                     let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
                     let node = match blend {
-                        Blend::Aligned => grid.blend_self_aligned(p),
+                        Blend::Aligned | Blend::Guided => grid.blend_self_aligned(p),
                         Blend::Oriented => grid.node_oriented(p),
                     };
                     if let Some(v) = node {

@@ -163,6 +163,9 @@ pub(crate) enum Sense {
 /// The integrator's fixed parameters.
 pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     pub field: &'a F,
+    /// Under [`Blend::Guided`]: the oriented field and the weight `λ` of its sense in the sign
+    /// reference `h + λ σ m` of `field` (an aligned blend).
+    pub guide: Option<(&'a dyn FieldSampler, f32)>,
     pub domain: &'a D,
     /// How `field` blends (it was built with the same): under [`Blend::Oriented`] the
     /// integrator applies the half's [`Sense`] and the [`StopReason::AgainstField`] rule.
@@ -261,6 +264,21 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             FieldCache::default()
         };
         let oriented = self.blend == Blend::Oriented;
+        let mut guide_cache = if rooted {
+            FieldCache::rooted()
+        } else {
+            FieldCache::default()
+        };
+        // The sign reference of the aligned blend at `p` for heading `h`: `h`, or under
+        // `Guided` `h + λ σ m(p)` (σ: +1 downstream, −1 upstream).
+        let sign_sense = if sense == Sense::Upstream { -1.0 } else { 1.0 };
+        let mut reference = |p: Vec3, h: Vec3| match self.guide {
+            Some((g, weight)) => g
+                .orientation_cached(p, h, &mut guide_cache)
+                .and_then(|m| (h + (weight * sign_sense) * m).try_normalize())
+                .unwrap_or(h),
+            None => h,
+        };
         // σ: the oriented field is followed as is downstream, reversed upstream.
         let sigma = if oriented && sense == Sense::Upstream {
             -1.0
@@ -272,16 +290,20 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             if s <= min_step {
                 return (StopReason::MaxLength, len);
             }
-            let Some(k1) = self.field.orientation_cached(x, h, &mut cache) else {
+            let Some(k1) = self
+                .field
+                .orientation_cached(x, reference(x, h), &mut cache)
+            else {
                 return (StopReason::NoField, len);
             };
             let k1 = sigma * k1;
             if oriented && k1.dot(h) < 0.0 {
                 return (StopReason::AgainstField, len);
             }
+            let xm = x + 0.5 * s * k1;
             let Some(k2) = self
                 .field
-                .orientation_cached(x + 0.5 * s * k1, k1, &mut cache)
+                .orientation_cached(xm, reference(xm, k1), &mut cache)
             else {
                 return (StopReason::NoField, len);
             };

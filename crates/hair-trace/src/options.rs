@@ -149,7 +149,20 @@ pub enum Blend {
     /// (the followed direction against the heading) the strand stops with
     /// [`crate::StopReason::AgainstField`].
     Oriented,
+    /// [`Blend::Aligned`] with the oriented field as the sense: each sample is sign-aligned
+    /// to `r = normalize(h + λ σ m)` instead of `h`, where `m` is the paper's oriented blend
+    /// at the query point, `σ` the half's sense (`+1` root → tip) and `λ` =
+    /// [`TraceOptions::sense_weight`]. Where the field is about parallel to the heading this
+    /// is `Aligned` (antiparallel samples still reinforce, `r·h ≥ 1 − λ`); where it turns
+    /// across the heading — a strand entering a bun's coil from the tie, whose unoriented
+    /// samples are perpendicular to `h` and split evenly between the two senses under
+    /// `Aligned` — the samples take the oriented field's sense and the strand winds the way
+    /// Stage II oriented the coil. Costs a second baked field (the oriented blend).
+    Guided,
 }
+
+/// Default [`TraceOptions::sense_weight`].
+pub const DEFAULT_SENSE_WEIGHT: f32 = 0.5;
 
 /// Options of [`crate::trace`]. Lengths that depend on the input's scale are given as multiples of
 /// the derived blend radius `r` (reported in [`crate::TraceReport`]).
@@ -178,6 +191,9 @@ pub struct TraceOptions {
     /// How the samples are blended: sign-aligned to the heading, or with their own signs as the
     /// paper does ([`Blend::Aligned`]).
     pub blend: Blend,
+    /// Under [`Blend::Guided`]: the weight `λ` of the oriented field in the sign reference
+    /// `h + λ σ m`, in `(0, 1]` ([`DEFAULT_SENSE_WEIGHT`]).
+    pub sense_weight: f32,
     /// Node spacing of the baked field `= bake_spacing_factor × r`
     /// ([`DEFAULT_BAKE_SPACING_FACTOR`]).
     pub bake_spacing_factor: f32,
@@ -241,6 +257,7 @@ impl Default for TraceOptions {
             max_turn_degrees: DEFAULT_MAX_TURN_DEGREES,
             interpolation: Interpolation::Baked,
             blend: Blend::Aligned,
+            sense_weight: DEFAULT_SENSE_WEIGHT,
             bake_spacing_factor: DEFAULT_BAKE_SPACING_FACTOR,
             fallback: Fallback::Nearest,
             gap_fill: true,
@@ -292,6 +309,8 @@ setters! {
     with_interpolation: interpolation: Interpolation;
     /// Sets [`TraceOptions::blend`].
     with_blend: blend: Blend;
+    /// Sets [`TraceOptions::sense_weight`].
+    with_sense_weight: sense_weight: f32;
     /// Sets [`TraceOptions::bake_spacing_factor`].
     with_bake_spacing_factor: bake_spacing_factor: f32;
     /// Sets [`TraceOptions::fallback`].

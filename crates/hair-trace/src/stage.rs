@@ -161,6 +161,9 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "in (0, 180] degrees",
         );
     }
+    if !(o.sense_weight > 0.0 && o.sense_weight <= 1.0) {
+        return bad("sense_weight", o.sense_weight.into(), "in (0, 1]");
+    }
     if !positive(o.bake_spacing_factor) {
         return bad(
             "bake_spacing_factor",
@@ -292,29 +295,40 @@ pub fn trace<D: Domain + ?Sized>(
             max: MAX_STEPS_PER_STRAND,
         });
     }
+    // Under `Guided` the followed field is the aligned blend and the oriented one is the guide.
+    let (followed, guide) = match options.blend {
+        Blend::Guided => (Blend::Aligned, Some(Blend::Oriented)),
+        b => (b, None),
+    };
     match options.interpolation {
         Interpolation::Baked => {
-            let baked = BakedField::new(
-                field,
-                r,
-                options.bake_spacing_factor * r,
-                options.fallback,
-                options.blend,
-            );
+            let bake = |blend| {
+                BakedField::new(
+                    field,
+                    r,
+                    options.bake_spacing_factor * r,
+                    options.fallback,
+                    blend,
+                )
+            };
+            let (baked, guide) = rayon::join(|| bake(followed), || guide.map(bake));
             let spacing = baked.spacing();
-            let mut out = trace_with(&baked, field, domain, scalp, options, mean_nn, r, step)?;
+            let guide = guide.as_ref().map(|g| g as &dyn FieldSampler);
+            let mut out = trace_with(
+                &baked, guide, field, domain, scalp, options, mean_nn, r, step,
+            )?;
             out.report.bake_spacing = Some(spacing);
             Ok(out)
         }
         Interpolation::Direct => {
-            let direct = DirectField::new(
-                field,
-                r,
-                options.fallback,
-                options.blend,
-                options.oriented_scalp,
-            );
-            trace_with(&direct, field, domain, scalp, options, mean_nn, r, step)
+            let direct =
+                |blend| DirectField::new(field, r, options.fallback, blend, options.oriented_scalp);
+            let sampler = direct(followed);
+            let guide = guide.map(direct);
+            let guide = guide.as_ref().map(|g| g as &dyn FieldSampler);
+            trace_with(
+                &sampler, guide, field, domain, scalp, options, mean_nn, r, step,
+            )
         }
     }
 }
@@ -331,6 +345,7 @@ struct Batch {
 #[allow(clippy::too_many_arguments)]
 fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
     sampler: &F,
+    guide: Option<&dyn FieldSampler>,
     field: &OrientationField,
     domain: &D,
     scalp: &Scalp,
@@ -341,6 +356,7 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
 ) -> Result<Traced, TraceError> {
     let integrator = Integrator {
         field: sampler,
+        guide: guide.map(|g| (g, options.sense_weight)),
         domain,
         blend: options.blend,
         step,
@@ -674,7 +690,7 @@ fn gap_candidate<F: FieldSampler + ?Sized, D: Domain + ?Sized>(
     let (at_f, at_b) = (dist_f <= tolerance, dist_b <= tolerance);
     // Which end becomes the root: `Some(true)` the −o half's, `Some(false)` the +o half's.
     let root_upstream = match integrator.blend {
-        Blend::Aligned => match (at_f, at_b) {
+        Blend::Aligned | Blend::Guided => match (at_f, at_b) {
             (true, true) => Some(dist_b < dist_f),
             (true, false) => Some(false),
             (false, true) => Some(true),
@@ -786,19 +802,24 @@ pub fn field_sampler(
 ) -> Result<(Box<dyn FieldSampler>, f32), TraceError> {
     check_options(options)?;
     let r = options.radius_factor * field.mean_nearest_neighbour_distance()?;
+    // `Guided` follows the aligned blend (its sign reference is the tracer's business).
+    let blend = match options.blend {
+        Blend::Guided => Blend::Aligned,
+        b => b,
+    };
     let sampler: Box<dyn FieldSampler> = match options.interpolation {
         Interpolation::Baked => Box::new(BakedField::new(
             field,
             r,
             options.bake_spacing_factor * r,
             options.fallback,
-            options.blend,
+            blend,
         )),
         Interpolation::Direct => Box::new(DirectField::new(
             field,
             r,
             options.fallback,
-            options.blend,
+            blend,
             options.oriented_scalp,
         )),
     };

@@ -249,3 +249,90 @@ fn the_blend_is_spelt_in_snake_case_and_typos_are_errors() {
         .to_string();
     assert!(err.contains("blnd"), "{err}");
 }
+
+/// Ω for [`junction`]: the box `[0, 0.2] × [−0.12, 0.12] × [−0.05, 0.05]`, the bust `x < 0`.
+fn junction_box() -> FnDomain<impl Fn(Vec3) -> bool + Sync, impl Fn(Vec3) -> bool + Sync> {
+    FnDomain {
+        hair: |p: Vec3| (0.0..=0.2).contains(&p.x) && p.y.abs() <= 0.12 && p.z.abs() <= 0.05,
+        bust: |p: Vec3| p.x < 0.0,
+    }
+}
+
+/// A strand entering a coil: +X from the scalp for `x < 0.08`, then the oriented field runs
+/// across the heading, `+Y` leaning back by `atan 0.3` (≈ 17°): the heading `+X` meets the
+/// unoriented lines at 107° / 73°, so aligning each sample to it picks `−Y`.
+fn junction(p: Vec3) -> Vec3 {
+    if p.x < 0.08 {
+        Vec3::X
+    } else {
+        Vec3::new(-0.3, 1.0, 0.0).normalize()
+    }
+}
+
+#[test]
+fn guided_strands_take_the_oriented_sense_where_the_field_turns_across_them() {
+    let samples = lattice(
+        Vec3::new(0.0, -0.12, -0.05),
+        Vec3::new(0.2, 0.12, 0.05),
+        0.01,
+        |_| true,
+    );
+    let field = field_from(samples, junction);
+    for interpolation in [Interpolation::Direct, Interpolation::Baked] {
+        let run = |blend| {
+            let opts = options(interpolation, blend).with_max_turn_degrees(90.0);
+            trace(&field, &junction_box(), &x_scalp(), &opts).unwrap()
+        };
+        // Share of the points past the turn (x > 0.1) that each groom has on the +Y side.
+        let plus_y = |g: &hair_groom::Groom| {
+            let past: Vec<Vec3> = g
+                .strands()
+                .flat_map(|s| s.points.iter().copied())
+                .filter(|p| p.x > 0.1)
+                .collect();
+            assert!(past.len() > 100, "{interpolation:?}: {} points", past.len());
+            past.iter().filter(|p| p.y > 0.0).count() as f64 / past.len() as f64
+        };
+        let aligned = run(Blend::Aligned);
+        let guided = run(Blend::Guided);
+        let (a, g) = (plus_y(&aligned.groom), plus_y(&guided.groom));
+        assert!(a < 0.1, "{interpolation:?}: aligned +Y share {a}");
+        assert!(g > 0.9, "{interpolation:?}: guided +Y share {g}");
+        assert_eq!(guided.report.traced, 60, "{:?}", guided.report);
+    }
+}
+
+#[test]
+fn guided_is_aligned_where_the_field_runs_along_the_heading() {
+    // The reversed block of the first test: the guide (the oriented blend) points against the
+    // heading there, `h + λσm` stays on the heading's side, and guided strands cross the block
+    // exactly as aligned ones do.
+    let field = field_from(x_box_samples(), reversed_block);
+    for interpolation in [Interpolation::Direct, Interpolation::Baked] {
+        let a = trace(
+            &field,
+            &x_box(),
+            &x_scalp(),
+            &options(interpolation, Blend::Aligned),
+        )
+        .unwrap();
+        let g = trace(
+            &field,
+            &x_box(),
+            &x_scalp(),
+            &options(interpolation, Blend::Guided),
+        )
+        .unwrap();
+        assert_eq!(a.report, g.report, "{interpolation:?}");
+        assert_eq!(a.groom, g.groom, "{interpolation:?}");
+    }
+    // The weight is checked.
+    let err = trace(
+        &field,
+        &x_box(),
+        &x_scalp(),
+        &options(Interpolation::Baked, Blend::Guided).with_sense_weight(1.5),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("sense_weight"), "{err}");
+}
