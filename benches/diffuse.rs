@@ -1,4 +1,4 @@
-//! Sample graph and the three diffusion stages at 10k and 100k nodes (DESIGN.md §8 targets:
+//! Sample graph and the three diffusion stages at 10k and 100k nodes (docs/design.md §5 targets:
 //! graph ≤ 40 ms / ≤ 0.4 s, all three stages ≤ 30 ms / ≤ 0.4 s).
 
 use criterion::{Criterion, criterion_group, criterion_main};

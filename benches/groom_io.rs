@@ -1,5 +1,6 @@
-//! `.hair` write and read at 10k and 100k strands × 100 points (issue 4 target: ≤ 0.3 s each for
-//! 100k × 100 on 2 cores), to memory and through a file, plus USDA write/read at 10k for scale.
+//! `.hair` write and read at 10k and 100k strands × 100 points (target of docs/design.md §5:
+//! ≤ 0.3 s each for 100k × 100 on 2 cores), to memory and through a file, plus USDA write/read
+//! at 10k for scale.
 
 // criterion_group! generates an undocumented `pub fn`.
 #![allow(missing_docs)]

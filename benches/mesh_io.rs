@@ -1,6 +1,6 @@
 //! Loading (and writing) a 1M-face mesh as GLB, OBJ and binary PLY, at two sizes (250k, 1M
 //! faces) so the growth is visible. Files are generated procedurally into a temp dir.
-//! Target (DESIGN.md §8 / issue 2): load ≤ 2 s for 1M faces.
+//! Target (docs/design.md §5): load ≤ 2 s for 1M faces.
 
 use std::hint::black_box;
 

@@ -1,9 +1,9 @@
-//! Issue #8's "sample graph" line: graph nodes (`hair_diffuse::sample_nodes`: Poisson volume
-//! samples inside Ω, Poisson surface samples carrying the vertex field) plus the kNN graph
-//! with pruning (`build_graph`), at 10k and 100k nodes, on a procedural hair volume Ω (a shell
-//! around a sphere head with a ponytail lobe) whose SDF grid has the facade's voxel (3 mm,
-//! `hair_align::DEFAULT_VOXEL`) and band (2 voxels), and whose surface is extracted from that
-//! grid as `hair_align` does. Targets: samples + graph ≤ 40 ms at 10k, ≤ 0.4 s at 100k.
+//! The "sample graph" target of docs/design.md §5: graph nodes (`hair_diffuse::sample_nodes`:
+//! Poisson volume samples inside Ω, Poisson surface samples carrying the vertex field) plus the
+//! kNN graph with pruning (`build_graph`), at 10k and 100k nodes, on a procedural hair volume
+//! Ω (a shell around a sphere head with a ponytail lobe) whose SDF grid has the facade's voxel
+//! (3 mm, `hair_align::DEFAULT_VOXEL`) and band (2 voxels), and whose surface is extracted from
+//! that grid as `hair_align` does. Targets: samples + graph ≤ 40 ms at 10k, ≤ 0.4 s at 100k.
 //!
 //! Also times the parts of `sample_nodes` (inside volume, surface area, volume sampler,
 //! surface sampler) so the profile is visible without perf, and first prints a table of

@@ -1,4 +1,4 @@
-//! Strand tracing (DESIGN.md §8 targets on 2 cores: 50k strands ≤ 1 s on a 10k-sample field,
+//! Strand tracing (docs/design.md §5 targets on 2 cores: 50k strands ≤ 1 s on a 10k-sample field,
 //! ≤ 2 s on a 100k-sample field), plus the growth with strand count (10k / 50k / 200k).
 //!
 //! Synthetic scene: a sphere "bust" of radius 9 cm; Ω the shell out to 13 cm above y = −4 cm,

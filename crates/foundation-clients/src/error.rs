@@ -131,7 +131,7 @@ pub enum ClientError {
         /// Decoder message.
         reason: String,
     },
-    /// An image has the wrong size (DESIGN.md §4: it must equal the camera's).
+    /// An image has the wrong size (docs/design.md §2: it must equal the camera's).
     #[error(
         "{what} is {got_width}x{got_height} but {expected_width}x{expected_height} was expected: resize it to the render's size"
     )]

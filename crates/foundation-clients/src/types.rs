@@ -262,7 +262,8 @@ pub trait ImageTo3d {
     fn image_to_3d(&self, image: ImageInput<'_>) -> Result<MeshOutput, ClientError>;
 }
 
-/// The three LMM tasks of the paper (appendix) and the view file each one fills (DESIGN.md §4).
+/// The three LMM tasks of the paper (appendix) and the view file each one fills
+/// (docs/design.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PromptKind {
@@ -319,7 +320,7 @@ pub struct ViewTarget<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SizeCheck {
-    /// Same width and height as the input image (the camera's; DESIGN.md §4). Default.
+    /// Same width and height as the input image (the camera's; docs/design.md §2). Default.
     #[default]
     SameAsInput,
     /// Exactly this size, in pixels.

@@ -44,7 +44,7 @@ use crate::region::HairRegion;
 use crate::similarity::Similarity;
 use crate::{AlignError, region::centroid};
 
-/// Facial landmarks (metres): eyes required, nose tip and chin optional (DESIGN.md §4).
+/// Facial landmarks (metres): eyes required, nose tip and chin optional (docs/design.md §2).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Landmarks {

@@ -13,7 +13,7 @@ use std::num::NonZero;
 
 use crate::DiffuseError;
 
-/// Default number of nearest neighbours per node (DESIGN.md §5).
+/// Default number of nearest neighbours per node (docs/design.md §3).
 pub const DEFAULT_K: usize = 12;
 
 /// Options of [`build_graph`].

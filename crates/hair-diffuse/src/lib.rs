@@ -1,7 +1,7 @@
 //! Three-stage orientation diffusion on a hybrid surface/volume sample graph.
 //!
 //! Paper §"Orientation Diffusion" (Hao et al.), with our reading of its open points in
-//! DESIGN.md §5:
+//! docs/design.md §3:
 //!
 //! 1. [`nodes`] + [`graph`]: the sample graph `S^total = V^surface ∪ S^Ω`, a symmetrised kNN graph pruned
 //!    at parting barriers and where an edge's midpoint leaves Ω.
@@ -43,7 +43,7 @@ pub use stages::{
 
 /// Paper's `w^p`: weight anchoring parting nodes in Stage I.
 pub const DEFAULT_W_PARTING: f64 = 1e6;
-/// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (DESIGN.md §5).
+/// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (docs/design.md §3).
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
 /// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
 /// our kNN graph that lets the volume pull the surface nodes off their Stage II values and

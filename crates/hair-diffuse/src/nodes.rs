@@ -2,7 +2,7 @@
 //! resampling of Ω's surface that carries the fine mesh's per-vertex field and labels.
 //!
 //! The paper uses the hair-mesh vertices as surface nodes; an LRM mesh has ~1M faces, so we
-//! resample its surface with the same Poisson radius as the volume (DESIGN.md §5) and
+//! resample its surface with the same Poisson radius as the volume (docs/design.md §3) and
 //! interpolate the per-vertex tensors barycentrically. One radius `r` serves both, chosen so
 //! that `N_volume(r) + N_surface(r) ≈ target`, and is reported.
 

@@ -77,7 +77,7 @@ pub struct StageOne {
 ///
 /// `Σ_(i,j) ‖Mᵢ − Mⱼ‖²_F + w_p Σ_parting ‖Mᵢ − Mᵢ⁰‖²_F + w_obs Σ_observed cᵢ ‖Mᵢ − Mᵢ⁰‖²_F`
 ///
-/// (paper Eq. 5 plus the observation term of DESIGN.md §5, without which the evidence would be
+/// (paper Eq. 5 plus the observation term of docs/design.md §3, without which the evidence would be
 /// smoothed away). The six tensor components are independent scalar problems sharing one
 /// matrix. The direction of each node is the principal eigenvector of its tensor. With
 /// `opts.interface_trust_radius = R > 0` the observation weight of gathering and constrained

@@ -1,4 +1,4 @@
-//! [`evaluate`]: every metric of DESIGN.md §7 in one call, as a serialisable [`EvalReport`].
+//! [`evaluate`]: every metric of docs/design.md §4 in one call, as a serialisable [`EvalReport`].
 
 use glam::Vec3;
 use hair_groom::Groom;
@@ -230,7 +230,7 @@ impl EvalReport {
     }
 }
 
-/// Scores `pred` against the reference `gt` (DESIGN.md §7): F1 at every threshold, lengths,
+/// Scores `pred` against the reference `gt` (docs/design.md §4): F1 at every threshold, lengths,
 /// the oriented strand error, and each context-dependent metric whose input `ctx` provides.
 ///
 /// # Errors

@@ -1,4 +1,4 @@
-//! 3D precision / recall / F1 of strand points (DESIGN.md §7).
+//! 3D precision / recall / F1 of strand points (docs/design.md §4).
 //!
 //! Both grooms are resampled every 1 mm (by default) and every point carries its unit tangent.
 //! For a threshold `(r, θ)`:
@@ -68,7 +68,7 @@ impl Threshold {
     }
 }
 
-/// The thresholds of DESIGN.md §7: (2 mm, 20°), (3 mm, 30°), (4 mm, 40°).
+/// The thresholds of docs/design.md §4: (2 mm, 20°), (3 mm, 30°), (4 mm, 40°).
 pub fn default_thresholds() -> Vec<Threshold> {
     vec![
         Threshold::from_mm_deg(2.0, 20.0),

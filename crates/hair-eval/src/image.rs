@@ -1,4 +1,4 @@
-//! Image metrics from a view: silhouette IoU and 2D orientation error (DESIGN.md §7).
+//! Image metrics from a view: silhouette IoU and 2D orientation error (docs/design.md §4).
 //!
 //! Both grooms are drawn by `hair_render`'s strand rasterizer with the same camera and
 //! [`StrandOptions`]. The silhouette is `alpha > mask_threshold`;

@@ -1,4 +1,4 @@
-//! Metrics of a reconstructed groom against a reference groom or images (DESIGN.md §7).
+//! Metrics of a reconstructed groom against a reference groom or images (docs/design.md §4).
 //!
 //! Part of the hairgen workspace; see `docs/ARCHITECTURE.md`.
 //!

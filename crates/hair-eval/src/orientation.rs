@@ -1,4 +1,4 @@
-//! Orientation error of a volume field against a reference (DESIGN.md §7).
+//! Orientation error of a volume field against a reference (docs/design.md §4).
 //!
 //! For each sample `xᵢ` with predicted oriented unit vector `oᵢ`, the reference orientation
 //! `tᵢ` is the oriented (root → tip) tangent of the reference point nearest to `xᵢ`. Then

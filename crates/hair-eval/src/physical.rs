@@ -1,5 +1,5 @@
 //! Physical plausibility and shape statistics: roots on the scalp, bust penetration, volume
-//! coverage, strand lengths (DESIGN.md §7).
+//! coverage, strand lengths (docs/design.md §4).
 
 use glam::Vec3;
 use hair_groom::Groom;

@@ -1,4 +1,4 @@
-//! Guidance images from a views folder (DESIGN.md §4), built on [`hair_render::ViewsDir`].
+//! Guidance images from a views folder (docs/design.md §2), built on [`hair_render::ViewsDir`].
 //!
 //! `views/<name>.gray.png` (an LMM's grayscale guidance) or `views/<name>.render.png` (the
 //! untextured render, for [`crate::classical_guidance`]) as an [`ImageF32`] in `[0, 1]` (8-bit

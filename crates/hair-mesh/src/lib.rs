@@ -5,8 +5,8 @@
 //! casts, closest points, a robust inside test), volumes ([`volume`]: SDF grids, booleans,
 //! surface extraction) and Poisson-disk sampling ([`sampling`]).
 //!
-//! Conventions (DESIGN.md §2): metres, right-handed, +Y up, the face looks toward +Z. Storage is
-//! `f32`; sums and solves are `f64`.
+//! Conventions (docs/design.md §1): metres, right-handed, +Y up, the face looks toward +Z.
+//! Storage is `f32`; sums and solves are `f64`.
 #![warn(missing_docs)]
 
 pub mod differential;

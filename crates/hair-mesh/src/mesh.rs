@@ -1,7 +1,7 @@
 //! The [`TriMesh`] type and its validating constructor.
 //!
 //! A `TriMesh` is an indexed triangle mesh with `f32` positions (metres, +Y up, face toward +Z,
-//! see DESIGN.md §2) and `u32` triangle indices. It may carry per-vertex normals, per-vertex
+//! see docs/design.md §1) and `u32` triangle indices. It may carry per-vertex normals, per-vertex
 //! colours, per-vertex UVs and one base-colour texture. Every `TriMesh` that exists has passed
 //! validation: finite positions, indices in range, no zero-area faces, attribute arrays of the
 //! right length. Nothing else is promised: an LRM mesh is a *soup* (holes, self-intersections,

@@ -1,5 +1,5 @@
 //! Image-model answers that do not match the camera pixel for pixel: resampling to the camera's
-//! size, and registration (translation + uniform scale) to the render (DESIGN.md §4).
+//! size, and registration (translation + uniform scale) to the render (docs/design.md §2).
 //!
 //! An image model answers a `W × H` render with an image of another size (the paper's prompt asks
 //! for "1024×1024 or higher"), and moves or scales the subject by a few per cent. Two steps

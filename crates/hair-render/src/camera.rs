@@ -1,4 +1,4 @@
-//! Pinhole cameras in the OpenCV convention, and the `cameras.json` file (DESIGN.md §4).
+//! Pinhole cameras in the OpenCV convention, and the `cameras.json` file (docs/design.md §2).
 //!
 //! # Conventions
 //! - Camera frame: x right, y **down**, z **forward** (the viewing direction), right-handed.

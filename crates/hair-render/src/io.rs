@@ -1,7 +1,7 @@
 //! Writers and readers: PNG (8 and 16 bit), EXR float buffers, and contact sheets.
 //!
 //! Every writer is atomic: it writes `<path>.tmp-<pid>` next to the target and renames it, so a
-//! reader never sees half a file (DESIGN.md §4).
+//! reader never sees half a file (docs/design.md §2).
 
 use std::io::Cursor;
 use std::path::{Path, PathBuf};

@@ -4,7 +4,7 @@
 //! into pixels, or pixels back into surface points, goes through here:
 //!
 //! - [`camera`]: [`Camera`] (pinhole, OpenCV axes, `world_from_camera`, pixel centres at
-//!   `+0.5`), [`View`], `cameras.json` read/write with validation (DESIGN.md §4).
+//!   `+0.5`), [`View`], `cameras.json` read/write with validation (docs/design.md §2).
 //! - [`views`]: the paper's six standard views framing a bounding box, and user views.
 //! - [`views_dir`]: the views folder (`cameras.json` + per-view render/guidance images).
 //! - [`answer`]: image-model answers of another size or slightly off position, resampled to
@@ -18,7 +18,7 @@
 //! - [`procedural`]: deterministic test geometry (a grooved head, strands on it) for tests and
 //!   benchmarks.
 //!
-//! Conventions (DESIGN.md §2): metres, +Y up, the face looks toward +Z; images are row-major
+//! Conventions (docs/design.md §1): metres, +Y up, the face looks toward +Z; images are row-major
 //! with row 0 at the top.
 #![warn(missing_docs)]
 

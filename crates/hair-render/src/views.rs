@@ -1,6 +1,6 @@
 //! The six standard views of the paper and bounding-box framing for user views.
 //!
-//! The subject faces +Z with +Y up (DESIGN.md §2), so the subject's left side is +X.
+//! The subject faces +Z with +Y up (docs/design.md §1), so the subject's left side is +X.
 //!
 //! | name | camera looks from | image right is |
 //! | --- | --- | --- |

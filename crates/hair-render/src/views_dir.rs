@@ -1,4 +1,4 @@
-//! The views folder (DESIGN.md §4): `cameras.json` plus, per view, optional images.
+//! The views folder (docs/design.md §2): `cameras.json` plus, per view, optional images.
 //!
 //! ```text
 //! views/cameras.json            the cameras (see [`crate::camera`])

@@ -29,7 +29,7 @@
 //! most covered pixels are strongly coloured in the *other* colour (`max_foreign_fraction`).
 //! A tiny shift or rescale of the drawing is tolerated: labels are looked up per pixel in the
 //! G-buffer, so a stroke shifted by a few pixels still lands on nearby faces. A different image
-//! size is an error naming the view (DESIGN.md §4).
+//! size is an error naming the view (docs/design.md §2).
 
 use image::{GrayImage, Luma, RgbImage};
 use imageproc::region_labelling::{Connectivity, connected_components};

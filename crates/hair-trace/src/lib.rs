@@ -1,4 +1,5 @@
-//! Strand tracing through a volumetric orientation field (paper §"Strand Tracing"; DESIGN.md §5).
+//! Strand tracing through a volumetric orientation field (paper §"Strand Tracing";
+//! docs/design.md §3).
 //!
 //! Input: an [`OrientationField`] (oriented unit vectors at volume, surface and scalp samples —
 //! the output of diffusion Stage III), a [`Domain`] (inside tests of the hair volume Ω and of the

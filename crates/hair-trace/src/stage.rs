@@ -246,7 +246,7 @@ fn strand_rng(seed: u64, i: u64) -> Pcg64Mcg {
 }
 
 /// Traces strands through `field` inside `domain` from roots on `scalp` (paper §"Strand
-/// Tracing", DESIGN.md §5).
+/// Tracing", docs/design.md §3).
 ///
 /// 1. `r = radius_factor × mean NN distance of the volume samples`; `step = step_factor × r`.
 /// 2. **Forward**: `strands` roots uniform by area on the scalp (strand `i` seeded from

@@ -1,4 +1,5 @@
-//! The bust template (DESIGN.md §4): a closed mesh, its scalp (vertex list JSON), landmarks JSON.
+//! The bust template (docs/design.md §2): a closed mesh, its scalp (vertex list JSON),
+//! landmarks JSON.
 
 use std::path::{Path, PathBuf};
 

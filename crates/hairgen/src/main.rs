@@ -63,7 +63,7 @@ struct Common {
     force: bool,
 }
 
-/// A user's own bust template (DESIGN.md §4); all three or none.
+/// A user's own bust template (docs/design.md §2); all three or none.
 #[derive(Args, Clone, Default)]
 struct BustArgs {
     /// Bust mesh (closed; OBJ/PLY/glTF in our frame). Default: the bundled MakeHuman bust.

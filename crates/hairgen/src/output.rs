@@ -1,4 +1,4 @@
-//! The output folder (DESIGN.md §4), written atomically: everything goes into a temporary
+//! The output folder (docs/design.md §2), written atomically: everything goes into a temporary
 //! sibling folder that is renamed into place at the end, so a failure leaves no half-written
 //! folder behind.
 

@@ -3,7 +3,7 @@
 //! Two entry points share one back half:
 //!
 //! - [`reconstruct`]: a head+hair mesh (an LRM's output, in the bust frame) plus an optional
-//!   views folder (cameras + LMM guidance, DESIGN.md §4) → Ω = full \ bust → G-buffers →
+//!   views folder (cameras + LMM guidance, docs/design.md §2) → Ω = full \ bust → G-buffers →
 //!   direction field (the folder's `gray.png` where present, else the classical cue) →
 //!   semantic partition (the folder's red/blue overlays, else the user's parting hint and the
 //!   geometric ponytail/bun detector) → sample graph with barrier cuts → Stages I–III → strands.
@@ -353,7 +353,7 @@ pub fn hair_volume_with_landmarks(
     }
 }
 
-/// The six standard views framing Ω (DESIGN.md §5), at `cfg.view_size`.
+/// The six standard views framing Ω (docs/design.md §3), at `cfg.view_size`.
 pub fn standard_views_for(omega: &TriMesh, cfg: &Config) -> Result<Vec<View>, PipelineError> {
     let (lo, hi) = omega.bounding_box();
     let vopts = hair_render::ViewOptions::default().with_size(cfg.view_size);
@@ -854,7 +854,7 @@ fn from_volume(
 }
 
 /// Reconstructs strands from a head+hair mesh in the bust frame and, optionally, a views
-/// folder with the LMM's guidance (any subset of views and images; DESIGN.md §4). Without a
+/// folder with the LMM's guidance (any subset of views and images; docs/design.md §2). Without a
 /// folder the six standard views are rendered and the classical cues are used.
 pub fn reconstruct(
     full: &TriMesh,

@@ -8,7 +8,7 @@
 //! | [`openai`] | `ImageEditor` | OpenAI `images/edits` (multipart), `b64_json` out |
 //! | [`selfhosted`] | `ImageTo3d` | a user's server: POST the image, get mesh bytes |
 //! | [`command`] | all three | a local program with `{input}`/`{output}`/`{prompt}` placeholders |
-//! | [`replay`] | all three | files in a folder (DESIGN.md §4 views contract) |
+//! | [`replay`] | all three | files in a folder (docs/design.md §2 views contract) |
 
 pub mod command;
 pub mod gemini;

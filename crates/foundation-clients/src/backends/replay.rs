@@ -1,4 +1,4 @@
-//! Replay / manual backends: answers are files in a folder (DESIGN.md §4 views contract).
+//! Replay / manual backends: answers are files in a folder (docs/design.md §2 views contract).
 //!
 //! ```text
 //! views/<name>.render.png       what was (or would be) sent to the LMM
