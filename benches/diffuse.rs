@@ -138,13 +138,13 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| diffuse(black_box(&g), &inputs, &opts).unwrap())
             });
         }
-        // The paper's w_t = 10 (the default is 1000 since session 5), for the speed comparison.
+        // The paper's w_t = 10 (the default is 1000), for the speed comparison.
         let mut paper_wt = DiffusionOptions::default();
         paper_wt.w_surface = 10.0;
         group.bench_function("stages_jacobi_cg_wt10", |b| {
             b.iter(|| diffuse(black_box(&g), &inputs, &paper_wt).unwrap())
         });
-        // The paper's unit edge weights (the default is inverse-square since session 8).
+        // The paper's unit edge weights (the default is inverse-square).
         let uniform = DiffusionOptions::default().with_edge_weights(EdgeWeights::Uniform);
         group.bench_function("stages_jacobi_cg_uniform_edges", |b| {
             b.iter(|| diffuse(black_box(&g), &inputs, &uniform).unwrap())

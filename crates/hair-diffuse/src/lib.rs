@@ -20,8 +20,9 @@
 //! [`Solver::JacobiCg`] (the paper's setting). The energies of Stages I and III weight each
 //! edge by its inverse squared length ([`EdgeWeights::InverseSquare`], our refinement: the
 //! paper's sums are unweighted, [`EdgeWeights::Uniform`]), so they sum the field's squared
-//! difference quotients along the edges; on the GT cases with perfect inputs this lowers the
-//! volume error of every style (wavy 15.4° → 13.9° coarse mean at 10k nodes).
+//! difference quotients along the edges; on the GT cases with perfect inputs every style's
+//! volume error is lower with them (wavy: 13.9° coarse mean at 10k nodes, 15.4° with uniform
+//! weights).
 #![warn(missing_docs)]
 
 pub mod debug;
@@ -47,11 +48,11 @@ pub const DEFAULT_W_PARTING: f64 = 1e6;
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
 /// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
 /// our kNN graph that lets the volume pull the surface nodes off their Stage II values and
-/// blurs the field near the surface. 1000 (session 5, with unit edge weights; GT, perfect inputs,
+/// blurs the field near the surface. 1000 against 10 (unit edge weights; GT, perfect inputs,
 /// full-size cases at 10k nodes, coarse metric mean/p90 °, with the gathered scalp's lift 5° /
-/// root 30 mm): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun 14.9/33.5 → 14.2/33.4,
-/// ponytail 10.6/25.5 → 10.0/25.1; every style but curly (63.0 → 63.7) improves; 100 gets
-/// most of it (wavy 16.0/29.9).
+/// root 30 mm; 10 → 1000): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun
+/// 14.9/33.5 → 14.2/33.4, ponytail 10.6/25.5 → 10.0/25.1; every style but curly
+/// (63.0 → 63.7) is better; 100 gets most of it (wavy 16.0/29.9).
 pub const DEFAULT_W_SURFACE: f64 = 1000.0;
 /// Paper's `w^n`: weight of the scalp normals in Stage III.
 pub const DEFAULT_W_SCALP: f64 = 1e6;
@@ -73,9 +74,9 @@ pub const DEFAULT_PARTING_REACH: f32 = 0.03;
 /// A ponytail's tail votes 0.86–0.89 (its hair points away from the tie; full, medium and
 /// small ponytail and half-up, several sampler seeds), a bun's coil 0.15–0.48 (its hair goes
 /// round, perpendicular to "away from the tie"; 0.42–0.48 where the piece also takes in the
-/// hair leaving the tie for the coil, seen on 3 of 4 medium-bun sample sets). 0.6 since
-/// session 5 (was 0.3, which missed those coils). Only [`CoilWrap::Reverse`] and
-/// [`crate::OrientReport::coil_pieces`] depend on it.
+/// hair leaving the tie for the coil, seen on 3 of 4 medium-bun sample sets). 0.6 lies between
+/// the two, above every coil piece (0.3 would miss the 0.42–0.48 ones) and below every tail.
+/// Only [`CoilWrap::Reverse`] and [`crate::OrientReport::coil_pieces`] depend on it.
 pub const DEFAULT_COIL_COHERENCE: f32 = 0.6;
 /// Default `piece_agreement`: Stage II propagates a sign inside a constrained region only
 /// across edges whose directions agree at least this well (`|dᵢ·dⱼ|`, cos 60°); weaker
@@ -88,8 +89,8 @@ pub const DEFAULT_PIECE_AGREEMENT: f32 = 0.5;
 pub const DEFAULT_INTERFACE_TRUST_FLOOR: f64 = 1e-6;
 
 /// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp
-/// (5° since session 5, was 10°: with root 30 mm the full-size bun 15.3/36.2 → 14.9/33.5 and
-/// ponytail 11.0/26.5 → 10.6/25.5 coarse mean/p90 °, at `w_t` = 10).
+/// (5° against 10°, with root 30 mm at `w_t` = 10, coarse mean/p90 °: full-size bun
+/// 14.9/33.5 against 15.3/36.2, ponytail 10.6/25.5 against 11.0/26.5).
 ///
 /// # Units
 /// Degrees.
@@ -100,8 +101,8 @@ pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 5.0;
 /// Metres.
 pub const DEFAULT_HAIRLINE_RIM: f32 = 0.010;
 /// Default `root_length` of [`ScalpBoundary::Gathered`]: how far from the hairline freshly rooted,
-/// rising hair dominates (about a root lift plus a bend, 2–3 cm; 30 mm since session 5, was
-/// 20 mm, see [`DEFAULT_GATHERED_LIFT_DEG`]).
+/// rising hair dominates (about a root lift plus a bend, 2–3 cm; the numbers of
+/// [`DEFAULT_GATHERED_LIFT_DEG`] are at 30 mm).
 ///
 /// # Units
 /// Metres.
@@ -215,8 +216,8 @@ pub enum CoilWrap {
 /// whole shell outward (GT, perfect inputs, 10k nodes: 32° mean / 76° p90 on the committed
 /// ponytail fixture). [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
 /// under loose and constrained hair and at the hairline, and lays the target into the scalp's
-/// tangent plane under gathering hair away from it (same fixture, session 5 defaults: 11.2° / 25.2°); see
-/// `stage3_volume_orientations`.
+/// tangent plane under gathering hair away from it (same fixture with `w_t` = 1000, lift 5°,
+/// root 30 mm and unit edge weights: 11.2° / 25.2°); see `stage3_volume_orientations`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 #[non_exhaustive]

@@ -38,8 +38,9 @@ pub const DEFAULT_TOLERANCE: f64 = PAPER_TOLERANCE;
 const CHUNK: usize = 2048;
 
 /// [`EdgeWeights::InverseSquare`]: edges shorter than this fraction of the mean edge length `h`
-/// weigh as if they were this long (weights ≤ 9). Measured: the same GT error as `h / 10` to
-/// 0.1°, and ~30% fewer Stage III CG iterations (bench shell, 10k nodes: 42–47 → 30–33).
+/// weigh as if they were this long (weights ≤ 9). Measured against `h / 10`: the same GT error
+/// to 0.1°, and ~30% fewer Stage III CG iterations (bench shell, 10k nodes: 30–33 against
+/// 42–47).
 pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
 
 /// Edge weights `wᵢⱼ` of the diffusion energies (Stages I and III).
@@ -68,7 +69,8 @@ pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
 /// | curly | 64.1/132.2 | 63.9/133.8 |
 ///
 /// Jacobi-CG needs more iterations: all three stages on the bench shell (`benches/diffuse.rs`)
-/// take 17.3 → 20.5 ms at 10k nodes and 154 → 198 ms at 100k (criterion medians).
+/// take 20.5 ms at 10k nodes and 198 ms at 100k, against 17.3 ms and 154 ms with unit weights
+/// (criterion medians).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]

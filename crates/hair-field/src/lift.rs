@@ -80,10 +80,10 @@ pub const DEFAULT_VIEW_SATURATION: f32 = 4.0;
 pub const DEFAULT_ROBUST_SCALE: f32 = 0.5;
 
 /// Default σ of the spatial consensus ([`LiftOptions::spatial_sigma`], metres; 0 = off).
-/// Full-size synth cases, coarse metric, wrong-orientation guidance: short_crop 15.9° → 13.8°,
-/// wavy 15.8° → 14.2°, bun 16.1° → 13.7°, bob 12.5° → 10.2° (10 mm and 40 mm within 0.3° of
-/// that; perfect guidance 0.0–0.2° better; measured before the tangent smoothing, which takes
-/// them to 11.5°, 11.3°, 11.4° and 7.9°).
+/// Full-size synth cases, coarse metric, wrong-orientation guidance, off → 20 mm: short_crop
+/// 15.9° → 13.8°, wavy 15.8° → 14.2°, bun 16.1° → 13.7°, bob 12.5° → 10.2° (10 mm and 40 mm
+/// within 0.3° of that; perfect guidance 0.0–0.2° better), measured without the tangent
+/// smoothing; with it, as by default: 11.5°, 11.3°, 11.4° and 7.9°.
 pub const DEFAULT_SPATIAL_SIGMA: f32 = 0.02;
 /// Default of [`LiftOptions::tangent_projection`].
 pub const DEFAULT_TANGENT_PROJECTION: bool = true;
@@ -117,7 +117,7 @@ pub struct LiftOptions {
     /// mean tensor `T_j` at the vertex, and the vertex tensor is the mean of the views' tensors
     /// weighted by `α_j = W_j/(n_j + n₀)` (`W_j` = the view's weight sum there, `n_j` its sample
     /// count, `n₀` = [`LiftOptions::view_saturation`]): a view that sees a face frontally, with many
-    /// pixels, no longer outvotes two oblique views that agree. The robust re-weighting then
+    /// pixels, does not outvote two oblique views that agree. The robust re-weighting then
     /// acts per view (`r_j = 1/(1 + (1 − eᵀT_j e)/s²)`): `robust_iterations − 1` re-weighted
     /// votes find the consensus `e`, and the final tensor is `Σ W_j r_j² T_j / Σ W_j r_j²` (the
     /// views that agree with the consensus, weighted like the pooled mean: with clean guidance

@@ -124,8 +124,7 @@ impl Default for StructureTensorOptions {
 }
 
 impl StructureTensorOptions {
-    /// A fixed kernel of `k` pixels at every image size ([`KernelScaling::Fixed`]: what this
-    /// setter meant before the kernel scaled with the view).
+    /// A fixed kernel of `k` pixels at every image size ([`KernelScaling::Fixed`]).
     pub fn with_kernel_size(mut self, k: usize) -> Self {
         self.kernel_size = k;
         self.scaling = KernelScaling::Fixed;

@@ -195,7 +195,7 @@ fn ply_alternative_names_and_float_colours() {
     assert_eq!(m.uvs().unwrap()[1], glam::Vec2::new(1.0, 0.0));
 }
 
-/// Regressions found by fuzzing the `gltf` crate's `Document` (which we no longer use): a bad
+/// Regressions found by fuzzing the `gltf` crate's `Document` (which we do not use): a bad
 /// POSITION accessor index and an image without `mimeType` panicked there. Also: POSITION
 /// without `min`/`max` (the crate's validation rejects it; exporters omit it) reads fine.
 #[test]

@@ -33,9 +33,9 @@ pub enum SemanticsError {
         /// G-buffer `(width, height)`.
         got: (u32, u32),
     },
-    /// A G-buffer references a face the mesh does not have. No longer returned by
+    /// A G-buffer references a face the mesh does not have. Not returned by
     /// [`crate::partition`]: face ids beyond the mesh are occluders (see
-    /// [`crate::ViewInput::gbuffer`]); kept for callers matching on it.
+    /// [`crate::ViewInput::gbuffer`]); the variant exists for callers matching on it.
     #[error(
         "view `{view}`: G-buffer face id {face} but the mesh has {face_count} faces; rasterize this mesh"
     )]

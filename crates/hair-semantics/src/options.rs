@@ -253,9 +253,9 @@ pub struct SemanticsOptions {
     pub loose_seed_min_scalp_distance: f32,
     /// Head start of the gathering flood over a competing hanging-hair flood in
     /// [`crate::regions::label_regions_within`] (default [`DEFAULT_LOOSE_FLOOD_DELAY`]).
-    /// [`crate::partition`] no longer uses it: hanging hair is decided before the gathering
-    /// flood (the below-the-tie rule) and does not compete; the option stays so that existing
-    /// configurations still parse and validate.
+    /// [`crate::partition`] does not use it: hanging hair is decided before the gathering
+    /// flood (the below-the-tie rule) and does not compete; the option exists so that
+    /// configurations that set it parse and validate.
     ///
     /// # Units
     /// Metres.
