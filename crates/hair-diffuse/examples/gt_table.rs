@@ -13,14 +13,14 @@
 //! metrics of `support/gt_case.rs` (knn: 8 nearest GT tangents; coarse:
 //! `Reference::coarse(p, GT_FIELD_RADIUS)`).
 //!
-//! Measured 2026-12-15 09:55 UTC with `examples/sweep.rs` (full-size cases, 10k nodes, sampler
-//! seed 0; mean/p90 °, all scored volume nodes; knn = 8 nearest GT tangents, coarse =
-//! `Reference::coarse(p, GT_FIELD_RADIUS)`). "session 4" = `w_t` 10, gathered lift 10°, root
-//! 20 mm; "default" = session 5: `w_t` 1000, lift 5°, root 30 mm. The sample sets changed with
-//! hair-mesh's sampler this session, which moves single cases by up to ~2° (curly 63 → 68);
-//! both columns are on the same samples:
+//! Measured with `examples/sweep.rs` (full-size cases, 10k nodes, sampler seed 0, unit edge
+//! weights; mean/p90 °, all scored volume nodes; knn = 8 nearest GT tangents, coarse =
+//! `Reference::coarse(p, GT_FIELD_RADIUS)`). "w_t 10" = `w_t` 10, gathered lift 10°, root
+//! 20 mm; "w_t 1000" = `w_t` 1000, lift 5°, root 30 mm (the defaults of these three); "coil
+//! reversed" = "w_t 1000" with `CoilWrap::Reverse`. All columns are on the same samples; another
+//! sample set moves single cases by up to ~2° (curly 63 → 68):
 //!
-//! | style | session 4 knn | session 4 coarse | default knn | default coarse | coil reversed knn | coil reversed coarse |
+//! | style | w_t 10 knn | w_t 10 coarse | w_t 1000 knn | w_t 1000 coarse | coil reversed knn | coil reversed coarse |
 //! |---|---|---|---|---|---|---|
 //! | bob | 11.7/23.8 | 11.8/23.8 | 9.8/19.9 | 9.8/20.1 | = | = |
 //! | ponytail | 14.1/34.2 | 11.3/27.6 | 13.2/32.7 | 10.3/26.1 | = | = |
@@ -31,7 +31,7 @@
 //! | wavy | 19.4/34.5 | 19.1/33.8 | 15.9/30.2 | 15.5/29.1 | = | = |
 //! | curly | 68.4/134.4 | 67.7/134.1 | 69.1/136.9 | 68.3/136.4 | = | = |
 //!
-//! Seeds 1 and 2 agree within 0.3° (bun default 17.1–17.2/38.5–39.3 knn, 14.3/33.7–33.8
+//! Seeds 1 and 2 agree within 0.3° (bun w_t 1000 17.1–17.2/38.5–39.3 knn, 14.3/33.7–33.8
 //! coarse; wavy 16.1/30.0–30.2 knn, 15.5–15.6/29.1–29.3 coarse).
 //!
 //! `GT_DIAG=1` adds diagnostics on stderr (see [`diag`]); `GT_SWEEP=1` adds variants of the
@@ -49,7 +49,7 @@ use hair_synth::{Style, SynthOptions};
 
 fn variants() -> Vec<(&'static str, DiffusionOptions)> {
     let mut paper = DiffusionOptions::default().with_scalp_boundary(ScalpBoundary::Normal);
-    paper.w_surface = 10.0; // the paper's w_t (ours is 1000 since session 5)
+    paper.w_surface = 10.0; // the paper's w_t (ours is 1000)
     let mut soft = paper.clone();
     soft.w_surface = 100.0;
     soft.w_scalp = 1.0;

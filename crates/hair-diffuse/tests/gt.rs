@@ -20,9 +20,8 @@
 //! [`ScalpBoundary::Gathered`] keeps the normal under loose hair and at the hairline and lays
 //! the scalp target into the tangent plane under gathering hair, and the default `w_t` is 1000
 //! (surface nodes keep their Stage II values): 11.2° / 25.2° (these numbers move by ~2° with the
-//! node sample set: hair-mesh's sampler changed during session 5). Also asserted: the soft
-//! weights of session 3 (`w_t = 100`,
-//! `w_n = 1`, [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
+//! node sample set). Also asserted: soft Stage III weights (`w_t = 100`, `w_n = 1`,
+//! [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
 //! envelope): ponytail and bob at the bounds, the bun at measured floors on both
 //! metrics. The bun's coil: Stage II orients it by consistency (one wrap, no seam: asserted);
 //! its wrap sense is not observable from unoriented inputs, both senses are reported
@@ -93,8 +92,8 @@ fn medium(style: Style) -> &'static Setup {
     cell.get_or_init(|| Setup::new(&Case::generated_with(style, &SynthOptions::medium())))
 }
 
-/// The previous session's soft Stage III weights with the paper's scalp normal (see the module
-/// docs).
+/// Soft Stage III weights (`w_t = 100`, `w_n = 1`) with the paper's scalp normal (see the
+/// module docs).
 fn gt_options() -> DiffusionOptions {
     let mut o = normal_options();
     o.w_surface = 100.0;

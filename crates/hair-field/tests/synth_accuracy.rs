@@ -234,10 +234,10 @@ fn bob_meets_the_perfect_threshold_on_the_tangent_plane_metric() {
     common_assertions("bob", &m);
     degraded_assertions("bob", &m);
     // The thresholds on the tangent-plane metric (all observed vertices): 8° with
-    // perfect guidance (5.78°; 7.94° before the tangent projection and smoothing of session 7),
-    // 15° with each degraded set (blur + noise 7.71°, wrong orientation 8.49° — 13.96° before
-    // the spatial consensus and smoothing, 15.7° before the view-balanced robust aggregation —
-    // missing view 8.33°).
+    // perfect guidance (5.78°; 7.94° without the tangent projection and smoothing), 15° with
+    // each degraded set (blur + noise 7.71°, wrong orientation 8.49° — 13.96° without the
+    // spatial consensus and smoothing, 15.7° without the view-balanced robust aggregation as
+    // well — missing view 8.33°).
     assert!(m.gray.plane_mean_deg <= 8.0, "{:.2}", m.gray.plane_mean_deg);
     for (k, s) in &m.degraded {
         assert!(s.plane_mean_deg <= 15.0, "{k}: {:.2}", s.plane_mean_deg);
@@ -423,9 +423,9 @@ fn medium_limits(style: Style, coarse: [f64; 4], plane: [f64; 4]) -> MediumScore
 
 /// Bob: every threshold on both metrics at the defaults (kernel 19 px at 256², 29 px on these
 /// 384² views). Measured with the top-layer gray (`hair_synth::render::gray_image_top`), the
-/// spatial consensus and tangent smoothing (session 7) coarse / plane: perfect 3.7 / 3.8° (5.3 /
-/// 5.3° before), blur + noise 5.2 / 5.3°, wrong orientation 8.0 / 8.1° (13.1° before), missing
-/// view 5.2 / 5.3°. Raw (8.8°) keeps the crossing floor (oracle 8.0°).
+/// spatial consensus and tangent smoothing, coarse / plane: perfect 3.7 / 3.8°, blur + noise
+/// 5.2 / 5.3°, wrong orientation 8.0 / 8.1°, missing view 5.2 / 5.3°. Raw (8.8°) keeps the
+/// crossing floor (oracle 8.0°).
 #[test]
 fn medium_bob_meets_both_thresholds() {
     let m = medium_limits(Style::Bob, [8.0, 15.0, 15.0, 15.0], [8.0, 15.0, 15.0, 15.0]);
@@ -434,8 +434,8 @@ fn medium_bob_meets_both_thresholds() {
 }
 
 /// Ponytail: every threshold on both metrics at the defaults. Measured coarse / plane: perfect
-/// 4.9 / 5.5° (6.6 / 7.1° before session 7), blur + noise 6.6 / 7.0°, wrong orientation 8.1 /
-/// 8.6° (13.4 / 13.7°), missing view 5.8 / 6.3°.
+/// 4.9 / 5.5°, blur + noise 6.6 / 7.0°, wrong orientation 8.1 / 8.6°, missing view 5.8 /
+/// 6.3°.
 #[test]
 fn medium_ponytail_meets_both_thresholds() {
     medium_limits(
@@ -473,8 +473,7 @@ fn medium_cases_meet_every_threshold_with_kernel_31() {
 }
 
 /// Long straight: every threshold on both metrics. Measured coarse / plane: perfect 3.8 /
-/// 4.1° (5.7 / 5.9° before session 7), blur + noise 5.5 / 5.7°, wrong orientation 8.5 / 8.7°
-/// (13.3 / 13.4°), missing view 6.5 / 6.8°.
+/// 4.1°, blur + noise 5.5 / 5.7°, wrong orientation 8.5 / 8.7°, missing view 6.5 / 6.8°.
 #[test]
 fn medium_long_straight_meets_both_thresholds() {
     medium_limits(
@@ -484,9 +483,8 @@ fn medium_long_straight_meets_both_thresholds() {
     );
 }
 
-/// Half-up: every threshold on both metrics. Measured coarse / plane: perfect 4.3 / 4.6° (6.3 /
-/// 6.5° before session 7), blur + noise 6.2 / 6.5°, wrong orientation 8.4 / 8.7° (13.4 /
-/// 13.6°), missing view 6.3 / 6.6°.
+/// Half-up: every threshold on both metrics. Measured coarse / plane: perfect 4.3 / 4.6°,
+/// blur + noise 6.2 / 6.5°, wrong orientation 8.4 / 8.7°, missing view 6.3 / 6.6°.
 #[test]
 fn medium_half_up_meets_both_thresholds() {
     medium_limits(
@@ -496,14 +494,13 @@ fn medium_half_up_meets_both_thresholds() {
     );
 }
 
-/// Short crop: every threshold on both metrics since session 7 (spatial consensus, tangent
-/// projection and smoothing; before it perfect and wrong orientation were floors). The oracle
-/// (GT tangents projected, lifted, aggregated) is 6.2° coarse / 6.5° plane (8.0 / 8.2° before
-/// the tangent projection): 5 cm strands leave the scalp steeply and turn within a few mm, so
-/// the outer layer's tangents vary faster than a surface field on a 5 mm envelope resolves.
-/// Measured coarse / plane: perfect 7.2 / 7.4° (9.1 / 9.3° before), blur + noise 8.7 / 8.9°,
-/// wrong orientation 11.0 / 11.2° (15.5 / 15.7°), missing view 7.5 / 7.8°. Raw 17.2° (oracle
-/// 16.7°).
+/// Short crop: every threshold on both metrics (perfect and wrong orientation pass with the
+/// spatial consensus, tangent projection and smoothing). The oracle (GT tangents projected,
+/// lifted, aggregated) is 6.2° coarse / 6.5° plane (8.0 / 8.2° without the tangent
+/// projection): 5 cm strands leave the scalp steeply and turn within a few mm, so the outer
+/// layer's tangents vary faster than a surface field on a 5 mm envelope resolves. Measured
+/// coarse / plane: perfect 7.2 / 7.4°, blur + noise 8.7 / 8.9°, wrong orientation 11.0 /
+/// 11.2°, missing view 7.5 / 7.8°. Raw 17.2° (oracle 16.7°).
 #[test]
 fn medium_short_crop_meets_both_thresholds() {
     medium_limits(
@@ -513,13 +510,13 @@ fn medium_short_crop_meets_both_thresholds() {
     );
 }
 
-/// Wavy: every threshold on the coarse metric, and the degraded ones on the plane metric, since
-/// session 7; perfect guidance on the plane metric is a floor (8.5° against the oracle's 6.1°).
+/// Wavy: every threshold on the coarse metric, and the degraded ones on the plane metric;
+/// perfect guidance on the plane metric is a floor (8.5° against the oracle's 6.1°).
 /// Planar waves of a few cm period turn the 2D flow within the structure tensor's window
 /// (smaller kernels did not help: 12.6° plane at 11 px, 11.8° at 25–29 px with the deep gray),
 /// and the nearest strand's tangent swings across the wave where the coarse GT does not.
-/// Measured coarse / plane: perfect 7.3 / 8.5° (9.2 / 10.4° before session 7), blur + noise
-/// 9.5 / 10.5°, wrong orientation 12.3 / 13.3° (15.9 / 16.8°), missing view 8.7 / 9.7°.
+/// Measured coarse / plane: perfect 7.3 / 8.5°, blur + noise 9.5 / 10.5°, wrong orientation
+/// 12.3 / 13.3°, missing view 8.7 / 9.7°.
 #[test]
 fn medium_wavy_meets_the_coarse_thresholds() {
     medium_limits(
@@ -529,13 +526,12 @@ fn medium_wavy_meets_the_coarse_thresholds() {
     );
 }
 
-/// Bun: every threshold on the coarse metric, and the degraded ones on the plane metric, since
-/// session 7; perfect guidance on the plane metric is a floor (8.2°, oracle 4.5°). The gap to
+/// Bun: every threshold on the coarse metric, and the degraded ones on the plane metric;
+/// perfect guidance on the plane metric is a floor (8.2°, oracle 4.5°). The gap to
 /// the oracle is the coil: every strand winds 1.3–2 turns through it, and on the outer
 /// vertices whose GT is the coil (region constrained) the front and back of the twist cross in
-/// the image (`examples/field_diag.rs`). Measured coarse / plane: perfect 7.2 / 8.2° (8.7 /
-/// 9.6° before session 7; 10.3° coarse with the 12 mm-deep gray of session 5), blur + noise
-/// 10.5 / 11.3°, wrong orientation 10.6 / 11.4° (15.2 / 15.9°), missing view 8.1 / 8.8°.
+/// the image (`examples/field_diag.rs`). Measured coarse / plane: perfect 7.2 / 8.2°, blur +
+/// noise 10.5 / 11.3°, wrong orientation 10.6 / 11.4°, missing view 8.1 / 8.8°.
 #[test]
 fn medium_bun_meets_the_coarse_thresholds() {
     medium_limits(Style::Bun, [8.0, 15.0, 15.0, 15.0], [8.6, 15.0, 15.0, 15.0]);
@@ -544,9 +540,9 @@ fn medium_bun_meets_the_coarse_thresholds() {
 /// Curly: floors on every set. Helical curls (6 mm amplitude, 18 mm period, random phase per
 /// strand) put the nearest strand's tangent ~64° off the flow; no surface field represents
 /// that, and the coarse GT at 5 mm hardly averages it away at the envelope's outer layer
-/// (oracle 14.8° coarse, 16.1° plane; 19.0 / 19.6° before the tangent projection of session
-/// 7). Measured coarse / plane: perfect 21.4 / 22.2° (26.4 / 27.0° before), blur + noise 29.3 /
-/// 30.0°, wrong orientation 25.3 / 25.9°, missing view 22.6 / 23.4°.
+/// (oracle 14.8° coarse, 16.1° plane; 19.0 / 19.6° without the tangent projection). Measured
+/// coarse / plane: perfect 21.4 / 22.2°, blur + noise 29.3 / 30.0°, wrong orientation 25.3 /
+/// 25.9°, missing view 22.6 / 23.4°.
 #[test]
 fn medium_curly_is_within_its_floors() {
     medium_limits(
