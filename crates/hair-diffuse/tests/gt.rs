@@ -102,7 +102,7 @@ fn gt_options() -> DiffusionOptions {
 }
 
 /// Prints both metrics of `setup` with `opts` and asserts the bounds on the knn metric
-/// (the old one, which holds here); returns `(knn, coarse)`.
+/// (they hold on it here); returns `(knn, coarse)`.
 fn check_both(name: &str, setup: &Setup, opts: &DiffusionOptions) -> (Errors, Errors) {
     let s = setup.scored(Ablation::None, opts, None);
     let (knn, coarse) = (s.errors(Metric::Knn), s.errors(Metric::Coarse));
