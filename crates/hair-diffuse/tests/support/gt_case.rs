@@ -1,9 +1,10 @@
 //! Shared by `tests/gt.rs` and the examples: a hair-synth case turned into perfect surface
 //! inputs for the diffusion, and the oriented error of the volume field against the GT strands,
 //! by two metrics ([`Score`]): **knn** (GT at a node = normalised mean tangent of the
-//! [`GT_K`] nearest GT points, nearest within [`GT_MAX_DISTANCE`]) and **coarse** (GT = `hair_synth::Reference::coarse(p, GT_FIELD_RADIUS).orientation`, the
-//! tangents averaged over a 5 mm ball — what a direction field can represent where strands
-//! interleave, e.g. curls with a random phase per strand).
+//! [`GT_K`] nearest GT points, nearest within [`GT_MAX_DISTANCE`]) and **coarse** (GT =
+//! `hair_synth::Reference::coarse(p, GT_FIELD_RADIUS).orientation`, the tangents averaged over
+//! a 5 mm ball — what a direction field can represent where strands interleave, e.g. curls
+//! with a random phase per strand).
 #![allow(dead_code)]
 
 use std::path::PathBuf;
