@@ -32,9 +32,9 @@
 //! whose gray images another `gray_image` drew: the full-size data under target/synth);
 //! `--gray-sweep T1,T2,..` (mm, `inf` = no top-layer test: every strand is drawn) with
 //! `--gray-window R` (px, default `GRAY_TOP_WINDOW`) prints per top-layer tolerance the oracle,
-//! gray and degraded cues' plane/coarse/raw means. `--tie` prints, for the oracle and gray fields, how many observed
-//! vertices are > 25° off (nearest GT tangent on the tangent plane; and the coarse GT) by
-//! distance to the tie (styles with a tie).
+//! gray and degraded cues' plane/coarse/raw means. `--tie` prints, for the oracle and gray
+//! fields, how many observed vertices are > 25° off (nearest GT tangent on the tangent plane;
+//! and the coarse GT) by distance to the tie (styles with a tie).
 //!
 //! Run: `cargo run --release -p hair-field --example field_table -- --data medium [style ...]`.
 
