@@ -141,8 +141,8 @@ pub const GRAY_COVERAGE: f32 = 0.35;
 /// curl's 6 mm amplitude puts the front and back of a helix 12 mm apart; the bun's coil tube is
 /// ≤ 11 mm). Chosen on the medium cases (384², 6000 strands) from a sweep of 1–4 mm and windows
 /// 0–3 px (hair-field `field_table --gray-sweep`), mean field error on the coarse metric,
-/// perfect gray, 12 mm → 2 mm: bun 10.3 → 8.7°, wavy 10.8 →
-/// 9.2°, short crop 9.6 → 8.8°, curly 28.0 → 25.2°, ponytail 7.1 → 6.6°, bob 5.7 → 5.3°,
+/// perfect gray, 12 mm → 2 mm: bun 10.3 → 8.7°, wavy 10.8 → 9.2°, short crop 9.6 → 8.8°,
+/// curly 28.0 → 25.2°, ponytail 7.1 → 6.6°, bob 5.7 → 5.3°,
 /// long straight 6.0 → 5.8°, half-up 6.6 → 6.3° (the lowest sum over the styles of the
 /// settings tried; 1 mm starves the views of strands: 16–24 % lit instead of 35 %; 3–4 mm let
 /// the bun's coil and the waves cross again, 9.2–9.3° / 9.6°).
