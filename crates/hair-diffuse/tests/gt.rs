@@ -50,18 +50,18 @@ const WORSEN_P90_DEG: f64 = 5.0;
 const PARTING_ZONE: f32 = 0.03;
 
 /// Bun (medium case, default options, knn GT) mean bound: a measured floor (16.2° observed with
-/// `w_t` = 1000 and the gathered scalp's lift 5° / root 30 mm; 17.2° before), not the issue's
-/// target (degrees).
+/// `w_t` = 1000 and the gathered scalp's lift 5° / root 30 mm; 17.2° with `w_t` = 10, lift 10°,
+/// root 20 mm), not the target (degrees).
 const BUN_FLOOR_MEAN_DEG: f64 = 17.0;
 /// Bun (medium case, default options, knn GT) p90 bound: a measured floor (35.1° observed;
-/// 38.2° before; degrees).
+/// 38.2° with `w_t` = 10, lift 10°, root 20 mm; degrees).
 const BUN_FLOOR_P90_DEG: f64 = 36.5;
-/// Bun (medium case, default options, coarse GT) mean floor (15.5° observed; 16.7° before;
-/// degrees). The full-size case at 10k nodes meets the bounds on the coarse GT
+/// Bun (medium case, default options, coarse GT) mean floor (15.5° observed; 16.7° with
+/// `w_t` = 10, lift 10°, root 20 mm; degrees). The full-size case at 10k nodes meets the bounds on the coarse GT
 /// (14.1° / 33.7°, see `examples/gt_table.rs`), not this medium one.
 const BUN_COARSE_FLOOR_MEAN_DEG: f64 = 16.3;
-/// Bun (medium case, default options, coarse GT) p90 floor (35.4° observed; 39.7° before;
-/// degrees).
+/// Bun (medium case, default options, coarse GT) p90 floor (35.4° observed; 39.7° with
+/// `w_t` = 10, lift 10°, root 20 mm; degrees).
 const BUN_COARSE_FLOOR_P90_DEG: f64 = 37.0;
 
 /// The paper's Stage III (every scalp node along its normal, `w_t = 10`).

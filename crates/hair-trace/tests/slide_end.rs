@@ -44,7 +44,7 @@ fn sliding_stops_at_the_hairline_only_where_the_hair_is_thin() {
         );
         assert!(tip.x > 0.05 - 0.012, "thin: tip {tip} in the bust");
     }
-    // Off: up to the top, as before the rule.
+    // Off: up to the top, as without the rule.
     let off = hairline_case(0.012, &base().with_slide_hairline_factor(0.0));
     assert_eq!(off.report.forward_stops.hairline, 0);
     assert_eq!(off.report.forward_stops.left_hair, 60);
