@@ -3,7 +3,7 @@
 //! head-sized ellipsoid of 327k / 1.31M faces and `B` a 20k-face sphere cutting its top, and
 //! Poisson-disk sampling of 10k / 100k samples inside `A`'s 2 mm SDF; `weld_vertices` on a
 //! soup (three own vertices per face) of `A` with 82k / 327k faces (246k / 983k vertices),
-//! next to the old serial hash-grid walk (kept here as the baseline, remap only).
+//! next to a serial hash-grid walk (the baseline, remap only).
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 

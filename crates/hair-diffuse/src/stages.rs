@@ -75,14 +75,19 @@ pub struct StageOne {
 ///
 /// Minimises over the surface subgraph (edges between surface nodes)
 ///
-/// `Σ_(i,j) ‖Mᵢ − Mⱼ‖²_F + w_p Σ_parting ‖Mᵢ − Mᵢ⁰‖²_F + w_obs Σ_observed cᵢ ‖Mᵢ − Mᵢ⁰‖²_F`
+/// `Σ_(i,j) wᵢⱼ ‖Mᵢ − Mⱼ‖²_F + w_p Σ_parting ‖Mᵢ − Mᵢ⁰‖²_F + w_obs Σ_observed cᵢ ‖Mᵢ − Mᵢ⁰‖²_F`
 ///
-/// (paper Eq. 5 plus the observation term of docs/design.md §3, without which the evidence would be
-/// smoothed away). The six tensor components are independent scalar problems sharing one
-/// matrix. The direction of each node is the principal eigenvector of its tensor. With
-/// `opts.interface_trust_radius = R > 0` the observation weight of gathering and constrained
-/// nodes at surface-graph distance `d < R` from their tie is `w_obs cᵢ · floor^(1 − (d/R)²)`
-/// (see [`DiffusionOptions::interface_trust_radius`]).
+/// (paper Eq. 5 plus the observation term of docs/design.md §3, without which the evidence
+/// would be smoothed away; each edge counted once). The edge weights `wᵢⱼ` follow
+/// `opts.edge_weights`: by default ([`crate::EdgeWeights::InverseSquare`])
+/// `wᵢⱼ = h² / max(dᵢⱼ, h/3)²`, `dᵢⱼ` the edge's length and `h` the mean length of the
+/// surface subgraph's edges; [`crate::EdgeWeights::Uniform`] (`wᵢⱼ = 1`) is the paper's sum.
+/// Parting nodes are anchored only where they were observed (`Mᵢ⁰ ≠ 0`). The six tensor
+/// components are independent scalar problems sharing one matrix. The direction of each node
+/// is the principal eigenvector of its tensor. With `opts.interface_trust_radius = R > 0` the
+/// observation weight of gathering and constrained nodes at surface-graph distance `d < R`
+/// from their tie is `w_obs cᵢ · floor^(1 − (d/R)²)` (see
+/// [`DiffusionOptions::interface_trust_radius`]).
 pub fn stage1_surface_directions(
     graph: &SampleGraph,
     inputs: &SurfaceInputs,
@@ -723,10 +728,12 @@ pub struct StageThree {
 ///
 /// Minimises over the whole graph
 ///
-/// `Σ_(i,j) ‖oᵢ − oⱼ‖² + w_t Σ_surface∖scalp ‖oᵢ − oᵢ⁰‖² + w_n Σ_scalp ‖oᵢ − nᵢ‖²`
+/// `Σ_(i,j) wᵢⱼ ‖oᵢ − oⱼ‖² + w_t Σ_surface∖scalp ‖oᵢ − oᵢ⁰‖² + w_n Σ_scalp ‖oᵢ − nᵢ‖²`
 ///
-/// (paper Eq. 6; `oᵢ⁰` from Stage II, `nᵢ` the outward scalp normal), three scalar systems with
-/// one matrix, then normalises. Surface nodes without a Stage II orientation are free.
+/// (paper Eq. 6; `oᵢ⁰` from Stage II, `nᵢ` the outward scalp normal; `wᵢⱼ` as in
+/// [`stage1_surface_directions`], with `h` the mean length of all the graph's edges), three
+/// scalar systems with one matrix, then normalises. Surface nodes without a Stage II
+/// orientation are free.
 ///
 /// With `opts.scalp_boundary` = [`ScalpBoundary::Gathered`] (the default) the scalp target
 /// `nᵢ` of a scalp node under gathering hair is replaced by a direction leaning into the scalp's
