@@ -1,4 +1,4 @@
-//! Sample graph and the three diffusion stages at 10k and 100k nodes (DESIGN.md §8 targets:
+//! Sample graph and the three diffusion stages at 10k and 100k nodes (docs/design.md §5 targets:
 //! graph ≤ 40 ms / ≤ 0.4 s, all three stages ≤ 30 ms / ≤ 0.4 s).
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -138,13 +138,13 @@ fn bench(c: &mut Criterion) {
                 b.iter(|| diffuse(black_box(&g), &inputs, &opts).unwrap())
             });
         }
-        // The paper's w_t = 10 (the default is 1000 since session 5), for the speed comparison.
+        // The paper's w_t = 10 (the default is 1000), for the speed comparison.
         let mut paper_wt = DiffusionOptions::default();
         paper_wt.w_surface = 10.0;
         group.bench_function("stages_jacobi_cg_wt10", |b| {
             b.iter(|| diffuse(black_box(&g), &inputs, &paper_wt).unwrap())
         });
-        // The paper's unit edge weights (the default is inverse-square since session 8).
+        // The paper's unit edge weights (the default is inverse-square).
         let uniform = DiffusionOptions::default().with_edge_weights(EdgeWeights::Uniform);
         group.bench_function("stages_jacobi_cg_uniform_edges", |b| {
             b.iter(|| diffuse(black_box(&g), &inputs, &uniform).unwrap())

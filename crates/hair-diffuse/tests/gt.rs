@@ -20,9 +20,8 @@
 //! [`ScalpBoundary::Gathered`] keeps the normal under loose hair and at the hairline and lays
 //! the scalp target into the tangent plane under gathering hair, and the default `w_t` is 1000
 //! (surface nodes keep their Stage II values): 11.2° / 25.2° (these numbers move by ~2° with the
-//! node sample set: hair-mesh's sampler changed during session 5). Also asserted: the soft
-//! weights of session 3 (`w_t = 100`,
-//! `w_n = 1`, [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
+//! node sample set). Also asserted: soft Stage III weights (`w_t = 100`, `w_n = 1`,
+//! [`gt_options`]), and the medium-size cases (`SynthOptions::medium()`, 5 mm
 //! envelope): ponytail and bob at the bounds, the bun at measured floors on both
 //! metrics. The bun's coil: Stage II orients it by consistency (one wrap, no seam: asserted);
 //! its wrap sense is not observable from unoriented inputs, both senses are reported
@@ -51,18 +50,18 @@ const WORSEN_P90_DEG: f64 = 5.0;
 const PARTING_ZONE: f32 = 0.03;
 
 /// Bun (medium case, default options, knn GT) mean bound: a measured floor (16.2° observed with
-/// `w_t` = 1000 and the gathered scalp's lift 5° / root 30 mm; 17.2° before), not the issue's
-/// target (degrees).
+/// `w_t` = 1000 and the gathered scalp's lift 5° / root 30 mm; 17.2° with `w_t` = 10, lift 10°,
+/// root 20 mm), not the target (degrees).
 const BUN_FLOOR_MEAN_DEG: f64 = 17.0;
 /// Bun (medium case, default options, knn GT) p90 bound: a measured floor (35.1° observed;
-/// 38.2° before; degrees).
+/// 38.2° with `w_t` = 10, lift 10°, root 20 mm; degrees).
 const BUN_FLOOR_P90_DEG: f64 = 36.5;
-/// Bun (medium case, default options, coarse GT) mean floor (15.5° observed; 16.7° before;
-/// degrees). The full-size case at 10k nodes meets the bounds on the coarse GT
+/// Bun (medium case, default options, coarse GT) mean floor (15.5° observed; 16.7° with
+/// `w_t` = 10, lift 10°, root 20 mm; degrees). The full-size case at 10k nodes meets the bounds on the coarse GT
 /// (14.1° / 33.7°, see `examples/gt_table.rs`), not this medium one.
 const BUN_COARSE_FLOOR_MEAN_DEG: f64 = 16.3;
-/// Bun (medium case, default options, coarse GT) p90 floor (35.4° observed; 39.7° before;
-/// degrees).
+/// Bun (medium case, default options, coarse GT) p90 floor (35.4° observed; 39.7° with
+/// `w_t` = 10, lift 10°, root 20 mm; degrees).
 const BUN_COARSE_FLOOR_P90_DEG: f64 = 37.0;
 
 /// The paper's Stage III (every scalp node along its normal, `w_t = 10`).
@@ -93,8 +92,8 @@ fn medium(style: Style) -> &'static Setup {
     cell.get_or_init(|| Setup::new(&Case::generated_with(style, &SynthOptions::medium())))
 }
 
-/// The previous session's soft Stage III weights with the paper's scalp normal (see the module
-/// docs).
+/// Soft Stage III weights (`w_t = 100`, `w_n = 1`) with the paper's scalp normal (see the
+/// module docs).
 fn gt_options() -> DiffusionOptions {
     let mut o = normal_options();
     o.w_surface = 100.0;
@@ -103,7 +102,7 @@ fn gt_options() -> DiffusionOptions {
 }
 
 /// Prints both metrics of `setup` with `opts` and asserts the bounds on the knn metric
-/// (the old one, which holds here); returns `(knn, coarse)`.
+/// (they hold on it here); returns `(knn, coarse)`.
 fn check_both(name: &str, setup: &Setup, opts: &DiffusionOptions) -> (Errors, Errors) {
     let s = setup.scored(Ablation::None, opts, None);
     let (knn, coarse) = (s.errors(Metric::Knn), s.errors(Metric::Coarse));
