@@ -25,6 +25,12 @@
 //! with and can run against the oriented field (the wrong way round a bun's coil, back up a
 //! tail).
 //!
+//! [`crate::Blend::Guided`] keeps the aligned blend but takes the sign reference from the
+//! oriented one: the tracer aligns the samples to the heading turned toward the side that the
+//! oriented blend leans to (see [`crate::integrate`]), and a baked node is the blend
+//! sign-aligned to the oriented blend at the node (not to its nearest sample), so nodes that mix
+//! samples along and across a strand keep the oriented field's side.
+//!
 //! Every sample kind (volume, surface, scalp) takes part in the blend; only the volume samples
 //! define `r`. The normalisation by `Σ wᵢ` does not change the direction and is skipped.
 //!
@@ -451,6 +457,17 @@ impl SampleGrid {
         self.blend_oriented(x).or_else(|| self.nearest_within(x))
     }
 
+    /// A baked node's value under [`Blend::Guided`]: the blend at `x` sign-aligned to the
+    /// oriented blend there (so a node mixing samples that run along and across a strand keeps
+    /// the oriented field's side), or [`SampleGrid::blend_self_aligned`] where the oriented
+    /// blend cancels; `None` when no sample is within `r`.
+    fn node_guided(&self, x: Vec3) -> Option<Vec3> {
+        match self.blend_oriented(x) {
+            Some(m) => Some(self.blend(x, m).unwrap_or(m)),
+            None => self.blend_self_aligned(x),
+        }
+    }
+
     /// The blend at `x` sign-aligned to the nearest sample within `r` (the baked node value), or
     /// `None` when no sample is within `r`. One scan of the cells; a neighbourhood of more than
     /// [`BAKE_NEIGHBOURS`] samples falls back to two.
@@ -669,7 +686,9 @@ impl BakedField {
         fallback: Fallback,
         blend: Blend,
     ) -> Self {
-        // `Guided` follows the aligned blend; its sign reference is the tracer's.
+        // `Guided` nodes are baked aligned to the oriented blend, and queried as `Aligned`
+        // (their sign reference is the tracer's).
+        let bake = blend;
         let blend = if blend == Blend::Guided {
             Blend::Aligned
         } else {
@@ -735,8 +754,9 @@ impl BakedField {
                     let y = (by << BLOCK_SHIFT) + ((k >> BLOCK_SHIFT) & (BLOCK - 1));
                     let z = (bz << BLOCK_SHIFT) + (k >> (2 * BLOCK_SHIFT));
                     let p = origin + Vec3::new(x as f32, y as f32, z as f32) * spacing;
-                    let node = match blend {
-                        Blend::Aligned | Blend::Guided => grid.blend_self_aligned(p),
+                    let node = match bake {
+                        Blend::Aligned => grid.blend_self_aligned(p),
+                        Blend::Guided => grid.node_guided(p),
                         Blend::Oriented => grid.node_oriented(p),
                     };
                     if let Some(v) = node {

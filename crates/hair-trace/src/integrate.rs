@@ -15,7 +15,11 @@
 //!   `k₂ · h < 0`, the strand stops ([`StopReason::AgainstField`]);
 //! - [`crate::Blend::Aligned`] (the default; a departure from the paper): `d(x, h) = o(x, h)`,
 //!   the blend with every sample sign-aligned to `h`, which never points against `h`: the strand
-//!   keeps the sense it started with whatever the field's signs.
+//!   keeps the sense it started with whatever the field's signs;
+//! - [`crate::Blend::Guided`]: `d(x, h) = o(x, r)`, the aligned blend with every sample
+//!   sign-aligned to `r = normalize(h + λ ⊥)`, `⊥` the unit vector across `h` toward which the
+//!   oriented field `σ m(x)` leans (`r = h` when it leans by less than 0.05); where `σ m · h`
+//!   falls below `cos(against_degrees)` the strand stops ([`StopReason::AgainstField`]).
 //!
 //! Stops, in the order tested: the field is undefined at `x` or `x_m` ([`StopReason::NoField`]);
 //! (oriented only) `k₁` or `k₂` points against `h` ([`StopReason::AgainstField`]); `∠(h, k₂)`
@@ -76,7 +80,9 @@ pub enum StopReason {
     /// One slide reached `max_slide_length`.
     SlideLimit,
     /// Under [`crate::Blend::Oriented`]: the followed field pointed against the strand's
-    /// heading (dot < 0): the oriented field reverses under the strand.
+    /// heading (dot < 0): the oriented field reverses under the strand; under
+    /// [`crate::Blend::Guided`]: the oriented field is more than
+    /// [`crate::TraceOptions::against_degrees`] from the heading.
     AgainstField,
 }
 
@@ -160,12 +166,28 @@ pub(crate) enum Sense {
     Upstream,
 }
 
+/// Under [`Blend::Guided`]: the oriented field leans to a side of the heading when its
+/// component across the heading is longer than this (it is a unit vector).
+const MIN_LEAN: f32 = 0.05;
+
+/// The oriented field of [`Blend::Guided`] and how it steers the aligned blend.
+#[derive(Clone, Copy)]
+pub(crate) struct Guide<'a> {
+    /// The oriented blend `m`.
+    pub field: &'a dyn FieldSampler,
+    /// `λ` of the sign reference `h + λ ⊥`.
+    pub weight: f32,
+    /// `cos` of the largest angle between `σ m` and the heading before the strand stops
+    /// (`−∞`: never).
+    pub cos_against: f32,
+}
+
 /// The integrator's fixed parameters.
 pub(crate) struct Integrator<'a, F: ?Sized, D: ?Sized> {
     pub field: &'a F,
-    /// Under [`Blend::Guided`]: the oriented field and the weight `λ` of its sense in the sign
-    /// reference `h + λ σ m` of `field` (an aligned blend).
-    pub guide: Option<(&'a dyn FieldSampler, f32)>,
+    /// Under [`Blend::Guided`]: the oriented field that gives `field` (an aligned blend) its
+    /// sense.
+    pub guide: Option<Guide<'a>>,
     pub domain: &'a D,
     /// How `field` blends (it was built with the same): under [`Blend::Oriented`] the
     /// integrator applies the half's [`Sense`] and the [`StopReason::AgainstField`] rule.
@@ -270,14 +292,30 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             FieldCache::default()
         };
         // The sign reference of the aligned blend at `p` for heading `h`: `h`, or under
-        // `Guided` `h + λ σ m(p)` (σ: +1 downstream, −1 upstream).
+        // `Guided` `h + λ ⊥`, `⊥` the side of `h` that `σ m(p)` leans to (σ: +1 downstream,
+        // −1 upstream).
         let sign_sense = if sense == Sense::Upstream { -1.0 } else { 1.0 };
+        // `Err(())`: the oriented field points against `h` by more than the guide allows.
         let mut reference = |p: Vec3, h: Vec3| match self.guide {
-            Some((g, weight)) => g
-                .orientation_cached(p, h, &mut guide_cache)
-                .and_then(|m| (h + (weight * sign_sense) * m).try_normalize())
-                .unwrap_or(h),
-            None => h,
+            Some(g) => match g.field.orientation_cached(p, h, &mut guide_cache) {
+                Some(m) => {
+                    let m = sign_sense * m;
+                    let along = m.dot(h);
+                    if along < g.cos_against {
+                        Err(())
+                    } else {
+                        // The side of `h` the oriented field leans to, when it leans.
+                        let across = m - along * h;
+                        Ok(if across.length_squared() > MIN_LEAN * MIN_LEAN {
+                            (h + g.weight * across.normalize()).normalize()
+                        } else {
+                            h
+                        })
+                    }
+                }
+                None => Ok(h),
+            },
+            None => Ok(h),
         };
         // σ: the oriented field is followed as is downstream, reversed upstream.
         let sigma = if oriented && sense == Sense::Upstream {
@@ -290,10 +328,10 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
             if s <= min_step {
                 return (StopReason::MaxLength, len);
             }
-            let Some(k1) = self
-                .field
-                .orientation_cached(x, reference(x, h), &mut cache)
-            else {
+            let Ok(r1) = reference(x, h) else {
+                return (StopReason::AgainstField, len);
+            };
+            let Some(k1) = self.field.orientation_cached(x, r1, &mut cache) else {
                 return (StopReason::NoField, len);
             };
             let k1 = sigma * k1;
@@ -301,10 +339,10 @@ impl<F: FieldSampler + ?Sized, D: Domain + ?Sized> Integrator<'_, F, D> {
                 return (StopReason::AgainstField, len);
             }
             let xm = x + 0.5 * s * k1;
-            let Some(k2) = self
-                .field
-                .orientation_cached(xm, reference(xm, k1), &mut cache)
-            else {
+            let Ok(r2) = reference(xm, k1) else {
+                return (StopReason::AgainstField, len);
+            };
+            let Some(k2) = self.field.orientation_cached(xm, r2, &mut cache) else {
                 return (StopReason::NoField, len);
             };
             let k2 = sigma * k2;

@@ -7,7 +7,8 @@
 //!
 //! - [`field`]: the inverse-distance blend within `r` (the volume samples' mean nearest-neighbour
 //!   distance), with every sample's own sign as the paper blends ([`Blend::Oriented`]) or
-//!   sign-aligned to the strand's heading ([`Blend::Aligned`], the default; a departure), exact
+//!   sign-aligned to the strand's heading ([`Blend::Aligned`], the default; a departure), or
+//!   aligned to the heading turned toward the oriented field's side ([`Blend::Guided`]), exact
 //!   ([`Interpolation::Direct`]) or baked on a grid ([`Interpolation::Baked`]).
 //! - [`integrate`]: RK2 streamlines and the stop rules ([`StopReason`]; under
 //!   [`Blend::Oriented`] a strand stops where the field reverses under it).

@@ -150,19 +150,26 @@ pub enum Blend {
     /// [`crate::StopReason::AgainstField`].
     Oriented,
     /// [`Blend::Aligned`] with the oriented field as the sense: each sample is sign-aligned
-    /// to `r = normalize(h + λ σ m)` instead of `h`, where `m` is the paper's oriented blend
-    /// at the query point, `σ` the half's sense (`+1` root → tip) and `λ` =
-    /// [`TraceOptions::sense_weight`]. Where the field is about parallel to the heading this
-    /// is `Aligned` (antiparallel samples still reinforce, `r·h ≥ 1 − λ`); where it turns
-    /// across the heading — a strand entering a bun's coil from the tie, whose unoriented
-    /// samples are perpendicular to `h` and split evenly between the two senses under
-    /// `Aligned` — the samples take the oriented field's sense and the strand winds the way
-    /// Stage II oriented the coil. Costs a second baked field (the oriented blend).
+    /// to `r = normalize(h + λ ⊥)` instead of `h`, where `⊥` is the unit vector across `h`
+    /// toward which the paper's oriented blend `σ m` leans at the query point (`σ` the half's
+    /// sense, `+1` root → tip; `r = h` when `σ m` is within 0.05 of `h`), and `λ` =
+    /// [`TraceOptions::sense_weight`]: the boundary between the samples aligned to `h` and
+    /// those flipped turns by `atan λ` toward the oriented field. Samples about along the
+    /// heading are aligned to it as under `Aligned` (antiparallel ones still reinforce);
+    /// samples about across it — where the field turns across a strand, as it does for a
+    /// strand entering a bun's coil from the tie, whose unoriented samples split between the
+    /// two senses by their slight lean under `Aligned` — take the oriented field's side, and
+    /// the strand winds the way Stage II oriented the coil. A strand whose heading is more
+    /// than [`TraceOptions::against_degrees`] from `σ m` stops. Costs a second baked field
+    /// (the oriented blend) and its lookups.
     Guided,
 }
 
 /// Default [`TraceOptions::sense_weight`].
 pub const DEFAULT_SENSE_WEIGHT: f32 = 0.5;
+
+/// Default [`TraceOptions::against_degrees`] (off).
+pub const DEFAULT_AGAINST_DEGREES: f32 = 180.0;
 
 /// Options of [`crate::trace`]. Lengths that depend on the input's scale are given as multiples of
 /// the derived blend radius `r` (reported in [`crate::TraceReport`]).
@@ -191,9 +198,14 @@ pub struct TraceOptions {
     /// How the samples are blended: sign-aligned to the heading, or with their own signs as the
     /// paper does ([`Blend::Aligned`]).
     pub blend: Blend,
-    /// Under [`Blend::Guided`]: the weight `λ` of the oriented field in the sign reference
-    /// `h + λ σ m`, in `(0, 1]` ([`DEFAULT_SENSE_WEIGHT`]).
+    /// Under [`Blend::Guided`]: the weight `λ` of the oriented field's side in the sign
+    /// reference `h + λ ⊥`, in `(0, 1]`: the sign boundary turns by `atan λ` (0.5: 27°)
+    /// ([`DEFAULT_SENSE_WEIGHT`]).
     pub sense_weight: f32,
+    /// Under [`Blend::Guided`]: a strand stops ([`crate::StopReason::AgainstField`]) where the
+    /// oriented field `σ m` and its heading are more than this apart (degrees): it runs back
+    /// up a tail or round a coil the wrong way. `180` = off ([`DEFAULT_AGAINST_DEGREES`]).
+    pub against_degrees: f32,
     /// Node spacing of the baked field `= bake_spacing_factor × r`
     /// ([`DEFAULT_BAKE_SPACING_FACTOR`]).
     pub bake_spacing_factor: f32,
@@ -258,6 +270,7 @@ impl Default for TraceOptions {
             interpolation: Interpolation::Baked,
             blend: Blend::Aligned,
             sense_weight: DEFAULT_SENSE_WEIGHT,
+            against_degrees: DEFAULT_AGAINST_DEGREES,
             bake_spacing_factor: DEFAULT_BAKE_SPACING_FACTOR,
             fallback: Fallback::Nearest,
             gap_fill: true,
@@ -311,6 +324,8 @@ setters! {
     with_blend: blend: Blend;
     /// Sets [`TraceOptions::sense_weight`].
     with_sense_weight: sense_weight: f32;
+    /// Sets [`TraceOptions::against_degrees`].
+    with_against_degrees: against_degrees: f32;
     /// Sets [`TraceOptions::bake_spacing_factor`].
     with_bake_spacing_factor: bake_spacing_factor: f32;
     /// Sets [`TraceOptions::fallback`].

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::coverage::{Cells, PointMap, StrandGrid};
 use crate::field::{BakedField, DirectField, FieldError, FieldSampler, OrientationField};
-use crate::integrate::{Integrator, Sense, StopCounts, StopReason};
+use crate::integrate::{Guide, Integrator, Sense, StopCounts, StopReason};
 use crate::{Blend, Domain, GuideSelection, Interpolation, Scalp, ScalpPoint, TraceOptions};
 
 /// Most roots one call may seed.
@@ -158,6 +158,13 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
         return bad(
             "max_turn_degrees",
             o.max_turn_degrees.into(),
+            "in (0, 180] degrees",
+        );
+    }
+    if !(o.against_degrees > 0.0 && o.against_degrees <= 180.0) {
+        return bad(
+            "against_degrees",
+            o.against_degrees.into(),
             "in (0, 180] degrees",
         );
     }
@@ -311,7 +318,8 @@ pub fn trace<D: Domain + ?Sized>(
                     blend,
                 )
             };
-            let (baked, guide) = rayon::join(|| bake(followed), || guide.map(bake));
+            // `Guided` bakes its followed nodes aligned to the oriented blend.
+            let (baked, guide) = rayon::join(|| bake(options.blend), || guide.map(bake));
             let spacing = baked.spacing();
             let guide = guide.as_ref().map(|g| g as &dyn FieldSampler);
             let mut out = trace_with(
@@ -356,7 +364,15 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
 ) -> Result<Traced, TraceError> {
     let integrator = Integrator {
         field: sampler,
-        guide: guide.map(|g| (g, options.sense_weight)),
+        guide: guide.map(|g| Guide {
+            field: g,
+            weight: options.sense_weight,
+            cos_against: if options.against_degrees >= 180.0 {
+                f32::NEG_INFINITY
+            } else {
+                options.against_degrees.to_radians().cos()
+            },
+        }),
         domain,
         blend: options.blend,
         step,

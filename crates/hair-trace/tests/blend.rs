@@ -259,13 +259,13 @@ fn junction_box() -> FnDomain<impl Fn(Vec3) -> bool + Sync, impl Fn(Vec3) -> boo
 }
 
 /// A strand entering a coil: +X from the scalp for `x < 0.08`, then the oriented field runs
-/// across the heading, `+Y` leaning back by `atan 0.3` (≈ 17°): the heading `+X` meets the
-/// unoriented lines at 107° / 73°, so aligning each sample to it picks `−Y`.
+/// across the heading, `+Y` leaning back by `atan 0.1` (≈ 6°): the heading `+X` meets the
+/// unoriented lines at 96° / 84°, so aligning each sample to it picks `−Y`.
 fn junction(p: Vec3) -> Vec3 {
     if p.x < 0.08 {
         Vec3::X
     } else {
-        Vec3::new(-0.3, 1.0, 0.0).normalize()
+        Vec3::new(-0.1, 1.0, 0.0).normalize()
     }
 }
 
@@ -283,12 +283,13 @@ fn guided_strands_take_the_oriented_sense_where_the_field_turns_across_them() {
             let opts = options(interpolation, blend).with_max_turn_degrees(90.0);
             trace(&field, &junction_box(), &x_scalp(), &opts).unwrap()
         };
-        // Share of the points past the turn (x > 0.1) that each groom has on the +Y side.
+        // Share of the points past the turn (more than 3 cm off the scalp's square sideways)
+        // that each groom has on the +Y side.
         let plus_y = |g: &hair_groom::Groom| {
             let past: Vec<Vec3> = g
                 .strands()
                 .flat_map(|s| s.points.iter().copied())
-                .filter(|p| p.x > 0.1)
+                .filter(|p| p.y.abs() > 0.07)
                 .collect();
             assert!(past.len() > 100, "{interpolation:?}: {} points", past.len());
             past.iter().filter(|p| p.y > 0.0).count() as f64 / past.len() as f64
