@@ -775,6 +775,95 @@ impl Groom {
         Ok(())
     }
 
+    /// Sets (or with `None` removes) per-point colours (linear RGB, finite; shape `[P]`).
+    pub fn set_point_colors(&mut self, colors: Option<Vec<Vec3>>) -> Result<(), GroomError> {
+        if let Some(c) = &colors {
+            if c.len() != self.point_count() {
+                return Err(GroomError::AttributeLength {
+                    attribute: "point_color",
+                    expected: self.point_count(),
+                    found: c.len(),
+                });
+            }
+            if let Some(index) = c.iter().position(|v| !v.is_finite()) {
+                return Err(GroomError::NonFiniteAttribute {
+                    attribute: "point color",
+                    index,
+                });
+            }
+        }
+        self.point_color = colors;
+        Ok(())
+    }
+
+    /// Root-to-tip width taper: per-point widths `w(s) = w_root + (w_tip − w_root) · s / L`, with
+    /// `s` the arc length from the root and `L` the strand's length (a zero-length strand keeps
+    /// `w_root`); every strand width becomes `w_root`. Replaces any per-point widths.
+    ///
+    /// # Units
+    /// Metres (finite, ≥ 0).
+    pub fn with_width_taper(&self, root_width: f32, tip_width: f32) -> Result<Groom, GroomError> {
+        for (name, w) in [("root_width", root_width), ("tip_width", tip_width)] {
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(GroomError::BadParameter {
+                    name,
+                    value: f64::from(w),
+                    expected: "a finite width >= 0 (metres)",
+                });
+            }
+        }
+        let mut widths = Vec::with_capacity(self.point_count());
+        for s in self.strands() {
+            let arc = arc_lengths(s.points);
+            let len = *arc.last().expect("strand has >= 2 points");
+            widths.extend(arc.iter().map(|&a| {
+                let t = if len > 0.0 { (a / len) as f32 } else { 0.0 };
+                root_width + (tip_width - root_width) * t
+            }));
+        }
+        let mut parts = self.clone().into_parts();
+        parts.width = vec![root_width; self.strand_count()];
+        parts.point_width = Some(widths);
+        Groom::new(parts)
+    }
+
+    /// Root UVs from a spherical (equirectangular) parameterisation of the roots about `center`:
+    /// with `d = root − center`,
+    ///
+    /// ```text
+    /// u = 1/2 + atan2(d.x, d.z) / 2π      (the face, +Z, at u = 1/2; the seam at the back, −Z)
+    /// v = 1 − acos(d.y / |d|) / π         (the crown, +Y, at v = 1; the equator at v = 1/2)
+    /// ```
+    ///
+    /// so `(u, v)` ∈ [0, 1]²; a root at `center` gets `(1/2, 1)`. Replaces any root UVs.
+    ///
+    /// # Units
+    /// `center` in metres, in the groom's frame (+Y up, the face toward +Z).
+    pub fn with_spherical_root_uvs(&self, center: Vec3) -> Result<Groom, GroomError> {
+        if !center.is_finite() {
+            return Err(GroomError::BadParameter {
+                name: "center",
+                value: f64::NAN,
+                expected: "a finite centre (metres)",
+            });
+        }
+        let uvs = (0..self.strand_count())
+            .map(|i| {
+                let d = (self.root(i) - center).as_dvec3();
+                let r = d.length();
+                if r <= 0.0 {
+                    return Vec2::new(0.5, 1.0);
+                }
+                let u = 0.5 + d.x.atan2(d.z) / std::f64::consts::TAU;
+                let v = 1.0 - (d.y / r).clamp(-1.0, 1.0).acos() / std::f64::consts::PI;
+                Vec2::new(u as f32, v as f32)
+            })
+            .collect();
+        let mut out = self.clone();
+        out.set_root_uvs(Some(uvs))?;
+        Ok(out)
+    }
+
     /// Attributes of strand `i`. Panics if `i >= strand_count()`.
     pub fn attributes(&self, i: usize) -> StrandAttributes {
         StrandAttributes {

@@ -8,17 +8,21 @@
 //! - [`io`]: `.hair` (Cem Yuksel), `.data` (USC-HairSalon), `.bin` (CT2Hair), PLY line sets,
 //!   OBJ `l` lines, USD `.usda` `BasisCurves`; [`read_groom`] / [`write_groom`] by extension.
 //! - [`modifiers`]: length scale, fuzz, clump, curl, densify, guide selection.
+//! - [`budget`]: point budgets per strand ([`apply_budget`]: simplification within a tolerance,
+//!   or a fixed count by arc length).
 //!
 //! # Units
 //! Metres, right-handed, +Y up, the face toward +Z.
 #![warn(missing_docs)]
 
 pub mod alembic;
+pub mod budget;
 pub mod groom;
 pub mod io;
 pub mod modifiers;
 pub mod spatial;
 
+pub use budget::{BudgetReport, PointBudget, apply_budget};
 pub use groom::{
     Aabb, DEFAULT_WIDTH, Groom, GroomBuilder, GroomError, GroomParts, MAX_STRANDS, Strand,
     StrandAttributes, StrandOrigin,
