@@ -1,15 +1,18 @@
 """DCC check for hairgen grooms (run by `cargo xtask dcc-check`, inside its venv).
 
 Checks, for one fixture groom written as .usda and .abc by hairgen:
-  1. Pixar USD (usd-core) opens the .usda and finds the expected curve count, point count and widths;
-  2. Blender (bpy) imports the .usda and the .abc and finds the same curves: counts and a few
-     point positions within the tolerance (world space, after Blender's Y-up -> Z-up conversion);
+  1. Pixar USD (usd-core) opens the .usda and finds the expected curve count, point count, widths
+     and colours (primvars:displayColor, vertex interpolation);
+  2. Blender (bpy) imports the .usda and the .abc and finds the same curves: counts, a few
+     point positions within the tolerance (world space, after Blender's Y-up -> Z-up conversion),
+     widths, and the .usda's colours (the displayColor attribute);
   3. Blender renders a small Cycles (CPU) picture of the imported .abc groom.
 
 Usage: python check.py EXPECTED.json OUT.png
 EXPECTED.json (written by xtask): {"usda": path, "abc": path, "abc_units_per_metre": 100.0,
   "curves": C, "points": P, "vertex_counts": [...], "probe_points": {"index": [x, y, z] (metres, +Y up)},
-  "widths": [...] (metres, per point), "tolerance": 1e-5}
+  "widths": [...] (metres, per point), "colors": [[r, g, b], ...] (linear, per point) or null,
+  "tolerance": 1e-5}
 Prints one "CHECK <name>: ok|FAIL ..." line per check and exits non-zero on any failure.
 """
 
@@ -71,6 +74,18 @@ def main():
     if len(points) == exp["points"]:
         err = max(math.dist([x * mpu for x in points[i]], p) for i, p in probes.items())
         check("usd.points", err <= tol, f"max probe error {err:.3g} m")
+    if exp.get("colors") is not None:
+        colors = []
+        for p in prims:
+            pv = UsdGeom.PrimvarsAPI(p).GetPrimvar("displayColor")
+            if pv and pv.Get() is not None:
+                check("usd.color_interpolation", pv.GetInterpolation() == "vertex", pv.GetInterpolation())
+                colors += [tuple(c) for c in pv.Get()]
+        if len(colors) == exp["points"]:
+            err = max(max(abs(a - b) for a, b in zip(c, e)) for c, e in zip(colors, exp["colors"]))
+            check("usd.colors", err <= 1e-6, f"max |displayColor - expected| = {err:.3g}")
+        else:
+            check("usd.colors", False, f"{len(colors)} displayColor values for {exp['points']} points")
     print(f"TIME usd {time.time() - t0:.2f} s", flush=True)
 
     # ---------------------------------------------------------------- 2. Blender imports
@@ -125,7 +140,21 @@ def main():
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.wm.usd_import(filepath=exp["usda"])
-    compare("blender_usd", 1.0)
+    objs = compare("blender_usd", 1.0)
+    if exp.get("colors") is not None:
+        # Blender imports primvars of curves as attributes of the same name (point domain).
+        found = []
+        for o in objs:
+            if o.type == "CURVES":
+                a = o.data.attributes.get("displayColor")
+                print(f"blender_usd attributes: {[(x.name, x.domain, x.data_type) for x in o.data.attributes]}", flush=True)
+                if a is not None and a.domain == "POINT":
+                    found += [tuple(v.color[:3]) if hasattr(v, "color") else tuple(v.vector[:3]) for v in a.data]
+        if len(found) == exp["points"]:
+            err = max(max(abs(a - b) for a, b in zip(c, e)) for c, e in zip(found, exp["colors"]))
+            check("blender_usd.colors", err <= 1e-3, f"max |displayColor - expected| = {err:.3g}")
+        else:
+            check("blender_usd.colors", False, f"{len(found)} displayColor point values for {exp['points']} points")
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     units = exp["abc_units_per_metre"]

@@ -5,10 +5,11 @@
 //! 2. Writes a fixture groom (procedural, deterministic: strands on a scalp cap falling under
 //!    gravity, tapered widths, every 25th strand a guide) as `target/dcc-check/fixture.usda`
 //!    (hair-groom's USD writer) and `fixture.abc` (our Alembic writer, centimetres, +Y up),
-//!    plus `expected.json` (counts, probe points, widths in metres, +Y up).
+//!    plus `expected.json` (counts, probe points, widths in metres, colours, +Y up).
 //! 3. Runs `xtask/dcc/check.py` in the venv: usd-core opens the `.usda` (curve/point counts,
-//!    widths); Blender imports the `.usda` and the `.abc` (counts, probe points within 1e-5 m
-//!    after Blender's Y-up → Z-up conversion) and renders `docs/dcc/blender_groom.png`
+//!    widths, `primvars:displayColor`); Blender imports the `.usda` and the `.abc` (counts, probe
+//!    points within 1e-5 m after Blender's Y-up → Z-up conversion, widths, the `.usda`'s colours)
+//!    and renders `docs/dcc/blender_groom.png`
 //!    (Cycles, CPU, 256², 16 samples).
 //!
 //! Options:
@@ -234,7 +235,8 @@ fn ensure_venv(venv: &Path, python: Option<&str>) -> Result<PathBuf, String> {
 
 /// A deterministic groom: roots on a scalp cap (Fibonacci spiral on a sphere of radius 9 cm
 /// centred at head height), strands leaving along the normal and falling under gravity, widths
-/// tapering 80 → 40 µm, every 25th strand a guide, root UVs from the spherical angles.
+/// tapering 80 → 40 µm, colours from dark brown at the root to blond at the tip, every 25th
+/// strand a guide, root UVs from the spherical angles.
 ///
 /// # Units
 /// Metres, +Y up, face toward +Z.
@@ -259,6 +261,7 @@ fn fixture_groom() -> Result<Groom, String> {
         let length = 0.16 + 0.06 * ((i * 7919) % 101) as f32 / 100.0;
         let mut pts = Vec::with_capacity(POINTS);
         let mut widths = Vec::with_capacity(POINTS);
+        let mut colors = Vec::with_capacity(POINTS);
         for k in 0..POINTS {
             let t = k as f32 / (POINTS - 1) as f32;
             let out = normal * (0.035 * (1.0 - (-4.0 * t).exp()));
@@ -268,6 +271,8 @@ fn fixture_groom() -> Result<Groom, String> {
                 * (0.004 * t);
             pts.push(root + out + fall + back + curl);
             widths.push(80e-6 * (1.0 - 0.5 * t));
+            // Dark brown at the root, blond at the tip (linear RGB).
+            colors.push(Vec3::new(0.05, 0.025, 0.01).lerp(Vec3::new(0.6, 0.45, 0.2), t));
         }
         let uv = Vec2::new(
             phi.rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU,
@@ -277,7 +282,7 @@ fn fixture_groom() -> Result<Groom, String> {
             .with_width(80e-6)
             .with_guide(n.is_multiple_of(25))
             .with_root_uv(Some(uv));
-        b.push_strand_full(&pts, attrs, Some(&widths), None);
+        b.push_strand_full(&pts, attrs, Some(&widths), Some(&colors));
         n += 1;
     }
     b.build().map_err(|e| format!("fixture groom: {e}"))
@@ -304,6 +309,9 @@ fn expected_json(groom: &Groom, usda: &Path, abc: &Path, units_per_metre: f32) -
         .flat_map(|s| (0..s.len()).map(move |k| s.width_at(k)))
         .collect();
     let counts: Vec<usize> = groom.strands().map(|s| s.len()).collect();
+    let colors: Option<Vec<[f32; 3]>> = groom
+        .point_colors()
+        .map(|c| c.iter().map(|v| v.to_array()).collect());
     serde_json::json!({
         "usda": usda,
         "abc": abc,
@@ -313,6 +321,7 @@ fn expected_json(groom: &Groom, usda: &Path, abc: &Path, units_per_metre: f32) -
         "vertex_counts": counts,
         "probe_points": probe_points,
         "widths": widths,
+        "colors": colors,
         "tolerance": TOLERANCE,
     })
     .to_string()

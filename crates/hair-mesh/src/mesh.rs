@@ -368,6 +368,33 @@ impl TriMesh {
     pub fn texture(&self) -> Option<&Texture> {
         self.texture.as_ref()
     }
+    /// The surface colour at the point of face `f` with barycentric coordinates `barycentric`
+    /// (e.g. a [`crate::query::ClosestPoint`]), as linear RGB: the vertex colours interpolated
+    /// when the mesh has them (they are linear), else the base-colour texture at the
+    /// interpolated UV (nearest texel, its sRGB code decoded to linear); `None` without either.
+    ///
+    /// # Panics
+    /// If `f >= face_count()`.
+    pub fn color_at(&self, f: usize, barycentric: [f32; 3]) -> Option<[f32; 3]> {
+        let t = self.triangles[f];
+        if let Some(c) = &self.colors {
+            let mut out = [0.0f32; 3];
+            for (k, &v) in t.iter().enumerate() {
+                for (o, x) in out.iter_mut().zip(&c[v as usize][..3]) {
+                    *o += barycentric[k] * x;
+                }
+            }
+            return Some(out);
+        }
+        let (uvs, tex) = (self.uvs.as_ref()?, self.texture.as_ref()?);
+        let uv = t
+            .iter()
+            .zip(barycentric)
+            .fold(Vec2::ZERO, |acc, (&v, b)| acc + uvs[v as usize] * b);
+        let s = tex.sample(uv);
+        let code = |x: f32| (x * 255.0).round().clamp(0.0, 255.0) as u8;
+        Some([0, 1, 2].map(|k| crate::io::atlas::srgb_to_linear(code(s[k]))))
+    }
     /// Number of vertices.
     pub fn vertex_count(&self) -> usize {
         self.positions.len()

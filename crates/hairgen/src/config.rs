@@ -6,6 +6,9 @@ use hair_align::{
 };
 use hair_diffuse::{DiffusionOptions, GraphOptions, NodeOptions};
 use hair_field::{GuidanceOptions, LiftOptions, OrientationOptions};
+use hair_groom::budget::{
+    DEFAULT_MAX_POINTS, DEFAULT_MIN_POINTS, DEFAULT_TOLERANCE, MAX_POINTS_PER_STRAND, PointBudget,
+};
 use hair_render::AnswerOptions;
 use hair_semantics::{PartingHint, SemanticsOptions};
 use hair_trace::TraceOptions;
@@ -49,6 +52,244 @@ pub enum Guidance {
     Texture,
     /// The surface's minimum principal curvature direction (no images).
     Curvature,
+}
+
+/// A groom file the output folder can hold (`strands.<name>`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GroomFile {
+    /// Cem Yuksel `.hair` (points, widths, colours): hair renderers and research tools.
+    Hair,
+    /// Alembic `.abc` with Unreal's groom attributes (centimetres): Unreal, Houdini, Maya,
+    /// Blender.
+    Abc,
+    /// USD `.usda` `BasisCurves` (metres): Blender, Houdini Solaris, Omniverse, usdview.
+    Usda,
+    /// Binary PLY line set (points, widths, colours, strand attributes): MeshLab, Python.
+    Ply,
+    /// Wavefront OBJ `l` lines (points only).
+    Obj,
+    /// USC-HairSalon `.data` (points only): research datasets.
+    Data,
+    /// CT2Hair `.bin` (points only): research datasets.
+    Bin,
+}
+
+impl GroomFile {
+    /// Every file, in the order of the names in [`GroomFile::NAMES`].
+    pub const ALL: [GroomFile; 7] = [
+        GroomFile::Hair,
+        GroomFile::Abc,
+        GroomFile::Usda,
+        GroomFile::Ply,
+        GroomFile::Obj,
+        GroomFile::Data,
+        GroomFile::Bin,
+    ];
+    /// The names `--formats` and `[output] formats` take (the file extensions).
+    pub const NAMES: &str = "hair, abc, usda, ply, obj, data, bin";
+
+    /// The extension, which is also its name in the configuration.
+    pub fn extension(self) -> &'static str {
+        match self {
+            GroomFile::Hair => "hair",
+            GroomFile::Abc => "abc",
+            GroomFile::Usda => "usda",
+            GroomFile::Ply => "ply",
+            GroomFile::Obj => "obj",
+            GroomFile::Data => "data",
+            GroomFile::Bin => "bin",
+        }
+    }
+
+    /// The file's name in the output folder.
+    pub fn file_name(self) -> String {
+        format!("strands.{}", self.extension())
+    }
+
+    /// Parses one name (case-insensitive); the error lists the valid names.
+    pub fn parse(name: &str) -> Result<GroomFile, String> {
+        let lower = name.trim().to_ascii_lowercase();
+        GroomFile::ALL
+            .into_iter()
+            .find(|f| f.extension() == lower)
+            .ok_or_else(|| {
+                format!(
+                    "unknown groom format {name:?}; valid formats: {}",
+                    GroomFile::NAMES
+                )
+            })
+    }
+}
+
+/// The groom files written by default: `.hair`, `.abc` (Unreal, Houdini, Maya) and `.usda`
+/// (Blender, Houdini Solaris, Omniverse).
+pub const DEFAULT_FORMATS: [GroomFile; 3] = [GroomFile::Hair, GroomFile::Abc, GroomFile::Usda];
+/// Default root width (diameter) of the written strands: 80 µm, a typical human hair.
+pub const DEFAULT_ROOT_WIDTH: f32 = 80e-6;
+/// Default tip width (diameter) of the written strands: 40 µm (a hair thins toward its tip;
+/// half the root keeps the tip visible in a renderer's preview).
+pub const DEFAULT_TIP_WIDTH: f32 = 40e-6;
+/// Default number of arc-length stations per strand at which colours are sampled from the input
+/// (root, tip and three between; the points between them get the gradient).
+pub const DEFAULT_COLOR_STATIONS: usize = 5;
+
+/// Where the written strands' root UVs come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RootUv {
+    /// Spherical (equirectangular) about the centre of the bust's scalp patch's bounding box
+    /// ([`hair_groom::Groom::with_spherical_root_uvs`]): `u` = azimuth (the face at ½, the seam
+    /// at the back), `v` = elevation (the crown at 1) (default).
+    #[default]
+    Spherical,
+    /// No root UVs.
+    None,
+}
+
+/// Where the written strands' colours come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StrandColor {
+    /// The input's colours (vertex colours, else its base-colour texture) at the input hair
+    /// surface nearest to each colour station of a strand, interpolated in arc length between
+    /// stations (a root-to-tip gradient); no colours when the input has none (default).
+    #[default]
+    Input,
+    /// No colours.
+    None,
+}
+
+/// What goes into the output folder's groom files (`[output]` in the configuration file).
+///
+/// The tracing keeps its own step; only the written groom is simplified and given widths,
+/// root UVs and colours, and the evaluation scores that written groom.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct OutputOptions {
+    /// Groom files to write (default [`DEFAULT_FORMATS`]).
+    pub formats: Vec<GroomFile>,
+    /// Largest distance between a written and a traced strand (default
+    /// [`DEFAULT_TOLERANCE`], 0.15 mm; see [`hair_groom::budget`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub tolerance_m: f32,
+    /// Fewest points per written strand in the tolerance mode (default
+    /// [`DEFAULT_MIN_POINTS`]).
+    pub min_points: usize,
+    /// Most points per written strand in the tolerance mode (default [`DEFAULT_MAX_POINTS`]).
+    pub max_points: usize,
+    /// A fixed number of points per strand, uniform in arc length, instead of the tolerance
+    /// (e.g. an engine's guide count: 4, 8, 16, 32, 64).
+    pub points_per_strand: Option<usize>,
+    /// Width (diameter) at the root (default [`DEFAULT_ROOT_WIDTH`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub root_width_m: f32,
+    /// Width (diameter) at the tip, linear in arc length from the root (default
+    /// [`DEFAULT_TIP_WIDTH`]).
+    ///
+    /// # Units
+    /// Metres.
+    pub tip_width_m: f32,
+    /// Root UVs (default [`RootUv::Spherical`]).
+    pub root_uv: RootUv,
+    /// Colours (default [`StrandColor::Input`]).
+    pub color: StrandColor,
+    /// Colour stations per strand (≥ 2; default [`DEFAULT_COLOR_STATIONS`]).
+    pub color_stations: usize,
+}
+
+impl Default for OutputOptions {
+    fn default() -> Self {
+        OutputOptions {
+            formats: DEFAULT_FORMATS.to_vec(),
+            tolerance_m: DEFAULT_TOLERANCE,
+            min_points: DEFAULT_MIN_POINTS,
+            max_points: DEFAULT_MAX_POINTS,
+            points_per_strand: None,
+            root_width_m: DEFAULT_ROOT_WIDTH,
+            tip_width_m: DEFAULT_TIP_WIDTH,
+            root_uv: RootUv::Spherical,
+            color: StrandColor::Input,
+            color_stations: DEFAULT_COLOR_STATIONS,
+        }
+    }
+}
+
+impl OutputOptions {
+    /// The point budget these options ask for.
+    pub fn budget(&self) -> PointBudget {
+        match self.points_per_strand {
+            Some(points) => PointBudget::Count { points },
+            None => PointBudget::Tolerance {
+                tolerance_m: self.tolerance_m,
+                min_points: self.min_points,
+                max_points: self.max_points,
+            },
+        }
+    }
+
+    /// Checks every field; the error names the key (`output.…`) and the allowed range.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.formats.is_empty() {
+            return Err(format!(
+                "output.formats is empty; name at least one of {}",
+                GroomFile::NAMES
+            ));
+        }
+        if let Some(dup) = self
+            .formats
+            .iter()
+            .enumerate()
+            .find(|(i, f)| self.formats[..*i].contains(f))
+        {
+            return Err(format!("output.formats names {} twice", dup.1.extension()));
+        }
+        if !(self.tolerance_m.is_finite() && (0.0..=0.01).contains(&self.tolerance_m)) {
+            return Err(format!(
+                "output.tolerance_m must be in 0..=0.01 metres, got {}",
+                self.tolerance_m
+            ));
+        }
+        if !(2..=MAX_POINTS_PER_STRAND).contains(&self.min_points) {
+            return Err(format!(
+                "output.min_points must be in 2..={MAX_POINTS_PER_STRAND}, got {}",
+                self.min_points
+            ));
+        }
+        if !(self.min_points..=MAX_POINTS_PER_STRAND).contains(&self.max_points) {
+            return Err(format!(
+                "output.max_points must be in min_points ({})..={MAX_POINTS_PER_STRAND}, got {}",
+                self.min_points, self.max_points
+            ));
+        }
+        if let Some(n) = self.points_per_strand
+            && !(2..=MAX_POINTS_PER_STRAND).contains(&n)
+        {
+            return Err(format!(
+                "output.points_per_strand must be in 2..={MAX_POINTS_PER_STRAND} (engines use 4, 8, 16, 32, 64), got {n}"
+            ));
+        }
+        for (key, w) in [
+            ("root_width_m", self.root_width_m),
+            ("tip_width_m", self.tip_width_m),
+        ] {
+            if !(w.is_finite() && (0.0..=0.01).contains(&w)) {
+                return Err(format!("output.{key} must be in 0..=0.01 metres, got {w}"));
+            }
+        }
+        if !(2..=64).contains(&self.color_stations) {
+            return Err(format!(
+                "output.color_stations must be in 2..=64, got {}",
+                self.color_stations
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The whole pipeline's configuration. Every field has a documented default; units are in each
@@ -110,6 +351,8 @@ pub struct Config {
     pub diffusion: DiffusionOptions,
     /// Tracing options (strand count).
     pub trace: TraceOptions,
+    /// The written groom: files, point budget, widths, root UVs, colours (`[output]`).
+    pub output: OutputOptions,
 }
 
 impl Default for Config {
@@ -139,6 +382,7 @@ impl Default for Config {
             graph: GraphOptions::default(),
             diffusion: DiffusionOptions::default(),
             trace: TraceOptions::default(),
+            output: OutputOptions::default(),
         }
     }
 }
@@ -177,6 +421,7 @@ impl Config {
                 self.bust_erosion_voxels
             ));
         }
+        self.output.validate()?;
         Ok(())
     }
 }

@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
     name = "hairgen",
     version,
     about = "Strand-based 3D hairstyles from one portrait (or a head+hair mesh)",
-    after_help = "Start with `hairgen demo`. Outputs: strands.hair/.usda/.abc, preview/*.png, report.json."
+    after_help = "Start with `hairgen demo`. Outputs: strands.hair/.abc/.usda (--formats), preview/*.png, report.json."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -54,6 +54,18 @@ struct Common {
     /// nose_tip, chin): refine the alignment.
     #[arg(long)]
     mesh_landmarks: Option<PathBuf>,
+    /// Groom files to write, comma-separated: hair, abc, usda, ply, obj, data, bin (default
+    /// hair,abc,usda; `[output] formats`).
+    #[arg(long, value_delimiter = ',')]
+    formats: Option<Vec<String>>,
+    /// Largest distance between a written and a traced strand, in millimetres (default 0.15;
+    /// `[output] tolerance_m` in metres).
+    #[arg(long)]
+    tolerance: Option<f32>,
+    /// Exactly N points per written strand, uniform in arc length (e.g. 4, 8, 16, 32, 64),
+    /// instead of the tolerance.
+    #[arg(long)]
+    points_per_strand: Option<usize>,
     /// A TOML configuration file (flags override it; see `Config` in the docs).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -317,6 +329,37 @@ fn config_from(common: &Common, base: Config) -> Result<Config, String> {
     if let Some(p) = &common.parting {
         cfg.parting_hint = Some(parse_parting(p)?);
     }
+    if let Some(names) = &common.formats {
+        let formats = names
+            .iter()
+            .map(|n| hairgen::config::GroomFile::parse(n))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| format!("--formats: {e}"))?;
+        if formats.is_empty() {
+            return Err(format!(
+                "--formats: name at least one of {}",
+                hairgen::config::GroomFile::NAMES
+            ));
+        }
+        cfg.output.formats = formats;
+    }
+    if let Some(mm) = common.tolerance {
+        if !(mm.is_finite() && (0.0..=10.0).contains(&mm)) {
+            return Err(format!(
+                "--tolerance {mm}: expected a tolerance in 0..=10 millimetres"
+            ));
+        }
+        cfg.output.tolerance_m = mm * 1e-3;
+    }
+    if let Some(n) = common.points_per_strand {
+        if !(2..=hairgen::groom::budget::MAX_POINTS_PER_STRAND).contains(&n) {
+            return Err(format!(
+                "--points-per-strand {n}: expected 2..={} points per strand (engines use 4, 8, 16, 32, 64)",
+                hairgen::groom::budget::MAX_POINTS_PER_STRAND
+            ));
+        }
+        cfg.output.points_per_strand = Some(n);
+    }
     cfg.validate()?;
     Ok(cfg)
 }
@@ -443,6 +486,16 @@ fn summary(title: &str, rec: &Reconstruction, dir: &Path, seconds: f64) {
             rec.groom.strand_count(),
             t.gap_dropped,
             100.0 * t.coverage
+        );
+    }
+    if let Some(g) = &r.groom {
+        println!(
+            "  written: {} points ({:.1} per strand; traced {}, max deviation {:.3} mm), colours: {}",
+            g.written_points,
+            g.written_points as f64 / g.strands.max(1) as f64,
+            g.traced_points,
+            g.max_deviation_m * 1e3,
+            g.color
         );
     }
     for w in &r.warnings {

@@ -8,7 +8,10 @@ use hair_groom::Groom;
 use hair_render::{StrandOptions, Strands, View, rasterize_strands};
 use image::RgbImage;
 
-use crate::pipeline::{PipelineError, Reconstruction};
+use rayon::prelude::*;
+
+use crate::config::{DEFAULT_FORMATS, GroomFile};
+use crate::pipeline::{FileReport, PipelineError, Reconstruction};
 
 /// What to do when the output folder exists.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -45,8 +48,38 @@ pub fn strand_contact_sheet(
         .map_err(|e| PipelineError::Internal(e.to_string()))
 }
 
-/// Writes a reconstruction into `out`: `strands.hair`, `strands.usda`, `strands.abc`,
-/// `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
+/// Writes `groom` as `dir/strands.<ext>` for every format, in parallel (one task per file; each
+/// writer is sequential, so the bytes do not depend on the thread count), each file written to a
+/// temporary sibling and renamed into place. Returns the bytes and write seconds per file, in
+/// the order of `formats`; on an error the first failing file (in that order) is reported.
+pub fn write_groom_files(
+    dir: &Path,
+    groom: &Groom,
+    formats: &[GroomFile],
+) -> Result<Vec<FileReport>, PipelineError> {
+    formats
+        .par_iter()
+        .map(|f| {
+            let name = f.file_name();
+            let path = dir.join(&name);
+            let t = std::time::Instant::now();
+            hair_groom::write_groom(&path, groom)
+                .map_err(|e| PipelineError::Internal(format!("{}: {e}", path.display())))?;
+            let write_seconds = t.elapsed().as_secs_f64();
+            let bytes = std::fs::metadata(&path).map_err(io_err(&path))?.len();
+            Ok(FileReport {
+                name,
+                bytes,
+                write_seconds,
+            })
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect()
+}
+
+/// Writes a reconstruction into `out`: the groom files of `[output] formats` (default
+/// `strands.hair`, `strands.abc`, `strands.usda`), `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
 /// `preview/renders.png`, `report.json`. Returns the final folder.
 pub fn write_output(
     out: &Path,
@@ -129,15 +162,12 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
     let preview = dir.join("preview");
     std::fs::create_dir_all(&views_dir).map_err(io_err(&views_dir))?;
     std::fs::create_dir_all(&preview).map_err(io_err(&preview))?;
-    let fmt = |e: hair_groom::FormatError| PipelineError::Internal(e.to_string());
-    hair_groom::write_groom(dir.join("strands.hair"), &rec.groom).map_err(fmt)?;
-    hair_groom::write_groom(dir.join("strands.usda"), &rec.groom).map_err(fmt)?;
-    hair_groom::alembic::write_abc(
-        dir.join("strands.abc"),
-        &rec.groom,
-        &hair_groom::alembic::AbcOptions::default(),
-    )
-    .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let formats = rec
+        .report
+        .config
+        .as_ref()
+        .map_or(DEFAULT_FORMATS.to_vec(), |c| c.output.formats.clone());
+    let files = write_groom_files(dir, &rec.groom, &formats)?;
     hair_mesh::io::write_mesh(&dir.join("hair_mesh.ply"), &rec.hair_mesh)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     hair_render::write_cameras_json(&views_dir.join("cameras.json"), &rec.views)
@@ -155,7 +185,9 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
     let strands = strand_contact_sheet(&rec.groom, &rec.views, Some(&rec.bust_depth))?;
     hair_render::io::write_png_rgb8(&preview.join("strands.png"), &strands)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    let report = serde_json::to_string_pretty(&rec.report)
+    let mut report = rec.report.clone();
+    report.files = files;
+    let report = serde_json::to_string_pretty(&report)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     std::fs::write(dir.join("report.json"), report).map_err(io_err(dir))?;
     Ok(())

@@ -21,14 +21,14 @@ use hair_align::HairVolume;
 use hair_diffuse::{EdgeFilter, VertexData, build_graph, diffuse, sample_nodes};
 use hair_field::{ImageF32, Orientation2d, ViewEvidence, aggregate_views};
 use hair_groom::Groom;
-use hair_mesh::{TriMesh, Validation};
+use hair_mesh::{MeshQuery, TriMesh, Validation};
 use hair_render::{GBuffer, NO_FACE, RasterOptions, View, ViewImageKind, ViewsDir, rasterize};
 use hair_semantics::{BarrierSet, ConstrainedFallback, Region, SemanticsInput, SurfacePartition};
 use hair_trace::{OrientationField, SampleKind, Scalp, SdfDomain};
 use image::RgbImage;
 
 use crate::bust::BustTemplate;
-use crate::config::{AlignMode, Config, Guidance};
+use crate::config::{AlignMode, Config, Guidance, OutputOptions, RootUv, StrandColor};
 
 /// Errors of the pipeline; each names the stage or input.
 #[derive(Debug, thiserror::Error)]
@@ -118,6 +118,11 @@ pub struct Report {
     pub orientation: hair_diffuse::OrientReport,
     /// Tracing report.
     pub trace: Option<hair_trace::TraceReport>,
+    /// The written groom: point budget, widths, root UVs, colours ([`written_groom`]).
+    pub groom: Option<GroomReport>,
+    /// Per groom file written: its name, bytes and write seconds (filled by
+    /// [`crate::output`]; the seconds vary from run to run, the files do not).
+    pub files: Vec<FileReport>,
     /// Per answer of the views folder: its size, whether it was resampled to the camera's,
     /// its registration to the render (shift, scale, silhouette IoU before/after, outcome).
     pub answers: Vec<hair_render::AnswerReport>,
@@ -125,6 +130,44 @@ pub struct Report {
     pub landmark_detector: Option<crate::models::LandmarkReport>,
     /// Warnings.
     pub warnings: Vec<String>,
+}
+
+/// What [`written_groom`] did to the traced strands, for the report.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct GroomReport {
+    /// Strands written.
+    pub strands: usize,
+    /// Points as traced.
+    pub traced_points: usize,
+    /// Points written.
+    pub written_points: usize,
+    /// The point budget applied.
+    pub budget: Option<hair_groom::PointBudget>,
+    /// Strands the cap stopped above the tolerance.
+    pub strands_at_cap: usize,
+    /// Largest distance of a traced point from its written strand (metres; 0 with a fixed
+    /// count, which does not measure it).
+    pub max_deviation_m: f32,
+    /// Root → tip widths (metres).
+    pub widths_m: [f32; 2],
+    /// How the root UVs were made (`spherical about [x, y, z]`, `none`).
+    pub root_uv: String,
+    /// Where the colours came from (`input vertex colours`, `input texture`, `none: …`).
+    pub color: String,
+    /// Median distance from a colour station to the input hair surface it was sampled on
+    /// (metres; 0 without colours).
+    pub color_distance_median_m: f32,
+}
+
+/// One groom file of the output folder.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct FileReport {
+    /// File name (`strands.abc`).
+    pub name: String,
+    /// Size in bytes.
+    pub bytes: u64,
+    /// Seconds to write it (files are written in parallel, one task per file).
+    pub write_seconds: f64,
 }
 
 /// Receives stage start/end events (the CLI draws progress spinners from them).
@@ -270,6 +313,8 @@ pub struct VolumeStage {
     pub input: TriMesh,
     /// Per vertex of the input as given: hair (`None` with alignment off).
     pub input_hair: Option<Vec<bool>>,
+    /// Per vertex of [`VolumeStage::input`]: hair (`None` with alignment off).
+    pub input_hair_vertices: Option<Vec<bool>>,
 }
 
 /// Step 1: Ω = the input mesh brought into the bust frame, minus the bust (hair-align), with
@@ -316,6 +361,7 @@ pub fn hair_volume_with_landmarks(
                 },
                 input: full.clone(),
                 input_hair: None,
+                input_hair_vertices: None,
             })
         }
         AlignMode::Auto => {
@@ -348,6 +394,7 @@ pub fn hair_volume_with_landmarks(
                 summary,
                 input: f.aligned,
                 input_hair: Some(f.region.hair),
+                input_hair_vertices: Some(f.region.welded_hair),
             })
         }
     }
@@ -760,6 +807,201 @@ pub fn trace_strands(
     hair_trace::trace(&of, &domain, &scalp, &topts).map_err(stage("trace"))
 }
 
+/// The input surface strands take their colours from: the aligned input's hair faces (all three
+/// corners labelled hair) with its vertex colours or texture, and a closest-point query on them.
+pub struct ColorSurface {
+    mesh: TriMesh,
+    query: MeshQuery,
+    source: &'static str,
+}
+
+impl std::fmt::Debug for ColorSurface {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ColorSurface")
+            .field("faces", &self.mesh.face_count())
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+impl ColorSurface {
+    /// The faces of `mesh` whose corners are all hair (`hair` per vertex; every face when
+    /// `None` or of the wrong length), or `Err` with the reason there is no colour to sample
+    /// (no vertex colours and no textured UVs, no hair face).
+    pub fn new(mesh: &TriMesh, hair: Option<&[bool]>) -> Result<ColorSurface, String> {
+        let source = if mesh.colors().is_some() {
+            "input vertex colours"
+        } else if mesh.uvs().is_some() && mesh.texture().is_some() {
+            "input texture"
+        } else {
+            return Err("the input has no vertex colours or texture".into());
+        };
+        let hair = hair.filter(|h| h.len() == mesh.vertex_count());
+        let faces: Vec<usize> = (0..mesh.face_count())
+            .filter(|&f| match hair {
+                Some(h) => mesh.triangles()[f].iter().all(|&v| h[v as usize]),
+                None => true,
+            })
+            .collect();
+        if faces.is_empty() {
+            return Err("the input has no hair face".into());
+        }
+        let (mesh, _) =
+            hair_mesh::topology::extract_faces(mesh, &faces).map_err(|e| e.to_string())?;
+        let query = MeshQuery::new(&mesh);
+        Ok(ColorSurface {
+            mesh,
+            query,
+            source,
+        })
+    }
+
+    /// Linear RGB colours and distances of the surface points nearest to `points`.
+    fn sample(&self, points: &[Vec3]) -> Vec<(Vec3, f32)> {
+        self.query
+            .closest_points(points)
+            .into_iter()
+            .map(|c| {
+                let rgb = self
+                    .mesh
+                    .color_at(c.face as usize, c.barycentric)
+                    .unwrap_or([0.0; 3]);
+                (
+                    Vec3::from_array(rgb).clamp(Vec3::ZERO, Vec3::ONE),
+                    c.distance,
+                )
+            })
+            .collect()
+    }
+}
+
+/// Step 7: the groom that is written and scored, made from the traced one:
+///
+/// 1. the point budget ([`hair_groom::apply_budget`]: within `opts.tolerance_m` of the traced
+///    strand, or `opts.points_per_strand` points);
+/// 2. per-point widths tapering linearly in arc length from `opts.root_width_m` to
+///    `opts.tip_width_m` ([`Groom::with_width_taper`]);
+/// 3. root UVs ([`RootUv`]; spherical about the centre of the scalp patch's bounding box);
+/// 4. colours ([`StrandColor`]): at `opts.color_stations` stations evenly spaced in arc length
+///    (root and tip included) the colour of the nearest point of `colors`, and between
+///    stations the linear blend in arc length — a root-to-tip gradient. Without a colour surface
+///    the groom carries no colours and the report says why.
+pub fn written_groom(
+    traced: &Groom,
+    colors: Result<&ColorSurface, &str>,
+    bust: &BustTemplate,
+    opts: &OutputOptions,
+) -> Result<(Groom, GroomReport), PipelineError> {
+    opts.validate().map_err(PipelineError::Input)?;
+    let (groom, budget) =
+        hair_groom::apply_budget(traced, &opts.budget()).map_err(stage("groom"))?;
+    let mut groom = groom
+        .with_width_taper(opts.root_width_m, opts.tip_width_m)
+        .map_err(stage("groom"))?;
+    let root_uv = match opts.root_uv {
+        RootUv::Spherical => {
+            let (lo, hi) = bust.scalp_patch.bounding_box();
+            let center = (lo + hi) * 0.5;
+            groom = groom
+                .with_spherical_root_uvs(center)
+                .map_err(stage("groom"))?;
+            format!(
+                "spherical about [{:.4}, {:.4}, {:.4}]",
+                center.x, center.y, center.z
+            )
+        }
+        RootUv::None => {
+            groom.set_root_uvs(None).map_err(stage("groom"))?;
+            "none".to_string()
+        }
+    };
+    let mut color = "none".to_string();
+    let mut color_distance_median_m = 0.0;
+    if opts.color == StrandColor::Input {
+        match colors {
+            Err(why) => color = format!("none: {why}"),
+            Ok(surface) if !groom.is_empty() => {
+                let k = opts.color_stations;
+                // Stations at arc lengths j L / (k − 1) of every strand.
+                let mut stations = Vec::with_capacity(groom.strand_count() * k);
+                let mut arcs = Vec::with_capacity(groom.strand_count());
+                for s in groom.strands() {
+                    let arc = arc_lengths(s.points);
+                    let len = *arc.last().expect("a strand has >= 2 points");
+                    let mut seg = 0;
+                    for j in 0..k {
+                        let target = len * j as f64 / (k - 1) as f64;
+                        stations.push(point_at(s.points, &arc, target, &mut seg));
+                    }
+                    arcs.push(arc);
+                }
+                let sampled = surface.sample(&stations);
+                let mut colors = Vec::with_capacity(groom.point_count());
+                for (i, arc) in arcs.iter().enumerate() {
+                    let c = &sampled[i * k..(i + 1) * k];
+                    let len = *arc.last().expect("a strand has >= 2 points");
+                    colors.extend(arc.iter().map(|&a| {
+                        let x = if len > 0.0 {
+                            (a / len * (k - 1) as f64).clamp(0.0, (k - 1) as f64)
+                        } else {
+                            0.0
+                        };
+                        let j = (x.floor() as usize).min(k - 2);
+                        c[j].0.lerp(c[j + 1].0, (x - j as f64) as f32)
+                    }));
+                }
+                groom
+                    .set_point_colors(Some(colors))
+                    .map_err(stage("groom"))?;
+                let mut d: Vec<f32> = sampled.iter().map(|c| c.1).collect();
+                d.sort_by(f32::total_cmp);
+                color_distance_median_m = d[d.len() / 2];
+                color = surface.source.to_string();
+            }
+            Ok(_) => {}
+        }
+    }
+    let report = GroomReport {
+        strands: groom.strand_count(),
+        traced_points: budget.points_before,
+        written_points: groom.point_count(),
+        budget: Some(opts.budget()),
+        strands_at_cap: budget.strands_at_cap,
+        max_deviation_m: budget.max_deviation_m,
+        widths_m: [opts.root_width_m, opts.tip_width_m],
+        root_uv,
+        color,
+        color_distance_median_m,
+    };
+    Ok((groom, report))
+}
+
+/// Cumulative arc length at each point (`0` first), in f64.
+fn arc_lengths(points: &[Vec3]) -> Vec<f64> {
+    let mut acc = 0.0f64;
+    std::iter::once(0.0)
+        .chain(points.windows(2).map(|w| {
+            acc += f64::from(w[1].distance(w[0]));
+            acc
+        }))
+        .collect()
+}
+
+/// The point at arc length `target` (`seg`: the segment to start the search from, advanced).
+fn point_at(points: &[Vec3], arc: &[f64], target: f64, seg: &mut usize) -> Vec3 {
+    let last = points.len() - 1;
+    while *seg + 1 < last && arc[*seg + 1] < target {
+        *seg += 1;
+    }
+    let d = arc[*seg + 1] - arc[*seg];
+    let t = if d > 0.0 {
+        ((target - arc[*seg]) / d).clamp(0.0, 1.0) as f32
+    } else {
+        0.0
+    };
+    points[*seg].lerp(points[*seg + 1], t)
+}
+
 fn summarise_semantics(part: &SurfacePartition, guidance: &[ViewGuidance]) -> SemanticsReport {
     let mut vertices = [0usize; 4];
     for r in &part.regions {
@@ -801,6 +1043,7 @@ fn from_volume(
     guidance: &[ViewGuidance],
     field: Option<DirectionField>,
     detector_mesh: Option<&TriMesh>,
+    colors: Result<ColorSurface, String>,
     cfg: &Config,
     mut report: Report,
     p: &dyn Progress,
@@ -834,6 +1077,24 @@ fn from_volume(
     if traced.groom.strand_count() == 0 {
         report.warnings.push("tracing produced no strands".into());
     }
+    let (groom, groom_report) = report.time(p, "groom", || {
+        written_groom(
+            &traced.groom,
+            colors.as_ref().map_err(String::as_str),
+            bust,
+            &cfg.output,
+        )
+    })?;
+    drop(traced);
+    if groom_report.strands_at_cap > 0 {
+        report.warnings.push(format!(
+            "{} strands reached output.max_points = {} before the tolerance (largest deviation {:.3} mm)",
+            groom_report.strands_at_cap,
+            cfg.output.max_points,
+            groom_report.max_deviation_m * 1e3
+        ));
+    }
+    report.groom = Some(groom_report);
     let mut views = Vec::with_capacity(scene.len());
     let mut renders = Vec::with_capacity(scene.len());
     let mut bust_depth = Vec::with_capacity(scene.len());
@@ -843,7 +1104,7 @@ fn from_volume(
         bust_depth.push(s.bust_depth);
     }
     Ok(Reconstruction {
-        groom: traced.groom,
+        groom,
         hair_mesh: vol.mesh,
         views,
         renders,
@@ -932,6 +1193,7 @@ fn volume_to_strands(
         volume: vol,
         summary: align,
         input,
+        input_hair_vertices,
         ..
     } = stage1;
     report
@@ -958,6 +1220,12 @@ fn volume_to_strands(
             render_views(&vol.mesh, &bust.mesh, Shown::Mesh(&input), &views)
         })?,
     };
+    let colors = match cfg.output.color {
+        StrandColor::Input => report.time(p, "colors", || {
+            ColorSurface::new(&input, input_hair_vertices.as_deref())
+        }),
+        StrandColor::None => Err("not asked for (output.color = none)".into()),
+    };
     drop(input);
     let guidance = match views_dir {
         Some(d) => {
@@ -972,7 +1240,9 @@ fn volume_to_strands(
         }
         None => vec![ViewGuidance::default(); scene.len()],
     };
-    from_volume(vol, bust, scene, &guidance, None, None, cfg, report, p)
+    from_volume(
+        vol, bust, scene, &guidance, None, None, colors, cfg, report, p,
+    )
 }
 
 /// Reconstructs strands from hair given as textured **cards** (e.g. a MakeHuman proxy) on the
@@ -1061,6 +1331,11 @@ pub fn reconstruct_cards_with(
         })
     })?;
     let guidance = vec![ViewGuidance::default(); scene.len()];
+    // The cards' own texture is the hair's colour.
+    let colors = match cfg.output.color {
+        StrandColor::Input => report.time(p, "colors", || ColorSurface::new(cards, None)),
+        StrandColor::None => Err("not asked for (output.color = none)".into()),
+    };
     from_volume(
         vol,
         bust,
@@ -1068,6 +1343,7 @@ pub fn reconstruct_cards_with(
         &guidance,
         Some(field),
         Some(cards),
+        colors,
         cfg,
         report,
         p,

@@ -68,6 +68,28 @@ fn assert_output_folder(dir: &Path) -> hair_groom::Groom {
     assert!(report["trace"]["traced"].as_u64().unwrap() > 1000);
     assert!(!report["stage_seconds"].as_array().unwrap().is_empty());
     assert_eq!(report["config"]["trace"]["strands"].as_u64(), Some(1500));
+    // The written groom: simplified (fewer points than traced), tapered, with root UVs; the
+    // report lists every groom file with its size.
+    let g = &report["groom"];
+    assert_eq!(
+        g["written_points"].as_u64(),
+        Some(groom.point_count() as u64)
+    );
+    assert!(
+        g["written_points"].as_u64() < g["traced_points"].as_u64(),
+        "{g}"
+    );
+    assert!(groom.point_widths().is_some() && groom.root_uvs().is_none());
+    let files = report["files"].as_array().unwrap();
+    let names: Vec<&str> = files.iter().map(|f| f["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["strands.hair", "strands.abc", "strands.usda"]);
+    for f in files {
+        let on_disk = std::fs::metadata(dir.join(f["name"].as_str().unwrap()))
+            .unwrap()
+            .len();
+        assert_eq!(f["bytes"].as_u64(), Some(on_disk), "{f}");
+        assert!(f["write_seconds"].as_f64().unwrap() >= 0.0);
+    }
     groom
 }
 
@@ -87,12 +109,16 @@ fn demo_writes_both_halves_and_is_deterministic() {
     }
     for half in ["ponytail_gt", "ponytail01_cards"] {
         assert_output_folder(&a.join(half));
-        let ga = std::fs::read(a.join(half).join("strands.hair")).unwrap();
-        let gb = std::fs::read(b.join(half).join("strands.hair")).unwrap();
-        assert_eq!(
-            ga, gb,
-            "{half}: same inputs + seed must give identical strands"
-        );
+        // Every groom file, byte for byte (they are written in parallel); report.json holds
+        // timings and is not compared.
+        for file in ["strands.hair", "strands.abc", "strands.usda"] {
+            let ga = std::fs::read(a.join(half).join(file)).unwrap();
+            let gb = std::fs::read(b.join(half).join(file)).unwrap();
+            assert!(
+                ga == gb,
+                "{half}/{file}: same inputs + seed must give identical files"
+            );
+        }
     }
     // The GT half used the fixture's perfect guidance and found the ponytail.
     let report: serde_json::Value =
@@ -507,6 +533,15 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
     fail(&["demo", "--view-size", "9"], "view_size must be in");
     fail(&["demo", "--guidance", "magic"], "expected auto, lmm");
     fail(&["demo", "--parting", "zigzag"], "--parting");
+    fail(
+        &["demo", "--points-per-strand", "1"],
+        "--points-per-strand 1",
+    );
+    fail(&["demo", "--tolerance", "-1"], "--tolerance");
+    fail(
+        &["demo", "--formats", "hair,fbx"],
+        "unknown groom format \"fbx\"; valid formats: hair, abc, usda",
+    );
     fail(&["run", "--mesh", "missing.glb"], "missing.glb");
     fail(&["views", "--mesh", "missing.glb"], "missing.glb");
     fail(

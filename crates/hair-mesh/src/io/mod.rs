@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 
 use crate::mesh::{MeshDiagnostics, MeshError, Texture, TriMesh, Validation};
 
-mod atlas;
+pub(crate) mod atlas;
 mod gltf;
 mod obj;
 mod ply;
