@@ -885,7 +885,9 @@ impl ColorSurface {
 /// 4. colours ([`StrandColor`]): at `opts.color_stations` stations evenly spaced in arc length
 ///    (root and tip included) the colour of the nearest point of `colors`, and between
 ///    stations the linear blend in arc length — a root-to-tip gradient. Without a colour surface
-///    the groom carries no colours and the report says why.
+///    the groom carries no colours and the report says why;
+/// 5. positions rounded to 1 µm, widths to 0.1 µm, colours to 1/1000 (short numbers in the text
+///    formats).
 pub fn written_groom(
     traced: &Groom,
     colors: Result<&ColorSurface, &str>,
@@ -961,6 +963,7 @@ pub fn written_groom(
             Ok(_) => {}
         }
     }
+    let groom = quantized(groom)?;
     let report = GroomReport {
         strands: groom.strand_count(),
         traced_points: budget.points_before,
@@ -974,6 +977,28 @@ pub fn written_groom(
         color_distance_median_m,
     };
     Ok((groom, report))
+}
+
+/// Rounds positions to 1 µm, widths to 0.1 µm and colours to 1/1000, so that text formats
+/// print short numbers (an f32 prints as the shortest decimal that reads back to it:
+/// `1.623457`, not `1.6234568`); the binary formats do not change size. A point moves by at most
+/// √3/2 µm, far inside the point budget's tolerance.
+fn quantized(groom: Groom) -> Result<Groom, PipelineError> {
+    let q = |x: f32, step: f64| ((f64::from(x) / step).round() * step) as f32;
+    let mut parts = groom.into_parts();
+    for p in &mut parts.points {
+        *p = Vec3::new(q(p.x, 1e-6), q(p.y, 1e-6), q(p.z, 1e-6));
+    }
+    for w in &mut parts.width {
+        *w = q(*w, 1e-7);
+    }
+    for w in parts.point_width.iter_mut().flatten() {
+        *w = q(*w, 1e-7);
+    }
+    for c in parts.point_color.iter_mut().flatten() {
+        *c = Vec3::new(q(c.x, 1e-3), q(c.y, 1e-3), q(c.z, 1e-3));
+    }
+    Groom::new(parts).map_err(stage("groom"))
 }
 
 /// Cumulative arc length at each point (`0` first), in f64.
