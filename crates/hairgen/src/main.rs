@@ -60,7 +60,7 @@ struct Common {
     formats: Option<Vec<String>>,
     /// Largest distance between a written and a traced strand, in millimetres (default 0.15;
     /// `[output] tolerance_m` in metres).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     tolerance: Option<f32>,
     /// Exactly N points per written strand, uniform in arc length (e.g. 4, 8, 16, 32, 64),
     /// instead of the tolerance.
