@@ -8,6 +8,7 @@
 //! - `dcc-check`: check our `.usda` / `.abc` grooms in Pixar USD and Blender (installed into a venv).
 //! - `lrm`: the matrix of LRM-like test inputs with ground truth (see xtask/src/lrm.rs).
 //! - `eval-lrm`: the first stage on every LRM-like case, scored → docs/benchmark_lrm.md.
+//! - `slurm-check`: `hairgen batch --shard-from-env` as a Slurm array job on a one-node cluster.
 
 mod ablate;
 mod assets;
@@ -16,6 +17,7 @@ mod eval;
 mod eval_lrm;
 mod fixtures;
 mod lrm;
+mod slurm_check;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -27,9 +29,10 @@ fn main() {
         Some("eval") => eval::run(&args[1..]),
         Some("eval-lrm") => eval_lrm::run(&args[1..]),
         Some("lrm") => lrm::run(&args[1..]),
+        Some("slurm-check") => slurm_check::run(&args[1..]),
         _ => {
             eprintln!(
-                "usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|eval-lrm|lrm> [options]"
+                "usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|eval-lrm|lrm|slurm-check> [options]"
             );
             std::process::exit(2);
         }

@@ -9,6 +9,11 @@
 //! leaves a half entry that reads as valid. Entries whose bytes do not match their recorded hash
 //! are treated as misses. Nothing secret is stored: the API key is not part of any field.
 //!
+//! Concurrent processes and threads may share one cache folder (the shards of a `hairgen
+//! batch`): temporary names are unique, renames replace whole files, and when two writers store
+//! different answers under one key, a reader that gets one writer's `.json` and the other's
+//! `.bin` sees a hash mismatch, a miss; the last rename wins.
+//!
 //! [`CachedEditor`] and [`CachedImageTo3d`] wrap any backend.
 
 use std::io::Write;
@@ -470,5 +475,60 @@ mod tests {
         assert!(refresh.get("abcd").is_none(), "Refresh never reads");
         let rw = Cache::new(CacheOptions::default().with_dir(dir.path()));
         assert!(rw.get("abcd").is_some(), "Refresh wrote");
+    }
+
+    /// Writers of different answers for the same keys and readers, all at once: a reader gets
+    /// a miss or a whole entry (bytes one writer wrote, matching the recorded hash), never a
+    /// mix, and no temporary file is left.
+    #[test]
+    fn concurrent_puts_and_gets_never_read_a_torn_entry() {
+        let dir = tempfile::tempdir().unwrap();
+        let keys: Vec<String> = (0..3)
+            .map(|k| cache_key("edit", &id("m"), &format!("p{k}"), "image/png", b"x"))
+            .collect();
+        // Large enough that a torn write would be visible.
+        let payload = |writer: u8, round: usize| vec![writer.wrapping_add(round as u8); 64 * 1024];
+        std::thread::scope(|s| {
+            for w in 0..4u8 {
+                let (dir, keys) = (dir.path(), &keys);
+                s.spawn(move || {
+                    let cache = Cache::new(CacheOptions::default().with_dir(dir));
+                    for round in 0..40 {
+                        let key = &keys[round % keys.len()];
+                        cache
+                            .put(key, &payload(w, round), &id("m"), "image/png", None)
+                            .unwrap();
+                        if let Some((bytes, meta)) = cache.get(key) {
+                            assert_eq!(bytes.len(), 64 * 1024);
+                            assert!(bytes.iter().all(|&b| b == bytes[0]), "torn entry");
+                            assert_eq!(meta.len, bytes.len() as u64);
+                        }
+                    }
+                });
+            }
+            for _ in 0..2 {
+                let (dir, keys) = (dir.path(), &keys);
+                s.spawn(move || {
+                    let cache = Cache::new(CacheOptions::default().with_dir(dir));
+                    for round in 0..200 {
+                        if let Some((bytes, _)) = cache.get(&keys[round % keys.len()]) {
+                            assert_eq!(bytes.len(), 64 * 1024);
+                            assert!(bytes.iter().all(|&b| b == bytes[0]), "torn entry");
+                        }
+                    }
+                });
+            }
+        });
+        let cache = Cache::new(CacheOptions::default().with_dir(dir.path()));
+        for key in &keys {
+            assert!(cache.get(key).is_some(), "every key ends whole");
+            let (bin, _) = cache.entry_paths(key);
+            let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .filter(|n| !n.ends_with(".bin") && !n.ends_with(".json"))
+                .collect();
+            assert!(leftovers.is_empty(), "{leftovers:?}");
+        }
     }
 }

@@ -180,3 +180,172 @@ impl Config {
         Ok(())
     }
 }
+
+/// Parses a [`Guidance`] name: `auto`, `lmm`, `classical`, `texture` or `curvature`.
+pub fn parse_guidance(s: &str) -> Result<Guidance, String> {
+    match s {
+        "auto" => Ok(Guidance::Auto),
+        "lmm" => Ok(Guidance::Lmm),
+        "classical" => Ok(Guidance::Classical),
+        "curvature" => Ok(Guidance::Curvature),
+        "texture" => Ok(Guidance::Texture),
+        _ => Err(format!(
+            "{s:?}: expected auto, lmm, classical, texture or curvature"
+        )),
+    }
+}
+
+/// Parses a parting hint: `none`, `centre` (`center`), `left`, `right`, or the path of a JSON
+/// file holding a polyline `[[x,y,z],…]` in metres (at least 2 finite points).
+pub fn parse_parting(s: &str) -> Result<PartingHint, String> {
+    Ok(match s {
+        "none" => PartingHint::None,
+        "centre" | "center" => PartingHint::Centre,
+        "left" => PartingHint::Left,
+        "right" => PartingHint::Right,
+        path => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                format!(
+                    "--parting {path:?}: not none/centre/left/right and not a readable file: {e}"
+                )
+            })?;
+            let pts: Vec<[f32; 3]> = serde_json::from_str(&text).map_err(|e| {
+                format!("--parting {path}: expected a JSON list of [x,y,z] points in metres: {e}")
+            })?;
+            if pts.len() < 2 || pts.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(format!(
+                    "--parting {path}: a polyline needs at least 2 finite points"
+                ));
+            }
+            PartingHint::Polyline(pts)
+        }
+    })
+}
+
+/// The overrides a command line (`--config`, `--strands`, …) or a batch manifest item puts on
+/// a base [`Config`], applied by [`Overrides::apply`] in this order: `config` replaces the base,
+/// then the single settings, then `set` (dotted TOML keys), then [`Config::validate`].
+#[derive(Clone, Debug, Default, PartialEq)]
+#[non_exhaustive]
+pub struct Overrides {
+    /// A TOML configuration file that replaces the base.
+    pub config: Option<std::path::PathBuf>,
+    /// `trace.strands`.
+    pub strands: Option<usize>,
+    /// `nodes.target_samples`.
+    pub samples: Option<usize>,
+    /// `seed`.
+    pub seed: Option<u64>,
+    /// `view_size` (pixels).
+    pub view_size: Option<u32>,
+    /// `guidance`.
+    pub guidance: Option<Guidance>,
+    /// `parting_hint`, as [`parse_parting`] reads it.
+    pub parting: Option<String>,
+    /// `align_mode = off` when true.
+    pub no_align: bool,
+    /// `mesh_landmarks`, read from this JSON file.
+    pub mesh_landmarks: Option<std::path::PathBuf>,
+    /// `key=value` pairs on dotted keys of the configuration (`trace.strands=1500`); the value
+    /// is a TOML value, or a bare string when it does not parse as one.
+    pub set: Vec<(String, String)>,
+}
+
+impl Overrides {
+    /// Applies the overrides to `base` and validates the result. Errors name the file or key.
+    pub fn apply(&self, base: Config) -> Result<Config, String> {
+        let mut cfg = match &self.config {
+            Some(p) => {
+                let text =
+                    std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+                Config::from_toml(&text).map_err(|e| format!("{}: {e}", p.display()))?
+            }
+            None => base,
+        };
+        if let Some(n) = self.strands {
+            cfg.trace.strands = n;
+        }
+        if let Some(n) = self.samples {
+            cfg.nodes.target_samples = n;
+        }
+        if let Some(s) = self.seed {
+            cfg.seed = s;
+        }
+        if let Some(s) = self.view_size {
+            cfg.view_size = s;
+        }
+        if let Some(g) = self.guidance {
+            cfg.guidance = g;
+        }
+        if self.no_align {
+            cfg.align_mode = AlignMode::Off;
+        }
+        if let Some(p) = &self.mesh_landmarks {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            cfg.mesh_landmarks =
+                Some(Landmarks::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))?);
+        }
+        if let Some(p) = &self.parting {
+            cfg.parting_hint = Some(parse_parting(p)?);
+        }
+        if !self.set.is_empty() {
+            cfg = cfg.with_set(&self.set)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+impl Config {
+    /// This configuration with `key=value` overrides on dotted keys (`trace.strands`,
+    /// `diffusion.stage3.w_t`, …). A key must name a setting this configuration already has
+    /// (as it serialises to TOML: settings that are unset, e.g. `parting_hint`, have their own
+    /// override); the value is parsed as a TOML value (`1500`, `0.5`, `true`, `"x"`, `[1, 2]`),
+    /// else taken as a string. The result is deserialised again, so a value of the wrong type
+    /// is an error naming the key.
+    pub fn with_set(&self, set: &[(String, String)]) -> Result<Config, String> {
+        let mut doc = match toml::Value::try_from(self).map_err(|e| format!("config: {e}"))? {
+            toml::Value::Table(t) => t,
+            _ => return Err("config: does not serialise to a TOML table".into()),
+        };
+        for (key, value) in set {
+            let parts: Vec<&str> = key.split('.').collect();
+            if parts.iter().any(|p| p.is_empty()) {
+                return Err(format!("{key:?}: not a dotted configuration key"));
+            }
+            let mut table = &mut doc;
+            for (i, part) in parts.iter().enumerate() {
+                let last = i + 1 == parts.len();
+                let Some(slot) = table.get_mut(*part) else {
+                    return Err(format!(
+                        "{key:?}: unknown configuration key (no `{}`)",
+                        parts[..=i].join(".")
+                    ));
+                };
+                if last {
+                    let parsed = format!("v = {value}")
+                        .parse::<toml::Table>()
+                        .ok()
+                        .and_then(|mut t| t.remove("v"))
+                        .unwrap_or_else(|| toml::Value::String(value.clone()));
+                    *slot = parsed;
+                } else {
+                    match slot {
+                        toml::Value::Table(t) => table = t,
+                        _ => {
+                            return Err(format!(
+                                "{key:?}: `{}` is a value, not a table",
+                                parts[..=i].join(".")
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        let text = toml::to_string(&doc).map_err(|e| format!("config: {e}"))?;
+        Config::from_toml(&text).map_err(|e| {
+            let keys: Vec<&str> = set.iter().map(|(k, _)| k.as_str()).collect();
+            format!("{}: {e}", keys.join(", "))
+        })
+    }
+}

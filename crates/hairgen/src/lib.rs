@@ -1,8 +1,9 @@
 //! hairgen: strand-based hairstyles from one portrait, assembled from the stage crates.
 //!
 //! This crate only assembles (docs/ARCHITECTURE.md): [`Config`] gathers every stage's options,
-//! [`pipeline`] runs them in order and [`output`] writes the output folder atomically. The stage
-//! crates are re-exported so a library user needs one dependency.
+//! [`pipeline`] runs them in order, [`output`] writes the output folder atomically and
+//! [`batch`] runs a manifest of many items, resumable and sharded onto a farm. The stage crates
+//! are re-exported so a library user needs one dependency.
 #![warn(missing_docs)]
 
 pub use foundation_clients as clients;
@@ -16,6 +17,7 @@ pub use hair_render as render;
 pub use hair_semantics as semantics;
 pub use hair_trace as trace;
 
+pub mod batch;
 pub mod bust;
 pub mod config;
 pub mod models;

@@ -41,7 +41,7 @@ struct Common {
     #[arg(long)]
     view_size: Option<u32>,
     /// Direction evidence: auto (gray.png where present, else classical), lmm, classical, texture (the input's painted texture), curvature.
-    #[arg(long, value_parser = parse_guidance)]
+    #[arg(long, value_parser = hairgen::config::parse_guidance)]
     guidance: Option<Guidance>,
     /// Parting without an LMM: none, centre, left, right, or a JSON file with a polyline
     /// `[[x,y,z],…]` in metres.
@@ -221,6 +221,43 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Runs every item of a manifest (JSON Lines or CSV) into ROOT/<id>/, resumable: finished
+    /// items are skipped, failed ones leave ROOT/<id>.error.json (docs/batch.md).
+    Batch {
+        /// The manifest: .jsonl or .csv, one item per line (id, mesh or image, views, bust,
+        /// config overrides; paths relative to the manifest's folder).
+        #[arg(long)]
+        manifest: PathBuf,
+        /// Output root: ROOT/<id>/ per item.
+        #[arg(long)]
+        out: PathBuf,
+        /// Run only the items of shard I of N (item k belongs to shard k mod N).
+        #[arg(long, value_name = "I/N", conflicts_with = "shard_from_env")]
+        shard: Option<hairgen::batch::Shard>,
+        /// Read the shard from the farm's variables (Slurm array, Kubernetes Indexed Job with
+        /// HAIRGEN_SHARD_COUNT, OpenCue CUE_IFRAME with HAIRGEN_SHARD_COUNT).
+        #[arg(long)]
+        shard_from_env: bool,
+        /// Items run at once in this process (each needs one item's memory: docs/batch.md).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// LRM backend of image items without their own `lrm`: tripo, http:URL,
+        /// command:PROGRAM, replay:PATH.
+        #[arg(long, default_value = "tripo")]
+        lrm: String,
+        /// Cache of the LRM's answers, shared by every process writing to ROOT (default
+        /// ROOT/.hairgen-cache).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// Tabulates a batch root: status, seconds per stage, strands, warnings, errors, totals and
+    /// throughput; writes ROOT/batch-report.json and .md and prints the table.
+    BatchReport {
+        /// The batch's output root.
+        root: PathBuf,
+    },
     /// Times every stage on the bundled ground-truth fixture at 10k/100k samples and 10k/50k
     /// strands; prints a table (medians of --runs).
     Bench {
@@ -242,83 +279,25 @@ fn parse_size(s: &str) -> Result<(usize, usize), String> {
     Ok((a.parse().map_err(|_| err())?, b.parse().map_err(|_| err())?))
 }
 
-fn parse_guidance(s: &str) -> Result<Guidance, String> {
-    match s {
-        "auto" => Ok(Guidance::Auto),
-        "lmm" => Ok(Guidance::Lmm),
-        "classical" => Ok(Guidance::Classical),
-        "curvature" => Ok(Guidance::Curvature),
-        "texture" => Ok(Guidance::Texture),
-        _ => Err(format!(
-            "{s:?}: expected auto, lmm, classical, texture or curvature"
-        )),
+impl Common {
+    /// The flags as library [`Overrides`](hairgen::config::Overrides).
+    fn overrides(&self) -> hairgen::config::Overrides {
+        let mut o = hairgen::config::Overrides::default();
+        o.config.clone_from(&self.config);
+        o.strands = self.strands;
+        o.samples = self.samples;
+        o.seed = self.seed;
+        o.view_size = self.view_size;
+        o.guidance = self.guidance;
+        o.parting.clone_from(&self.parting);
+        o.no_align = self.no_align;
+        o.mesh_landmarks.clone_from(&self.mesh_landmarks);
+        o
     }
-}
-
-fn parse_parting(s: &str) -> Result<hairgen::semantics::PartingHint, String> {
-    use hairgen::semantics::PartingHint;
-    Ok(match s {
-        "none" => PartingHint::None,
-        "centre" | "center" => PartingHint::Centre,
-        "left" => PartingHint::Left,
-        "right" => PartingHint::Right,
-        path => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                format!(
-                    "--parting {path:?}: not none/centre/left/right and not a readable file: {e}"
-                )
-            })?;
-            let pts: Vec<[f32; 3]> = serde_json::from_str(&text).map_err(|e| {
-                format!("--parting {path}: expected a JSON list of [x,y,z] points in metres: {e}")
-            })?;
-            if pts.len() < 2 || pts.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(format!(
-                    "--parting {path}: a polyline needs at least 2 finite points"
-                ));
-            }
-            PartingHint::Polyline(pts)
-        }
-    })
 }
 
 fn config_from(common: &Common, base: Config) -> Result<Config, String> {
-    let mut cfg = match &common.config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-            Config::from_toml(&text).map_err(|e| format!("{}: {e}", p.display()))?
-        }
-        None => base,
-    };
-    if let Some(n) = common.strands {
-        cfg.trace.strands = n;
-    }
-    if let Some(n) = common.samples {
-        cfg.nodes.target_samples = n;
-    }
-    if let Some(s) = common.seed {
-        cfg.seed = s;
-    }
-    if let Some(s) = common.view_size {
-        cfg.view_size = s;
-    }
-    if let Some(g) = common.guidance {
-        cfg.guidance = g;
-    }
-    if common.no_align {
-        cfg.align_mode = hairgen::config::AlignMode::Off;
-    }
-    if let Some(p) = &common.mesh_landmarks {
-        let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
-        cfg.mesh_landmarks = Some(
-            hairgen::align::Landmarks::from_json(&text)
-                .map_err(|e| format!("{}: {e}", p.display()))?,
-        );
-    }
-    if let Some(p) = &common.parting {
-        cfg.parting_hint = Some(parse_parting(p)?);
-    }
-    cfg.validate()?;
-    Ok(cfg)
+    common.overrides().apply(base)
 }
 
 fn load_bust(b: &BustArgs) -> Result<BustTemplate, String> {
@@ -986,7 +965,106 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Eval { pred, gt, out } => eval_cmd(&pred, &gt, out.as_deref()),
         Command::Bench { runs, quick, size } => bench_cmd(runs, quick, &size),
+        Command::Batch {
+            manifest,
+            out,
+            shard,
+            shard_from_env,
+            jobs,
+            lrm,
+            cache,
+            common,
+        } => batch_cmd(
+            &manifest,
+            &out,
+            shard,
+            shard_from_env,
+            jobs,
+            &lrm,
+            cache,
+            &common,
+        ),
+        Command::BatchReport { root } => {
+            let report = hairgen::batch::batch_report(&root)?;
+            report.write(&root)?;
+            print!("{}", report.to_markdown());
+            Ok(())
+        }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn batch_cmd(
+    manifest: &Path,
+    out: &Path,
+    shard: Option<hairgen::batch::Shard>,
+    shard_from_env: bool,
+    jobs: usize,
+    lrm: &str,
+    cache: Option<PathBuf>,
+    common: &Common,
+) -> Result<(), String> {
+    use hairgen::batch::{BatchOptions, Finished, ItemStatus, ManifestOptions, Shard};
+    if jobs == 0 {
+        return Err("--jobs must be at least 1".into());
+    }
+    let shard = match (shard, shard_from_env) {
+        (Some(s), _) => s,
+        (None, true) => {
+            let vars: std::collections::BTreeMap<String, String> = std::env::vars().collect();
+            Shard::from_env(&vars).map_err(|e| format!("--shard-from-env: {e}"))?
+        }
+        (None, false) => Shard::ALL,
+    };
+    let mut batch_common = common.clone();
+    batch_common.force = false;
+    let base = config_from(&batch_common, Config::default())?;
+    let m = hairgen::batch::read_manifest(
+        manifest,
+        &ManifestOptions::default().with_base(base).with_lrm(lrm),
+    )
+    .map_err(|e| e.to_string())?;
+    let mut opts = BatchOptions::new(out).with_shard(shard).with_jobs(jobs);
+    if common.force {
+        opts = opts.with_finished(Finished::Redo);
+    }
+    if let Some(c) = cache {
+        opts = opts.with_cache(hairgen::clients::CacheOptions::default().with_dir(c));
+    }
+    let mine = m.items.iter().filter(|i| shard.owns(i.index)).count();
+    println!(
+        "hairgen batch: {} item(s) in {}, shard {shard} runs {mine}, {jobs} at a time",
+        m.items.len(),
+        manifest.display()
+    );
+    let t = Instant::now();
+    let outcomes = hairgen::batch::run_batch(&m, &opts, &|o| match o.status {
+        ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
+        ItemStatus::Skipped => println!("  skipped {} (finished, same inputs and config)", o.id),
+        ItemStatus::Failed => println!(
+            "  FAILED  {} (line {}): {}",
+            o.id,
+            o.line,
+            o.error.as_deref().unwrap_or_default()
+        ),
+    })?;
+    let count = |s: ItemStatus| outcomes.iter().filter(|o| o.status == s).count();
+    let failed = count(ItemStatus::Failed);
+    println!(
+        "hairgen batch: shard {shard}: {} done, {} skipped, {failed} failed in {:.1} s; \
+         `hairgen batch-report {}` tabulates the root",
+        count(ItemStatus::Done),
+        count(ItemStatus::Skipped),
+        t.elapsed().as_secs_f64(),
+        out.display()
+    );
+    if failed > 0 {
+        return Err(format!(
+            "{failed} of {mine} item(s) failed; see {}/<id>.error.json",
+            out.display()
+        ));
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
