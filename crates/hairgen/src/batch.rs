@@ -152,13 +152,15 @@ pub struct Problem {
 }
 
 /// A manifest that cannot run: every problem found, each with its line.
-#[derive(Clone, Debug, thiserror::Error)]
+#[derive(Clone, Debug)]
 pub struct ManifestError {
     /// The manifest file.
     pub path: PathBuf,
     /// The problems, in line order.
     pub problems: Vec<Problem>,
 }
+
+impl std::error::Error for ManifestError {}
 
 impl std::fmt::Display for ManifestError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -566,6 +568,9 @@ impl Shard {
     /// Reads a shard from a task's environment variables, given as a map (the caller collects
     /// them, e.g. `std::env::vars().collect()`), tried in this order:
     ///
+    /// - Slurm array jobs with the count pinned (to rerun some tasks alone: Slurm describes
+    ///   `--array=2` as an array of one): `SLURM_ARRAY_TASK_ID` minus `HAIRGEN_SHARD_FIRST`
+    ///   (default 0), of `HAIRGEN_SHARD_COUNT`.
     /// - Slurm array jobs: `SLURM_ARRAY_TASK_ID` minus `SLURM_ARRAY_TASK_MIN` (default 0),
     ///   divided by `SLURM_ARRAY_TASK_STEP` (default 1); the count is `SLURM_ARRAY_TASK_COUNT`,
     ///   else `(MAX - MIN) / STEP + 1`. An array given as a list that is not a range
@@ -602,6 +607,10 @@ impl Shard {
             Shard::new(index as usize, count as usize)
         };
         if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            if let Some(count) = num("HAIRGEN_SHARD_COUNT")? {
+                let first = num("HAIRGEN_SHARD_FIRST")?.unwrap_or(0);
+                return make(id - first, count, "Slurm array (HAIRGEN_SHARD_COUNT)");
+            }
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
             let count = match (num("SLURM_ARRAY_TASK_COUNT")?, num("SLURM_ARRAY_TASK_MAX")?) {
@@ -1464,6 +1473,17 @@ mod tests {
                 .unwrap_err()
                 .contains("SLURM_ARRAY_TASK_ID")
         );
+        // `sbatch --array=2` of a 4-task array, rerun alone with the count pinned.
+        assert_eq!(
+            s(&[
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_MIN", "2"),
+                ("SLURM_ARRAY_TASK_MAX", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "1"),
+                ("HAIRGEN_SHARD_COUNT", "4"),
+            ]),
+            Ok(Shard { index: 2, count: 4 })
+        );
         assert_eq!(
             s(&[("JOB_COMPLETION_INDEX", "0"), ("HAIRGEN_SHARD_COUNT", "3")]),
             Ok(Shard { index: 0, count: 3 })
@@ -1486,13 +1506,13 @@ mod tests {
             Ok(Shard { index: 1, count: 2 })
         );
         assert!(s(&[]).unwrap_err().contains("SLURM_ARRAY_TASK_ID"));
-        // Slurm wins over the generic variables.
+        // Slurm wins over the other engines' variables.
         assert_eq!(
             s(&[
                 ("SLURM_ARRAY_TASK_ID", "1"),
                 ("SLURM_ARRAY_TASK_COUNT", "2"),
+                ("JOB_COMPLETION_INDEX", "0"),
                 ("HAIRGEN_SHARD_INDEX", "0"),
-                ("HAIRGEN_SHARD_COUNT", "5"),
             ]),
             Ok(Shard { index: 1, count: 2 })
         );

@@ -1038,7 +1038,7 @@ fn batch_cmd(
         manifest.display()
     );
     let t = Instant::now();
-    let outcomes = hairgen::batch::run_batch(&m, &opts, &|o| match o.status {
+    let outcomes = hairgen::batch::run_batch(&m, &opts, &|o: &hairgen::batch::ItemOutcome| match o.status {
         ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
         ItemStatus::Skipped => println!("  skipped {} (finished, same inputs and config)", o.id),
         ItemStatus::Failed => println!(
