@@ -415,16 +415,15 @@ fn item_from_row(
             p
         })
     };
-    let mesh = file("mesh", &row.mesh, &mut errs);
-    let image = file("image", &row.image, &mut errs);
-    let input = match (mesh, image) {
-        (Some(m), None) => {
+    let input = match (&row.mesh, &row.image) {
+        (Some(_), None) => {
             if row.lrm.is_some() {
                 errs.push("`lrm` is for `image` items; this one has a `mesh`".into());
             }
-            Some(Input::Mesh(m))
+            file("mesh", &row.mesh, &mut errs).map(Input::Mesh)
         }
-        (None, Some(path)) => {
+        (None, Some(_)) => {
+            let path = file("image", &row.image, &mut errs);
             let spec = row.lrm.clone().unwrap_or_else(|| opts.lrm.clone());
             // A replay path is relative to the manifest like every other path.
             let spec = match spec.strip_prefix("replay:") {
@@ -440,16 +439,14 @@ fn item_from_row(
             if let Err(e) = crate::models::parse_lrm(&spec) {
                 errs.push(format!("`lrm`: {e}"));
             }
-            Some(Input::Image { path, lrm: spec })
+            path.map(|path| Input::Image { path, lrm: spec })
         }
         (Some(_), Some(_)) => {
             errs.push("give `mesh` or `image`, not both".into());
             None
         }
         (None, None) => {
-            if row.mesh.is_none() && row.image.is_none() {
-                errs.push("give `mesh` (a head+hair mesh) or `image` (a portrait)".into());
-            }
+            errs.push("give `mesh` (a head+hair mesh) or `image` (a portrait)".into());
             None
         }
     };
@@ -884,7 +881,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> String + '_ {
 fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut tmp = tempfile::Builder::new()
-        .prefix(".tmp-")
+        .prefix(".part-")
         .tempfile_in(dir)
         .map_err(io_err(dir))?;
     tmp.write_all(bytes).map_err(io_err(path))?;

@@ -298,7 +298,7 @@ impl Overrides {
 
 impl Config {
     /// This configuration with `key=value` overrides on dotted keys (`trace.strands`,
-    /// `diffusion.stage3.w_t`, …). A key must name a setting this configuration already has
+    /// `nodes.target_samples`, …). A key must name a setting this configuration already has
     /// (as it serialises to TOML: settings that are unset, e.g. `parting_hint`, have their own
     /// override); the value is parsed as a TOML value (`1500`, `0.5`, `true`, `"x"`, `[1, 2]`),
     /// else taken as a string. The result is deserialised again, so a value of the wrong type
@@ -313,39 +313,44 @@ impl Config {
             if parts.iter().any(|p| p.is_empty()) {
                 return Err(format!("{key:?}: not a dotted configuration key"));
             }
-            let mut table = &mut doc;
-            for (i, part) in parts.iter().enumerate() {
-                let last = i + 1 == parts.len();
-                let Some(slot) = table.get_mut(*part) else {
-                    return Err(format!(
-                        "{key:?}: unknown configuration key (no `{}`)",
-                        parts[..=i].join(".")
-                    ));
-                };
-                if last {
-                    let parsed = format!("v = {value}")
-                        .parse::<toml::Table>()
-                        .ok()
-                        .and_then(|mut t| t.remove("v"))
-                        .unwrap_or_else(|| toml::Value::String(value.clone()));
-                    *slot = parsed;
-                } else {
-                    match slot {
-                        toml::Value::Table(t) => table = t,
-                        _ => {
-                            return Err(format!(
-                                "{key:?}: `{}` is a value, not a table",
-                                parts[..=i].join(".")
-                            ));
-                        }
-                    }
-                }
-            }
+            let parsed = format!("v = {value}")
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(value.clone()));
+            set_path(&mut doc, &parts, 0, parsed, key)?;
         }
         let text = toml::to_string(&doc).map_err(|e| format!("config: {e}"))?;
         Config::from_toml(&text).map_err(|e| {
             let keys: Vec<&str> = set.iter().map(|(k, _)| k.as_str()).collect();
             format!("{}: {e}", keys.join(", "))
         })
+    }
+}
+
+/// Sets `parts[depth..]` below `table` to `value`; every part must exist.
+fn set_path(
+    table: &mut toml::Table,
+    parts: &[&str],
+    depth: usize,
+    value: toml::Value,
+    key: &str,
+) -> Result<(), String> {
+    let Some(slot) = table.get_mut(parts[depth]) else {
+        return Err(format!(
+            "{key:?}: unknown configuration key (no `{}`)",
+            parts[..=depth].join(".")
+        ));
+    };
+    if depth + 1 == parts.len() {
+        *slot = value;
+        return Ok(());
+    }
+    match slot {
+        toml::Value::Table(t) => set_path(t, parts, depth + 1, value, key),
+        _ => Err(format!(
+            "{key:?}: `{}` is a value, not a table",
+            parts[..=depth].join(".")
+        )),
     }
 }

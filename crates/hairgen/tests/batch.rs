@@ -336,7 +336,7 @@ fn processes_sharing_the_cache_never_corrupt_it() {
     // about the cache, not the pipeline.
     let views = tmp.path().join("bad_views");
     std::fs::create_dir_all(&views).unwrap();
-    std::fs::write(views.join("cameras.json"), "{}").unwrap();
+    std::fs::write(views.join("cameras.json"), "not json").unwrap();
     // Four portraits (two distinct keys), each asked by every process.
     let portrait = fixtures().join("portrait/astronaut.png");
     let other = tmp.path().join("other.png");
