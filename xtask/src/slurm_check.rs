@@ -65,10 +65,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let t = Instant::now();
     let hairgen = build_hairgen(&root)?;
     let t_build = t.elapsed().as_secs_f64();
-    println!(
-        "slurm-check: {} built ({t_build:.1} s)",
-        hairgen.display()
-    );
+    println!("slurm-check: {} built ({t_build:.1} s)", hairgen.display());
 
     let manifest = write_manifest(&root, &work)?;
     let conf = write_conf(&work)?;
@@ -142,7 +139,13 @@ fn install() -> Result<(), String> {
         .map_err(|e| format!("{e}\n(slurm-check needs root and Debian's package archive)"))
     };
     apt(&["update"])?;
-    apt(&["install", "-y", "--no-install-recommends", "slurm-wlm", "munge"])?;
+    apt(&[
+        "install",
+        "-y",
+        "--no-install-recommends",
+        "slurm-wlm",
+        "munge",
+    ])?;
     Ok(())
 }
 
@@ -187,7 +190,8 @@ fn write_manifest(root: &Path, work: &Path) -> Result<PathBuf, String> {
         ));
     }
     let path = work.join("jobs.jsonl");
-    std::fs::write(&path, lines.join("\n") + "\n").map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::write(&path, lines.join("\n") + "\n")
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(path)
 }
 
@@ -242,7 +246,9 @@ impl Daemons {
         let key = Path::new("/etc/munge/munge.key");
         if !key.is_file() {
             sh(
-                Command::new("mungekey").args(["--create", "--keyfile"]).arg(key),
+                Command::new("mungekey")
+                    .args(["--create", "--keyfile"])
+                    .arg(key),
                 "mungekey --create",
             )?;
             sh(
@@ -272,7 +278,8 @@ impl Daemons {
             println!("slurm-check: started munged");
         }
         for (name, log) in [("slurmctld", "slurmctld.out"), ("slurmd", "slurmd.out")] {
-            let out = std::fs::File::create(work.join("logs").join(log)).map_err(|e| e.to_string())?;
+            let out =
+                std::fs::File::create(work.join("logs").join(log)).map_err(|e| e.to_string())?;
             let err = out.try_clone().map_err(|e| e.to_string())?;
             let child = Command::new(name)
                 .arg("-D")
@@ -402,7 +409,10 @@ fn check(work: &Path, hairgen: &Path, out: &Path, job: &str) -> Result<(), Strin
         let log = work.join(format!("logs/task_{job}_{task}.out"));
         let text = std::fs::read_to_string(&log).map_err(|e| format!("{}: {e}", log.display()))?;
         if !text.contains(&format!("shard {task}/{TASKS}")) || !text.contains(" 0 failed") {
-            return Err(format!("task {task}: unexpected log {}:\n{text}", log.display()));
+            return Err(format!(
+                "task {task}: unexpected log {}:\n{text}",
+                log.display()
+            ));
         }
         for (k, n) in runs.iter_mut().enumerate() {
             if text.contains(&format!("done    item{k} ")) {

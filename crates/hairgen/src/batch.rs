@@ -319,7 +319,12 @@ fn jsonl_rows(text: &str) -> Vec<RowResult> {
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| (i + 1, serde_json::from_str::<Row>(l).map_err(|e| e.to_string())))
+        .map(|(i, l)| {
+            (
+                i + 1,
+                serde_json::from_str::<Row>(l).map_err(|e| e.to_string()),
+            )
+        })
         .collect()
 }
 
@@ -332,10 +337,7 @@ fn csv_rows(text: &str) -> Vec<RowResult> {
         Ok(h) => h.clone(),
         Err(e) => return vec![(1, Err(format!("unreadable header: {e}")))],
     };
-    let unknown: Vec<&str> = headers
-        .iter()
-        .filter(|h| !FIELDS.contains(h))
-        .collect();
+    let unknown: Vec<&str> = headers.iter().filter(|h| !FIELDS.contains(h)).collect();
     if !unknown.is_empty() {
         // Every row would fail on the same columns: say it once, on the header line.
         return vec![(
@@ -885,7 +887,8 @@ fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
         .tempfile_in(dir)
         .map_err(io_err(dir))?;
     tmp.write_all(bytes).map_err(io_err(path))?;
-    tmp.persist(path).map_err(|e| format!("{}: {}", path.display(), e.error))?;
+    tmp.persist(path)
+        .map_err(|e| format!("{}: {}", path.display(), e.error))?;
     Ok(())
 }
 
@@ -931,10 +934,12 @@ fn reconstruct_item(
         }
     };
     let views = match &item.views {
-        Some(v) => Some(hair_render::ViewsDir::open(v).map_err(|e| PipelineError::Stage {
-            stage: "views",
-            message: format!("{}: {e}", v.display()),
-        })?),
+        Some(v) => Some(
+            hair_render::ViewsDir::open(v).map_err(|e| PipelineError::Stage {
+                stage: "views",
+                message: format!("{}: {e}", v.display()),
+            })?,
+        ),
         None => None,
     };
     crate::pipeline::reconstruct_with(&full, views.as_ref(), &bust, &item.config, p)
@@ -981,17 +986,25 @@ pub fn run_item(item: &Item, opts: &BatchOptions) -> ItemOutcome {
         let write = |e: String| (Some("write".to_string()), e);
         let tmp = root.join(format!(".tmp-{}-{}", item.id, std::process::id()));
         if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(io_err(&tmp)).map_err(write)?;
+            std::fs::remove_dir_all(&tmp)
+                .map_err(io_err(&tmp))
+                .map_err(write)?;
         }
-        std::fs::create_dir_all(&tmp).map_err(io_err(&tmp)).map_err(write)?;
+        std::fs::create_dir_all(&tmp)
+            .map_err(io_err(&tmp))
+            .map_err(write)?;
         if let Err(e) = crate::output::write_reconstruction(&tmp, &rec) {
             let _ = std::fs::remove_dir_all(&tmp);
             return Err(write(e.to_string()));
         }
         if out.exists() {
-            std::fs::remove_dir_all(&out).map_err(io_err(&out)).map_err(write)?;
+            std::fs::remove_dir_all(&out)
+                .map_err(io_err(&out))
+                .map_err(write)?;
         }
-        std::fs::rename(&tmp, &out).map_err(io_err(&out)).map_err(write)?;
+        std::fs::rename(&tmp, &out)
+            .map_err(io_err(&out))
+            .map_err(write)?;
         Ok(ItemStatus::Done)
     })();
     let seconds = t.elapsed().as_secs_f64();
@@ -1418,7 +1431,12 @@ mod tests {
         assert_eq!(owned, [1, 4, 7]);
         // Every item in exactly one shard.
         for k in 0..20 {
-            assert_eq!((0..3).filter(|&i| Shard::new(i, 3).unwrap().owns(k)).count(), 1);
+            assert_eq!(
+                (0..3)
+                    .filter(|&i| Shard::new(i, 3).unwrap().owns(k))
+                    .count(),
+                1
+            );
         }
     }
 
@@ -1426,7 +1444,10 @@ mod tests {
     fn shard_from_slurm_kubernetes_opencue() {
         let s = |p: &[(&str, &str)]| Shard::from_env(&vars(p));
         assert_eq!(
-            s(&[("SLURM_ARRAY_TASK_ID", "2"), ("SLURM_ARRAY_TASK_COUNT", "4")]),
+            s(&[
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "4")
+            ]),
             Ok(Shard { index: 2, count: 4 })
         );
         // --array=1-4: indices start at SLURM_ARRAY_TASK_MIN.
@@ -1461,14 +1482,20 @@ mod tests {
             .contains("--shard")
         );
         assert!(
-            s(&[("SLURM_ARRAY_TASK_ID", "4"), ("SLURM_ARRAY_TASK_COUNT", "4")])
-                .unwrap_err()
-                .contains("outside")
+            s(&[
+                ("SLURM_ARRAY_TASK_ID", "4"),
+                ("SLURM_ARRAY_TASK_COUNT", "4")
+            ])
+            .unwrap_err()
+            .contains("outside")
         );
         assert!(
-            s(&[("SLURM_ARRAY_TASK_ID", "x"), ("SLURM_ARRAY_TASK_COUNT", "4")])
-                .unwrap_err()
-                .contains("SLURM_ARRAY_TASK_ID")
+            s(&[
+                ("SLURM_ARRAY_TASK_ID", "x"),
+                ("SLURM_ARRAY_TASK_COUNT", "4")
+            ])
+            .unwrap_err()
+            .contains("SLURM_ARRAY_TASK_ID")
         );
         // `sbatch --array=2` of a 4-task array, rerun alone with the count pinned.
         assert_eq!(

@@ -1038,16 +1038,22 @@ fn batch_cmd(
         manifest.display()
     );
     let t = Instant::now();
-    let outcomes = hairgen::batch::run_batch(&m, &opts, &|o: &hairgen::batch::ItemOutcome| match o.status {
-        ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
-        ItemStatus::Skipped => println!("  skipped {} (finished, same inputs and config)", o.id),
-        ItemStatus::Failed => println!(
-            "  FAILED  {} (line {}): {}",
-            o.id,
-            o.line,
-            o.error.as_deref().unwrap_or_default()
-        ),
-    })?;
+    let outcomes = hairgen::batch::run_batch(
+        &m,
+        &opts,
+        &|o: &hairgen::batch::ItemOutcome| match o.status {
+            ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
+            ItemStatus::Skipped => {
+                println!("  skipped {} (finished, same inputs and config)", o.id)
+            }
+            ItemStatus::Failed => println!(
+                "  FAILED  {} (line {}): {}",
+                o.id,
+                o.line,
+                o.error.as_deref().unwrap_or_default()
+            ),
+        },
+    )?;
     let count = |s: ItemStatus| outcomes.iter().filter(|o| o.status == s).count();
     let failed = count(ItemStatus::Failed);
     println!(

@@ -87,7 +87,10 @@ fn batch(manifest: &Path, root: &Path, extra: &[&str]) -> Command {
 }
 
 fn spawn(mut c: Command) -> Child {
-    c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap()
+    c.stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 fn ok(out: Output) -> String {
@@ -129,7 +132,10 @@ fn shards_match_one_run_and_a_killed_shard_resumes() {
     let first = sharded.join("seed0/report.json");
     let t = Instant::now();
     while !first.is_file() {
-        assert!(t.elapsed() < Duration::from_secs(120), "seed0 never finished");
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "seed0 never finished"
+        );
         assert!(child.try_wait().unwrap().is_none(), "shard 0 ended early");
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -163,7 +169,10 @@ fn shards_match_one_run_and_a_killed_shard_resumes() {
         for f in GROOM_FILES {
             let a = std::fs::read(one.join(id).join(f)).unwrap();
             let b = std::fs::read(sharded.join(id).join(f)).unwrap();
-            assert!(a == b, "{id}/{f} differs between the unsharded and sharded runs");
+            assert!(
+                a == b,
+                "{id}/{f} differs between the unsharded and sharded runs"
+            );
         }
     }
     // The overrides took: inline over the TOML file over the defaults.
@@ -193,13 +202,20 @@ fn shards_match_one_run_and_a_killed_shard_resumes() {
         .arg(&sharded)
         .output()
         .unwrap());
-    assert!(stdout.contains("9 items: 9 done, 0 failed, 0 missing, 0 partial"), "{stdout}");
+    assert!(
+        stdout.contains("9 items: 9 done, 0 failed, 0 missing, 0 partial"),
+        "{stdout}"
+    );
     let r: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(sharded.join("batch-report.json")).unwrap())
-            .unwrap();
+        serde_json::from_slice(&std::fs::read(sharded.join("batch-report.json")).unwrap()).unwrap();
     assert_eq!(r["items"].as_array().unwrap().len(), 9);
     assert!(r["items"][0]["strands"].as_u64().unwrap() > 100);
-    assert!(!r["items"][0]["stage_seconds"].as_array().unwrap().is_empty());
+    assert!(
+        !r["items"][0]["stage_seconds"]
+            .as_array()
+            .unwrap()
+            .is_empty()
+    );
     assert!(r["totals"]["items_per_hour_per_worker"].as_f64().unwrap() > 0.0);
     assert!(sharded.join("batch-report.md").is_file());
 }
@@ -250,12 +266,18 @@ fn a_bad_manifest_is_refused_with_every_bad_line_and_nothing_runs() {
             m.display()
         ),
         r#"{"id": "neither"}"#.to_string(),
-        format!(r#"{{"id": "typo", "mesh": "{}", "strandz": 5}}"#, m.display()),
+        format!(
+            r#"{{"id": "typo", "mesh": "{}", "strandz": 5}}"#,
+            m.display()
+        ),
         format!(
             r#"{{"id": "badkey", "mesh": "{}", "set": "trace.nope=1"}}"#,
             m.display()
         ),
-        format!(r#"{{"id": "range", "mesh": "{}", "view_size": 3}}"#, m.display()),
+        format!(
+            r#"{{"id": "range", "mesh": "{}", "view_size": 3}}"#,
+            m.display()
+        ),
         "{not json".to_string(),
     ];
     let manifest = tmp.path().join("jobs.jsonl");
@@ -301,8 +323,14 @@ fn a_bad_manifest_is_refused_with_every_bad_line_and_nothing_runs() {
     std::fs::write(&csv, "id,mesh,seed\na,x.glb,1\nb,x.glb,minus\n").unwrap();
     let out = batch(&csv, &root, &[]).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains(&format!("{}:2: `mesh`", csv.display())), "{stderr}");
-    assert!(stderr.contains(&format!("{}:3: column \"seed\"", csv.display())), "{stderr}");
+    assert!(
+        stderr.contains(&format!("{}:2: `mesh`", csv.display())),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("{}:3: column \"seed\"", csv.display())),
+        "{stderr}"
+    );
     assert!(!root.exists());
 
     // Bad shard flags name the flag.
@@ -310,7 +338,10 @@ fn a_bad_manifest_is_refused_with_every_bad_line_and_nothing_runs() {
     std::fs::write(&good, format!("{}\n", lines[0])).unwrap();
     let out = batch(&good, &root, &["--shard", "3/3"]).output().unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && stderr.contains("--shard"), "{stderr}");
+    assert!(
+        !out.status.success() && stderr.contains("--shard"),
+        "{stderr}"
+    );
     let out = batch(&good, &root, &["--shard-from-env"])
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("JOB_COMPLETION_INDEX")
@@ -397,9 +428,8 @@ fn processes_sharing_the_cache_never_corrupt_it() {
     }
     assert_eq!(entries, 2, "one entry per distinct portrait");
     // And the error records say where each item stopped.
-    let err: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(tmp.path().join("root0/p0.error.json")).unwrap(),
-    )
-    .unwrap();
+    let err: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("root0/p0.error.json")).unwrap())
+            .unwrap();
     assert_eq!(err["stage"], "views");
 }
