@@ -72,20 +72,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
 
     let t = Instant::now();
     let mut daemons = Daemons::default();
-    let result = (|| {
-        daemons.start(&work, &conf)?;
-        wait_idle(&conf, Duration::from_secs(90))?;
-        let t_up = t.elapsed().as_secs_f64();
-        println!("slurm-check: one-node cluster up ({t_up:.1} s)");
-        let t = Instant::now();
-        let out = work.join("out");
-        let job = submit(&work, &conf, &hairgen, &manifest, &out)?;
-        wait_job(&conf, &job, timeout)?;
-        let t_job = t.elapsed().as_secs_f64();
-        println!("slurm-check: array job {job} finished ({t_job:.1} s)");
-        check(&work, &hairgen, &out, &job)?;
-        Ok::<_, String>((t_up, t_job))
-    })();
+    let result = cluster_run(&mut daemons, &work, &conf, &hairgen, &manifest, timeout);
     if keep {
         println!(
             "slurm-check: daemons left running (SLURM_CONF={})",
@@ -103,9 +90,35 @@ pub fn run(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// Starts the cluster, runs the array job and checks it; returns the seconds of the cluster's
+/// start and of the job.
+fn cluster_run(
+    daemons: &mut Daemons,
+    work: &Path,
+    conf: &Path,
+    hairgen: &Path,
+    manifest: &Path,
+    timeout: Duration,
+) -> Result<(f64, f64), String> {
+    let t = Instant::now();
+    daemons.start(work, conf)?;
+    wait_idle(conf, Duration::from_secs(90))?;
+    let t_up = t.elapsed().as_secs_f64();
+    println!("slurm-check: one-node cluster up ({t_up:.1} s)");
+    let t = Instant::now();
+    let out = work.join("out");
+    let job = submit(work, conf, hairgen, manifest, &out)?;
+    wait_job(conf, &job, timeout)?;
+    let t_job = t.elapsed().as_secs_f64();
+    println!("slurm-check: array job {job} finished ({t_job:.1} s)");
+    check(work, hairgen, &out, &job)?;
+    Ok((t_up, t_job))
+}
+
 fn have(program: &str) -> bool {
     Command::new("sh")
-        .args(["-c", &format!("command -v {program}")])
+        .arg("-c")
+        .arg(format!("command -v {program}"))
         .stdout(Stdio::null())
         .status()
         .is_ok_and(|s| s.success())

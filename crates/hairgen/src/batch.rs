@@ -945,68 +945,76 @@ fn reconstruct_item(
     crate::pipeline::reconstruct_with(&full, views.as_ref(), &bust, &item.config, p)
 }
 
+/// [`run_item`] up to its outcome: the status, or the failed stage and the error.
+fn attempt(
+    item: &Item,
+    opts: &BatchOptions,
+    tracker: &StageTracker,
+    inputs: &mut Vec<(String, String)>,
+) -> Result<ItemStatus, (Option<String>, String)> {
+    let root = &opts.root;
+    let out = root.join(&item.id);
+    *inputs = input_hashes(item).map_err(|e| (Some("input".to_string()), e))?;
+    if opts.finished == Finished::Skip && is_finished(&out, inputs, &item.config) {
+        return Ok(ItemStatus::Skipped);
+    }
+    remove_stale_tmp(root, &item.id);
+    let cache = opts.cache_options();
+    let rec = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        reconstruct_item(item, &cache, tracker)
+    }));
+    let last = || tracker.0.lock().ok().and_then(|s| s.clone());
+    let mut rec = match rec {
+        Ok(Ok(rec)) => rec,
+        Ok(Err(PipelineError::Stage { stage, message })) => {
+            return Err((Some(stage.to_string()), message));
+        }
+        Ok(Err(e)) => return Err((last().or(Some("input".into())), e.to_string())),
+        Err(panic) => {
+            let msg = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "panic".into());
+            return Err((last(), format!("internal error (please report): {msg}")));
+        }
+    };
+    rec.report.inputs = inputs.clone();
+    let write = |e: String| (Some("write".to_string()), e);
+    let tmp = root.join(format!(".tmp-{}-{}", item.id, std::process::id()));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)
+            .map_err(io_err(&tmp))
+            .map_err(write)?;
+    }
+    std::fs::create_dir_all(&tmp)
+        .map_err(io_err(&tmp))
+        .map_err(write)?;
+    if let Err(e) = crate::output::write_reconstruction(&tmp, &rec) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(write(e.to_string()));
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(&out)
+            .map_err(io_err(&out))
+            .map_err(write)?;
+    }
+    std::fs::rename(&tmp, &out)
+        .map_err(io_err(&out))
+        .map_err(write)?;
+    Ok(ItemStatus::Done)
+}
+
 /// Runs one item into `ROOT/<id>/` (see the module docs): skipped when finished (unless
 /// `finished` is [`Finished::Redo`]), else reconstructed, written into `ROOT/.tmp-<id>-<pid>/`
 /// and renamed into place; a failure (a panic included) writes `ROOT/<id>.error.json` instead
 /// and leaves an earlier `ROOT/<id>/` as it was.
 pub fn run_item(item: &Item, opts: &BatchOptions) -> ItemOutcome {
     let t = Instant::now();
-    let root = &opts.root;
-    let out = root.join(&item.id);
-    let error_file = root.join(format!("{}.error.json", item.id));
+    let error_file = opts.root.join(format!("{}.error.json", item.id));
     let tracker = StageTracker::default();
     let mut inputs = Vec::new();
-    let result: Result<ItemStatus, (Option<String>, String)> = (|| {
-        inputs = input_hashes(item).map_err(|e| (Some("input".to_string()), e))?;
-        if opts.finished == Finished::Skip && is_finished(&out, &inputs, &item.config) {
-            return Ok(ItemStatus::Skipped);
-        }
-        remove_stale_tmp(root, &item.id);
-        let cache = opts.cache_options();
-        let rec = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            reconstruct_item(item, &cache, &tracker)
-        }));
-        let last = || tracker.0.lock().ok().and_then(|s| s.clone());
-        let mut rec = match rec {
-            Ok(Ok(rec)) => rec,
-            Ok(Err(PipelineError::Stage { stage, message })) => {
-                return Err((Some(stage.to_string()), message));
-            }
-            Ok(Err(e)) => return Err((last().or(Some("input".into())), e.to_string())),
-            Err(panic) => {
-                let msg = panic
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_else(|| "panic".into());
-                return Err((last(), format!("internal error (please report): {msg}")));
-            }
-        };
-        rec.report.inputs = inputs.clone();
-        let write = |e: String| (Some("write".to_string()), e);
-        let tmp = root.join(format!(".tmp-{}-{}", item.id, std::process::id()));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp)
-                .map_err(io_err(&tmp))
-                .map_err(write)?;
-        }
-        std::fs::create_dir_all(&tmp)
-            .map_err(io_err(&tmp))
-            .map_err(write)?;
-        if let Err(e) = crate::output::write_reconstruction(&tmp, &rec) {
-            let _ = std::fs::remove_dir_all(&tmp);
-            return Err(write(e.to_string()));
-        }
-        if out.exists() {
-            std::fs::remove_dir_all(&out)
-                .map_err(io_err(&out))
-                .map_err(write)?;
-        }
-        std::fs::rename(&tmp, &out)
-            .map_err(io_err(&out))
-            .map_err(write)?;
-        Ok(ItemStatus::Done)
-    })();
+    let result = attempt(item, opts, &tracker, &mut inputs);
     let seconds = t.elapsed().as_secs_f64();
     match result {
         Ok(status) => {
