@@ -70,7 +70,6 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let manifest = write_manifest(&root, &work)?;
     let conf = write_conf(&work)?;
 
-    let t = Instant::now();
     let mut daemons = Daemons::default();
     let result = cluster_run(&mut daemons, &work, &conf, &hairgen, &manifest, timeout);
     if keep {
@@ -417,7 +416,7 @@ fn wait_job(conf: &Path, job: &str, limit: Duration) -> Result<(), String> {
 }
 
 fn check(work: &Path, hairgen: &Path, out: &Path, job: &str) -> Result<(), String> {
-    let mut runs = vec![0usize; ITEMS];
+    let mut runs = [0usize; ITEMS];
     for task in 0..TASKS {
         let log = work.join(format!("logs/task_{job}_{task}.out"));
         let text = std::fs::read_to_string(&log).map_err(|e| format!("{}: {e}", log.display()))?;
