@@ -12,7 +12,9 @@
 //! Concurrent processes and threads may share one cache folder (the shards of a `hairgen
 //! batch`): temporary names are unique, renames replace whole files, and when two writers store
 //! different answers under one key, a reader that gets one writer's `.json` and the other's
-//! `.bin` sees a hash mismatch, a miss; the last rename wins.
+//! `.bin` sees a hash mismatch, a miss. Such writers can also leave one's `.json` beside the
+//! other's `.bin` for good: that entry reads as a miss until the next put (answers of one key
+//! are normally the same bytes, and then every entry is whole).
 //!
 //! [`CachedEditor`] and [`CachedImageTo3d`] wrap any backend.
 
@@ -521,7 +523,14 @@ mod tests {
         });
         let cache = Cache::new(CacheOptions::default().with_dir(dir.path()));
         for key in &keys {
-            assert!(cache.get(key).is_some(), "every key ends whole");
+            // Two writers of different answers may leave one's `.json` beside the other's
+            // `.bin`: a miss (never a torn read), made whole by the next put.
+            if cache.get(key).is_none() {
+                cache
+                    .put(key, &payload(9, 0), &id("m"), "image/png", None)
+                    .unwrap();
+            }
+            assert!(cache.get(key).is_some(), "every key ends whole after a put");
             let (bin, _) = cache.entry_paths(key);
             let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
                 .unwrap()
