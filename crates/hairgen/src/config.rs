@@ -394,6 +394,23 @@ impl Config {
         toml::from_str(text).map_err(|e| with_suggestion(&e.to_string()))
     }
 
+    /// Reads a TOML configuration file, or standard input for `-`; errors name the file.
+    pub fn read(path: &std::path::Path) -> Result<Config, String> {
+        let stdin = path == std::path::Path::new("-");
+        let text = if stdin {
+            std::io::read_to_string(std::io::stdin())
+        } else {
+            std::fs::read_to_string(path)
+        };
+        let name = if stdin {
+            "standard input".to_string()
+        } else {
+            path.display().to_string()
+        };
+        let text = text.map_err(|e| format!("{name}: {e}"))?;
+        Config::from_toml(&text).map_err(|e| format!("{name}: {e}"))
+    }
+
     /// The complete default configuration as commented TOML (`hairgen config --defaults`):
     /// every key with its default value; [`Config::from_toml`] reads it back as
     /// [`Config::default`].
@@ -569,5 +586,212 @@ fn with_suggestion(msg: &str) -> String {
             format!("{}; did you mean `{key}`?", msg.trim_end())
         }
         _ => msg.to_string(),
+    }
+}
+
+/// Parses a [`Guidance`] name: `auto`, `lmm`, `classical`, `texture` or `curvature`.
+pub fn parse_guidance(s: &str) -> Result<Guidance, String> {
+    match s {
+        "auto" => Ok(Guidance::Auto),
+        "lmm" => Ok(Guidance::Lmm),
+        "classical" => Ok(Guidance::Classical),
+        "curvature" => Ok(Guidance::Curvature),
+        "texture" => Ok(Guidance::Texture),
+        _ => Err(format!(
+            "{s:?}: expected auto, lmm, classical, texture or curvature"
+        )),
+    }
+}
+
+/// Parses a parting hint: `none`, `centre` (`center`), `left`, `right`, or the path of a JSON
+/// file holding a polyline `[[x,y,z],…]` in metres (at least 2 finite points).
+pub fn parse_parting(s: &str) -> Result<PartingHint, String> {
+    Ok(match s {
+        "none" => PartingHint::None,
+        "centre" | "center" => PartingHint::Centre,
+        "left" => PartingHint::Left,
+        "right" => PartingHint::Right,
+        path => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                format!(
+                    "--parting {path:?}: not none/centre/left/right and not a readable file: {e}"
+                )
+            })?;
+            let pts: Vec<[f32; 3]> = serde_json::from_str(&text).map_err(|e| {
+                format!("--parting {path}: expected a JSON list of [x,y,z] points in metres: {e}")
+            })?;
+            if pts.len() < 2 || pts.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(format!(
+                    "--parting {path}: a polyline needs at least 2 finite points"
+                ));
+            }
+            PartingHint::Polyline(pts)
+        }
+    })
+}
+
+/// The overrides a command line (`--config`, `--strands`, …) or a batch manifest item puts on
+/// a base [`Config`], applied by [`Overrides::apply`] in this order: `config` replaces the base,
+/// then the single settings, then `set` (dotted TOML keys), then [`Config::validate`].
+#[derive(Clone, Debug, Default, PartialEq)]
+#[non_exhaustive]
+pub struct Overrides {
+    /// A TOML configuration file that replaces the base.
+    pub config: Option<std::path::PathBuf>,
+    /// `trace.strands`.
+    pub strands: Option<usize>,
+    /// `nodes.target_samples`.
+    pub samples: Option<usize>,
+    /// `seed`.
+    pub seed: Option<u64>,
+    /// `view_size` (pixels).
+    pub view_size: Option<u32>,
+    /// `guidance`.
+    pub guidance: Option<Guidance>,
+    /// `parting_hint`, as [`parse_parting`] reads it.
+    pub parting: Option<String>,
+    /// `align_mode = off` when true.
+    pub no_align: bool,
+    /// `mesh_landmarks`, read from this JSON file.
+    pub mesh_landmarks: Option<std::path::PathBuf>,
+    /// `output.formats`, by name (`hair`, `abc`, `usda`, …).
+    pub formats: Option<Vec<String>>,
+    /// `output.tolerance_m`, in millimetres (0..=10).
+    pub tolerance_mm: Option<f32>,
+    /// `output.points_per_strand`.
+    pub points_per_strand: Option<usize>,
+    /// `key=value` pairs on dotted keys of the configuration (`trace.strands=1500`); the value
+    /// is a TOML value, or a bare string when it does not parse as one.
+    pub set: Vec<(String, String)>,
+}
+
+impl Overrides {
+    /// Applies the overrides to `base` and validates the result. Errors name the file or key.
+    pub fn apply(&self, base: Config) -> Result<Config, String> {
+        let mut cfg = match &self.config {
+            Some(p) => Config::read(p)?,
+            None => base,
+        };
+        if let Some(n) = self.strands {
+            cfg.trace.strands = n;
+        }
+        if let Some(n) = self.samples {
+            cfg.nodes.target_samples = n;
+        }
+        if let Some(s) = self.seed {
+            cfg.seed = s;
+        }
+        if let Some(s) = self.view_size {
+            cfg.view_size = s;
+        }
+        if let Some(g) = self.guidance {
+            cfg.guidance = g;
+        }
+        if self.no_align {
+            cfg.align_mode = AlignMode::Off;
+        }
+        if let Some(p) = &self.mesh_landmarks {
+            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            cfg.mesh_landmarks =
+                Some(Landmarks::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))?);
+        }
+        if let Some(p) = &self.parting {
+            cfg.parting_hint = Some(parse_parting(p)?);
+        }
+        if let Some(names) = &self.formats {
+            let formats = names
+                .iter()
+                .map(|n| GroomFile::parse(n))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| format!("--formats: {e}"))?;
+            if formats.is_empty() {
+                return Err(format!(
+                    "--formats: name at least one of {}",
+                    GroomFile::NAMES
+                ));
+            }
+            cfg.output.formats = formats;
+        }
+        if let Some(mm) = self.tolerance_mm {
+            if !(mm.is_finite() && (0.0..=10.0).contains(&mm)) {
+                return Err(format!(
+                    "--tolerance {mm}: expected a tolerance in 0..=10 millimetres"
+                ));
+            }
+            cfg.output.tolerance_m = mm * 1e-3;
+        }
+        if let Some(n) = self.points_per_strand {
+            if !(2..=hair_groom::budget::MAX_POINTS_PER_STRAND).contains(&n) {
+                return Err(format!(
+                    "--points-per-strand {n}: expected 2..={} points per strand (engines use 4, 8, 16, 32, 64)",
+                    hair_groom::budget::MAX_POINTS_PER_STRAND
+                ));
+            }
+            cfg.output.points_per_strand = Some(n);
+        }
+        if !self.set.is_empty() {
+            cfg = cfg.with_set(&self.set)?;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+}
+
+impl Config {
+    /// This configuration with `key=value` overrides on dotted keys (`trace.strands`,
+    /// `nodes.target_samples`, …). A key must name a setting this configuration already has
+    /// (as it serialises to TOML: settings that are unset, e.g. `parting_hint`, have their own
+    /// override); the value is parsed as a TOML value (`1500`, `0.5`, `true`, `"x"`, `[1, 2]`),
+    /// else taken as a string. The result is deserialised again, so a value of the wrong type
+    /// is an error naming the key.
+    pub fn with_set(&self, set: &[(String, String)]) -> Result<Config, String> {
+        let mut doc = match toml::Value::try_from(self).map_err(|e| format!("config: {e}"))? {
+            toml::Value::Table(t) => t,
+            _ => return Err("config: does not serialise to a TOML table".into()),
+        };
+        for (key, value) in set {
+            let parts: Vec<&str> = key.split('.').collect();
+            if parts.iter().any(|p| p.is_empty()) {
+                return Err(format!("{key:?}: not a dotted configuration key"));
+            }
+            let parsed = format!("v = {value}")
+                .parse::<toml::Table>()
+                .ok()
+                .and_then(|mut t| t.remove("v"))
+                .unwrap_or_else(|| toml::Value::String(value.clone()));
+            set_path(&mut doc, &parts, 0, parsed, key)?;
+        }
+        let text = toml::to_string(&doc).map_err(|e| format!("config: {e}"))?;
+        Config::from_toml(&text).map_err(|e| {
+            let keys: Vec<&str> = set.iter().map(|(k, _)| k.as_str()).collect();
+            format!("{}: {e}", keys.join(", "))
+        })
+    }
+}
+
+/// Sets `parts[depth..]` below `table` to `value`; every part must exist.
+fn set_path(
+    table: &mut toml::Table,
+    parts: &[&str],
+    depth: usize,
+    value: toml::Value,
+    key: &str,
+) -> Result<(), String> {
+    let Some(slot) = table.get_mut(parts[depth]) else {
+        return Err(format!(
+            "{key:?}: unknown configuration key (no `{}`)",
+            parts[..=depth].join(".")
+        ));
+    };
+    if depth + 1 == parts.len() {
+        *slot = value;
+        return Ok(());
+    }
+    match slot {
+        toml::Value::Table(t) => set_path(t, parts, depth + 1, value, key),
+        _ => Err(format!(
+            "{key:?}: `{}` is a value, not a table",
+            parts[..=depth].join(".")
+        )),
     }
 }
