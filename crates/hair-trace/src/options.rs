@@ -161,7 +161,10 @@ pub enum Blend {
     /// two senses by their slight lean under `Aligned` — take the oriented field's side, and
     /// the strand winds the way Stage II oriented the coil. A strand whose heading is more
     /// than [`TraceOptions::against_degrees`] from `σ m` stops. Costs a second baked field
-    /// (the oriented blend) and its lookups.
+    /// (the oriented blend) and its lookups. Against `Aligned` (xtask eval, 50k strands):
+    /// ponytail F1@3 0.925 → 0.926 and reversed 3.3 → 1.1 % (perfect guidance), 0.787 → 0.804
+    /// and 8.3 → 3.4 % (classical); bun reversed 46.7 → 32.8 % but F1@3 0.544 → 0.512 (perfect)
+    /// and 0.421 → 0.339 (classical), which is why it is not the default.
     Guided,
 }
 
