@@ -400,6 +400,16 @@ impl<T: ImageTo3d + ?Sized> ImageTo3d for Box<T> {
 mod tests {
     use super::*;
 
+    /// Asserts that the folder of the entry file `bin` holds only entries (`.bin`, `.json`).
+    fn assert_no_temporaries(bin: &std::path::Path) {
+        let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| !n.ends_with(".bin") && !n.ends_with(".json"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+
     fn id(model: &str) -> BackendId {
         BackendId {
             backend: "b".into(),
@@ -444,12 +454,7 @@ mod tests {
         std::fs::write(&bin, b"HELLO").unwrap();
         assert!(cache.get(&key).is_none(), "hash mismatch is a miss");
         // no temporary files left behind
-        let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().into_string().unwrap())
-            .filter(|n| !n.ends_with(".bin") && !n.ends_with(".json"))
-            .collect();
-        assert!(leftovers.is_empty(), "{leftovers:?}");
+        assert_no_temporaries(&bin);
     }
 
     #[test]
@@ -532,12 +537,7 @@ mod tests {
             }
             assert!(cache.get(key).is_some(), "every key ends whole after a put");
             let (bin, _) = cache.entry_paths(key);
-            let leftovers: Vec<_> = std::fs::read_dir(bin.parent().unwrap())
-                .unwrap()
-                .map(|e| e.unwrap().file_name().into_string().unwrap())
-                .filter(|n| !n.ends_with(".bin") && !n.ends_with(".json"))
-                .collect();
-            assert!(leftovers.is_empty(), "{leftovers:?}");
+            assert_no_temporaries(&bin);
         }
     }
 }

@@ -115,9 +115,9 @@ fn check_colors(surface: &ColorSurface) {
     assert!(report.max_deviation_m <= 1.5e-4);
 }
 
-#[test]
-fn colours_come_from_the_input_vertex_colours() {
-    let mesh = sheet(|p| VertexAttributes {
+/// The sheet with the known colour gradient in its vertex colours.
+fn gradient_sheet() -> TriMesh {
+    sheet(|p| VertexAttributes {
         colors: Some(
             p.iter()
                 .map(|q| {
@@ -127,7 +127,12 @@ fn colours_come_from_the_input_vertex_colours() {
                 .collect(),
         ),
         ..VertexAttributes::default()
-    });
+    })
+}
+
+#[test]
+fn colours_come_from_the_input_vertex_colours() {
+    let mesh = gradient_sheet();
     check_colors(&ColorSurface::new(&mesh, None).unwrap());
 }
 
@@ -182,17 +187,7 @@ fn no_colour_source_is_said_not_guessed() {
 #[test]
 fn groom_files_are_identical_at_any_thread_count() {
     let bust = BustTemplate::bundled().unwrap();
-    let mesh = sheet(|p| VertexAttributes {
-        colors: Some(
-            p.iter()
-                .map(|q| {
-                    let c = gradient(q.y);
-                    [c.x, c.y, c.z, 1.0]
-                })
-                .collect(),
-        ),
-        ..VertexAttributes::default()
-    });
+    let mesh = gradient_sheet();
     let surface = ColorSurface::new(&mesh, None).unwrap();
     let (g, _) = written_groom(&traced(), Ok(&surface), &bust, &OutputOptions::default()).unwrap();
     let tmp = tempfile::tempdir().unwrap();
