@@ -710,26 +710,14 @@ impl Groom {
 
     /// Sets every guide flag (`flags.len()` must be the strand count).
     pub fn set_guides(&mut self, flags: Vec<bool>) -> Result<(), GroomError> {
-        if flags.len() != self.strand_count() {
-            return Err(GroomError::AttributeLength {
-                attribute: "guide",
-                expected: self.strand_count(),
-                found: flags.len(),
-            });
-        }
+        check_len("guide", self.strand_count(), flags.len())?;
         self.guide = flags;
         Ok(())
     }
 
     /// Sets every strand width (metres; finite, ≥ 0).
     pub fn set_widths(&mut self, widths: Vec<f32>) -> Result<(), GroomError> {
-        if widths.len() != self.strand_count() {
-            return Err(GroomError::AttributeLength {
-                attribute: "width",
-                expected: self.strand_count(),
-                found: widths.len(),
-            });
-        }
+        check_len("width", self.strand_count(), widths.len())?;
         if let Some(index) = widths.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
             return Err(GroomError::BadWidth {
                 attribute: "strand width",
@@ -743,13 +731,7 @@ impl Groom {
 
     /// Sets every origin.
     pub fn set_origins(&mut self, origins: Vec<StrandOrigin>) -> Result<(), GroomError> {
-        if origins.len() != self.strand_count() {
-            return Err(GroomError::AttributeLength {
-                attribute: "origin",
-                expected: self.strand_count(),
-                found: origins.len(),
-            });
-        }
+        check_len("origin", self.strand_count(), origins.len())?;
         self.origin = origins;
         Ok(())
     }
@@ -757,13 +739,7 @@ impl Groom {
     /// Sets (or with `None` removes) root UVs.
     pub fn set_root_uvs(&mut self, uvs: Option<Vec<Vec2>>) -> Result<(), GroomError> {
         if let Some(uv) = &uvs {
-            if uv.len() != self.strand_count() {
-                return Err(GroomError::AttributeLength {
-                    attribute: "root_uv",
-                    expected: self.strand_count(),
-                    found: uv.len(),
-                });
-            }
+            check_len("root_uv", self.strand_count(), uv.len())?;
             if let Some(index) = uv.iter().position(|v| !v.is_finite()) {
                 return Err(GroomError::NonFiniteAttribute {
                     attribute: "root uv",
@@ -778,13 +754,7 @@ impl Groom {
     /// Sets (or with `None` removes) per-point colours (linear RGB, finite; shape `[P]`).
     pub fn set_point_colors(&mut self, colors: Option<Vec<Vec3>>) -> Result<(), GroomError> {
         if let Some(c) = &colors {
-            if c.len() != self.point_count() {
-                return Err(GroomError::AttributeLength {
-                    attribute: "point_color",
-                    expected: self.point_count(),
-                    found: c.len(),
-                });
-            }
+            check_len("point_color", self.point_count(), c.len())?;
             if let Some(index) = c.iter().position(|v| !v.is_finite()) {
                 return Err(GroomError::NonFiniteAttribute {
                     attribute: "point color",
@@ -1133,5 +1103,19 @@ impl Groom {
         }
         parts.points = points;
         Groom::new(parts)
+    }
+}
+
+/// [`GroomError::AttributeLength`] unless an attribute of `found` values has the `expected`
+/// length.
+fn check_len(attribute: &'static str, expected: usize, found: usize) -> Result<(), GroomError> {
+    if found == expected {
+        Ok(())
+    } else {
+        Err(GroomError::AttributeLength {
+            attribute,
+            expected,
+            found,
+        })
     }
 }
