@@ -26,6 +26,7 @@ use hair_render::{GBuffer, NO_FACE, RasterOptions, View, ViewImageKind, ViewsDir
 use hair_semantics::{BarrierSet, ConstrainedFallback, Region, SemanticsInput, SurfacePartition};
 use hair_trace::{OrientationField, SampleKind, Scalp, SdfDomain};
 use image::RgbImage;
+use rayon::prelude::*;
 
 use crate::bust::BustTemplate;
 use crate::config::{AlignMode, Config, Guidance, OutputOptions, RootUv, StrandColor};
@@ -856,24 +857,77 @@ impl ColorSurface {
         })
     }
 
-    /// Linear RGB colours and distances of the surface points nearest to `points`.
+    /// Linear RGB colours and distances of the surface nearest to `points`, read through a
+    /// lattice of spacing [`COLOR_LATTICE_M`]: the nearest surface point is found once per
+    /// lattice corner that a point's cell touches (in parallel, corners sorted, so the result
+    /// does not depend on the thread count), and each point gets the trilinear blend of its
+    /// cell's eight corners. Strand stations lie millimetres to centimetres inside the hair
+    /// surface, where a closest-point query has to examine many triangles; 250k stations of a
+    /// 50k-strand groom touch about 50k corners, and the colours the stations take vary over
+    /// centimetres (root-to-tip gradients), far more slowly than the lattice.
     fn sample(&self, points: &[Vec3]) -> Vec<(Vec3, f32)> {
-        self.query
-            .closest_points(points)
-            .into_iter()
+        let h = COLOR_LATTICE_M;
+        let cell = |p: Vec3| {
+            let c = (p / h).floor();
+            ([c.x as i32, c.y as i32, c.z as i32], p / h - c)
+        };
+        let mut corners: Vec<[i32; 3]> = points
+            .iter()
+            .filter(|p| p.is_finite())
+            .flat_map(|&p| {
+                let ([i, j, k], _) = cell(p);
+                (0..8).map(move |b| [i + (b & 1), j + ((b >> 1) & 1), k + ((b >> 2) & 1)])
+            })
+            .collect();
+        corners.sort_unstable();
+        corners.dedup();
+        let at_corner: Vec<(Vec3, f32)> = corners
+            .par_iter()
+            .with_min_len(64)
             .map(|c| {
+                let q = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) * h;
+                let hit = self.query.closest_point(q);
                 let rgb = self
                     .mesh
-                    .color_at(c.face as usize, c.barycentric)
+                    .color_at(hit.face as usize, hit.barycentric)
                     .unwrap_or([0.0; 3]);
                 (
                     Vec3::from_array(rgb).clamp(Vec3::ZERO, Vec3::ONE),
-                    c.distance,
+                    hit.distance,
                 )
+            })
+            .collect();
+        points
+            .iter()
+            .map(|&p| {
+                if !p.is_finite() {
+                    return (Vec3::ZERO, f32::INFINITY);
+                }
+                let ([i, j, k], f) = cell(p);
+                let (mut rgb, mut dist) = (Vec3::ZERO, 0.0f32);
+                for b in 0..8 {
+                    let (dx, dy, dz) = (b & 1, (b >> 1) & 1, (b >> 2) & 1);
+                    let w = if dx == 1 { f.x } else { 1.0 - f.x }
+                        * if dy == 1 { f.y } else { 1.0 - f.y }
+                        * if dz == 1 { f.z } else { 1.0 - f.z };
+                    let key = [i + dx, j + dy, k + dz];
+                    let idx = corners
+                        .binary_search(&key)
+                        .expect("every corner of a point's cell was queried");
+                    let (c, d) = at_corner[idx];
+                    rgb += c * w;
+                    dist += d * w;
+                }
+                (rgb.clamp(Vec3::ZERO, Vec3::ONE), dist)
             })
             .collect()
     }
 }
+
+/// Spacing of the lattice through which strand stations read the input's colours (see
+/// [`ColorSurface`]): 4 mm, a quarter of the smallest colour feature a portrait's hair texture
+/// carries over a strand's length (root-to-tip gradients and highlights span centimetres).
+pub const COLOR_LATTICE_M: f32 = 0.004;
 
 /// Step 7: the groom that is written and scored, made from the traced one:
 ///
