@@ -439,7 +439,7 @@ fn check(work: &Path, hairgen: &Path, out: &Path, job: &str) -> Result<(), Strin
         return Err(format!("item{k} ran {} times, not once", runs[k]));
     }
     for k in 0..ITEMS {
-        for f in ["strands.hair", "strands.abc", "report.json"] {
+        for f in ["strands.abc", "report.json"] {
             let p = out.join(format!("item{k}/{f}"));
             if !p.is_file() {
                 return Err(format!("{}: missing", p.display()));

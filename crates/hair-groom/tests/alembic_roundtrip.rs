@@ -389,3 +389,39 @@ fn a_file_without_curves_says_so() {
         AlembicError::NoCurves
     ));
 }
+
+/// Properties holding the same values (the curves' `width` and Unreal's `groom_width`, `uv` and
+/// `groom_root_uv`) share one data block: the file holds each point's width once, and both
+/// properties read back.
+#[test]
+fn equal_arrays_are_stored_once() {
+    let n = 2000;
+    let pts: Vec<Vec3> = (0..n)
+        .map(|i| Vec3::new(0.001 * (i % 100) as f32, 1.6 - 0.0001 * i as f32, 0.1))
+        .collect();
+    let widths: Vec<f32> = (0..n).map(|i| 80e-6 - 2e-8 * i as f32).collect();
+    let uvs = vec![Vec2::new(0.5, 0.75); 10];
+    let counts = vec![200u32; 10];
+    let sample = CurvesSample::new(&pts, &counts)
+        .with_widths(&widths)
+        .with_root_uvs(&uvs);
+    let bytes = to_abc_bytes(&sample, &AbcOptions::default()).unwrap();
+    // P (12 B) and one width (4 B) per point, plus headers well under 8 KB.
+    let payload = n * (12 + 4);
+    assert!(
+        bytes.len() < payload + 8 * 1024,
+        "{} bytes for a {payload}-byte payload",
+        bytes.len()
+    );
+    let back = read_curves(&bytes).unwrap();
+    let w = back.widths.expect("widths read back");
+    assert_eq!(w.len(), n);
+    for (a, e) in w.iter().zip(&widths) {
+        assert!(close(*a, *e), "{a} vs {e}");
+    }
+    assert_eq!(back.root_uvs.as_deref(), Some(&uvs[..]));
+    // Both width properties are there and point at the same bytes.
+    let archive = read_archive(&bytes).unwrap();
+    let text = format!("{archive:?}");
+    assert!(text.contains("groom_width") && text.contains("\"width\""));
+}

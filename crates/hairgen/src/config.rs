@@ -122,9 +122,11 @@ impl GroomFile {
     }
 }
 
-/// The groom files written by default: `.hair`, `.abc` (Unreal, Houdini, Maya) and `.usda`
-/// (Blender, Houdini Solaris, Omniverse).
-pub const DEFAULT_FORMATS: [GroomFile; 3] = [GroomFile::Hair, GroomFile::Abc, GroomFile::Usda];
+/// The groom file written by default: `.abc`, the one format every DCC the output is meant for
+/// reads (Unreal's Groom importer, Houdini, Maya, Blender), with widths, root UVs, guides and
+/// colours. The others are a `--formats` away: a 50k-strand long groom is ~70 MB as `.abc`,
+/// ~67 MB as `.hair` and ~150 MB as `.usda` (which Blender needs ~10 s and ~4 GB to import).
+pub const DEFAULT_FORMATS: [GroomFile; 1] = [GroomFile::Abc];
 /// Default root width (diameter) of the written strands: 80 µm, a typical human hair.
 pub const DEFAULT_ROOT_WIDTH: f32 = 80e-6;
 /// Default tip width (diameter) of the written strands: 40 µm (a hair thins toward its tip;

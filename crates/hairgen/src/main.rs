@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
     name = "hairgen",
     version,
     about = "Strand-based 3D hairstyles from one portrait (or a head+hair mesh)",
-    after_help = "Start with `hairgen demo`. Outputs: strands.hair/.abc/.usda (--formats), preview/*.png, report.json."
+    after_help = "Start with `hairgen demo`. Outputs: strands.abc (--formats hair,abc,usda,…), preview/*.png, report.json."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -55,7 +55,7 @@ struct Common {
     #[arg(long)]
     mesh_landmarks: Option<PathBuf>,
     /// Groom files to write, comma-separated: hair, abc, usda, ply, obj, data, bin (default
-    /// hair,abc,usda; `[output] formats`).
+    /// abc; `[output] formats`).
     #[arg(long, value_delimiter = ',')]
     formats: Option<Vec<String>>,
     /// Largest distance between a written and a traced strand, in millimetres (default 0.15;

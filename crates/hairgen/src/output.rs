@@ -79,7 +79,7 @@ pub fn write_groom_files(
 }
 
 /// Writes a reconstruction into `out`: the groom files of `[output] formats` (default
-/// `strands.hair`, `strands.abc`, `strands.usda`), `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
+/// `strands.abc`), `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
 /// `preview/renders.png`, `report.json`. Returns the final folder.
 pub fn write_output(
     out: &Path,

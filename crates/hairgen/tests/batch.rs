@@ -22,8 +22,9 @@ fn mesh() -> PathBuf {
 /// Tiny items so a debug build stays quick (the property under test does not depend on size).
 const SMALL: &str = r#""strands": 400, "samples": 1000, "view_size": 96"#;
 
-/// Nine items: the fixture mesh with different seeds and overrides, two with the fixture's views
-/// (perfect guidance) and one portrait through a replay LRM.
+/// Nine items: the fixture mesh (already in the bust frame, so `no_align` where alignment is
+/// not the point) with different seeds and overrides, two with the fixture's views (perfect
+/// guidance, aligned) and one portrait through a replay LRM (aligned).
 fn write_manifest(dir: &Path) -> PathBuf {
     let m = mesh();
     let views = fixtures().join("synth/ponytail/views");
@@ -32,7 +33,7 @@ fn write_manifest(dir: &Path) -> PathBuf {
     let mut lines = Vec::new();
     for s in 0..5 {
         lines.push(format!(
-            r#"{{"id": "seed{s}", "mesh": "{}", "seed": {s}, {SMALL}}}"#,
+            r#"{{"id": "seed{s}", "mesh": "{}", "seed": {s}, "no_align": true, {SMALL}}}"#,
             m.display()
         ));
     }
@@ -48,7 +49,7 @@ fn write_manifest(dir: &Path) -> PathBuf {
     ));
     // A TOML file (relative to the manifest) then inline overrides on it.
     lines.push(format!(
-        r#"{{"id": "toml", "mesh": "{}", "config": "small.toml", "set": "nodes.target_samples=900; trace.strands=350", {SMALL}}}"#,
+        r#"{{"id": "toml", "mesh": "{}", "no_align": true, "config": "small.toml", "set": "nodes.target_samples=900; trace.strands=350", {SMALL}}}"#,
         m.display()
     ));
     lines.push(format!(
@@ -66,9 +67,7 @@ const IDS: [&str; 9] = [
     "seed0", "seed1", "seed2", "seed3", "seed4", "views0", "views1", "toml", "portrait",
 ];
 
-const GROOM_FILES: [&str; 6] = [
-    "strands.hair",
-    "strands.usda",
+const GROOM_FILES: [&str; 4] = [
     "strands.abc",
     "hair_mesh.ply",
     "preview/strands.png",
@@ -144,7 +143,7 @@ fn shards_match_one_run_and_a_killed_shard_resumes() {
     no_half_written(&sharded);
     assert!(!sharded.join("seed3").exists() || sharded.join("seed3/report.json").is_file());
     let mtime = |p: &Path| std::fs::metadata(p).unwrap().modified().unwrap();
-    let seed0_time = mtime(&sharded.join("seed0/strands.hair"));
+    let seed0_time = mtime(&sharded.join("seed0/strands.abc"));
 
     // The three shards at once, in three processes; shard 0 resumes.
     let children: Vec<Child> = (0..3)
@@ -159,7 +158,7 @@ fn shards_match_one_run_and_a_killed_shard_resumes() {
         "{}",
         outs[0]
     );
-    assert_eq!(mtime(&sharded.join("seed0/strands.hair")), seed0_time);
+    assert_eq!(mtime(&sharded.join("seed0/strands.abc")), seed0_time);
     for (i, o) in outs.iter().enumerate() {
         assert!(o.contains("0 failed"), "shard {i}: {o}");
     }

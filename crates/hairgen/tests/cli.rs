@@ -42,21 +42,27 @@ fn no_leftovers(dir: &Path) {
     );
 }
 
+/// Every groom format, for the runs that name them all (`--formats hair,abc,usda`).
+const ALL_FORMATS: [&str; 2] = ["--formats", "hair,abc,usda"];
+
+/// Checks an output folder written with the default formats (`strands.abc` alone).
 fn assert_output_folder(dir: &Path) -> hair_groom::Groom {
-    for f in [
-        "strands.hair",
-        "strands.usda",
-        "strands.abc",
+    assert_output_folder_with(dir, &["strands.abc"])
+}
+
+/// Checks an output folder whose groom files are `groom_files`, in `report.json`'s order.
+fn assert_output_folder_with(dir: &Path, groom_files: &[&str]) -> hair_groom::Groom {
+    for f in groom_files.iter().copied().chain([
         "hair_mesh.ply",
         "report.json",
         "views/cameras.json",
         "views/front.render.png",
         "preview/strands.png",
         "preview/renders.png",
-    ] {
+    ]) {
         assert!(dir.join(f).is_file(), "missing {}", dir.join(f).display());
     }
-    let groom = hair_groom::read_groom(dir.join("strands.hair")).unwrap();
+    let groom = hair_groom::read_groom(dir.join(groom_files[0])).unwrap();
     assert!(
         groom.strand_count() > 1000,
         "{} strands",
@@ -79,10 +85,12 @@ fn assert_output_folder(dir: &Path) -> hair_groom::Groom {
         g["written_points"].as_u64() < g["traced_points"].as_u64(),
         "{g}"
     );
-    assert!(groom.point_widths().is_some() && groom.root_uvs().is_none());
+    // `.abc` keeps root UVs, `.hair` has no place for them.
+    let keeps_uvs = groom_files[0].ends_with(".abc");
+    assert!(groom.point_widths().is_some() && groom.root_uvs().is_some() == keeps_uvs);
     let files = report["files"].as_array().unwrap();
     let names: Vec<&str> = files.iter().map(|f| f["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["strands.hair", "strands.abc", "strands.usda"]);
+    assert_eq!(names, groom_files);
     for f in files {
         let on_disk = std::fs::metadata(dir.join(f["name"].as_str().unwrap()))
             .unwrap()
@@ -103,12 +111,16 @@ fn demo_writes_both_halves_and_is_deterministic() {
             .args(["demo", "--out"])
             .arg(out)
             .args(SMALL)
+            .args(ALL_FORMATS)
             .assert()
             .success()
             .stdout(contains("vs ground truth: F1@"));
     }
     for half in ["ponytail_gt", "ponytail01_cards"] {
-        assert_output_folder(&a.join(half));
+        assert_output_folder_with(
+            &a.join(half),
+            &["strands.hair", "strands.abc", "strands.usda"],
+        );
         // Every groom file, byte for byte (they are written in parallel); report.json holds
         // timings and is not compared.
         for file in ["strands.hair", "strands.abc", "strands.usda"] {
@@ -432,12 +444,12 @@ fn cards_export_groom_preview_eval() {
         .assert()
         .success();
     let groom = assert_output_folder(&out);
-    let hair = out.join("strands.hair");
+    let abc = out.join("strands.abc");
 
     let data = tmp.path().join("g.data");
     hairgen()
         .arg("export")
-        .arg(&hair)
+        .arg(&abc)
         .arg("--to")
         .arg(&data)
         .assert()
@@ -453,7 +465,7 @@ fn cards_export_groom_preview_eval() {
     for g in [&g1, &g2] {
         hairgen()
             .arg("groom")
-            .arg(&hair)
+            .arg(&abc)
             .args(["--scale", "0.5", "--fuzz", "0.002", "--seed", "3", "--out"])
             .arg(g)
             .assert()
@@ -473,7 +485,7 @@ fn cards_export_groom_preview_eval() {
     assert!((0.45..0.6).contains(&ratio), "length ratio {ratio}");
     hairgen()
         .arg("groom")
-        .arg(&hair)
+        .arg(&abc)
         .args(["--scale", "0.5", "--out"])
         .arg(&g1)
         .assert()
@@ -483,7 +495,7 @@ fn cards_export_groom_preview_eval() {
     let png = tmp.path().join("p.png");
     hairgen()
         .arg("preview")
-        .arg(&hair)
+        .arg(&abc)
         .args(["--size", "96", "--out"])
         .arg(&png)
         .assert()
@@ -494,9 +506,9 @@ fn cards_export_groom_preview_eval() {
     let json = tmp.path().join("eval.json");
     hairgen()
         .args(["eval", "--pred"])
-        .arg(&hair)
+        .arg(&abc)
         .arg("--gt")
-        .arg(&hair)
+        .arg(&abc)
         .arg("--out")
         .arg(&json)
         .assert()

@@ -315,6 +315,10 @@ fn push_hinted(out: &mut Vec<u8>, v: u32, hint: u32) {
 struct ArchiveWriter {
     ogawa: OgawaWriter,
     meta_map: MetaDataMap,
+    /// Array samples written so far, by digest: a property whose values equal an earlier one's
+    /// (Unreal's `groom_width` and the curves' `width`, `groom_root_uv` and `uv`) points at the
+    /// same data block, as the Alembic library's own writer does.
+    written: std::collections::HashMap<[u64; 2], Vec<u64>>,
 }
 
 /// Serialises a static archive whose top object has `children`.
@@ -325,6 +329,7 @@ pub fn write_archive(
     let mut w = ArchiveWriter {
         ogawa: OgawaWriter::new(),
         meta_map: MetaDataMap::default(),
+        written: std::collections::HashMap::new(),
     };
     let v0 = w.ogawa.data(&[&ARCHIVE_FORMAT_VERSION.to_le_bytes()]);
     let v1 = w.ogawa.data(&[&LIBRARY_VERSION.to_le_bytes()]);
@@ -469,7 +474,7 @@ impl ArchiveWriter {
                 let data = if bytes.is_empty() {
                     EMPTY_DATA
                 } else {
-                    self.ogawa.data(&[&hashes_to_bytes(&[digest]), bytes])
+                    self.array_data(digest, bytes)
                 };
                 // Dimensions are stored only for strings (rank 1 is implied otherwise).
                 let dims = if matches!(pod, Pod::String | Pod::WString) {
@@ -487,6 +492,23 @@ impl ArchiveWriter {
                 Ok((g, spooky_128(&h)))
             }
         }
+    }
+
+    /// The data block `digest ++ bytes`, shared with an earlier array sample of the same
+    /// values when there is one.
+    fn array_data(&mut self, digest: [u64; 2], bytes: &[u8]) -> u64 {
+        let prefix = hashes_to_bytes(&[digest]);
+        if let Some(words) = self.written.get(&digest) {
+            for &w in words {
+                let block = self.ogawa.block(w);
+                if block.len() == prefix.len() + bytes.len() && &block[prefix.len()..] == bytes {
+                    return w;
+                }
+            }
+        }
+        let w = self.ogawa.data(&[&prefix, bytes]);
+        self.written.entry(digest).or_default().push(w);
+        w
     }
 
     fn property_header(&mut self, out: &mut Vec<u8>, p: &Property) {

@@ -54,6 +54,18 @@ impl OgawaWriter {
         pos | DATA_FLAG
     }
 
+    /// The bytes of a data block this writer appended (`word` as [`OgawaWriter::data`]
+    /// returned it; empty for the empty block).
+    pub fn block(&self, word: u64) -> &[u8] {
+        if word == EMPTY_DATA {
+            return &[];
+        }
+        let pos = (word & !DATA_FLAG) as usize;
+        let mut size = [0u8; 8];
+        size.copy_from_slice(&self.buf[pos..pos + 8]);
+        &self.buf[pos + 8..pos + 8 + u64::from_le_bytes(size) as usize]
+    }
+
     /// Appends a group of the given child words; returns its child word.
     pub fn group(&mut self, children: &[u64]) -> u64 {
         if children.is_empty() {
