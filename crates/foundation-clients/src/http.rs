@@ -367,6 +367,15 @@ fn ms(v: u64) -> Option<Duration> {
     Some(Duration::from_millis(v))
 }
 
+/// rustls' `ring` provider: TLS 1.2/1.3 with X25519/P-256/P-384 key exchange and AES-GCM /
+/// ChaCha20-Poly1305. rustls marks it deprecated because it has no post-quantum hybrid key
+/// exchange (its aws-lc-rs provider does); we accept that for API calls that send portraits and
+/// meshes, to keep aws-lc-sys (a large C build) out of the workspace.
+#[allow(deprecated)]
+fn ring_provider() -> rustls::crypto::CryptoProvider {
+    rustls::crypto::ring::default_provider()
+}
+
 impl HttpClient {
     /// A client for `provider`; `key_env` only feeds error hints.
     pub fn new(
@@ -384,6 +393,12 @@ impl HttpClient {
                 .timeout_global(ms(opts.overall_timeout_ms))
                 .max_redirects(redirects)
                 .max_redirects_will_error(false)
+                .tls_config(
+                    ureq::tls::TlsConfig::builder()
+                        .provider(ureq::tls::TlsProvider::Rustls)
+                        .unversioned_rustls_crypto_provider(std::sync::Arc::new(ring_provider()))
+                        .build(),
+                )
                 .user_agent(concat!(
                     "hairgen-foundation-clients/",
                     env!("CARGO_PKG_VERSION")
@@ -818,6 +833,41 @@ pub(crate) fn hex(bytes: &[u8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// HTTPS goes through rustls with the ring provider: the agent opens a TLS handshake (a
+    /// ClientHello record, content type 0x16) instead of panicking for want of a provider, and
+    /// a peer that closes the connection is a transport error. Loopback only.
+    #[test]
+    fn https_starts_a_tls_handshake_with_the_ring_provider() {
+        use std::io::Read;
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let peer = std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().unwrap();
+            let mut first = [0u8; 3];
+            s.read_exact(&mut first).unwrap();
+            first
+        });
+        let opts = HttpOptions::default()
+            .with_retry(RetryOptions::default().with_max_attempts(1))
+            .with_timeouts_ms(2000, 2000, 5000);
+        let client = HttpClient::new("t", &opts, None, None).unwrap();
+        let req = Request::get(
+            format!("https://127.0.0.1:{port}/x"),
+            Auth::None,
+            Expect::Json,
+        );
+        let id = crate::BackendId {
+            backend: "t".into(),
+            model: "m".into(),
+            params: String::new(),
+        };
+        let mut info = crate::CallInfo::new(id);
+        assert!(client.execute(&req, &mut info).is_err());
+        let first = peer.join().unwrap();
+        assert_eq!(first[0], 0x16, "a TLS handshake record: {first:?}");
+        assert_eq!(first[1], 0x03, "TLS major version 3: {first:?}");
+    }
 
     #[test]
     fn backoff_doubles_and_caps() {
