@@ -73,11 +73,14 @@ pub enum GroomFile {
     Data,
     /// CT2Hair `.bin` (points only): research datasets.
     Bin,
+    /// glTF 2.0 binary `.glb`, one `LINES` primitive (points, colours, guides, origins,
+    /// root-to-tip parameter): web viewers and glTF tools. Written only.
+    Glb,
 }
 
 impl GroomFile {
     /// Every file, in the order of the names in [`GroomFile::NAMES`].
-    pub const ALL: [GroomFile; 7] = [
+    pub const ALL: [GroomFile; 8] = [
         GroomFile::Hair,
         GroomFile::Abc,
         GroomFile::Usda,
@@ -85,9 +88,10 @@ impl GroomFile {
         GroomFile::Obj,
         GroomFile::Data,
         GroomFile::Bin,
+        GroomFile::Glb,
     ];
     /// The names `--formats` and `[output] formats` take (the file extensions).
-    pub const NAMES: &str = "hair, abc, usda, ply, obj, data, bin";
+    pub const NAMES: &str = "hair, abc, usda, ply, obj, data, bin, glb";
 
     /// The extension, which is also its name in the configuration.
     pub fn extension(self) -> &'static str {
@@ -99,6 +103,7 @@ impl GroomFile {
             GroomFile::Obj => "obj",
             GroomFile::Data => "data",
             GroomFile::Bin => "bin",
+            GroomFile::Glb => "glb",
         }
     }
 

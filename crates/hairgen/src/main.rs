@@ -54,7 +54,7 @@ struct Common {
     /// nose_tip, chin): refine the alignment.
     #[arg(long)]
     mesh_landmarks: Option<PathBuf>,
-    /// Groom files to write, comma-separated: hair, abc, usda, ply, obj, data, bin (default
+    /// Groom files to write, comma-separated: hair, abc, usda, ply, obj, data, bin, glb (default
     /// hair,abc,usda; `[output] formats`).
     #[arg(long, value_delimiter = ',')]
     formats: Option<Vec<String>>,

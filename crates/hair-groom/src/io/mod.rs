@@ -9,6 +9,7 @@
 //! | `.obj` | Wavefront OBJ `v` + `l` lines | [`obj`] | points |
 //! | `.usda` | USD text layer, `BasisCurves` (linear) | [`usda`] | everything |
 //! | `.abc` | Alembic (Ogawa) curves with Unreal groom attributes (cm, +Y up) | [`crate::alembic`] | points, widths, guides, origins, root UVs |
+//! | `.glb` | glTF 2.0 binary, one `LINES` primitive (write only: for viewers) | [`glb`] | points, colours, guides, origins, root-to-tip parameter |
 //!
 //! Readers take the whole file as bytes (`&[u8]`) so they can be fuzzed and never allocate more than
 //! the file can hold: every count read from a file is checked against the bytes that remain before
@@ -21,6 +22,7 @@
 
 pub(crate) mod bytes;
 pub mod ct2hair;
+pub mod glb;
 pub mod hair;
 pub mod obj;
 pub mod ply;
@@ -52,11 +54,13 @@ pub enum Format {
     Usda,
     /// Alembic `.abc` (provided by [`crate::alembic`]).
     Alembic,
+    /// glTF 2.0 binary `.glb` line set (written only; see [`glb`]).
+    Glb,
 }
 
 impl Format {
     /// Every format, in table order.
-    pub const ALL: [Format; 7] = [
+    pub const ALL: [Format; 8] = [
         Format::Hair,
         Format::UscData,
         Format::Ct2HairBin,
@@ -64,6 +68,7 @@ impl Format {
         Format::Obj,
         Format::Usda,
         Format::Alembic,
+        Format::Glb,
     ];
 
     /// The file extension, without the dot.
@@ -76,6 +81,7 @@ impl Format {
             Format::Obj => "obj",
             Format::Usda => "usda",
             Format::Alembic => "abc",
+            Format::Glb => "glb",
         }
     }
 
@@ -89,6 +95,7 @@ impl Format {
             Format::Obj => "OBJ",
             Format::Usda => "USDA",
             Format::Alembic => "Alembic",
+            Format::Glb => "glTF",
         }
     }
 
@@ -165,7 +172,7 @@ pub enum FormatError {
     Io(#[from] std::io::Error),
     /// The extension names no known format.
     #[error(
-        "{}: unknown strand file extension; use .hair, .data, .bin, .ply, .obj, .usda or .abc",
+        "{}: unknown strand file extension; use .hair, .data, .bin, .ply, .obj, .usda or .abc (or .glb to write)",
         path.display()
     )]
     UnknownExtension {
@@ -307,6 +314,12 @@ pub fn read_groom_bytes(
                 dropped_short_strands: 0,
             })
         }
+        Format::Glb => Err(FormatError::Unsupported {
+            format: Format::Glb.name(),
+            feature: "reading strands from .glb (it is written for viewers; read the groom from \
+                      its .hair, .abc, .usda or .ply)"
+                .into(),
+        }),
     }
 }
 
@@ -330,6 +343,7 @@ pub fn write_groom_to<W: std::io::Write>(
             let mut writer = writer;
             writer.write_all(&bytes).map_err(FormatError::Io)
         }
+        Format::Glb => glb::write(groom, writer),
     }
 }
 
