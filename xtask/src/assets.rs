@@ -13,7 +13,7 @@
 mod body;
 mod bust;
 mod cut;
-mod fetch;
+pub(crate) mod fetch;
 mod hm08;
 mod proxy;
 

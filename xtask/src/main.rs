@@ -9,15 +9,20 @@
 //! - `lrm`: the matrix of LRM-like test inputs with ground truth (see xtask/src/lrm.rs).
 //! - `eval-lrm`: the first stage on every LRM-like case, scored → docs/benchmark_lrm.md.
 //! - `slurm-check`: `hairgen batch --shard-from-env` as a Slurm array job on a one-node cluster.
+//! - `vendor-viewer`: vendor three.js from the npm registry for the groom viewer (pinned, with its
+//!   licence and a manifest).
+//! - `browser-check`: the groom viewer in headless Chromium: silhouette IoU and console errors.
 
 mod ablate;
 mod assets;
+mod browser_check;
 mod dcc_check;
 mod eval;
 mod eval_lrm;
 mod fixtures;
 mod lrm;
 mod slurm_check;
+mod vendor_viewer;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -30,9 +35,11 @@ fn main() {
         Some("eval-lrm") => eval_lrm::run(&args[1..]),
         Some("lrm") => lrm::run(&args[1..]),
         Some("slurm-check") => slurm_check::run(&args[1..]),
+        Some("vendor-viewer") => vendor_viewer::run(&args[1..]),
+        Some("browser-check") => browser_check::run(&args[1..]),
         _ => {
             eprintln!(
-                "usage: cargo xtask <ablate|assets|dcc-check|fixtures|eval|eval-lrm|lrm|slurm-check> [options]"
+                "usage: cargo xtask <ablate|assets|browser-check|dcc-check|fixtures|eval|eval-lrm|lrm|slurm-check|vendor-viewer> [options]"
             );
             std::process::exit(2);
         }

@@ -2,7 +2,8 @@
 //!
 //! This crate only assembles (docs/ARCHITECTURE.md): [`Config`] gathers every stage's options,
 //! [`pipeline`] runs them in order, [`output`] writes the output folder atomically and
-//! [`batch`] runs a manifest of many items, resumable and sharded onto a farm. The stage crates
+//! [`batch`] runs a manifest of many items, resumable and sharded onto a farm; [`viewer`] serves
+//! a groom to the browser (`hairgen view`). The stage crates
 //! are re-exported so a library user needs one dependency.
 #![warn(missing_docs)]
 
@@ -23,6 +24,7 @@ pub mod config;
 pub mod models;
 pub mod output;
 pub mod pipeline;
+pub mod viewer;
 
 pub use bust::BustTemplate;
 pub use config::{Config, Guidance};

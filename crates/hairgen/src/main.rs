@@ -170,7 +170,8 @@ enum Command {
         #[command(flatten)]
         common: Common,
     },
-    /// Converts a groom file; the format follows the extension (.hair .data .bin .ply .obj .usda .abc).
+    /// Converts a groom file; the format follows the extension (.hair .data .bin .ply .obj .usda
+    /// .abc; .glb is written only).
     Export {
         /// Input groom.
         input: PathBuf,
@@ -274,6 +275,30 @@ enum Command {
         cache: Option<PathBuf>,
         #[command(flatten)]
         common: Common,
+    },
+    /// Shows an output folder's groom in the browser: serves a three.js page on 127.0.0.1 that
+    /// orbits the strands over the head (toggles: guides, colour by groom / root-to-tip /
+    /// origin / flat). The viewer's GLB is built from the folder's groom file.
+    View {
+        /// A `reconstruct` / `run` output folder (strands.ply/.abc/.hair/.usda/… inside).
+        dir: PathBuf,
+        /// Port on 127.0.0.1 (0: a free port).
+        #[arg(long, default_value_t = 0)]
+        port: u16,
+        /// Do not open a browser; only print the URL.
+        #[arg(long)]
+        no_open: bool,
+        /// The head mesh under the strands (default: the bundled bust, the frame every output
+        /// is in); pass the `--bust` a reconstruction used.
+        #[arg(long, conflicts_with = "no_head")]
+        head: Option<PathBuf>,
+        /// Show the strands alone.
+        #[arg(long)]
+        no_head: bool,
+        /// Write the page, three.js and groom.glb into this folder instead of serving (any static
+        /// server can host it; `hairgen view DIR` reuses DIR/viewer/groom.glb).
+        #[arg(long)]
+        export: Option<PathBuf>,
     },
     /// Tabulates a batch root: status, seconds per stage, strands, warnings, errors, totals and
     /// throughput; writes ROOT/batch-report.json and .md and prints the table.
@@ -1029,6 +1054,21 @@ fn run(cli: Cli) -> Result<(), String> {
             cache,
             &common,
         ),
+        Command::View {
+            dir,
+            port,
+            no_open,
+            head,
+            no_head,
+            export,
+        } => view_cmd(
+            &dir,
+            port,
+            no_open,
+            head.as_deref(),
+            no_head,
+            export.as_deref(),
+        ),
         Command::BatchReport { root } => {
             let report = hairgen::batch::batch_report(&root)?;
             report.write(&root)?;
@@ -1116,6 +1156,86 @@ fn batch_cmd(
         ));
     }
     Ok(())
+}
+
+fn view_cmd(
+    dir: &Path,
+    port: u16,
+    no_open: bool,
+    head: Option<&Path>,
+    no_head: bool,
+    export: Option<&Path>,
+) -> Result<(), String> {
+    use hairgen::viewer;
+    // Checked first: a wrong folder should not wait for the head to load.
+    if export.is_none() || !dir.join(viewer::CACHED_GLB).is_file() {
+        viewer::find_groom_file(dir).map_err(|e| e.to_string())?;
+    }
+    let head_mesh = match (head, no_head) {
+        (_, true) => None,
+        (Some(p), false) => {
+            Some(hair_mesh_read(p).map_err(|e| format!("--head {}: {e}", p.display()))?)
+        }
+        (None, false) => Some(viewer::bundled_head().map_err(|e| e.to_string())?),
+    };
+    let t = Instant::now();
+    let (site, info) =
+        viewer::Site::from_dir(dir, head_mesh.as_ref()).map_err(|e| e.to_string())?;
+    let counts = info
+        .counts
+        .map(|(s, p)| format!(", {s} strands, {p} points"))
+        .unwrap_or_default();
+    println!(
+        "hairgen view: {}{counts} -> groom.glb {:.1} MB in {:.2} s",
+        info.source.display(),
+        info.glb_bytes as f64 / 1e6,
+        t.elapsed().as_secs_f64()
+    );
+    if let Some(out) = export {
+        site.export(out).map_err(|e| e.to_string())?;
+        println!(
+            "hairgen view: wrote {} (serve it with any static HTTP server; file:// pages cannot load groom.glb)",
+            out.display()
+        );
+        return Ok(());
+    }
+    let server = viewer::bind(port).map_err(|e| e.to_string())?;
+    let url = server.url();
+    println!(
+        "hairgen view: serving {} at {url} (Ctrl-C to stop)",
+        dir.display()
+    );
+    if !no_open {
+        open_browser(&url);
+    }
+    server.serve(&site);
+    Ok(())
+}
+
+fn hair_mesh_read(p: &Path) -> Result<hairgen::mesh::TriMesh, String> {
+    hairgen::mesh::io::read_mesh(p, hairgen::mesh::Validation::Clean)
+        .map(|(m, _)| m)
+        .map_err(|e| e.to_string())
+}
+
+/// Asks the desktop to open `url`; prints a hint when that is not possible.
+fn open_browser(url: &str) {
+    let opener = if cfg!(target_os = "macos") {
+        "open"
+    } else if cfg!(target_os = "windows") {
+        "explorer"
+    } else {
+        "xdg-open"
+    };
+    let started = std::process::Command::new(opener)
+        .arg(url)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    if started.is_err() {
+        println!("hairgen view: could not start {opener}; open {url} in a browser");
+    }
 }
 
 fn main() -> ExitCode {
