@@ -16,11 +16,13 @@
 //!    --enable-unsafe-swiftshader`).
 //! 5. Every page load is also dumped (`--dump-dom`) to read `document.title`: `ready` after the
 //!    first frame, `error: …` when the page failed; Chromium's log (`--enable-logging=stderr`)
-//!    must hold no console error (`Uncaught`, `ERROR:CONSOLE`, `console.error`).
-//! 6. Writes a picture of the viewer (800×600, the default orbit with the head) to
-//!    `target/browser-check/viewer.png`, copied to `docs/viewer.png` unless `--no-picture-copy`,
-//!    and times a 120-frame turntable (`?fps=1`; SwiftShader renders on the CPU, so this is a
-//!    floor, not what a GPU gives).
+//!    must hold no console message at all (the page logs only its errors) and no `Uncaught`.
+//! 6. Writes a picture of the viewer (800×600, an orbit with the head) to
+//!    `target/browser-check/viewer.png`, copied to `docs/viewer.png` unless `--no-picture-copy`.
+//!
+//! Frame rates are not measured: Chromium's virtual time (which makes the screenshots wait for
+//! the GLB) freezes `performance.now()`, and SwiftShader draws on the CPU. Open `?fps=1` in a
+//! desktop browser for that.
 //!
 //! Prints both IoUs and the time taken. With Chromium installed and the fixture built, a run
 //! takes about 40 s on 2 cores (the first run adds the install and ~60 s of reconstruction in
@@ -30,12 +32,15 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use hairgen::render::{StrandOptions, StrandShading, StrandWidth, Strands, rasterize_strands};
+use hairgen::render::strands::{StrandShading, StrandWidth};
+use hairgen::render::{StrandOptions, Strands, rasterize_strands};
 
 /// The IoU a view must reach.
 const MIN_IOU: f64 = 0.9;
 /// Views compared.
 const VIEWS: [&str; 2] = ["front", "left"];
+/// The camera of the picture (orbit angles in degrees).
+const PICTURE_VIEW: &str = "az=110&el=10";
 /// Strands of the fixture reconstruction.
 const FIXTURE_STRANDS: usize = 4000;
 
@@ -197,7 +202,7 @@ fn check_pages(
     let t = Instant::now();
     load_page(
         chromium,
-        &format!("{base}?az=35&el=8"),
+        &format!("{base}?{PICTURE_VIEW}"),
         (800, 600),
         &picture,
     )?;
@@ -206,8 +211,6 @@ fn check_pages(
         picture.display(),
         t.elapsed().as_secs_f64()
     );
-    let title = dump_title(chromium, &format!("{base}?fps=1"), (800, 600))?;
-    println!("browser-check: turntable (SwiftShader, CPU): {title}");
     if !failures.is_empty() {
         return Err(format!("silhouette check failed: {}", failures.join("; ")));
     }
@@ -237,14 +240,12 @@ fn chromium_command(chromium: &Path, size: (u32, u32)) -> Command {
     cmd
 }
 
-/// Console errors in Chromium's log.
+/// Console messages in Chromium's log (`…:CONSOLE…` lines, uncaught exceptions). The page logs
+/// nothing when it works, so every message counts: Chromium tags them all `INFO`, whatever
+/// their console level.
 fn console_errors(log: &str) -> Vec<String> {
     log.lines()
-        .filter(|l| {
-            l.contains("Uncaught")
-                || l.contains("ERROR:CONSOLE")
-                || (l.contains(":CONSOLE") && l.contains("viewer: "))
-        })
+        .filter(|l| l.contains(":CONSOLE") || l.contains("Uncaught"))
         .map(str::to_owned)
         .collect()
 }

@@ -329,25 +329,27 @@ async function main() {
 
   render();
   requestAnimationFrame(() => {
-    if (params.get('fps') !== '1') { document.title = 'ready'; return; }
-    const frames = 120;
-    const gl = renderer.getContext();
-    const pixel = new Uint8Array(4);
-    const t0 = performance.now();
-    let k = 0;
-    const step = () => {
-      scene.rotation.y = (2 * Math.PI * k) / frames;
-      render();
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
-      if (++k < frames) { requestAnimationFrame(step); return; }
+    if (params.get('fps') === '1') {
+      // A turntable of 120 frames drawn back to back; reading a pixel after each waits for the
+      // GPU, so the time is what drawing takes, not the display's refresh.
+      const frames = 120;
+      const gl = renderer.getContext();
+      const pixel = new Uint8Array(4);
+      const t0 = performance.now();
+      for (let k = 0; k < frames; k++) {
+        scene.rotation.y = (2 * Math.PI * k) / frames;
+        render();
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+      }
       const fps = frames / ((performance.now() - t0) / 1000);
       scene.rotation.y = 0;
       render();
       fpsText = ` · ${fps.toFixed(1)} fps`;
       updateHud();
       document.title = `ready fps=${fps.toFixed(1)}`;
-    };
-    requestAnimationFrame(step);
+      return;
+    }
+    document.title = 'ready';
   });
 }
 
