@@ -166,3 +166,19 @@ fn bad_folders_and_ports_are_clear_errors() {
         "{err}"
     );
 }
+
+#[test]
+fn the_viewer_glb_does_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    output_folder(dir.path());
+    let groom = hairgen::groom::read_groom(dir.path().join("strands.hair")).unwrap();
+    let head = viewer::bundled_head().unwrap();
+    let with = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| viewer::viewer_glb(&groom, Some(&head)).unwrap())
+    };
+    assert_eq!(with(1), with(3));
+}

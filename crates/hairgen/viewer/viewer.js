@@ -174,6 +174,52 @@ function guideIndex(s) {
   return out;
 }
 
+/// Kajiya–Kay shading of the strands' colours (diffuse by the sine between tangent and light,
+/// a soft specular band), light from the camera's upper right. Adds the per-point tangents
+/// (sum of the adjacent segments) to `geometry`.
+function hairMaterial(geometry, s) {
+  const tangent = new Float32Array(3 * s.points);
+  const p = s.position, idx = s.index;
+  for (let k = 0; k < idx.length; k += 2) {
+    const a = 3 * idx[k], b = 3 * idx[k + 1];
+    for (let c = 0; c < 3; c++) {
+      const d = p[b + c] - p[a + c];
+      tangent[a + c] += d; tangent[b + c] += d;
+    }
+  }
+  geometry.setAttribute('hairTangent', new THREE.BufferAttribute(tangent, 3));
+  return new THREE.ShaderMaterial({
+    uniforms: { lightDir: { value: new THREE.Vector3(0.35, 0.6, 0.7).normalize() } },
+    vertexShader: `
+      attribute vec3 color;
+      attribute vec3 hairTangent;
+      varying vec3 vColor;
+      varying vec3 vTangent;
+      varying vec3 vView;
+      void main() {
+        vColor = color;
+        vec4 mv = modelViewMatrix * vec4(position, 1.0);
+        vTangent = normalMatrix * hairTangent;
+        vView = -mv.xyz;
+        gl_Position = projectionMatrix * mv;
+      }`,
+    fragmentShader: `
+      uniform vec3 lightDir;
+      varying vec3 vColor;
+      varying vec3 vTangent;
+      varying vec3 vView;
+      void main() {
+        vec3 t = normalize(vTangent);
+        vec3 v = normalize(vView);
+        float tl = dot(t, lightDir), tv = dot(t, v);
+        float sinTL = sqrt(max(0.0, 1.0 - tl * tl)), sinTV = sqrt(max(0.0, 1.0 - tv * tv));
+        float spec = pow(max(0.0, sinTL * sinTV - tl * tv), 40.0);
+        gl_FragColor = vec4(vColor * (0.3 + 0.8 * sinTL) + vec3(0.12 * spec), 1.0);
+        #include <colorspace_fragment>
+      }`,
+  });
+}
+
 /// A camera of cameras.json (OpenCV: x right, y down, z forward) as a three.js camera.
 function opencvCamera(v, near, far) {
   const cam = new THREE.PerspectiveCamera();
@@ -212,9 +258,7 @@ async function main() {
   geometry.setIndex(allIndex);
   geometry.boundingBox = new THREE.Box3(new THREE.Vector3(...s.min), new THREE.Vector3(...s.max));
   geometry.boundingSphere = geometry.boundingBox.getBoundingSphere(new THREE.Sphere());
-  const material = mask
-    ? new THREE.LineBasicMaterial({ color: 0xffffff })
-    : new THREE.LineBasicMaterial({ vertexColors: true });
+  const material = mask ? new THREE.LineBasicMaterial({ color: 0xffffff }) : hairMaterial(geometry, s);
   const lines = new THREE.LineSegments(geometry, material);
   scene.add(lines);
 
