@@ -52,6 +52,46 @@ pub fn write_png_rgb8(path: &Path, image: &RgbImage) -> Result<(), RenderError> 
     write_png(path, &DynamicImage::ImageRgb8(image.clone()))
 }
 
+/// Encodes 8-bit RGB frames of one size as an animated PNG (APNG) that loops forever, each
+/// frame shown for `delay_ms` milliseconds. Viewers without APNG support show the first frame.
+/// Errors: no frames, or frames of different sizes.
+pub fn encode_apng(frames: &[RgbImage], delay_ms: u16) -> Result<Vec<u8>, RenderError> {
+    let first = frames.first().ok_or(RenderError::InvalidOption {
+        option: "frames",
+        reason: "an animation needs at least one frame".into(),
+    })?;
+    let (w, h) = first.dimensions();
+    if let Some(k) = frames.iter().position(|f| f.dimensions() != (w, h)) {
+        return Err(RenderError::InvalidOption {
+            option: "frames",
+            reason: format!(
+                "frame {k} is {}×{}, frame 0 is {w}×{h}",
+                frames[k].width(),
+                frames[k].height()
+            ),
+        });
+    }
+    let err = |e: png::EncodingError| RenderError::InvalidOption {
+        option: "frames",
+        reason: format!("APNG encoding: {e}"),
+    };
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        enc.set_animated(frames.len() as u32, 0).map_err(err)?;
+        enc.set_frame_delay(delay_ms.max(1), 1000).map_err(err)?;
+        let mut writer = enc.write_header().map_err(err)?;
+        for f in frames {
+            writer.write_image_data(f.as_raw()).map_err(err)?;
+        }
+        writer.finish().map_err(err)?;
+    }
+    Ok(out)
+}
+
 /// Writes a 16-bit single-channel PNG from a row-major buffer of shape `[width · height]`.
 pub fn write_png_gray16(
     path: &Path,
@@ -403,6 +443,26 @@ mod tests {
             assert_eq!(Vec3::new(r[i], g[i], b[i]), v[i]);
         }
         assert!(write_exr_depth(&p, 5, 3, &depth).is_err());
+    }
+
+    #[test]
+    fn apng_round_trips_frame_count_and_size() {
+        let frames: Vec<RgbImage> = (0..5)
+            .map(|k| RgbImage::from_pixel(20, 12, Rgb([k as u8 * 50, 10, 200])))
+            .collect();
+        let bytes = encode_apng(&frames, 80).unwrap();
+        let mut reader = png::Decoder::new(Cursor::new(&bytes)).read_info().unwrap();
+        let ac = reader.info().animation_control.unwrap();
+        assert_eq!(ac.num_frames, 5);
+        assert_eq!((reader.info().width, reader.info().height), (20, 12));
+        let mut buf = vec![0u8; reader.output_buffer_size().unwrap()];
+        for k in 0..5u8 {
+            reader.next_frame(&mut buf).unwrap();
+            assert_eq!(&buf[..3], &[k * 50, 10, 200]);
+        }
+        assert!(encode_apng(&[], 80).is_err());
+        let mixed = [RgbImage::new(4, 4), RgbImage::new(4, 5)];
+        assert!(encode_apng(&mixed, 80).is_err());
     }
 
     #[test]

@@ -12,9 +12,12 @@
 //! - [`raster`]: the triangle rasterizer → [`GBuffer`] (depth, face id, barycentrics, normals).
 //! - [`shade`]: the untextured grey render for the LMM (headlight + soft key + screen-space
 //!   AO) and the textured / vertex-colour render.
-//! - [`strands`]: the anti-aliased strand (polyline) rasterizer with Kajiya–Kay shading,
+//! - [`strands`]: the anti-aliased strand (polyline) rasterizer with Kajiya–Kay shading, the
+//!   previews' hair model (highlights, depth darkening, per-point colours),
 //!   orientation colouring, silhouettes and 2D orientation maps.
-//! - [`io`]: PNG 8/16-bit and EXR writers/readers, contact sheets.
+//! - [`preview`]: groom previews: the head in skin grey under strands lit with the hair model,
+//!   turntable cameras.
+//! - [`io`]: PNG 8/16-bit, animated PNG and EXR writers/readers, contact sheets.
 //! - [`procedural`]: deterministic test geometry (a grooved head, strands on it) for tests and
 //!   benchmarks.
 //!
@@ -26,6 +29,7 @@ pub mod answer;
 pub mod camera;
 pub mod error;
 pub mod io;
+pub mod preview;
 pub mod procedural;
 pub mod raster;
 pub mod shade;
@@ -41,9 +45,13 @@ pub use camera::{
     Camera, View, parse_cameras_json, read_cameras_json, to_cameras_json, write_cameras_json,
 };
 pub use error::RenderError;
+pub use preview::{GroomPreview, PreviewOptions, render_preview, turntable_views};
 pub use raster::{GBuffer, NO_FACE, RasterOptions, rasterize};
 pub use shade::{ShadeOptions, TextureOptions, render_grey, shade_grey, shade_textured};
-pub use strands::{StrandImage, StrandOptions, Strands, rasterize_strands};
+pub use strands::{
+    HairLighting, StrandImage, StrandOptions, StrandShading, StrandWidth, Strands,
+    rasterize_strands,
+};
 pub use views::{
     STANDARD_VIEW_NAMES, ViewOptions, frame_points, frame_view, standard_views,
     standard_views_for_points,

@@ -28,6 +28,19 @@
 //! `colour = base · (0.15 + 0.75 · diffuse) + k_s · specular` (diffuse mixes the key light, 0.6, and
 //! the headlight `L = V`, 0.4), with a per-strand
 //! brightness variation (±20 %, hash of the strand index) so neighbouring strands stay distinguishable.
+//!
+//! # Hair model
+//! [`StrandShading::Hair`], the previews' shading ([`HairLighting`]), with the base colour
+//! from the strands' own per-point colours when they have them ([`Strands::with_colors`]):
+//! `base · (ambient + key · sin(T, L) + fill · sin(T, V))` (Kajiya–Kay diffuse under a key
+//! light above the camera and a fill at the camera) plus two highlights on Kajiya–Kay cones,
+//! `cos(θ_L + θ_V − 2α)^p` with `θ = asin(T·L)`, `asin(T·V)` the longitudinal angles: a white
+//! primary shifted by `α = −shift` toward the root and a wider secondary tinted by the base
+//! colour shifted by `1.5·shift` toward the tip (the R and TRT lobes of Marschner et al.,
+//! without their azimuthal terms). After the resolve, each pixel is darkened by
+//! `exp(−Δ / depth_darkening_m)`, `Δ` its depth behind the front-most hair within
+//! `front_window_m` around it: strands seen through gaps of the outer layer, and hair curving
+//! away toward the silhouette, get darker, a cheap stand-in for self-shadowing.
 
 use glam::{Vec2, Vec3, Vec4};
 use image::RgbImage;
@@ -50,6 +63,7 @@ pub const NO_SEGMENT: u32 = u32::MAX;
 pub struct Strands<'a> {
     points: &'a [Vec3],
     offsets: &'a [usize],
+    colors: Option<&'a [Vec3]>,
 }
 
 impl<'a> Strands<'a> {
@@ -86,12 +100,45 @@ impl<'a> Strands<'a> {
         if let Some(i) = points.par_iter().position_any(|p| !p.is_finite()) {
             return bad(format!("point {i} is not finite: {:?}", points[i]));
         }
-        Ok(Strands { points, offsets })
+        Ok(Strands {
+            points,
+            offsets,
+            colors: None,
+        })
+    }
+
+    /// The same strands with a colour per point (linear RGB, e.g. a groom's root-to-tip
+    /// colours): the colour-based shadings ([`StrandShading::Hair`], [`StrandShading::KajiyaKay`],
+    /// [`StrandShading::Flat`]) use them instead of [`StrandOptions::color`]. Errors: not one
+    /// colour per point, or a colour that is not finite.
+    pub fn with_colors(self, colors: &'a [Vec3]) -> Result<Strands<'a>, RenderError> {
+        if colors.len() != self.points.len() {
+            return Err(RenderError::InvalidStrands {
+                reason: format!(
+                    "{} colours for {} points (one per point)",
+                    colors.len(),
+                    self.points.len()
+                ),
+            });
+        }
+        if let Some(i) = colors.iter().position(|c| !c.is_finite()) {
+            return Err(RenderError::InvalidStrands {
+                reason: format!("colour {i} is not finite: {:?}", colors[i]),
+            });
+        }
+        Ok(Strands {
+            colors: Some(colors),
+            ..self
+        })
     }
 
     /// The points.
     pub fn points(&self) -> &'a [Vec3] {
         self.points
+    }
+    /// The per-point colours, linear RGB, when given ([`Strands::with_colors`]).
+    pub fn colors(&self) -> Option<&'a [Vec3]> {
+        self.colors
     }
     /// The CSR offsets, shape `[strand_count + 1]`.
     pub fn offsets(&self) -> &'a [usize] {
@@ -130,6 +177,10 @@ pub enum StrandShading {
     /// Kajiya–Kay hair shading of [`StrandOptions::color`] (see the module docs).
     #[default]
     KajiyaKay,
+    /// The preview's hair model ([`HairLighting`] in [`StrandOptions::lighting`]): Kajiya–Kay
+    /// diffuse, a primary and a tinted secondary highlight on shifted cones, and depth
+    /// darkening below the front-most hair (see the module docs).
+    Hair,
     /// Debug, unoriented: RGB = `|t|` of the world tangent (x → red, y → green, z → blue).
     TangentAbs,
     /// Debug, oriented (root → tip): RGB = `0.5 + 0.5·t` of the world tangent.
@@ -167,6 +218,8 @@ pub struct StrandOptions {
     pub specular: f32,
     /// Near-plane distance, metres.
     pub near: f32,
+    /// Lighting of [`StrandShading::Hair`].
+    pub lighting: HairLighting,
 }
 
 impl Default for StrandOptions {
@@ -179,6 +232,7 @@ impl Default for StrandOptions {
             specular_exponent: DEFAULT_SPECULAR_EXPONENT,
             specular: 0.2,
             near: crate::raster::DEFAULT_NEAR,
+            lighting: HairLighting::default(),
         }
     }
 }
@@ -203,6 +257,156 @@ impl StrandOptions {
     pub fn with_depth_bias(mut self, bias: f32) -> Self {
         self.depth_bias = bias;
         self
+    }
+    /// Sets [`StrandOptions::lighting`].
+    pub fn with_lighting(mut self, lighting: HairLighting) -> Self {
+        self.lighting = lighting;
+        self
+    }
+}
+
+/// Default key-light direction of [`HairLighting`] in camera space (x right, y down, z
+/// forward), pointing from the hair toward the light: above the camera and to its left, in
+/// front of the subject.
+pub const DEFAULT_HAIR_KEY_DIRECTION: [f32; 3] = [-0.35, -0.75, -0.55];
+/// Default cuticle tilt of [`HairLighting`]: the primary highlight's cone is shifted by
+/// `−shift` toward the root, the secondary's by `+1.5·shift` toward the tip (hair cuticle scales
+/// tilt 2–4°; a preview exaggerates them so the two highlights separate).
+///
+/// # Units
+/// Degrees.
+pub const DEFAULT_HIGHLIGHT_SHIFT_DEG: f32 = 4.0;
+/// Default depth-darkening length of [`HairLighting`]: hair `Δ` behind the front-most hair
+/// around it is darkened by `exp(−Δ / length)`.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_DEPTH_DARKENING_M: f32 = 0.02;
+/// Default lateral radius of the window the front-most hair is looked for in.
+///
+/// # Units
+/// Metres.
+pub const DEFAULT_FRONT_WINDOW_M: f32 = 0.008;
+
+/// The hair model of [`StrandShading::Hair`] (see the module docs, "Hair model"). Directions in
+/// camera space; weights are linear-light factors.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+#[serde(default)]
+pub struct HairLighting {
+    /// Key-light direction, toward the light (normalised on use; see
+    /// [`DEFAULT_HAIR_KEY_DIRECTION`]).
+    pub key_direction: [f32; 3],
+    /// Diffuse weight of the key light.
+    pub key: f32,
+    /// Diffuse weight of a fill light at the camera (`L = V`).
+    pub fill: f32,
+    /// Ambient weight.
+    pub ambient: f32,
+    /// Weight of the primary (white) highlight.
+    pub primary: f32,
+    /// Exponent of the primary highlight.
+    pub primary_exponent: f32,
+    /// Weight of the secondary highlight (tinted by the hair colour).
+    pub secondary: f32,
+    /// Exponent of the secondary highlight (smaller: wider).
+    pub secondary_exponent: f32,
+    /// Cuticle tilt in degrees (see [`DEFAULT_HIGHLIGHT_SHIFT_DEG`]).
+    pub shift_deg: f32,
+    /// Depth-darkening length in metres (see [`DEFAULT_DEPTH_DARKENING_M`]); 0 turns it off.
+    pub depth_darkening_m: f32,
+    /// Lateral radius of the front-most-hair window in metres (see
+    /// [`DEFAULT_FRONT_WINDOW_M`]).
+    pub front_window_m: f32,
+    /// Per-strand brightness variation: each strand's colour is scaled by a factor in
+    /// `[1 − v, 1 + v]` (a hash of its index), so neighbouring strands stay distinguishable.
+    pub variation: f32,
+}
+
+impl Default for HairLighting {
+    fn default() -> Self {
+        HairLighting {
+            key_direction: DEFAULT_HAIR_KEY_DIRECTION,
+            key: 0.75,
+            fill: 0.35,
+            ambient: 0.12,
+            primary: 0.16,
+            primary_exponent: 60.0,
+            secondary: 0.4,
+            secondary_exponent: 20.0,
+            shift_deg: DEFAULT_HIGHLIGHT_SHIFT_DEG,
+            depth_darkening_m: DEFAULT_DEPTH_DARKENING_M,
+            front_window_m: DEFAULT_FRONT_WINDOW_M,
+            variation: 0.12,
+        }
+    }
+}
+
+/// Kajiya–Kay diffuse term of a strand with unit tangent `t` under unit light `l`:
+/// `sin(t, l) = √(1 − (t·l)²)` (1 when the light is perpendicular to the strand, 0 along it).
+pub fn kajiya_kay_diffuse(t: Vec3, l: Vec3) -> f32 {
+    let tl = t.dot(l).clamp(-1.0, 1.0);
+    (1.0 - tl * tl).max(0.0).sqrt()
+}
+
+/// Kajiya–Kay specular term on a shifted cone: with the longitudinal angles
+/// `θ_l = asin(t·l)`, `θ_v = asin(t·v)` (from the plane normal to the unit tangent `t`; `l`,
+/// `v` unit vectors toward the light and the eye), `max(0, cos(θ_l + θ_v − 2·shift))^exponent`.
+/// With `shift = 0` it is Kajiya–Kay's highlight: 1 on the mirror cone `t·l = −t·v`, i.e.
+/// where the half vector `h = (l + v)/‖l + v‖` is normal to the strand. A positive `shift`
+/// (radians) moves the cone toward the tip (`+t`).
+pub fn kajiya_kay_specular(t: Vec3, l: Vec3, v: Vec3, exponent: f32, shift: f32) -> f32 {
+    let (a, b) = (t.dot(l).clamp(-1.0, 1.0), t.dot(v).clamp(-1.0, 1.0));
+    let (ca, cb) = ((1.0 - a * a).max(0.0).sqrt(), (1.0 - b * b).max(0.0).sqrt());
+    // cos and sin of θ_l + θ_v, then rotated by −2·shift.
+    let (c, s) = (ca * cb - a * b, a * cb + b * ca);
+    let (s2, c2) = (2.0 * shift).sin_cos();
+    let cos = c * c2 + s * s2;
+    cos.max(0.0).powf(exponent)
+}
+
+/// The depth-darkening factor of hair `delta` metres behind the front-most hair around it:
+/// `exp(−max(0, delta) / length)` (1 at the front, falling monotonically with depth); 1 when
+/// `length` is not positive.
+pub fn depth_darkening(delta: f32, length: f32) -> f32 {
+    if length > 0.0 && delta > 0.0 {
+        (-delta / length).exp()
+    } else {
+        1.0
+    }
+}
+
+impl HairLighting {
+    /// Sets [`HairLighting::key_direction`].
+    pub fn with_key_direction(mut self, direction: [f32; 3]) -> Self {
+        self.key_direction = direction;
+        self
+    }
+    /// Sets [`HairLighting::depth_darkening_m`].
+    pub fn with_depth_darkening_m(mut self, length: f32) -> Self {
+        self.depth_darkening_m = length;
+        self
+    }
+
+    /// The unit key-light direction (camera space).
+    pub fn key_light(&self) -> Vec3 {
+        Vec3::from(self.key_direction).normalize_or(Vec3::NEG_Z)
+    }
+
+    /// Linear colour of a strand of colour `base` with unit camera-space tangent `t` seen along
+    /// the unit vector `v` toward the eye (before depth darkening):
+    /// `base · (ambient + key·sin(t, L) + fill·sin(t, V)) + primary·S(p₁, −α)
+    /// + secondary·base·S(p₂, 1.5α)`, `S` = [`kajiya_kay_specular`], `α` = the shift.
+    pub fn shade(&self, t: Vec3, v: Vec3, base: Vec3) -> Vec3 {
+        let l = self.key_light();
+        let alpha = self.shift_deg.to_radians();
+        let diffuse = self.ambient
+            + self.key * kajiya_kay_diffuse(t, l)
+            + self.fill * kajiya_kay_diffuse(t, v);
+        let primary = self.primary * kajiya_kay_specular(t, l, v, self.primary_exponent, -alpha);
+        let secondary =
+            self.secondary * kajiya_kay_specular(t, l, v, self.secondary_exponent, 1.5 * alpha);
+        base * diffuse + Vec3::splat(primary) + base * secondary
     }
 }
 
@@ -782,10 +986,35 @@ pub fn rasterize_strands(
                 segment[x] = seg as u32;
                 depth[x] = z;
                 alpha[x] = tile.cover[k].min(1.0);
+                let base = match strands.colors {
+                    Some(c) => {
+                        // Blend the endpoint colours at the pixel's position along the
+                        // projected segment.
+                        let (a, b) = (screen[seg].truncate(), screen[seg + 1].truncate());
+                        let q = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                        let d = b - a;
+                        let dd = d.length_squared();
+                        let t = if dd > 1e-12 {
+                            ((q - a).dot(d) / dd).clamp(0.0, 1.0)
+                        } else {
+                            0.0
+                        };
+                        c[seg].lerp(c[seg + 1], t)
+                    }
+                    None => base,
+                };
                 color[x] = match opts.shading {
                     StrandShading::TangentAbs => t_world.abs().to_array(),
                     StrandShading::Oriented => (t_world * 0.5 + Vec3::splat(0.5)).to_array(),
-                    StrandShading::Flat => opts.color,
+                    StrandShading::Flat => base.to_array(),
+                    StrandShading::Hair => {
+                        let lit = &opts.lighting;
+                        let v = -p.normalize_or_zero();
+                        let s = strands.strand_of_point(seg);
+                        let vary = 1.0 + lit.variation * (2.0 * unit_hash(0x5eed, s as u64) - 1.0);
+                        let c = lit.shade(t_cam.normalize_or_zero(), v, base * vary);
+                        c.min(Vec3::ONE).to_array()
+                    }
                     StrandShading::KajiyaKay => {
                         let v = -p.normalize_or_zero();
                         let tl = t_cam.dot(light);
@@ -804,7 +1033,69 @@ pub fn rasterize_strands(
                 };
             }
         });
+    if opts.shading == StrandShading::Hair && opts.lighting.depth_darkening_m > 0.0 {
+        darken_by_depth(&mut out, fx, &opts.lighting);
+    }
     Ok(out)
+}
+
+/// Depth darkening of [`StrandShading::Hair`]: the front-most hair depth around each pixel (a
+/// square min filter of half-width `fx · front_window_m / z̃` pixels, `z̃` the median hair
+/// depth, clamped to 1..=48) and each pixel's colour scaled by [`depth_darkening`] of its depth
+/// behind it. Strands seen through gaps of the outer layer and hair curving away toward the
+/// silhouette get darker: a cheap self-shadowing look.
+fn darken_by_depth(img: &mut StrandImage, fx: f32, lit: &HairLighting) {
+    let (w, h) = (img.width as usize, img.height as usize);
+    let mut finite: Vec<f32> = img
+        .depth
+        .iter()
+        .copied()
+        .filter(|z| z.is_finite())
+        .collect();
+    if finite.is_empty() {
+        return;
+    }
+    let mid = finite.len() / 2;
+    let (_, median, _) = finite.select_nth_unstable_by(mid, f32::total_cmp);
+    let radius = (fx * lit.front_window_m / *median).clamp(1.0, 48.0) as usize;
+    let front = min_filter(&img.depth, w, h, radius);
+    img.color
+        .par_chunks_mut(w)
+        .zip(img.depth.par_chunks(w))
+        .zip(front.par_chunks(w))
+        .for_each(|((color, depth), front)| {
+            for x in 0..w {
+                if depth[x].is_finite() {
+                    let k = depth_darkening(depth[x] - front[x], lit.depth_darkening_m);
+                    color[x] = color[x].map(|c| c * k);
+                }
+            }
+        });
+}
+
+/// The minimum over the `(2r + 1)²` square around every pixel (clipped to the image), as two
+/// 1D passes.
+fn min_filter(values: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
+    let mut rows = vec![f32::INFINITY; w * h];
+    rows.par_chunks_mut(w)
+        .zip(values.par_chunks(w))
+        .for_each(|(out, row)| {
+            for (x, o) in out.iter_mut().enumerate() {
+                let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
+                *o = row[lo..=hi].iter().copied().fold(f32::INFINITY, f32::min);
+            }
+        });
+    let mut out = vec![f32::INFINITY; w * h];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, o)| {
+        let (lo, hi) = (y.saturating_sub(r), (y + r).min(h - 1));
+        for yy in lo..=hi {
+            let src = &rows[yy * w..(yy + 1) * w];
+            for (d, s) in o.iter_mut().zip(src) {
+                *d = d.min(*s);
+            }
+        }
+    });
+    out
 }
 
 #[cfg(test)]
@@ -987,6 +1278,131 @@ mod tests {
             );
         }
         eprintln!("(covered, max |Δalpha|, id mismatches, max rel Δdepth): {observed:?}");
+    }
+
+    #[test]
+    fn kajiya_kay_diffuse_is_full_across_the_light_and_zero_along_it() {
+        let l = Vec3::new(0.3, -0.8, -0.52).normalize();
+        let across = l.any_orthonormal_vector();
+        assert!((kajiya_kay_diffuse(across, l) - 1.0).abs() < 1e-6);
+        assert!(kajiya_kay_diffuse(l, l).abs() < 1e-3);
+        assert!(kajiya_kay_diffuse(-l, l).abs() < 1e-3);
+        // sin of the angle in between: 45° → √½.
+        let t = (across + l).normalize();
+        assert!((kajiya_kay_diffuse(t, l) - 0.5f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_highlight_peaks_where_the_half_vector_is_normal_to_the_strand() {
+        // Light from above the camera, eye on the axis; strands in the y–z plane at angle a.
+        let l = Vec3::new(0.0, -0.6, -0.8).normalize();
+        let v = Vec3::new(0.0, 0.0, -1.0);
+        let h = (l + v).normalize();
+        let strand = |a: f32| Vec3::new(0.0, a.cos(), a.sin());
+        let angles: Vec<f32> = (0..3600)
+            .map(|k| k as f32 * std::f32::consts::PI / 3600.0)
+            .collect();
+        let best =
+            *angles
+                .iter()
+                .max_by(|a, b| {
+                    kajiya_kay_specular(strand(**a), l, v, 60.0, 0.0)
+                        .total_cmp(&kajiya_kay_specular(strand(**b), l, v, 60.0, 0.0))
+                })
+                .unwrap();
+        assert!(
+            strand(best).dot(h).abs() < 2e-3,
+            "t·h = {}",
+            strand(best).dot(h)
+        );
+        assert!((kajiya_kay_specular(strand(best), l, v, 60.0, 0.0) - 1.0).abs() < 1e-4);
+        // Off the condition it falls off, faster with a larger exponent.
+        let off = strand(best + 0.2);
+        let (wide, narrow) = (
+            kajiya_kay_specular(off, l, v, 10.0, 0.0),
+            kajiya_kay_specular(off, l, v, 80.0, 0.0),
+        );
+        assert!(narrow < wide && wide < 1.0, "{narrow} {wide}");
+        // A shift moves the peak: the shifted cone peaks at another tangent.
+        let shifted =
+            *angles
+                .iter()
+                .max_by(|a, b| {
+                    kajiya_kay_specular(strand(**a), l, v, 60.0, 0.1)
+                        .total_cmp(&kajiya_kay_specular(strand(**b), l, v, 60.0, 0.1))
+                })
+                .unwrap();
+        assert!((shifted - best).abs() > 0.05, "{shifted} vs {best}");
+    }
+
+    #[test]
+    fn depth_darkening_falls_monotonically_from_one() {
+        assert_eq!(depth_darkening(0.0, 0.02), 1.0);
+        assert_eq!(depth_darkening(-0.01, 0.02), 1.0);
+        assert_eq!(depth_darkening(0.05, 0.0), 1.0);
+        assert!((depth_darkening(0.02, 0.02) - (-1.0f32).exp()).abs() < 1e-6);
+        let mut last = 1.0;
+        for k in 1..100 {
+            let d = depth_darkening(k as f32 * 1e-3, 0.02);
+            assert!(d < last && d > 0.0, "{k} mm: {d}");
+            last = d;
+        }
+    }
+
+    #[test]
+    fn hair_shading_uses_point_colours_and_darkens_hair_behind_the_front() {
+        // Two parallel horizontal strands, one 3 cm behind the other but offset 2 px down, each
+        // with its own colour: the front one red, the back one green.
+        let p = [
+            Vec3::new(-0.3, 0.0, 0.0),
+            Vec3::new(0.3, 0.0, 0.0),
+            Vec3::new(-0.3, -0.02, -0.03),
+            Vec3::new(0.3, -0.02, -0.03),
+        ];
+        let colors = [
+            Vec3::new(0.8, 0.1, 0.1),
+            Vec3::new(0.8, 0.1, 0.1),
+            Vec3::new(0.1, 0.8, 0.1),
+            Vec3::new(0.1, 0.8, 0.1),
+        ];
+        let s = Strands::new(&p, &[0, 2, 4])
+            .unwrap()
+            .with_colors(&colors)
+            .unwrap();
+        let lit = HairLighting {
+            variation: 0.0,
+            primary: 0.0,
+            secondary: 0.0,
+            // 3 px at this camera's 100 px per metre.
+            front_window_m: 0.03,
+            ..HairLighting::default()
+        };
+        let opts = StrandOptions::default()
+            .with_shading(StrandShading::Hair)
+            .with_width(StrandWidth::Pixels(1.5))
+            .with_lighting(lit.clone());
+        let img = rasterize_strands(&s, &cam(100, 100), None, &opts).unwrap();
+        let (front, back) = (img.color[50 * 100 + 50], img.color[52 * 100 + 50]);
+        assert!(front[0] > 3.0 * front[1], "{front:?}");
+        assert!(back[1] > 3.0 * back[0], "{back:?}");
+        let undarkened = rasterize_strands(
+            &s,
+            &cam(100, 100),
+            None,
+            &opts.clone().with_lighting(lit.with_depth_darkening_m(0.0)),
+        )
+        .unwrap();
+        let back0 = undarkened.color[52 * 100 + 50];
+        // The back strand lies ~3 cm behind the front one within the window: exp(−3/2).
+        let ratio = back[1] / back0[1];
+        assert!((ratio - (-1.5f32).exp()).abs() < 0.05, "{ratio}");
+        assert_eq!(front, undarkened.color[50 * 100 + 50]);
+        assert!(
+            Strands::new(&p, &[0, 2, 4])
+                .unwrap()
+                .with_colors(&colors[..3])
+                .is_err()
+        );
     }
 
     #[test]
