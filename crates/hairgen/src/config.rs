@@ -201,6 +201,26 @@ pub struct OutputOptions {
     pub color: StrandColor,
     /// Colour stations per strand (≥ 2; default [`DEFAULT_COLOR_STATIONS`]).
     pub color_stations: usize,
+    /// Frames of `preview/turntable.png`, an animated PNG orbiting the head (0, the default:
+    /// none; else [`MIN_TURNTABLE_FRAMES`]..=[`MAX_TURNTABLE_FRAMES`]).
+    pub turntable: usize,
+}
+
+/// Fewest frames of a turntable ([`OutputOptions::turntable`]).
+pub const MIN_TURNTABLE_FRAMES: usize = 2;
+/// Most frames of a turntable: one per degree.
+pub const MAX_TURNTABLE_FRAMES: usize = 360;
+
+/// Checks a turntable frame count: 0 (off) or
+/// [`MIN_TURNTABLE_FRAMES`]..=[`MAX_TURNTABLE_FRAMES`]; the error names `key`.
+pub fn check_turntable(key: &str, frames: usize) -> Result<(), String> {
+    if frames == 0 || (MIN_TURNTABLE_FRAMES..=MAX_TURNTABLE_FRAMES).contains(&frames) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{key} must be 0 (no turntable) or {MIN_TURNTABLE_FRAMES}..={MAX_TURNTABLE_FRAMES} frames, got {frames}"
+        ))
+    }
 }
 
 impl Default for OutputOptions {
@@ -216,6 +236,7 @@ impl Default for OutputOptions {
             root_uv: RootUv::Spherical,
             color: StrandColor::Input,
             color_stations: DEFAULT_COLOR_STATIONS,
+            turntable: 0,
         }
     }
 }
@@ -288,6 +309,7 @@ impl OutputOptions {
                 self.color_stations
             ));
         }
+        check_turntable("output.turntable", self.turntable)?;
         Ok(())
     }
 }
@@ -549,7 +571,7 @@ const KEY_DOCS: &[(&str, &str)] = &[
     ("trace", "Strand tracing from the scalp."),
     (
         "output",
-        "The written groom: formats, point budget (tolerance or fixed count), widths, root UVs, colours.",
+        "The written groom: formats, point budget (tolerance or fixed count), widths, root UVs, colours; turntable = N frames of preview/turntable.png (0 = none).",
     ),
 ];
 
@@ -660,6 +682,8 @@ pub struct Overrides {
     pub tolerance_mm: Option<f32>,
     /// `output.points_per_strand`.
     pub points_per_strand: Option<usize>,
+    /// `output.turntable` (frames; 0 = none).
+    pub turntable: Option<usize>,
     /// `key=value` pairs on dotted keys of the configuration (`trace.strands=1500`); the value
     /// is a TOML value, or a bare string when it does not parse as one.
     pub set: Vec<(String, String)>,
@@ -728,6 +752,10 @@ impl Overrides {
                 ));
             }
             cfg.output.points_per_strand = Some(n);
+        }
+        if let Some(n) = self.turntable {
+            check_turntable(&format!("--turntable {n}: the frame count"), n)?;
+            cfg.output.turntable = n;
         }
         if !self.set.is_empty() {
             cfg = cfg.with_set(&self.set)?;

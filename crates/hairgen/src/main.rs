@@ -66,6 +66,10 @@ struct Common {
     /// instead of the tolerance.
     #[arg(long)]
     points_per_strand: Option<usize>,
+    /// Also write preview/turntable.png: an animated PNG of N frames orbiting the head (2..=360;
+    /// default 0 = none; `[output] turntable`).
+    #[arg(long, value_name = "N")]
+    turntable: Option<usize>,
     /// A TOML configuration file, `-` for standard input (flags override it; `hairgen config
     /// --defaults` prints every key).
     #[arg(long)]
@@ -220,6 +224,10 @@ enum Command {
         /// View size in pixels.
         #[arg(long, default_value_t = 512)]
         size: u32,
+        /// Draw the bundled bust's head under the strands (for grooms in the bust frame, as
+        /// hairgen writes them).
+        #[arg(long)]
+        head: bool,
     },
     /// Scores a groom against a reference groom (F1 at several radii/angles, lengths, roots on
     /// the bundled scalp, bust penetration); prints JSON.
@@ -318,6 +326,7 @@ impl Common {
         o.formats.clone_from(&self.formats);
         o.tolerance_mm = self.tolerance;
         o.points_per_strand = self.points_per_strand;
+        o.turntable = self.turntable;
         o
     }
 }
@@ -983,7 +992,12 @@ fn run(cli: Cli) -> Result<(), String> {
         } => groom_cmd(
             &input, &out, scale, fuzz, curl, clump, densify, guides, seed, force,
         ),
-        Command::Preview { input, out, size } => {
+        Command::Preview {
+            input,
+            out,
+            size,
+            head,
+        } => {
             let g = read_any_groom(&input)?;
             if g.strand_count() == 0 {
                 return Err(format!("{}: the groom has no strands", input.display()));
@@ -991,10 +1005,19 @@ fn run(cli: Cli) -> Result<(), String> {
             if !(16..=4096).contains(&size) {
                 return Err(format!("--size must be in 16..=4096 pixels, got {size}"));
             }
-            let vopts = hair_render::ViewOptions::default().with_size(size);
-            let views = hair_render::standard_views_for_points(g.points(), &vopts)
+            let bust = head
+                .then(BustTemplate::bundled)
+                .transpose()
                 .map_err(|e| e.to_string())?;
-            let sheet = strand_contact_sheet(&g, &views, None).map_err(|e| e.to_string())?;
+            let mut framed = g.points().to_vec();
+            if let Some(b) = &bust {
+                framed.extend_from_slice(b.mesh.positions());
+            }
+            let vopts = hair_render::ViewOptions::default().with_size(size);
+            let views = hair_render::standard_views_for_points(&framed, &vopts)
+                .map_err(|e| e.to_string())?;
+            let sheet = strand_contact_sheet(&g, &views, bust.as_ref().map(|b| &b.mesh))
+                .map_err(|e| e.to_string())?;
             hair_render::io::write_png_rgb8(&out, &sheet).map_err(|e| e.to_string())?;
             println!("hairgen: wrote {}", out.display());
             Ok(())

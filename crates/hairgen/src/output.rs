@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 
 use hair_groom::Groom;
-use hair_render::{StrandOptions, Strands, View, rasterize_strands};
+use hair_mesh::TriMesh;
+use hair_render::{PreviewOptions, Strands, View, render_preview};
 use image::RgbImage;
 
 use rayon::prelude::*;
@@ -26,27 +27,91 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
     move |e| PipelineError::Input(format!("{}: {e}", path.display()))
 }
 
-/// Renders the strands from every view over the bust's depth (Kajiya–Kay shading) and lays the
-/// pictures out in a labelled contact sheet.
+/// The groom as [`hair_render::render_preview`] draws it: its points, offsets and (when it
+/// has them) per-point colours.
+fn preview_strands(groom: &Groom) -> Result<Strands<'_>, PipelineError> {
+    let s = Strands::new(groom.points(), groom.offsets())
+        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    match groom.point_colors() {
+        Some(c) => s
+            .with_colors(c)
+            .map_err(|e| PipelineError::Internal(e.to_string())),
+        None => Ok(s),
+    }
+}
+
+/// Renders the groom from every view over the head (`head`: shaded skin grey, hiding strands
+/// behind it) with the hair model of [`hair_render::preview`] in the groom's colours (its
+/// per-point colours, else a brown), in parallel over views, and lays the pictures out in a
+/// labelled contact sheet.
 pub fn strand_contact_sheet(
     groom: &Groom,
     views: &[View],
-    occluders: Option<&[Vec<f32>]>,
+    head: Option<&TriMesh>,
 ) -> Result<RgbImage, PipelineError> {
-    let strands = Strands::new(groom.points(), groom.offsets())
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    let mut images = Vec::new();
-    for (k, v) in views.iter().enumerate() {
-        let occ = occluders.and_then(|o| o.get(k)).map(Vec::as_slice);
-        let img = rasterize_strands(&strands, &v.camera, occ, &StrandOptions::default())
-            .map_err(|e| PipelineError::Internal(e.to_string()))?;
-        images.push(img.to_rgb([0.95, 0.95, 0.95]));
-    }
+    let strands = preview_strands(groom)?;
+    let opts = PreviewOptions::default();
+    let images = views
+        .par_iter()
+        .map(|v| {
+            render_preview(&strands, head, &v.camera, &opts)
+                .map(|p| p.image)
+                .map_err(|e| PipelineError::Internal(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let refs: Vec<&RgbImage> = images.iter().collect();
     let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
     hair_render::io::contact_sheet(&refs, Some(&names), 3)
         .map_err(|e| PipelineError::Internal(e.to_string()))
 }
+
+/// Frame delay of the turntable.
+///
+/// # Units
+/// Milliseconds.
+pub const TURNTABLE_FRAME_MS: u16 = 80;
+
+/// The turntable: `frames` views of `size`² pixels orbiting the head and the groom about the
+/// vertical axis ([`hair_render::turntable_views`], 15° above the centre), rendered like
+/// [`strand_contact_sheet`]'s views, as an animated PNG (APNG, looping,
+/// [`TURNTABLE_FRAME_MS`] per frame). Errors: `frames == 0`, an empty groom without a head.
+pub fn turntable_png(
+    groom: &Groom,
+    head: Option<&TriMesh>,
+    frames: usize,
+    size: u32,
+) -> Result<Vec<u8>, PipelineError> {
+    let strands = preview_strands(groom)?;
+    let mut points = groom.points().to_vec();
+    if let Some(h) = head {
+        points.extend_from_slice(h.positions());
+    }
+    let vopts = hair_render::ViewOptions::default().with_size(size);
+    let views = hair_render::turntable_views(
+        &points,
+        frames,
+        hair_render::preview::DEFAULT_TURNTABLE_ELEVATION_DEG,
+        &vopts,
+    )
+    .map_err(|e| PipelineError::Input(format!("turntable: {e}")))?;
+    let opts = PreviewOptions::default();
+    let images = views
+        .par_iter()
+        .map(|v| {
+            render_preview(&strands, head, &v.camera, &opts)
+                .map(|p| p.image)
+                .map_err(|e| PipelineError::Internal(e.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    hair_render::io::encode_apng(&images, TURNTABLE_FRAME_MS)
+        .map_err(|e| PipelineError::Internal(e.to_string()))
+}
+
+/// Side of the turntable's frames: the views' size, at most [`MAX_TURNTABLE_SIZE`].
+///
+/// # Units
+/// Pixels.
+pub const MAX_TURNTABLE_SIZE: u32 = 512;
 
 /// Writes `groom` as `dir/strands.<ext>` for every format, in parallel (one task per file; each
 /// writer is sequential, so the bytes do not depend on the thread count), each file written to a
@@ -79,8 +144,10 @@ pub fn write_groom_files(
 }
 
 /// Writes a reconstruction into `out`: the groom files of `[output] formats` (default
-/// `strands.hair`, `strands.abc`, `strands.usda`), `hair_mesh.ply`, `views/cameras.json` + `views/<name>.render.png`, `preview/strands.png`,
-/// `preview/renders.png`, `report.json`. Returns the final folder.
+/// `strands.hair`, `strands.abc`, `strands.usda`), `hair_mesh.ply`, `views/cameras.json` +
+/// `views/<name>.render.png`, `preview/strands.png` (the groom over the shaded head),
+/// `preview/renders.png`, `preview/turntable.png` when `[output] turntable` asks for one,
+/// `report.json`. Returns the final folder.
 pub fn write_output(
     out: &Path,
     rec: &Reconstruction,
@@ -182,11 +249,30 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     hair_render::io::write_png_rgb8(&preview.join("renders.png"), &sheet)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    let strands = strand_contact_sheet(&rec.groom, &rec.views, Some(&rec.bust_depth))?;
+    let t = std::time::Instant::now();
+    let strands = strand_contact_sheet(&rec.groom, &rec.views, Some(&rec.head))?;
+    let preview_seconds = t.elapsed().as_secs_f64();
     hair_render::io::write_png_rgb8(&preview.join("strands.png"), &strands)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     let mut report = rec.report.clone();
     report.files = files;
+    report
+        .stage_seconds
+        .push(("preview".to_string(), preview_seconds));
+    let frames = rec.report.config.as_ref().map_or(0, |c| c.output.turntable);
+    if frames > 0 {
+        let t = std::time::Instant::now();
+        let size = rec.views.first().map_or(MAX_TURNTABLE_SIZE, |v| {
+            v.camera.width.min(MAX_TURNTABLE_SIZE)
+        });
+        let apng = turntable_png(&rec.groom, Some(&rec.head), frames, size)?;
+        let path = preview.join("turntable.png");
+        hair_render::io::write_atomic(&path, &apng)
+            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+        report
+            .stage_seconds
+            .push(("turntable".to_string(), t.elapsed().as_secs_f64()));
+    }
     let report = serde_json::to_string_pretty(&report)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     std::fs::write(dir.join("report.json"), report).map_err(io_err(dir))?;

@@ -220,8 +220,9 @@ pub struct Reconstruction {
     pub views: Vec<View>,
     /// Shaded grey renders of Ω ∪ bust per view (what an LMM would see).
     pub renders: Vec<RgbImage>,
-    /// Bust depth per view (for strand previews).
-    pub bust_depth: Vec<Vec<f32>>,
+    /// The head the strands grow on (the bust template, in the bust frame): the previews draw
+    /// it under the strands.
+    pub head: TriMesh,
     /// The diffused orientation field the strands were traced through (graph nodes).
     pub samples: OrientationSamples,
     /// Timings and counts.
@@ -244,8 +245,6 @@ pub struct SceneView {
     /// Per pixel: the shown mesh is visible there (`[width · height]`; `None` for
     /// [`Shown::Scene`]).
     pub shown_mask: Option<Vec<bool>>,
-    /// Depth of the bust alone (strand previews are occluded by it).
-    pub bust_depth: Vec<f32>,
 }
 
 impl SceneView {
@@ -460,14 +459,12 @@ pub fn render_views(
                     (grey, texture, Some(mask))
                 }
             };
-            let gb = rasterize(bust, &v.camera, &raster).map_err(stage("render"))?;
             Ok(SceneView {
                 view: v.clone(),
                 gbuffer: g,
                 render,
                 texture,
                 shown_mask,
-                bust_depth: gb.depth,
             })
         })
         .collect()
@@ -1122,18 +1119,16 @@ fn from_volume(
     report.groom = Some(groom_report);
     let mut views = Vec::with_capacity(scene.len());
     let mut renders = Vec::with_capacity(scene.len());
-    let mut bust_depth = Vec::with_capacity(scene.len());
     for s in scene {
         views.push(s.view);
         renders.push(s.render);
-        bust_depth.push(s.bust_depth);
     }
     Ok(Reconstruction {
         groom,
         hair_mesh: vol.mesh,
         views,
         renders,
-        bust_depth,
+        head: bust.mesh.clone(),
         samples,
         report,
     })

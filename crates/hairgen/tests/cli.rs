@@ -429,9 +429,20 @@ fn cards_export_groom_preview_eval() {
         .arg("--out")
         .arg(&out)
         .args(SMALL)
+        .args(["--turntable", "3"])
         .assert()
         .success();
     let groom = assert_output_folder(&out);
+    // --turntable 3: an animated PNG of three frames of the views' size (at most 512²).
+    let apng = std::fs::read(out.join("preview/turntable.png")).unwrap();
+    let dec = image::codecs::png::PngDecoder::new(std::io::Cursor::new(&apng)).unwrap();
+    let frames = {
+        use image::AnimationDecoder;
+        dec.apng().unwrap().into_frames().collect_frames().unwrap()
+    };
+    assert_eq!(frames.len(), 3);
+    let size = frames[0].buffer().width();
+    assert!((64..=512).contains(&size) && frames[0].buffer().height() == size);
     let hair = out.join("strands.hair");
 
     let data = tmp.path().join("g.data");

@@ -138,10 +138,23 @@ fn the_output_table_is_read_and_checked() {
             "output.max_points",
         ),
         ("[output]\ntolerance_m = -1.0\n", "output.tolerance_m"),
+        ("[output]\nturntable = 1\n", "output.turntable"),
+        ("[output]\nturntable = 361\n", "output.turntable"),
     ] {
         let err = Config::from_toml(toml).unwrap().validate().unwrap_err();
         assert!(err.contains(key), "{toml}: {err}");
     }
+    // A turntable: 0 (none, the default) or 2..=360 frames, from the file or the flag.
+    assert_eq!(OutputOptions::default().turntable, 0);
+    let cfg = Config::from_toml("[output]\nturntable = 36\n").unwrap();
+    assert_eq!(cfg.output.turntable, 36);
+    cfg.validate().unwrap();
+    let mut o = hairgen::config::Overrides::default();
+    o.turntable = Some(1);
+    let err = o.apply(Config::default()).unwrap_err();
+    assert!(err.contains("--turntable 1"), "{err}");
+    o.turntable = Some(24);
+    assert_eq!(o.apply(Config::default()).unwrap().output.turntable, 24);
     assert_eq!(
         GroomFile::parse("USDA").unwrap(),
         GroomFile::Usda,

@@ -172,6 +172,101 @@ fn colours_come_from_the_input_texture() {
     check_colors(&ColorSurface::new(&mesh, None).unwrap());
 }
 
+/// Linear RGB → CIE L* (D65).
+fn lightness(c: Vec3) -> f32 {
+    lab(c).x
+}
+
+#[test]
+fn the_colour_gradient_shows_in_the_preview() {
+    // A curtain of straight strands in front of the gradient sheet, coloured from it, then
+    // moved in front of the bundled head's face (its head spans y 0.43–0.85, nose at z 0.17).
+    let bust = BustTemplate::bundled().unwrap();
+    let surface = ColorSurface::new(&gradient_sheet(), None).unwrap();
+    let n = 286;
+    let strands: Vec<Vec<Vec3>> = (0..80)
+        .map(|i| {
+            let x = -0.08 + 0.16 * i as f32 / 79.0;
+            (0..n)
+                .map(|k| {
+                    (ROOT + Vec3::new(x, 0.0, 0.0))
+                        .lerp(TIP + Vec3::new(x, 0.0, 0.0), k as f32 / (n - 1) as f32)
+                })
+                .collect()
+        })
+        .collect();
+    let traced = Groom::from_polylines(strands).unwrap();
+    let (g, _) = written_groom(&traced, Ok(&surface), &bust, &OutputOptions::default()).unwrap();
+    let shift = Vec3::new(0.0, 0.86 - TOP, 0.19 - ROOT.z);
+    let points: Vec<Vec3> = g.points().iter().map(|p| *p + shift).collect();
+    let strands = hairgen::render::Strands::new(&points, g.offsets())
+        .unwrap()
+        .with_colors(g.point_colors().unwrap())
+        .unwrap();
+    let mut framed = points.clone();
+    framed.extend_from_slice(bust.mesh.positions());
+    let view = hairgen::render::frame_points(
+        "front",
+        &framed,
+        Vec3::Z,
+        &hairgen::render::ViewOptions::default().with_size(192),
+    )
+    .unwrap();
+    let cam = &view.camera;
+    let p = hairgen::render::render_preview(
+        &strands,
+        Some(&bust.mesh),
+        cam,
+        &hairgen::render::PreviewOptions::default(),
+    )
+    .unwrap();
+    if let Some(dir) = std::env::var_os("HAIRGEN_TEST_IMAGES") {
+        p.image
+            .save(std::path::Path::new(&dir).join("gradient_preview.png"))
+            .unwrap();
+    }
+    // Mean colour of the covered hair pixels in the curtain's top and bottom fifth (rows between
+    // the projected root and tip heights).
+    let (root_v, tip_v) = (
+        cam.project(ROOT + shift).unwrap().0.y,
+        cam.project(TIP + shift).unwrap().0.y,
+    );
+    let w = cam.width as usize;
+    let band = |from: f32, to: f32| {
+        let (mut sum, mut count) = (Vec3::ZERO, 0);
+        for (i, px) in p.image.pixels().enumerate() {
+            let v = (i / w) as f32 + 0.5;
+            let t = (v - root_v) / (tip_v - root_v);
+            if p.hair[i] > 0.99 && (from..to).contains(&t) {
+                let [r, g, b] = px.0.map(|c| {
+                    let s = c as f32 / 255.0;
+                    if s <= 0.04045 {
+                        s / 12.92
+                    } else {
+                        ((s + 0.055) / 1.055).powf(2.4)
+                    }
+                });
+                sum += Vec3::new(r, g, b);
+                count += 1;
+            }
+        }
+        assert!(count > 100, "{count} hair pixels in {from}..{to}");
+        sum / count as f32
+    };
+    let (root, tip) = (band(0.02, 0.2), band(0.8, 0.98));
+    // Root dark, tip light, in the gradient's order; both in its brown-to-blond family (red
+    // over green over blue).
+    assert!(
+        lightness(tip) > lightness(root) + 20.0,
+        "root {root} (L* {}), tip {tip} (L* {})",
+        lightness(root),
+        lightness(tip)
+    );
+    for c in [root, tip] {
+        assert!(c.x > c.y && c.y > c.z, "{c}");
+    }
+}
+
 #[test]
 fn no_colour_source_is_said_not_guessed() {
     let bust = BustTemplate::bundled().unwrap();
