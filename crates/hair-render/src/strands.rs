@@ -38,7 +38,7 @@
 //! primary shifted by `α = −shift` toward the root and a wider secondary tinted by the base
 //! colour shifted by `1.5·shift` toward the tip (the R and TRT lobes of Marschner et al.,
 //! without their azimuthal terms). After the resolve, each pixel is darkened by
-//! `exp(−Δ / depth_darkening_m)`, `Δ` its depth behind the front-most hair within
+//! `max(darkest, exp(−Δ / depth_darkening_m))`, `Δ` its depth behind the front-most hair within
 //! `front_window_m` around it: strands seen through gaps of the outer layer, and hair curving
 //! away toward the silhouette, get darker, a cheap stand-in for self-shadowing.
 
@@ -287,6 +287,11 @@ pub const DEFAULT_DEPTH_DARKENING_M: f32 = 0.02;
 /// # Units
 /// Metres.
 pub const DEFAULT_FRONT_WINDOW_M: f32 = 0.008;
+/// Default floor of the depth-darkening factor. Where a lock lies centimetres in front of
+/// the hair beside it (a ponytail over the back of the head), the window's front-most depth is
+/// the lock's, and without a floor the hair along its edges turns black (`exp(−3)` at 6 cm): a
+/// hard outline, not a shadow. At 0.5 it reads as the lock's contact shadow.
+pub const DEFAULT_DARKEST: f32 = 0.5;
 
 /// The hair model of [`StrandShading::Hair`] (see the module docs, "Hair model"). Directions in
 /// camera space; weights are linear-light factors.
@@ -318,6 +323,8 @@ pub struct HairLighting {
     /// Lateral radius of the front-most-hair window in metres (see
     /// [`DEFAULT_FRONT_WINDOW_M`]).
     pub front_window_m: f32,
+    /// The darkest depth-darkening factor (see [`DEFAULT_DARKEST`]).
+    pub darkest: f32,
     /// Per-strand brightness variation: each strand's colour is scaled by a factor in
     /// `[1 − v, 1 + v]` (a hash of its index), so neighbouring strands stay distinguishable.
     pub variation: f32,
@@ -337,6 +344,7 @@ impl Default for HairLighting {
             shift_deg: DEFAULT_HIGHLIGHT_SHIFT_DEG,
             depth_darkening_m: DEFAULT_DEPTH_DARKENING_M,
             front_window_m: DEFAULT_FRONT_WINDOW_M,
+            darkest: DEFAULT_DARKEST,
             variation: 0.12,
         }
     }
@@ -1042,7 +1050,7 @@ pub fn rasterize_strands(
 /// Depth darkening of [`StrandShading::Hair`]: the front-most hair depth around each pixel (a
 /// square min filter of half-width `fx · front_window_m / z̃` pixels, `z̃` the median hair
 /// depth, clamped to 1..=48) and each pixel's colour scaled by [`depth_darkening`] of its depth
-/// behind it. Strands seen through gaps of the outer layer and hair curving away toward the
+/// behind it, floored at [`HairLighting::darkest`]. Strands seen through gaps of the outer layer and hair curving away toward the
 /// silhouette get darker: a cheap self-shadowing look.
 fn darken_by_depth(img: &mut StrandImage, fx: f32, lit: &HairLighting) {
     let (w, h) = (img.width as usize, img.height as usize);
@@ -1066,7 +1074,8 @@ fn darken_by_depth(img: &mut StrandImage, fx: f32, lit: &HairLighting) {
         .for_each(|((color, depth), front)| {
             for x in 0..w {
                 if depth[x].is_finite() {
-                    let k = depth_darkening(depth[x] - front[x], lit.depth_darkening_m);
+                    let k = depth_darkening(depth[x] - front[x], lit.depth_darkening_m)
+                        .max(lit.darkest);
                     color[x] = color[x].map(|c| c * k);
                 }
             }
@@ -1375,6 +1384,7 @@ mod tests {
             secondary: 0.0,
             // 3 px at this camera's 100 px per metre.
             front_window_m: 0.03,
+            darkest: 0.0,
             ..HairLighting::default()
         };
         let opts = StrandOptions::default()
