@@ -184,9 +184,11 @@ fn the_colour_gradient_shows_in_the_preview() {
     let bust = BustTemplate::bundled().unwrap();
     let surface = ColorSurface::new(&gradient_sheet(), None).unwrap();
     let n = 286;
-    let strands: Vec<Vec<Vec3>> = (0..80)
+    // 200 strands over 16 cm: a closed curtain (about 70 px wide at 192 px, strands 1 px apart
+    // would leave gaps of partial coverage between them).
+    let strands: Vec<Vec<Vec3>> = (0..200)
         .map(|i| {
-            let x = -0.08 + 0.16 * i as f32 / 79.0;
+            let x = -0.08 + 0.16 * i as f32 / 199.0;
             (0..n)
                 .map(|k| {
                     (ROOT + Vec3::new(x, 0.0, 0.0))
@@ -301,8 +303,9 @@ fn groom_files_are_identical_at_any_thread_count() {
         );
     }
     assert!(bytes[0] == bytes[1]);
-    // Every file reads back to the written groom's strands.
-    for f in GroomFile::ALL {
+    // Every file but the viewers' .glb (written, not read: its layout is tested in hair-groom)
+    // reads back to the written groom's strands.
+    for f in GroomFile::ALL.iter().filter(|f| **f != GroomFile::Glb) {
         let back = hairgen::groom::read_groom(tmp.path().join("t1").join(f.file_name())).unwrap();
         assert_eq!(back.point_count(), g.point_count(), "{f:?}");
     }
