@@ -213,6 +213,28 @@ impl Camera {
         Vec3::from(self.world_from_camera.matrix3.z_axis).normalize()
     }
 
+    /// The same camera with an image at most `max_side` pixels on its longer side: width,
+    /// height and the intrinsics scaled by one factor `s = max_side / max(width, height)` (pixel
+    /// edges at integer coordinates, so `cx, cy, fx, fy` scale by `s` exactly; sizes rounded,
+    /// at least 1). A camera already that small is returned unchanged.
+    pub fn downscaled(&self, max_side: u32) -> Camera {
+        let side = self.width.max(self.height);
+        if max_side == 0 || side <= max_side {
+            return *self;
+        }
+        let s = max_side as f32 / side as f32;
+        let size = |v: u32| ((v as f32 * s).round() as u32).max(1);
+        Camera {
+            width: size(self.width),
+            height: size(self.height),
+            fx: self.fx * s,
+            fy: self.fy * s,
+            cx: self.cx * s,
+            cy: self.cy * s,
+            world_from_camera: self.world_from_camera,
+        }
+    }
+
     /// The continuous coordinates of the centre of pixel `(x, y)`: `(x + 0.5, y + 0.5)`.
     pub fn pixel_center(x: u32, y: u32) -> Vec2 {
         Vec2::new(x as f32 + 0.5, y as f32 + 0.5)
@@ -551,6 +573,25 @@ mod tests {
         // world up projects upward (smaller v) in the image.
         let (up, _) = c.project(Vec3::new(0.0, 0.05, 0.0)).unwrap();
         assert!(up.y < px.y);
+    }
+
+    #[test]
+    fn a_downscaled_camera_projects_to_the_scaled_pixel() {
+        let c = cam();
+        let half = c.downscaled(320);
+        assert_eq!((half.width, half.height), (320, 240));
+        for p in [
+            Vec3::ZERO,
+            Vec3::new(0.1, -0.05, 0.02),
+            Vec3::new(-0.2, 0.1, 0.0),
+        ] {
+            let (a, za) = c.project(p).unwrap();
+            let (b, zb) = half.project(p).unwrap();
+            assert!((a * 0.5 - b).length() < 1e-3, "{a} {b}");
+            assert_eq!(za, zb);
+        }
+        assert_eq!(c.downscaled(640), c);
+        assert_eq!(c.downscaled(4096), c);
     }
 
     #[test]

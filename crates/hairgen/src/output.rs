@@ -107,6 +107,15 @@ pub fn turntable_png(
         .map_err(|e| PipelineError::Internal(e.to_string()))
 }
 
+/// Longest side of each view of `preview/strands.png`: the views' cameras scaled down to it
+/// (the six views of a 50k-strand groom take 1.0 s on 2 cores at 512², 2.0 s at 1024², for a
+/// sheet of 3072 × 2048 pixels where 1536 × 1024 shows the same groom; `hairgen preview
+/// --size` draws larger ones).
+///
+/// # Units
+/// Pixels.
+pub const MAX_PREVIEW_SIZE: u32 = 512;
+
 /// Side of the turntable's frames: the views' size, at most [`MAX_TURNTABLE_SIZE`].
 ///
 /// # Units
@@ -250,7 +259,12 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
     hair_render::io::write_png_rgb8(&preview.join("renders.png"), &sheet)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     let t = std::time::Instant::now();
-    let strands = strand_contact_sheet(&rec.groom, &rec.views, Some(&rec.head))?;
+    let small: Vec<View> = rec
+        .views
+        .iter()
+        .map(|v| View::new(v.name.clone(), v.camera.downscaled(MAX_PREVIEW_SIZE)))
+        .collect();
+    let strands = strand_contact_sheet(&rec.groom, &small, Some(&rec.head))?;
     let preview_seconds = t.elapsed().as_secs_f64();
     hair_render::io::write_png_rgb8(&preview.join("strands.png"), &strands)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
