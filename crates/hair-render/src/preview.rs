@@ -264,7 +264,7 @@ mod tests {
             &ViewOptions::default().with_size(size),
         )
         .unwrap();
-        views[0].camera.clone()
+        views[0].camera
     }
 
     #[test]
