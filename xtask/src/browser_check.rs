@@ -250,22 +250,35 @@ fn console_errors(log: &str) -> Vec<String> {
         .collect()
 }
 
-/// Loads `url` twice: a screenshot into `png`, and the DOM for `document.title` (`ready`).
-fn load_page(chromium: &Path, url: &str, size: (u32, u32), png: &Path) -> Result<(), String> {
-    let _ = std::fs::remove_file(png);
+/// Runs Chromium on `url` with `mode` (`--screenshot=…` or `--dump-dom`); any console message
+/// in its log is an error.
+fn run_chromium(
+    chromium: &Path,
+    size: (u32, u32),
+    mode: &str,
+    url: &str,
+) -> Result<std::process::Output, String> {
     let out = chromium_command(chromium, size)
-        .arg(format!("--screenshot={}", png.display()))
+        .arg(mode)
         .arg(url)
         .output()
         .map_err(|e| format!("running {}: {e}", chromium.display()))?;
-    let log = String::from_utf8_lossy(&out.stderr);
-    let errors = console_errors(&log);
+    let errors = console_errors(&String::from_utf8_lossy(&out.stderr));
     if !errors.is_empty() {
         return Err(format!(
             "{url}: the page logged errors:\n{}",
             errors.join("\n")
         ));
     }
+    Ok(out)
+}
+
+/// Loads `url` twice: a screenshot into `png`, and the DOM for `document.title` (`ready`).
+fn load_page(chromium: &Path, url: &str, size: (u32, u32), png: &Path) -> Result<(), String> {
+    let _ = std::fs::remove_file(png);
+    let screenshot = format!("--screenshot={}", png.display());
+    let out = run_chromium(chromium, size, &screenshot, url)?;
+    let log = String::from_utf8_lossy(&out.stderr);
     if !out.status.success() || !png.is_file() {
         return Err(format!(
             "{url}: no screenshot ({}):\n{}",
@@ -284,19 +297,7 @@ fn load_page(chromium: &Path, url: &str, size: (u32, u32), png: &Path) -> Result
 
 /// `document.title` after the page ran (`--dump-dom`); console errors fail.
 fn dump_title(chromium: &Path, url: &str, size: (u32, u32)) -> Result<String, String> {
-    let out = chromium_command(chromium, size)
-        .arg("--dump-dom")
-        .arg(url)
-        .output()
-        .map_err(|e| format!("running {}: {e}", chromium.display()))?;
-    let log = String::from_utf8_lossy(&out.stderr);
-    let errors = console_errors(&log);
-    if !errors.is_empty() {
-        return Err(format!(
-            "{url}: the page logged errors:\n{}",
-            errors.join("\n")
-        ));
-    }
+    let out = run_chromium(chromium, size, "--dump-dom", url)?;
     let dom = String::from_utf8_lossy(&out.stdout);
     let title = dom
         .split_once("<title>")

@@ -40,6 +40,25 @@ fn preview_strands(groom: &Groom) -> Result<Strands<'_>, PipelineError> {
     }
 }
 
+/// The groom over `head` from every view ([`hair_render::render_preview`], default options),
+/// in parallel over views, in the order of `views`.
+fn preview_images(
+    groom: &Groom,
+    views: &[View],
+    head: Option<&TriMesh>,
+) -> Result<Vec<RgbImage>, PipelineError> {
+    let strands = preview_strands(groom)?;
+    let opts = PreviewOptions::default();
+    views
+        .par_iter()
+        .map(|v| {
+            render_preview(&strands, head, &v.camera, &opts)
+                .map(|p| p.image)
+                .map_err(|e| PipelineError::Internal(e.to_string()))
+        })
+        .collect()
+}
+
 /// Renders the groom from every view over the head (`head`: shaded skin grey, hiding strands
 /// behind it) with the hair model of [`hair_render::preview`] in the groom's colours (its
 /// per-point colours, else a brown), in parallel over views, and lays the pictures out in a
@@ -49,16 +68,7 @@ pub fn strand_contact_sheet(
     views: &[View],
     head: Option<&TriMesh>,
 ) -> Result<RgbImage, PipelineError> {
-    let strands = preview_strands(groom)?;
-    let opts = PreviewOptions::default();
-    let images = views
-        .par_iter()
-        .map(|v| {
-            render_preview(&strands, head, &v.camera, &opts)
-                .map(|p| p.image)
-                .map_err(|e| PipelineError::Internal(e.to_string()))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let images = preview_images(groom, views, head)?;
     let refs: Vec<&RgbImage> = images.iter().collect();
     let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
     hair_render::io::contact_sheet(&refs, Some(&names), 3)
@@ -81,7 +91,6 @@ pub fn turntable_png(
     frames: usize,
     size: u32,
 ) -> Result<Vec<u8>, PipelineError> {
-    let strands = preview_strands(groom)?;
     let mut points = groom.points().to_vec();
     if let Some(h) = head {
         points.extend_from_slice(h.positions());
@@ -94,15 +103,7 @@ pub fn turntable_png(
         &vopts,
     )
     .map_err(|e| PipelineError::Input(format!("turntable: {e}")))?;
-    let opts = PreviewOptions::default();
-    let images = views
-        .par_iter()
-        .map(|v| {
-            render_preview(&strands, head, &v.camera, &opts)
-                .map(|p| p.image)
-                .map_err(|e| PipelineError::Internal(e.to_string()))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let images = preview_images(groom, &views, head)?;
     hair_render::io::encode_apng(&images, TURNTABLE_FRAME_MS)
         .map_err(|e| PipelineError::Internal(e.to_string()))
 }
