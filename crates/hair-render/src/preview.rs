@@ -184,16 +184,7 @@ pub fn turntable_views(
             reason: format!("must be in (−89, 89) degrees, got {elevation_deg}"),
         });
     }
-    let (lo, hi) = points.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    if !(lo.is_finite() && hi.is_finite()) {
-        return Err(RenderError::InvalidBoundingBox {
-            min: lo.to_array(),
-            max: hi.to_array(),
-        });
-    }
+    let (lo, hi) = crate::views::finite_bounds(points)?;
     let centre = 0.5 * (lo + hi);
     let radius = points
         .iter()

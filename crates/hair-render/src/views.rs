@@ -250,13 +250,9 @@ fn standard_directions(opts: &ViewOptions) -> [Vec3; 6] {
     ]
 }
 
-fn frame_points_impl(
-    name: &str,
-    points: &[Vec3],
-    toward_camera: Vec3,
-    opts: &ViewOptions,
-) -> Result<View, RenderError> {
-    opts.validate()?;
+/// The bounding box of `points`; [`RenderError::InvalidBoundingBox`] when it is not finite
+/// (no points, or a NaN or infinite coordinate).
+pub(crate) fn finite_bounds(points: &[Vec3]) -> Result<(Vec3, Vec3), RenderError> {
     let (lo, hi) = points.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(lo, hi), p| (lo.min(*p), hi.max(*p)),
@@ -267,6 +263,17 @@ fn frame_points_impl(
             max: hi.to_array(),
         });
     }
+    Ok((lo, hi))
+}
+
+fn frame_points_impl(
+    name: &str,
+    points: &[Vec3],
+    toward_camera: Vec3,
+    opts: &ViewOptions,
+) -> Result<View, RenderError> {
+    opts.validate()?;
+    let (lo, hi) = finite_bounds(points)?;
     let back = toward_camera.normalize_or_zero();
     if back == Vec3::ZERO {
         return Err(RenderError::InvalidOption {
