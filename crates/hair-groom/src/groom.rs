@@ -541,17 +541,6 @@ impl Groom {
                 });
             }
         }
-        let check_len = |attribute: &'static str, expected: usize, found: usize| {
-            if expected == found {
-                Ok(())
-            } else {
-                Err(GroomError::AttributeLength {
-                    attribute,
-                    expected,
-                    found,
-                })
-            }
-        };
         check_len("width", strands, width.len())?;
         check_len("guide", strands, guide.len())?;
         check_len("origin", strands, origin.len())?;
