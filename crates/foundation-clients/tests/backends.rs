@@ -3,8 +3,7 @@
 //! Retry-After, 5xx until giving up, 401 with a message, truncated body, wrong content type,
 //! a 50 MB body (capped), a slow server, an invalid payload (GLB / image).
 
-mod common;
-
+use crate::common;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;

@@ -1,8 +1,7 @@
 //! The landmark detectors: Gemini's text answer against a loopback mock (request shape, JSON in
 //! prose or code fences, no JSON, malformed points, HTTP errors), and the config builder.
 
-mod common;
-
+use crate::common;
 use common::{Mock, Reply, fast_http, png, unb64};
 use foundation_clients::{
     ClientError, GeminiLandmarks, GeminiOptions, ImageInput, LandmarkConfig, LandmarkDetector,

@@ -1,8 +1,7 @@
 //! Cache hit/miss over real (mocked) backends, replay with partial folders, the command backend,
 //! and the manual workflow end to end.
 
-mod common;
-
+use crate::common;
 use std::path::Path;
 
 use common::{Mock, Reply, b64, fast_http, png};

@@ -4,8 +4,7 @@
 //!
 //! This file is its own test binary because it installs a global subscriber.
 
-mod common;
-
+use crate::common;
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 

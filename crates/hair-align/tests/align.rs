@@ -2,8 +2,7 @@
 //! similarity transforms (metamorphic: the truth is the transform itself). Error: RMS over the
 //! bust's face vertices `v` of `|A(T(v)) − v|`, `T` the random transform, `A` the alignment.
 
-mod common;
-
+use crate::common;
 use common::*;
 use hair_align::{
     AlignOptions, HairRegionOptions, LandmarkInput, LandmarkSource, Landmarks, Similarity,

@@ -1,7 +1,6 @@
 //! The canonical head frame on meshes written in the frames image-to-3D models use.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{DMat3, DQuat, DVec3};
 use hair_align::{CanonicalOptions, Similarity, canonical_frame};

@@ -3,8 +3,7 @@
 //! as a texture or vertex colours, in the frames, units and extents image-to-3D models use),
 //! scored against their exact ground truth.
 
-mod common;
-
+use crate::common;
 use common::*;
 use hair_align::{FromFullOptions, LandmarkInput, SubtractOptions, hair_volume_from_full};
 use hair_synth::lrm::{

@@ -1,8 +1,7 @@
 //! Hair region accuracy against the synth fixtures' vertex-colour truth, with vertex colours,
 //! with a baked texture, on soups, and under random similarity transforms.
 
-mod common;
-
+use crate::common;
 use common::*;
 use hair_align::{ColourSource, HairRegionOptions, hair_region};
 

@@ -1,7 +1,6 @@
 //! The one-call stage (region → align → subtract) on moved fixtures and soups, and its errors.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::Vec3;
 use hair_align::{

@@ -5,8 +5,7 @@
 //! styles, whose thin layer of hair lying on the shoulders within the shirt thickness of the
 //! bust reads as a shirt; ≥ 0.96 on the others).
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{DMat3, DQuat, DVec3};
 use hair_align::{

@@ -1,7 +1,6 @@
 //! `evaluate` end to end: GT vs GT is perfect; images, roots, penetration, JSON.
 
-mod common;
-
+use crate::common;
 use common::{flipped, head_groom, jittered};
 use glam::Vec3;
 use hair_eval::{

@@ -1,7 +1,6 @@
 //! Self-checks of the F1 metric: perfect on itself, monotone under jitter, equal to brute force.
 
-mod common;
-
+use crate::common;
 use common::{head_groom, jittered};
 use glam::Vec3;
 use hair_eval::f1::matched_fraction_brute;

@@ -1,7 +1,6 @@
 //! Field orientation error, roots, penetration, coverage and length statistics.
 
-mod common;
-
+use crate::common;
 use common::{flipped, head_groom};
 use glam::Vec3;
 use hair_eval::{

@@ -5,8 +5,7 @@
 //! Cases: the committed fixtures `ponytail`, `bob`; generated small `bun`, `half_up`,
 //! `long_straight` (`SynthOptions::small()`, 256² views as the fixtures).
 
-mod common;
-
+use crate::common;
 use std::collections::VecDeque;
 use std::sync::OnceLock;
 

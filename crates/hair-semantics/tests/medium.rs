@@ -3,8 +3,7 @@
 //! overlays are drawn dotted where the parting is only partly visible and the half-up's
 //! gathered/loose boundary is resolved.
 
-mod common;
-
+use crate::common;
 use std::sync::OnceLock;
 
 use common::{GtCase, generated_case_with};

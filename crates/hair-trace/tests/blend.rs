@@ -2,8 +2,7 @@
 //! `Blend::Aligned` (samples sign-aligned to the heading): reversals, identity on uniform fields,
 //! gap-strand roots, the config spelling.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::Vec3;
 use hair_groom::StrandOrigin;

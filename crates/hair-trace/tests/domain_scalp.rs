@@ -1,7 +1,6 @@
 //! Occupancy grids and the scalp: baking, lookups, sampling by area, closest points, errors.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{GridError, Lookup, OccupancyGrid, Scalp, ScalpError};

@@ -1,7 +1,6 @@
 //! Field interpolation: validation, the blend against brute force, baked against direct.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{

@@ -3,8 +3,7 @@
 //! inside test), so any change of a strand point, stop reason or report count shows here.
 //! New stop rules are switched off in these cases (their defaults are checked elsewhere).
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{FnDomain, SdfDomain, TraceOptions, Traced, trace};

@@ -1,8 +1,7 @@
 //! Property tests over random fields and seeds: roots on the scalp, no point in the bust, points
 //! in Ω, lengths bounded, report counts consistent.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::Vec3;
 use hair_groom::StrandOrigin;

@@ -2,8 +2,7 @@
 //! strand turns back (a field that makes sliding strands circle a cylinder), and at the slide
 //! length cap.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_trace::{SdfDomain, StopReason, TraceOptions, Traced, trace};

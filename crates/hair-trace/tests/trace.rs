@@ -1,7 +1,6 @@
 //! Tracing on analytic fields: exact lengths, helices, stop rules, gap filling, determinism.
 
-mod common;
-
+use crate::common;
 use common::*;
 use glam::{Vec2, Vec3};
 use hair_groom::StrandOrigin;

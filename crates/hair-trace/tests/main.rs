@@ -1,0 +1,12 @@
+//! Integration tests of `hair-trace`, one module per file, in one test binary (one link;
+//! the harness runs the files' tests side by side).
+
+mod common;
+mod blend;
+mod domain_scalp;
+mod field;
+mod gt;
+mod identity;
+mod props;
+mod slide_end;
+mod trace;
