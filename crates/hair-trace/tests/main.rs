@@ -1,8 +1,8 @@
 //! Integration tests of `hair-trace`, one module per file, in one test binary (one link;
 //! the harness runs the files' tests side by side).
 
-mod common;
 mod blend;
+mod common;
 mod domain_scalp;
 mod field;
 mod gt;
