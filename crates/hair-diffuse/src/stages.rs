@@ -228,11 +228,23 @@ pub struct OrientReport {
 /// [`OrientReport::piece_coherence`].
 pub const MIN_PIECE_NODES: usize = 10;
 
+/// Why a node is in a flood's heap (Stage II reports each node by the candidate that oriented it).
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    /// Oriented with its constrained piece.
+    Piece,
+    /// A seed: its direction agrees clearly with its region's rule.
+    Seed,
+    /// Reached from an oriented neighbour (or any other flood).
+    Flood,
+}
+
 #[derive(PartialEq)]
 struct Candidate {
     priority: f32,
     node: u32,
     sign: f32,
+    kind: Kind,
 }
 impl Eq for Candidate {}
 impl PartialOrd for Candidate {
@@ -269,6 +281,7 @@ fn surface_dijkstra(
             priority: 0.0,
             node: i as u32,
             sign: 0.0,
+            kind: Kind::Flood,
         });
     }
     while let Some(c) = heap.pop() {
@@ -290,6 +303,7 @@ fn surface_dijkstra(
                     priority: -nd,
                     node: j as u32,
                     sign: 0.0,
+                    kind: Kind::Flood,
                 });
             }
         }
@@ -431,7 +445,6 @@ pub fn stage2_orient_surface(
     let mut orient = vec![Vec3::ZERO; m];
     let mut done = vec![false; m];
     let mut heap = BinaryHeap::new();
-    let mut is_seed = vec![false; m];
     for i in 0..m {
         if regions[i] == Region::Scalp {
             orient[i] = inputs.normals[i].normalize_or_zero();
@@ -448,6 +461,7 @@ pub fn stage2_orient_surface(
                 priority: PIECE_PRIORITY,
                 node: i as u32,
                 sign: piece_sign[i],
+                kind: Kind::Piece,
             });
             continue;
         }
@@ -461,11 +475,11 @@ pub fn stage2_orient_surface(
         };
         let s = dirs[i].dot(t);
         if s.abs() >= opts.seed_threshold && stage1.anisotropy[i] >= opts.seed_min_anisotropy {
-            is_seed[i] = true;
             heap.push(Candidate {
                 priority: 2.0 + s.abs() * stage1.anisotropy[i],
                 node: i as u32,
                 sign: s.signum(),
+                kind: Kind::Seed,
             });
         }
     }
@@ -476,9 +490,9 @@ pub fn stage2_orient_surface(
         }
         done[i] = true;
         orient[i] = dirs[i] * c.sign;
-        if c.priority == PIECE_PRIORITY {
+        if c.kind == Kind::Piece {
             report.constrained_by_piece += 1;
-        } else if is_seed[i] && c.priority >= 2.0 {
+        } else if c.kind == Kind::Seed {
             report.seeds += 1;
         } else {
             report.propagated += 1;
@@ -496,6 +510,7 @@ pub fn stage2_orient_surface(
                 priority: s.abs() * stage1.anisotropy[j].max(1e-3),
                 node: j as u32,
                 sign: if s >= 0.0 { 1.0 } else { -1.0 },
+                kind: Kind::Flood,
             });
         }
     }
@@ -542,6 +557,7 @@ fn grow_piece(
         priority: f32::INFINITY,
         node: root as u32,
         sign: 1.0,
+        kind: Kind::Flood,
     });
     while let Some(c) = heap.pop() {
         let i = c.node as usize;
@@ -564,6 +580,7 @@ fn grow_piece(
                 priority: s.abs() * anis(j),
                 node: j as u32,
                 sign: if s >= 0.0 { 1.0 } else { -1.0 },
+                kind: Kind::Flood,
             });
         }
     }
