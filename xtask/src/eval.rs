@@ -1,5 +1,5 @@
 //! `cargo xtask eval [--cases DIR] [--styles a,b] [--extra] [--strands N] [--samples N]
-//! [--config FILE.toml] [--out FILE] [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`)
+//! [--modes lmm,classical] [--config FILE.toml] [--out FILE] [--no-write]`: runs the whole pipeline (`hairgen::reconstruct`)
 //! on every ground-truth case in DIR (hair-synth; generated with `cargo xtask fixtures` into
 //! `target/synth` when DIR has none; the `Style::EXTRA` cases only with `--extra`, which first
 //! generates those DIR lacks, or when `--styles` names them) in
@@ -37,6 +37,10 @@ struct Row {
     stages: Vec<(String, f64)>,
     strands: usize,
     faces: usize,
+    /// Field vs the GT coarse-grained over 20 mm (degrees).
+    macro_flow: f64,
+    /// The curl report: curled share, period (mm), radius (mm), right-handed share, length ×.
+    curl: Option<[f64; 5]>,
 }
 
 /// Runs the command.
@@ -46,6 +50,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut out = Some(root.join("docs/benchmark.md"));
     let mut styles: Option<Vec<String>> = None;
     let mut extra = false;
+    let mut modes: Vec<&'static str> = vec!["lmm", "classical"];
     let mut cfg = Config::default();
     cfg.trace.strands = 50_000;
     let mut it = args.iter();
@@ -56,6 +61,17 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "--out" => out = Some(val("--out")?.into()),
             "--no-write" => out = None,
             "--extra" => extra = true,
+            "--modes" => {
+                let list = val("--modes")?;
+                modes = list
+                    .split(',')
+                    .map(|m| match m {
+                        "lmm" => Ok("lmm"),
+                        "classical" => Ok("classical"),
+                        other => Err(format!("--modes: unknown mode {other} (lmm, classical)")),
+                    })
+                    .collect::<Result<_, _>>()?;
+            }
             "--styles" => {
                 styles = Some(val("--styles")?.split(',').map(str::to_string).collect());
             }
@@ -131,7 +147,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
     let mut rows = Vec::new();
     for dir in &dirs {
-        for mode in ["lmm", "classical"] {
+        for &mode in &modes {
             let row = run_case(dir, mode, &bust, &cfg)?;
             println!(
                 "{:<14} {:<9} F1@2/20 {:.3}  F1@3/30 {:.3}  F1@4/40 {:.3}  reversed {:.1}% (last third {:.1}%) oriented {:.1}°  ori {:.1}°/{:.1}°  IoU {:.3}  2D {:.1}°  rooted {:.1}%  pen {:.2}% (deep {:.2}%, p90 {:.1} mm)  {:.1} s",
@@ -255,6 +271,53 @@ fn run_case(
             }
         }
     }
+    // Macro flow: the field against the GT coarse-grained over 20 mm (about one curl period:
+    // the curl axis on curly styles), sign ignored, at up to 4000 field samples.
+    let pos = &rec.samples.positions;
+    let step = (pos.len() / 4000).max(1);
+    let mut macro_err = Vec::new();
+    for i in (0..pos.len()).step_by(step) {
+        if let Some(c) = reference.coarse(pos[i], 0.02)
+            && c.orientation != glam::Vec3::ZERO
+        {
+            let o = rec.samples.orientations[i].normalize_or_zero();
+            if o != glam::Vec3::ZERO {
+                macro_err.push(
+                    f64::from(o.dot(c.orientation).abs().min(1.0))
+                        .acos()
+                        .to_degrees(),
+                );
+            }
+        }
+    }
+    let macro_flow = if macro_err.is_empty() {
+        f64::NAN
+    } else {
+        macro_err.iter().sum::<f64>() / macro_err.len() as f64
+    };
+    let _ = write!(breakdown, "; macro flow (20 mm GT) {macro_flow:.1}°");
+    if let Some(c) = &rec.report.curl {
+        let _ = write!(
+            breakdown,
+            "; curl: {} of {} tiles, {:.0}% of Ω curled, period {:.1} mm, radius {:.2} mm, right-handed {:.0}%",
+            c.curled_tiles,
+            c.tiles,
+            100.0 * c.curled_vertex_share,
+            1e3 * c.median_period_m,
+            1e3 * c.median_amplitude_m,
+            100.0 * c.right_handed_share
+        );
+        if let Some(l) = &c.layer {
+            let _ = write!(
+                breakdown,
+                "; layer: {} strands, length ×{:.2}, {} shrunk, {} flat",
+                l.curled_strands,
+                l.length_m[1] / l.length_m[0].max(1e-9),
+                l.shrunk_points,
+                l.flattened_points
+            );
+        }
+    }
     println!("{breakdown}");
     let oriented_mean = oriented.overall.oriented_deg.map_or(f64::NAN, |o| o.mean);
     let (iou, ori2d) = r
@@ -299,6 +362,18 @@ fn run_case(
         stages: rec.report.stage_seconds.clone(),
         strands: rec.groom.strand_count(),
         faces: full.face_count(),
+        macro_flow,
+        curl: rec.report.curl.as_ref().map(|c| {
+            [
+                f64::from(c.curled_vertex_share),
+                1e3 * f64::from(c.median_period_m),
+                1e3 * f64::from(c.median_amplitude_m),
+                f64::from(c.right_handed_share),
+                c.layer
+                    .as_ref()
+                    .map_or(1.0, |l| l.length_m[1] / l.length_m[0].max(1e-9)),
+            ]
+        }),
     })
 }
 
@@ -390,6 +465,35 @@ fn markdown(rows: &[Row], cfg: &Config, cases: &Path) -> String {
             r.deep,
             r.depth_p90,
             r.seconds
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Curl layer and macro flow\n\nPer case: the curl estimate (hair-field `curl`) — share \
+         of Ω's vertices curled (radius ≥ 0.5 mm), median period and radius over them, share \
+         right-handed — and the layer's length factor (curled / traced strand length); macro flow \
+         = the diffused field against the GT coarse-grained over 20 mm (about one curl period, so \
+         the curl axis on curly styles), mean degrees, sign ignored. Truth (hair-synth): curly \
+         18 mm / 6 mm, coily 8 mm / 4 mm (per strand ±15 % / ±30 %); wavy's 70 mm planar waves \
+         are the macro flow's; the other styles are straight.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| case | mode | curled % | period mm | radius mm | right-handed % | length × | macro flow° |\n|---|---|---|---|---|---|---|---|"
+    );
+    for r in rows {
+        let c = r.curl.unwrap_or([f64::NAN; 5]);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.1} | {:.1} | {:.2} | {:.0} | {:.2} | {:.1} |",
+            r.case,
+            r.mode,
+            100.0 * c[0],
+            c[1],
+            c[2],
+            100.0 * c[3],
+            c[4],
+            r.macro_flow
         );
     }
     let _ = writeln!(s, "\n## Seconds per stage\n");

@@ -13,6 +13,8 @@
 //! - [`gabor`]: the Gabor filter bank estimator (180 orientations), selectable next to the
 //!   structure tensor with [`OrientationOptions`].
 //! - [`views`]: guidance images from a views folder ([`read_guidance`]).
+//! - [`curl`]: the period, amplitude and handedness of curls finer than the field (beyond the
+//!   paper): per-view tile estimates from the guidance, smoothed over the hair ([`CurlField`]).
 //! - [`curvature_field`]: a purely geometric cue, the minimum principal curvature direction of
 //!   the grooved hair surface.
 //!
@@ -20,11 +22,13 @@
 //! observed flags: what the diffusion stage anchors to.
 #![warn(missing_docs)]
 
+pub mod curl;
 pub mod gabor;
 pub mod lift;
 pub mod orient2d;
 pub mod views;
 
+pub use curl::{CurlField, CurlOptions, CurlParams, CurlSample, CurlView, view_curl_samples};
 pub use gabor::{
     GaborOptions, OrientationMethod, OrientationOptions, estimate_orientation, gabor_orientation,
 };

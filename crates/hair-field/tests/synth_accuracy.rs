@@ -20,6 +20,7 @@
 //! the floor that lifting, aggregation and the metric set.
 
 mod common;
+mod curl;
 
 use std::path::PathBuf;
 use std::sync::OnceLock;

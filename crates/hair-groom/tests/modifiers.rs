@@ -361,3 +361,129 @@ fn farthest_point_guides_are_spread_out() {
     let g = select_guides(&head_groom(100, 3), &GuideSelectionOptions::default()).unwrap();
     assert_eq!(g.guides().iter().filter(|&&x| x).count(), 2);
 }
+
+/// A straight strand down −Y from the origin: `n` points over `len` metres.
+fn straight(n: usize, len: f32) -> Vec<Vec3> {
+    (0..n)
+        .map(|k| Vec3::new(0.0, -len * k as f32 / (n - 1) as f32, 0.0))
+        .collect()
+}
+
+#[test]
+fn curl_layer_makes_the_helix_the_field_says() {
+    let g = Groom::from_polylines([straight(101, 0.2)]).unwrap();
+    let (period, amp) = (0.016f32, 0.004f32);
+    let mut o = CurlLayerOptions::default();
+    o.period_jitter = 0.0;
+    o.amplitude_jitter = 0.0;
+    o.ramp_m = 0.0;
+    let field = |_: Vec3| LocalCurl {
+        period_m: period,
+        amplitude_m: amp,
+        handedness: 1.0,
+    };
+    let (c, report) = curl_layer(&g, field, |_| true, &o).unwrap();
+    assert_eq!(report.curled_strands, 1);
+    let p = c.strand(0).unwrap().points;
+    assert_eq!(p[0], Vec3::ZERO, "the root does not move");
+    // Resampled to 12 points per turn: 0.2 / (0.016 / 12) = 150 steps.
+    assert_eq!(p.len(), 151);
+    for q in &p[1..] {
+        let r = Vec2::new(q.x, q.z).length();
+        assert!((r - amp).abs() < 1e-5, "radius {r}");
+    }
+    // Right-handed about the strand's direction −Y: the angle around −Y grows with arc length,
+    // 2π per period.
+    let angle = |q: Vec3| (-q.x).atan2(q.z);
+    let d = (angle(p[2]) - angle(p[1])).rem_euclid(std::f32::consts::TAU);
+    let step = std::f32::consts::TAU / 12.0;
+    assert!((d - step).abs() < 1e-3 || (std::f32::consts::TAU - d - step).abs() < 1e-3);
+    let turn = |k: usize| {
+        let (a, b) = (p[k], p[k + 1]);
+        Vec3::new(0.0, -1.0, 0.0).dot(Vec3::new(a.x, 0.0, a.z).cross(Vec3::new(b.x, 0.0, b.z)))
+    };
+    let left = {
+        let f = |_: Vec3| LocalCurl {
+            period_m: period,
+            amplitude_m: amp,
+            handedness: -1.0,
+        };
+        curl_layer(&g, f, |_| true, &o).unwrap().0
+    };
+    let lp = left.strand(0).unwrap().points;
+    let lturn = {
+        let (a, b) = (lp[10], lp[11]);
+        Vec3::new(0.0, -1.0, 0.0).dot(Vec3::new(a.x, 0.0, a.z).cross(Vec3::new(b.x, 0.0, b.z)))
+    };
+    assert!(
+        turn(10) > 0.0 && lturn < 0.0,
+        "handedness {} {lturn}",
+        turn(10)
+    );
+    // Length: √(1 + (2πA/P)²) times the macro length.
+    let want = 0.2 * (1.0 + (std::f32::consts::TAU * amp / period).powi(2)).sqrt();
+    let l = report.length_m[1] as f32;
+    assert!((l / want - 1.0).abs() < 0.01, "length {l} want {want}");
+    // No curl where the field has none: the groom is unchanged.
+    let none = |_: Vec3| LocalCurl::default();
+    assert_eq!(curl_layer(&g, none, |_| true, &o).unwrap().0, g);
+    // Bad options name the option.
+    o.samples_per_turn = 1.0;
+    let e = curl_layer(&g, field, |_| true, &o).unwrap_err();
+    assert!(e.to_string().contains("samples_per_turn"), "{e}");
+}
+
+/// Distance from `q` to the polyline `p`.
+fn polyline_distance(p: &[Vec3], q: Vec3) -> f32 {
+    p.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
+            let ab = b - a;
+            let t = if ab.length_squared() > 0.0 {
+                ((q - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            q.distance(a + ab * t)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// Every curled point is allowed by `keep` (here: outside a ball, inside a slab) or lies on
+    /// its macro strand; roots never move; no point is farther from its macro strand than the
+    /// largest radius; the same seed gives the same groom; a curled strand is not shorter than
+    /// its macro strand.
+    #[test]
+    fn curl_layer_stays_allowed(
+        period in 0.006f32..0.04,
+        amp in 0.0005f32..0.008,
+        half in 0.01f32..0.1,
+        hand in prop::bool::ANY,
+        seed in 0u64..1000,
+    ) {
+        let g = head_groom(12, 30);
+        let field = move |_: Vec3| LocalCurl {
+            period_m: period,
+            amplitude_m: amp,
+            handedness: if hand { 1.0 } else { -1.0 },
+        };
+        let keep = move |q: Vec3| q.length() > 0.098 && q.z.abs() < half;
+        let o = CurlLayerOptions::default().with_seed(seed);
+        let (c, report) = curl_layer(&g, field, keep, &o).unwrap();
+        let (c2, _) = curl_layer(&g, field, keep, &o).unwrap();
+        prop_assert_eq!(&c, &c2);
+        prop_assert_eq!(c.strand_count(), g.strand_count());
+        let rmax = amp * (1.0 + o.amplitude_jitter) + 1e-6;
+        for (a, b) in g.strands().zip(c.strands()) {
+            prop_assert_eq!(a.points[0], b.points[0]);
+            for q in &b.points[1..] {
+                let d = polyline_distance(a.points, *q);
+                prop_assert!(d <= rmax, "point {} is {} m from its macro strand", q, d);
+                prop_assert!(keep(*q) || d < 1e-6, "point {} is neither allowed nor on the macro strand", q);
+            }
+        }
+        prop_assert!(report.length_m[1] >= report.length_m[0] * 0.999);
+    }
+}

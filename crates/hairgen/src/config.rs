@@ -382,6 +382,42 @@ pub struct Config {
     pub trace: TraceOptions,
     /// The written groom: files, point budget, widths, root UVs, colours (`[output]`).
     pub output: OutputOptions,
+    /// The curl layer: curl estimated from the guidance and added to the traced strands
+    /// (`[curl]`).
+    pub curl: CurlConfig,
+}
+
+/// The curl layer (beyond the paper): the period, amplitude and handedness of curls finer than
+/// the direction field, estimated from the same guidance images (`hair_field::curl`), added to
+/// the traced strands as a helix around each (`hair_groom::curl_layer`). Straight hair is
+/// estimated as amplitude 0 and left as traced.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct CurlConfig {
+    /// Estimate and add curls (default true).
+    pub enabled: bool,
+    /// The estimate.
+    pub estimate: hair_field::CurlOptions,
+    /// The layer (its seed derives from the master seed).
+    pub layer: hair_groom::modifiers::CurlLayerOptions,
+    /// A period the artist knows (metres): used everywhere instead of the estimate's.
+    pub period_m: Option<f32>,
+    /// A radius the artist knows (metres): used everywhere instead of the estimate's (0 turns
+    /// the layer off).
+    pub amplitude_m: Option<f32>,
+}
+
+impl Default for CurlConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            estimate: hair_field::CurlOptions::default(),
+            layer: hair_groom::modifiers::CurlLayerOptions::default(),
+            period_m: None,
+            amplitude_m: None,
+        }
+    }
 }
 
 impl Default for Config {
@@ -412,6 +448,7 @@ impl Default for Config {
             diffusion: DiffusionOptions::default(),
             trace: TraceOptions::default(),
             output: OutputOptions::default(),
+            curl: CurlConfig::default(),
         }
     }
 }
@@ -490,6 +527,28 @@ impl Config {
             ));
         }
         self.output.validate()?;
+        self.curl
+            .estimate
+            .validate()
+            .map_err(|e| format!("curl.estimate: {e}"))?;
+        self.curl
+            .layer
+            .validate()
+            .map_err(|e| format!("curl.layer: {e}"))?;
+        if let Some(p) = self.curl.period_m
+            && !(p.is_finite() && (0.001..=1.0).contains(&p))
+        {
+            return Err(format!(
+                "curl.period_m must be in 0.001..=1 metres, got {p}"
+            ));
+        }
+        if let Some(a) = self.curl.amplitude_m
+            && !(a.is_finite() && (0.0..=0.05).contains(&a))
+        {
+            return Err(format!(
+                "curl.amplitude_m must be in 0..=0.05 metres, got {a}"
+            ));
+        }
         Ok(())
     }
 }
@@ -579,6 +638,10 @@ const KEY_DOCS: &[(&str, &str)] = &[
     (
         "output",
         "The written groom: formats, point budget (tolerance or fixed count), widths, root UVs, colours; turntable = N frames of preview/turntable.png (0 = none).",
+    ),
+    (
+        "curl",
+        "The curl layer: curls finer than the field, estimated from the guidance and added to the strands.",
     ),
 ];
 

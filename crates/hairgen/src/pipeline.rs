@@ -129,6 +129,8 @@ pub struct Report {
     pub answers: Vec<hair_render::AnswerReport>,
     /// What the landmark detector found, when one ran (`run --detect-landmarks`).
     pub landmark_detector: Option<crate::models::LandmarkReport>,
+    /// The curl layer: what was estimated and done (`None`: `curl.enabled = false`).
+    pub curl: Option<CurlReport>,
     /// Warnings.
     pub warnings: Vec<String>,
 }
@@ -551,6 +553,9 @@ pub struct DirectionField {
     pub diagnostics: hair_field::LiftDiagnostics,
     /// `(view, cue)`: `gray.png`, `classical`, `texture`, `curvature` or `none`.
     pub cues: Vec<(String, String)>,
+    /// Per view, the guidance image the cue was computed from (`None`: no image, e.g. the
+    /// curvature cue): what the curl estimate reads.
+    pub sources: Vec<Option<ImageF32>>,
 }
 
 /// Step 3: the per-vertex direction field of Ω from the views' guidance, per `cfg.guidance`
@@ -576,10 +581,11 @@ pub fn direction_field(
             field: f,
             diagnostics: d,
             cues: used,
+            sources: vec![None; scene.len()],
         });
     }
     let nf = omega.face_count();
-    let per_view: Vec<(Option<Orientation2d>, String)> = scene
+    let per_view: Vec<(Option<(Orientation2d, ImageF32)>, String)> = scene
         .iter()
         .enumerate()
         .map(|(i, s)| {
@@ -615,7 +621,7 @@ pub fn direction_field(
                 Some((g, name)) => {
                     let o = hair_field::estimate_orientation(&g, Some(&mask), &cfg.orientation)
                         .map_err(stage("field"))?;
-                    Ok((Some(o), name.to_string()))
+                    Ok((Some((o, g)), name.to_string()))
                 }
             }
         })
@@ -624,7 +630,7 @@ pub fn direction_field(
         .iter()
         .zip(&per_view)
         .filter_map(|(s, (o, _))| {
-            o.as_ref().map(|o| ViewEvidence {
+            o.as_ref().map(|(o, _)| ViewEvidence {
                 name: &s.view.name,
                 camera: &s.view.camera,
                 gbuffer: &s.gbuffer,
@@ -633,15 +639,18 @@ pub fn direction_field(
         })
         .collect();
     let (field, diag) = aggregate_views(omega, &evidence, &cfg.lift).map_err(stage("field"))?;
-    let used = scene
-        .iter()
-        .zip(per_view)
-        .map(|(s, (_, n))| (s.view.name.clone(), n))
-        .collect();
+    drop(evidence);
+    let mut used = Vec::with_capacity(scene.len());
+    let mut sources = Vec::with_capacity(scene.len());
+    for (s, (o, n)) in scene.iter().zip(per_view) {
+        used.push((s.view.name.clone(), n));
+        sources.push(o.map(|(_, g)| g));
+    }
     Ok(DirectionField {
         field,
         diagnostics: diag,
         cues: used,
+        sources,
     })
 }
 
@@ -803,6 +812,112 @@ pub fn trace_strands(
     };
     let topts = cfg.trace.clone().with_seed(cfg.seed);
     hair_trace::trace(&of, &domain, &scalp, &topts).map_err(stage("trace"))
+}
+
+/// What the curl estimate found and the layer did (`report.json` `curl`).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct CurlReport {
+    /// Tiles with enough hair pixels, over all views.
+    pub tiles: usize,
+    /// Of those, tiles with a periodic pattern and a curl (`k ≥ min_slope`).
+    pub curled_tiles: usize,
+    /// Share of Ω's vertices whose estimated radius reaches `curl.layer.min_amplitude_m`.
+    pub curled_vertex_share: f32,
+    /// Median period over those vertices (metres; 0 when none).
+    pub median_period_m: f32,
+    /// Median radius over those vertices (metres; 0 when none).
+    pub median_amplitude_m: f32,
+    /// Share of those vertices estimated right-handed.
+    pub right_handed_share: f32,
+    /// What the layer did.
+    pub layer: Option<hair_groom::modifiers::CurlLayerReport>,
+}
+
+/// The curl estimate: the field over Ω and its summary.
+#[derive(Clone, Debug)]
+pub struct CurlEstimate {
+    /// Period, radius and handedness at any point near Ω.
+    pub field: hair_field::CurlField,
+    /// For the report.
+    pub report: CurlReport,
+}
+
+/// Step 3b (beyond the paper): the curl of the hair from each view's guidance image (the one
+/// the direction field read: `sources`, per view), smoothed over Ω ([`hair_field::curl`]).
+pub fn curl_estimate(
+    omega: &TriMesh,
+    scene: &[SceneView],
+    sources: &[Option<ImageF32>],
+    cfg: &Config,
+) -> Result<CurlEstimate, PipelineError> {
+    let nf = omega.face_count();
+    let per_view: Vec<Vec<hair_field::CurlSample>> = scene
+        .par_iter()
+        .zip(sources)
+        .map(|(s, g)| match g {
+            Some(g) => hair_field::view_curl_samples(
+                &hair_field::CurlView {
+                    name: &s.view.name,
+                    camera: &s.view.camera,
+                    gbuffer: &s.gbuffer,
+                    guidance: g,
+                    hair_faces: nf,
+                },
+                &cfg.curl.estimate,
+            )
+            .map_err(stage("curl")),
+            None => Ok(Vec::new()),
+        })
+        .collect::<Result<_, _>>()?;
+    let samples: Vec<hair_field::CurlSample> = per_view.into_iter().flatten().collect();
+    let (lo, hi) = omega.bounding_box();
+    let field = hair_field::CurlField::from_samples(&samples, lo, hi, &cfg.curl.estimate)
+        .map_err(stage("curl"))?;
+    let at: Vec<hair_field::CurlParams> =
+        omega.positions().par_iter().map(|&v| field.at(v)).collect();
+    let min_a = cfg.curl.layer.min_amplitude_m.max(1e-9);
+    let curled: Vec<&hair_field::CurlParams> = at
+        .iter()
+        .filter(|c| c.period_m > 0.0 && c.amplitude_m >= min_a)
+        .collect();
+    let median = |mut v: Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let report = CurlReport {
+        tiles: samples.len(),
+        curled_tiles: samples.iter().filter(|s| s.period_m > 0.0).count(),
+        curled_vertex_share: curled.len() as f32 / at.len().max(1) as f32,
+        median_period_m: median(curled.iter().map(|c| c.period_m).collect()),
+        median_amplitude_m: median(curled.iter().map(|c| c.amplitude_m).collect()),
+        right_handed_share: curled.iter().filter(|c| c.handedness > 0.0).count() as f32
+            / curled.len().max(1) as f32,
+        layer: None,
+    };
+    Ok(CurlEstimate { field, report })
+}
+
+/// Step 6b: the curl layer on the traced strands ([`hair_groom::modifiers::curl_layer`]):
+/// curled points stay inside Ω and out of the bust. `cfg.curl.period_m` / `amplitude_m`, when
+/// set, replace the estimate's values everywhere.
+pub fn curl_strands(
+    traced: &Groom,
+    curl: &hair_field::CurlField,
+    vol: &HairVolume,
+    cfg: &Config,
+) -> Result<(Groom, hair_groom::modifiers::CurlLayerReport), PipelineError> {
+    let (period, amplitude) = (cfg.curl.period_m, cfg.curl.amplitude_m);
+    let local = |p: Vec3| {
+        let c = curl.at(p);
+        hair_groom::modifiers::LocalCurl {
+            period_m: period.unwrap_or(c.period_m),
+            amplitude_m: amplitude.unwrap_or(c.amplitude_m),
+            handedness: c.handedness,
+        }
+    };
+    let keep = |q: Vec3| vol.sdf.sample(q) < 0.0 && vol.bust_sdf.sample(q) > 0.0;
+    let opts = cfg.curl.layer.with_seed(cfg.seed ^ 0xC0_11);
+    hair_groom::modifiers::curl_layer(traced, local, keep, &opts).map_err(stage("curl layer"))
 }
 
 /// The input surface strands take their colours from: the aligned input's hair faces (all three
@@ -1129,10 +1244,17 @@ fn from_volume(
         field,
         diagnostics: diag,
         cues: used,
+        sources,
     } = match field {
         Some(f) => f,
         None => report.time(p, "field", || direction_field(omega, &scene, guidance, cfg))?,
     };
+    let curl = if cfg.curl.enabled {
+        Some(report.time(p, "curl", || curl_estimate(omega, &scene, &sources, cfg))?)
+    } else {
+        None
+    };
+    drop(sources);
     report.views = diag.views;
     report.observed_vertices = diag.observed_vertices;
     report.guidance = used;
@@ -1153,15 +1275,27 @@ fn from_volume(
     if traced.groom.strand_count() == 0 {
         report.warnings.push("tracing produced no strands".into());
     }
+    let traced_groom = match curl {
+        Some(c) => {
+            let (g, layer) = report.time(p, "curl layer", || {
+                curl_strands(&traced.groom, &c.field, &vol, cfg)
+            })?;
+            let mut r = c.report;
+            r.layer = Some(layer);
+            report.curl = Some(r);
+            g
+        }
+        None => traced.groom,
+    };
     let (groom, groom_report) = report.time(p, "groom", || {
         written_groom(
-            &traced.groom,
+            &traced_groom,
             colors.as_ref().map_err(String::as_str),
             bust,
             &cfg.output,
         )
     })?;
-    drop(traced);
+    drop(traced_groom);
     if groom_report.strands_at_cap > 0 {
         report.warnings.push(format!(
             "{} strands reached output.max_points = {} before the tolerance (largest deviation {:.3} mm)",
@@ -1361,6 +1495,7 @@ pub fn reconstruct_cards_with(
     let nf = vol.mesh.face_count();
     let raster = RasterOptions::default();
     let field = report.time(p, "field", || -> Result<_, PipelineError> {
+        let mut grays = Vec::with_capacity(scene.len());
         let orientations = scene
             .iter()
             .map(|s| {
@@ -1379,10 +1514,12 @@ pub fn reconstruct_cards_with(
                     .zip(&gc.face_id)
                     .map(|(h, c)| *h && *c != NO_FACE)
                     .collect();
-                hair_field::estimate_orientation(&gray, Some(&mask), &cfg.orientation)
-                    .map_err(stage("field"))
+                let o = hair_field::estimate_orientation(&gray, Some(&mask), &cfg.orientation)
+                    .map_err(stage("field"))?;
+                grays.push(gray);
+                Ok(o)
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, PipelineError>>()?;
         let evidence: Vec<ViewEvidence> = scene
             .iter()
             .zip(&orientations)
@@ -1402,6 +1539,7 @@ pub fn reconstruct_cards_with(
             field: f,
             diagnostics: d,
             cues: used,
+            sources: grays.into_iter().map(Some).collect(),
         })
     })?;
     let guidance = vec![ViewGuidance::default(); scene.len()];

@@ -5,6 +5,8 @@
 //! - [`fuzz`]: smooth random displacement growing toward the tip (frizz);
 //! - [`clump`]: pull strands toward their nearest guide, more toward the tip;
 //! - [`curl`]: helical offset around the strand (radius, turns per metre);
+//! - [`curl_layer`]: helical offset whose period, radius and handedness vary along the strand
+//!   (an estimated curl field), kept inside an allowed region;
 //! - [`densify`] / [`interpolate_children`]: children interpolated from the k nearest guides;
 //! - [`select_guides`] / [`farthest_point_sample`]: guides by farthest-point sampling of roots.
 //!
@@ -22,7 +24,7 @@ mod guides;
 mod length;
 
 pub use clump::{ClumpOptions, clump};
-pub use curl::{CurlOptions, curl};
+pub use curl::{CurlLayerOptions, CurlLayerReport, CurlOptions, LocalCurl, curl, curl_layer};
 pub use densify::{
     DensifyOptions, DensifyOutput, DensifySources, InterpolateOptions, densify,
     interpolate_children,
