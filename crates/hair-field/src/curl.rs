@@ -45,8 +45,8 @@
 //! weighted mean, faded out (smoothstep) as their share of the weight falls from 70 % to 50 %,
 //! so scattered false curls on straight hair (a fifth of its tiles, at crossings and partings)
 //! are outvoted; its period is the curled tiles' weighted geometric mean. A point far from every
-//! tile gets radius 0. And the hair as a whole curls only when 35–50 % of all the tiles' weight
-//! found a curl (straight styles: 16–22 %, curly ones ~80 %).
+//! tile gets radius 0. And the hair as a whole curls only when 40–60 % of all the tiles' weight
+//! found a curl (straight styles: 16–30 % of their tiles, curly ones 75–81 %).
 
 use glam::{Vec2, Vec3};
 use hair_render::{Camera, GBuffer, NO_FACE};
@@ -731,14 +731,15 @@ pub struct CurlField {
 }
 
 /// The whole hair curls only when at least this share of its tiles' weight found a curl
-/// (smoothstep from the first value to the second). Measured shares: straight styles 16 % (bob),
-/// 22 % (long straight: crossings, partings and the crown give scattered false curls, which
-/// cost bob 0.09 of F1@2mm when they were curled); curly 78 %, coily 81 %.
-const GATE: [f32; 2] = [0.35, 0.5];
+/// (smoothstep from the first value to the second). Measured tile counts from the perfect line
+/// art: straight styles 16–30 % (bob 16, bun 21, ponytail 23, long straight 23, half-up 22,
+/// short crop 27, wavy 30 %: crossings, partings, the crown and wave crests give scattered false
+/// curls, which cost bob 0.09 of F1@2mm when they were curled); curly 75 %, coily 81 %.
+const GATE: [f32; 2] = [0.4, 0.6];
 
 impl CurlField {
     /// Weighted share of the tiles that found a curl: the whole hair is curled only where this
-    /// reaches 35–50 % ([`CurlField::at`] fades the radius in over that range).
+    /// reaches 40–60 % ([`CurlField::at`] fades the radius in over that range).
     pub fn curled_tile_share(&self) -> f32 {
         self.share
     }

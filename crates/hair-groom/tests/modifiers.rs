@@ -386,8 +386,8 @@ fn curl_layer_makes_the_helix_the_field_says() {
     assert_eq!(report.curled_strands, 1);
     let p = c.strand(0).unwrap().points;
     assert_eq!(p[0], Vec3::ZERO, "the root does not move");
-    // Resampled to 12 points per turn: 0.2 / (0.016 / 12) = 150 steps.
-    assert_eq!(p.len(), 151);
+    // Each 2 mm segment split so that a step is at most 16 mm / 12: in two, 201 points.
+    assert_eq!(p.len(), 201);
     for q in &p[1..] {
         let r = Vec2::new(q.x, q.z).length();
         assert!((r - amp).abs() < 1e-5, "radius {r}");
@@ -396,7 +396,7 @@ fn curl_layer_makes_the_helix_the_field_says() {
     // 2π per period.
     let angle = |q: Vec3| (-q.x).atan2(q.z);
     let d = (angle(p[2]) - angle(p[1])).rem_euclid(std::f32::consts::TAU);
-    let step = std::f32::consts::TAU / 12.0;
+    let step = std::f32::consts::TAU * 0.001 / period;
     assert!((d - step).abs() < 1e-3 || (std::f32::consts::TAU - d - step).abs() < 1e-3);
     let turn = |k: usize| {
         let (a, b) = (p[k], p[k + 1]);

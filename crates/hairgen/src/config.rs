@@ -397,6 +397,11 @@ pub struct Config {
 pub struct CurlConfig {
     /// Estimate and add curls (default true).
     pub enabled: bool,
+    /// Also estimate from the classical cues (DoG of the grey render, the cards' texture) where
+    /// a view has no LMM line art (default false: the render's relief reads as curls on
+    /// straight hair — bob: 66 % of its tiles, F1@2mm 0.80 → 0.61 — so without an LMM only the
+    /// artist's `period_m` / `amplitude_m` curl).
+    pub classical: bool,
     /// The estimate.
     pub estimate: hair_field::CurlOptions,
     /// The layer (its seed derives from the master seed).
@@ -412,6 +417,7 @@ impl Default for CurlConfig {
     fn default() -> Self {
         Self {
             enabled: true,
+            classical: false,
             estimate: hair_field::CurlOptions::default(),
             layer: hair_groom::modifiers::CurlLayerOptions::default(),
             period_m: None,

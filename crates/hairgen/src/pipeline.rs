@@ -1250,11 +1250,16 @@ fn from_volume(
         None => report.time(p, "field", || direction_field(omega, &scene, guidance, cfg))?,
     };
     let curl = if cfg.curl.enabled {
+        // Only the LMM's line art, unless `curl.classical` (see its docs).
+        let sources: Vec<Option<ImageF32>> = sources
+            .into_iter()
+            .zip(&used)
+            .map(|(s, (_, cue))| s.filter(|_| cue == "gray.png" || cfg.curl.classical))
+            .collect();
         Some(report.time(p, "curl", || curl_estimate(omega, &scene, &sources, cfg))?)
     } else {
         None
     };
-    drop(sources);
     report.views = diag.views;
     report.observed_vertices = diag.observed_vertices;
     report.guidance = used;
