@@ -3,7 +3,7 @@
 //! turn of the head, so every tile finds a curl), and the layer on 50k strands of 150 points
 //! (20 cm, the tracer's ~1.4 mm step) with a constant 15 mm / 4 mm curl and a ball for the head.
 //!
-//! Timed: `estimate/6views` = six `view_curl_samples` + `CurlField::from_samples`;
+//! Timed: `estimate/6views` = six `view_curl_samples` (in parallel) + `CurlField::from_samples`;
 //! `layer/50k` = `curl_layer` (field lookups, resampling to 12 points per turn, frames, the
 //! allowed test).
 
@@ -16,6 +16,7 @@ use hair_groom::Groom;
 use hair_groom::modifiers::{CurlLayerOptions, LocalCurl, curl_layer};
 use hair_render::procedural::grooved_head;
 use hair_render::{GBuffer, RasterOptions, ViewOptions, rasterize, standard_views};
+use rayon::prelude::*;
 use std::hint::black_box;
 
 /// Thin bright lines along the meridians, waving in longitude with the height.
@@ -61,18 +62,24 @@ fn bench(c: &mut Criterion) {
     let images: Vec<ImageF32> = gbufs.iter().map(|g| guidance(&mesh, g)).collect();
     let opts = CurlOptions::default();
     let nf = mesh.face_count();
+    // Views in parallel, as hairgen's `curl_estimate` runs them.
     let estimate = || {
-        let mut samples = Vec::new();
-        for ((v, g), img) in views.iter().zip(&gbufs).zip(&images) {
-            let view = CurlView {
-                name: &v.name,
-                camera: &v.camera,
-                gbuffer: g,
-                guidance: img,
-                hair_faces: nf,
-            };
-            samples.extend(view_curl_samples(&view, &opts).expect("samples"));
-        }
+        let per: Vec<Vec<hair_field::CurlSample>> = views
+            .par_iter()
+            .zip(&gbufs)
+            .zip(&images)
+            .map(|((v, g), img)| {
+                let view = CurlView {
+                    name: &v.name,
+                    camera: &v.camera,
+                    gbuffer: g,
+                    guidance: img,
+                    hair_faces: nf,
+                };
+                view_curl_samples(&view, &opts).expect("samples")
+            })
+            .collect();
+        let samples: Vec<hair_field::CurlSample> = per.into_iter().flatten().collect();
         CurlField::from_samples(&samples, lo, hi, &opts).expect("field")
     };
     group.bench_function(

@@ -285,6 +285,8 @@ pub fn curl_layer(
     let o = *options;
     let offsets = groom.offsets();
     let pts = groom.points();
+    // Which macro point each output point came from: only needed for per-point attributes.
+    let track = groom.point_widths().is_some() || groom.point_colors().is_some();
     struct Out {
         points: Vec<Vec3>,
         source: Vec<usize>,
@@ -301,7 +303,11 @@ pub fn curl_layer(
             let len0 = arc.last().copied().unwrap_or(0.0);
             let plain = |len| Out {
                 points: p.to_vec(),
-                source: (0..p.len()).collect(),
+                source: if track {
+                    (0..p.len()).collect()
+                } else {
+                    Vec::new()
+                },
                 curled: false,
                 shrunk: 0,
                 flat: 0,
@@ -358,7 +364,9 @@ pub fn curl_layer(
                 for h in 1..=m {
                     let t = h as f32 / m as f32;
                     base.push(p[k - 1].lerp(p[k], t));
-                    src.push(if t < 0.5 { k - 1 } else { k });
+                    if track {
+                        src.push(if t < 0.5 { k - 1 } else { k });
+                    }
                     par.push(lerp_curl(a, b, t));
                 }
             }
@@ -371,8 +379,11 @@ pub fn curl_layer(
             out.push(base[0]);
             let (mut s, mut theta) = (0.0f32, phase);
             let (mut shrunk, mut flat) = (0usize, 0usize);
+            let mut len1 = 0.0f64;
             for k in 1..base.len() {
-                normal = Quat::from_rotation_arc(tan[k - 1], tan[k]) * normal;
+                // Transport by projection onto the new normal plane: rotation-minimising to
+                // first order in the turn per step (≥ 12 steps per turn of the curl, far more
+                // per turn of the macro strand), and cheaper than a rotation per point.
                 normal = (normal - tan[k] * tan[k].dot(normal))
                     .normalize_or(tan[k].any_orthonormal_vector());
                 let binormal = tan[k].cross(normal);
@@ -384,7 +395,8 @@ pub fn curl_layer(
                 }
                 let ramp = smoothstep(0.0, o.ramp_m, s);
                 let mut r = amp * ja * ramp;
-                let dir = normal * theta.cos() + binormal * theta.sin();
+                let (sin, cos) = theta.sin_cos();
+                let dir = normal * cos + binormal * sin;
                 let mut q = base[k] + dir * r;
                 let mut tries = 0;
                 while r > 0.0 && !keep(q) {
@@ -401,12 +413,9 @@ pub fn curl_layer(
                 if tries > 0 && r > 0.0 {
                     shrunk += 1;
                 }
+                len1 += f64::from(q.distance(out[k - 1]));
                 out.push(q);
             }
-            let len1 = crate::groom::arc_lengths(&out)
-                .last()
-                .copied()
-                .unwrap_or(0.0);
             Out {
                 points: out,
                 source: src,
