@@ -401,7 +401,7 @@ pub struct CurlConfig {
     /// a view has no LMM line art (default false: the render's relief reads as curls on
     /// straight hair — bob: 66 % of its tiles, F1@2mm 0.80 → 0.61 — so without an LMM only the
     /// artist's `period_m` / `amplitude_m` curl).
-    pub classical: bool,
+    pub classical_cues: bool,
     /// The estimate.
     pub estimate: hair_field::CurlOptions,
     /// The layer (its seed derives from the master seed).
@@ -417,7 +417,7 @@ impl Default for CurlConfig {
     fn default() -> Self {
         Self {
             enabled: true,
-            classical: false,
+            classical_cues: false,
             estimate: hair_field::CurlOptions::default(),
             layer: hair_groom::modifiers::CurlLayerOptions::default(),
             period_m: None,
@@ -566,6 +566,7 @@ const DEFAULTS_HEADER: &str = "\
 # Unknown keys are errors. Optional keys, unset by default:
 #   parting_hint = \"centre\"   # none, centre, left, right, or { polyline = [[x, y, z], ...] }
 #   mesh_landmarks = { left_eye = [x, y, z], right_eye = [x, y, z], nose_tip = [x, y, z], chin = [x, y, z] }
+#   [curl] period_m = 0.018 and amplitude_m = 0.006   # an artist's curl (metres) instead of the estimate
 
 ";
 

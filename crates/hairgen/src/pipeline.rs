@@ -1250,11 +1250,11 @@ fn from_volume(
         None => report.time(p, "field", || direction_field(omega, &scene, guidance, cfg))?,
     };
     let curl = if cfg.curl.enabled {
-        // Only the LMM's line art, unless `curl.classical` (see its docs).
+        // Only the LMM's line art, unless `curl.classical_cues` (see its docs).
         let sources: Vec<Option<ImageF32>> = sources
             .into_iter()
             .zip(&used)
-            .map(|(s, (_, cue))| s.filter(|_| cue == "gray.png" || cfg.curl.classical))
+            .map(|(s, (_, cue))| s.filter(|_| cue == "gray.png" || cfg.curl.classical_cues))
             .collect();
         Some(report.time(p, "curl", || curl_estimate(omega, &scene, &sources, cfg))?)
     } else {

@@ -195,6 +195,41 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         .assert()
         .success();
     assert_output_folder(&out);
+    // Without line art nothing is curled; an artist's curl is: every strand gets a helix, and
+    // report.json says what the layer did.
+    let report = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+    };
+    let layer = |r: &serde_json::Value| r["curl"]["layer"].clone();
+    assert_eq!(layer(&report(&out))["curled_strands"], 0);
+    let curl_cfg = tmp.path().join("curl.toml");
+    std::fs::write(&curl_cfg, "[curl]\nperiod_m = 0.015\namplitude_m = 0.003\n").unwrap();
+    let out_c = tmp.path().join("rec_curl");
+    hairgen()
+        .args(["reconstruct", "--mesh"])
+        .arg(&mesh)
+        .arg("--views")
+        .arg(&views)
+        .arg("--out")
+        .arg(&out_c)
+        .args(SMALL_NO_VIEW)
+        .arg("--config")
+        .arg(&curl_cfg)
+        .assert()
+        .success();
+    let l = layer(&report(&out_c));
+    let curled = l["curled_strands"].as_u64().unwrap();
+    let strands = report(&out_c)["groom"]["strands"].as_u64().unwrap();
+    assert!(
+        curled * 10 >= strands * 9,
+        "{curled} of {strands} strands curled"
+    );
+    let (before, after) = (
+        l["length_m"][0].as_f64().unwrap(),
+        l["length_m"][1].as_f64().unwrap(),
+    );
+    // A 3 mm radius at a 15 mm period: √(1 + (2π·3/15)²) ≈ 1.6 where not ramped or shrunk.
+    assert!(after > 1.2 * before, "length {before} -> {after}");
     // A guidance image of another aspect ratio is an error naming the view; nothing is written.
     image::RgbImage::new(64, 48)
         .save(views.join("front.gray.png"))

@@ -161,3 +161,28 @@ fn the_output_table_is_read_and_checked() {
         "names are case-insensitive"
     );
 }
+
+#[test]
+fn the_curl_table_is_read_and_checked() {
+    let d = Config::default();
+    assert!(d.curl.enabled && !d.curl.classical_cues);
+    assert_eq!((d.curl.period_m, d.curl.amplitude_m), (None, None));
+    let cfg = Config::from_toml(
+        "[curl]\nperiod_m = 0.018\namplitude_m = 0.006\n[curl.layer]\nsamples_per_turn = 16.0\n",
+    )
+    .unwrap();
+    cfg.validate().unwrap();
+    assert_eq!(cfg.curl.period_m, Some(0.018));
+    assert_eq!(cfg.curl.layer.samples_per_turn, 16.0);
+    for (text, key) in [
+        ("[curl]\nperiod_m = 0.0\n", "curl.period_m"),
+        ("[curl]\namplitude_m = 0.5\n", "curl.amplitude_m"),
+        ("[curl.layer]\nsamples_per_turn = 1.0\n", "samples_per_turn"),
+        ("[curl.estimate]\nmax_period_m = 0.001\n", "max_period_m"),
+    ] {
+        let e = Config::from_toml(text).unwrap().validate().unwrap_err();
+        assert!(e.contains(key), "{text}: {e}");
+    }
+    let e = Config::from_toml("[curl]\nperiod = 0.01\n").unwrap_err();
+    assert!(e.contains("period_m"), "{e}");
+}
