@@ -738,6 +738,11 @@ pub struct CurlField {
 const GATE: [f32; 2] = [0.4, 0.6];
 
 impl CurlField {
+    /// Whether any point can get a radius (the whole-hair gate is open).
+    pub fn curls_anywhere(&self) -> bool {
+        self.gate > 0.0
+    }
+
     /// Weighted share of the tiles that found a curl: the whole hair is curled only where this
     /// reaches 40–60 % ([`CurlField::at`] fades the radius in over that range).
     pub fn curled_tile_share(&self) -> f32 {

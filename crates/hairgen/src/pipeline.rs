@@ -829,7 +829,7 @@ pub struct CurlReport {
     pub median_amplitude_m: f32,
     /// Share of those vertices estimated right-handed.
     pub right_handed_share: f32,
-    /// What the layer did.
+    /// What the layer did (`None`: not run, nothing could curl).
     pub layer: Option<hair_groom::modifiers::CurlLayerReport>,
 }
 
@@ -1281,6 +1281,11 @@ fn from_volume(
         report.warnings.push("tracing produced no strands".into());
     }
     let traced_groom = match curl {
+        // Nothing can curl (the gate is closed and no artist's radius): skip the layer.
+        Some(c) if !c.field.curls_anywhere() && cfg.curl.amplitude_m.is_none() => {
+            report.curl = Some(c.report);
+            traced.groom
+        }
         Some(c) => {
             let (g, layer) = report.time(p, "curl layer", || {
                 curl_strands(&traced.groom, &c.field, &vol, cfg)

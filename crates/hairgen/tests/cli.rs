@@ -201,7 +201,7 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
     };
     let layer = |r: &serde_json::Value| r["curl"]["layer"].clone();
-    assert_eq!(layer(&report(&out))["curled_strands"], 0);
+    assert!(layer(&report(&out)).is_null(), "no curl, no layer");
     let curl_cfg = tmp.path().join("curl.toml");
     std::fs::write(&curl_cfg, "[curl]\nperiod_m = 0.015\namplitude_m = 0.003\n").unwrap();
     let out_c = tmp.path().join("rec_curl");
