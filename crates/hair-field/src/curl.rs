@@ -18,8 +18,8 @@
 //!    `ω = 2π/P`: its slope against the axis is `tan δ = k sin t` with `k = Aω`, and its
 //!    curvature `κ = ω k |cos t| / (1 + k² sin² t)^{3/2}`. Both are read where one strand is
 //!    (along the line, one pixel each way for `κ`), so they do not depend on the neighbouring
-//!    strands' phases, which an autocorrelation across the tile would (tried: periods at random
-//!    lags on a sheet of helices with ±5 % period jitter);
+//!    strands' phases, as an autocorrelation across the tile does (on a sheet of helices with
+//!    ±5 % period jitter its peaks fall at random lags: neighbours decorrelate it within 6 px);
 //! 3. per tile, the 80th percentile of `|tan δ|` gives `k` and then the 90th percentile of `κ`
 //!    gives `ω`, matched to the same percentiles of the sinusoid (arc-length weighted, tabulated
 //!    once); high percentiles, because the crests of a turn are in its near half, which a view
