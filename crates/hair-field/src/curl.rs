@@ -473,48 +473,17 @@ fn coarse_axis(work: &Work, sigma: f32) -> (Vec<f32>, Vec<f32>) {
     (axis, coh)
 }
 
-/// In-place Gaussian blur approximated by three box passes per axis (clamped edges): O(1) per
-/// pixel whatever σ, which the coarse axis needs (σ of tens of pixels).
+/// In-place Gaussian blur: below σ = 3 px the exact kernel (`orient2d`'s), above it three box
+/// passes per axis (clamped edges), O(1) per pixel whatever σ, which the coarse axis needs (σ of
+/// tens of pixels).
 fn gaussian_blur(data: &mut [f32], w: usize, h: usize, sigma: f32) {
     if sigma <= 0.3 {
         return;
     }
     if sigma < 3.0 {
         // Small σ: the exact kernel (three boxes of half-width 1 are already σ ≈ 1.4).
-        let r = (3.0 * sigma).ceil() as isize;
-        let k: Vec<f32> = (-r..=r)
-            .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-            .collect();
-        let norm: f32 = k.iter().sum();
-        let k: Vec<f32> = k.iter().map(|v| v / norm).collect();
-        let conv = |line: &[f32], out: &mut [f32]| {
-            let n = line.len() as isize;
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = k
-                    .iter()
-                    .enumerate()
-                    .map(|(j, kv)| {
-                        kv * line[(i as isize + j as isize - r).clamp(0, n - 1) as usize]
-                    })
-                    .sum();
-            }
-        };
-        let mut tmp = vec![0.0f32; w.max(h)];
-        for y in 0..h {
-            let row = &mut data[y * w..(y + 1) * w];
-            conv(row, &mut tmp[..w]);
-            row.copy_from_slice(&tmp[..w]);
-        }
-        let mut col = vec![0.0f32; h];
-        for x in 0..w {
-            for y in 0..h {
-                col[y] = data[y * w + x];
-            }
-            conv(&col, &mut tmp[..h]);
-            for y in 0..h {
-                data[y * w + x] = tmp[y];
-            }
-        }
+        let out = crate::orient2d::blur1(data, w, h, sigma);
+        data.copy_from_slice(&out);
         return;
     }
     // Box half-width r with 3 passes of variance (2r+1)²−1)/12 each ≈ σ².

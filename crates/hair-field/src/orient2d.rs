@@ -403,7 +403,7 @@ impl Default for GuidanceOptions {
     }
 }
 
-fn blur1(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
+pub(crate) fn blur1(data: &[f32], w: usize, h: usize, sigma: f32) -> Vec<f32> {
     let size = (2.0 * (3.0 * sigma).ceil() + 1.0) as usize;
     let k = gaussian_kernel(size.max(3), sigma);
     let packed: Vec<[f32; 1]> = data.iter().map(|v| [*v]).collect();
