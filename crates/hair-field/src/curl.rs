@@ -473,6 +473,12 @@ fn coarse_axis(work: &Work, sigma: f32) -> (Vec<f32>, Vec<f32>) {
     (axis, coh)
 }
 
+/// `0` below `e0`, `1` above `e1`, the cubic smoothstep between.
+fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// In-place Gaussian blur: below σ = 3 px the exact kernel (`orient2d`'s), above it three box
 /// passes per axis (clamped edges), O(1) per pixel whatever σ, which the coarse axis needs (σ of
 /// tens of pixels).
@@ -776,14 +782,13 @@ impl CurlField {
         } else {
             0.0
         };
-        let t = ((share - GATE[0]) / (GATE[1] - GATE[0])).clamp(0.0, 1.0);
         Ok(CurlField {
             origin: lo,
             voxel,
             dims,
             cells,
             prior: 0.05,
-            gate: t * t * (3.0 - 2.0 * t),
+            gate: smoothstep(GATE[0], GATE[1], share),
             share,
         })
     }
@@ -826,11 +831,10 @@ impl CurlField {
         // Curls where most of the evidence says curl: the curled tiles' radius, faded out as
         // their share of the weight falls from 70 % to 50 % and where evidence is thin.
         let share = acc[2] / acc[0].max(1e-9);
-        let t = ((share - 0.5) / 0.2).clamp(0.0, 1.0);
         let confidence = acc[0] / (acc[0] + self.prior);
         CurlParams {
             period_m: (acc[3] / acc[2]).exp(),
-            amplitude_m: acc[1] / acc[2] * t * t * (3.0 - 2.0 * t) * confidence * self.gate,
+            amplitude_m: acc[1] / acc[2] * smoothstep(0.5, 0.7, share) * confidence * self.gate,
             handedness: if acc[4] < 0.0 { -1.0 } else { 1.0 },
             confidence,
         }

@@ -345,7 +345,7 @@ pub fn curl_layer(
             };
             // Resample: each segment split so that no step exceeds period / samples_per_turn.
             let mut base = vec![p[0]];
-            let mut src = vec![0usize];
+            let mut src = if track { vec![0usize] } else { Vec::new() };
             let mut par: Vec<(f32, f32)> = vec![pr(&local[0], active(&local[0]))];
             for k in 1..p.len() {
                 let seg = (arc[k] - arc[k - 1]) as f32;
