@@ -921,7 +921,7 @@ fn reconstruct_item(
     let full = match &item.input {
         Input::Mesh(path) => hair_mesh::io::read_mesh(path, hair_mesh::Validation::Clean)
             .map(|(m, _)| m)
-            .map_err(|e| PipelineError::Input(format!("{}: {e}", path.display())))?,
+            .map_err(|e| PipelineError::input(path.display(), e))?,
         Input::Image { path, lrm } => {
             p.begin("lrm");
             let backend = crate::models::build_lrm(&crate::models::parse_lrm(lrm)?)?;
@@ -934,12 +934,11 @@ fn reconstruct_item(
         }
     };
     let views = match &item.views {
-        Some(v) => Some(
-            hair_render::ViewsDir::open(v).map_err(|e| PipelineError::Stage {
-                stage: "views",
-                message: format!("{}: {e}", v.display()),
-            })?,
-        ),
+        Some(v) => {
+            // A views folder that cannot be read fails the item at "views".
+            p.begin("views");
+            Some(hair_render::ViewsDir::open(v).map_err(|e| PipelineError::input(v.display(), e))?)
+        }
         None => None,
     };
     crate::pipeline::reconstruct_with(&full, views.as_ref(), &bust, &item.config, p)
@@ -966,10 +965,10 @@ fn attempt(
     let last = || tracker.0.lock().ok().and_then(|s| s.clone());
     let mut rec = match rec {
         Ok(Ok(rec)) => rec,
-        Ok(Err(PipelineError::Stage { stage, message })) => {
-            return Err((Some(stage.to_string()), message));
+        Ok(Err(e)) => {
+            let stage = e.stage().map(str::to_string).or_else(last);
+            return Err((stage.or(Some("input".into())), e.to_string()));
         }
-        Ok(Err(e)) => return Err((last().or(Some("input".into())), e.to_string())),
         Err(panic) => {
             let msg = panic
                 .downcast_ref::<String>()

@@ -39,25 +39,23 @@ impl BustTemplate {
         landmarks: &Path,
     ) -> Result<BustTemplate, PipelineError> {
         let (mesh_data, _) = hair_mesh::io::read_mesh(mesh, Validation::Strict)
-            .map_err(|e| PipelineError::Input(format!("bust mesh: {e}")))?;
-        let read = |p: &Path| {
-            std::fs::read_to_string(p)
-                .map_err(|e| PipelineError::Input(format!("{}: {e}", p.display())))
-        };
+            .map_err(|e| PipelineError::input(mesh.display(), e))?;
+        let read =
+            |p: &Path| std::fs::read_to_string(p).map_err(|e| PipelineError::input(p.display(), e));
         let scalp_json: ScalpJson = serde_json::from_str(&read(scalp)?).map_err(|e| {
-            PipelineError::Input(format!(
-                "{}: {e} (expected {{\"vertices\":[...]}})",
-                scalp.display()
-            ))
+            PipelineError::input(
+                scalp.display(),
+                format!("{e} (expected {{\"vertices\":[...]}})"),
+            )
         })?;
         let landmarks = Landmarks::from_json(&read(landmarks)?)
-            .map_err(|e| PipelineError::Input(format!("{}: {e}", landmarks.display())))?;
+            .map_err(|e| PipelineError::input(landmarks.display(), e))?;
         let n = mesh_data.vertex_count() as u32;
         if let Some(bad) = scalp_json.vertices.iter().find(|&&v| v >= n) {
-            return Err(PipelineError::Input(format!(
-                "{}: scalp vertex {bad} is out of range (the bust has {n} vertices)",
-                scalp.display()
-            )));
+            return Err(PipelineError::input(
+                scalp.display(),
+                format!("scalp vertex {bad} is out of range (the bust has {n} vertices)"),
+            ));
         }
         let mut is_scalp = vec![false; n as usize];
         for &v in &scalp_json.vertices {
@@ -71,10 +69,10 @@ impl BustTemplate {
             })
             .collect();
         if faces.is_empty() {
-            return Err(PipelineError::Input(format!(
-                "{}: the scalp vertices span no bust face",
-                scalp.display()
-            )));
+            return Err(PipelineError::input(
+                scalp.display(),
+                "the scalp vertices span no bust face",
+            ));
         }
         let (scalp_patch, _) = hair_mesh::topology::extract_faces(&mesh_data, &faces)
             .map_err(|e| PipelineError::Internal(format!("scalp patch: {e}")))?;

@@ -21,6 +21,7 @@ pub use hair_trace as trace;
 pub mod batch;
 pub mod bust;
 pub mod config;
+pub mod error;
 pub mod models;
 pub mod output;
 pub mod pipeline;
@@ -28,7 +29,8 @@ pub mod viewer;
 
 pub use bust::BustTemplate;
 pub use config::{Config, Guidance};
+pub use error::{ErrorKind, PipelineError};
 pub use pipeline::{
-    PipelineError, Progress, Reconstruction, Report, Silent, reconstruct, reconstruct_cards,
+    Progress, Reconstruction, Report, Silent, reconstruct, reconstruct_cards,
     reconstruct_cards_with, reconstruct_with, reconstruct_with_landmarks,
 };

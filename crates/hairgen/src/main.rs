@@ -13,6 +13,9 @@ use hairgen::pipeline::{Progress, Reconstruction};
 use hairgen::{BustTemplate, Config, Guidance, PipelineError};
 use indicatif::{ProgressBar, ProgressStyle};
 
+mod cli_error;
+use cli_error::CliError;
+
 #[derive(Parser)]
 #[command(
     name = "hairgen",
@@ -356,30 +359,33 @@ impl Common {
     }
 }
 
-fn config_from(common: &Common, base: Config) -> Result<Config, String> {
-    common.overrides().apply(base)
+fn config_from(common: &Common, base: Config) -> Result<Config, CliError> {
+    common
+        .overrides()
+        .apply(base)
+        .map_err(|e| CliError::Pipeline(PipelineError::Config(e)))
 }
 
-fn load_bust(b: &BustArgs) -> Result<BustTemplate, String> {
+fn load_bust(b: &BustArgs) -> Result<BustTemplate, CliError> {
     match (&b.bust, &b.scalp, &b.landmarks) {
         (Some(m), Some(s), Some(l)) => BustTemplate::load(m, s, l),
         _ => BustTemplate::bundled(),
     }
-    .map_err(|e| e.to_string())
+    .map_err(CliError::from)
 }
 
-fn read_mesh(path: &Path) -> Result<hair_mesh::TriMesh, String> {
+fn read_mesh(path: &Path) -> Result<hair_mesh::TriMesh, CliError> {
     if !path.is_file() {
-        return Err(format!("{}: no such file", path.display()));
+        return Err(CliError::input(path.display(), "no such file"));
     }
     hair_mesh::io::read_mesh(path, hair_mesh::Validation::Clean)
         .map(|(m, _)| m)
-        .map_err(|e| e.to_string())
+        .map_err(|e| CliError::input(path.display(), e))
 }
 
-fn sha256_file(path: &Path) -> Result<String, String> {
+fn sha256_file(path: &Path) -> Result<String, CliError> {
     use sha2::Digest;
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes = std::fs::read(path).map_err(|e| CliError::input(path.display(), e))?;
     Ok(format!("{:x}", sha2::Sha256::digest(&bytes)))
 }
 
@@ -391,11 +397,11 @@ fn existing(force: bool) -> Existing {
     }
 }
 
-fn refuse_existing(out: &Path, force: bool) -> Result<(), String> {
+fn refuse_existing(out: &Path, force: bool) -> Result<(), CliError> {
     if out.exists() && !force {
-        return Err(format!(
-            "{} already exists; choose another --out or pass --force to replace it",
-            out.display()
+        return Err(CliError::input(
+            out.display(),
+            "already exists; choose another --out or pass --force to replace it",
         ));
     }
     Ok(())
@@ -507,31 +513,31 @@ fn run_reconstruct(
     force: bool,
     inputs: &[&Path],
     f: impl FnOnce(&dyn Progress) -> Result<Reconstruction, PipelineError>,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     refuse_existing(out, force)?;
     let t = Instant::now();
     let spin = Spinner::new(title);
     let rec = f(&spin);
     spin.done();
-    let mut rec = rec.map_err(|e| e.to_string())?;
+    let mut rec = rec?;
     for p in inputs {
         rec.report
             .inputs
             .push((p.display().to_string(), sha256_file(p)?));
     }
-    let dir = write_output(out, &rec, existing(force)).map_err(|e| e.to_string())?;
+    let dir = write_output(out, &rec, existing(force))?;
     summary(title, &rec, &dir, t.elapsed().as_secs_f64());
     Ok(())
 }
 
-fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, String> {
+fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, CliError> {
     if !p.is_file() {
-        return Err(format!("{}: no such file", p.display()));
+        return Err(CliError::input(p.display(), "no such file"));
     }
-    hair_groom::read_groom(p).map_err(|e| format!("{}: {e}", p.display()))
+    hair_groom::read_groom(p).map_err(|e| CliError::input(p.display(), e))
 }
 
-fn demo(out: &Path, common: &Common) -> Result<(), String> {
+fn demo(out: &Path, common: &Common) -> Result<(), CliError> {
     refuse_existing(out, common.force)?;
     let mut base = Config::default();
     // The demo favours speed: 512² views, 20k strands (flags override).
@@ -539,18 +545,18 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
     base.trace.strands = 20_000;
     let cfg = config_from(common, base)?;
     let fixtures = hairgen::bust::bundled_fixtures_dir();
-    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let bust = BustTemplate::bundled()?;
     let t = Instant::now();
 
     // 1. Ground-truth ponytail: its LRM-like mesh + perfect LMM guidance (hair-synth fixture).
     let case = fixtures.join("synth").join("ponytail");
     let full = read_mesh(&case.join("full.glb"))?;
-    let views = hairgen::render::ViewsDir::open(&case.join("views")).map_err(|e| e.to_string())?;
+    let views = hairgen::render::ViewsDir::open(&case.join("views"))?;
     let spin = Spinner::new("ponytail (GT fixture, LMM guidance)");
     let t_gt = Instant::now();
     let gt_rec = hairgen::reconstruct_with(&full, Some(&views), &bust, &cfg, &spin);
     spin.done();
-    let gt_rec = gt_rec.map_err(|e| e.to_string())?;
+    let gt_rec = gt_rec?;
     let gt = read_any_groom(&case.join("gt.hair"))?;
     let scalp_q = &bust.scalp_patch;
     let ctx = hairgen::eval::EvalContext::new()
@@ -562,7 +568,7 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
         &ctx,
         &hairgen::eval::EvalOptions::default(),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| PipelineError::Internal(format!("scoring the demo against its GT: {e}")))?;
 
     // 2. MakeHuman ponytail proxy (hair cards), classical guidance from its strand texture.
     let cards = read_mesh(&fixtures.join("hair").join("ponytail01").join("hair.obj"))?;
@@ -572,21 +578,20 @@ fn demo(out: &Path, common: &Common) -> Result<(), String> {
     let mh_rec = hairgen::reconstruct_cards_with(&cards, &bust, &cfg, &spin);
     spin.done();
     let s_mh = t_mh.elapsed().as_secs_f64();
-    let mh_rec = mh_rec.map_err(|e| e.to_string())?;
+    let mh_rec = mh_rec?;
 
     let dir = write_dir_atomically(out, existing(common.force), |tmp| {
         let a = tmp.join("ponytail_gt");
         let b = tmp.join("ponytail01_cards");
         for d in [&a, &b] {
-            std::fs::create_dir_all(d)
-                .map_err(|e| PipelineError::Input(format!("{}: {e}", d.display())))?;
+            std::fs::create_dir_all(d).map_err(|e| PipelineError::write(d, e))?;
         }
         write_reconstruction(&a, &gt_rec)?;
-        std::fs::write(a.join("eval.json"), eval.to_json())
-            .map_err(|e| PipelineError::Input(format!("{}: {e}", a.display())))?;
+        let eval_path = a.join("eval.json");
+        std::fs::write(&eval_path, eval.to_json())
+            .map_err(|e| PipelineError::write(&eval_path, e))?;
         write_reconstruction(&b, &mh_rec)
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     let secs = t.elapsed().as_secs_f64();
     summary(
         "ponytail (GT fixture)",
@@ -623,19 +628,19 @@ fn run_cmd(
     out: &Path,
     bust: &BustArgs,
     common: &Common,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     refuse_existing(out, common.force)?;
     let cfg = config_from(common, Config::default())?;
-    let lmm_cfg = hairgen::models::parse_lmm(lmm).map_err(|e| e.to_string())?;
+    let lmm_cfg = hairgen::models::parse_lmm(lmm)?;
     let detector = match detect_landmarks {
         Some(spec) => {
-            let c = hairgen::models::parse_landmarks(spec).map_err(|e| e.to_string())?;
-            Some(hairgen::models::build_landmarks(&c).map_err(|e| e.to_string())?)
+            let c = hairgen::models::parse_landmarks(spec)?;
+            Some(hairgen::models::build_landmarks(&c)?)
         }
         None => None,
     };
     let lrm_cfg = match &image {
-        Some(_) => Some(hairgen::models::parse_lrm(lrm).map_err(|e| e.to_string())?),
+        Some(_) => Some(hairgen::models::parse_lrm(lrm)?),
         None => None,
     };
     let bust_t = load_bust(bust)?;
@@ -643,18 +648,21 @@ fn run_cmd(
     let (full, input) = match (&image, &mesh) {
         (Some(img), _) => {
             let backend =
-                hairgen::models::build_lrm(lrm_cfg.as_ref().expect("parsed with --image"))
-                    .map_err(|e| e.to_string())?;
+                hairgen::models::build_lrm(lrm_cfg.as_ref().expect("parsed with --image"))?;
             eprintln!(
                 "hairgen: asking the LRM ({lrm}) for a mesh of {}…",
                 img.display()
             );
-            let m =
-                hairgen::models::mesh_from_portrait(img, &backend).map_err(|e| e.to_string())?;
+            let m = hairgen::models::mesh_from_portrait(img, &backend)?;
             (m, img.clone())
         }
         (None, Some(m)) => (read_mesh(m)?, m.clone()),
-        (None, None) => return Err("give --image PORTRAIT or --mesh MESH".into()),
+        (None, None) => {
+            return Err(CliError::usage(
+                "--image/--mesh",
+                "give --image PORTRAIT or --mesh MESH",
+            ));
+        }
     };
     let (landmarks, landmark_report) = match &detector {
         Some(d) => {
@@ -662,8 +670,7 @@ fn run_cmd(
                 "hairgen: asking the landmark detector ({}) about the input's front view…",
                 detect_landmarks.unwrap_or_default()
             );
-            let (l, r) = hairgen::models::detect_mesh_landmarks(&full, d, cfg.view_size)
-                .map_err(|e| e.to_string())?;
+            let (l, r) = hairgen::models::detect_mesh_landmarks(&full, d, cfg.view_size)?;
             (l, Some(r))
         }
         None => (hairgen::pipeline::config_landmarks(&cfg), None),
@@ -677,24 +684,21 @@ fn run_cmd(
         });
     };
     // LMM: render the views, ask the model, then reconstruct from the filled views folder.
-    let editor = hairgen::models::build_lmm(&lmm_cfg).map_err(|e| e.to_string())?;
+    let editor = hairgen::models::build_lmm(&lmm_cfg)?;
     // Ω once: its renders go to the LMM, then the reconstruction continues from it.
-    let stage1 = hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)
-        .map_err(|e| e.to_string())?;
+    let stage1 = hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)?;
     let vol = &stage1.volume;
-    let views =
-        hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
+    let views = hairgen::pipeline::standard_views_for(&vol.mesh, &cfg)?;
     let scene = hairgen::pipeline::render_views(
         &vol.mesh,
         &bust_t.mesh,
         hairgen::pipeline::Shown::Mesh(&stage1.input),
         &views,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let renders: Vec<_> = scene.iter().map(|s| s.render.clone()).collect();
-    let staging = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let staging = tempfile::tempdir().map_err(|e| PipelineError::write(std::env::temp_dir(), e))?;
     let vdir = staging.path().join("views");
-    write_views_folder(&vdir, &views, &renders).map_err(|e| e.to_string())?;
+    write_views_folder(&vdir, &views, &renders)?;
     eprintln!(
         "hairgen: asking the LMM ({lmm}) for guidance on {} views…",
         views.len()
@@ -706,9 +710,8 @@ fn run_cmd(
         &editor,
         &hairgen::clients::PromptSet::default(),
         &cfg.answers,
-    )
-    .map_err(|e| e.to_string())?;
-    let vd = hairgen::render::ViewsDir::open(&vdir).map_err(|e| e.to_string())?;
+    )?;
+    let vd = hairgen::render::ViewsDir::open(&vdir)?;
     let spin = Spinner::new("run (LMM)");
     let rec = hairgen::pipeline::reconstruct_from_volume(
         stage1,
@@ -719,7 +722,7 @@ fn run_cmd(
         &spin,
     );
     spin.done();
-    let mut rec = rec.map_err(|e| e.to_string())?;
+    let mut rec = rec?;
     rec.report.landmark_detector = landmark_report;
     rec.report
         .inputs
@@ -735,37 +738,32 @@ fn run_cmd(
         for entry in std::fs::read_dir(&vdir).map_err(|e| PipelineError::Internal(e.to_string()))? {
             let entry = entry.map_err(|e| PipelineError::Internal(e.to_string()))?;
             let to = tmp.join("views").join(entry.file_name());
-            std::fs::copy(entry.path(), &to)
-                .map_err(|e| PipelineError::Internal(format!("{}: {e}", to.display())))?;
+            std::fs::copy(entry.path(), &to).map_err(|e| PipelineError::write(&to, e))?;
         }
         Ok(())
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     summary("run (LMM)", &rec, &dir, t.elapsed().as_secs_f64());
     Ok(())
 }
 
-fn views_cmd(mesh: &Path, out: &Path, bust: &BustArgs, common: &Common) -> Result<(), String> {
+fn views_cmd(mesh: &Path, out: &Path, bust: &BustArgs, common: &Common) -> Result<(), CliError> {
     refuse_existing(out, common.force)?;
     let cfg = config_from(common, Config::default())?;
     let bust_t = load_bust(bust)?;
     let full = read_mesh(mesh)?;
-    let stage1 = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg).map_err(|e| e.to_string())?;
+    let stage1 = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg)?;
     let vol = &stage1.volume;
-    let views =
-        hairgen::pipeline::standard_views_for(&vol.mesh, &cfg).map_err(|e| e.to_string())?;
+    let views = hairgen::pipeline::standard_views_for(&vol.mesh, &cfg)?;
     let scene = hairgen::pipeline::render_views(
         &vol.mesh,
         &bust_t.mesh,
         hairgen::pipeline::Shown::Mesh(&stage1.input),
         &views,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let renders: Vec<_> = scene.into_iter().map(|s| s.render).collect();
     let dir = write_dir_atomically(out, existing(common.force), |tmp| {
         write_views_folder(tmp, &views, &renders)
-    })
-    .map_err(|e| e.to_string())?;
+    })?;
     println!(
         "hairgen: wrote {} views to {}; see {} for what to fill in, then run\n  hairgen reconstruct --mesh {} --views {} --out OUT",
         views.len(),
@@ -789,16 +787,16 @@ fn groom_cmd(
     guides: Option<usize>,
     seed: u64,
     force: bool,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     use hair_groom::modifiers as m;
     if out.exists() && !force {
-        return Err(format!(
-            "{} already exists; choose another --out or pass --force to replace it",
-            out.display()
+        return Err(CliError::input(
+            out.display(),
+            "already exists; choose another --out or pass --force to replace it",
         ));
     }
     let mut g = read_any_groom(input)?;
-    let e = |e: hair_groom::modifiers::ModifierError| e.to_string();
+    let e = CliError::from;
     if let Some(f) = scale {
         g = m::scale_length(
             &g,
@@ -843,7 +841,7 @@ fn groom_cmd(
         )
         .map_err(e)?;
     }
-    hair_groom::write_groom(out, &g).map_err(|e| format!("{}: {e}", out.display()))?;
+    hair_groom::write_groom(out, &g).map_err(|e| PipelineError::write(out, e))?;
     println!(
         "hairgen: wrote {} strands ({} points) to {}",
         g.strand_count(),
@@ -853,32 +851,32 @@ fn groom_cmd(
     Ok(())
 }
 
-fn eval_cmd(pred: &Path, gt: &Path, out: Option<&Path>) -> Result<(), String> {
+fn eval_cmd(pred: &Path, gt: &Path, out: Option<&Path>) -> Result<(), CliError> {
     let p = read_any_groom(pred)?;
     let g = read_any_groom(gt)?;
-    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let bust = BustTemplate::bundled()?;
     let ctx = hairgen::eval::EvalContext::new()
         .with_bust(&bust.mesh)
         .with_scalp(&bust.scalp_patch);
     let r = hairgen::eval::evaluate(&p, &g, &ctx, &hairgen::eval::EvalOptions::default())
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| CliError::input(format!("{} vs {}", pred.display(), gt.display()), e))?;
     let json = r.to_json();
     println!("{json}");
     if let Some(o) = out {
-        std::fs::write(o, &json).map_err(|e| format!("{}: {e}", o.display()))?;
+        std::fs::write(o, &json).map_err(|e| PipelineError::write(o, e))?;
     }
     Ok(())
 }
 
-fn bench_cmd(runs: usize, quick: bool, sizes: &[(usize, usize)]) -> Result<(), String> {
+fn bench_cmd(runs: usize, quick: bool, sizes: &[(usize, usize)]) -> Result<(), CliError> {
     if runs == 0 {
-        return Err("--runs must be at least 1".into());
+        return Err(CliError::usage("--runs", "must be at least 1"));
     }
     let fixtures = hairgen::bust::bundled_fixtures_dir();
     let case = fixtures.join("synth").join("ponytail");
     let full = read_mesh(&case.join("full.glb"))?;
-    let views = hairgen::render::ViewsDir::open(&case.join("views")).map_err(|e| e.to_string())?;
-    let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
+    let views = hairgen::render::ViewsDir::open(&case.join("views"))?;
+    let bust = BustTemplate::bundled()?;
     let configs: &[(usize, usize)] = if !sizes.is_empty() {
         sizes
     } else if quick {
@@ -905,11 +903,10 @@ fn bench_cmd(runs: usize, quick: bool, sizes: &[(usize, usize)]) -> Result<(), S
         let mut cfg = Config::default();
         cfg.nodes.target_samples = samples;
         cfg.trace.strands = strands;
-        cfg.validate()?;
+        cfg.validate().map_err(PipelineError::Config)?;
         let mut all: Vec<Vec<(String, f64)>> = Vec::new();
         for _ in 0..runs {
-            let rec = hairgen::reconstruct(&full, Some(&views), &bust, &cfg)
-                .map_err(|e| e.to_string())?;
+            let rec = hairgen::reconstruct(&full, Some(&views), &bust, &cfg)?;
             all.push(rec.report.stage_seconds.clone());
         }
         let names: Vec<String> = all[0].iter().map(|(n, _)| n.clone()).collect();
@@ -935,7 +932,7 @@ fn bench_cmd(runs: usize, quick: bool, sizes: &[(usize, usize)]) -> Result<(), S
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Demo { out, common } => demo(&out, &common),
         Command::Run {
@@ -974,7 +971,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let cfg = config_from(&common, Config::default())?;
             let bust_t = load_bust(&bust)?;
             let full = read_mesh(&mesh)?;
-            let vd = hairgen::render::ViewsDir::open(&views).map_err(|e| e.to_string())?;
+            let vd = hairgen::render::ViewsDir::open(&views)?;
             run_reconstruct("reconstruct", &out, common.force, &[&mesh], |p| {
                 hairgen::reconstruct_with(&full, Some(&vd), &bust_t, &cfg, p)
             })
@@ -995,7 +992,7 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Command::Export { input, to } => {
             let g = read_any_groom(&input)?;
-            hair_groom::write_groom(&to, &g).map_err(|e| format!("{}: {e}", to.display()))?;
+            hair_groom::write_groom(&to, &g).map_err(|e| PipelineError::write(&to, e))?;
             println!(
                 "hairgen: wrote {} strands to {}",
                 g.strand_count(),
@@ -1025,25 +1022,23 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let g = read_any_groom(&input)?;
             if g.strand_count() == 0 {
-                return Err(format!("{}: the groom has no strands", input.display()));
+                return Err(CliError::input(input.display(), "the groom has no strands"));
             }
             if !(16..=4096).contains(&size) {
-                return Err(format!("--size must be in 16..=4096 pixels, got {size}"));
+                return Err(CliError::usage(
+                    "--size",
+                    format!("must be in 16..=4096 pixels, got {size}"),
+                ));
             }
-            let bust = head
-                .then(BustTemplate::bundled)
-                .transpose()
-                .map_err(|e| e.to_string())?;
+            let bust = head.then(BustTemplate::bundled).transpose()?;
             let mut framed = g.points().to_vec();
             if let Some(b) = &bust {
                 framed.extend_from_slice(b.mesh.positions());
             }
             let vopts = hair_render::ViewOptions::default().with_size(size);
-            let views = hair_render::standard_views_for_points(&framed, &vopts)
-                .map_err(|e| e.to_string())?;
-            let sheet = strand_contact_sheet(&g, &views, bust.as_ref().map(|b| &b.mesh))
-                .map_err(|e| e.to_string())?;
-            hair_render::io::write_png_rgb8(&out, &sheet).map_err(|e| e.to_string())?;
+            let views = hair_render::standard_views_for_points(&framed, &vopts)?;
+            let sheet = strand_contact_sheet(&g, &views, bust.as_ref().map(|b| &b.mesh))?;
+            hair_render::io::write_png_rgb8(&out, &sheet)?;
             println!("hairgen: wrote {}", out.display());
             Ok(())
         }
@@ -1054,7 +1049,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 print!("{}", Config::defaults_toml());
             }
             if let Some(p) = check {
-                Config::read(&p)?.validate()?;
+                Config::read(&p)
+                    .and_then(|c| c.validate())
+                    .map_err(PipelineError::Config)?;
             }
             Ok(())
         }
@@ -1093,8 +1090,11 @@ fn run(cli: Cli) -> Result<(), String> {
             export.as_deref(),
         ),
         Command::BatchReport { root } => {
-            let report = hairgen::batch::batch_report(&root)?;
-            report.write(&root)?;
+            let report = hairgen::batch::batch_report(&root)
+                .map_err(|e| CliError::input(root.display(), e))?;
+            report
+                .write(&root)
+                .map_err(|e| PipelineError::write(&root, e))?;
             print!("{}", report.to_markdown());
             Ok(())
         }
@@ -1111,16 +1111,16 @@ fn batch_cmd(
     lrm: &str,
     cache: Option<PathBuf>,
     common: &Common,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     use hairgen::batch::{BatchOptions, Finished, ItemStatus, ManifestOptions, Shard};
     if jobs == 0 {
-        return Err("--jobs must be at least 1".into());
+        return Err(CliError::usage("--jobs", "must be at least 1"));
     }
     let shard = match (shard, shard_from_env) {
         (Some(s), _) => s,
         (None, true) => {
             let vars: std::collections::BTreeMap<String, String> = std::env::vars().collect();
-            Shard::from_env(&vars).map_err(|e| format!("--shard-from-env: {e}"))?
+            Shard::from_env(&vars).map_err(|e| CliError::usage("--shard-from-env", e))?
         }
         (None, false) => Shard::ALL,
     };
@@ -1130,8 +1130,7 @@ fn batch_cmd(
     let m = hairgen::batch::read_manifest(
         manifest,
         &ManifestOptions::default().with_base(base).with_lrm(lrm),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let mut opts = BatchOptions::new(out).with_shard(shard).with_jobs(jobs);
     if common.force {
         opts = opts.with_finished(Finished::Redo);
@@ -1146,22 +1145,21 @@ fn batch_cmd(
         manifest.display()
     );
     let t = Instant::now();
-    let outcomes = hairgen::batch::run_batch(
-        &m,
-        &opts,
-        &|o: &hairgen::batch::ItemOutcome| match o.status {
-            ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
-            ItemStatus::Skipped => {
-                println!("  skipped {} (finished, same inputs and config)", o.id)
-            }
-            ItemStatus::Failed => println!(
-                "  FAILED  {} (line {}): {}",
-                o.id,
-                o.line,
-                o.error.as_deref().unwrap_or_default()
-            ),
-        },
-    )?;
+    let outcomes = hairgen::batch::run_batch(&m, &opts, &|o: &hairgen::batch::ItemOutcome| match o
+        .status
+    {
+        ItemStatus::Done => println!("  done    {} ({:.1} s)", o.id, o.seconds),
+        ItemStatus::Skipped => {
+            println!("  skipped {} (finished, same inputs and config)", o.id)
+        }
+        ItemStatus::Failed => println!(
+            "  FAILED  {} (line {}): {}",
+            o.id,
+            o.line,
+            o.error.as_deref().unwrap_or_default()
+        ),
+    })
+    .map_err(|e| PipelineError::write(out, e))?;
     let count = |s: ItemStatus| outcomes.iter().filter(|o| o.status == s).count();
     let failed = count(ItemStatus::Failed);
     println!(
@@ -1173,10 +1171,11 @@ fn batch_cmd(
         out.display()
     );
     if failed > 0 {
-        return Err(format!(
-            "{failed} of {mine} item(s) failed; see {}/<id>.error.json",
-            out.display()
-        ));
+        return Err(CliError::BatchFailed {
+            failed,
+            total: mine,
+            root: out.display().to_string(),
+        });
     }
     Ok(())
 }
@@ -1188,22 +1187,19 @@ fn view_cmd(
     head: Option<&Path>,
     no_head: bool,
     export: Option<&Path>,
-) -> Result<(), String> {
+) -> Result<(), CliError> {
     use hairgen::viewer;
     // Checked first: a wrong folder should not wait for the head to load.
     if export.is_none() || !dir.join(viewer::CACHED_GLB).is_file() {
-        viewer::find_groom_file(dir).map_err(|e| e.to_string())?;
+        viewer::find_groom_file(dir)?;
     }
     let head_mesh = match (head, no_head) {
         (_, true) => None,
-        (Some(p), false) => {
-            Some(hair_mesh_read(p).map_err(|e| format!("--head {}: {e}", p.display()))?)
-        }
-        (None, false) => Some(viewer::bundled_head().map_err(|e| e.to_string())?),
+        (Some(p), false) => Some(hair_mesh_read(p)?),
+        (None, false) => Some(viewer::bundled_head()?),
     };
     let t = Instant::now();
-    let (site, info) =
-        viewer::Site::from_dir(dir, head_mesh.as_ref()).map_err(|e| e.to_string())?;
+    let (site, info) = viewer::Site::from_dir(dir, head_mesh.as_ref())?;
     let counts = info
         .counts
         .map(|(s, p)| format!(", {s} strands, {p} points"))
@@ -1215,14 +1211,14 @@ fn view_cmd(
         t.elapsed().as_secs_f64()
     );
     if let Some(out) = export {
-        site.export(out).map_err(|e| e.to_string())?;
+        site.export(out)?;
         println!(
             "hairgen view: wrote {} (serve it with any static HTTP server; file:// pages cannot load groom.glb)",
             out.display()
         );
         return Ok(());
     }
-    let server = viewer::bind(port).map_err(|e| e.to_string())?;
+    let server = viewer::bind(port)?;
     let url = server.url();
     println!(
         "hairgen view: serving {} at {url} (Ctrl-C to stop)",
@@ -1235,10 +1231,10 @@ fn view_cmd(
     Ok(())
 }
 
-fn hair_mesh_read(p: &Path) -> Result<hairgen::mesh::TriMesh, String> {
+fn hair_mesh_read(p: &Path) -> Result<hairgen::mesh::TriMesh, CliError> {
     hairgen::mesh::io::read_mesh(p, hairgen::mesh::Validation::Clean)
         .map(|(m, _)| m)
-        .map_err(|e| e.to_string())
+        .map_err(|e| CliError::input(format!("--head {}", p.display()), e))
 }
 
 /// Asks the desktop to open `url`; prints a hint when that is not possible.
@@ -1267,7 +1263,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hairgen: error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.exit_code())
         }
     }
 }

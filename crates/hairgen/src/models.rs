@@ -29,9 +29,10 @@ use crate::pipeline::PipelineError;
 /// Parses an LRM spec (`tripo`, `http:URL`, `command:CMD`, `replay:PATH`).
 pub fn parse_lrm(spec: &str) -> Result<LrmConfig, PipelineError> {
     let bad = || {
-        PipelineError::Input(format!(
-            "--lrm {spec:?}: expected tripo, http:URL, command:PROGRAM or replay:PATH"
-        ))
+        PipelineError::input(
+            format!("--lrm {spec:?}"),
+            "expected tripo, http:URL, command:PROGRAM or replay:PATH",
+        )
     };
     if spec == "tripo" {
         return Ok(LrmConfig::Tripo(Default::default()));
@@ -61,9 +62,10 @@ pub fn parse_lrm(spec: &str) -> Result<LrmConfig, PipelineError> {
 /// Parses an LMM spec (`gemini`, `openai`, `command:CMD`, `replay:DIR`); `classical` → `None`.
 pub fn parse_lmm(spec: &str) -> Result<Option<LmmConfig>, PipelineError> {
     let bad = || {
-        PipelineError::Input(format!(
-            "--lmm {spec:?}: expected classical, gemini, openai, command:PROGRAM or replay:DIR"
-        ))
+        PipelineError::input(
+            format!("--lmm {spec:?}"),
+            "expected classical, gemini, openai, command:PROGRAM or replay:DIR",
+        )
     };
     Ok(Some(match spec {
         "classical" => return Ok(None),
@@ -88,9 +90,10 @@ pub fn parse_lmm(spec: &str) -> Result<Option<LmmConfig>, PipelineError> {
 /// Parses a landmark detector spec (`gemini`, `command:CMD`, `replay:PATH`).
 pub fn parse_landmarks(spec: &str) -> Result<LandmarkConfig, PipelineError> {
     let bad = || {
-        PipelineError::Input(format!(
-            "--detect-landmarks {spec:?}: expected gemini, command:PROGRAM or replay:PATH"
-        ))
+        PipelineError::input(
+            format!("--detect-landmarks {spec:?}"),
+            "expected gemini, command:PROGRAM or replay:PATH",
+        )
     };
     if spec == "gemini" {
         return Ok(LandmarkConfig::Gemini(GeminiOptions::landmarks()));
@@ -110,10 +113,8 @@ pub fn parse_landmarks(spec: &str) -> Result<LandmarkConfig, PipelineError> {
 
 /// Builds the landmark detector (API keys from the environment variables the backend names).
 pub fn build_landmarks(cfg: &LandmarkConfig) -> Result<DynLandmarkDetector, PipelineError> {
-    foundation_clients::build_landmarks(cfg, None).map_err(|e| PipelineError::Stage {
-        stage: "landmarks",
-        message: e.to_string(),
-    })
+    foundation_clients::build_landmarks(cfg, None)
+        .map_err(|e| PipelineError::service("landmarks", e))
 }
 
 /// What the landmark detector found.
@@ -140,10 +141,7 @@ pub fn detect_mesh_landmarks(
     detector: &DynLandmarkDetector,
     view_size: u32,
 ) -> Result<(LandmarkInput, LandmarkReport), PipelineError> {
-    let render_err = |e: hair_render::RenderError| PipelineError::Stage {
-        stage: "landmarks",
-        message: format!("front view of the input: {e}"),
-    };
+    let render_err = |e: hair_render::RenderError| PipelineError::Render(e);
     let (lo, hi) = full.bounding_box();
     let vopts = hair_render::ViewOptions::default().with_size(view_size);
     let view = hair_render::standard_views(lo, hi, &vopts)
@@ -164,10 +162,7 @@ pub fn detect_mesh_landmarks(
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
     let answer = detector
         .detect_landmarks(ImageInput::new(&png, "image/png"))
-        .map_err(|e| PipelineError::Stage {
-            stage: "landmarks",
-            message: e.to_string(),
-        })?;
+        .map_err(|e| PipelineError::service("landmarks", e))?;
     let mut report = LandmarkReport {
         backend: format!("{:?}", detector.id()),
         ..LandmarkReport::default()
@@ -206,18 +201,12 @@ fn command_options(cmd: &str, ext: &str) -> CommandOptions {
 
 /// Builds the LRM backend (API keys from the environment variables the backend names).
 pub fn build_lrm(cfg: &LrmConfig) -> Result<DynImageTo3d, PipelineError> {
-    foundation_clients::build_lrm(cfg, None).map_err(|e| PipelineError::Stage {
-        stage: "lrm",
-        message: e.to_string(),
-    })
+    foundation_clients::build_lrm(cfg, None).map_err(|e| PipelineError::service("lrm", e))
 }
 
 /// Builds the LMM backend (API keys from the environment variables the backend names).
 pub fn build_lmm(cfg: &LmmConfig) -> Result<DynImageEditor, PipelineError> {
-    foundation_clients::build_lmm(cfg, None).map_err(|e| PipelineError::Stage {
-        stage: "lmm",
-        message: e.to_string(),
-    })
+    foundation_clients::build_lmm(cfg, None).map_err(|e| PipelineError::service("lmm", e))
 }
 
 fn mime_of(path: &Path) -> Result<&'static str, PipelineError> {
@@ -230,10 +219,10 @@ fn mime_of(path: &Path) -> Result<&'static str, PipelineError> {
         Some("png") => Ok("image/png"),
         Some("jpg" | "jpeg") => Ok("image/jpeg"),
         Some("webp") => Ok("image/webp"),
-        _ => Err(PipelineError::Input(format!(
-            "{}: the portrait must be a .png, .jpg or .webp image",
-            path.display()
-        ))),
+        _ => Err(PipelineError::input(
+            path.display(),
+            "the portrait must be a .png, .jpg or .webp image",
+        )),
     }
 }
 
@@ -244,42 +233,35 @@ fn mime_of(path: &Path) -> Result<&'static str, PipelineError> {
 /// cannot read (e.g. FBX).
 pub fn mesh_from_portrait(portrait: &Path, lrm: &DynImageTo3d) -> Result<TriMesh, PipelineError> {
     let mime = mime_of(portrait)?;
-    let bytes = std::fs::read(portrait)
-        .map_err(|e| PipelineError::Input(format!("{}: {e}", portrait.display())))?;
+    let bytes = std::fs::read(portrait).map_err(|e| PipelineError::input(portrait.display(), e))?;
     image::load_from_memory(&bytes).map_err(|e| {
-        PipelineError::Input(format!("{}: not a readable image: {e}", portrait.display()))
+        PipelineError::input(portrait.display(), format!("not a readable image: {e}"))
     })?;
     let out = lrm
         .image_to_3d(ImageInput::new(&bytes, mime))
-        .map_err(|e| PipelineError::Stage {
-            stage: "lrm",
-            message: e.to_string(),
-        })?;
+        .map_err(|e| PipelineError::service("lrm", e))?;
     let ext = match out.format {
         MeshFormat::Glb => "glb",
         MeshFormat::Gltf => "gltf",
         MeshFormat::Obj => "obj",
         MeshFormat::Ply => "ply",
         other => {
-            return Err(PipelineError::Stage {
-                stage: "lrm",
-                message: format!(
+            return Err(PipelineError::service(
+                "lrm",
+                format!(
                     "the LRM returned {other:?}, which hairgen cannot read; ask the backend for GLB"
                 ),
-            });
+            ));
         }
     };
     let tmp = tempfile::Builder::new()
         .suffix(&format!(".{ext}"))
         .tempfile()
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    std::fs::write(tmp.path(), &out.bytes).map_err(|e| PipelineError::Internal(e.to_string()))?;
+        .map_err(|e| PipelineError::write(std::env::temp_dir(), e))?;
+    std::fs::write(tmp.path(), &out.bytes).map_err(|e| PipelineError::write(tmp.path(), e))?;
     hair_mesh::io::read_mesh(tmp.path(), Validation::Clean)
         .map(|(m, _)| m)
-        .map_err(|e| PipelineError::Stage {
-            stage: "lrm",
-            message: format!("the returned mesh: {e}"),
-        })
+        .map_err(|e| PipelineError::service("lrm", format!("the returned mesh: {e}")))
 }
 
 /// What the LMM answered, per view and prompt.
@@ -325,11 +307,12 @@ pub fn fill_views_with_lmm(
                 .with_size(SizeCheck::Any);
             let outcome = match editor.edit_image(&req) {
                 Ok(EditOutcome::Image(img)) => {
-                    let decoded =
-                        image::load_from_memory(&img.bytes).map_err(|e| PipelineError::Stage {
-                            stage: "lmm",
-                            message: format!("view {}: {}: {e}", v.name, kind.title()),
-                        })?;
+                    let decoded = image::load_from_memory(&img.bytes).map_err(|e| {
+                        PipelineError::service(
+                            "lmm",
+                            format!("view {}: {}: {e}", v.name, kind.title()),
+                        )
+                    })?;
                     let path = dir.join(kind.file_name(&v.name));
                     let size = (decoded.width(), decoded.height());
                     match hair_render::check_answer_size(v, &path, size, answers.aspect_tolerance) {

@@ -24,7 +24,7 @@ pub enum Existing {
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PipelineError + '_ {
-    move |e| PipelineError::Input(format!("{}: {e}", path.display()))
+    move |e| PipelineError::write(path, e)
 }
 
 /// The groom as [`hair_render::render_preview`] draws it: its points, offsets and (when it
@@ -102,7 +102,7 @@ pub fn turntable_png(
         hair_render::preview::DEFAULT_TURNTABLE_ELEVATION_DEG,
         &vopts,
     )
-    .map_err(|e| PipelineError::Input(format!("turntable: {e}")))?;
+    .map_err(|e| PipelineError::input("--turntable", e))?;
     let images = preview_images(groom, &views, head)?;
     hair_render::io::encode_apng(&images, TURNTABLE_FRAME_MS)
         .map_err(|e| PipelineError::Internal(e.to_string()))
@@ -138,8 +138,7 @@ pub fn write_groom_files(
             let name = f.file_name();
             let path = dir.join(&name);
             let t = std::time::Instant::now();
-            hair_groom::write_groom(&path, groom)
-                .map_err(|e| PipelineError::Internal(format!("{}: {e}", path.display())))?;
+            hair_groom::write_groom(&path, groom).map_err(|e| PipelineError::write(&path, e))?;
             let write_seconds = t.elapsed().as_secs_f64();
             let bytes = std::fs::metadata(&path).map_err(io_err(&path))?.len();
             Ok(FileReport {
@@ -174,10 +173,10 @@ pub fn write_dir_atomically(
     fill: impl FnOnce(&Path) -> Result<(), PipelineError>,
 ) -> Result<PathBuf, PipelineError> {
     if out.exists() && existing == Existing::Refuse {
-        return Err(PipelineError::Input(format!(
-            "{} already exists; choose another --out or pass --force to replace it",
-            out.display()
-        )));
+        return Err(PipelineError::input(
+            out.display(),
+            "already exists; choose another --out or pass --force to replace it",
+        ));
     }
     let parent = out
         .parent()
@@ -211,8 +210,7 @@ pub fn write_views_folder(
     views: &[View],
     renders: &[RgbImage],
 ) -> Result<(), PipelineError> {
-    hair_render::write_views_dir(dir, views, renders)
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    hair_render::write_views_dir(dir, views, renders).map_err(|e| PipelineError::write(dir, e))?;
     let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
     let (w, h) = views
         .first()
@@ -245,20 +243,22 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
         .as_ref()
         .map_or(DEFAULT_FORMATS.to_vec(), |c| c.output.formats.clone());
     let files = write_groom_files(dir, &rec.groom, &formats)?;
-    hair_mesh::io::write_mesh(&dir.join("hair_mesh.ply"), &rec.hair_mesh)
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    hair_render::write_cameras_json(&views_dir.join("cameras.json"), &rec.views)
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let mesh_path = dir.join("hair_mesh.ply");
+    hair_mesh::io::write_mesh(&mesh_path, &rec.hair_mesh)
+        .map_err(|e| PipelineError::write(&mesh_path, e))?;
+    let cameras = views_dir.join("cameras.json");
+    hair_render::write_cameras_json(&cameras, &rec.views)
+        .map_err(|e| PipelineError::write(&cameras, e))?;
     for (v, img) in rec.views.iter().zip(&rec.renders) {
-        hair_render::io::write_png_rgb8(&views_dir.join(format!("{}.render.png", v.name)), img)
-            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+        let path = views_dir.join(format!("{}.render.png", v.name));
+        hair_render::io::write_png_rgb8(&path, img).map_err(|e| PipelineError::write(&path, e))?;
     }
     let refs: Vec<&RgbImage> = rec.renders.iter().collect();
     let names: Vec<&str> = rec.views.iter().map(|v| v.name.as_str()).collect();
     let sheet = hair_render::io::contact_sheet(&refs, Some(&names), 3)
         .map_err(|e| PipelineError::Internal(e.to_string()))?;
-    hair_render::io::write_png_rgb8(&preview.join("renders.png"), &sheet)
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let path = preview.join("renders.png");
+    hair_render::io::write_png_rgb8(&path, &sheet).map_err(|e| PipelineError::write(&path, e))?;
     let t = std::time::Instant::now();
     let small: Vec<View> = rec
         .views
@@ -267,8 +267,8 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
         .collect();
     let strands = strand_contact_sheet(&rec.groom, &small, Some(&rec.head))?;
     let preview_seconds = t.elapsed().as_secs_f64();
-    hair_render::io::write_png_rgb8(&preview.join("strands.png"), &strands)
-        .map_err(|e| PipelineError::Internal(e.to_string()))?;
+    let path = preview.join("strands.png");
+    hair_render::io::write_png_rgb8(&path, &strands).map_err(|e| PipelineError::write(&path, e))?;
     let mut report = rec.report.clone();
     report.files = files;
     report
@@ -282,8 +282,7 @@ fn write_into(dir: &Path, rec: &Reconstruction) -> Result<(), PipelineError> {
         });
         let apng = turntable_png(&rec.groom, Some(&rec.head), frames, size)?;
         let path = preview.join("turntable.png");
-        hair_render::io::write_atomic(&path, &apng)
-            .map_err(|e| PipelineError::Internal(e.to_string()))?;
+        hair_render::io::write_atomic(&path, &apng).map_err(|e| PipelineError::write(&path, e))?;
         report
             .stage_seconds
             .push(("turntable".to_string(), t.elapsed().as_secs_f64()));

@@ -31,32 +31,7 @@ use rayon::prelude::*;
 use crate::bust::BustTemplate;
 use crate::config::{AlignMode, Config, Guidance, OutputOptions, RootUv, StrandColor};
 
-/// Errors of the pipeline; each names the stage or input.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PipelineError {
-    /// Bad user input (file, parameter).
-    #[error("{0}")]
-    Input(String),
-    /// A stage failed.
-    #[error("stage `{stage}`: {message}")]
-    Stage {
-        /// Stage name.
-        stage: &'static str,
-        /// What went wrong.
-        message: String,
-    },
-    /// A bug of ours.
-    #[error("internal error (please report): {0}")]
-    Internal(String),
-}
-
-fn stage<E: std::fmt::Display>(stage: &'static str) -> impl Fn(E) -> PipelineError {
-    move |e| PipelineError::Stage {
-        stage,
-        message: e.to_string(),
-    }
-}
+pub use crate::error::{ErrorKind, PipelineError};
 
 /// What the semantic stage found, for the report.
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -353,7 +328,7 @@ pub fn hair_volume_with_landmarks(
     match cfg.align_mode {
         AlignMode::Off => {
             let v = hair_align::subtract_bust(full, &bust.mesh, &bust.scalp_patch, &cfg.subtract)
-                .map_err(stage("subtract"))?;
+                .map_err(PipelineError::from)?;
             Ok(VolumeStage {
                 volume: v,
                 summary: AlignSummary {
@@ -375,7 +350,7 @@ pub fn hair_volume_with_landmarks(
                 .with_align(cfg.align.clone())
                 .with_subtract(cfg.subtract.clone());
             let f = hair_align::hair_volume_from_full(full, &bust.align_ref(), landmarks, &opts)
-                .map_err(stage("align"))?;
+                .map_err(PipelineError::from)?;
             let sim = &f.alignment.similarity;
             let summary = AlignSummary {
                 mode: "auto".into(),
@@ -406,7 +381,7 @@ pub fn hair_volume_with_landmarks(
 pub fn standard_views_for(omega: &TriMesh, cfg: &Config) -> Result<Vec<View>, PipelineError> {
     let (lo, hi) = omega.bounding_box();
     let vopts = hair_render::ViewOptions::default().with_size(cfg.view_size);
-    hair_render::standard_views(lo, hi, &vopts).map_err(stage("views"))
+    hair_render::standard_views(lo, hi, &vopts).map_err(PipelineError::from)
 }
 
 /// What the grey renders of [`render_views`] show.
@@ -433,18 +408,18 @@ pub fn render_views(
     views
         .iter()
         .map(|v| {
-            let g = rasterize(&scene, &v.camera, &raster).map_err(stage("render"))?;
+            let g = rasterize(&scene, &v.camera, &raster).map_err(PipelineError::from)?;
             let (render, texture, shown_mask) = match shown {
                 Shown::Scene => (
                     hair_render::shade_grey(&scene, &v.camera, &g, &shade)
-                        .map_err(stage("render"))?,
+                        .map_err(PipelineError::from)?,
                     None,
                     None,
                 ),
                 Shown::Mesh(m) => {
-                    let gm = rasterize(m, &v.camera, &raster).map_err(stage("render"))?;
+                    let gm = rasterize(m, &v.camera, &raster).map_err(PipelineError::from)?;
                     let grey = hair_render::shade_grey(m, &v.camera, &gm, &shade)
-                        .map_err(stage("render"))?;
+                        .map_err(PipelineError::from)?;
                     let coloured =
                         m.colors().is_some() || (m.uvs().is_some() && m.texture().is_some());
                     let texture = coloured
@@ -457,7 +432,7 @@ pub fn render_views(
                             )
                         })
                         .transpose()
-                        .map_err(stage("render"))?;
+                        .map_err(PipelineError::from)?;
                     let mask = gm.face_id.iter().map(|f| *f != NO_FACE).collect();
                     (grey, texture, Some(mask))
                 }
@@ -525,7 +500,7 @@ pub fn read_guidance(
         let mut read = |k| -> Result<Option<image::DynamicImage>, PipelineError> {
             match dir
                 .read_registered(i, k, &target, opts)
-                .map_err(|e| PipelineError::Input(e.to_string()))?
+                .map_err(PipelineError::from)?
             {
                 Some((img, report)) => {
                     out.answers.push(report);
@@ -612,7 +587,7 @@ pub fn direction_field(
                     let r =
                         ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(s.render.clone()));
                     let g = hair_field::classical_guidance(&r, Some(&mask), &cfg.classical)
-                        .map_err(stage("field"))?;
+                        .map_err(PipelineError::from)?;
                     Some((g, "classical"))
                 }
             };
@@ -620,7 +595,7 @@ pub fn direction_field(
                 None => Ok((None, "none".to_string())),
                 Some((g, name)) => {
                     let o = hair_field::estimate_orientation(&g, Some(&mask), &cfg.orientation)
-                        .map_err(stage("field"))?;
+                        .map_err(PipelineError::from)?;
                     Ok((Some((o, g)), name.to_string()))
                 }
             }
@@ -638,7 +613,8 @@ pub fn direction_field(
             })
         })
         .collect();
-    let (field, diag) = aggregate_views(omega, &evidence, &cfg.lift).map_err(stage("field"))?;
+    let (field, diag) =
+        aggregate_views(omega, &evidence, &cfg.lift).map_err(PipelineError::from)?;
     drop(evidence);
     let mut used = Vec::with_capacity(scene.len());
     let mut sources = Vec::with_capacity(scene.len());
@@ -698,7 +674,7 @@ pub fn semantic_partition(
         detector_mesh,
     };
     hair_semantics::partition(&vol.mesh, &vol.scalp, &input, &cfg.semantics)
-        .map_err(stage("semantics"))
+        .map_err(PipelineError::from)
 }
 
 /// Graph edge filter: cut edges that cross a parting barrier or whose midpoint leaves Ω.
@@ -750,7 +726,7 @@ pub fn orientation_field(
                 &cfg.nodes.clone().with_seed(cfg.seed),
             )
         })
-        .map_err(stage("samples"))?;
+        .map_err(PipelineError::from)?;
     report.sample_radius = nodes.radius;
     report.surface_nodes = nodes.surface.len();
     report.volume_nodes = nodes.volume.len();
@@ -762,13 +738,13 @@ pub fn orientation_field(
         .time(p, "graph", || {
             build_graph(&nodes.surface, &nodes.volume, &cfg.graph, &filter)
         })
-        .map_err(stage("graph"))?;
+        .map_err(PipelineError::from)?;
     report.graph = graph.stats().clone();
     let d = report
         .time(p, "diffuse", || {
             diffuse(&graph, &nodes.inputs, &cfg.diffusion)
         })
-        .map_err(stage("diffuse"))?;
+        .map_err(PipelineError::from)?;
     report.solves = vec![d.stage1.solve.clone(), d.stage3.solve.clone()];
     report.orientation = d.stage2.report.clone();
     let mut out = OrientationSamples {
@@ -803,15 +779,15 @@ pub fn trace_strands(
     cfg: &Config,
 ) -> Result<hair_trace::Traced, PipelineError> {
     let of = OrientationField::new(samples.positions, samples.orientations, samples.kinds)
-        .map_err(stage("trace"))?;
-    let scalp = Scalp::from_mesh(&bust.scalp_patch).map_err(stage("trace"))?;
+        .map_err(PipelineError::from)?;
+    let scalp = Scalp::from_mesh(&bust.scalp_patch).map_err(PipelineError::from)?;
     let erosion = cfg.bust_erosion_voxels * vol.bust_sdf.grid().voxel;
     let domain = SdfDomain {
         hair: |p: Vec3| vol.sdf.sample(p),
         bust: |p: Vec3| vol.bust_sdf.sample(p) < -erosion,
     };
     let topts = cfg.trace.clone().with_seed(cfg.seed);
-    hair_trace::trace(&of, &domain, &scalp, &topts).map_err(stage("trace"))
+    hair_trace::trace(&of, &domain, &scalp, &topts).map_err(PipelineError::from)
 }
 
 /// What the curl estimate found and the layer did (`report.json` `curl`).
@@ -865,14 +841,14 @@ pub fn curl_estimate(
                 },
                 &cfg.curl.estimate,
             )
-            .map_err(stage("curl")),
+            .map_err(PipelineError::Curl),
             None => Ok(Vec::new()),
         })
         .collect::<Result<_, _>>()?;
     let samples: Vec<hair_field::CurlSample> = per_view.into_iter().flatten().collect();
     let (lo, hi) = omega.bounding_box();
     let field = hair_field::CurlField::from_samples(&samples, lo, hi, &cfg.curl.estimate)
-        .map_err(stage("curl"))?;
+        .map_err(PipelineError::Curl)?;
     let at: Vec<hair_field::CurlParams> =
         omega.positions().par_iter().map(|&v| field.at(v)).collect();
     let min_a = cfg.curl.layer.min_amplitude_m.max(1e-9);
@@ -917,7 +893,7 @@ pub fn curl_strands(
     };
     let keep = |q: Vec3| vol.sdf.sample(q) < 0.0 && vol.bust_sdf.sample(q) > 0.0;
     let opts = cfg.curl.layer.with_seed(cfg.seed ^ 0xC0_11);
-    hair_groom::modifiers::curl_layer(traced, local, keep, &opts).map_err(stage("curl layer"))
+    hair_groom::modifiers::curl_layer(traced, local, keep, &opts).map_err(PipelineError::from)
 }
 
 /// The input surface strands take their colours from: the aligned input's hair faces (all three
@@ -1060,26 +1036,26 @@ pub fn written_groom(
     bust: &BustTemplate,
     opts: &OutputOptions,
 ) -> Result<(Groom, GroomReport), PipelineError> {
-    opts.validate().map_err(PipelineError::Input)?;
+    opts.validate().map_err(PipelineError::Config)?;
     let (groom, budget) =
-        hair_groom::apply_budget(traced, &opts.budget()).map_err(stage("groom"))?;
+        hair_groom::apply_budget(traced, &opts.budget()).map_err(PipelineError::from)?;
     let mut groom = groom
         .with_width_taper(opts.root_width_m, opts.tip_width_m)
-        .map_err(stage("groom"))?;
+        .map_err(PipelineError::from)?;
     let root_uv = match opts.root_uv {
         RootUv::Spherical => {
             let (lo, hi) = bust.scalp_patch.bounding_box();
             let center = (lo + hi) * 0.5;
             groom = groom
                 .with_spherical_root_uvs(center)
-                .map_err(stage("groom"))?;
+                .map_err(PipelineError::from)?;
             format!(
                 "spherical about [{:.4}, {:.4}, {:.4}]",
                 center.x, center.y, center.z
             )
         }
         RootUv::None => {
-            groom.set_root_uvs(None).map_err(stage("groom"))?;
+            groom.set_root_uvs(None).map_err(PipelineError::from)?;
             "none".to_string()
         }
     };
@@ -1120,7 +1096,7 @@ pub fn written_groom(
                 }
                 groom
                     .set_point_colors(Some(colors))
-                    .map_err(stage("groom"))?;
+                    .map_err(PipelineError::from)?;
                 let mut d: Vec<f32> = sampled.iter().map(|c| c.1).collect();
                 d.sort_by(f32::total_cmp);
                 color_distance_median_m = d[d.len() / 2];
@@ -1164,7 +1140,7 @@ fn quantized(groom: Groom) -> Result<Groom, PipelineError> {
     for c in parts.point_color.iter_mut().flatten() {
         *c = Vec3::new(q(c.x, 1e-3), q(c.y, 1e-3), q(c.z, 1e-3));
     }
-    Groom::new(parts).map_err(stage("groom"))
+    Groom::new(parts).map_err(PipelineError::from)
 }
 
 /// Cumulative arc length at each point (`0` first), in f64.
@@ -1365,7 +1341,7 @@ pub fn reconstruct_with_landmarks(
     landmarks: hair_align::LandmarkInput,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
-    cfg.validate().map_err(PipelineError::Input)?;
+    cfg.validate().map_err(PipelineError::Config)?;
     let mut report = Report::for_config(cfg);
     let stage1 = report.time(p, "align+subtract", || {
         hair_volume_with_landmarks(full, bust, cfg, landmarks)
@@ -1385,7 +1361,7 @@ pub fn reconstruct_from_volume(
     cfg: &Config,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
-    cfg.validate().map_err(PipelineError::Input)?;
+    cfg.validate().map_err(PipelineError::Config)?;
     volume_to_strands(
         stage1,
         views_dir,
@@ -1482,7 +1458,7 @@ pub fn reconstruct_cards_with(
     cfg: &Config,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
-    cfg.validate().map_err(PipelineError::Input)?;
+    cfg.validate().map_err(PipelineError::Config)?;
     let mut report = Report::for_config(cfg);
     let vol = report
         .time(p, "subtract", || {
@@ -1494,7 +1470,7 @@ pub fn reconstruct_cards_with(
                 &cfg.subtract,
             )
         })
-        .map_err(stage("subtract"))?;
+        .map_err(PipelineError::from)?;
     report.hair_volume_m3 = vol.volume_m3;
     report.hair_faces = vol.mesh.face_count();
     report.scalp_vertices = vol.scalp.iter().filter(|s| **s).count();
@@ -1509,14 +1485,14 @@ pub fn reconstruct_cards_with(
         let orientations = scene
             .iter()
             .map(|s| {
-                let gc = rasterize(cards, &s.view.camera, &raster).map_err(stage("render"))?;
+                let gc = rasterize(cards, &s.view.camera, &raster).map_err(PipelineError::from)?;
                 let tex = hair_render::shade_textured(
                     cards,
                     &s.view.camera,
                     &gc,
                     &hair_render::TextureOptions::default(),
                 )
-                .map_err(stage("render"))?;
+                .map_err(PipelineError::from)?;
                 let gray = ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(tex));
                 let mask: Vec<bool> = s
                     .hair_mask(nf)
@@ -1525,7 +1501,7 @@ pub fn reconstruct_cards_with(
                     .map(|(h, c)| *h && *c != NO_FACE)
                     .collect();
                 let o = hair_field::estimate_orientation(&gray, Some(&mask), &cfg.orientation)
-                    .map_err(stage("field"))?;
+                    .map_err(PipelineError::from)?;
                 grays.push(gray);
                 Ok(o)
             })
@@ -1540,7 +1516,8 @@ pub fn reconstruct_cards_with(
                 orientation: o,
             })
             .collect();
-        let (f, d) = aggregate_views(&vol.mesh, &evidence, &cfg.lift).map_err(stage("field"))?;
+        let (f, d) =
+            aggregate_views(&vol.mesh, &evidence, &cfg.lift).map_err(PipelineError::from)?;
         let used = scene
             .iter()
             .map(|s| (s.view.name.clone(), "texture".to_string()))

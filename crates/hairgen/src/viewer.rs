@@ -65,28 +65,23 @@ pub const GROOM_FILES: [&str; 7] = [
 /// A cached viewer GLB inside an output folder (written by [`Site::export`]).
 pub const CACHED_GLB: &str = "viewer/groom.glb";
 
-fn input(msg: String) -> PipelineError {
-    PipelineError::Input(msg)
-}
-
 /// The groom file of an output folder: the first of [`GROOM_FILES`] present.
 pub fn find_groom_file(dir: &Path) -> Result<PathBuf, PipelineError> {
     if !dir.is_dir() {
-        return Err(input(format!(
-            "{}: no such folder (pass a `hairgen reconstruct` output folder)",
-            dir.display()
-        )));
+        return Err(PipelineError::input(
+            dir.display(),
+            "no such folder (pass a `hairgen reconstruct` output folder)",
+        ));
     }
     GROOM_FILES
         .iter()
         .map(|f| dir.join(f))
         .find(|p| p.is_file())
         .ok_or_else(|| {
-            input(format!(
-                "{}: no groom file (looked for {})",
+            PipelineError::input(
                 dir.display(),
-                GROOM_FILES.join(", ")
-            ))
+                format!("no groom file (looked for {})", GROOM_FILES.join(", ")),
+            )
         })
 }
 
@@ -112,7 +107,7 @@ pub fn limit_triangles(mesh: &TriMesh) -> Result<Cow<'_, TriMesh>, PipelineError
     let mut cell = (hi - lo).length() / 2000.0;
     loop {
         let thin = hair_align::repair::cluster_vertices(mesh, cell)
-            .map_err(|e| input(format!("thinning the head mesh: {e}")))?;
+            .map_err(|e| PipelineError::input("--head", format!("thinning the mesh: {e}")))?;
         if thin.face_count() <= MAX_HEAD_TRIANGLES {
             return Ok(Cow::Owned(thin));
         }
@@ -206,26 +201,26 @@ impl Site {
     /// folder's groom file ([`find_groom_file`]) and `head`; `views/cameras.json` when present.
     pub fn from_dir(dir: &Path, head: Option<&TriMesh>) -> Result<(Site, SiteInfo), PipelineError> {
         if !dir.is_dir() {
-            return Err(input(format!(
-                "{}: no such folder (pass a `hairgen reconstruct` output folder)",
-                dir.display()
-            )));
+            return Err(PipelineError::input(
+                dir.display(),
+                "no such folder (pass a `hairgen reconstruct` output folder)",
+            ));
         }
         let cached = dir.join(CACHED_GLB);
         let (glb, source, counts) = if cached.is_file() {
             let bytes =
-                std::fs::read(&cached).map_err(|e| input(format!("{}: {e}", cached.display())))?;
+                std::fs::read(&cached).map_err(|e| PipelineError::input(cached.display(), e))?;
             if bytes.get(..4) != Some(b"glTF") {
-                return Err(input(format!(
-                    "{}: not a GLB file (no glTF magic)",
-                    cached.display()
-                )));
+                return Err(PipelineError::input(
+                    cached.display(),
+                    "not a GLB file (no glTF magic)",
+                ));
             }
             (bytes, cached, None)
         } else {
             let file = find_groom_file(dir)?;
             let groom = hair_groom::read_groom(&file)
-                .map_err(|e| input(format!("{}: {e}", file.display())))?;
+                .map_err(|e| PipelineError::input(file.display(), e))?;
             let counts = (groom.strand_count(), groom.point_count());
             (viewer_glb(&groom, head)?, file, Some(counts))
         };
@@ -233,7 +228,7 @@ impl Site {
         let cameras = if cameras_path.is_file() {
             Some(
                 std::fs::read(&cameras_path)
-                    .map_err(|e| input(format!("{}: {e}", cameras_path.display())))?,
+                    .map_err(|e| PipelineError::input(cameras_path.display(), e))?,
             )
         } else {
             None
@@ -264,10 +259,9 @@ impl Site {
         for (path, (_, bytes)) in &self.files {
             let file = dir.join(path.trim_start_matches('/'));
             if let Some(parent) = file.parent() {
-                std::fs::create_dir_all(parent)
-                    .map_err(|e| input(format!("{}: {e}", parent.display())))?;
+                std::fs::create_dir_all(parent).map_err(|e| PipelineError::write(parent, e))?;
             }
-            std::fs::write(&file, bytes).map_err(|e| input(format!("{}: {e}", file.display())))?;
+            std::fs::write(&file, bytes).map_err(|e| PipelineError::write(&file, e))?;
         }
         Ok(())
     }
@@ -294,14 +288,17 @@ impl Stopper {
 pub fn bind(port: u16) -> Result<Server, PipelineError> {
     let addr = format!("127.0.0.1:{port}");
     let server = tiny_http::Server::http(&addr).map_err(|e| {
-        input(format!(
-            "cannot listen on {addr}: {e}{}",
-            if port == 0 {
-                ""
-            } else {
-                " (is another program using that port? --port 0 picks a free one)"
-            }
-        ))
+        PipelineError::input(
+            format!("--port {port}"),
+            format!(
+                "cannot listen on {addr}: {e}{}",
+                if port == 0 {
+                    ""
+                } else {
+                    " (is another program using that port? --port 0 picks a free one)"
+                }
+            ),
+        )
     })?;
     let port = server
         .server_addr()

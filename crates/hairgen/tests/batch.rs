@@ -235,7 +235,8 @@ fn a_failed_item_leaves_an_error_record_and_the_others_go_on() {
     .unwrap();
     let root = tmp.path().join("out");
     let out = batch(&manifest, &root, &[]).output().unwrap();
-    assert!(!out.status.success());
+    // Exit code 6: the batch ran and some of its items failed.
+    assert_eq!(out.status.code(), Some(6));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("FAILED  broken (line 2)"), "{stdout}");
     assert!(stdout.contains("done    good"), "{stdout}");
@@ -283,7 +284,7 @@ fn a_bad_manifest_is_refused_with_every_bad_line_and_nothing_runs() {
     std::fs::write(&manifest, lines.join("\n")).unwrap();
     let root = tmp.path().join("out");
     let out = batch(&manifest, &root, &[]).output().unwrap();
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(3), "a bad manifest is bad input");
     let stderr = String::from_utf8_lossy(&out.stderr);
     let name = manifest.display().to_string();
     for (line, what) in [

@@ -156,7 +156,7 @@ fn demo_writes_both_halves_and_is_deterministic() {
         .arg(&a)
         .args(SMALL)
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("already exists"));
 }
 
@@ -244,7 +244,7 @@ fn views_then_reconstruct_is_the_manual_lmm_workflow() {
         .arg(&out2)
         .args(SMALL_NO_VIEW)
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("front").and(contains("64x48")));
     assert!(!out2.exists());
     no_leftovers(tmp.path());
@@ -441,7 +441,7 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .arg("--out")
         .arg(tmp.path().join("bad"))
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("portrait.txt"));
     let fake_png = tmp.path().join("fake.png");
     std::fs::write(&fake_png, "not a png").unwrap();
@@ -452,7 +452,7 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .arg("--out")
         .arg(tmp.path().join("bad"))
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("not a readable image"));
     hairgen()
         .args(["run", "--mesh"])
@@ -460,7 +460,7 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
         .args(["--lmm", "dalle", "--out"])
         .arg(tmp.path().join("bad"))
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("--lmm"));
     assert!(!tmp.path().join("bad").exists());
     no_leftovers(tmp.path());
@@ -535,7 +535,7 @@ fn cards_export_groom_preview_eval() {
         .args(["--scale", "0.5", "--out"])
         .arg(&g1)
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("already exists"));
 
     let png = tmp.path().join("p.png");
@@ -582,19 +582,22 @@ fn bench_prints_a_table() {
 fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
     let tmp = tempfile::tempdir().unwrap();
     let x = tmp.path().join("x");
-    let fail = |args: &[&str], needle: &str| {
+    // Exit code 3: bad input (a file, a flag or config value the library refuses); clap's own
+    // usage errors (an unknown variant, conflicting flags) keep its code 2.
+    let fail_with = |code: i32, args: &[&str], needle: &str| {
         hairgen()
             .args(args)
             .arg("--out")
             .arg(&x)
             .assert()
-            .failure()
+            .code(code)
             .stderr(contains(needle));
     };
+    let fail = |args: &[&str], needle: &str| fail_with(3, args, needle);
     fail(&["demo", "--samples", "5"], "samples must be in");
     fail(&["demo", "--strands", "0"], "strands must be in");
     fail(&["demo", "--view-size", "9"], "view_size must be in");
-    fail(&["demo", "--guidance", "magic"], "expected auto, lmm");
+    fail_with(2, &["demo", "--guidance", "magic"], "expected auto, lmm");
     fail(&["demo", "--parting", "zigzag"], "--parting");
     fail(
         &["demo", "--points-per-strand", "1"],
@@ -611,7 +614,8 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
         &["run", "--mesh", "m.glb", "--detect-landmarks", "nope"],
         "--detect-landmarks",
     );
-    fail(
+    fail_with(
+        2,
         &[
             "run",
             "--mesh",
@@ -657,7 +661,7 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
         .args(["export", "missing.hair", "--to"])
         .arg(tmp.path().join("z.usda"))
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("missing.hair"));
     let garbage = tmp.path().join("garbage.hair");
     std::fs::write(&garbage, b"HAIRnot really").unwrap();
@@ -667,7 +671,7 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
         .arg("--out")
         .arg(tmp.path().join("p.png"))
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("garbage.hair"));
     assert!(!x.exists());
     no_leftovers(tmp.path());
@@ -689,7 +693,7 @@ fn config_prints_the_defaults_and_a_typo_is_an_error_naming_the_key() {
         .args(["config", "--check", "-"])
         .write_stdin("[trace]\nstrand = 5000\n")
         .assert()
-        .failure()
+        .code(3)
         .stderr(
             contains("standard input")
                 .and(contains("`strand`"))
@@ -707,7 +711,55 @@ fn config_prints_the_defaults_and_a_typo_is_an_error_naming_the_key() {
         .arg("--config")
         .arg(&cfg)
         .assert()
-        .failure()
+        .code(3)
         .stderr(contains("my.toml").and(contains("did you mean `target_samples`?")));
     assert!(!out.exists());
+}
+
+#[test]
+fn exit_codes_say_whose_fault_it_is() {
+    let tmp = tempfile::tempdir().unwrap();
+    // 4: a model service failed (the LRM command exits 1); 3: one asked for wrongly (a command
+    // template without `{output}`).
+    let portrait = case().join("views/front.render.png");
+    let out = tmp.path().join("from_portrait");
+    hairgen()
+        .args(["run", "--image"])
+        .arg(&portrait)
+        .args(["--lrm", "command:false {output}", "--out"])
+        .arg(&out)
+        .assert()
+        .code(4)
+        .stderr(contains("lrm").and(contains("exited with")));
+    hairgen()
+        .args(["run", "--image"])
+        .arg(&portrait)
+        .args(["--lrm", "command:false", "--out"])
+        .arg(&out)
+        .assert()
+        .code(3)
+        .stderr(contains("{output}"));
+    assert!(!out.exists());
+    // 5: the output cannot be written (its folder is a file).
+    let blocker = tmp.path().join("a_file");
+    std::fs::write(&blocker, "").unwrap();
+    let to = blocker.join("x.usda");
+    hairgen()
+        .arg("export")
+        .arg(case().join("gt.hair"))
+        .arg("--to")
+        .arg(&to)
+        .assert()
+        .code(5)
+        .stderr(contains("cannot write").and(contains("x.usda")));
+    // 3: bad input; 2: a bad command line (clap's).
+    hairgen()
+        .args(["export", "missing.hair", "--to"])
+        .arg(&to)
+        .assert()
+        .code(3);
+    hairgen()
+        .args(["export", "--no-such-flag"])
+        .assert()
+        .code(2);
 }

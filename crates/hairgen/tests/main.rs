@@ -5,6 +5,7 @@ mod answers;
 mod batch;
 mod cli;
 mod config;
+mod errors;
 mod landmarks;
 mod preview;
 mod view;
