@@ -123,9 +123,17 @@ impl CurlOptions {
     /// Checks every option's range.
     pub fn validate(&self) -> Result<(), FieldError> {
         let bad = |what: &str, v: f32| {
-            Err(FieldError::InvalidOption(format!(
-                "curl.{what} = {v} is out of range"
-            )))
+            let expected = match what {
+                "working_width" => "16..=8192 pixels",
+                "max_period_m" => "more than min_period_m",
+                "min_facing" => "0..=1",
+                _ => "a positive finite number",
+            };
+            Err(FieldError::option(
+                format!("curl.estimate.{what}"),
+                v,
+                expected,
+            ))
         };
         if !(16..=8192).contains(&self.working_width) {
             return bad("working_width", self.working_width as f32);
@@ -738,9 +746,14 @@ impl CurlField {
         let (lo, hi) = (lo - pad, hi + pad);
         let ext = ((hi - lo) / voxel).ceil();
         if !(ext.is_finite() && ext.min_element() >= 0.0) || ext.max_element() > 4096.0 {
-            return Err(FieldError::InvalidOption(format!(
-                "curl field box {lo} .. {hi} is not a finite box of at most 4096 voxels per side"
-            )));
+            return Err(FieldError::option(
+                "curl.estimate.smooth_m",
+                sigma,
+                format!(
+                    "a value whose voxels (σ/2) fill the hair's box {lo} .. {hi} with at most \
+                     4096 per side"
+                ),
+            ));
         }
         let dims = [ext.x as usize + 1, ext.y as usize + 1, ext.z as usize + 1];
         let mut cells = vec![[0.0f32; 5]; dims[0] * dims[1] * dims[2]];

@@ -95,10 +95,11 @@ impl GaborOptions {
 
     fn validate(&self) -> Result<(), FieldError> {
         if !(2..=720).contains(&self.orientations) {
-            return Err(FieldError::InvalidOption(format!(
-                "gabor orientations must be in 2..=720, got {}",
-                self.orientations
-            )));
+            return Err(FieldError::option(
+                "orientation.gabor.orientations",
+                self.orientations,
+                "2..=720",
+            ));
         }
         for (name, v) in [
             ("sigma_x", self.sigma_x),
@@ -106,9 +107,11 @@ impl GaborOptions {
             ("wavelength", self.wavelength),
         ] {
             if !(v.is_finite() && (0.3..=32.0).contains(&v)) {
-                return Err(FieldError::InvalidOption(format!(
-                    "gabor {name} must be in 0.3..=32 pixels, got {v}"
-                )));
+                return Err(FieldError::option(
+                    format!("orientation.gabor.{name}"),
+                    v,
+                    "0.3..=32 pixels",
+                ));
             }
         }
         Ok(())

@@ -70,8 +70,30 @@ pub enum FieldError {
         message: String,
     },
     /// An option is out of range.
-    #[error("invalid field option: {0}")]
-    InvalidOption(String),
+    #[error("option `{name}` = {value} is invalid: expected {expected}")]
+    InvalidOption {
+        /// The option (as the config names it).
+        name: String,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        expected: String,
+    },
+}
+
+impl FieldError {
+    /// [`FieldError::InvalidOption`] from anything printable.
+    pub fn option(
+        name: impl std::fmt::Display,
+        value: impl std::fmt::Display,
+        expected: impl std::fmt::Display,
+    ) -> FieldError {
+        FieldError::InvalidOption {
+            name: name.to_string(),
+            value: value.to_string(),
+            expected: expected.to_string(),
+        }
+    }
 }
 
 /// The geometric cue: per vertex, `d dᵀ` of the minimum principal curvature direction (along a

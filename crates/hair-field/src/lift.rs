@@ -455,46 +455,53 @@ pub fn aggregate_views(
     opts: &LiftOptions,
 ) -> Result<(VertexField, LiftDiagnostics), FieldError> {
     if !(opts.idw_epsilon.is_finite() && opts.idw_epsilon > 0.0) {
-        return Err(FieldError::InvalidOption(format!(
-            "idw_epsilon must be positive metres, got {}",
-            opts.idw_epsilon
-        )));
+        return Err(FieldError::option(
+            "lift.idw_epsilon",
+            opts.idw_epsilon,
+            "positive metres",
+        ));
     }
     if !(opts.incidence_power.is_finite() && (0.0..=8.0).contains(&opts.incidence_power)) {
-        return Err(FieldError::InvalidOption(format!(
-            "incidence_power must be in [0, 8], got {}",
-            opts.incidence_power
-        )));
+        return Err(FieldError::option(
+            "lift.incidence_power",
+            opts.incidence_power,
+            "in [0, 8]",
+        ));
     }
     if !(opts.robust_scale.is_finite() && opts.robust_scale > 0.0 && opts.robust_scale <= 1.0) {
-        return Err(FieldError::InvalidOption(format!(
-            "robust_scale must be the sine of an angle in (0, 1], got {}",
-            opts.robust_scale
-        )));
+        return Err(FieldError::option(
+            "lift.robust_scale",
+            opts.robust_scale,
+            "the sine of an angle in (0, 1]",
+        ));
     }
     if !(opts.view_saturation.is_finite() && opts.view_saturation >= 0.0) {
-        return Err(FieldError::InvalidOption(format!(
-            "view_saturation must be a non-negative sample count, got {}",
-            opts.view_saturation
-        )));
+        return Err(FieldError::option(
+            "lift.view_saturation",
+            opts.view_saturation,
+            "a non-negative sample count",
+        ));
     }
     if !(opts.spatial_sigma.is_finite() && opts.spatial_sigma >= 0.0) {
-        return Err(FieldError::InvalidOption(format!(
-            "spatial_sigma must be non-negative metres, got {}",
-            opts.spatial_sigma
-        )));
+        return Err(FieldError::option(
+            "lift.spatial_sigma",
+            opts.spatial_sigma,
+            "non-negative metres",
+        ));
     }
     if opts.smooth_rings > 64 {
-        return Err(FieldError::InvalidOption(format!(
-            "smooth_rings must be at most 64, got {}",
-            opts.smooth_rings
-        )));
+        return Err(FieldError::option(
+            "lift.smooth_rings",
+            opts.smooth_rings,
+            "at most 64",
+        ));
     }
     if opts.robust_iterations > 16 {
-        return Err(FieldError::InvalidOption(format!(
-            "robust_iterations must be at most 16, got {}",
-            opts.robust_iterations
-        )));
+        return Err(FieldError::option(
+            "lift.robust_iterations",
+            opts.robust_iterations,
+            "at most 16",
+        ));
     }
     let nf = mesh.face_count() as u32;
     let tris = mesh.triangles();
@@ -1260,7 +1267,7 @@ mod tests {
         ] {
             let r = aggregate_views(&mesh, &[], &o);
             assert!(
-                matches!(r, Err(FieldError::InvalidOption(_))),
+                matches!(r, Err(FieldError::InvalidOption { .. })),
                 "{o:?}: {r:?}"
             );
         }

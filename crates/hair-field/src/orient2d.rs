@@ -288,30 +288,39 @@ pub fn structure_tensor_orientation(
 ) -> Result<Orientation2d, FieldError> {
     let (w, h) = check_image_and_mask(image, mask)?;
     if opts.kernel_size < 3 || opts.kernel_size.is_multiple_of(2) || opts.kernel_size > 255 {
-        return Err(FieldError::InvalidOption(format!(
-            "kernel_size must be odd and in 3..=255, got {}",
-            opts.kernel_size
-        )));
+        return Err(FieldError::option(
+            "orientation.structure_tensor.kernel_size",
+            opts.kernel_size,
+            "an odd number in 3..=255",
+        ));
     }
     if let KernelScaling::ViewWidth { reference_width } = opts.scaling
         && reference_width < 8
     {
-        return Err(FieldError::InvalidOption(format!(
-            "the kernel's reference_width must be at least 8 pixels, got {reference_width}"
-        )));
+        return Err(FieldError::option(
+            "orientation.structure_tensor.scaling.reference_width",
+            reference_width,
+            "at least 8 pixels",
+        ));
     }
     let (k, sigma) = opts.kernel_for_width(image.width);
     if k > 255 {
-        return Err(FieldError::InvalidOption(format!(
-            "kernel_size {} scaled to a {}-pixel-wide image is {k} (> 255); use a smaller \
-             kernel_size or a larger reference_width",
-            opts.kernel_size, image.width
-        )));
+        return Err(FieldError::option(
+            "orientation.structure_tensor.kernel_size",
+            opts.kernel_size,
+            format!(
+                "a size that stays ≤ 255 scaled to a {}-pixel-wide image (it is {k}); use a \
+                 smaller kernel_size or a larger reference_width",
+                image.width
+            ),
+        ));
     }
     if !(sigma.is_finite() && sigma > 0.0) {
-        return Err(FieldError::InvalidOption(format!(
-            "sigma must be positive, got {sigma}"
-        )));
+        return Err(FieldError::option(
+            "orientation.structure_tensor.sigma",
+            sigma,
+            "a positive number",
+        ));
     }
     let inside = |x: usize, y: usize| mask.is_none_or(|m| m[y * w + x]);
     let img = &image.data;
@@ -435,9 +444,11 @@ pub fn classical_guidance(
         ("sigma_contrast", opts.sigma_contrast),
     ] {
         if !(s.is_finite() && s > 0.0 && s < 64.0) {
-            return Err(FieldError::InvalidOption(format!(
-                "{name} must be in (0, 64), got {s}"
-            )));
+            return Err(FieldError::option(
+                format!("classical.{name}"),
+                s,
+                "(0, 64) pixels",
+            ));
         }
     }
     let fine = blur1(&render.data, w, h, opts.sigma_fine);
@@ -614,7 +625,7 @@ mod tests {
         let big = StructureTensorOptions::default().with_scaled_kernel(201, 32);
         assert!(matches!(
             structure_tensor_orientation(&img, None, &big),
-            Err(FieldError::InvalidOption(_))
+            Err(FieldError::InvalidOption { .. })
         ));
         let tiny_ref = StructureTensorOptions::default().with_scaled_kernel(19, 0);
         assert!(structure_tensor_orientation(&img, None, &tiny_ref).is_err());
