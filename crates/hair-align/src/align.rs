@@ -68,15 +68,19 @@ impl Landmarks {
     /// (metres; nose tip and chin optional).
     pub fn from_json(text: &str) -> Result<Landmarks, AlignError> {
         let l: Landmarks = serde_json::from_str(text).map_err(|e| {
-            AlignError::Landmarks(format!(
-                "landmarks JSON: {e} (expected {{\"left_eye\":[x,y,z],\"right_eye\":[x,y,z],\"nose_tip\":[x,y,z],\"chin\":[x,y,z]}}, metres)"
-            ))
+            AlignError::Landmarks {
+                what: "JSON".into(),
+                reason: format!(
+                    "{e} (expected {{\"left_eye\":[x,y,z],\"right_eye\":[x,y,z],\"nose_tip\":[x,y,z],\"chin\":[x,y,z]}}, metres)"
+                ),
+            }
         })?;
         let all = l.as_array();
         if all.iter().flatten().any(|p| !p.is_finite()) {
-            return Err(AlignError::Landmarks(
-                "landmarks must be finite numbers".into(),
-            ));
+            return Err(AlignError::Landmarks {
+                what: "JSON".into(),
+                reason: "the points must be finite numbers".into(),
+            });
         }
         Ok(l)
     }
@@ -750,15 +754,19 @@ pub fn back_project(
         if vl.points.iter().all(|p| p.is_none()) {
             continue;
         }
-        let g = rasterize(full, &vl.view.camera, &RasterOptions::default())
-            .map_err(|e| AlignError::Landmarks(format!("view {}: {e}", vl.view.name)))?;
+        let g = rasterize(full, &vl.view.camera, &RasterOptions::default()).map_err(|e| {
+            AlignError::Landmarks {
+                what: format!("view {}", vl.view.name),
+                reason: format!("cannot render the input in it: {e}"),
+            }
+        })?;
         for (k, p) in vl.points.iter().enumerate() {
             let Some(px) = p else { continue };
             if !px.is_finite() {
-                return Err(AlignError::Landmarks(format!(
-                    "view {}: {} pixel is not finite",
-                    vl.view.name, LANDMARK_NAMES[k]
-                )));
+                return Err(AlignError::Landmarks {
+                    what: format!("view {}", vl.view.name),
+                    reason: format!("the {} pixel is not finite", LANDMARK_NAMES[k]),
+                });
             }
             let (x0, y0) = (px.x.floor() as i64, px.y.floor() as i64);
             let mut best: Option<(i64, usize)> = None;

@@ -1214,7 +1214,7 @@ pub fn crop_below(
     };
     let (out, _) =
         TriMesh::with_attributes(pick(p), tris, attributes, hair_mesh::Validation::Clean)
-            .map_err(|e| AlignError::Mesh(format!("crop: {e}")))?;
+            .map_err(AlignError::Mesh)?;
     // `Clean` may drop degenerate faces but keeps every vertex in order.
     Ok((out, old_of))
 }

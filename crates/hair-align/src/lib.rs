@@ -55,9 +55,10 @@ pub use subtract::{
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum AlignError {
-    /// The voxel size is not a positive length, or the grid would be too large.
-    #[error("invalid subtraction grid: {0}")]
-    Grid(String),
+    /// The subtraction grid or its SDFs could not be built (a box that is not finite, too many
+    /// nodes).
+    #[error("subtraction grid: {0}")]
+    Grid(#[from] hair_mesh::volume::VolumeError),
     /// Nothing of the hair lies outside the bust.
     #[error(
         "no hair volume remains after subtracting the bust; is the mesh aligned to the bust frame?"
@@ -106,8 +107,13 @@ pub enum AlignError {
         expected: &'static str,
     },
     /// Unusable landmarks.
-    #[error("invalid landmarks: {0}")]
-    Landmarks(String),
+    #[error("invalid landmarks ({what}): {reason}")]
+    Landmarks {
+        /// Which landmarks: the JSON, or a view's.
+        what: String,
+        /// What is wrong with them.
+        reason: String,
+    },
     /// The hair region was computed on another mesh.
     #[error(
         "the hair region has {region_vertices} vertices but the mesh {mesh_vertices}: compute hair_region on this mesh"
@@ -120,5 +126,8 @@ pub enum AlignError {
     },
     /// The mesh could not be processed (welding left no faces).
     #[error("mesh: {0}")]
-    Mesh(String),
+    Mesh(#[from] hair_mesh::MeshError),
+    /// A bug of hair-align's.
+    #[error("internal error in hair-align (please report): {0}")]
+    Internal(&'static str),
 }

@@ -217,8 +217,7 @@ pub fn hair_region_seeded(
     let (colours, source) = colour_of(mesh)?;
     let (lo, hi) = mesh.bounding_box();
     let diag = (hi - lo).length();
-    let (welded, remap) = weld_vertices(mesh, opts.weld_relative.max(0.0) * diag)
-        .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
+    let (welded, remap) = weld_vertices(mesh, opts.weld_relative.max(0.0) * diag)?;
     let nw = welded.vertex_count();
     let mut acc = vec![([0f32; 3], 0u32); nw];
     for (i, &r) in remap.iter().enumerate() {

@@ -134,8 +134,7 @@ pub fn orient_outward(mesh: &TriMesh) -> Result<(TriMesh, usize), AlignError> {
         uvs: mesh.uvs().map(<[_]>::to_vec),
         texture: mesh.texture().cloned(),
     };
-    let (m, _) = TriMesh::with_attributes(p.to_vec(), out, attrs, Validation::Clean)
-        .map_err(|e| AlignError::Mesh(e.to_string()))?;
+    let (m, _) = TriMesh::with_attributes(p.to_vec(), out, attrs, Validation::Clean)?;
     Ok((m, flipped))
 }
 
@@ -218,8 +217,7 @@ pub fn cluster_vertices(mesh: &TriMesh, cell: f32) -> Result<TriMesh, AlignError
         .map(|t| t.map(|i| remap[i as usize]))
         .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
         .collect();
-    let (m, _) = TriMesh::new(positions, tris, Validation::Clean)
-        .map_err(|e| AlignError::Mesh(e.to_string()))?;
+    let (m, _) = TriMesh::new(positions, tris, Validation::Clean)?;
     Ok(m)
 }
 

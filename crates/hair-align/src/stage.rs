@@ -189,8 +189,7 @@ pub fn hair_volume_from_full(
     let (lo, hi) = full.bounding_box();
     let diag = (hi - lo).length();
     let (welded, remap) =
-        hair_mesh::topology::weld_vertices(full, opts.region.weld_relative.max(0.0) * diag)
-            .map_err(|e| AlignError::Mesh(format!("welding: {e}")))?;
+        hair_mesh::topology::weld_vertices(full, opts.region.weld_relative.max(0.0) * diag)?;
     // The head (cropped to the bust's extent) is what the colour seeds, the 2-means and the bust
     // ICP see; hair below the crop (long hair down the back) comes back with the whole mesh.
     let (frame, to_coarse, head) = match opts.frame {

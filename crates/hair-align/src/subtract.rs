@@ -84,10 +84,11 @@ pub struct HairVolume {
 
 fn grid_around(lo: Vec3, hi: Vec3, opts: &SubtractOptions) -> Result<Grid3, AlignError> {
     if !(opts.voxel.is_finite() && opts.voxel > 0.0) {
-        return Err(AlignError::Grid(format!(
-            "voxel must be a positive length in metres, got {}",
-            opts.voxel
-        )));
+        return Err(AlignError::InvalidOption {
+            name: "subtract.voxel",
+            value: opts.voxel.to_string(),
+            expected: "a positive length in metres",
+        });
     }
     let sdf_opts = SdfOptions::default();
     Grid3::around(
@@ -97,7 +98,7 @@ fn grid_around(lo: Vec3, hi: Vec3, opts: &SubtractOptions) -> Result<Grid3, Alig
         sdf_opts.padding_voxels.max(2),
         sdf_opts.max_nodes,
     )
-    .map_err(|e| AlignError::Grid(e.to_string()))
+    .map_err(AlignError::from)
 }
 
 fn finish(
@@ -197,10 +198,11 @@ fn sub_grid(
     let dims = [0, 1, 2].map(|a| (i1[a] - i0[a]) as usize + 1);
     let nodes = dims.iter().fold(1usize, |n, d| n.saturating_mul(*d));
     if nodes > sdf_opts.max_nodes {
-        return Err(AlignError::Grid(format!(
-            "a grid of {dims:?} nodes exceeds {} nodes: use a larger voxel",
-            sdf_opts.max_nodes
-        )));
+        return Err(AlignError::InvalidOption {
+            name: "subtract.voxel",
+            value: format!("{v} (a grid of {dims:?} nodes)"),
+            expected: "a voxel whose grid has at most SdfOptions::max_nodes nodes (use a larger voxel)",
+        });
     }
     Ok(Grid3 {
         origin: origin0 + i0 * v,
@@ -239,9 +241,7 @@ fn subtract_on_grid(
         || sdf_on_grid(qf, grid, &sdf_opts),
         || sdf_on_grid(qb, grid, &sdf_opts),
     );
-    let hair = df
-        .combine(&db, |a, b| a.max(-b))
-        .map_err(|e| AlignError::Grid(e.to_string()))?;
+    let hair = df.combine(&db, |a, b| a.max(-b))?;
     finish(hair, db, scalp_patch, opts)
 }
 
@@ -258,9 +258,11 @@ pub fn envelope_minus_bust(
     opts: &SubtractOptions,
 ) -> Result<HairVolume, AlignError> {
     if !(thickness.is_finite() && thickness > 0.0) {
-        return Err(AlignError::Grid(format!(
-            "thickness must be a positive length in metres, got {thickness}"
-        )));
+        return Err(AlignError::InvalidOption {
+            name: "card_thickness",
+            value: thickness.to_string(),
+            expected: "a positive length in metres",
+        });
     }
     let (qc, qb) = rayon::join(|| MeshQuery::new(cards), || MeshQuery::new(bust));
     let (lo, hi) = cards.bounding_box();
@@ -274,9 +276,7 @@ pub fn envelope_minus_bust(
             None => band,
         }
     });
-    let hair = dc
-        .combine(&db, |a, b| a.max(-b))
-        .map_err(|e| AlignError::Grid(e.to_string()))?;
+    let hair = dc.combine(&db, |a, b| a.max(-b))?;
     finish(hair, db, scalp_patch, opts)
 }
 
@@ -612,8 +612,9 @@ pub(crate) fn subtract_labelled(
             tolerance_m: opts.scalp_tolerance_voxels * opts.voxel,
         });
     }
-    let hair = SdfGrid::from_values(grid, values, df.band())
-        .ok_or_else(|| AlignError::Grid("the cleaned hair SDF has the wrong size".into()))?;
+    let hair = SdfGrid::from_values(grid, values, df.band()).ok_or(AlignError::Internal(
+        "the cleaned hair SDF has the wrong size",
+    ))?;
     Ok((finish(hair, db, scalp_patch, opts)?, cleanup))
 }
 

@@ -326,9 +326,19 @@ impl DiffusionOptions {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum DiffuseError {
-    /// The caller's inputs are inconsistent (lengths, non-finite values, bad options).
+    /// The caller's inputs are inconsistent (lengths, non-finite values).
     #[error("invalid diffusion input: {0}")]
     InvalidInput(String),
+    /// An option is out of range.
+    #[error("option `{name}` = {value} is invalid: expected {expected}")]
+    InvalidOption {
+        /// The option (as the config names it).
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        expected: &'static str,
+    },
     /// A debug file could not be written.
     #[error("cannot write {path}: {message}")]
     Io {

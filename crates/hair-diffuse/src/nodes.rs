@@ -111,10 +111,11 @@ pub fn sample_nodes(
         }
     }
     if opts.target_samples < 16 {
-        return Err(DiffuseError::InvalidInput(format!(
-            "target_samples = {} is too small (at least 16; the paper uses ~10000)",
-            opts.target_samples
-        )));
+        return Err(DiffuseError::InvalidOption {
+            name: "nodes.target_samples",
+            value: opts.target_samples.to_string(),
+            expected: "at least 16 (the paper uses ~10000)",
+        });
     }
     // Face areas once: their sum picks the radius, the surface sampler reuses them.
     let (volume_m3, areas) = rayon::join(|| sdf.inside_volume(), || face_areas(omega));

@@ -148,10 +148,19 @@ fn interface_trust(
         return Ok(trust);
     }
     if !(radius.is_finite() && radius > 0.0 && floor > 0.0 && floor <= 1.0) {
-        return Err(DiffuseError::InvalidInput(format!(
-            "interface_trust_radius must be ≥ 0 m and finite (got {radius}) and \
-             interface_trust_floor in (0, 1] (got {floor})"
-        )));
+        return Err(if radius.is_finite() && radius > 0.0 {
+            DiffuseError::InvalidOption {
+                name: "diffusion.interface_trust_floor",
+                value: floor.to_string(),
+                expected: "(0, 1]",
+            }
+        } else {
+            DiffuseError::InvalidOption {
+                name: "diffusion.interface_trust_radius",
+                value: radius.to_string(),
+                expected: "a finite length ≥ 0 metres",
+            }
+        });
     }
     let regions = &inputs.regions;
     let interface = (0..m).filter(|&i| on_tie_interface(graph, regions, i));
@@ -837,10 +846,30 @@ fn scalp_targets(
         && root_length.is_finite()
         && root_length > 0.0;
     if !valid {
-        return Err(DiffuseError::InvalidInput(format!(
-            "ScalpBoundary::Gathered needs lift_deg in [0, 90] (got {lift_deg}), \
-             hairline_rim ≥ 0 m (got {hairline_rim}) and root_length > 0 m (got {root_length})"
-        )));
+        let (name, value, expected) = if !(0.0..=90.0).contains(&lift_deg) {
+            (
+                "diffusion.scalp_boundary.lift_deg",
+                lift_deg,
+                "[0, 90] degrees",
+            )
+        } else if !(hairline_rim.is_finite() && hairline_rim >= 0.0) {
+            (
+                "diffusion.scalp_boundary.hairline_rim",
+                hairline_rim,
+                "a finite length ≥ 0 metres",
+            )
+        } else {
+            (
+                "diffusion.scalp_boundary.root_length",
+                root_length,
+                "a finite length > 0 metres",
+            )
+        };
+        return Err(DiffuseError::InvalidOption {
+            name,
+            value: value.to_string(),
+            expected,
+        });
     }
     let is_scalp = |i: usize| i < m && inputs.regions[i] == Region::Scalp;
     let outer: Vec<usize> = (0..m)

@@ -361,7 +361,7 @@ fn bad_scalp_boundary_is_an_error() {
             &DiffusionOptions::default().with_scalp_boundary(b),
         );
         assert!(
-            matches!(r, Err(hair_diffuse::DiffuseError::InvalidInput(_))),
+            matches!(r, Err(hair_diffuse::DiffuseError::InvalidOption { .. })),
             "{b:?}: {r:?}"
         );
     }
@@ -785,7 +785,7 @@ fn bad_interface_trust_is_an_error() {
         o.interface_trust_floor = floor;
         let e = stage1_surface_directions(&g, &inputs, &o);
         assert!(
-            matches!(e, Err(DiffuseError::InvalidInput(_))),
+            matches!(e, Err(DiffuseError::InvalidOption { .. })),
             "{radius} {floor}: {e:?}"
         );
     }

@@ -170,6 +170,7 @@ impl PipelineError {
                 }
             }
             E::Internal(_) | E::Scalp(_) | E::Samples(_) => ErrorKind::Internal,
+            E::Align(hair_align::AlignError::Internal(_)) => ErrorKind::Internal,
             E::Diffuse(hair_diffuse::DiffuseError::Internal(_)) => ErrorKind::Internal,
             E::Trace(hair_trace::TraceError::Internal(_)) => ErrorKind::Internal,
             E::Render(
