@@ -3,12 +3,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
+use hair_diffuse::Region;
 use hair_diffuse::{
     DiffusionOptions, EdgeFilter, EdgeWeights, GraphOptions, Solver, SurfaceInputs, build_graph,
     diffuse,
 };
 use hair_mesh::Sym3;
-use hair_semantics::Region;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 

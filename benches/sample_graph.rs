@@ -14,11 +14,11 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec3;
+use hair_diffuse::Region;
 use hair_diffuse::{EdgeFilter, GraphOptions, NodeOptions, VertexData, build_graph, sample_nodes};
 use hair_mesh::sampling::{PoissonOptions, poisson_in_sdf_below, poisson_surface, surface_area};
 use hair_mesh::volume::{Grid3, SdfGrid, SurfaceOptions, extract_surface};
 use hair_mesh::{Sym3, TriMesh};
-use hair_semantics::Region;
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 use std::time::Instant;

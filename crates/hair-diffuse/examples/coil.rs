@@ -19,8 +19,8 @@ mod gt_case;
 use std::path::PathBuf;
 
 use gt_case::{Ablation, Case, Setup};
+use hair_diffuse::Region;
 use hair_diffuse::{DiffusionOptions, diffuse};
-use hair_semantics::Region;
 use hair_synth::{Style, SynthOptions};
 
 fn main() {

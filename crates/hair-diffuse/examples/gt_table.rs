@@ -144,7 +144,7 @@ fn main() {
 /// above the scalp (5 mm bins) and an error histogram (30° bins).
 pub fn diag(setup: &Setup, variants: &[(&'static str, DiffusionOptions)]) {
     use glam::Vec3;
-    use hair_semantics::Region;
+    use hair_diffuse::Region;
     let g = setup.graph(true, true);
     let m = g.surface_count();
     let pos = g.positions();

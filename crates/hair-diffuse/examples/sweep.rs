@@ -198,7 +198,7 @@ impl Mean {
 /// GT's own variation.
 #[allow(clippy::needless_range_loop)] // diagnostics index several parallel arrays
 fn diag(setup: &Setup, opts: &DiffusionOptions, spec: &str) {
-    use hair_semantics::Region;
+    use hair_diffuse::Region;
     let g = setup.graph(true, true);
     let inp = &setup.nodes.inputs;
     let d = hair_diffuse::diffuse(&g, inp, opts).expect("diffuse");

@@ -28,6 +28,7 @@
 pub mod debug;
 pub mod graph;
 pub mod nodes;
+mod region;
 pub mod solve;
 pub mod stages;
 
@@ -36,6 +37,7 @@ use glam::Vec3;
 pub use debug::{orientation_colour, write_field_ply};
 pub use graph::{EdgeFilter, GraphOptions, GraphStats, KeepAll, SampleGraph, build_graph};
 pub use nodes::{NodeOptions, Nodes, VertexData, sample_nodes};
+pub use region::Region;
 pub use solve::{EdgeWeights, SolveReport, Solver};
 pub use stages::{
     MIN_PIECE_NODES, OrientReport, StageOne, StageThree, StageTwo, SurfaceInputs,

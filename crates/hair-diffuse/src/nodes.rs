@@ -6,6 +6,7 @@
 //! interpolate the per-vertex tensors barycentrically. One radius `r` serves both, chosen so
 //! that `N_volume(r) + N_surface(r) ≈ target`, and is reported.
 
+use crate::Region;
 use glam::Vec3;
 use hair_mesh::sampling::{
     DEFAULT_MAX_CELLS, PoissonOptions, face_areas, poisson_in_sdf_below,
@@ -13,7 +14,6 @@ use hair_mesh::sampling::{
 };
 use hair_mesh::volume::SdfGrid;
 use hair_mesh::{Sym3, TriMesh};
-use hair_semantics::Region;
 
 use crate::DiffuseError;
 use crate::stages::SurfaceInputs;

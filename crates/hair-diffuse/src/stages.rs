@@ -1,10 +1,10 @@
 //! The three stages of the paper's §"Orientation Diffusion": diffusion (I), correction (II),
 //! diffusion (III).
 
+use crate::Region;
 use glam::Vec3;
 use hair_mesh::Sym3;
 use hair_mesh::tensor::canonical_sign;
-use hair_semantics::Region;
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 

@@ -1,13 +1,13 @@
 //! Behaviour of the three diffusion stages on synthetic graphs.
 
 use glam::{Quat, Vec3};
+use hair_diffuse::Region;
 use hair_diffuse::{
     CoilWrap, DEFAULT_GATHERED_LIFT_DEG, DiffuseError, DiffusionOptions, EdgeFilter, GraphOptions,
     KeepAll, LooseSigns, SampleGraph, ScalpBoundary, Solver, SurfaceInputs, build_graph, diffuse,
     stage1_surface_directions,
 };
 use hair_mesh::Sym3;
-use hair_semantics::Region;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
 

@@ -33,8 +33,8 @@ mod gt_case;
 use std::sync::OnceLock;
 
 use gt_case::{Ablation, Case, Errors, Metric, Setup};
+use hair_diffuse::Region;
 use hair_diffuse::{CoilWrap, DiffusionOptions, EdgeWeights, ScalpBoundary, diffuse};
-use hair_semantics::Region;
 use hair_synth::{Style, SynthOptions};
 
 /// Mean oriented error bound (degrees).

@@ -1,11 +1,11 @@
 //! Node sampling on a real closed hair volume: a thick spherical shell made by `A \ B`.
 
+use hair_diffuse::Region;
 use hair_diffuse::{NodeOptions, VertexData, sample_nodes};
 use hair_mesh::Sym3;
 use hair_mesh::primitives::icosphere;
 use hair_mesh::query::MeshQuery;
 use hair_mesh::volume::{BooleanOp, SdfOptions, SurfaceOptions, boolean_sdf, extract_surface};
-use hair_semantics::Region;
 
 #[test]
 fn shell_nodes_hit_the_target_count_and_lie_in_and_on_the_volume() {

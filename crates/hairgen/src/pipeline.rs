@@ -703,6 +703,16 @@ pub struct OrientationSamples {
     pub kinds: Vec<SampleKind>,
 }
 
+/// The diffusion's label of a hair-semantics region (the same four classes).
+fn node_region(r: Region) -> hair_diffuse::Region {
+    match r {
+        Region::Loose => hair_diffuse::Region::Loose,
+        Region::Scalp => hair_diffuse::Region::Scalp,
+        Region::Gathering { group } => hair_diffuse::Region::Gathering { group },
+        Region::Constrained { group } => hair_diffuse::Region::Constrained { group },
+    }
+}
+
 /// Step 5: sample graph + Stages I–III (hair-diffuse) from the surface field and partition.
 pub fn orientation_field(
     vol: &HairVolume,
@@ -712,6 +722,7 @@ pub fn orientation_field(
     report: &mut Report,
     p: &dyn Progress,
 ) -> Result<OrientationSamples, PipelineError> {
+    let regions: Vec<hair_diffuse::Region> = part.regions.iter().map(|&r| node_region(r)).collect();
     let nodes = report
         .time(p, "samples", || {
             sample_nodes(
@@ -721,7 +732,7 @@ pub fn orientation_field(
                     tensors: &field.tensors,
                     confidence: &field.confidence,
                     parting: &part.parting_vertices,
-                    regions: &part.regions,
+                    regions: &regions,
                 },
                 &cfg.nodes.clone().with_seed(cfg.seed),
             )
@@ -760,7 +771,7 @@ pub fn orientation_field(
         out.orientations.push(*o);
         out.kinds.push(if !graph.is_surface(i) {
             SampleKind::Volume
-        } else if nodes.inputs.regions[i] == Region::Scalp {
+        } else if nodes.inputs.regions[i] == hair_diffuse::Region::Scalp {
             SampleKind::Scalp
         } else {
             SampleKind::Surface

@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use glam::Vec3;
 use hair_align::{HairVolume, SubtractOptions, subtract_bust};
+use hair_diffuse::Region;
 use hair_diffuse::{
     Diffusion, DiffusionOptions, EdgeFilter, GraphOptions, NodeOptions, Nodes, SampleGraph,
     StageTwo, VertexData, build_graph, diffuse, sample_nodes, stage1_surface_directions,
@@ -19,7 +20,7 @@ use hair_diffuse::{
 };
 use hair_mesh::io::read_mesh;
 use hair_mesh::{Sym3, TriMesh, Validation};
-use hair_semantics::{BarrierSet, Region};
+use hair_semantics::BarrierSet;
 use hair_synth::Region as GtRegion;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use std::num::NonZero;
