@@ -359,7 +359,13 @@ fn build_fixture(root: &Path, out: &Path) -> Result<(), String> {
     let mut o = hairgen::config::Overrides::default();
     o.strands = Some(FIXTURE_STRANDS);
     let cfg = o.apply(hairgen::Config::default())?;
-    let rec = hairgen::reconstruct(&full, Some(&views), &bust, &cfg).map_err(|e| e.to_string())?;
+    let rec = hairgen::reconstruct(
+        hairgen::Input::mesh(&full, Some(&views)),
+        &bust,
+        &cfg,
+        &hairgen::Silent,
+    )
+    .map_err(|e| e.to_string())?;
     hairgen::output::write_output(out, &rec, hairgen::output::Existing::Replace)
         .map_err(|e| e.to_string())?;
     Ok(())

@@ -210,13 +210,23 @@ fn run_case(
     let rec = match mode {
         "lmm" => {
             cfg.guidance = Guidance::Auto;
-            hairgen::reconstruct(&full, Some(&views), bust, &cfg)
+            hairgen::reconstruct(
+                hairgen::Input::mesh(&full, Some(&views)),
+                bust,
+                &cfg,
+                &hairgen::Silent,
+            )
         }
         _ => {
             // No LMM: the case's cameras, the classical cue, no overlays.
             cfg.guidance = Guidance::Classical;
             cfg.view_size = views.views()[0].camera.width;
-            hairgen::reconstruct(&full, None, bust, &cfg)
+            hairgen::reconstruct(
+                hairgen::Input::mesh(&full, None),
+                bust,
+                &cfg,
+                &hairgen::Silent,
+            )
         }
     }
     .map_err(|e| err(&e))?;

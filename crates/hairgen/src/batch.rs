@@ -941,7 +941,12 @@ fn reconstruct_item(
         }
         None => None,
     };
-    crate::pipeline::reconstruct_with(&full, views.as_ref(), &bust, &item.config, p)
+    crate::pipeline::reconstruct(
+        crate::Input::mesh(&full, views.as_ref()),
+        &bust,
+        &item.config,
+        p,
+    )
 }
 
 /// [`run_item`] up to its outcome: the status, or the failed stage and the error.

@@ -30,7 +30,4 @@ pub mod viewer;
 pub use bust::BustTemplate;
 pub use config::{Config, Guidance};
 pub use error::{ErrorKind, PipelineError};
-pub use pipeline::{
-    Progress, Reconstruction, Report, Silent, reconstruct, reconstruct_cards,
-    reconstruct_cards_with, reconstruct_with, reconstruct_with_landmarks,
-};
+pub use pipeline::{Input, Progress, Reconstruction, Report, Silent, reconstruct};

@@ -1,14 +1,16 @@
 //! The pipeline: stage calls in order, timings and counts into a [`Report`].
 //!
-//! Two entry points share one back half:
+//! One entry point, [`reconstruct`], takes an [`Input`]; all three share one back half:
 //!
-//! - [`reconstruct`]: a head+hair mesh (an LRM's output, in the bust frame) plus an optional
+//! - [`Input::Mesh`]: a head+hair mesh (an LRM's output, any frame) plus an optional
 //!   views folder (cameras + LMM guidance, docs/design.md §2) → Ω = full \ bust → G-buffers →
 //!   direction field (the folder's `gray.png` where present, else the classical cue) →
 //!   semantic partition (the folder's red/blue overlays, else the user's parting hint and the
 //!   geometric ponytail/bun detector) → sample graph with barrier cuts → Stages I–III → strands.
-//! - [`reconstruct_cards`]: hair given as textured cards (a MakeHuman proxy): Ω = envelope of
+//! - [`Input::Cards`]: hair given as textured cards (a MakeHuman proxy): Ω = envelope of
 //!   the cards \ bust, guidance = the structure tensor of the cards' textured render.
+//! - [`Input::Volume`]: Ω from an earlier [`hair_volume`] (the CLI renders the views an LMM
+//!   answers from it first), so stage 1 does not run twice.
 //!
 //! Each step is a public function ([`hair_volume`], [`render_views`], [`direction_field`],
 //! [`semantic_partition`], [`orientation_field`], [`trace_strands`]) so a library user can run
@@ -1319,69 +1321,82 @@ fn from_volume(
     })
 }
 
-/// Reconstructs strands from a head+hair mesh in the bust frame and, optionally, a views
-/// folder with the LMM's guidance (any subset of views and images; docs/design.md §2). Without a
-/// folder the six standard views are rendered and the classical cues are used.
+/// What [`reconstruct`] starts from.
+#[non_exhaustive]
+pub enum Input<'a> {
+    /// A head+hair mesh (an LRM's output or the user's; any frame, units and extent): stage 1
+    /// canonicalises and aligns it and subtracts the bust. `views`: a views folder with the LMM's
+    /// guidance (any subset of views and images; docs/design.md §2); without one the six standard
+    /// views are rendered and the classical cues are used. `landmarks`: the alignment's landmark
+    /// evidence (`None`: `cfg.mesh_landmarks`, see [`hair_volume_with_landmarks`]).
+    Mesh {
+        /// The mesh.
+        full: &'a TriMesh,
+        /// The views folder, if any.
+        views: Option<&'a ViewsDir>,
+        /// Landmark evidence instead of the configuration's.
+        landmarks: Option<hair_align::LandmarkInput>,
+    },
+    /// A hair volume the caller already has from [`hair_volume`] (e.g. after rendering views for
+    /// an LMM from it): no second alignment or subtraction. `scene`: the renders of those views
+    /// from [`render_views`], if the caller has them (one per view of `views`, same cameras), so
+    /// they are not rendered again.
+    Volume {
+        /// Stage 1's result.
+        stage1: Box<VolumeStage>,
+        /// The views folder, if any.
+        views: Option<&'a ViewsDir>,
+        /// The views' renders, if already made.
+        scene: Option<Vec<SceneView>>,
+    },
+    /// Hair given as textured **cards** (e.g. a MakeHuman proxy) on the bust: Ω = envelope(cards)
+    /// \ bust; guidance = the structure tensor of the cards' textured render in each of the six
+    /// standard views (the strand texture is the classical cue).
+    Cards(&'a TriMesh),
+}
+
+impl<'a> Input<'a> {
+    /// [`Input::Mesh`] with the configuration's landmarks.
+    pub fn mesh(full: &'a TriMesh, views: Option<&'a ViewsDir>) -> Self {
+        Input::Mesh {
+            full,
+            views,
+            landmarks: None,
+        }
+    }
+}
+
+/// Reconstructs strands from `input` (a mesh, a hair volume from stage 1, or hair cards) on
+/// `bust` with `cfg`, reporting stage starts/ends to `p` ([`Silent`] for none): stage 1 where
+/// the input needs it, then the views, the direction field, the curl, the semantic partition,
+/// the diffusion, the tracing and the written groom.
 pub fn reconstruct(
-    full: &TriMesh,
-    views_dir: Option<&ViewsDir>,
+    input: Input<'_>,
     bust: &BustTemplate,
     cfg: &Config,
-) -> Result<Reconstruction, PipelineError> {
-    reconstruct_with(full, views_dir, bust, cfg, &Silent)
-}
-
-/// [`reconstruct`] reporting stage starts/ends to `p`.
-pub fn reconstruct_with(
-    full: &TriMesh,
-    views_dir: Option<&ViewsDir>,
-    bust: &BustTemplate,
-    cfg: &Config,
-    p: &dyn Progress,
-) -> Result<Reconstruction, PipelineError> {
-    reconstruct_with_landmarks(full, views_dir, bust, cfg, config_landmarks(cfg), p)
-}
-
-/// [`reconstruct_with`] with the alignment's landmark evidence given explicitly (see
-/// [`hair_volume_with_landmarks`]).
-pub fn reconstruct_with_landmarks(
-    full: &TriMesh,
-    views_dir: Option<&ViewsDir>,
-    bust: &BustTemplate,
-    cfg: &Config,
-    landmarks: hair_align::LandmarkInput,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
     cfg.validate().map_err(PipelineError::Config)?;
     let mut report = Report::for_config(cfg);
-    let stage1 = report.time(p, "align+subtract", || {
-        hair_volume_with_landmarks(full, bust, cfg, landmarks)
-    })?;
-    volume_to_strands(stage1, views_dir, None, bust, cfg, report, p)
-}
-
-/// The rest of [`reconstruct_with`] for a hair volume the caller already has from
-/// [`hair_volume`] (e.g. after rendering views for an LMM from it): no second alignment or
-/// subtraction. `scene`: the renders of those views from [`render_views`], if the caller has
-/// them (one per view of `views_dir`, same cameras), so they are not rendered again.
-pub fn reconstruct_from_volume(
-    stage1: VolumeStage,
-    views_dir: Option<&ViewsDir>,
-    scene: Option<Vec<SceneView>>,
-    bust: &BustTemplate,
-    cfg: &Config,
-    p: &dyn Progress,
-) -> Result<Reconstruction, PipelineError> {
-    cfg.validate().map_err(PipelineError::Config)?;
-    volume_to_strands(
-        stage1,
-        views_dir,
-        scene,
-        bust,
-        cfg,
-        Report::for_config(cfg),
-        p,
-    )
+    match input {
+        Input::Mesh {
+            full,
+            views,
+            landmarks,
+        } => {
+            let landmarks = landmarks.unwrap_or_else(|| config_landmarks(cfg));
+            let stage1 = report.time(p, "align+subtract", || {
+                hair_volume_with_landmarks(full, bust, cfg, landmarks)
+            })?;
+            volume_to_strands(stage1, views, None, bust, cfg, report, p)
+        }
+        Input::Volume {
+            stage1,
+            views,
+            scene,
+        } => volume_to_strands(*stage1, views, scene, bust, cfg, report, p),
+        Input::Cards(cards) => cards_to_strands(cards, bust, cfg, report, p),
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -1450,27 +1465,13 @@ fn volume_to_strands(
     )
 }
 
-/// Reconstructs strands from hair given as textured **cards** (e.g. a MakeHuman proxy) on the
-/// bust: Ω = envelope(cards) \ bust; guidance = the structure tensor of the cards' textured
-/// render in each of the six standard views (the strand texture is the classical cue); then the
-/// semantic partition (parting hint + geometric detector), diffusion and tracing.
-pub fn reconstruct_cards(
+fn cards_to_strands(
     cards: &TriMesh,
     bust: &BustTemplate,
     cfg: &Config,
-) -> Result<Reconstruction, PipelineError> {
-    reconstruct_cards_with(cards, bust, cfg, &Silent)
-}
-
-/// [`reconstruct_cards`] reporting stage starts/ends to `p`.
-pub fn reconstruct_cards_with(
-    cards: &TriMesh,
-    bust: &BustTemplate,
-    cfg: &Config,
+    mut report: Report,
     p: &dyn Progress,
 ) -> Result<Reconstruction, PipelineError> {
-    cfg.validate().map_err(PipelineError::Config)?;
-    let mut report = Report::for_config(cfg);
     let vol = report
         .time(p, "subtract", || {
             hair_align::envelope_minus_bust(

@@ -3,7 +3,7 @@
 use hairgen::align::AlignError;
 use hairgen::mesh::{TriMesh, Validation, VertexAttributes};
 use hairgen::output::{Existing, write_output};
-use hairgen::{BustTemplate, Config, ErrorKind, PipelineError};
+use hairgen::{BustTemplate, Config, ErrorKind, Input, PipelineError, Silent};
 
 #[test]
 fn a_stage_error_stays_typed_and_is_the_inputs_fault() {
@@ -22,7 +22,8 @@ fn a_stage_error_stays_typed_and_is_the_inputs_fault() {
     )
     .unwrap()
     .0;
-    let e = hairgen::reconstruct(&bald, None, &bust, &Config::default()).unwrap_err();
+    let e = hairgen::reconstruct(Input::mesh(&bald, None), &bust, &Config::default(), &Silent)
+        .unwrap_err();
     assert!(
         matches!(e, PipelineError::Align(AlignError::NoHair { .. })),
         "{e:?}"
@@ -51,7 +52,7 @@ fn an_output_that_cannot_be_written_is_an_output_error() {
     cfg.view_size = 128;
     cfg.trace.strands = 300;
     cfg.nodes.target_samples = 800;
-    let rec = hairgen::reconstruct(&full, None, &bust, &cfg).unwrap();
+    let rec = hairgen::reconstruct(Input::mesh(&full, None), &bust, &cfg, &Silent).unwrap();
     let e = write_output(&blocker.join("out"), &rec, Existing::Refuse).unwrap_err();
     assert!(matches!(e, PipelineError::Write { .. }), "{e:?}");
     assert_eq!(e.kind(), ErrorKind::Output);

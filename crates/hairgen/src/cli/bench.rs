@@ -44,7 +44,7 @@ pub(crate) fn bench_cmd(
         cfg.validate().map_err(PipelineError::Config)?;
         let mut all: Vec<Vec<(String, f64)>> = Vec::new();
         for _ in 0..runs {
-            let rec = hairgen::reconstruct(&full, Some(&views), &bust, &cfg)?;
+            let rec = hairgen::reconstruct(Input::mesh(&full, Some(&views)), &bust, &cfg, &Silent)?;
             all.push(rec.report.stage_seconds.clone());
         }
         let names: Vec<String> = all[0].iter().map(|(n, _)| n.clone()).collect();

@@ -19,7 +19,7 @@ pub(crate) fn demo(out: &Path, common: &Common) -> Result<(), CliError> {
     let views = hairgen::render::ViewsDir::open(&case.join("views"))?;
     let spin = Spinner::new("ponytail (GT fixture, LMM guidance)");
     let t_gt = Instant::now();
-    let gt_rec = hairgen::reconstruct_with(&full, Some(&views), &bust, &cfg, &spin);
+    let gt_rec = hairgen::reconstruct(Input::mesh(&full, Some(&views)), &bust, &cfg, &spin);
     spin.done();
     let gt_rec = gt_rec?;
     let gt = read_any_groom(&case.join("gt.hair"))?;
@@ -40,7 +40,7 @@ pub(crate) fn demo(out: &Path, common: &Common) -> Result<(), CliError> {
     let s_gt = t_gt.elapsed().as_secs_f64();
     let spin = Spinner::new("ponytail01 (MakeHuman cards, classical)");
     let t_mh = Instant::now();
-    let mh_rec = hairgen::reconstruct_cards_with(&cards, &bust, &cfg, &spin);
+    let mh_rec = hairgen::reconstruct(Input::Cards(&cards), &bust, &cfg, &spin);
     spin.done();
     let s_mh = t_mh.elapsed().as_secs_f64();
     let mh_rec = mh_rec?;

@@ -9,7 +9,7 @@ pub(crate) use hairgen::output::{
     Existing, strand_contact_sheet, write_dir_atomically, write_output, write_reconstruction,
     write_views_folder,
 };
-pub(crate) use hairgen::pipeline::{Progress, Reconstruction};
+pub(crate) use hairgen::pipeline::{Input, Progress, Reconstruction, Silent};
 pub(crate) use hairgen::{BustTemplate, Config, Guidance, PipelineError};
 pub(crate) use indicatif::{ProgressBar, ProgressStyle};
 

@@ -61,8 +61,16 @@ pub(crate) fn run_cmd(
     };
     let Some(lmm_cfg) = lmm_cfg else {
         return run_reconstruct("run (classical)", out, common.force, &[&input], |p| {
-            let mut rec =
-                hairgen::reconstruct_with_landmarks(&full, None, &bust_t, &cfg, landmarks, p)?;
+            let mut rec = hairgen::reconstruct(
+                Input::Mesh {
+                    full: &full,
+                    views: None,
+                    landmarks: Some(landmarks),
+                },
+                &bust_t,
+                &cfg,
+                p,
+            )?;
             rec.report.landmark_detector = landmark_report;
             Ok(rec)
         });
@@ -97,10 +105,12 @@ pub(crate) fn run_cmd(
     )?;
     let vd = hairgen::render::ViewsDir::open(&vdir)?;
     let spin = Spinner::new("run (LMM)");
-    let rec = hairgen::pipeline::reconstruct_from_volume(
-        stage1,
-        Some(&vd),
-        Some(scene),
+    let rec = hairgen::reconstruct(
+        Input::Volume {
+            stage1: Box::new(stage1),
+            views: Some(&vd),
+            scene: Some(scene),
+        },
         &bust_t,
         &cfg,
         &spin,
@@ -177,7 +187,7 @@ pub(crate) fn reconstruct_cmd(
     let full = read_mesh(mesh)?;
     let vd = hairgen::render::ViewsDir::open(views)?;
     run_reconstruct("reconstruct", out, common.force, &[mesh], |p| {
-        hairgen::reconstruct_with(&full, Some(&vd), &bust_t, &cfg, p)
+        hairgen::reconstruct(Input::mesh(&full, Some(&vd)), &bust_t, &cfg, p)
     })
 }
 
@@ -192,6 +202,6 @@ pub(crate) fn cards_cmd(
     let bust_t = load_bust(bust)?;
     let m = read_mesh(cards)?;
     run_reconstruct("cards", out, common.force, &[cards], |p| {
-        hairgen::reconstruct_cards_with(&m, &bust_t, &cfg, p)
+        hairgen::reconstruct(Input::Cards(&m), &bust_t, &cfg, p)
     })
 }
