@@ -22,12 +22,14 @@
 //! observed flags: what the diffusion stage anchors to.
 #![warn(missing_docs)]
 
+pub mod cue;
 pub mod curl;
 pub mod gabor;
 pub mod lift;
 pub mod orient2d;
 pub mod views;
 
+pub use cue::{CueImages, Guidance, ViewCue, view_orientation};
 pub use curl::{CurlField, CurlOptions, CurlParams, CurlSample, CurlView, view_curl_samples};
 pub use gabor::{
     GaborOptions, OrientationMethod, OrientationOptions, estimate_orientation, gabor_orientation,

@@ -34,25 +34,9 @@ pub enum AlignMode {
     Off,
 }
 
-/// Where the surface direction evidence comes from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Guidance {
-    /// The LMM's `gray.png` where a view has one, the classical cue elsewhere (default).
-    #[default]
-    Auto,
-    /// Only the LMM's `gray.png`; views without one give no evidence.
-    Lmm,
-    /// The classical cue only: difference of Gaussians + local contrast of the grey render.
-    Classical,
-    /// The structure tensor of the aligned input's colours (its base-colour texture or vertex
-    /// colours) rendered in each view: the strand-like streaks image-to-3D models paint on
-    /// hair. Views without a textured render (hair cards, inputs without colours) give no
-    /// evidence.
-    Texture,
-    /// The surface's minimum principal curvature direction (no images).
-    Curvature,
-}
+/// Where the surface direction evidence comes from (hair-field's; see
+/// [`hair_field::view_orientation`]).
+pub use hair_field::Guidance;
 
 /// A groom file the output folder can hold (`strands.<name>`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]

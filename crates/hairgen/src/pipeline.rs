@@ -21,7 +21,7 @@ use std::time::Instant;
 use glam::Vec3;
 use hair_align::HairVolume;
 use hair_diffuse::{EdgeFilter, VertexData, build_graph, diffuse, sample_nodes};
-use hair_field::{ImageF32, Orientation2d, ViewEvidence, aggregate_views};
+use hair_field::{ImageF32, ViewEvidence, aggregate_views};
 use hair_groom::Groom;
 use hair_mesh::{MeshQuery, TriMesh, Validation};
 use hair_render::{GBuffer, NO_FACE, RasterOptions, View, ViewImageKind, ViewsDir, rasterize};
@@ -562,56 +562,34 @@ pub fn direction_field(
         });
     }
     let nf = omega.face_count();
-    let per_view: Vec<(Option<(Orientation2d, ImageF32)>, String)> = scene
+    let per_view: Vec<Option<hair_field::ViewCue>> = scene
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let mut mask = s.hair_mask(nf);
-            if cfg.guidance == Guidance::Texture
-                && let Some(shown) = &s.shown_mask
-            {
-                // The structure tensor must not see the background behind the input.
-                for (m, v) in mask.iter_mut().zip(shown) {
-                    *m &= *v;
-                }
-            }
-            let gray = guidance.get(i).and_then(|g| g.gray.as_ref());
-            let source = match (cfg.guidance, gray) {
-                (Guidance::Auto | Guidance::Lmm, Some(g)) => Some((g.clone(), "gray.png")),
-                (Guidance::Lmm, None) => None,
-                (Guidance::Texture, _) => s.texture.as_ref().map(|t| {
-                    (
-                        ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(t.clone())),
-                        "texture",
-                    )
-                }),
-                _ => {
-                    let r =
-                        ImageF32::from_dynamic(&image::DynamicImage::ImageRgb8(s.render.clone()));
-                    let g = hair_field::classical_guidance(&r, Some(&mask), &cfg.classical)
-                        .map_err(PipelineError::from)?;
-                    Some((g, "classical"))
-                }
+            let images = hair_field::CueImages {
+                gray: guidance.get(i).and_then(|g| g.gray.as_ref()),
+                render: &s.render,
+                texture: s.texture.as_ref(),
+                shown: s.shown_mask.as_deref(),
             };
-            match source {
-                None => Ok((None, "none".to_string())),
-                Some((g, name)) => {
-                    let o = hair_field::estimate_orientation(&g, Some(&mask), &cfg.orientation)
-                        .map_err(PipelineError::from)?;
-                    Ok((Some((o, g)), name.to_string()))
-                }
-            }
+            hair_field::view_orientation(
+                cfg.guidance,
+                &images,
+                &s.hair_mask(nf),
+                &cfg.classical,
+                &cfg.orientation,
+            )
         })
-        .collect::<Result<_, PipelineError>>()?;
+        .collect::<Result<_, _>>()?;
     let evidence: Vec<ViewEvidence> = scene
         .iter()
         .zip(&per_view)
-        .filter_map(|(s, (o, _))| {
-            o.as_ref().map(|(o, _)| ViewEvidence {
+        .filter_map(|(s, c)| {
+            c.as_ref().map(|c| ViewEvidence {
                 name: &s.view.name,
                 camera: &s.view.camera,
                 gbuffer: &s.gbuffer,
-                orientation: o,
+                orientation: &c.orientation,
             })
         })
         .collect();
@@ -620,9 +598,10 @@ pub fn direction_field(
     drop(evidence);
     let mut used = Vec::with_capacity(scene.len());
     let mut sources = Vec::with_capacity(scene.len());
-    for (s, (o, n)) in scene.iter().zip(per_view) {
-        used.push((s.view.name.clone(), n));
-        sources.push(o.map(|(_, g)| g));
+    for (s, c) in scene.iter().zip(per_view) {
+        let cue = c.as_ref().map_or("none", |c| c.cue);
+        used.push((s.view.name.clone(), cue.to_string()));
+        sources.push(c.map(|c| c.source));
     }
     Ok(DirectionField {
         field,
