@@ -246,7 +246,7 @@ fn main() {
         .with_strands(env("STRANDS", gt.strand_count() as f32) as usize)
         .with_seed(SEED)
         .with_step_factor(env("STEP", 0.25))
-        .with_max_turn_degrees(env("TURN", 60.0))
+        .with_max_turn_deg(env("TURN", 60.0))
         .with_root_grace_factor(env("GRACE", 1.0))
         .with_gap_fill(std::env::var("NOGAP").is_err());
     let t = std::time::Instant::now();

@@ -168,7 +168,7 @@ fn main() {
         .with_strands(env("STRANDS", gt.strand_count()))
         .with_seed(11)
         .with_step_factor(env("STEP", 0.25))
-        .with_max_turn_degrees(env("TURN", 60.0))
+        .with_max_turn_deg(env("TURN", 60.0))
         .with_root_grace_factor(env("GRACE", 1.0))
         .with_radius_factor(env("RF", 1.0))
         .with_gap_reject_factor(env("REJECT", 0.5))

@@ -19,7 +19,7 @@ pub trait Domain: Sync {
     /// True when `p` (metres) lies inside the bust (head and body).
     fn inside_bust(&self, p: Vec3) -> bool;
     /// Signed distance from `p` to Ω's boundary (metres, negative inside), when the domain
-    /// knows it: lets a strand slide along the boundary ([`crate::TraceOptions::slide_degrees`]).
+    /// knows it: lets a strand slide along the boundary ([`crate::TraceOptions::slide_deg`]).
     /// `None` (the default) keeps the paper's stop at the boundary.
     fn hair_distance(&self, p: Vec3) -> Option<f32> {
         let _ = p;

@@ -19,7 +19,7 @@
 //! - [`crate::Blend::Guided`]: `d(x, h) = o(x, r)`, the aligned blend with every sample
 //!   sign-aligned to `r = normalize(h + λ ⊥)`, `⊥` the unit vector across `h` toward which the
 //!   oriented field `σ m(x)` leans (`r = h` when it leans by less than 0.05); where `σ m · h`
-//!   falls below `cos(against_degrees)` the strand stops ([`StopReason::AgainstField`]).
+//!   falls below `cos(against_deg)` the strand stops ([`StopReason::AgainstField`]).
 //!
 //! Stops, in the order tested: the field is undefined at `x` or `x_m` ([`StopReason::NoField`]);
 //! (oriented only) `k₁` or `k₂` points against `h` ([`StopReason::AgainstField`]); `∠(h, k₂)`
@@ -74,7 +74,7 @@ pub enum StopReason {
     /// A strand sliding along Ω's boundary reached the hairline: the bust lies just inward of
     /// it (`slide_hairline_factor`).
     Hairline,
-    /// A sliding strand turned back: its heading turned by more than `slide_turn_degrees`
+    /// A sliding strand turned back: its heading turned by more than `slide_turn_deg`
     /// over one slide.
     TurnedBack,
     /// One slide reached `max_slide_length`.
@@ -82,7 +82,7 @@ pub enum StopReason {
     /// Under [`crate::Blend::Oriented`]: the followed field pointed against the strand's
     /// heading (dot < 0): the oriented field reverses under the strand; under
     /// [`crate::Blend::Guided`]: the oriented field is more than
-    /// [`crate::TraceOptions::against_degrees`] from the heading.
+    /// [`crate::TraceOptions::against_deg`] from the heading.
     AgainstField,
 }
 

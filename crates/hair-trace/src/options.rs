@@ -20,7 +20,7 @@ pub const DEFAULT_MAX_LENGTH: f32 = 1.0;
 ///
 /// # Units
 /// Degrees (user-facing).
-pub const DEFAULT_MAX_TURN_DEGREES: f32 = 60.0;
+pub const DEFAULT_MAX_TURN_DEG: f32 = 60.0;
 /// Default node spacing of the baked field as a fraction of `r`.
 pub const DEFAULT_BAKE_SPACING_FACTOR: f32 = 0.5;
 /// Default distance (as a multiple of `r`) within which a gap-filled strand's end counts as
@@ -43,17 +43,17 @@ pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
 /// surface (a bob's sides, gathered hair on a cap) leave it after a few centimetres. A strand
 /// leaving at a shallow angle is following the surface; one leaving steeply (tips at the
 /// bottom of the hair) is ending.
-pub const DEFAULT_SLIDE_DEGREES: f32 = 30.0;
+pub const DEFAULT_SLIDE_DEG: f32 = 30.0;
 /// Default depth (as a multiple of `r`) of the outer band of Ω in which strands that run along
 /// the boundary are held ([`TraceOptions::slide_depth_factor`]): half a sample spacing, where
 /// the interpolated field is still a blend of interior samples rather than the surface nodes
 /// alone.
 pub const DEFAULT_SLIDE_DEPTH_FACTOR: f32 = 0.5;
 /// Default largest turn (degrees) of a sliding strand's heading over one slide
-/// ([`TraceOptions::slide_turn_degrees`]): a strand sliding along Ω's boundary that turns back by
+/// ([`TraceOptions::slide_turn_deg`]): a strand sliding along Ω's boundary that turns back by
 /// more than this is looping on a boundary the field leaves at a shallow angle (along a hairline
 /// or round a ponytail), not following the hair.
-pub const DEFAULT_SLIDE_TURN_DEGREES: f32 = 120.0;
+pub const DEFAULT_SLIDE_TURN_DEG: f32 = 120.0;
 /// Default longest slide ([`TraceOptions::max_slide_length`]): `0`, no cap.
 ///
 /// # Units
@@ -160,7 +160,7 @@ pub enum Blend {
     /// strand entering a bun's coil from the tie, whose unoriented samples split between the
     /// two senses by their slight lean under `Aligned` — take the oriented field's side, and
     /// the strand winds the way Stage II oriented the coil. A strand whose heading is more
-    /// than [`TraceOptions::against_degrees`] from `σ m` stops. Costs a second baked field
+    /// than [`TraceOptions::against_deg`] from `σ m` stops. Costs a second baked field
     /// (the oriented blend) and its lookups. Against `Aligned` (xtask eval, 50k strands):
     /// ponytail F1@3 0.925 → 0.926 and reversed 3.3 → 1.1 % (perfect guidance), 0.787 → 0.804
     /// and 8.3 → 3.4 % (classical); bun reversed 46.7 → 32.8 % but F1@3 0.544 → 0.512 (perfect)
@@ -171,8 +171,8 @@ pub enum Blend {
 /// Default [`TraceOptions::sense_weight`].
 pub const DEFAULT_SENSE_WEIGHT: f32 = 0.5;
 
-/// Default [`TraceOptions::against_degrees`] (off).
-pub const DEFAULT_AGAINST_DEGREES: f32 = 180.0;
+/// Default [`TraceOptions::against_deg`] (off).
+pub const DEFAULT_AGAINST_DEG: f32 = 180.0;
 
 /// Options of [`crate::trace`]. Lengths that depend on the input's scale are given as multiples of
 /// the derived blend radius `r` (reported in [`crate::TraceReport`]).
@@ -194,8 +194,9 @@ pub struct TraceOptions {
     pub step_factor: f32,
     /// Longest strand, metres ([`DEFAULT_MAX_LENGTH`]).
     pub max_length: f32,
-    /// A strand stops when one step turns by more than this, degrees ([`DEFAULT_MAX_TURN_DEGREES`]).
-    pub max_turn_degrees: f32,
+    /// A strand stops when one step turns by more than this, degrees ([`DEFAULT_MAX_TURN_DEG`]).
+    #[serde(alias = "max_turn_degrees")]
+    pub max_turn_deg: f32,
     /// Field evaluation ([`Interpolation::Baked`]).
     pub interpolation: Interpolation,
     /// How the samples are blended: sign-aligned to the heading, or with their own signs as the
@@ -207,8 +208,9 @@ pub struct TraceOptions {
     pub sense_weight: f32,
     /// Under [`Blend::Guided`]: a strand stops ([`crate::StopReason::AgainstField`]) where the
     /// oriented field `σ m` and its heading are more than this apart (degrees): it runs back
-    /// up a tail or round a coil the wrong way. `180` = off ([`DEFAULT_AGAINST_DEGREES`]).
-    pub against_degrees: f32,
+    /// up a tail or round a coil the wrong way. `180` = off ([`DEFAULT_AGAINST_DEG`]).
+    #[serde(alias = "against_degrees")]
+    pub against_deg: f32,
     /// Node spacing of the baked field `= bake_spacing_factor × r`
     /// ([`DEFAULT_BAKE_SPACING_FACTOR`]).
     pub bake_spacing_factor: f32,
@@ -230,17 +232,19 @@ pub struct TraceOptions {
     pub gap_reject_factor: f32,
     /// A step leaving Ω at less than this angle (degrees) to its boundary slides along the
     /// boundary instead of stopping the strand; `0` stops at the boundary as the paper does
-    /// ([`DEFAULT_SLIDE_DEGREES`]; only with a domain that gives
+    /// ([`DEFAULT_SLIDE_DEG`]; only with a domain that gives
     /// [`crate::Domain::hair_distance`]).
-    pub slide_degrees: f32,
+    #[serde(alias = "slide_degrees")]
+    pub slide_deg: f32,
     /// With sliding on, a shallow outward step within `slide_depth_factor × r` of Ω's boundary
     /// is turned along the level set, so strands running along the surface stay that deep
     /// under it; `0` slides on the boundary itself ([`DEFAULT_SLIDE_DEPTH_FACTOR`]).
     pub slide_depth_factor: f32,
     /// A sliding strand stops ([`crate::StopReason::TurnedBack`]) when its heading has turned by
     /// more than this (degrees) since its slide began: a slide is a run of sliding steps with
-    /// gaps shorter than [`SLIDE_GAP_FACTOR`] × r. `180` = off ([`DEFAULT_SLIDE_TURN_DEGREES`]).
-    pub slide_turn_degrees: f32,
+    /// gaps shorter than [`SLIDE_GAP_FACTOR`] × r. `180` = off ([`DEFAULT_SLIDE_TURN_DEG`]).
+    #[serde(alias = "slide_turn_degrees")]
+    pub slide_turn_deg: f32,
     /// A slide longer than this (metres, arc length from its first sliding step) stops the
     /// strand ([`crate::StopReason::SlideLimit`]); `0` = no cap ([`DEFAULT_MAX_SLIDE_LENGTH`]).
     pub max_slide_length: f32,
@@ -269,11 +273,11 @@ impl Default for TraceOptions {
             radius_factor: DEFAULT_RADIUS_FACTOR,
             step_factor: DEFAULT_STEP_FACTOR,
             max_length: DEFAULT_MAX_LENGTH,
-            max_turn_degrees: DEFAULT_MAX_TURN_DEGREES,
+            max_turn_deg: DEFAULT_MAX_TURN_DEG,
             interpolation: Interpolation::Baked,
             blend: Blend::Aligned,
             sense_weight: DEFAULT_SENSE_WEIGHT,
-            against_degrees: DEFAULT_AGAINST_DEGREES,
+            against_deg: DEFAULT_AGAINST_DEG,
             bake_spacing_factor: DEFAULT_BAKE_SPACING_FACTOR,
             fallback: Fallback::Nearest,
             gap_fill: true,
@@ -281,9 +285,9 @@ impl Default for TraceOptions {
             root_grace_factor: DEFAULT_ROOT_GRACE_FACTOR,
             boundary_refinement: DEFAULT_BOUNDARY_REFINEMENT,
             gap_reject_factor: DEFAULT_GAP_REJECT_FACTOR,
-            slide_degrees: DEFAULT_SLIDE_DEGREES,
+            slide_deg: DEFAULT_SLIDE_DEG,
             slide_depth_factor: DEFAULT_SLIDE_DEPTH_FACTOR,
-            slide_turn_degrees: DEFAULT_SLIDE_TURN_DEGREES,
+            slide_turn_deg: DEFAULT_SLIDE_TURN_DEG,
             max_slide_length: DEFAULT_MAX_SLIDE_LENGTH,
             slide_hairline_factor: DEFAULT_SLIDE_HAIRLINE_FACTOR,
             width: DEFAULT_WIDTH,
@@ -319,16 +323,16 @@ setters! {
     with_step_factor: step_factor: f32;
     /// Sets [`TraceOptions::max_length`] (metres).
     with_max_length: max_length: f32;
-    /// Sets [`TraceOptions::max_turn_degrees`].
-    with_max_turn_degrees: max_turn_degrees: f32;
+    /// Sets [`TraceOptions::max_turn_deg`].
+    with_max_turn_deg: max_turn_deg: f32;
     /// Sets [`TraceOptions::interpolation`].
     with_interpolation: interpolation: Interpolation;
     /// Sets [`TraceOptions::blend`].
     with_blend: blend: Blend;
     /// Sets [`TraceOptions::sense_weight`].
     with_sense_weight: sense_weight: f32;
-    /// Sets [`TraceOptions::against_degrees`].
-    with_against_degrees: against_degrees: f32;
+    /// Sets [`TraceOptions::against_deg`].
+    with_against_deg: against_deg: f32;
     /// Sets [`TraceOptions::bake_spacing_factor`].
     with_bake_spacing_factor: bake_spacing_factor: f32;
     /// Sets [`TraceOptions::fallback`].
@@ -343,12 +347,12 @@ setters! {
     with_boundary_refinement: boundary_refinement: u32;
     /// Sets [`TraceOptions::gap_reject_factor`].
     with_gap_reject_factor: gap_reject_factor: f32;
-    /// Sets [`TraceOptions::slide_degrees`].
-    with_slide_degrees: slide_degrees: f32;
+    /// Sets [`TraceOptions::slide_deg`].
+    with_slide_deg: slide_deg: f32;
     /// Sets [`TraceOptions::slide_depth_factor`].
     with_slide_depth_factor: slide_depth_factor: f32;
-    /// Sets [`TraceOptions::slide_turn_degrees`].
-    with_slide_turn_degrees: slide_turn_degrees: f32;
+    /// Sets [`TraceOptions::slide_turn_deg`].
+    with_slide_turn_deg: slide_turn_deg: f32;
     /// Sets [`TraceOptions::max_slide_length`] (metres).
     with_max_slide_length: max_slide_length: f32;
     /// Sets [`TraceOptions::slide_hairline_factor`].

@@ -154,19 +154,11 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
     if !positive(o.max_length) {
         return bad("max_length", o.max_length.into(), "positive (metres)");
     }
-    if !(o.max_turn_degrees > 0.0 && o.max_turn_degrees <= 180.0) {
-        return bad(
-            "max_turn_degrees",
-            o.max_turn_degrees.into(),
-            "in (0, 180] degrees",
-        );
+    if !(o.max_turn_deg > 0.0 && o.max_turn_deg <= 180.0) {
+        return bad("max_turn_deg", o.max_turn_deg.into(), "in (0, 180] degrees");
     }
-    if !(o.against_degrees > 0.0 && o.against_degrees <= 180.0) {
-        return bad(
-            "against_degrees",
-            o.against_degrees.into(),
-            "in (0, 180] degrees",
-        );
+    if !(o.against_deg > 0.0 && o.against_deg <= 180.0) {
+        return bad("against_deg", o.against_deg.into(), "in (0, 180] degrees");
     }
     if !(o.sense_weight > 0.0 && o.sense_weight <= 1.0) {
         return bad("sense_weight", o.sense_weight.into(), "in (0, 1]");
@@ -206,10 +198,10 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "non-negative (0 disables)",
         );
     }
-    if !(o.slide_degrees >= 0.0 && o.slide_degrees < 90.0) {
+    if !(o.slide_deg >= 0.0 && o.slide_deg < 90.0) {
         return bad(
-            "slide_degrees",
-            o.slide_degrees.into(),
+            "slide_deg",
+            o.slide_deg.into(),
             "in [0, 90) degrees (0 disables sliding)",
         );
     }
@@ -220,10 +212,10 @@ fn check_options(o: &TraceOptions) -> Result<(), TraceError> {
             "non-negative (0 slides on the boundary itself)",
         );
     }
-    if !(o.slide_turn_degrees > 0.0 && o.slide_turn_degrees <= 180.0) {
+    if !(o.slide_turn_deg > 0.0 && o.slide_turn_deg <= 180.0) {
         return bad(
-            "slide_turn_degrees",
-            o.slide_turn_degrees.into(),
+            "slide_turn_deg",
+            o.slide_turn_deg.into(),
             "in (0, 180] degrees (180 disables)",
         );
     }
@@ -367,24 +359,24 @@ fn trace_with<F: FieldSampler, D: Domain + ?Sized>(
         guide: guide.map(|g| Guide {
             field: g,
             weight: options.sense_weight,
-            cos_against: if options.against_degrees >= 180.0 {
+            cos_against: if options.against_deg >= 180.0 {
                 f32::NEG_INFINITY
             } else {
-                options.against_degrees.to_radians().cos()
+                options.against_deg.to_radians().cos()
             },
         }),
         domain,
         blend: options.blend,
         step,
         max_length: options.max_length,
-        cos_max_turn: options.max_turn_degrees.to_radians().cos(),
+        cos_max_turn: options.max_turn_deg.to_radians().cos(),
         refine: options.boundary_refinement,
-        sin_slide: options.slide_degrees.to_radians().sin(),
+        sin_slide: options.slide_deg.to_radians().sin(),
         slide_depth: options.slide_depth_factor * r,
-        cos_slide_turn: if options.slide_turn_degrees >= 180.0 {
+        cos_slide_turn: if options.slide_turn_deg >= 180.0 {
             f32::NEG_INFINITY
         } else {
-            options.slide_turn_degrees.to_radians().cos()
+            options.slide_turn_deg.to_radians().cos()
         },
         max_slide_length: if options.max_slide_length > 0.0 {
             options.max_slide_length

@@ -279,7 +279,7 @@ fn guided_strands_take_the_oriented_sense_where_the_field_turns_across_them() {
     let field = field_from(samples, junction);
     for interpolation in [Interpolation::Direct, Interpolation::Baked] {
         let run = |blend| {
-            let opts = options(interpolation, blend).with_max_turn_degrees(90.0);
+            let opts = options(interpolation, blend).with_max_turn_deg(90.0);
             trace(&field, &junction_box(), &x_scalp(), &opts).unwrap()
         };
         // Share of the points past the turn (more than 3 cm off the scalp's square sideways)

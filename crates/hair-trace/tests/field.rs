@@ -82,11 +82,8 @@ fn bad_options_are_typed_errors() {
         ("step_factor", base.clone().with_step_factor(0.0)),
         ("radius_factor", base.clone().with_radius_factor(f32::NAN)),
         ("max_length", base.clone().with_max_length(-1.0)),
-        ("max_turn_degrees", base.clone().with_max_turn_degrees(0.0)),
-        (
-            "max_turn_degrees",
-            base.clone().with_max_turn_degrees(200.0),
-        ),
+        ("max_turn_deg", base.clone().with_max_turn_deg(0.0)),
+        ("max_turn_deg", base.clone().with_max_turn_deg(200.0)),
         (
             "bake_spacing_factor",
             base.clone().with_bake_spacing_factor(0.0),

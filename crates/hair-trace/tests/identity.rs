@@ -73,7 +73,7 @@ fn shell_flow(p: Vec3) -> Vec3 {
 /// off.
 fn base() -> TraceOptions {
     TraceOptions::default()
-        .with_slide_turn_degrees(180.0)
+        .with_slide_turn_deg(180.0)
         .with_max_slide_length(0.0)
         .with_slide_hairline_factor(0.0)
 }
@@ -130,7 +130,7 @@ fn strands_are_bit_identical_to_the_reference() {
         box_case(25.0, &b.clone().with_slide_depth_factor(0.0), true),
         box_case(60.0, &b, true),
         box_case(25.0, &b, false),
-        box_case(25.0, &b.clone().with_slide_degrees(0.0), true),
+        box_case(25.0, &b.clone().with_slide_deg(0.0), true),
         shell_case(&base().with_strands(2000)),
         shell_case(&base().with_strands(2000).with_gap_fill(false)),
     ];

@@ -112,7 +112,7 @@ fn lengths(out: &Traced) -> Vec<f32> {
 fn a_strand_circling_the_boundary_stops_when_it_turns_back() {
     let opts = base().with_strands(40).with_max_length(1.0);
     // Off: every strand circles the wall to the maximum length.
-    let off = cylinder_case(&opts.clone().with_slide_turn_degrees(180.0));
+    let off = cylinder_case(&opts.clone().with_slide_turn_deg(180.0));
     assert_eq!(off.report.forward_stops.max_length, 40, "{:?}", off.report);
     // Default (120°): each stops about a third of a turn after reaching the wall.
     let on = cylinder_case(&opts);
@@ -141,8 +141,8 @@ fn a_strand_circling_the_boundary_stops_when_it_turns_back() {
         assert!(n > 10 && step > 0.0);
     }
     // Bad option.
-    assert!(trace_err(&base().with_slide_turn_degrees(0.0)));
-    assert!(trace_err(&base().with_slide_turn_degrees(181.0)));
+    assert!(trace_err(&base().with_slide_turn_deg(0.0)));
+    assert!(trace_err(&base().with_slide_turn_deg(181.0)));
 }
 
 #[test]
@@ -150,7 +150,7 @@ fn the_slide_length_cap_ends_slides_at_that_arc_length() {
     let opts = base()
         .with_strands(40)
         .with_max_length(1.0)
-        .with_slide_turn_degrees(180.0);
+        .with_slide_turn_deg(180.0);
     let short = cylinder_case(&opts.clone().with_max_slide_length(0.05));
     let long = cylinder_case(&opts.clone().with_max_slide_length(0.10));
     let step = short.report.step;

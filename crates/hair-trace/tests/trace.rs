@@ -430,7 +430,7 @@ fn report_counts_are_consistent_and_serialisable() {
     let json = serde_json::to_string(rep).unwrap();
     let back: hair_trace::TraceReport = serde_json::from_str(&json).unwrap();
     assert_eq!(&back, rep);
-    let opts = TraceOptions::default().with_max_turn_degrees(45.0);
+    let opts = TraceOptions::default().with_max_turn_deg(45.0);
     let back: TraceOptions = serde_json::from_str(&serde_json::to_string(&opts).unwrap()).unwrap();
     assert_eq!(back, opts);
     // Missing fields take their defaults.
@@ -514,7 +514,7 @@ fn shallow_exits_slide_along_the_boundary_and_steep_ones_stop() {
                 &field,
                 &sdf_domain,
                 &scalp,
-                &base.clone().with_slide_degrees(0.0),
+                &base.clone().with_slide_deg(0.0),
             ),
             "slide off",
         ),
@@ -582,5 +582,5 @@ fn shallow_exits_slide_along_the_boundary_and_steep_ones_stop() {
         assert!(tip.x > 0.05 - 1e-3 && tip.y < 0.2, "tip {tip}");
     }
     // Bad option.
-    assert!(trace(&field, &sdf_domain, &scalp, &base.with_slide_degrees(90.0)).is_err());
+    assert!(trace(&field, &sdf_domain, &scalp, &base.with_slide_deg(90.0)).is_err());
 }
