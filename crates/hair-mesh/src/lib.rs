@@ -22,3 +22,22 @@ pub mod volume;
 pub use mesh::{MeshDiagnostics, MeshError, Texture, TriMesh, Validation, VertexAttributes};
 pub use query::MeshQuery;
 pub use tensor::Sym3;
+
+/// Builder setters for an options struct: `setters!(Options { with_x: x: T, … })` writes
+/// `pub fn with_x(mut self, value: T) -> Self`, documented "Sets [`Options::x`]." (the field's
+/// own docs give the units). The workspace's options structs share it; hair-mesh is the crate
+/// they all depend on.
+#[macro_export]
+macro_rules! setters {
+    ($owner:ident { $($name:ident : $field:ident : $ty:ty),* $(,)? }) => {
+        impl $owner {
+            $(
+                #[doc = concat!("Sets [`", stringify!($owner), "::", stringify!($field), "`].")]
+                pub fn $name(mut self, value: $ty) -> Self {
+                    self.$field = value;
+                    self
+                }
+            )*
+        }
+    };
+}

@@ -237,37 +237,25 @@ impl Default for AnswerOptions {
     }
 }
 
-macro_rules! setters {
-    ($($name:ident: $field:ident: $ty:ty),* $(,)?) => {
-        impl AnswerOptions {
-            $(
-                #[doc = concat!("Sets [`AnswerOptions::", stringify!($field), "`].")]
-                pub fn $name(mut self, v: $ty) -> Self {
-                    self.$field = v;
-                    self
-                }
-            )*
-        }
-    };
-}
-
-setters! {
-    with_aspect_tolerance: aspect_tolerance: f32,
-    with_registration: registration: RegistrationMode,
-    with_max_shift_fraction: max_shift_fraction: f32,
-    with_min_scale: min_scale: f32,
-    with_max_scale: max_scale: f32,
-    with_min_residual_gain_fraction: min_residual_gain_fraction: f32,
-    with_max_growth_fraction: max_growth_fraction: f32,
-    with_residual_cap_fraction: residual_cap_fraction: f32,
-    with_max_residual_fraction: max_residual_fraction: f32,
-    with_min_iou_gray: min_iou_gray: f32,
-    with_min_iou_overlay: min_iou_overlay: f32,
-    with_min_inside_gray: min_inside_gray: f32,
-    with_foreground_level: foreground_level: f32,
-    with_close_radius_fraction: close_radius_fraction: f32,
-    with_mark_chroma: mark_chroma: f32,
-    with_blank_fraction: blank_fraction: f32,
+hair_mesh::setters! {
+    AnswerOptions {
+        with_aspect_tolerance: aspect_tolerance: f32,
+        with_registration: registration: RegistrationMode,
+        with_max_shift_fraction: max_shift_fraction: f32,
+        with_min_scale: min_scale: f32,
+        with_max_scale: max_scale: f32,
+        with_min_residual_gain_fraction: min_residual_gain_fraction: f32,
+        with_max_growth_fraction: max_growth_fraction: f32,
+        with_residual_cap_fraction: residual_cap_fraction: f32,
+        with_max_residual_fraction: max_residual_fraction: f32,
+        with_min_iou_gray: min_iou_gray: f32,
+        with_min_iou_overlay: min_iou_overlay: f32,
+        with_min_inside_gray: min_inside_gray: f32,
+        with_foreground_level: foreground_level: f32,
+        with_close_radius_fraction: close_radius_fraction: f32,
+        with_mark_chroma: mark_chroma: f32,
+        with_blank_fraction: blank_fraction: f32,
+    }
 }
 
 impl AnswerOptions {

@@ -308,57 +308,45 @@ impl Default for SemanticsOptions {
     }
 }
 
-macro_rules! setters {
-    ($($name:ident : $field:ident : $ty:ty),* $(,)?) => {
-        impl SemanticsOptions {
-            $(
-                #[doc = concat!("Sets [`SemanticsOptions::", stringify!($field), "`].")]
-                pub fn $name(mut self, value: $ty) -> Self {
-                    self.$field = value;
-                    self
-                }
-            )*
-        }
-    };
-}
-
-setters! {
-    with_mark_min_coverage: mark_min_coverage: f32,
-    with_mark_max_hue_deg: mark_max_hue_deg: f32,
-    with_speck_px: speck_px: u32,
-    with_min_parting_length_fraction: min_parting_length_fraction: f32,
-    with_min_constrained_area_fraction: min_constrained_area_fraction: f32,
-    with_max_parting_fraction: max_parting_fraction: f32,
-    with_max_constrained_fraction: max_constrained_fraction: f32,
-    with_max_foreign_fraction: max_foreign_fraction: f32,
-    with_blank_max_level: blank_max_level: f32,
-    with_constrained_vote_threshold: constrained_vote_threshold: f32,
-    with_downsample_spacing: downsample_spacing: f32,
-    with_link_distance: link_distance: f32,
-    with_resample_spacing: resample_spacing: f32,
-    with_smoothing_iterations: smoothing_iterations: u32,
-    with_min_parting_length: min_parting_length: f32,
-    with_merge_max_angle_deg: merge_max_angle_deg: f32,
-    with_merge_distance_edge_factor: merge_distance_edge_factor: f32,
-    with_merge_distance: merge_distance: Option<f32>,
-    with_barrier_extension: barrier_extension: f32,
-    with_parting_band: parting_band: f32,
-    with_min_constrained_vertex_fraction: min_constrained_vertex_fraction: f32,
-    with_max_hole_fraction: max_hole_fraction: f32,
-    with_hint_side_angle_deg: hint_side_angle_deg: f32,
-    with_hint_sweep_deg: hint_sweep_deg: [f32; 2],
-    with_default_hair_thickness: default_hair_thickness: f32,
-    with_detector_band: detector_band: f32,
-    with_detector_max_neck_ratio: detector_max_neck_ratio: f32,
-    with_detector_min_confidence: detector_min_confidence: f32,
-    with_detector_min_start: detector_min_start: f32,
-    with_detector_max_start: detector_max_start: f32,
-    with_detector_min_fraction: detector_min_fraction: f32,
-    with_gathering_max_scalp_distance: gathering_max_scalp_distance: f32,
-    with_gathering_footprint_tolerance: gathering_footprint_tolerance: f32,
-    with_loose_seed_min_scalp_distance: loose_seed_min_scalp_distance: f32,
-    with_loose_flood_delay: loose_flood_delay: f32,
-    with_min_group_relative_size: min_group_relative_size: f32,
+hair_mesh::setters! {
+    SemanticsOptions {
+        with_mark_min_coverage: mark_min_coverage: f32,
+        with_mark_max_hue_deg: mark_max_hue_deg: f32,
+        with_speck_px: speck_px: u32,
+        with_min_parting_length_fraction: min_parting_length_fraction: f32,
+        with_min_constrained_area_fraction: min_constrained_area_fraction: f32,
+        with_max_parting_fraction: max_parting_fraction: f32,
+        with_max_constrained_fraction: max_constrained_fraction: f32,
+        with_max_foreign_fraction: max_foreign_fraction: f32,
+        with_blank_max_level: blank_max_level: f32,
+        with_constrained_vote_threshold: constrained_vote_threshold: f32,
+        with_downsample_spacing: downsample_spacing: f32,
+        with_link_distance: link_distance: f32,
+        with_resample_spacing: resample_spacing: f32,
+        with_smoothing_iterations: smoothing_iterations: u32,
+        with_min_parting_length: min_parting_length: f32,
+        with_merge_max_angle_deg: merge_max_angle_deg: f32,
+        with_merge_distance_edge_factor: merge_distance_edge_factor: f32,
+        with_merge_distance: merge_distance: Option<f32>,
+        with_barrier_extension: barrier_extension: f32,
+        with_parting_band: parting_band: f32,
+        with_min_constrained_vertex_fraction: min_constrained_vertex_fraction: f32,
+        with_max_hole_fraction: max_hole_fraction: f32,
+        with_hint_side_angle_deg: hint_side_angle_deg: f32,
+        with_hint_sweep_deg: hint_sweep_deg: [f32; 2],
+        with_default_hair_thickness: default_hair_thickness: f32,
+        with_detector_band: detector_band: f32,
+        with_detector_max_neck_ratio: detector_max_neck_ratio: f32,
+        with_detector_min_confidence: detector_min_confidence: f32,
+        with_detector_min_start: detector_min_start: f32,
+        with_detector_max_start: detector_max_start: f32,
+        with_detector_min_fraction: detector_min_fraction: f32,
+        with_gathering_max_scalp_distance: gathering_max_scalp_distance: f32,
+        with_gathering_footprint_tolerance: gathering_footprint_tolerance: f32,
+        with_loose_seed_min_scalp_distance: loose_seed_min_scalp_distance: f32,
+        with_loose_flood_delay: loose_flood_delay: f32,
+        with_min_group_relative_size: min_group_relative_size: f32,
+    }
 }
 
 impl SemanticsOptions {

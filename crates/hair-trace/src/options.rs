@@ -298,71 +298,33 @@ impl Default for TraceOptions {
     }
 }
 
-macro_rules! setters {
-    ($($(#[$doc:meta])* $name:ident: $field:ident: $ty:ty;)*) => {
-        impl TraceOptions {
-            $(
-                $(#[$doc])*
-                pub fn $name(mut self, value: $ty) -> Self {
-                    self.$field = value;
-                    self
-                }
-            )*
-        }
-    };
-}
-
-setters! {
-    /// Sets [`TraceOptions::strands`].
-    with_strands: strands: usize;
-    /// Sets [`TraceOptions::seed`].
-    with_seed: seed: u64;
-    /// Sets [`TraceOptions::radius_factor`].
-    with_radius_factor: radius_factor: f32;
-    /// Sets [`TraceOptions::step_factor`].
-    with_step_factor: step_factor: f32;
-    /// Sets [`TraceOptions::max_length`] (metres).
-    with_max_length: max_length: f32;
-    /// Sets [`TraceOptions::max_turn_deg`].
-    with_max_turn_deg: max_turn_deg: f32;
-    /// Sets [`TraceOptions::interpolation`].
-    with_interpolation: interpolation: Interpolation;
-    /// Sets [`TraceOptions::blend`].
-    with_blend: blend: Blend;
-    /// Sets [`TraceOptions::sense_weight`].
-    with_sense_weight: sense_weight: f32;
-    /// Sets [`TraceOptions::against_deg`].
-    with_against_deg: against_deg: f32;
-    /// Sets [`TraceOptions::bake_spacing_factor`].
-    with_bake_spacing_factor: bake_spacing_factor: f32;
-    /// Sets [`TraceOptions::fallback`].
-    with_fallback: fallback: Fallback;
-    /// Sets [`TraceOptions::gap_fill`].
-    with_gap_fill: gap_fill: bool;
-    /// Sets [`TraceOptions::scalp_tolerance_factor`].
-    with_scalp_tolerance_factor: scalp_tolerance_factor: f32;
-    /// Sets [`TraceOptions::root_grace_factor`].
-    with_root_grace_factor: root_grace_factor: f32;
-    /// Sets [`TraceOptions::boundary_refinement`].
-    with_boundary_refinement: boundary_refinement: u32;
-    /// Sets [`TraceOptions::gap_reject_factor`].
-    with_gap_reject_factor: gap_reject_factor: f32;
-    /// Sets [`TraceOptions::slide_deg`].
-    with_slide_deg: slide_deg: f32;
-    /// Sets [`TraceOptions::slide_depth_factor`].
-    with_slide_depth_factor: slide_depth_factor: f32;
-    /// Sets [`TraceOptions::slide_turn_deg`].
-    with_slide_turn_deg: slide_turn_deg: f32;
-    /// Sets [`TraceOptions::max_slide_length`] (metres).
-    with_max_slide_length: max_slide_length: f32;
-    /// Sets [`TraceOptions::slide_hairline_factor`].
-    with_slide_hairline_factor: slide_hairline_factor: f32;
-    /// Sets [`TraceOptions::width`] (metres).
-    with_width: width: f32;
-    /// Sets [`TraceOptions::guide_every`].
-    with_guide_every: guide_every: usize;
-    /// Sets [`TraceOptions::guides`].
-    with_guides: guides: GuideSelection;
-    /// Sets [`TraceOptions::oriented_scalp`].
-    with_oriented_scalp: oriented_scalp: bool;
+hair_mesh::setters! {
+    TraceOptions {
+        with_strands: strands: usize,
+        with_seed: seed: u64,
+        with_radius_factor: radius_factor: f32,
+        with_step_factor: step_factor: f32,
+        with_max_length: max_length: f32,
+        with_max_turn_deg: max_turn_deg: f32,
+        with_interpolation: interpolation: Interpolation,
+        with_blend: blend: Blend,
+        with_sense_weight: sense_weight: f32,
+        with_against_deg: against_deg: f32,
+        with_bake_spacing_factor: bake_spacing_factor: f32,
+        with_fallback: fallback: Fallback,
+        with_gap_fill: gap_fill: bool,
+        with_scalp_tolerance_factor: scalp_tolerance_factor: f32,
+        with_root_grace_factor: root_grace_factor: f32,
+        with_boundary_refinement: boundary_refinement: u32,
+        with_gap_reject_factor: gap_reject_factor: f32,
+        with_slide_deg: slide_deg: f32,
+        with_slide_depth_factor: slide_depth_factor: f32,
+        with_slide_turn_deg: slide_turn_deg: f32,
+        with_max_slide_length: max_slide_length: f32,
+        with_slide_hairline_factor: slide_hairline_factor: f32,
+        with_width: width: f32,
+        with_guide_every: guide_every: usize,
+        with_guides: guides: GuideSelection,
+        with_oriented_scalp: oriented_scalp: bool,
+    }
 }

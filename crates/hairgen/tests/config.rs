@@ -192,8 +192,8 @@ fn angle_keys_end_in_deg_and_the_old_degrees_spelling_still_reads() {
     let cfg = Config::from_toml("[trace]\nmax_turn_deg = 50.0\nslide_deg = 20.0\n").unwrap();
     assert_eq!(cfg.trace.max_turn_deg, 50.0);
     assert_eq!(cfg.trace.slide_deg, 20.0);
-    let old = Config::from_toml("[trace]\nmax_turn_degrees = 50.0\nslide_turn_degrees = 90.0\n")
-        .unwrap();
+    let old =
+        Config::from_toml("[trace]\nmax_turn_degrees = 50.0\nslide_turn_degrees = 90.0\n").unwrap();
     assert_eq!(old.trace.max_turn_deg, 50.0);
     assert_eq!(old.trace.slide_turn_deg, 90.0);
     let defaults = Config::defaults_toml();
