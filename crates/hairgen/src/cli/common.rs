@@ -179,3 +179,16 @@ pub(crate) fn read_any_groom(p: &Path) -> Result<hair_groom::Groom, CliError> {
     }
     hair_groom::read_groom(p).map_err(|e| CliError::input(p.display(), e))
 }
+
+/// What the mesh commands start with: `out` refused if it exists (without `--force`), the
+/// configuration from the flags, the bust and the input mesh.
+pub(crate) fn prepare(
+    out: &Path,
+    mesh: &Path,
+    bust: &BustArgs,
+    common: &Common,
+) -> Result<(Config, BustTemplate, hair_mesh::TriMesh), CliError> {
+    refuse_existing(out, common.force)?;
+    let cfg = config_from(common, Config::default())?;
+    Ok((cfg, load_bust(bust)?, read_mesh(mesh)?))
+}

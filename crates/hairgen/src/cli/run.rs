@@ -146,10 +146,7 @@ pub(crate) fn views_cmd(
     bust: &BustArgs,
     common: &Common,
 ) -> Result<(), CliError> {
-    refuse_existing(out, common.force)?;
-    let cfg = config_from(common, Config::default())?;
-    let bust_t = load_bust(bust)?;
-    let full = read_mesh(mesh)?;
+    let (cfg, bust_t, full) = prepare(out, mesh, bust, common)?;
     let stage1 = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg)?;
     let vol = &stage1.volume;
     let views = hairgen::pipeline::standard_views_for(&vol.mesh, &cfg)?;
@@ -181,10 +178,7 @@ pub(crate) fn reconstruct_cmd(
     bust: &BustArgs,
     common: &Common,
 ) -> Result<(), CliError> {
-    refuse_existing(out, common.force)?;
-    let cfg = config_from(common, Config::default())?;
-    let bust_t = load_bust(bust)?;
-    let full = read_mesh(mesh)?;
+    let (cfg, bust_t, full) = prepare(out, mesh, bust, common)?;
     let vd = hairgen::render::ViewsDir::open(views)?;
     run_reconstruct("reconstruct", out, common.force, &[mesh], |p| {
         hairgen::reconstruct(Input::mesh(&full, Some(&vd)), &bust_t, &cfg, p)
@@ -197,10 +191,7 @@ pub(crate) fn cards_cmd(
     bust: &BustArgs,
     common: &Common,
 ) -> Result<(), CliError> {
-    refuse_existing(out, common.force)?;
-    let cfg = config_from(common, Config::default())?;
-    let bust_t = load_bust(bust)?;
-    let m = read_mesh(cards)?;
+    let (cfg, bust_t, m) = prepare(out, cards, bust, common)?;
     run_reconstruct("cards", out, common.force, &[cards], |p| {
         hairgen::reconstruct(Input::Cards(&m), &bust_t, &cfg, p)
     })
