@@ -47,7 +47,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         }
     }
     cfg.guidance = Guidance::Auto;
-    cfg.validate()?;
+    cfg.validate().map_err(|e| e.to_string())?;
     let bust = BustTemplate::bundled().map_err(|e| e.to_string())?;
     println!(
         "{:<14} {:<11} {:>7} {:>16} {:>16}",

@@ -358,7 +358,9 @@ fn build_fixture(root: &Path, out: &Path) -> Result<(), String> {
     let bust = hairgen::BustTemplate::bundled().map_err(|e| e.to_string())?;
     let mut o = hairgen::config::Overrides::default();
     o.strands = Some(FIXTURE_STRANDS);
-    let cfg = o.apply(hairgen::Config::default())?;
+    let cfg = o
+        .apply(hairgen::Config::default())
+        .map_err(|e| e.to_string())?;
     let rec = hairgen::reconstruct(
         hairgen::Input::mesh(&full, Some(&views)),
         &bust,

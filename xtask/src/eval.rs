@@ -93,7 +93,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             other => return Err(format!("unknown option {other}; see xtask/src/eval.rs")),
         }
     }
-    cfg.validate()?;
+    cfg.validate().map_err(|e| e.to_string())?;
     if !cases.is_dir() {
         println!(
             "xtask eval: no cases in {}; generating them (cargo xtask fixtures)…",

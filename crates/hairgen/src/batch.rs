@@ -1577,11 +1577,13 @@ mod tests {
         assert_eq!(cfg.seed, 7);
         let e = Config::default()
             .with_set(&[("trace.strandz".into(), "1".into())])
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("trace.strandz"), "{e}");
         let e = Config::default()
             .with_set(&[("trace.strands".into(), "many".into())])
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("trace.strands"), "{e}");
     }
 }

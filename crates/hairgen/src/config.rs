@@ -13,6 +13,48 @@ use hair_render::AnswerOptions;
 use hair_semantics::{PartingHint, SemanticsOptions};
 use hair_trace::TraceOptions;
 
+/// A configuration that cannot be used: its text, a file, or a value (the key, or the flag that
+/// set it, and why).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// TOML that does not parse, or an unknown key or variant (the message names it and the
+    /// closest valid one); `origin`: the file, `standard input`, or the keys set.
+    #[error("{origin}: {message}")]
+    Toml {
+        /// Where the text came from.
+        origin: String,
+        /// The parser's message, with the suggestion.
+        message: String,
+    },
+    /// A file the configuration needs could not be read.
+    #[error("{}: {message}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// A value out of range or of the wrong kind.
+    #[error("{key}: {message}")]
+    Value {
+        /// The key (`view_size`, `output.tolerance_m`, …) or the flag with its value.
+        key: String,
+        /// What it must be.
+        message: String,
+    },
+}
+
+impl ConfigError {
+    /// [`ConfigError::Value`] of `key`.
+    pub fn value(key: impl std::fmt::Display, message: impl std::fmt::Display) -> Self {
+        ConfigError::Value {
+            key: key.to_string(),
+            message: message.to_string(),
+        }
+    }
+}
+
 /// Default size of the rendered views (pixels; paper: 1024).
 pub const DEFAULT_VIEW_SIZE: u32 = 1024;
 /// Default thickness of the envelope around hair cards (metres).
@@ -97,15 +139,18 @@ impl GroomFile {
     }
 
     /// Parses one name (case-insensitive); the error lists the valid names.
-    pub fn parse(name: &str) -> Result<GroomFile, String> {
+    pub fn parse(name: &str) -> Result<GroomFile, ConfigError> {
         let lower = name.trim().to_ascii_lowercase();
         GroomFile::ALL
             .into_iter()
             .find(|f| f.extension() == lower)
             .ok_or_else(|| {
-                format!(
-                    "unknown groom format {name:?}; valid formats: {}",
-                    GroomFile::NAMES
+                ConfigError::value(
+                    "output.formats",
+                    format!(
+                        "unknown groom format {name:?}; valid formats: {}",
+                        GroomFile::NAMES
+                    ),
                 )
             })
     }
@@ -204,12 +249,15 @@ pub const MAX_TURNTABLE_FRAMES: usize = 360;
 
 /// Checks a turntable frame count: 0 (off) or
 /// [`MIN_TURNTABLE_FRAMES`]..=[`MAX_TURNTABLE_FRAMES`]; the error names `key`.
-pub fn check_turntable(key: &str, frames: usize) -> Result<(), String> {
+pub fn check_turntable(key: &str, frames: usize) -> Result<(), ConfigError> {
     if frames == 0 || (MIN_TURNTABLE_FRAMES..=MAX_TURNTABLE_FRAMES).contains(&frames) {
         Ok(())
     } else {
-        Err(format!(
-            "{key} must be 0 (no turntable) or {MIN_TURNTABLE_FRAMES}..={MAX_TURNTABLE_FRAMES} frames, got {frames}"
+        Err(ConfigError::value(
+            key,
+            format!(
+                "must be 0 (no turntable) or {MIN_TURNTABLE_FRAMES}..={MAX_TURNTABLE_FRAMES} frames, got {frames}"
+            ),
         ))
     }
 }
@@ -246,11 +294,11 @@ impl OutputOptions {
     }
 
     /// Checks every field; the error names the key (`output.…`) and the allowed range.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if self.formats.is_empty() {
-            return Err(format!(
-                "output.formats is empty; name at least one of {}",
-                GroomFile::NAMES
+            return Err(ConfigError::value(
+                "output.formats",
+                format!("is empty; name at least one of {}", GroomFile::NAMES),
             ));
         }
         if let Some(dup) = self
@@ -259,31 +307,43 @@ impl OutputOptions {
             .enumerate()
             .find(|(i, f)| self.formats[..*i].contains(f))
         {
-            return Err(format!("output.formats names {} twice", dup.1.extension()));
+            return Err(ConfigError::value(
+                "output.formats",
+                format!("names {} twice", dup.1.extension()),
+            ));
         }
         if !(self.tolerance_m.is_finite() && (0.0..=0.01).contains(&self.tolerance_m)) {
-            return Err(format!(
-                "output.tolerance_m must be in 0..=0.01 metres, got {}",
-                self.tolerance_m
+            return Err(ConfigError::value(
+                "output.tolerance_m",
+                format!("must be in 0..=0.01 metres, got {}", self.tolerance_m),
             ));
         }
         if !(2..=MAX_POINTS_PER_STRAND).contains(&self.min_points) {
-            return Err(format!(
-                "output.min_points must be in 2..={MAX_POINTS_PER_STRAND}, got {}",
-                self.min_points
+            return Err(ConfigError::value(
+                "output.min_points",
+                format!(
+                    "must be in 2..={MAX_POINTS_PER_STRAND}, got {}",
+                    self.min_points
+                ),
             ));
         }
         if !(self.min_points..=MAX_POINTS_PER_STRAND).contains(&self.max_points) {
-            return Err(format!(
-                "output.max_points must be in min_points ({})..={MAX_POINTS_PER_STRAND}, got {}",
-                self.min_points, self.max_points
+            return Err(ConfigError::value(
+                "output.max_points",
+                format!(
+                    "must be in min_points ({})..={MAX_POINTS_PER_STRAND}, got {}",
+                    self.min_points, self.max_points
+                ),
             ));
         }
         if let Some(n) = self.points_per_strand
             && !(2..=MAX_POINTS_PER_STRAND).contains(&n)
         {
-            return Err(format!(
-                "output.points_per_strand must be in 2..={MAX_POINTS_PER_STRAND} (engines use 4, 8, 16, 32, 64), got {n}"
+            return Err(ConfigError::value(
+                "output.points_per_strand",
+                format!(
+                    "must be in 2..={MAX_POINTS_PER_STRAND} (engines use 4, 8, 16, 32, 64), got {n}"
+                ),
             ));
         }
         for (key, w) in [
@@ -291,13 +351,16 @@ impl OutputOptions {
             ("tip_width_m", self.tip_width_m),
         ] {
             if !(w.is_finite() && (0.0..=0.01).contains(&w)) {
-                return Err(format!("output.{key} must be in 0..=0.01 metres, got {w}"));
+                return Err(ConfigError::value(
+                    format!("output.{key}"),
+                    format!("must be in 0..=0.01 metres, got {w}"),
+                ));
             }
         }
         if !(2..=64).contains(&self.color_stations) {
-            return Err(format!(
-                "output.color_stations must be in 2..=64, got {}",
-                self.color_stations
+            return Err(ConfigError::value(
+                "output.color_stations",
+                format!("must be in 2..=64, got {}", self.color_stations),
             ));
         }
         check_turntable("output.turntable", self.turntable)?;
@@ -446,12 +509,20 @@ impl Default for Config {
 impl Config {
     /// Parses a TOML configuration. Every table is strict: an unknown key is an error naming
     /// the key, its table and the closest valid key.
-    pub fn from_toml(text: &str) -> Result<Config, String> {
-        toml::from_str(text).map_err(|e| with_suggestion(&e.to_string()))
+    pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
+        Config::from_toml_named(text, "configuration")
+    }
+
+    /// [`Config::from_toml`] with the text's origin (a file name) in the error.
+    fn from_toml_named(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::Toml {
+            origin: origin.to_string(),
+            message: with_suggestion(&e.to_string()),
+        })
     }
 
     /// Reads a TOML configuration file, or standard input for `-`; errors name the file.
-    pub fn read(path: &std::path::Path) -> Result<Config, String> {
+    pub fn read(path: &std::path::Path) -> Result<Config, ConfigError> {
         let stdin = path == std::path::Path::new("-");
         let text = if stdin {
             std::io::read_to_string(std::io::stdin())
@@ -463,8 +534,11 @@ impl Config {
         } else {
             path.display().to_string()
         };
-        let text = text.map_err(|e| format!("{name}: {e}"))?;
-        Config::from_toml(&text).map_err(|e| format!("{name}: {e}"))
+        let text = text.map_err(|e| ConfigError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Config::from_toml_named(&text, &name)
     }
 
     /// The complete default configuration as commented TOML (`hairgen config --defaults`):
@@ -488,55 +562,60 @@ impl Config {
         out
     }
     /// Checks ranges the stages would otherwise report late.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if !(64..=8192).contains(&self.view_size) {
-            return Err(format!(
-                "view_size must be in 64..=8192 pixels, got {}",
-                self.view_size
+            return Err(ConfigError::value(
+                "view_size",
+                format!("must be in 64..=8192 pixels, got {}", self.view_size),
             ));
         }
         if !(100..=2_000_000).contains(&self.nodes.target_samples) {
-            return Err(format!(
-                "samples must be in 100..=2000000, got {}",
-                self.nodes.target_samples
+            return Err(ConfigError::value(
+                "nodes.target_samples",
+                format!(
+                    "must be in 100..=2000000, got {}",
+                    self.nodes.target_samples
+                ),
             ));
         }
         if !(1..=2_000_000).contains(&self.trace.strands) {
-            return Err(format!(
-                "strands must be in 1..=2000000, got {}",
-                self.trace.strands
+            return Err(ConfigError::value(
+                "trace.strands",
+                format!("must be in 1..=2000000, got {}", self.trace.strands),
             ));
         }
         self.answers
             .validate()
-            .map_err(|e| format!("answers: {e}"))?;
+            .map_err(|e| ConfigError::value("answers", e))?;
         if !(0.0..=10.0).contains(&self.bust_erosion_voxels) {
-            return Err(format!(
-                "bust_erosion_voxels must be in 0..=10, got {}",
-                self.bust_erosion_voxels
+            return Err(ConfigError::value(
+                "bust_erosion_voxels",
+                format!("must be in 0..=10, got {}", self.bust_erosion_voxels),
             ));
         }
         self.output.validate()?;
         self.curl
             .estimate
             .validate()
-            .map_err(|e| format!("curl.estimate: {e}"))?;
+            .map_err(|e| ConfigError::value("curl.estimate", e))?;
         self.curl
             .layer
             .validate()
-            .map_err(|e| format!("curl.layer: {e}"))?;
+            .map_err(|e| ConfigError::value("curl.layer", e))?;
         if let Some(p) = self.curl.period_m
             && !(p.is_finite() && (0.001..=1.0).contains(&p))
         {
-            return Err(format!(
-                "curl.period_m must be in 0.001..=1 metres, got {p}"
+            return Err(ConfigError::value(
+                "curl.period_m",
+                format!("must be in 0.001..=1 metres, got {p}"),
             ));
         }
         if let Some(a) = self.curl.amplitude_m
             && !(a.is_finite() && (0.0..=0.05).contains(&a))
         {
-            return Err(format!(
-                "curl.amplitude_m must be in 0..=0.05 metres, got {a}"
+            return Err(ConfigError::value(
+                "curl.amplitude_m",
+                format!("must be in 0..=0.05 metres, got {a}"),
             ));
         }
         Ok(())
@@ -673,22 +752,23 @@ fn with_suggestion(msg: &str) -> String {
 }
 
 /// Parses a [`Guidance`] name: `auto`, `lmm`, `classical`, `texture` or `curvature`.
-pub fn parse_guidance(s: &str) -> Result<Guidance, String> {
+pub fn parse_guidance(s: &str) -> Result<Guidance, ConfigError> {
     match s {
         "auto" => Ok(Guidance::Auto),
         "lmm" => Ok(Guidance::Lmm),
         "classical" => Ok(Guidance::Classical),
         "curvature" => Ok(Guidance::Curvature),
         "texture" => Ok(Guidance::Texture),
-        _ => Err(format!(
-            "{s:?}: expected auto, lmm, classical, texture or curvature"
+        _ => Err(ConfigError::value(
+            format!("{s:?}"),
+            "expected auto, lmm, classical, texture or curvature",
         )),
     }
 }
 
 /// Parses a parting hint: `none`, `centre` (`center`), `left`, `right`, or the path of a JSON
 /// file holding a polyline `[[x,y,z],…]` in metres (at least 2 finite points).
-pub fn parse_parting(s: &str) -> Result<PartingHint, String> {
+pub fn parse_parting(s: &str) -> Result<PartingHint, ConfigError> {
     Ok(match s {
         "none" => PartingHint::None,
         "centre" | "center" => PartingHint::Centre,
@@ -696,16 +776,21 @@ pub fn parse_parting(s: &str) -> Result<PartingHint, String> {
         "right" => PartingHint::Right,
         path => {
             let text = std::fs::read_to_string(path).map_err(|e| {
-                format!(
-                    "--parting {path:?}: not none/centre/left/right and not a readable file: {e}"
+                ConfigError::value(
+                    format!("--parting {path:?}"),
+                    format!("not none/centre/left/right and not a readable file: {e}"),
                 )
             })?;
             let pts: Vec<[f32; 3]> = serde_json::from_str(&text).map_err(|e| {
-                format!("--parting {path}: expected a JSON list of [x,y,z] points in metres: {e}")
+                ConfigError::value(
+                    format!("--parting {path}"),
+                    format!("expected a JSON list of [x,y,z] points in metres: {e}"),
+                )
             })?;
             if pts.len() < 2 || pts.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(format!(
-                    "--parting {path}: a polyline needs at least 2 finite points"
+                return Err(ConfigError::value(
+                    format!("--parting {path}"),
+                    "a polyline needs at least 2 finite points",
                 ));
             }
             PartingHint::Polyline(pts)
@@ -752,7 +837,7 @@ pub struct Overrides {
 
 impl Overrides {
     /// Applies the overrides to `base` and validates the result. Errors name the file or key.
-    pub fn apply(&self, base: Config) -> Result<Config, String> {
+    pub fn apply(&self, base: Config) -> Result<Config, ConfigError> {
         let mut cfg = match &self.config {
             Some(p) => Config::read(p)?,
             None => base,
@@ -776,9 +861,13 @@ impl Overrides {
             cfg.align_mode = AlignMode::Off;
         }
         if let Some(p) = &self.mesh_landmarks {
-            let text = std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let read = |message: String| ConfigError::Read {
+                path: p.clone(),
+                message,
+            };
+            let text = std::fs::read_to_string(p).map_err(|e| read(e.to_string()))?;
             cfg.mesh_landmarks =
-                Some(Landmarks::from_json(&text).map_err(|e| format!("{}: {e}", p.display()))?);
+                Some(Landmarks::from_json(&text).map_err(|e| read(e.to_string()))?);
         }
         if let Some(p) = &self.parting {
             cfg.parting_hint = Some(parse_parting(p)?);
@@ -788,28 +877,35 @@ impl Overrides {
                 .iter()
                 .map(|n| GroomFile::parse(n))
                 .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| format!("--formats: {e}"))?;
+                .map_err(|e| match e {
+                    ConfigError::Value { message, .. } => ConfigError::value("--formats", message),
+                    other => other,
+                })?;
             if formats.is_empty() {
-                return Err(format!(
-                    "--formats: name at least one of {}",
-                    GroomFile::NAMES
+                return Err(ConfigError::value(
+                    "--formats",
+                    format!("name at least one of {}", GroomFile::NAMES),
                 ));
             }
             cfg.output.formats = formats;
         }
         if let Some(mm) = self.tolerance_mm {
             if !(mm.is_finite() && (0.0..=10.0).contains(&mm)) {
-                return Err(format!(
-                    "--tolerance {mm}: expected a tolerance in 0..=10 millimetres"
+                return Err(ConfigError::value(
+                    format!("--tolerance {mm}"),
+                    "expected a tolerance in 0..=10 millimetres",
                 ));
             }
             cfg.output.tolerance_m = mm * 1e-3;
         }
         if let Some(n) = self.points_per_strand {
             if !(2..=hair_groom::budget::MAX_POINTS_PER_STRAND).contains(&n) {
-                return Err(format!(
-                    "--points-per-strand {n}: expected 2..={} points per strand (engines use 4, 8, 16, 32, 64)",
-                    hair_groom::budget::MAX_POINTS_PER_STRAND
+                return Err(ConfigError::value(
+                    format!("--points-per-strand {n}"),
+                    format!(
+                        "expected 2..={} points per strand (engines use 4, 8, 16, 32, 64)",
+                        hair_groom::budget::MAX_POINTS_PER_STRAND
+                    ),
                 ));
             }
             cfg.output.points_per_strand = Some(n);
@@ -833,15 +929,22 @@ impl Config {
     /// override); the value is parsed as a TOML value (`1500`, `0.5`, `true`, `"x"`, `[1, 2]`),
     /// else taken as a string. The result is deserialised again, so a value of the wrong type
     /// is an error naming the key.
-    pub fn with_set(&self, set: &[(String, String)]) -> Result<Config, String> {
-        let mut doc = match toml::Value::try_from(self).map_err(|e| format!("config: {e}"))? {
+    pub fn with_set(&self, set: &[(String, String)]) -> Result<Config, ConfigError> {
+        let internal = |m: String| ConfigError::Toml {
+            origin: "configuration".into(),
+            message: m,
+        };
+        let mut doc = match toml::Value::try_from(self).map_err(|e| internal(e.to_string()))? {
             toml::Value::Table(t) => t,
-            _ => return Err("config: does not serialise to a TOML table".into()),
+            _ => return Err(internal("does not serialise to a TOML table".into())),
         };
         for (key, value) in set {
             let parts: Vec<&str> = key.split('.').collect();
             if parts.iter().any(|p| p.is_empty()) {
-                return Err(format!("{key:?}: not a dotted configuration key"));
+                return Err(ConfigError::value(
+                    format!("{key:?}"),
+                    "not a dotted configuration key",
+                ));
             }
             let parsed = format!("v = {value}")
                 .parse::<toml::Table>()
@@ -850,11 +953,9 @@ impl Config {
                 .unwrap_or_else(|| toml::Value::String(value.clone()));
             set_path(&mut doc, &parts, 0, parsed, key)?;
         }
-        let text = toml::to_string(&doc).map_err(|e| format!("config: {e}"))?;
-        Config::from_toml(&text).map_err(|e| {
-            let keys: Vec<&str> = set.iter().map(|(k, _)| k.as_str()).collect();
-            format!("{}: {e}", keys.join(", "))
-        })
+        let text = toml::to_string(&doc).map_err(|e| internal(e.to_string()))?;
+        let keys: Vec<&str> = set.iter().map(|(k, _)| k.as_str()).collect();
+        Config::from_toml_named(&text, &keys.join(", "))
     }
 }
 
@@ -865,11 +966,14 @@ fn set_path(
     depth: usize,
     value: toml::Value,
     key: &str,
-) -> Result<(), String> {
+) -> Result<(), ConfigError> {
     let Some(slot) = table.get_mut(parts[depth]) else {
-        return Err(format!(
-            "{key:?}: unknown configuration key (no `{}`)",
-            parts[..=depth].join(".")
+        return Err(ConfigError::value(
+            format!("{key:?}"),
+            format!(
+                "unknown configuration key (no `{}`)",
+                parts[..=depth].join(".")
+            ),
         ));
     };
     if depth + 1 == parts.len() {
@@ -878,9 +982,9 @@ fn set_path(
     }
     match slot {
         toml::Value::Table(t) => set_path(t, parts, depth + 1, value, key),
-        _ => Err(format!(
-            "{key:?}: `{}` is a value, not a table",
-            parts[..=depth].join(".")
+        _ => Err(ConfigError::value(
+            format!("{key:?}"),
+            format!("`{}` is a value, not a table", parts[..=depth].join(".")),
         )),
     }
 }

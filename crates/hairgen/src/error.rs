@@ -27,7 +27,7 @@ pub enum PipelineError {
     /// A configuration value or file is invalid (the message names the key, and the file when
     /// there is one).
     #[error("{0}")]
-    Config(String),
+    Config(#[from] crate::config::ConfigError),
     /// An output file or folder could not be written (disk full, permissions).
     #[error("cannot write {}: {source}", path.display())]
     Write {

@@ -594,9 +594,12 @@ fn bad_inputs_give_one_clear_line_and_nonzero_exit() {
             .stderr(contains(needle));
     };
     let fail = |args: &[&str], needle: &str| fail_with(3, args, needle);
-    fail(&["demo", "--samples", "5"], "samples must be in");
-    fail(&["demo", "--strands", "0"], "strands must be in");
-    fail(&["demo", "--view-size", "9"], "view_size must be in");
+    fail(
+        &["demo", "--samples", "5"],
+        "nodes.target_samples: must be in",
+    );
+    fail(&["demo", "--strands", "0"], "trace.strands: must be in");
+    fail(&["demo", "--view-size", "9"], "view_size: must be in");
     fail_with(2, &["demo", "--guidance", "magic"], "expected auto, lmm");
     fail(&["demo", "--parting", "zigzag"], "--parting");
     fail(

@@ -22,13 +22,17 @@ fn the_trace_blend_is_read_from_the_config_file() {
 
 #[test]
 fn a_misspelt_trace_value_or_key_is_an_error_naming_it() {
-    let err = Config::from_toml("[trace]\nblend = \"orientd\"\n").unwrap_err();
+    let err = Config::from_toml("[trace]\nblend = \"orientd\"\n")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("blend"), "{err}");
     assert!(
         err.contains("`aligned`") && err.contains("`oriented`"),
         "{err}"
     );
-    let err = Config::from_toml("[trace]\nblnd = \"oriented\"\n").unwrap_err();
+    let err = Config::from_toml("[trace]\nblnd = \"oriented\"\n")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("blnd"), "{err}");
 }
 
@@ -68,6 +72,7 @@ fn a_misspelt_key_in_any_table_is_an_error_naming_it_and_the_closest_key() {
         let Err(err) = Config::from_toml(&toml::to_string(&doc).unwrap()) else {
             panic!("[{path}] accepts an unknown key");
         };
+        let err = err.to_string();
         // A table holding one table is an enum's variant (`[scaling.view_width]`): a second
         // key is an error, which the TOML parser words without the key.
         let variant = {
@@ -87,6 +92,7 @@ fn a_misspelt_key_in_any_table_is_an_error_naming_it_and_the_closest_key() {
         let Err(err) = Config::from_toml(&toml::to_string(&doc).unwrap()) else {
             panic!("[{path}] accepts the misspelt key {typo}");
         };
+        let err = err.to_string();
         assert!(
             err.contains(&typo) && err.contains(&format!("did you mean `{key}`")),
             "[{path}] {typo}: {err}"
@@ -122,9 +128,13 @@ fn the_output_table_is_read_and_checked() {
     assert_eq!(cfg.output.tolerance_m, OutputOptions::default().tolerance_m);
     cfg.validate().unwrap();
     // Unknown keys and format names are errors naming them; out-of-range values name the key.
-    let err = Config::from_toml("[output]\ntolerance = 1e-4\n").unwrap_err();
+    let err = Config::from_toml("[output]\ntolerance = 1e-4\n")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("tolerance"), "{err}");
-    let err = Config::from_toml("[output]\nformats = [\"fbx\"]\n").unwrap_err();
+    let err = Config::from_toml("[output]\nformats = [\"fbx\"]\n")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("fbx") && err.contains("usda"), "{err}");
     for (toml, key) in [
         (
@@ -141,7 +151,11 @@ fn the_output_table_is_read_and_checked() {
         ("[output]\nturntable = 1\n", "output.turntable"),
         ("[output]\nturntable = 361\n", "output.turntable"),
     ] {
-        let err = Config::from_toml(toml).unwrap().validate().unwrap_err();
+        let err = Config::from_toml(toml)
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(key), "{toml}: {err}");
     }
     // A turntable: 0 (none, the default) or 2..=360 frames, from the file or the flag.
@@ -151,7 +165,7 @@ fn the_output_table_is_read_and_checked() {
     cfg.validate().unwrap();
     let mut o = hairgen::config::Overrides::default();
     o.turntable = Some(1);
-    let err = o.apply(Config::default()).unwrap_err();
+    let err = o.apply(Config::default()).unwrap_err().to_string();
     assert!(err.contains("--turntable 1"), "{err}");
     o.turntable = Some(24);
     assert_eq!(o.apply(Config::default()).unwrap().output.turntable, 24);
@@ -180,10 +194,16 @@ fn the_curl_table_is_read_and_checked() {
         ("[curl.layer]\nsamples_per_turn = 1.0\n", "samples_per_turn"),
         ("[curl.estimate]\nmax_period_m = 0.001\n", "max_period_m"),
     ] {
-        let e = Config::from_toml(text).unwrap().validate().unwrap_err();
+        let e = Config::from_toml(text)
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(key), "{text}: {e}");
     }
-    let e = Config::from_toml("[curl]\nperiod = 0.01\n").unwrap_err();
+    let e = Config::from_toml("[curl]\nperiod = 0.01\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("period_m"), "{e}");
 }
 
