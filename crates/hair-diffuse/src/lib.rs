@@ -14,15 +14,14 @@
 //! 4. [`stage3_volume_orientations`]: diffuse the oriented field into the volume with the
 //!    outward scalp normal as boundary condition — except under gathering hair away from the
 //!    hairline, where the scalp target lies along the gathered flow ([`ScalpBoundary`], our
-//!    refinement: the paper's hard normal bends a thin gathered shell outward).
+//!    refinement: the paper's hard normal bends a thin gathered shell outward;
+//!    docs/decisions/003-gathered-scalp-boundary.md).
 //!
 //! [`diffuse`] runs the three stages. Systems are solved by [`Solver::Cholesky`] (faer) or
 //! [`Solver::JacobiCg`] (the paper's setting). The energies of Stages I and III weight each
 //! edge by its inverse squared length ([`EdgeWeights::InverseSquare`], our refinement: the
 //! paper's sums are unweighted, [`EdgeWeights::Uniform`]), so they sum the field's squared
-//! difference quotients along the edges; on the GT cases with perfect inputs every style's
-//! volume error is lower with them (wavy: 13.9° coarse mean at 10k nodes, 15.4° with uniform
-//! weights).
+//! difference quotients along the edges (docs/decisions/002-edge-weights.md).
 #![warn(missing_docs)]
 
 pub mod debug;
@@ -46,15 +45,14 @@ pub use stages::{
 
 /// Paper's `w^p`: weight anchoring parting nodes in Stage I.
 pub const DEFAULT_W_PARTING: f64 = 1e6;
-/// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I (docs/design.md §3).
+/// Our `w_obs`: weight (× confidence) anchoring observed nodes in Stage I, the term
+/// `w_obs Σ cᵢ τᵢ ‖Mᵢ − Mᵢ⁰‖²` (docs/design.md §3;
+/// docs/decisions/010-stage1-observation-anchor.md).
 pub const DEFAULT_W_OBSERVED: f64 = 1e6;
-/// `w^t`: weight of the Stage II surface orientations in Stage III. The paper uses 10; with
-/// our kNN graph that lets the volume pull the surface nodes off their Stage II values and
-/// blurs the field near the surface. 1000 against 10 (unit edge weights; GT, perfect inputs,
-/// full-size cases at 10k nodes, coarse metric mean/p90 °, with the gathered scalp's lift 5° /
-/// root 30 mm; 10 → 1000): wavy 19.2/33.7 → 15.6/29.5, bob 11.9/23.9 → 9.8/20.1, bun
-/// 14.9/33.5 → 14.2/33.4, ponytail 10.6/25.5 → 10.0/25.1; every style but curly
-/// (63.0 → 63.7) is better; 100 gets most of it (wavy 16.0/29.9).
+/// `w^t`: weight of the Stage II surface orientations in Stage III, the term
+/// `w_t Σ_surface∖scalp ‖oᵢ − oᵢ⁰‖²` (dimensionless; edge weights are near 1). The paper uses
+/// 10; 1000 holds the surface nodes at their Stage II values, so the volume follows them
+/// (docs/decisions/001-stage3-surface-weight.md).
 pub const DEFAULT_W_SURFACE: f64 = 1000.0;
 /// Paper's `w^n`: weight of the scalp normals in Stage III.
 pub const DEFAULT_W_SCALP: f64 = 1e6;
@@ -72,12 +70,11 @@ pub const DEFAULT_RULE_HOPS: usize = 4;
 pub const DEFAULT_PARTING_REACH: f32 = 0.03;
 
 /// Default `coil_coherence`: a consistently oriented piece of a constrained region whose rule
-/// vote `Σ aᵢ oᵢ·tᵢ / Σ aᵢ` is smaller than this in magnitude is a coil (see [`CoilWrap`]).
-/// A ponytail's tail votes 0.86–0.89 (its hair points away from the tie; full, medium and
-/// small ponytail and half-up, several sampler seeds), a bun's coil 0.15–0.48 (its hair goes
-/// round, perpendicular to "away from the tie"; 0.42–0.48 where the piece also takes in the
-/// hair leaving the tie for the coil, seen on 3 of 4 medium-bun sample sets). 0.6 lies between
-/// the two, above every coil piece (0.3 would miss the 0.42–0.48 ones) and below every tail.
+/// vote `Σ aᵢ oᵢ·tᵢ / Σ aᵢ` (`a` = anisotropy, `t` = "away from the tie"; in `[−1, 1]`) is
+/// smaller than this in magnitude is a coil (see [`CoilWrap`]). Along a ponytail's tail the
+/// hair points away from the tie and the vote is near 1; round a bun's coil it is
+/// perpendicular to that and the vote is small. 0.6 separates the two
+/// (docs/decisions/004-stage2-constrained-pieces.md).
 /// Only [`CoilWrap::Reverse`] and [`crate::OrientReport::coil_pieces`] depend on it.
 pub const DEFAULT_COIL_COHERENCE: f32 = 0.6;
 /// Default `piece_agreement`: Stage II propagates a sign inside a constrained region only
@@ -90,9 +87,9 @@ pub const DEFAULT_PIECE_AGREEMENT: f32 = 0.5;
 /// weight: the observation there is a hint, its neighbours decide).
 pub const DEFAULT_INTERFACE_TRUST_FLOOR: f64 = 1e-6;
 
-/// Default `lift_deg` of [`ScalpBoundary::Gathered`]: gathered hair lies almost flat on the scalp
-/// (5° against 10°, with root 30 mm at `w_t` = 10, coarse mean/p90 °: full-size bun
-/// 14.9/33.5 against 15.3/36.2, ponytail 10.6/25.5 against 11.0/26.5).
+/// Default `lift_deg` of [`ScalpBoundary::Gathered`]: the elevation of the target above the
+/// scalp's tangent plane far from the hairline; gathered hair lies almost flat on the scalp
+/// (docs/decisions/003-gathered-scalp-boundary.md).
 ///
 /// # Units
 /// Degrees.
@@ -102,9 +99,9 @@ pub const DEFAULT_GATHERED_LIFT_DEG: f32 = 5.0;
 /// # Units
 /// Metres.
 pub const DEFAULT_HAIRLINE_RIM: f32 = 0.010;
-/// Default `root_length` of [`ScalpBoundary::Gathered`]: how far from the hairline freshly rooted,
-/// rising hair dominates (about a root lift plus a bend, 2–3 cm; the numbers of
-/// [`DEFAULT_GATHERED_LIFT_DEG`] are at 30 mm).
+/// Default `root_length` of [`ScalpBoundary::Gathered`]: the decay length of `β`'s rise from
+/// the hairline, how far from it freshly rooted, rising hair dominates (about a root lift plus
+/// a bend; docs/decisions/003-gathered-scalp-boundary.md).
 ///
 /// # Units
 /// Metres.
@@ -215,11 +212,10 @@ pub enum CoilWrap {
 /// The paper anchors every scalp node to its outward normal (`w_n Σ_scalp ‖oᵢ − nᵢ‖²`), a
 /// boundary condition for strands that rise off the scalp. Hair pulled toward a tie lies on
 /// the scalp instead: in the ~1–2 cm gathered shell of a ponytail the hard normal bends the
-/// whole shell outward (GT, perfect inputs, 10k nodes: 32° mean / 76° p90 on the committed
-/// ponytail fixture). [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
+/// whole shell outward. [`ScalpBoundary::Gathered`] (the default) keeps the paper's normal
 /// under loose and constrained hair and at the hairline, and lays the target into the scalp's
-/// tangent plane under gathering hair away from it (same fixture with `w_t` = 1000, lift 5°,
-/// root 30 mm and unit edge weights: 11.2° / 25.2°); see `stage3_volume_orientations`.
+/// tangent plane under gathering hair away from it; see `stage3_volume_orientations`
+/// (docs/decisions/003-gathered-scalp-boundary.md).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 #[non_exhaustive]

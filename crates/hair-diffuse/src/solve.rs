@@ -30,17 +30,14 @@ pub const PAPER_TOLERANCE: f64 = 1e-8;
 /// Default CG threshold ([`PAPER_TOLERANCE`]), applied here to the *relative Jacobi-scaled*
 /// residual `‖D^{-1/2} r‖ / ‖D^{-1/2} b‖` (`D` = the diagonal): the plain residual is dominated
 /// by the anchored rows, whose weights reach 1e6, and would stop CG while free nodes are still
-/// wrong. On the hair-synth fixtures at 10k nodes, 1e-6 gives the same volume-field error to
-/// 0.01° with ~40% fewer Stage III iterations (callers may choose it; Stage I's maximum
-/// principle `trace ≤ 1` then holds only to ~1e-3).
+/// wrong. Callers may choose a looser threshold (docs/decisions/011-cg-tolerance.md).
 pub const DEFAULT_TOLERANCE: f64 = PAPER_TOLERANCE;
 /// Rows per rayon task in the CG passes.
 const CHUNK: usize = 2048;
 
 /// [`EdgeWeights::InverseSquare`]: edges shorter than this fraction of the mean edge length `h`
-/// weigh as if they were this long (weights ≤ 9). Measured against `h / 10`: the same GT error
-/// to 0.1°, and ~30% fewer Stage III CG iterations (bench shell, 10k nodes: 30–33 against
-/// 42–47).
+/// weigh as if they were this long, `wᵢⱼ = h² / max(dᵢⱼ, h / 3)²` (dimensionless; weights ≤ 9;
+/// docs/decisions/002-edge-weights.md).
 pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
 
 /// Edge weights `wᵢⱼ` of the diffusion energies (Stages I and III).
@@ -52,25 +49,8 @@ pub const MIN_WEIGHTED_LENGTH: f64 = 1.0 / 3.0;
 /// `‖xᵢ − xⱼ‖² / dᵢⱼ²` instead — the field's squared derivative along each edge — scaled by the
 /// squared mean edge length `h²` of the system so that weights stay near 1 and the anchor
 /// weights (`w_p`, `w_t`, `w_n`) keep their meaning: `wᵢⱼ = h² / max(dᵢⱼ, h / 3)²` ([`MIN_WEIGHTED_LENGTH`]).
-///
-/// Measured with perfect surface inputs (`examples/sweep.rs … default edges=uniform`: GT
-/// cases at full size, 10k nodes, coarse metric mean/p90 °, sampler seed 0; seeds 1 and 2 move
-/// each cell by ≤ 1.4° and keep every ordering but curly's):
-///
-/// | style | unit | inverse square |
-/// |---|---|---|
-/// | bob | 9.8/20.0 | 9.2/20.1 |
-/// | ponytail | 10.3/25.7 | 10.1/25.4 |
-/// | bun | 14.0/32.9 | 13.6/32.1 |
-/// | long straight | 8.0/19.8 | 7.4/18.3 |
-/// | half up | 6.0/15.0 | 5.4/13.8 |
-/// | short crop | 10.5/20.1 | 10.3/21.0 |
-/// | wavy | 15.4/29.1 | 13.9/28.1 |
-/// | curly | 64.1/132.2 | 63.9/133.8 |
-///
-/// Jacobi-CG needs more iterations: all three stages on the bench shell (`benches/diffuse.rs`)
-/// take 20.5 ms at 10k nodes and 198 ms at 100k, against 17.3 ms and 154 ms with unit weights
-/// (criterion medians).
+/// Jacobi-CG needs more iterations with them than with unit weights. Measurements:
+/// docs/decisions/002-edge-weights.md.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]

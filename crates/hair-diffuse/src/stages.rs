@@ -338,11 +338,12 @@ fn surface_dijkstra(
 ///
 /// **Constrained regions** (groups with a gathering interface) are oriented first and by
 /// consistency, not node by node: "away from the interface" is decisive along a ponytail's
-/// tail but perpendicular to a bun's coil, where per-node seeds took arbitrary signs and the
-/// coil fragmented into opposing pieces. The region is split into pieces along which the
+/// tail but perpendicular to a bun's coil, where per-node seeds would take arbitrary signs and
+/// break the coil into opposing pieces. The region is split into pieces along which the
 /// directions agree (`|dᵢ·dⱼ| ≥ opts.piece_agreement`), each piece is oriented by one flood
 /// and takes the sign of its anisotropy-weighted rule vote; a large piece whose vote is
-/// indecisive is a coil and `opts.coil_wrap` chooses its sense (see [`crate::CoilWrap`]).
+/// indecisive is a coil and `opts.coil_wrap` chooses its sense (see [`crate::CoilWrap`];
+/// docs/decisions/004-stage2-constrained-pieces.md).
 /// These nodes then act as sources of the flood above.
 pub fn stage2_orient_surface(
     graph: &SampleGraph,

@@ -8,8 +8,7 @@
 //!
 //! # Per view ([`view_curl_samples`])
 //! At a working resolution of about [`CurlOptions::working_width`] pixels (the 512² of an
-//! answer; at 1024² the resampled lines are too soft: coily's period came out 17.6 mm instead
-//! of 15.1 mm):
+//! answer; at 1024² the resampled lines are too soft; docs/decisions/009-curl-layer.md):
 //! 1. a **fine** structure tensor (σ = [`CurlOptions::fine_sigma_px`]) gives the direction
 //!    `α_f` of the strand under each line pixel (brighter than its surroundings), a **coarse**
 //!    one (the fine directions' doubled angles averaged with σ = [`CurlOptions::coarse_sigma_m`])
@@ -46,7 +45,7 @@
 //! so scattered false curls on straight hair (a fifth of its tiles, at crossings and partings)
 //! are outvoted; its period is the curled tiles' weighted geometric mean. A point far from every
 //! tile gets radius 0. And the hair as a whole curls only when 40–60 % of all the tiles' weight
-//! found a curl (straight styles: 16–30 % of their tiles, curly ones 75–81 %).
+//! found a curl (docs/decisions/009-curl-layer.md).
 
 use glam::{Vec2, Vec3};
 use hair_render::{Camera, GBuffer, NO_FACE};
@@ -714,10 +713,9 @@ pub struct CurlField {
 }
 
 /// The whole hair curls only when at least this share of its tiles' weight found a curl
-/// (smoothstep from the first value to the second). Measured tile counts from the perfect line
-/// art: straight styles 16–30 % (bob 16, bun 21, ponytail 23, long straight 23, half-up 22,
-/// short crop 27, wavy 30 %: crossings, partings, the crown and wave crests give scattered false
-/// curls, which cost bob 0.09 of F1@2mm when they were curled); curly 75 %, coily 81 %.
+/// (smoothstep from the first value to the second): crossings, partings, the crown and wave
+/// crests give straight hair scattered false curls, which the gate keeps off
+/// (docs/decisions/009-curl-layer.md).
 const GATE: [f32; 2] = [0.4, 0.6];
 
 impl CurlField {

@@ -13,7 +13,7 @@
 //! `M_v = Σᵢ wᵢ dᵢdᵢᵀ / Σᵢ wᵢ`,  `wᵢ = cᵢ / (‖xᵢ − v‖ + ε)`
 //!
 //! with `cᵢ` the pixel's coherence (our addition: confidence weighting). Further additions, all
-//! configurable in [`LiftOptions`]:
+//! configurable in [`LiftOptions`] (docs/decisions/007-lift-consensus.md):
 //!
 //! - **balanced views** (default on, [`LiftOptions::balance_views`]): each view `j` first forms
 //!   its own mean `T_j` at the vertex (weights `wᵢ` as above, weight sum `W_j`, `n_j` samples);
@@ -64,9 +64,8 @@ pub const DEFAULT_MIN_COS_INCIDENCE: f32 = 0.15;
 pub const DEFAULT_MIN_COHERENCE: f32 = 0.05;
 /// Default IDW distance offset ε (metres).
 pub const DEFAULT_IDW_EPSILON: f32 = 5e-4;
-/// Default exponent `p` of the incidence weight `|l·n|^p` (0 = no incidence weighting: on the
-/// medium synth cases `p = 1` helped the missing-view set by < 0.3° and cost the
-/// wrong-orientation set 1.2–1.4°).
+/// Default exponent `p` of the incidence weight `|l·n|^p` (0 = no incidence weighting;
+/// docs/decisions/007-lift-consensus.md).
 pub const DEFAULT_INCIDENCE_POWER: f32 = 0.0;
 /// Default number of robust re-weighting iterations (0 = the plain weighted mean).
 pub const DEFAULT_ROBUST_ITERATIONS: usize = 2;
@@ -79,16 +78,12 @@ pub const DEFAULT_VIEW_SATURATION: f32 = 4.0;
 /// view's tensor) at `asin(s)` = 30° from the vertex direction keeps half its weight.
 pub const DEFAULT_ROBUST_SCALE: f32 = 0.5;
 
-/// Default σ of the spatial consensus ([`LiftOptions::spatial_sigma`], metres; 0 = off).
-/// Full-size synth cases, coarse metric, wrong-orientation guidance, off → 20 mm: short_crop
-/// 15.9° → 13.8°, wavy 15.8° → 14.2°, bun 16.1° → 13.7°, bob 12.5° → 10.2° (10 mm and 40 mm
-/// within 0.3° of that; perfect guidance 0.0–0.2° better), measured without the tangent
-/// smoothing; with it, as by default: 11.5°, 11.3°, 11.4° and 7.9°.
+/// Default σ of the spatial consensus ([`LiftOptions::spatial_sigma`], metres; 0 = off):
+/// 20 mm (docs/decisions/007-lift-consensus.md).
 pub const DEFAULT_SPATIAL_SIGMA: f32 = 0.02;
 /// Default of [`LiftOptions::tangent_projection`].
 pub const DEFAULT_TANGENT_PROJECTION: bool = true;
-/// Default of [`LiftOptions::smooth_rings`]: 3 (1, 2 and 5 rings measured within 0.3° of it on
-/// the full-size synth cases with perfect guidance; 1 ring is the worst of them).
+/// Default of [`LiftOptions::smooth_rings`]: 3 Jacobi steps (docs/decisions/007-lift-consensus.md).
 pub const DEFAULT_SMOOTH_RINGS: usize = 3;
 
 /// Options of [`aggregate_views`].

@@ -16,15 +16,9 @@ pub const DEFAULT_KERNEL_SIZE: usize = 19;
 /// kernel scales with the view ([`KernelScaling::ViewWidth`]): 256 px, the facade's base view
 /// size, so 256² views keep the paper's 19 px.
 ///
-/// Why scaled, and why this width (hair-synth ground truth, plane metric, perfect gray
-/// guidance): on 384² views the error falls from 19 px to 25–31 px on 7 of 8 styles (ponytail
-/// 8.27° → 7.37° at 31, bun 11.6° → 10.9°, short_crop 10.3° → 9.7°; wavy flat, curly ±0.1°),
-/// and on 512² views the same per-style optimum sits ~4/3 as many pixels higher (the 384² error
-/// at kernel 31 and the 512² error at kernel 41 agree within 0.3° on 7 of 8 styles): the
-/// right kernel covers a fixed fraction of the view — a fixed world footprint for views that
-/// frame the hair alike, as the facade's and hair-synth's cameras do. 19 px at 256 px =
-/// 29 px at 384, 39 px at 512, 77 px at 1024. The paper's 19 px at 1024² is for LMM images of
-/// real hair, whose strand texture is finer than our guidance; it does not transfer.
+/// The kernel then covers a fixed fraction of the view — a fixed world footprint for views
+/// that frame the hair alike, as the facade's and hair-synth's cameras do. 19 px at 256 px =
+/// 29 px at 384, 39 px at 512, 77 px at 1024 (docs/decisions/008-structure-tensor-kernel.md).
 pub const DEFAULT_REFERENCE_WIDTH: u32 = 256;
 
 /// How the structure tensor's kernel follows the image size.

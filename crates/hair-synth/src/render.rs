@@ -139,13 +139,7 @@ pub const GRAY_COVERAGE: f32 = 0.35;
 /// 2 mm (camera depth, with [`GRAY_TOP_WINDOW`] = 1 px): the outer layer of a head of hair
 /// (~30 strand diameters of ~70 µm), under the depths at which layers cross in the styles (a
 /// curl's 6 mm amplitude puts the front and back of a helix 12 mm apart; the bun's coil tube is
-/// ≤ 11 mm). Chosen on the medium cases (384², 6000 strands) from a sweep of 1–4 mm and windows
-/// 0–3 px (hair-field `field_table --gray-sweep`), mean field error on the coarse metric,
-/// perfect gray, 12 mm → 2 mm: bun 10.3 → 8.7°, wavy 10.8 → 9.2°, short crop 9.6 → 8.8°,
-/// curly 28.0 → 25.2°, ponytail 7.1 → 6.6°, bob 5.7 → 5.3°,
-/// long straight 6.0 → 5.8°, half-up 6.6 → 6.3° (the lowest sum over the styles of the
-/// settings tried; 1 mm starves the views of strands: 16–24 % lit instead of 35 %; 3–4 mm let
-/// the bun's coil and the waves cross again, 9.2–9.3° / 9.6°).
+/// ≤ 11 mm). Measurements: docs/decisions/012-synth-gray-top-layer.md.
 ///
 /// # Units
 /// Metres.
@@ -197,9 +191,8 @@ pub fn gray_image(
 ///    `r = z_strand − z_envelope`, is taken as the minimum over the `(2·window + 1)²` square.
 ///    Relative to the envelope, so that the surface's own slope across the window does not
 ///    count as depth; along the ray (camera depth), as occlusion in hair goes: at grazing
-///    incidence the visible layer is thinner along the normal (`top·|l·n|`). Measuring `r`
-///    along the normal instead (`top/|l·n|` of camera depth, capped at 2× or 5×) was worse on
-///    every medium style by 0.1–1.1° (hair-field's `field_table --gray-sweep`).
+///    incidence the visible layer is thinner along the normal (`top·|l·n|`;
+///    docs/decisions/012-synth-gray-top-layer.md).
 /// 2. The layer `top` is widened along [`GRAY_TOP_LADDER`] (`top·f`) while the view's every
 ///    strand within it lights less than [`GRAY_COVERAGE`] + 0.05 of the hair.
 /// 3. The subset is drawn with the occluder `z_envelope + min(r + top·f, GRAY_DEPTH_TOLERANCE)`

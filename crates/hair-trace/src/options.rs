@@ -42,7 +42,7 @@ pub const DEFAULT_BOUNDARY_REFINEMENT: u32 = 6;
 /// outer surface the field keeps a small outward component: strands that should run along the
 /// surface (a bob's sides, gathered hair on a cap) leave it after a few centimetres. A strand
 /// leaving at a shallow angle is following the surface; one leaving steeply (tips at the
-/// bottom of the hair) is ending.
+/// bottom of the hair) is ending (docs/decisions/006-trace-boundary-sliding.md).
 pub const DEFAULT_SLIDE_DEG: f32 = 30.0;
 /// Default depth (as a multiple of `r`) of the outer band of Ω in which strands that run along
 /// the boundary are held ([`TraceOptions::slide_depth_factor`]): half a sample spacing, where
@@ -140,7 +140,7 @@ pub enum Blend {
     /// started with: tracing reads the field as unoriented. A departure from the paper: where
     /// Stage II's signs are inconsistent, antiparallel neighbours reinforce instead of
     /// cancelling, but a strand can run against the oriented field (the wrong way round a bun's
-    /// coil, back up a tail).
+    /// coil, back up a tail; docs/decisions/005-trace-aligned-blend.md).
     #[default]
     Aligned,
     /// The paper's blend, `o(x) = normalize(Σ wᵢ oᵢ / Σ wᵢ)`: every sample keeps its own sign
@@ -161,10 +161,8 @@ pub enum Blend {
     /// two senses by their slight lean under `Aligned` — take the oriented field's side, and
     /// the strand winds the way Stage II oriented the coil. A strand whose heading is more
     /// than [`TraceOptions::against_deg`] from `σ m` stops. Costs a second baked field
-    /// (the oriented blend) and its lookups. Against `Aligned` (xtask eval, 50k strands):
-    /// ponytail F1@3 0.925 → 0.926 and reversed 3.3 → 1.1 % (perfect guidance), 0.787 → 0.804
-    /// and 8.3 → 3.4 % (classical); bun reversed 46.7 → 32.8 % but F1@3 0.544 → 0.512 (perfect)
-    /// and 0.421 → 0.339 (classical), which is why it is not the default.
+    /// (the oriented blend) and its lookups. Not the default: it reverses fewer strands than
+    /// `Aligned` but loses F1 on the bun (docs/decisions/005-trace-aligned-blend.md).
     Guided,
 }
 

@@ -445,9 +445,9 @@ pub struct CurlConfig {
     /// Estimate and add curls (default true).
     pub enabled: bool,
     /// Also estimate from the classical cues (DoG of the grey render, the cards' texture) where
-    /// a view has no LMM line art (default false: the render's relief reads as curls on
-    /// straight hair — bob: 66 % of its tiles, F1@2mm 0.80 → 0.61 — so without an LMM only the
-    /// artist's `period_m` / `amplitude_m` curl).
+    /// a view has no LMM line art. Default false: the render's relief reads as curls on
+    /// straight hair, so without an LMM only the artist's `period_m` / `amplitude_m` curl
+    /// (docs/decisions/009-curl-layer.md).
     pub classical_cues: bool,
     /// The estimate.
     pub estimate: hair_field::CurlOptions,
