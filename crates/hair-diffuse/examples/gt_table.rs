@@ -7,7 +7,7 @@
 //! ```
 //! `small`: committed fixtures (ponytail, bob) or `SynthOptions::small()` generations;
 //! `medium`: `SynthOptions::medium()` generations; `full`: the full-size cases under
-//! `target/synth/<style>/` (written by `cargo xtask synth`). Default: `medium 10000` and the
+//! `target/synth/<style>/` (written by `cargo xtask fixtures`). Default: `medium 10000` and the
 //! styles bob, ponytail, bun, long_straight. Prints a Markdown table of mean / p90 oriented
 //! errors (degrees) over the scored volume nodes: all, loose, gathering, constrained, by both
 //! metrics of `support/gt_case.rs` (knn: 8 nearest GT tangents; coarse:

@@ -2,7 +2,7 @@
 //!
 //! Data (`--data`): `small` / `medium` (generated with `SynthOptions::small()` /
 //! `SynthOptions::medium()`, degraded sets from `hair_synth::render::degraded_sets`) or `full`
-//! (the case folders `target/synth/<style>/` written by `cargo xtask synth`: `full.glb`, `gt.*`,
+//! (the case folders `target/synth/<style>/` written by `cargo xtask fixtures`: `full.glb`, `gt.*`,
 //! `views/`, `degraded/<kind>/`, read as the pipeline reads them).
 //!
 //! Metrics (see `tests/common` `Score`): `plane` = mean unoriented angle between the vertex
