@@ -53,8 +53,10 @@ pub const DEFAULT_TOLERANCE: f32 = 1.5e-4;
 /// Default floor of points per strand (root, tip and two more, so a strand can bend; the
 /// smallest guide count engines use).
 pub const DEFAULT_MIN_POINTS: usize = 4;
-/// Default cap of points per strand in the tolerance mode.
-pub const DEFAULT_MAX_POINTS: usize = 256;
+/// Default cap of points per strand in the tolerance mode: room for curled strands at the
+/// default tolerance (30 cm of 18 mm / 6 mm curls take 273 points, 20 cm of 8 mm / 4 mm coils
+/// 399), far above what straight hair needs (about 13–50).
+pub const DEFAULT_MAX_POINTS: usize = 512;
 /// Most points a strand may have in either mode (the `.hair` format counts segments in `u16`).
 pub const MAX_POINTS_PER_STRAND: usize = u16::MAX as usize + 1;
 

@@ -285,3 +285,41 @@ fn spherical_root_uvs_put_the_face_at_half_and_the_crown_on_top() {
         assert!((*got - want).length() < 1e-6, "{got} vs {want}");
     }
 }
+
+/// The default budget has room for curled hair: a 20 cm coil (8 mm period, 4 mm radius) and a
+/// 30 cm curl (18 mm, 6 mm), the longest of hair-synth's coily and curly styles, sampled every
+/// 0.2 mm, are written within the tolerance, below the cap.
+#[test]
+fn the_default_cap_holds_curled_strands_within_the_tolerance() {
+    let helix = |length: f32, period: f32, radius: f32| -> Vec<Vec3> {
+        (0..(length / 2e-4) as usize)
+            .map(|i| {
+                let s = i as f32 * 2e-4;
+                let t = std::f32::consts::TAU * s / period;
+                Vec3::new(radius * t.cos(), -s, radius * t.sin())
+            })
+            .collect()
+    };
+    let mut b = GroomBuilder::new();
+    for (length, period, radius) in [(0.2, 0.008, 0.004), (0.3, 0.018, 0.006)] {
+        let pts = helix(length, period, radius);
+        b.push_strand_full(&pts, StrandAttributes::default(), None, None);
+    }
+    let g = b.build().unwrap();
+    let budget = PointBudget::default();
+    let (out, report) = apply_budget(&g, &budget).unwrap();
+    assert_eq!(report.strands_at_cap, 0, "{report:?}");
+    let PointBudget::Tolerance {
+        tolerance_m,
+        max_points,
+        ..
+    } = budget
+    else {
+        unreachable!("the default budget is the tolerance mode")
+    };
+    assert!(report.max_deviation_m <= tolerance_m * 1.001, "{report:?}");
+    let counts: Vec<usize> = out.offsets().windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(counts.iter().all(|&n| n < max_points), "{counts:?}");
+    // The coil needs more than a cap of 256 points would give it.
+    assert!(counts[0] > 256, "{counts:?}");
+}
