@@ -491,32 +491,46 @@ pub fn read_guidance(
             dir.views().len()
         )));
     }
-    let mut out = GuidanceRead::default();
-    for (i, s) in scene.iter().enumerate() {
-        let mut target = hair_render::RenderSilhouettes::from_gbuffer(&s.gbuffer, hair_faces);
-        if let Some(shown) = &s.shown_mask {
-            // The render shows the aligned input: its silhouette, not Ω ∪ bust's, is what an
-            // answer painted over the render carries.
-            target.scene = shown.clone();
-        }
-        let mut read = |k| -> Result<Option<image::DynamicImage>, PipelineError> {
-            match dir
-                .read_registered(i, k, &target, opts)
-                .map_err(PipelineError::from)?
-            {
-                Some((img, report)) => {
-                    out.answers.push(report);
-                    Ok(img)
+    // Views in parallel (registration searches dominate); results and the first error in the
+    // folder's order, whatever the thread count.
+    let per_view: Vec<Result<(ViewGuidance, Vec<hair_render::AnswerReport>), PipelineError>> =
+        scene
+            .par_iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut target =
+                    hair_render::RenderSilhouettes::from_gbuffer(&s.gbuffer, hair_faces);
+                if let Some(shown) = &s.shown_mask {
+                    // The render shows the aligned input: its silhouette, not Ω ∪ bust's, is
+                    // what an answer painted over the render carries.
+                    target.scene = shown.clone();
                 }
-                None => Ok(None),
-            }
-        };
-        let g = ViewGuidance {
-            gray: read(ViewImageKind::Gray)?.map(|g| ImageF32::from_dynamic(&g)),
-            parting: read(ViewImageKind::Parting)?.map(|g| g.to_rgb8()),
-            constrained: read(ViewImageKind::Constrained)?.map(|g| g.to_rgb8()),
-        };
+                let mut reports = Vec::new();
+                let mut read = |k| -> Result<Option<image::DynamicImage>, PipelineError> {
+                    match dir
+                        .read_registered(i, k, &target, opts)
+                        .map_err(PipelineError::from)?
+                    {
+                        Some((img, report)) => {
+                            reports.push(report);
+                            Ok(img)
+                        }
+                        None => Ok(None),
+                    }
+                };
+                let g = ViewGuidance {
+                    gray: read(ViewImageKind::Gray)?.map(|g| ImageF32::from_dynamic(&g)),
+                    parting: read(ViewImageKind::Parting)?.map(|g| g.to_rgb8()),
+                    constrained: read(ViewImageKind::Constrained)?.map(|g| g.to_rgb8()),
+                };
+                Ok((g, reports))
+            })
+            .collect();
+    let mut out = GuidanceRead::default();
+    for r in per_view {
+        let (g, reports) = r?;
         out.guidance.push(g);
+        out.answers.extend(reports);
     }
     Ok(out)
 }
