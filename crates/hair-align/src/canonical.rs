@@ -605,7 +605,8 @@ fn face_score(face: &[Vec3], samples: &[Sample], sim: &Similarity, sigma: f32) -
         return 0.0;
     };
     let inv2s2 = 1.0 / (2.0 * (sigma as f64).powi(2));
-    let sum: f64 = face
+    // Per-vertex terms in parallel, summed in order: the same score for any thread count.
+    let terms: Vec<f64> = face
         .par_iter()
         .map(|v| {
             let (j, d) = nearest(&tree, *v);
@@ -616,8 +617,8 @@ fn face_score(face: &[Vec3], samples: &[Sample], sim: &Similarity, sigma: f32) -
             let pd = ((*v - moved[j]).dot(n) as f64).abs();
             (-pd * pd * inv2s2).exp()
         })
-        .sum();
-    sum / face.len() as f64
+        .collect();
+    terms.iter().sum::<f64>() / face.len() as f64
 }
 
 /// Finds the canonical head frame of `mesh` (any frame, any extent; welded, so that pieces are

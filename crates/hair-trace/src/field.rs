@@ -239,7 +239,8 @@ impl OrientationField {
         let tree: ImmutableKdTree<f32, 3> = ImmutableKdTree::new_from_slice(&volume)
             .expect("a k-d tree over a non-empty set of finite points builds");
         let two = NonZero::new(2usize).expect("2 is non-zero");
-        let sum: f64 = volume
+        // Distances in parallel, summed in order: the same radius for any thread count.
+        let distances: Vec<f64> = volume
             .par_iter()
             .map(|q| {
                 let hits = tree
@@ -251,7 +252,8 @@ impl OrientationField {
                 let d2 = hits.iter().map(|h| h.distance).fold(0.0f32, f32::max);
                 f64::from(d2.sqrt())
             })
-            .sum();
+            .collect();
+        let sum: f64 = distances.iter().sum();
         let distance = (sum / volume.len() as f64) as f32;
         if distance.is_finite() && distance > 0.0 {
             Ok(distance)

@@ -317,3 +317,36 @@ fn rayon_pool(threads: usize) -> rayon::ThreadPool {
         .build()
         .unwrap()
 }
+
+#[test]
+fn a_reconstruction_and_its_report_do_not_depend_on_the_thread_count() {
+    let bust = BustTemplate::bundled().unwrap();
+    let case = hairgen::bust::bundled_fixtures_dir().join("synth/ponytail");
+    let (full, _) =
+        hairgen::mesh::io::read_mesh(&case.join("full.glb"), hairgen::mesh::Validation::Clean)
+            .unwrap();
+    let views = hairgen::render::ViewsDir::open(&case.join("views")).unwrap();
+    let mut cfg = hairgen::Config::default();
+    cfg.view_size = 128;
+    cfg.trace.strands = 400;
+    cfg.nodes.target_samples = 1000;
+    let run = |threads: usize| {
+        let rec = rayon_pool(threads)
+            .install(|| {
+                hairgen::reconstruct(
+                    hairgen::Input::mesh(&full, Some(&views)),
+                    &bust,
+                    &cfg,
+                    &hairgen::Silent,
+                )
+            })
+            .unwrap();
+        let mut report = serde_json::to_value(&rec.report).unwrap();
+        report["stage_seconds"] = serde_json::Value::Null;
+        (rec.groom, report)
+    };
+    let (g1, r1) = run(1);
+    let (g3, r3) = run(3);
+    assert!(g1 == g3, "the groom differs between 1 and 3 threads");
+    assert_eq!(r1, r3, "report.json differs between 1 and 3 threads (seconds aside)");
+}
