@@ -348,5 +348,8 @@ fn a_reconstruction_and_its_report_do_not_depend_on_the_thread_count() {
     let (g1, r1) = run(1);
     let (g3, r3) = run(3);
     assert!(g1 == g3, "the groom differs between 1 and 3 threads");
-    assert_eq!(r1, r3, "report.json differs between 1 and 3 threads (seconds aside)");
+    assert_eq!(
+        r1, r3,
+        "report.json differs between 1 and 3 threads (seconds aside)"
+    );
 }
