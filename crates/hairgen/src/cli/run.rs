@@ -79,14 +79,7 @@ pub(crate) fn run_cmd(
     let editor = hairgen::models::build_lmm(&lmm_cfg)?;
     // Ω once: its renders go to the LMM, then the reconstruction continues from it.
     let stage1 = hairgen::pipeline::hair_volume_with_landmarks(&full, &bust_t, &cfg, landmarks)?;
-    let vol = &stage1.volume;
-    let views = hairgen::pipeline::standard_views_for(&vol.mesh, &cfg)?;
-    let scene = hairgen::pipeline::render_views(
-        &vol.mesh,
-        &bust_t.mesh,
-        hairgen::pipeline::Shown::Mesh(&stage1.input),
-        &views,
-    )?;
+    let (views, scene) = input_views(&stage1, &bust_t, &cfg)?;
     let renders: Vec<_> = scene.iter().map(|s| s.render.clone()).collect();
     let staging = tempfile::tempdir().map_err(|e| PipelineError::write(std::env::temp_dir(), e))?;
     let vdir = staging.path().join("views");
@@ -140,6 +133,30 @@ pub(crate) fn run_cmd(
     Ok(())
 }
 
+/// The standard views of stage 1's Ω and their renders of the aligned input (what an LMM is
+/// shown).
+fn input_views(
+    stage1: &hairgen::pipeline::VolumeStage,
+    bust: &BustTemplate,
+    cfg: &Config,
+) -> Result<
+    (
+        Vec<hairgen::render::View>,
+        Vec<hairgen::pipeline::SceneView>,
+    ),
+    CliError,
+> {
+    let omega = &stage1.volume.mesh;
+    let views = hairgen::pipeline::standard_views_for(omega, cfg)?;
+    let scene = hairgen::pipeline::render_views(
+        omega,
+        &bust.mesh,
+        hairgen::pipeline::Shown::Mesh(&stage1.input),
+        &views,
+    )?;
+    Ok((views, scene))
+}
+
 pub(crate) fn views_cmd(
     mesh: &Path,
     out: &Path,
@@ -148,14 +165,7 @@ pub(crate) fn views_cmd(
 ) -> Result<(), CliError> {
     let (cfg, bust_t, full) = prepare(out, mesh, bust, common)?;
     let stage1 = hairgen::pipeline::hair_volume(&full, &bust_t, &cfg)?;
-    let vol = &stage1.volume;
-    let views = hairgen::pipeline::standard_views_for(&vol.mesh, &cfg)?;
-    let scene = hairgen::pipeline::render_views(
-        &vol.mesh,
-        &bust_t.mesh,
-        hairgen::pipeline::Shown::Mesh(&stage1.input),
-        &views,
-    )?;
+    let (views, scene) = input_views(&stage1, &bust_t, &cfg)?;
     let renders: Vec<_> = scene.into_iter().map(|s| s.render).collect();
     let dir = write_dir_atomically(out, existing(common.force), |tmp| {
         write_views_folder(tmp, &views, &renders)
