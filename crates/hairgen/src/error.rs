@@ -141,7 +141,8 @@ impl PipelineError {
         }
     }
 
-    /// Who is at fault. A service asked for wrongly (no API key, a bad command template, a
+    /// Who is at fault. A groom that breaks its invariants after the stages built it is
+    /// internal. A service asked for wrongly (no API key, a bad command template, a
     /// missing replay file) is the input's fault, a service that fails or answers badly the
     /// service's. A stage that refuses what it was given is the input's fault (a mesh
     /// without a head, a guidance image of the wrong size, an option out of range); the
@@ -170,6 +171,13 @@ impl PipelineError {
                 }
             }
             E::Internal(_) | E::Scalp(_) | E::Samples(_) => ErrorKind::Internal,
+            // A groom the stages built that breaks the groom's invariants is hairgen's bug; a
+            // parameter or a modifier's request out of range is the caller's.
+            E::Groom(g) => match g {
+                hair_groom::GroomError::BadParameter { .. } => ErrorKind::Input,
+                _ => ErrorKind::Internal,
+            },
+            E::Modifier(hair_groom::modifiers::ModifierError::Groom(_)) => ErrorKind::Internal,
             E::Align(hair_align::AlignError::Internal(_)) => ErrorKind::Internal,
             E::Diffuse(hair_diffuse::DiffuseError::Internal(_)) => ErrorKind::Internal,
             E::Trace(hair_trace::TraceError::Internal(_)) => ErrorKind::Internal,
@@ -184,5 +192,33 @@ impl PipelineError {
             ) => ErrorKind::Internal,
             _ => ErrorKind::Input,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_broken_groom_is_internal_and_a_bad_parameter_is_input() {
+        let broken = PipelineError::from(hair_groom::GroomError::NonFiniteAttribute {
+            attribute: "point color",
+            index: 3,
+        });
+        assert_eq!(broken.kind(), ErrorKind::Internal);
+        assert_eq!(broken.stage(), Some("groom"));
+        let bad = PipelineError::from(hair_groom::GroomError::BadParameter {
+            name: "tolerance_m",
+            value: -1.0,
+            expected: "≥ 0",
+        });
+        assert_eq!(bad.kind(), ErrorKind::Input);
+        let wrapped = PipelineError::from(hair_groom::modifiers::ModifierError::Groom(
+            hair_groom::GroomError::NonFiniteAttribute {
+                attribute: "root uv",
+                index: 0,
+            },
+        ));
+        assert_eq!(wrapped.kind(), ErrorKind::Internal);
     }
 }
