@@ -1,10 +1,17 @@
-//! `cargo xtask eval-lrm [--cases DIR] [--only S] [--out FILE] [--no-write]`: the first stage
+//! `cargo xtask eval-lrm [--cases DIR] [--only S] [--config FILE] [--dump DIR] [--out FILE]
+//! [--no-write]`: the first stage
 //! (`hairgen::pipeline::hair_volume`: canonical frame, hair region, scalp prior, bust ICP,
 //! Ω = aligned input \ bust with its clean-up) on every LRM-like case of `cargo xtask lrm`
 //! (generated into DIR, default `target/lrm`, when it holds none), scored against each case's
 //! `truth.json` (hair-synth `score_first_stage`): face RMS of the alignment, hair-region IoU,
 //! Ω volume over the true Ω in the crop, beard/shirt/eyebrow vertices kept as hair, the frame
 //! found and the wall seconds. Prints one table and writes it to `docs/benchmark_lrm.md`.
+//! `--config FILE` runs the stage with a hairgen configuration file instead of the defaults
+//! (for trying an option; the committed table is the defaults'). `--dump DIR` writes per case
+//! `DIR/<id>.png`: the case mesh brought to the bust frame by its truth, coloured per vertex by
+//! the hair region's verdict (green: hair found and true; red: found, not hair — the part in
+//! the title; blue: true hair missed; grey: neither), seen from the front, the back and both
+//! sides.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -35,12 +42,19 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut cases = root.join("target/lrm");
     let mut out = Some(root.join("docs/benchmark_lrm.md"));
     let mut only: Option<String> = None;
+    let mut cfg = Config::default();
+    let mut dump: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| it.next().cloned().ok_or(format!("{name} needs a value"));
         match a.as_str() {
             "--cases" => cases = val("--cases")?.into(),
             "--only" => only = Some(val("--only")?),
+            "--dump" => dump = Some(val("--dump")?.into()),
+            "--config" => {
+                cfg = Config::read(std::path::Path::new(&val("--config")?))
+                    .map_err(|e| e.to_string())?
+            }
             "--out" => out = Some(val("--out")?.into()),
             "--no-write" => out = None,
             other => return Err(format!("unknown option {other}; see xtask/src/eval_lrm.rs")),
@@ -79,7 +93,6 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .map(|&i| bref.mesh.positions()[i as usize])
         .collect();
     let scalp = hairgen::mesh::MeshQuery::new(&bref.scalp_patch);
-    let cfg = Config::default();
     let mut rows = Vec::new();
     for dir in &dirs {
         let id = dir
@@ -139,6 +152,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
                     &scalp,
                 )
                 .map_err(|e| format!("{id}: {e}"))?;
+                if let Some(d) = &dump {
+                    let found = stage.input_hair.as_deref().unwrap_or(&[]);
+                    dump_labels(d, &id, &mesh, &truth.input_from_bust, &parts, found)?;
+                }
                 row.face_rms_mm = score.face_rms_m * 1e3;
                 row.iou = score.hair_iou;
                 row.omega_ratio = score.omega_ratio;
@@ -166,6 +183,134 @@ pub fn run(args: &[String]) -> Result<(), String> {
         println!("xtask eval-lrm: wrote {}", path.display());
     }
     Ok(())
+}
+
+/// `--dump`: the verdict per vertex, four views of the head and shoulders.
+fn dump_labels(
+    dir: &std::path::Path,
+    id: &str,
+    mesh: &hairgen::mesh::TriMesh,
+    input_from_bust: &FrameTruth,
+    parts: &[hair_synth::lrm::Part],
+    found: &[bool],
+) -> Result<(), String> {
+    use hair_render::views::{ViewOptions, frame_points};
+    use hair_synth::lrm::Part;
+    let pos: Vec<glam::Vec3> = mesh
+        .positions()
+        .iter()
+        .map(|p| input_from_bust.apply_inverse(p.as_dvec3()).as_vec3())
+        .collect();
+    let mut wrong = [0usize; 7];
+    let colors: Vec<[f32; 4]> = parts
+        .iter()
+        .zip(found.iter().chain(std::iter::repeat(&false)))
+        .map(|(p, f)| match (*p == Part::Hair, *f) {
+            (true, true) => [0.2, 0.75, 0.2, 1.0],
+            (false, true) => {
+                wrong[*p as usize] += 1;
+                [0.9, 0.15, 0.1, 1.0]
+            }
+            (true, false) => [0.15, 0.3, 0.95, 1.0],
+            (false, false) => [0.7, 0.7, 0.7, 1.0],
+        })
+        .collect();
+    let attrs = hairgen::mesh::VertexAttributes {
+        colors: Some(colors),
+        ..Default::default()
+    };
+    let m = hairgen::mesh::TriMesh::with_attributes(
+        pos,
+        mesh.triangles().to_vec(),
+        attrs,
+        hairgen::mesh::Validation::Clean,
+    )
+    .map_err(|e| format!("{id}: {e}"))?
+    .0;
+    // Framed on the true and the found hair, 5 cm around.
+    let (lo, hi) = m
+        .positions()
+        .iter()
+        .zip(
+            parts
+                .iter()
+                .zip(found.iter().chain(std::iter::repeat(&false))),
+        )
+        .filter(|(_, (p, f))| **p == Part::Hair || **f)
+        .fold(
+            (glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)),
+            |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)),
+        );
+    let near: Vec<glam::Vec3> = m
+        .positions()
+        .iter()
+        .copied()
+        .filter(|p| p.cmpge(lo - 0.05).all() && p.cmple(hi + 0.05).all())
+        .collect();
+    let framing = if near.len() > 100 {
+        &near[..]
+    } else {
+        m.positions()
+    };
+    let own = hairgen::mesh::TriMesh::with_attributes(
+        m.positions().to_vec(),
+        mesh.triangles().to_vec(),
+        hairgen::mesh::VertexAttributes {
+            colors: mesh.colors().map(<[_]>::to_vec),
+            uvs: mesh.uvs().map(<[_]>::to_vec),
+            texture: mesh.texture().cloned(),
+            ..Default::default()
+        },
+        hairgen::mesh::Validation::Clean,
+    )
+    .map_err(|e| format!("{id}: {e}"))?
+    .0;
+    let mut imgs = Vec::new();
+    for (k, (name, d)) in [
+        ("front", glam::Vec3::Z),
+        ("back", -glam::Vec3::Z),
+        ("left", glam::Vec3::X),
+        ("right", -glam::Vec3::X),
+        ("back, input colours", -glam::Vec3::Z),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let m = if k == 4 { &own } else { &m };
+        let view = frame_points(
+            name,
+            framing,
+            d,
+            &ViewOptions::default().with_size(512).with_margin(0.03),
+        )
+        .map_err(|e| e.to_string())?;
+        let g = hair_render::rasterize(m, &view.camera, &hair_render::RasterOptions::default())
+            .map_err(|e| e.to_string())?;
+        imgs.push(
+            hair_render::shade::shade_textured(
+                m,
+                &view.camera,
+                &g,
+                &hair_render::shade::TextureOptions::default()
+                    .with_lighting(hair_render::shade::TextureLighting::Headlight),
+            )
+            .map_err(|e| e.to_string())?,
+        );
+    }
+    let refs: Vec<&image::RgbImage> = imgs.iter().collect();
+    let fp: Vec<String> = Part::ALL
+        .iter()
+        .filter(|p| wrong[**p as usize] > 0)
+        .map(|p| format!("{p:?} {}", wrong[*p as usize]))
+        .collect();
+    let title = format!("red: {}", fp.join(", "));
+    let labels = ["front", "back", "left", "right", "back, input colours"];
+    let mut l: Vec<&str> = labels.to_vec();
+    l[0] = &title;
+    let sheet = hair_render::io::contact_sheet(&refs, Some(&l), 5).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    hair_render::io::write_png_rgb8(&dir.join(format!("{id}.png")), &sheet)
+        .map_err(|e| e.to_string())
 }
 
 fn markdown(rows: &[Row]) -> String {
