@@ -12,9 +12,9 @@
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
+use hair_testkit::fixtures::fixtures;
 use std::collections::HashMap;
 use std::hint::black_box;
-use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::{DQuat, DVec3, Vec3};
@@ -24,14 +24,9 @@ use hair_align::{
 };
 use hair_mesh::{TriMesh, Validation, VertexAttributes};
 
-fn fixtures() -> &'static Path {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures"))
-}
-
 fn bust() -> BustRef {
     let d = fixtures().join("bust");
-    let (m, _) = hair_mesh::io::read_mesh(&d.join("bust.obj"), Validation::Strict).expect("bust");
-    let (s, _) = hair_mesh::io::read_mesh(&d.join("scalp.obj"), Validation::Strict).expect("scalp");
+    let (m, s) = hair_testkit::fixtures::bust();
     let l = Landmarks::from_json(&std::fs::read_to_string(d.join("landmarks.json")).expect("lm"))
         .expect("landmarks");
     BustRef::new(m, s, l)
@@ -161,7 +156,7 @@ fn bench(c: &mut Criterion) {
 /// the canonical frame alone.
 fn bench_lrm(c: &mut Criterion) {
     let bust = bust();
-    let assets = hair_synth::lrm::LrmAssets::load(fixtures()).expect("lrm assets");
+    let assets = hair_synth::lrm::LrmAssets::load(&fixtures()).expect("lrm assets");
     let (id, spec) = hair_synth::lrm::million_face_spec();
     let case = hair_synth::lrm::lrm_case(&assets, &spec).expect("1M case");
     let decoded = hair_mesh::io::read_glb_from_slice(&case.glb, Validation::Clean)

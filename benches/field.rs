@@ -14,6 +14,7 @@
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn benches`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use hair_benches::cpu_seconds;
 use hair_field::{
     GaborOptions, ImageF32, LiftOptions, Orientation2d, StructureTensorOptions, ViewEvidence,
     aggregate_views, gabor_orientation, structure_tensor_orientation,
@@ -33,16 +34,6 @@ fn guidance(mesh: &hair_mesh::TriMesh, g: &GBuffer) -> (ImageF32, Vec<bool>) {
         }
     }
     (img, mask)
-}
-
-/// Process CPU time (user + system, all threads) from `/proc/self/stat`, seconds; `None`
-/// where unavailable. The machine is shared: CPU time / cores estimates the quiet wall time.
-fn cpu_seconds() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = &s[s.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let (u, k): (f64, f64) = (f.get(11)?.parse().ok()?, f.get(12)?.parse().ok()?);
-    Some((u + k) / 100.0)
 }
 
 /// Runs `f` `n` times and prints the median wall and CPU seconds per run.

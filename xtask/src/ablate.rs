@@ -5,8 +5,8 @@
 //! to the semantic partition; then the diffusion (`hairgen::orientation_field`) runs four times:
 //! with the pipeline's surface field and partition, with the GT regions substituted for the
 //! partition's non-scalp labels (`gt-regions`), with GT tangents substituted for the surface
-//! field on every vertex (`gt-field`), and with both (`gt-both`, close to hair-diffuse's
-//! `tests/gt.rs` setup, but on the aligned Ω); and near the ponytail's tie only: GT within 4 cm
+//! field on every vertex (`gt-field`), and with both (`gt-both`, close to the test kit's
+//! diffusion setup, `hair_testkit::diffuse`, but on the aligned Ω); and near the ponytail's tie only: GT within 4 cm
 //! (`gt-tie4`), or the estimate dropped (unobserved, confidence 0) within 4 / 8 cm
 //! (`unobs-tie4`, `unobs-tie8`). Each volume field is scored on its volume nodes
 //! within 10 mm of a GT point, oriented, against (a) the mean of the 8 nearest GT tangents (the

@@ -12,6 +12,7 @@
 //! - `vendor-viewer`: vendor three.js from the npm registry for the groom viewer (pinned, with its
 //!   licence and a manifest).
 //! - `browser-check`: the groom viewer in headless Chromium: silhouette IoU and console errors.
+//! - `lab <name>`: the research sweeps over the stages (`cargo xtask lab --help`; xtask/src/lab/).
 
 mod ablate;
 mod assets;
@@ -20,6 +21,7 @@ mod dcc_check;
 mod eval;
 mod eval_lrm;
 mod fixtures;
+mod lab;
 mod lrm;
 mod slurm_check;
 mod vendor_viewer;
@@ -33,13 +35,14 @@ fn main() {
         Some("fixtures") => fixtures::run(&args[1..]),
         Some("eval") => eval::run(&args[1..]),
         Some("eval-lrm") => eval_lrm::run(&args[1..]),
+        Some("lab") => lab::run(&args[1..]),
         Some("lrm") => lrm::run(&args[1..]),
         Some("slurm-check") => slurm_check::run(&args[1..]),
         Some("vendor-viewer") => vendor_viewer::run(&args[1..]),
         Some("browser-check") => browser_check::run(&args[1..]),
         _ => {
             eprintln!(
-                "usage: cargo xtask <ablate|assets|browser-check|dcc-check|fixtures|eval|eval-lrm|lrm|slurm-check|vendor-viewer> [options]"
+                "usage: cargo xtask <ablate|assets|browser-check|dcc-check|fixtures|eval|eval-lrm|lab|lrm|slurm-check|vendor-viewer> [options]"
             );
             std::process::exit(2);
         }

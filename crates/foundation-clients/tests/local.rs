@@ -4,7 +4,7 @@
 use crate::common;
 use std::path::Path;
 
-use common::{Mock, Reply, b64, fast_http, png};
+use common::{Mock, Reply, b64, fast_http, png, walk};
 use foundation_clients::backends::replay::views_inventory;
 use foundation_clients::validate::minimal_glb;
 use foundation_clients::{
@@ -73,19 +73,6 @@ fn count_files(dir: &Path) -> usize {
         return 0;
     }
     walk(dir).len()
-}
-
-fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(walk(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out
 }
 
 #[test]

@@ -8,7 +8,7 @@ use crate::common;
 use std::io::Write;
 use std::sync::{Arc, Mutex};
 
-use common::{Mock, Reply, b64, fast_http, png};
+use common::{Mock, Reply, b64, fast_http, png, walk};
 use foundation_clients::validate::minimal_glb;
 use foundation_clients::{
     Cache, CacheOptions, CachedEditor, CachedImageTo3d, CallInfo, EditRequest, GeminiEditor,
@@ -198,17 +198,4 @@ fn key_never_leaks() {
     assert!(!foundation_clients::HTTP_LOG_FILTER.is_empty());
     let s = Secret::new(KEY, "t").unwrap();
     assert_clean("Secret Debug/Display", &format!("{s:?} {s}"));
-}
-
-fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            out.extend(walk(&p));
-        } else {
-            out.push(p);
-        }
-    }
-    out
 }

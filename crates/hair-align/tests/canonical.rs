@@ -24,20 +24,23 @@ pub fn convention(
     Similarity::new(scale, tilt * r, offset)
 }
 
+/// Frame conventions of image-to-3D models (name, up, facing, tilt degrees, input units per
+/// metre).
+const CONVENTIONS: [(&str, DVec3, DVec3, f64, f64); 6] = [
+    ("y_up_face_pz", DVec3::Y, DVec3::Z, 0.0, 1.0),
+    ("y_up_face_nz", DVec3::Y, DVec3::NEG_Z, 8.0, 1.0),
+    ("z_up_face_ny", DVec3::Z, DVec3::NEG_Y, 12.0, 100.0),
+    ("z_up_face_px", DVec3::Z, DVec3::X, 6.0, 2.2),
+    ("y_up_face_px", DVec3::Y, DVec3::X, 10.0, 10.0),
+    ("y_up_face_nx", DVec3::Y, DVec3::NEG_X, 15.0, 0.9),
+];
+
 #[test]
 fn finds_the_frame_of_every_convention() {
     let bust = bust();
     let full = fixture_full("ponytail");
     let (welded, _) = hair_mesh::topology::weld_vertices(&full, 1e-6).expect("weld");
-    let cases = [
-        ("y_up_face_pz", DVec3::Y, DVec3::Z, 0.0, 1.0),
-        ("y_up_face_nz", DVec3::Y, -DVec3::Z, 8.0, 1.0),
-        ("z_up_face_ny", DVec3::Z, -DVec3::Y, 12.0, 100.0),
-        ("z_up_face_px", DVec3::Z, DVec3::X, 6.0, 2.2),
-        ("y_up_face_px", DVec3::Y, DVec3::X, 10.0, 10.0),
-        ("y_up_face_nx", DVec3::Y, -DVec3::X, 15.0, 0.9),
-    ];
-    for (name, up, facing, tilt, scale) in cases {
+    for (name, up, facing, tilt, scale) in CONVENTIONS {
         let t = convention(up, facing, tilt, scale, DVec3::new(0.3, -1.0, 2.0) * scale);
         let moved = t.apply_mesh(&welded);
         let f = canonical_frame(&moved, &bust, &CanonicalOptions::default()).expect(name);
@@ -62,15 +65,7 @@ fn whole_stage_on_every_convention() {
     let full = fixture_full("ponytail");
     let o = hair_align::FromFullOptions::default()
         .with_subtract(hair_align::SubtractOptions::default().with_voxel(0.006));
-    let cases = [
-        ("y_up_face_pz", DVec3::Y, DVec3::Z, 0.0, 1.0),
-        ("y_up_face_nz", DVec3::Y, -DVec3::Z, 8.0, 1.0),
-        ("z_up_face_ny", DVec3::Z, -DVec3::Y, 12.0, 100.0),
-        ("z_up_face_px", DVec3::Z, DVec3::X, 6.0, 2.2),
-        ("y_up_face_px", DVec3::Y, DVec3::X, 10.0, 10.0),
-        ("y_up_face_nx", DVec3::Y, -DVec3::X, 15.0, 0.9),
-    ];
-    for (name, up, facing, tilt, scale) in cases {
+    for (name, up, facing, tilt, scale) in CONVENTIONS {
         let t = convention(up, facing, tilt, scale, DVec3::new(0.3, -1.0, 2.0) * scale);
         let moved = t.apply_mesh(&full);
         let tm = std::time::Instant::now();

@@ -557,25 +557,7 @@ fn a_closed_coil_gets_one_wrap_and_reverse_flips_only_it() {
 #[test]
 fn a_tail_is_one_decisive_piece() {
     // The strip of `gathering_flows_toward_…`: the constrained half is one piece voting ~1.
-    let mut surface = Vec::new();
-    for iz in -20..20 {
-        for ix in 0..4 {
-            surface.push(Vec3::new(ix as f32 * 0.005, 0.0, iz as f32 * 0.005));
-        }
-    }
-    let mut inputs = SurfaceInputs::default();
-    for p in &surface {
-        inputs.tensors.push(Sym3::from_direction(Vec3::Z));
-        inputs.confidence.push(1.0);
-        inputs.parting.push(false);
-        inputs.regions.push(if p.z < 0.0 {
-            Region::Gathering { group: 0 }
-        } else {
-            Region::Constrained { group: 0 }
-        });
-        inputs.normals.push(Vec3::Y);
-    }
-    let g = build_graph(&surface, &[], &GraphOptions::default().with_k(8), &KeepAll).unwrap();
+    let (g, inputs) = tie_strip(|_| Vec3::Z);
     for wrap in [CoilWrap::Auto, CoilWrap::Reverse] {
         let d = diffuse(
             &g,

@@ -2,5 +2,4 @@
 //! the harness runs the files' tests side by side).
 
 mod diffuse;
-mod gt;
 mod nodes;

@@ -373,19 +373,7 @@ pub fn estimate_orientation(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn stripes(angle_deg: f32, size: u32, period: f32) -> ImageF32 {
-        let (s, c) = angle_deg.to_radians().sin_cos();
-        let mut img = ImageF32::zeros(size, size);
-        for y in 0..size {
-            for x in 0..size {
-                let t = -s * x as f32 + c * y as f32;
-                img.data[(y * size + x) as usize] =
-                    0.5 + 0.5 * (2.0 * std::f32::consts::PI * t / period).sin();
-            }
-        }
-        img
-    }
+    use crate::orient2d::tests::stripes;
 
     fn angle_of(o: &Orientation2d, i: usize) -> f32 {
         let [dx, dy] = o.direction[i];

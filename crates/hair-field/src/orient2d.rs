@@ -204,18 +204,21 @@ fn blur_separable<const C: usize>(
 ) -> Vec<[f32; C]> {
     let r = (k.len() / 2) as isize;
     let ru = k.len() / 2;
+    // Row `y`'s masked span widened by `pad` on both sides (the whole row without a mask;
+    // `None` for a row without masked pixels).
+    let span = |y: usize, pad: usize| match support {
+        None => Some((0, w)),
+        Some(m) => {
+            let mrow = &m[y * w..(y + 1) * w];
+            let lo = mrow.iter().position(|v| *v)?;
+            let hi = mrow.iter().rposition(|v| *v).unwrap_or(lo);
+            Some((lo.saturating_sub(pad), (hi + pad + 1).min(w)))
+        }
+    };
     let mut tmp = vec![[0.0f32; C]; w * h];
     tmp.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let (x0, x1) = match support {
-            None => (0, w),
-            Some(m) => {
-                let mrow = &m[y * w..(y + 1) * w];
-                let Some(lo) = mrow.iter().position(|v| *v) else {
-                    return;
-                };
-                let hi = mrow.iter().rposition(|v| *v).unwrap_or(lo);
-                (lo.saturating_sub(ru), (hi + ru + 1).min(w))
-            }
+        let Some((x0, x1)) = span(y, ru) else {
+            return;
         };
         let src = &data[y * w..(y + 1) * w];
         for (x, out) in row.iter_mut().enumerate().take(x1).skip(x0) {
@@ -234,15 +237,8 @@ fn blur_separable<const C: usize>(
     // loop would, so the masked and the full blur agree bit for bit.
     let mut out = vec![[0.0f32; C]; w * h];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let (x0, x1) = match support {
-            None => (0, w),
-            Some(m) => {
-                let mrow = &m[y * w..(y + 1) * w];
-                let Some(lo) = mrow.iter().position(|v| *v) else {
-                    return;
-                };
-                (lo, mrow.iter().rposition(|v| *v).unwrap_or(lo) + 1)
-            }
+        let Some((x0, x1)) = span(y, 0) else {
+            return;
         };
         let acc = &mut row[x0..x1];
         for (t, kv) in k.iter().enumerate() {
@@ -497,7 +493,7 @@ pub(crate) fn check_image_and_mask(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// The masked blur equals the full one at the mask's pixels (bit for bit), for input that
@@ -534,7 +530,7 @@ mod tests {
     }
 
     /// Stripes `I = ½ + ½ sin(2π (x, y)·n / λ)` run along the direction perpendicular to `n`.
-    fn stripes(angle_deg: f32, size: u32, period: f32) -> ImageF32 {
+    pub(crate) fn stripes(angle_deg: f32, size: u32, period: f32) -> ImageF32 {
         let (s, c) = angle_deg.to_radians().sin_cos();
         // Hair direction (c, s); the intensity varies along its normal (−s, c).
         let mut img = ImageF32::zeros(size, size);

@@ -415,39 +415,39 @@ impl GroomBuilder {
         }
         let strand = self.strand_count();
         let first = strand == 0;
-        if let Err(e) = push_optional(
+        let root_uv = attributes.root_uv.map(|uv| [uv]);
+        let pushed = push_optional(
             &mut self.parts.root_uv,
-            attributes.root_uv.map(|uv| [uv]).as_ref().map(|a| &a[..]),
+            root_uv.as_ref().map(|a| &a[..]),
             first,
             strand,
             |strand, has| GroomError::MixedRootUv { strand, has },
-        ) {
-            self.error = Some(e);
-            return self;
-        }
-        if let Err(e) = push_optional(
-            &mut self.parts.point_width,
-            point_width,
-            first,
-            strand,
-            |strand, _| GroomError::MixedPointAttribute {
+        )
+        .and_then(|()| {
+            push_optional(
+                &mut self.parts.point_width,
+                point_width,
+                first,
                 strand,
-                attribute: "widths",
-            },
-        ) {
-            self.error = Some(e);
-            return self;
-        }
-        if let Err(e) = push_optional(
-            &mut self.parts.point_color,
-            point_color,
-            first,
-            strand,
-            |strand, _| GroomError::MixedPointAttribute {
+                |strand, _| GroomError::MixedPointAttribute {
+                    strand,
+                    attribute: "widths",
+                },
+            )
+        })
+        .and_then(|()| {
+            push_optional(
+                &mut self.parts.point_color,
+                point_color,
+                first,
                 strand,
-                attribute: "colors",
-            },
-        ) {
+                |strand, _| GroomError::MixedPointAttribute {
+                    strand,
+                    attribute: "colors",
+                },
+            )
+        });
+        if let Err(e) = pushed {
             self.error = Some(e);
             return self;
         }
@@ -578,21 +578,11 @@ impl Groom {
                 value: pw[index],
             });
         }
-        if let Some(uv) = &root_uv
-            && let Some(index) = uv.iter().position(|v| !v.is_finite())
-        {
-            return Err(GroomError::NonFiniteAttribute {
-                attribute: "root uv",
-                index,
-            });
+        if let Some(uv) = &root_uv {
+            check_finite("root uv", uv, |v| v.is_finite())?;
         }
-        if let Some(pc) = &point_color
-            && let Some(index) = pc.iter().position(|v| !v.is_finite())
-        {
-            return Err(GroomError::NonFiniteAttribute {
-                attribute: "point color",
-                index,
-            });
+        if let Some(pc) = &point_color {
+            check_finite("point color", pc, |v| v.is_finite())?;
         }
         Ok(Groom {
             points,
@@ -729,12 +719,7 @@ impl Groom {
     pub fn set_root_uvs(&mut self, uvs: Option<Vec<Vec2>>) -> Result<(), GroomError> {
         if let Some(uv) = &uvs {
             check_len("root_uv", self.strand_count(), uv.len())?;
-            if let Some(index) = uv.iter().position(|v| !v.is_finite()) {
-                return Err(GroomError::NonFiniteAttribute {
-                    attribute: "root uv",
-                    index,
-                });
-            }
+            check_finite("root uv", uv, |v| v.is_finite())?;
         }
         self.root_uv = uvs;
         Ok(())
@@ -744,12 +729,7 @@ impl Groom {
     pub fn set_point_colors(&mut self, colors: Option<Vec<Vec3>>) -> Result<(), GroomError> {
         if let Some(c) = &colors {
             check_len("point_color", self.point_count(), c.len())?;
-            if let Some(index) = c.iter().position(|v| !v.is_finite()) {
-                return Err(GroomError::NonFiniteAttribute {
-                    attribute: "point color",
-                    index,
-                });
-            }
+            check_finite("point color", c, |v| v.is_finite())?;
         }
         self.point_color = colors;
         Ok(())
@@ -1097,6 +1077,18 @@ impl Groom {
 
 /// [`GroomError::AttributeLength`] unless an attribute of `found` values has the `expected`
 /// length.
+/// [`GroomError::NonFiniteAttribute`] at the first value that is not `finite`.
+fn check_finite<T>(
+    attribute: &'static str,
+    values: &[T],
+    finite: impl Fn(&T) -> bool,
+) -> Result<(), GroomError> {
+    match values.iter().position(|v| !finite(v)) {
+        Some(index) => Err(GroomError::NonFiniteAttribute { attribute, index }),
+        None => Ok(()),
+    }
+}
+
 fn check_len(attribute: &'static str, expected: usize, found: usize) -> Result<(), GroomError> {
     if found == expected {
         Ok(())

@@ -467,14 +467,11 @@ fn usda_declares_metres_and_y_up() {
 fn files_on_disk_dispatch_by_extension() {
     let dir = tempfile::tempdir().unwrap();
     let g = small();
-    for format in [
-        Format::Hair,
-        Format::UscData,
-        Format::Ct2HairBin,
-        Format::Ply,
-        Format::Obj,
-        Format::Usda,
-    ] {
+    // Alembic has its own round-trip tests; .glb is written only.
+    for format in Format::ALL
+        .into_iter()
+        .filter(|f| !matches!(f, Format::Alembic | Format::Glb))
+    {
         let path = dir
             .path()
             .join(format!("s.{}", format.extension().to_uppercase()));

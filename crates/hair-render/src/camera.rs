@@ -736,75 +736,73 @@ mod tests {
 
     #[test]
     fn malformed_files_name_the_field() {
-        let mut v = good_json();
-        v["views"][1]["fx"] = serde_json::json!(-5.0);
-        let e = err_of(v);
-        assert!(e.contains("\"side\"") && e.contains("`fx`"), "{e}");
-
-        let mut v = good_json();
-        v["views"][0]["fy"] = serde_json::json!(0.0);
-        let e = err_of(v);
-        assert!(e.contains("\"front\"") && e.contains("`fy`"), "{e}");
-
-        let mut v = good_json();
-        v["views"][0]["width"] = serde_json::json!(0);
-        assert!(err_of(v).contains("`width`"));
-
-        let mut v = good_json();
-        v["views"][0]["height"] = serde_json::json!(0);
-        assert!(err_of(v).contains("`height`"));
-
-        let mut v = good_json();
-        v["views"][0]["world_from_camera"][0] = serde_json::json!(2.0); // scale
-        let e = err_of(v);
-        assert!(
-            e.contains("`world_from_camera`") && e.contains("not rigid"),
-            "{e}"
-        );
-
-        let mut v = good_json();
-        v["views"][0]["world_from_camera"][5] = serde_json::json!(1.0); // reflection
-        let e = err_of(v);
-        assert!(
-            e.contains("`world_from_camera`") && e.contains("reflection"),
-            "{e}"
-        );
-
-        let mut v = good_json();
-        v["views"][0]["world_from_camera"][14] = serde_json::json!(0.5);
-        assert!(err_of(v).contains("bottom row"));
-
-        let mut v = good_json();
-        v["views"][0]["world_from_camera"] = serde_json::json!([1, 0, 0]);
-        assert!(err_of(v).contains("16 numbers"));
-
-        let mut v = good_json();
-        v["convention"] = serde_json::json!("opengl");
-        let e = err_of(v);
-        assert!(e.contains("`convention`") && e.contains("opengl"), "{e}");
-
-        let mut v = good_json();
-        v["views"][1]["name"] = serde_json::json!("front");
-        let e = err_of(v);
-        assert!(e.contains("`name`") && e.contains("front"), "{e}");
-
-        let mut v = good_json();
-        v["views"][0].as_object_mut().unwrap().remove("cx");
-        let e = err_of(v);
-        assert!(e.contains("`cx`"), "{e}");
-
-        let mut v = good_json();
-        v["views"][0]["fx"] = serde_json::json!("wide");
-        let e = err_of(v);
-        assert!(e.contains("line") && e.contains("string"), "{e}");
-
-        let mut v = good_json();
-        v["views"][0]["name"] = serde_json::json!("../etc");
-        assert!(err_of(v).contains("`name`"));
-
-        let mut v = good_json();
-        v["views"] = serde_json::json!([]);
-        assert!(err_of(v).contains("`views`"));
+        type Edit = fn(&mut serde_json::Value);
+        // Each edit of the good file and the words its error must contain.
+        let cases: [(Edit, &[&str]); 14] = [
+            (
+                |v| v["views"][1]["fx"] = serde_json::json!(-5.0),
+                &["\"side\"", "`fx`"],
+            ),
+            (
+                |v| v["views"][0]["fy"] = serde_json::json!(0.0),
+                &["\"front\"", "`fy`"],
+            ),
+            (
+                |v| v["views"][0]["width"] = serde_json::json!(0),
+                &["`width`"],
+            ),
+            (
+                |v| v["views"][0]["height"] = serde_json::json!(0),
+                &["`height`"],
+            ),
+            // a scale
+            (
+                |v| v["views"][0]["world_from_camera"][0] = serde_json::json!(2.0),
+                &["`world_from_camera`", "not rigid"],
+            ),
+            // a reflection
+            (
+                |v| v["views"][0]["world_from_camera"][5] = serde_json::json!(1.0),
+                &["`world_from_camera`", "reflection"],
+            ),
+            (
+                |v| v["views"][0]["world_from_camera"][14] = serde_json::json!(0.5),
+                &["bottom row"],
+            ),
+            (
+                |v| v["views"][0]["world_from_camera"] = serde_json::json!([1, 0, 0]),
+                &["16 numbers"],
+            ),
+            (
+                |v| v["convention"] = serde_json::json!("opengl"),
+                &["`convention`", "opengl"],
+            ),
+            (
+                |v| v["views"][1]["name"] = serde_json::json!("front"),
+                &["`name`", "front"],
+            ),
+            (
+                |v| {
+                    v["views"][0].as_object_mut().unwrap().remove("cx");
+                },
+                &["`cx`"],
+            ),
+            (
+                |v| v["views"][0]["fx"] = serde_json::json!("wide"),
+                &["line", "string"],
+            ),
+            (
+                |v| v["views"][0]["name"] = serde_json::json!("../etc"),
+                &["`name`"],
+            ),
+            (|v| v["views"] = serde_json::json!([]), &["`views`"]),
+        ];
+        for (k, (edit, words)) in cases.into_iter().enumerate() {
+            let mut v = good_json();
+            edit(&mut v);
+            let e = err_of(v);
+            assert!(words.iter().all(|w| e.contains(w)), "case {k}: {e}");
+        }
 
         assert!(parse_cameras_json("{not json").is_err());
         assert!(parse_cameras_json("").is_err());

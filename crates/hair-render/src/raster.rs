@@ -487,13 +487,14 @@ impl ClipSpace {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use glam::{Affine3A, Vec2};
     use hair_mesh::Validation;
 
-    fn ortho_cam(w: u32, h: u32) -> Camera {
-        // Camera at +Z looking down −Z at the unit square, 100 px per metre at depth 1.
+    /// Camera at +Z = 1 looking down −Z at the unit square, 100 px per metre at depth 1,
+    /// principal point at the centre.
+    pub(crate) fn ortho_cam(w: u32, h: u32) -> Camera {
         Camera::new(
             w,
             h,

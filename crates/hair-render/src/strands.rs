@@ -1110,24 +1110,7 @@ fn min_filter(values: &[f32], w: usize, h: usize, r: usize) -> Vec<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Affine3A;
-
-    fn cam(w: u32, h: u32) -> Camera {
-        // At +Z = 1 looking −Z, 100 px per metre at depth 1, principal point at the centre.
-        Camera::new(
-            w,
-            h,
-            100.0,
-            100.0,
-            w as f32 / 2.0,
-            h as f32 / 2.0,
-            Affine3A::from_mat3_translation(
-                glam::Mat3::from_cols(Vec3::X, -Vec3::Y, -Vec3::Z),
-                Vec3::new(0.0, 0.0, 1.0),
-            ),
-        )
-        .unwrap()
-    }
+    use crate::raster::tests::ortho_cam;
 
     /// Brute force of the module's method: every segment against every pixel centre, nearest
     /// by `(z, id)`, max coverage. Returns `(alpha, segment, depth)`.
@@ -1206,7 +1189,7 @@ mod tests {
         // 150×130 px: 3×3 tiles, partial at the right and bottom. Random-walk strands with
         // steps of 0–12 px (narrow and wide segment boxes, every direction), a horizontal and a
         // vertical strand, a strand with a repeated point, and an occluder that hides part.
-        let c = cam(150, 130);
+        let c = ortho_cam(150, 130);
         let mut points = Vec::new();
         let mut offsets = vec![0];
         for s in 0..120u64 {
@@ -1391,13 +1374,13 @@ mod tests {
             .with_shading(StrandShading::Hair)
             .with_width(StrandWidth::Pixels(1.5))
             .with_lighting(lit.clone());
-        let img = rasterize_strands(&s, &cam(100, 100), None, &opts).unwrap();
+        let img = rasterize_strands(&s, &ortho_cam(100, 100), None, &opts).unwrap();
         let (front, back) = (img.color[50 * 100 + 50], img.color[52 * 100 + 50]);
         assert!(front[0] > 3.0 * front[1], "{front:?}");
         assert!(back[1] > 3.0 * back[0], "{back:?}");
         let undarkened = rasterize_strands(
             &s,
-            &cam(100, 100),
+            &ortho_cam(100, 100),
             None,
             &opts.clone().with_lighting(lit.with_depth_darkening_m(0.0)),
         )
@@ -1459,7 +1442,7 @@ mod tests {
             Vec3::new(0.3, 0.0, 0.0),
         ];
         let s = Strands::new(&p, &[0, 3]).unwrap();
-        let c = cam(100, 100);
+        let c = ortho_cam(100, 100);
         let img = rasterize_strands(
             &s,
             &c,
@@ -1512,7 +1495,7 @@ mod tests {
             Vec3::new(0.0, 0.3, 0.2),
         ];
         let s = Strands::new(&p, &[0, 2, 4]).unwrap();
-        let c = cam(100, 100);
+        let c = ortho_cam(100, 100);
         let opts = StrandOptions::default().with_shading(StrandShading::TangentAbs);
         let img = rasterize_strands(&s, &c, None, &opts).unwrap();
         let centre = (50 * 100 + 50) as usize;
@@ -1535,7 +1518,7 @@ mod tests {
         // At world y = −0.005 the line runs along v = 50.5, through row 50's pixel centres.
         let p = [Vec3::new(-0.3, -0.005, 0.0), Vec3::new(0.3, -0.005, 0.0)];
         let s = Strands::new(&p, &[0, 2]).unwrap();
-        let c = cam(100, 100);
+        let c = ortho_cam(100, 100);
         let thin = rasterize_strands(
             &s,
             &c,
@@ -1579,7 +1562,8 @@ mod tests {
         // From in front of the camera to behind it.
         let p = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, -0.5, 2.0)];
         let s = Strands::new(&p, &[0, 2]).unwrap();
-        let img = rasterize_strands(&s, &cam(100, 100), None, &StrandOptions::default()).unwrap();
+        let img =
+            rasterize_strands(&s, &ortho_cam(100, 100), None, &StrandOptions::default()).unwrap();
         let n = img.mask(0.0).iter().filter(|&&m| m).count();
         assert!(n > 40, "{n}");
         assert!(img.depth.iter().all(|d| *d > 0.0));
@@ -1593,7 +1577,7 @@ mod tests {
             .with_shading(StrandShading::Flat)
             .with_color([0.0, 0.0, 0.0])
             .with_width(StrandWidth::Pixels(3.0));
-        let img = rasterize_strands(&s, &cam(50, 40), None, &opts).unwrap();
+        let img = rasterize_strands(&s, &ortho_cam(50, 40), None, &opts).unwrap();
         let rgb = img.to_rgb([1.0, 1.0, 1.0]);
         assert_eq!(rgb.get_pixel(25, 20).0, [0, 0, 0]);
         assert_eq!(rgb.get_pixel(25, 5).0, [255, 255, 255]);

@@ -559,6 +559,18 @@ mod tests {
     use super::*;
     use image::Rgb;
 
+    /// [`parse_overlay`] with the default options and no coverage mask.
+    fn parse(
+        view: &str,
+        kind: OverlayKind,
+        image: &RgbImage,
+        camera_size: (u32, u32),
+        diagnostics: &mut Vec<Diagnostic>,
+    ) -> Result<Option<OverlayMask>, SemanticsError> {
+        let o = SemanticsOptions::default();
+        parse_overlay(view, kind, image, camera_size, None, &o, diagnostics)
+    }
+
     fn grey(w: u32, h: u32) -> RgbImage {
         RgbImage::from_pixel(w, h, Rgb([128, 128, 128]))
     }
@@ -644,79 +656,37 @@ mod tests {
 
     #[test]
     fn all_red_black_all_blue_and_wrong_size() {
-        let o = SemanticsOptions::default();
         let mut d = vec![];
         let red = RgbImage::from_pixel(32, 32, Rgb([255, 0, 0]));
         assert!(
-            parse_overlay(
-                "front",
-                OverlayKind::Parting,
-                &red,
-                (32, 32),
-                None,
-                &o,
-                &mut d
-            )
-            .unwrap()
-            .is_none()
+            parse("front", OverlayKind::Parting, &red, (32, 32), &mut d)
+                .unwrap()
+                .is_none()
         );
         assert_eq!(d.last().unwrap().code, DiagnosticCode::PartingDropped);
         assert!(d.last().unwrap().message.contains("100.0%"));
         // All red drawn as a constrained mask: the other colour → dropped too.
         assert!(
-            parse_overlay(
-                "front",
-                OverlayKind::Constrained,
-                &red,
-                (32, 32),
-                None,
-                &o,
-                &mut d
-            )
-            .unwrap()
-            .is_none()
+            parse("front", OverlayKind::Constrained, &red, (32, 32), &mut d)
+                .unwrap()
+                .is_none()
         );
         assert_eq!(d.last().unwrap().code, DiagnosticCode::ConstrainedDropped);
         let blue = RgbImage::from_pixel(32, 32, Rgb([0, 0, 255]));
         assert!(
-            parse_overlay(
-                "back",
-                OverlayKind::Constrained,
-                &blue,
-                (32, 32),
-                None,
-                &o,
-                &mut d
-            )
-            .unwrap()
-            .is_none()
+            parse("back", OverlayKind::Constrained, &blue, (32, 32), &mut d)
+                .unwrap()
+                .is_none()
         );
         assert_eq!(d.last().unwrap().view.as_deref(), Some("back"));
         let black = RgbImage::new(32, 32);
         assert!(
-            parse_overlay(
-                "left",
-                OverlayKind::Constrained,
-                &black,
-                (32, 32),
-                None,
-                &o,
-                &mut d
-            )
-            .unwrap()
-            .is_none()
+            parse("left", OverlayKind::Constrained, &black, (32, 32), &mut d)
+                .unwrap()
+                .is_none()
         );
         assert!(d.last().unwrap().message.contains("blank"));
-        let e = parse_overlay(
-            "top",
-            OverlayKind::Parting,
-            &red,
-            (64, 32),
-            None,
-            &o,
-            &mut d,
-        )
-        .unwrap_err();
+        let e = parse("top", OverlayKind::Parting, &red, (64, 32), &mut d).unwrap_err();
         let msg = e.to_string();
         assert!(
             msg.contains("top") && msg.contains("(32, 32)") && msg.contains("(64, 32)"),
@@ -726,24 +696,15 @@ mod tests {
 
     #[test]
     fn specks_only_and_blue_blob_kept() {
-        let o = SemanticsOptions::default();
         let mut d = vec![];
         let mut img = grey(100, 100);
         for k in 0..10 {
             img.put_pixel(5 + 9 * k, 50, Rgb([255, 0, 0]));
             img.put_pixel(5 + 9 * k, 30, Rgb([0, 0, 255]));
         }
-        let m = parse_overlay(
-            "v",
-            OverlayKind::Parting,
-            &img,
-            (100, 100),
-            None,
-            &o,
-            &mut d,
-        )
-        .unwrap()
-        .unwrap();
+        let m = parse("v", OverlayKind::Parting, &img, (100, 100), &mut d)
+            .unwrap()
+            .unwrap();
         assert_eq!(m.count(), 0);
         assert_eq!(d.last().unwrap().code, DiagnosticCode::OnlySpecks);
         for y in 60..80 {
@@ -751,17 +712,9 @@ mod tests {
                 img.put_pixel(x, y, Rgb([30, 40, 220]));
             }
         }
-        let m = parse_overlay(
-            "v",
-            OverlayKind::Constrained,
-            &img,
-            (100, 100),
-            None,
-            &o,
-            &mut d,
-        )
-        .unwrap()
-        .unwrap();
+        let m = parse("v", OverlayKind::Constrained, &img, (100, 100), &mut d)
+            .unwrap()
+            .unwrap();
         assert_eq!(m.count(), 600);
         assert_eq!(d.last().unwrap().code, DiagnosticCode::SpecksRemoved);
     }
@@ -909,7 +862,7 @@ mod tests {
             .unwrap()
             .is_none()
         );
-        let m = parse_overlay("v", OverlayKind::Parting, &img, (10, 10), None, &o, &mut d).unwrap();
+        let m = parse("v", OverlayKind::Parting, &img, (10, 10), &mut d).unwrap();
         assert!(m.is_some());
     }
 }

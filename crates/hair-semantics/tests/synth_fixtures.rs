@@ -3,7 +3,7 @@
 //! scalp mesh; the surface has no scalp flags (full.glb is one surface).
 //!
 //! These tests run on `full.glb` directly (no Ω); per-vertex accuracy on Ω = full \ bust with
-//! per-vertex ground truth is in `gt_accuracy.rs`.
+//! per-vertex ground truth is in the test kit's `tests/semantics.rs`.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +23,13 @@ fn mesh(p: &Path) -> TriMesh {
     read_mesh(p, Validation::Clean).expect("mesh").0
 }
 
-fn run(style: &str) -> (TriMesh, hair_semantics::SurfacePartition, serde_json::Value) {
+fn run(
+    style: &str,
+) -> (
+    TriMesh,
+    hair_semantics::SurfacePartition,
+    hair_synth::GtJson,
+) {
     let dir = root().join("synth").join(style);
     let full = mesh(&dir.join("full.glb"));
     let scalp = mesh(&root().join("bust/scalp.obj"));
@@ -50,33 +56,15 @@ fn run(style: &str) -> (TriMesh, hair_semantics::SurfacePartition, serde_json::V
     };
     let flags = vec![false; full.vertex_count()];
     let out = partition(&full, &flags, &input, &SemanticsOptions::default()).expect("partition");
-    let gt: serde_json::Value =
+    let gt: hair_synth::GtJson =
         serde_json::from_str(&std::fs::read_to_string(dir.join("gt.json")).unwrap()).unwrap();
     (full, out, gt)
-}
-
-fn points(v: &serde_json::Value) -> Vec<Vec3> {
-    v.as_array()
-        .map(|a| {
-            a.iter()
-                .map(|p| {
-                    let c: Vec<f32> = p
-                        .as_array()
-                        .unwrap()
-                        .iter()
-                        .map(|x| x.as_f64().unwrap() as f32)
-                        .collect();
-                    Vec3::new(c[0], c[1], c[2])
-                })
-                .collect()
-        })
-        .unwrap_or_default()
 }
 
 #[test]
 fn bob_parting_within_1cm_of_ground_truth() {
     let (_, out, gt) = run("bob");
-    let gt_parting = points(&gt["parting"]);
+    let gt_parting: Vec<Vec3> = gt.parting.unwrap().into_iter().map(Vec3::from).collect();
     assert!(gt_parting.len() >= 2);
     for pt in &out.partings {
         eprintln!(
@@ -118,8 +106,8 @@ fn ponytail_has_one_constrained_region_at_the_tie() {
     let (full, out, gt) = run("ponytail");
     eprintln!("ponytail diagnostics {:?}", out.diagnostics);
     assert_eq!(out.group_count, 1);
-    let tie = points(&serde_json::json!([gt["params"]["tie"].clone()]))[0];
-    let tail = gt["params"]["tail_length"].as_f64().unwrap() as f32;
+    let tie = gt.params.tie.unwrap();
+    let tail = gt.params.tail_length;
     let p = full.positions();
     let c: Vec<usize> = (0..p.len())
         .filter(|&v| matches!(out.regions[v], Region::Constrained { .. }))

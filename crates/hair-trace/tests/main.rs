@@ -5,7 +5,6 @@ mod blend;
 mod common;
 mod domain_scalp;
 mod field;
-mod gt;
 mod identity;
 mod props;
 mod slide_end;

@@ -391,3 +391,17 @@ pub fn unb64(s: &str) -> Vec<u8> {
         .decode(s)
         .expect("base64")
 }
+
+/// Every file below `dir` (recursively).
+pub fn walk(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}

@@ -57,27 +57,6 @@ impl<'a> Reader<'a> {
         Ok(i32::from_le_bytes(self.array(what)?))
     }
 
-    /// Checks that `count` items of `item_bytes` each fit in the remaining bytes (so it is safe to
-    /// reserve them), returning the count as usize.
-    pub fn check_count(
-        &self,
-        count: i64,
-        item_bytes: usize,
-        what: &'static str,
-    ) -> Result<usize, FormatError> {
-        let max = (self.remaining() / item_bytes.max(1)) as u64;
-        if count < 0 || count as u64 > max {
-            return Err(FormatError::BadCount {
-                format: self.format,
-                what,
-                count,
-                max,
-                available: self.remaining(),
-            });
-        }
-        Ok(count as usize)
-    }
-
     /// Fails with [`FormatError::TrailingBytes`] unless everything was read.
     pub fn finish(&self) -> Result<(), FormatError> {
         if self.remaining() > 0 {

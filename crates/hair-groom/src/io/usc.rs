@@ -8,7 +8,7 @@
 
 use std::io::Write;
 
-use super::bytes::{ChunkWriter, Reader};
+use super::bytes::{ChunkWriter, Reader, Source};
 use super::{FormatError, RawStrands, ReadOptions, ReadOutcome};
 use crate::groom::Groom;
 
@@ -35,13 +35,13 @@ pub(crate) fn read_strided(
     let mut r = Reader::new(bytes, format);
     let count = r.i32("strand count")?;
     // Each strand needs at least its 4-byte point count.
-    let strands = r.check_count(i64::from(count), 4, "strand count")?;
+    let strands = r.count(i64::from(count), 4, "strand count")?;
     let mut counts = Vec::with_capacity(strands);
     let mut points = Vec::new();
     let point_bytes = 4 * stride;
     for _ in 0..strands {
         let n = r.i32("strand point count")?;
-        let n = r.check_count(i64::from(n), point_bytes, "strand point count")?;
+        let n = r.count(i64::from(n), point_bytes, "strand point count")?;
         let data = r.take(n * point_bytes, "strand points")?;
         points.reserve(n);
         points.extend(data.chunks_exact(point_bytes).map(|c| {

@@ -47,18 +47,7 @@ fn write_vec3s<W: Write>(
     w: &mut ChunkWriter<W>,
     values: impl Iterator<Item = Vec3>,
 ) -> std::io::Result<()> {
-    let mut s = String::with_capacity(64);
-    let mut first = true;
-    for v in values {
-        s.clear();
-        if !first {
-            s.push_str(", ");
-        }
-        first = false;
-        s.push_str(&format!("({}, {}, {})", v.x, v.y, v.z));
-        w.bytes(s.as_bytes())?;
-    }
-    Ok(())
+    write_list(w, values.map(|v| format!("({}, {}, {})", v.x, v.y, v.z)))
 }
 
 fn write_list<W: Write, T: std::fmt::Display>(

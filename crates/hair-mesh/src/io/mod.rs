@@ -275,6 +275,15 @@ pub(crate) fn memory_path() -> PathBuf {
     PathBuf::from(MEMORY_PATH)
 }
 
+/// Everything `reader` holds (an in-memory reader's error: [`MEMORY_PATH`]).
+pub(crate) fn read_all(reader: &mut impl std::io::Read) -> Result<Vec<u8>, IoError> {
+    let mut bytes = Vec::new();
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(&memory_path(), e))?;
+    Ok(bytes)
+}
+
 pub(crate) fn malformed(format: Format, location: Location, message: impl Into<String>) -> IoError {
     IoError::Malformed {
         path: memory_path(),

@@ -49,10 +49,7 @@ pub fn read_obj_from(
     base_dir: Option<&Path>,
     validation: Validation,
 ) -> Result<(TriMesh, MeshDiagnostics), IoError> {
-    let mut bytes = Vec::new();
-    reader
-        .read_to_end(&mut bytes)
-        .map_err(|e| io_error(&memory_path(), e))?;
+    let bytes = super::read_all(&mut reader)?;
     build(parse(&bytes)?, base_dir, validation)
 }
 

@@ -429,28 +429,25 @@ fn encode_image(
 ) -> Result<(Vec<u8>, &'static str), SynthError> {
     use image::ImageEncoder;
     let mut out = Vec::new();
-    let err = |e: image::ImageError| SynthError::Internal(format!("texture encoding: {e}"));
+    fn write(img: &image::RgbImage, e: impl ImageEncoder) -> Result<(), SynthError> {
+        e.write_image(
+            img.as_raw(),
+            img.width(),
+            img.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| SynthError::Internal(format!("texture encoding: {e}")))
+    }
     match format {
         ImageFormat::Jpeg => {
-            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 90)
-                .write_image(
-                    img.as_raw(),
-                    img.width(),
-                    img.height(),
-                    image::ExtendedColorType::Rgb8,
-                )
-                .map_err(err)?;
+            write(
+                img,
+                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 90),
+            )?;
             Ok((out, "image/jpeg"))
         }
         ImageFormat::Png => {
-            image::codecs::png::PngEncoder::new(&mut out)
-                .write_image(
-                    img.as_raw(),
-                    img.width(),
-                    img.height(),
-                    image::ExtendedColorType::Rgb8,
-                )
-                .map_err(err)?;
+            write(img, image::codecs::png::PngEncoder::new(&mut out))?;
             Ok((out, "image/png"))
         }
     }
