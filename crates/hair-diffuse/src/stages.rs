@@ -596,6 +596,53 @@ fn grow_piece(
     }
 }
 
+/// The pieces of a set of surface nodes (see [`orient_constrained_pieces`]): grown by
+/// [`grow_piece`] over the edges `joins` allows, each started at the most decisive member not
+/// yet signed (largest `|dᵢ·tᵢ|·aᵢ`, `t` = `rule`; ties by index).
+struct Pieces<'a> {
+    graph: &'a SampleGraph,
+    dirs: &'a [Vec3],
+    rule: &'a [Vec3],
+    agreement: f32,
+}
+
+impl Pieces<'_> {
+    /// Grows every piece of the `member` nodes in turn and hands it to `each` with the signs
+    /// (consistent inside the piece) for it to vote on.
+    fn each(
+        &self,
+        anis: &impl Fn(usize) -> f32,
+        member: &impl Fn(usize) -> bool,
+        joins: impl Fn(usize, usize) -> bool,
+        sign: &mut [f32],
+        mut each: impl FnMut(&[usize], &mut [f32]),
+    ) {
+        let decisive = |i: usize| self.dirs[i].dot(self.rule[i]).abs() * anis(i);
+        let mut order: Vec<usize> = (0..self.graph.surface_count())
+            .filter(|&i| member(i))
+            .collect();
+        order.sort_by(|&a, &b| decisive(b).total_cmp(&decisive(a)).then(a.cmp(&b)));
+        let (mut piece, mut heap) = (Vec::new(), BinaryHeap::new());
+        for &root in &order {
+            if sign[root] != 0.0 {
+                continue;
+            }
+            grow_piece(
+                self.graph,
+                self.dirs,
+                anis,
+                &joins,
+                root,
+                self.agreement,
+                sign,
+                &mut piece,
+                &mut heap,
+            );
+            each(&piece, sign);
+        }
+    }
+}
+
 /// Orients the constrained nodes of every group with a gathering interface by consistency:
 /// returns per surface node `±1` (orientation = sign × Stage I direction) or 0 (not oriented
 /// here).
@@ -630,26 +677,14 @@ fn orient_constrained_pieces(
             && !inputs.parting[i]
     };
     let mut sign = vec![0.0f32; m];
-    let mut order: Vec<usize> = (0..m).filter(|&i| member(i)).collect();
-    let decisive = |i: usize| dirs[i].dot(rule[i]).abs() * anis(i);
-    order.sort_by(|&a, &b| decisive(b).total_cmp(&decisive(a)).then(a.cmp(&b)));
-    let mut piece = Vec::new();
-    let mut heap = BinaryHeap::new();
-    for &root in &order {
-        if sign[root] != 0.0 {
-            continue;
-        }
-        grow_piece(
-            graph,
-            dirs,
-            &anis,
-            |i, j| j < m && member(j) && group_of(j) == group_of(i),
-            root,
-            opts.piece_agreement,
-            &mut sign,
-            &mut piece,
-            &mut heap,
-        );
+    let joins = |i: usize, j: usize| j < m && member(j) && group_of(j) == group_of(i);
+    let pieces = Pieces {
+        graph,
+        dirs,
+        rule,
+        agreement: opts.piece_agreement,
+    };
+    pieces.each(&anis, &member, joins, &mut sign, |piece, sign| {
         let (vote, total) = piece.iter().fold((0.0f64, 0.0f64), |(v, t), &i| {
             let a = f64::from(anis(i));
             (v + a * f64::from(sign[i] * dirs[i].dot(rule[i])), t + a)
@@ -658,7 +693,7 @@ fn orient_constrained_pieces(
         let coil = piece.len() >= MIN_PIECE_NODES && coherence < opts.coil_coherence;
         let flip = (vote < 0.0) != (coil && opts.coil_wrap == CoilWrap::Reverse);
         if flip {
-            for &i in &piece {
+            for &i in piece {
                 sign[i] = -sign[i];
             }
         }
@@ -669,7 +704,7 @@ fn orient_constrained_pieces(
         if piece.len() >= MIN_PIECE_NODES {
             report.piece_coherence.push(coherence);
         }
-    }
+    });
     sign
 }
 
@@ -696,44 +731,37 @@ fn orient_loose_pieces(
             && dirs[i] != Vec3::ZERO
             && !inputs.parting[i]
     };
-    let decisive = |i: usize| dirs[i].dot(rule[i]).abs() * anis(i);
-    let mut order: Vec<usize> = (0..m).filter(|&i| member(i)).collect();
-    order.sort_by(|&a, &b| decisive(b).total_cmp(&decisive(a)).then(a.cmp(&b)));
-    let mut heap = BinaryHeap::new();
-    let mut piece = Vec::new();
-    for &root in &order {
-        if sign[root] != 0.0 {
-            continue;
-        }
-        grow_piece(
-            graph,
-            dirs,
-            &anis,
-            |_, j| j < m && member(j),
-            root,
-            opts.piece_agreement,
-            sign,
-            &mut piece,
-            &mut heap,
-        );
-        let vote: f64 = piece
-            .iter()
-            .map(|&i| f64::from(anis(i) * sign[i] * dirs[i].dot(rule[i])))
-            .sum();
-        if piece.len() < MIN_PIECE_NODES || vote == 0.0 {
-            // Too small to vote: left to the flood (marked as visited with NaN, cleared below).
-            for &i in &piece {
-                sign[i] = f32::NAN;
+    let pieces = Pieces {
+        graph,
+        dirs,
+        rule,
+        agreement: opts.piece_agreement,
+    };
+    pieces.each(
+        &anis,
+        &member,
+        |_, j| j < m && member(j),
+        sign,
+        |piece, sign| {
+            let vote: f64 = piece
+                .iter()
+                .map(|&i| f64::from(anis(i) * sign[i] * dirs[i].dot(rule[i])))
+                .sum();
+            if piece.len() < MIN_PIECE_NODES || vote == 0.0 {
+                // Too small to vote: left to the flood (marked as visited with NaN, cleared below).
+                for &i in piece {
+                    sign[i] = f32::NAN;
+                }
+                return;
             }
-            continue;
-        }
-        report.loose_pieces += 1;
-        if vote < 0.0 {
-            for &i in &piece {
-                sign[i] = -sign[i];
+            report.loose_pieces += 1;
+            if vote < 0.0 {
+                for &i in piece {
+                    sign[i] = -sign[i];
+                }
             }
-        }
-    }
+        },
+    );
     for s in sign.iter_mut() {
         if s.is_nan() {
             *s = 0.0;

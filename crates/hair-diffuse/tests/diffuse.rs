@@ -99,6 +99,18 @@ fn angle_deg(a: Vec3, b: Vec3) -> f32 {
 }
 
 /// The shell's kNN graph (default options) pruned by `filter`.
+/// Stage III orientations of the shell's graph under a scalp boundary.
+fn stage3_with(g: &SampleGraph, s: &Shell, b: ScalpBoundary) -> Vec<Vec3> {
+    diffuse(
+        g,
+        &s.inputs,
+        &DiffusionOptions::default().with_scalp_boundary(b),
+    )
+    .unwrap()
+    .stage3
+    .orientations
+}
+
 fn shell_graph(s: &Shell, filter: &dyn EdgeFilter) -> SampleGraph {
     build_graph(&s.surface, &s.volume, &GraphOptions::default(), filter).unwrap()
 }
@@ -214,16 +226,7 @@ fn gathered_scalp_lies_along_the_flow_and_loose_scalp_keeps_its_normal() {
     let g = shell_graph(&s, &OutsideShell);
     let m = g.surface_count();
     let pos = g.positions();
-    let run = |b: ScalpBoundary| {
-        diffuse(
-            &g,
-            &s.inputs,
-            &DiffusionOptions::default().with_scalp_boundary(b),
-        )
-        .unwrap()
-        .stage3
-        .orientations
-    };
+    let run = |b: ScalpBoundary| stage3_with(&g, &s, b);
     let paper = run(ScalpBoundary::Normal);
     let ours = run(ScalpBoundary::default());
     assert_eq!(
@@ -294,14 +297,7 @@ fn gathered_scalp_rises_at_the_hairline() {
             hairline_rim: rim,
             root_length: 0.02,
         };
-        diffuse(
-            &g,
-            &s.inputs,
-            &DiffusionOptions::default().with_scalp_boundary(b),
-        )
-        .unwrap()
-        .stage3
-        .orientations
+        stage3_with(&g, &s, b)
     };
     let gathered_scalp: Vec<usize> = (0..g.surface_count())
         .filter(|&i| {

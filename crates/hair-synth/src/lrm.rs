@@ -224,41 +224,25 @@ pub struct FrameConvention {
 }
 
 impl FrameConvention {
+    /// The convention with `up` and `facing`.
+    pub const fn new(up: Axis, facing: Axis) -> FrameConvention {
+        FrameConvention { up, facing }
+    }
+
     /// +Y up, face toward +Z (glTF's frame; our own).
-    pub const Y_UP_FACE_PZ: FrameConvention = FrameConvention {
-        up: Axis::PosY,
-        facing: Axis::PosZ,
-    };
+    pub const Y_UP_FACE_PZ: FrameConvention = FrameConvention::new(Axis::PosY, Axis::PosZ);
     /// +Y up, face toward −Z.
-    pub const Y_UP_FACE_NZ: FrameConvention = FrameConvention {
-        up: Axis::PosY,
-        facing: Axis::NegZ,
-    };
+    pub const Y_UP_FACE_NZ: FrameConvention = FrameConvention::new(Axis::PosY, Axis::NegZ);
     /// +Z up, face toward −Y (Blender's front view looks along +Y).
-    pub const Z_UP_FACE_NY: FrameConvention = FrameConvention {
-        up: Axis::PosZ,
-        facing: Axis::NegY,
-    };
+    pub const Z_UP_FACE_NY: FrameConvention = FrameConvention::new(Axis::PosZ, Axis::NegY);
     /// +Z up, face toward +Y.
-    pub const Z_UP_FACE_PY: FrameConvention = FrameConvention {
-        up: Axis::PosZ,
-        facing: Axis::PosY,
-    };
+    pub const Z_UP_FACE_PY: FrameConvention = FrameConvention::new(Axis::PosZ, Axis::PosY);
     /// +Z up, face toward +X (TripoSR's own `run.py` export).
-    pub const Z_UP_FACE_PX: FrameConvention = FrameConvention {
-        up: Axis::PosZ,
-        facing: Axis::PosX,
-    };
+    pub const Z_UP_FACE_PX: FrameConvention = FrameConvention::new(Axis::PosZ, Axis::PosX);
     /// +Y up, face toward +X.
-    pub const Y_UP_FACE_PX: FrameConvention = FrameConvention {
-        up: Axis::PosY,
-        facing: Axis::PosX,
-    };
+    pub const Y_UP_FACE_PX: FrameConvention = FrameConvention::new(Axis::PosY, Axis::PosX);
     /// +Y up, face toward −X.
-    pub const Y_UP_FACE_NX: FrameConvention = FrameConvention {
-        up: Axis::PosY,
-        facing: Axis::NegX,
-    };
+    pub const Y_UP_FACE_NX: FrameConvention = FrameConvention::new(Axis::PosY, Axis::NegX);
     /// The named presets.
     pub const PRESETS: [FrameConvention; 7] = [
         Self::Y_UP_FACE_PZ,

@@ -475,23 +475,51 @@ pub fn degraded_gray(case: &hair_synth::SynthCase, views: &[View]) -> Vec<(&'sta
 
 /// Inputs of a generated case (degraded sets from `hair_synth::render::degraded_sets`).
 pub fn generated_inputs(case: &hair_synth::SynthCase) -> CaseInputs {
-    let reference = Reference::from_case(case);
-    let scene = split_hair(&case.full);
     let views: Vec<_> = case.views.iter().map(|v| v.view.clone()).collect();
-    let rendered = render(&scene, &views);
-    let gray: Images = case.views.iter().map(|v| Some(luma(&v.gray))).collect();
-    let renders: Images = case.views.iter().map(|v| Some(luma(&v.render))).collect();
-    let degraded = degraded_gray(case, &views);
-    let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
-    CaseInputs {
-        scene,
-        rendered,
-        reference,
-        gray,
-        renders,
-        degraded,
-        gt,
-        case: (case.style, case.params.clone(), case.seed),
+    let guidance = Guidance {
+        gray: case.views.iter().map(|v| Some(luma(&v.gray))).collect(),
+        renders: case.views.iter().map(|v| Some(luma(&v.render))).collect(),
+        degraded: degraded_gray(case, &views),
+    };
+    CaseInputs::assemble(
+        &case.full,
+        &views,
+        Reference::from_case(case),
+        guidance,
+        (case.style, case.params.clone(), case.seed),
+    )
+}
+
+/// A case's guidance images per view: `gray`, `render`, and each degraded gray set.
+struct Guidance {
+    gray: Images,
+    renders: Images,
+    degraded: Vec<(&'static str, Images)>,
+}
+
+impl CaseInputs {
+    /// Ω and the render scene split from `full`, rendered from `views`, with the GT per Ω
+    /// vertex.
+    fn assemble(
+        full: &TriMesh,
+        views: &[View],
+        reference: Reference,
+        guidance: Guidance,
+        case: (hair_synth::Style, hair_synth::StyleParams, u64),
+    ) -> CaseInputs {
+        let scene = split_hair(full);
+        let rendered = render(&scene, views);
+        let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
+        CaseInputs {
+            scene,
+            rendered,
+            reference,
+            gray: guidance.gray,
+            renders: guidance.renders,
+            degraded: guidance.degraded,
+            gt,
+            case,
+        }
     }
 }
 
@@ -522,9 +550,6 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
             degraded.push((kind, read(&dv, ViewImageKind::Gray)));
         }
     }
-    let scene = split_hair(&full);
-    let rendered = render(&scene, &views);
-    let gt = vertex_gt(&scene.omega, &reference, OUTER_DISTANCE);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("gt.json")).expect("gt.json"))
             .expect("gt.json is JSON");
@@ -535,16 +560,12 @@ pub fn folder_inputs(dir: &std::path::Path) -> CaseInputs {
     let params: hair_synth::StyleParams =
         serde_json::from_value(json["params"].clone()).expect("gt.json params");
     let seed = json["seed"].as_u64().expect("gt.json seed");
-    CaseInputs {
-        scene,
-        rendered,
-        reference,
+    let guidance = Guidance {
         gray,
         renders,
         degraded,
-        gt,
-        case: (style, params, seed),
-    }
+    };
+    CaseInputs::assemble(&full, &views, reference, guidance, (style, params, seed))
 }
 
 /// The perfect gray images of a case redrawn from its GT with

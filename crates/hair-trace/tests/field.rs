@@ -123,13 +123,25 @@ fn bad_options_are_typed_errors() {
 /// The aligned blend (`Blend::Aligned`: each sample sign-aligned to `heading`) by brute force over
 /// every sample.
 fn brute_blend(field: &OrientationField, r: f32, x: Vec3, heading: Vec3) -> Option<Vec3> {
+    brute_blend_signed(field, r, x, Some(heading))
+}
+
+/// The inverse-distance blend of the samples within `r` of `x`, by brute force: each sample
+/// aligned to `heading` when one is given, else with its own sign.
+fn brute_blend_signed(
+    field: &OrientationField,
+    r: f32,
+    x: Vec3,
+    heading: Option<Vec3>,
+) -> Option<Vec3> {
     let mut acc = Vec3::ZERO;
     let mut any = false;
     for (p, o) in field.positions().iter().zip(field.orientations()) {
         let d = p.distance(x);
         if d <= r {
             let w = 1.0 / d.max(1e-3 * r);
-            acc += if o.dot(heading) < 0.0 { -w } else { w } * *o;
+            let flip = heading.is_some_and(|h| o.dot(h) < 0.0);
+            acc += if flip { -w } else { w } * *o;
             any = true;
         }
     }
@@ -165,14 +177,7 @@ fn direct_blend_matches_brute_force_and_aligns_with_the_heading() {
             Some(want) => assert!(angle_deg(got, want) < 0.05, "{got:?} vs {want:?}"),
             None => {
                 // Fallback: the nearest sample's orientation, aligned.
-                let (i, _) = field
-                    .positions()
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (i, p.distance(x)))
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap();
-                let o = field.orientations()[i];
+                let o = nearest_orientation(&field, x);
                 let want = if o.dot(heading) < 0.0 { -o } else { o };
                 assert!(angle_deg(got, want) < 0.01);
                 nearest_used += 1;
@@ -182,18 +187,21 @@ fn direct_blend_matches_brute_force_and_aligns_with_the_heading() {
     assert!(nearest_used > 0, "the test should exercise the fallback");
 }
 
+/// The orientation of the sample nearest to `x`, by brute force.
+fn nearest_orientation(field: &OrientationField, x: Vec3) -> Vec3 {
+    let (i, _) = field
+        .positions()
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (i, p.distance(x)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    field.orientations()[i]
+}
+
 /// The paper's oriented blend (`Blend::Oriented`: every sample with its own sign) by brute force.
 fn brute_blend_oriented(field: &OrientationField, r: f32, x: Vec3) -> Option<Vec3> {
-    let mut acc = Vec3::ZERO;
-    let mut any = false;
-    for (p, o) in field.positions().iter().zip(field.orientations()) {
-        let d = p.distance(x);
-        if d <= r {
-            acc += *o / d.max(1e-3 * r);
-            any = true;
-        }
-    }
-    if any { acc.try_normalize() } else { None }
+    brute_blend_signed(field, r, x, None)
 }
 
 #[test]
@@ -223,14 +231,7 @@ fn oriented_direct_blend_matches_brute_force_and_ignores_the_heading() {
             Some(want) => assert!(angle_deg(got, want) < 0.05, "{got:?} vs {want:?}"),
             None => {
                 // Fallback: the nearest sample's orientation, as it is.
-                let (i, _) = field
-                    .positions()
-                    .iter()
-                    .enumerate()
-                    .map(|(i, p)| (i, p.distance(x)))
-                    .min_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap();
-                assert!(angle_deg(got, field.orientations()[i]) < 0.01);
+                assert!(angle_deg(got, nearest_orientation(&field, x)) < 0.01);
                 nearest_used += 1;
             }
         }

@@ -11,8 +11,7 @@ use std::io::Write;
 
 use glam::Vec3;
 
-use super::bytes::ChunkWriter;
-use super::usc::{check_i32_counts, read_strided};
+use super::usc::{read_strided, write_i32_counted};
 use super::{FormatError, ReadOptions, ReadOutcome};
 use crate::groom::Groom;
 
@@ -30,12 +29,7 @@ pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, For
 
 /// Writes a `.bin` file: positions, forward-difference tangents, label 0.
 pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
-    check_i32_counts(groom, FORMAT)?;
-    let mut w = ChunkWriter::new(writer);
-    w.i32(groom.strand_count() as i32)?;
-    for s in groom.strands() {
-        w.i32(s.len() as i32)?;
-        let p = s.points;
+    write_i32_counted(groom, writer, FORMAT, |w, p| {
         for k in 0..p.len() {
             let t = if k + 1 < p.len() {
                 p[k + 1] - p[k]
@@ -46,7 +40,6 @@ pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
             w.vec3(t.normalize_or(Vec3::ZERO))?;
             w.f32(0.0)?;
         }
-    }
-    w.finish()?;
-    Ok(())
+        Ok(())
+    })
 }

@@ -256,9 +256,10 @@ impl Builder {
     /// One `u8` per point in a view of stride 4 (the vertex-attribute alignment).
     fn u8_attribute(&mut self, values: &[u8], name: &str) -> json::Index<json::Accessor> {
         let bytes: Vec<u8> = values.iter().flat_map(|&v| [v, 0, 0, 0]).collect();
-        let view = self.view(&bytes, Some(4), json::buffer::Target::ArrayBuffer, name);
-        self.accessor(
-            view,
+        self.vertex_attribute(
+            &bytes,
+            Some(4),
+            name,
             AccessorSpec {
                 component: json::accessor::ComponentType::U8,
                 kind: json::accessor::Type::Scalar,
@@ -267,6 +268,18 @@ impl Builder {
                 min_max: None,
             },
         )
+    }
+
+    /// A vertex attribute: `bytes` in a buffer view of its own, read by an accessor.
+    fn vertex_attribute(
+        &mut self,
+        bytes: &[u8],
+        stride: Option<usize>,
+        name: &str,
+        spec: AccessorSpec,
+    ) -> json::Index<json::Accessor> {
+        let view = self.view(bytes, stride, json::buffer::Target::ArrayBuffer, name);
+        self.accessor(view, spec)
     }
 
     fn strands(&mut self, groom: &Groom) -> Result<json::Index<json::Mesh>, FormatError> {
@@ -303,14 +316,10 @@ impl Builder {
                     [q(c.x), q(c.y), q(c.z), 255]
                 })
                 .collect();
-            let view = self.view(
+            let acc = self.vertex_attribute(
                 &bytes,
                 Some(4),
-                json::buffer::Target::ArrayBuffer,
                 "strand colours",
-            );
-            let acc = self.accessor(
-                view,
                 AccessorSpec {
                     component: json::accessor::ComponentType::U8,
                     kind: json::accessor::Type::Vec4,
@@ -322,14 +331,10 @@ impl Builder {
             attributes.insert(Checked::Valid(json::mesh::Semantic::Colors(0)), acc);
         }
         let t_bytes: Vec<u8> = t.iter().flat_map(|v| v.to_le_bytes()).collect();
-        let view = self.view(
+        let acc = self.vertex_attribute(
             &t_bytes,
             None,
-            json::buffer::Target::ArrayBuffer,
             "strand t",
-        );
-        let acc = self.accessor(
-            view,
             AccessorSpec {
                 component: json::accessor::ComponentType::F32,
                 kind: json::accessor::Type::Scalar,

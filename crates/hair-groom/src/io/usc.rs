@@ -8,6 +8,8 @@
 
 use std::io::Write;
 
+use glam::Vec3;
+
 use super::bytes::{ChunkWriter, Reader, Source};
 use super::{FormatError, RawStrands, ReadOptions, ReadOutcome};
 use crate::groom::Groom;
@@ -77,13 +79,24 @@ pub(crate) fn check_i32_counts(groom: &Groom, format: &'static str) -> Result<()
 
 /// Writes a `.data` file (positions only).
 pub fn write<W: Write>(groom: &Groom, writer: W) -> Result<(), FormatError> {
-    check_i32_counts(groom, FORMAT)?;
+    write_i32_counted(groom, writer, FORMAT, |w, points| w.vec3s(points))
+}
+
+/// Writes the layout `.data` and `.bin` share: the strand count, then per strand its point
+/// count (both `i32`, checked to fit) and `point` of its points.
+pub(crate) fn write_i32_counted<W: Write>(
+    groom: &Groom,
+    writer: W,
+    format: &'static str,
+    mut point: impl FnMut(&mut ChunkWriter<W>, &[Vec3]) -> std::io::Result<()>,
+) -> Result<(), FormatError> {
+    check_i32_counts(groom, format)?;
     let mut w = ChunkWriter::new(writer);
     // Counts proven to fit in i32 above.
     w.i32(groom.strand_count() as i32)?;
     for s in groom.strands() {
         w.i32(s.len() as i32)?;
-        w.vec3s(s.points)?;
+        point(&mut w, s.points)?;
     }
     w.finish()?;
     Ok(())

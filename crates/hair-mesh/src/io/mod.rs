@@ -224,10 +224,10 @@ pub enum IoError {
     },
 }
 
-impl IoError {
-    /// The file the error is about.
-    pub fn path(&self) -> &Path {
-        match self {
+/// The `path` field of every [`IoError`] variant (by reference or by mutable reference).
+macro_rules! file_path {
+    ($e:expr) => {
+        match $e {
             IoError::Io { path, .. }
             | IoError::UnknownExtension { path, .. }
             | IoError::Malformed { path, .. }
@@ -238,6 +238,13 @@ impl IoError {
             | IoError::GltfImage { path, .. }
             | IoError::Mesh { path, .. } => path,
         }
+    };
+}
+
+impl IoError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        file_path!(self)
     }
 
     /// Where in the file the error is, when known.
@@ -253,17 +260,7 @@ impl IoError {
     /// Replaces the path of an error produced by an in-memory reader (which reports
     /// [`MEMORY_PATH`]) with the real file name. Paths of referenced resources are kept.
     pub(crate) fn at_path(mut self, file: &Path) -> IoError {
-        let p = match &mut self {
-            IoError::Io { path, .. }
-            | IoError::UnknownExtension { path, .. }
-            | IoError::Malformed { path, .. }
-            | IoError::Truncated { path, .. }
-            | IoError::Unsupported { path, .. }
-            | IoError::MissingResource { path, .. }
-            | IoError::Image { path, .. }
-            | IoError::GltfImage { path, .. }
-            | IoError::Mesh { path, .. } => path,
-        };
+        let p = file_path!(&mut self);
         if p.as_os_str() == MEMORY_PATH {
             *p = file.to_path_buf();
         }
