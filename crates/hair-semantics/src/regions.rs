@@ -142,33 +142,6 @@ pub fn constrained_groups(
     (groups, sizes.len() as u32, removed, filled)
 }
 
-/// Labels every vertex (see the module docs) and returns the regions and the interfaces; every
-/// non-scalp vertex may be gathering and no hanging hair competes (see
-/// [`label_regions_within`]).
-pub fn label_regions(
-    nbr: &Csr,
-    positions: &[glam::Vec3],
-    scalp: &[bool],
-    groups: &[u32],
-    n_groups: u32,
-    barriers: &BarrierSet,
-    max_hole: usize,
-) -> (Vec<Region>, Vec<(u32, Vec<u32>)>) {
-    let n = scalp.len();
-    label_regions_within(
-        nbr,
-        positions,
-        scalp,
-        groups,
-        n_groups,
-        barriers,
-        max_hole,
-        &vec![true; n],
-        &vec![false; n],
-        0.0,
-    )
-}
-
 /// Owner id of the loose flood in [`label_regions_within`].
 const LOOSE_OWNER: u32 = u32::MAX - 1;
 
@@ -358,7 +331,10 @@ mod tests {
                 Vec3::new(-0.001, 0.2, -0.05),
             ],
         ));
-        let (region, ifaces) = label_regions(&nbr, p, &scalp, &groups, ng, &wall, 10);
+        // Every non-scalp vertex may be gathering; no hanging hair competes.
+        let (all, none) = (vec![true; p.len()], vec![false; p.len()]);
+        let (region, ifaces) =
+            label_regions_within(&nbr, p, &scalp, &groups, ng, &wall, 10, &all, &none, 0.0);
         for (v, q) in p.iter().enumerate() {
             let r = region[v];
             if q.x > 0.05 && q.y > 0.05 {

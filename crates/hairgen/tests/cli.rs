@@ -434,34 +434,43 @@ fn run_with_mesh_image_replay_lrm_and_replay_lmm() {
     // A portrait that is not an image is refused before any model is called.
     let txt = tmp.path().join("portrait.txt");
     std::fs::write(&txt, "hello").unwrap();
-    hairgen()
-        .args(["run", "--image"])
-        .arg(&txt)
-        .arg(format!("--lrm=replay:{}", mesh.display()))
-        .arg("--out")
-        .arg(tmp.path().join("bad"))
-        .assert()
-        .code(3)
-        .stderr(contains("portrait.txt"));
+    let bad = tmp.path().join("bad");
+    let replay = format!("--lrm=replay:{}", mesh.display());
+    let refused = |args: &[&std::ffi::OsStr], needle: &str| {
+        hairgen()
+            .args(args)
+            .arg("--out")
+            .arg(&bad)
+            .assert()
+            .code(3)
+            .stderr(contains(needle));
+    };
+    let os = |s: &'static str| std::ffi::OsStr::new(s);
+    refused(
+        &[os("run"), os("--image"), txt.as_os_str(), replay.as_ref()],
+        "portrait.txt",
+    );
     let fake_png = tmp.path().join("fake.png");
     std::fs::write(&fake_png, "not a png").unwrap();
-    hairgen()
-        .args(["run", "--image"])
-        .arg(&fake_png)
-        .arg(format!("--lrm=replay:{}", mesh.display()))
-        .arg("--out")
-        .arg(tmp.path().join("bad"))
-        .assert()
-        .code(3)
-        .stderr(contains("not a readable image"));
-    hairgen()
-        .args(["run", "--mesh"])
-        .arg(&mesh)
-        .args(["--lmm", "dalle", "--out"])
-        .arg(tmp.path().join("bad"))
-        .assert()
-        .code(3)
-        .stderr(contains("--lmm"));
+    refused(
+        &[
+            os("run"),
+            os("--image"),
+            fake_png.as_os_str(),
+            replay.as_ref(),
+        ],
+        "not a readable image",
+    );
+    refused(
+        &[
+            os("run"),
+            os("--mesh"),
+            mesh.as_os_str(),
+            os("--lmm"),
+            os("dalle"),
+        ],
+        "--lmm",
+    );
     assert!(!tmp.path().join("bad").exists());
     no_leftovers(tmp.path());
 }

@@ -45,13 +45,14 @@ pub(super) fn grow(
     seed: u64,
 ) -> Vec<GrownStrand> {
     let normals = hair_render::shade::vertex_normals(&bust.scalp);
+    let ctx = Grower { prm, vp, bust, ds };
     roots
         .par_iter()
         .enumerate()
         .map(|(i, root)| {
             let mut rng = strand_rng(seed, i);
             let n = smooth_normal(bust, &normals, root);
-            grow_one(prm, vp, bust, root, n, ds, &mut rng)
+            grow_one(&ctx, root, n, &mut rng)
         })
         .collect()
 }
@@ -78,16 +79,18 @@ fn smooth_normal(bust: &Bust, normals: &[Vec3], root: &Root) -> Vec3 {
     }
 }
 
-/// The macro path of one strand (before the coil), root first.
-fn macro_path(
-    prm: &StyleParams,
-    vp: &VolumeParams,
-    bust: &Bust,
-    root: &Root,
-    normal: Vec3,
+/// What every strand of a coily style grows with: the style, its volume, the bust and the step.
+struct Grower<'a> {
+    prm: &'a StyleParams,
+    vp: &'a VolumeParams,
+    bust: &'a Bust,
+    /// Step (metres).
     ds: f32,
-    rng: &mut Pcg64Mcg,
-) -> Vec<Vec3> {
+}
+
+/// The macro path of one strand (before the coil), root first.
+fn macro_path(g: &Grower<'_>, root: &Root, normal: Vec3, rng: &mut Pcg64Mcg) -> Vec<Vec3> {
+    let (prm, vp, bust, ds) = (g.prm, g.vp, g.bust, g.ds);
     let c = bust.head_centre;
     let o = c + vp.centre_offset;
     let radius = vp.radius * (0.97 + 0.03 * rng.random::<f32>());
@@ -146,16 +149,9 @@ fn macro_path(
     pts
 }
 
-fn grow_one(
-    prm: &StyleParams,
-    vp: &VolumeParams,
-    bust: &Bust,
-    root: &Root,
-    normal: Vec3,
-    ds: f32,
-    rng: &mut Pcg64Mcg,
-) -> GrownStrand {
-    let mut pts = macro_path(prm, vp, bust, root, normal, ds, rng);
+fn grow_one(g: &Grower<'_>, root: &Root, normal: Vec3, rng: &mut Pcg64Mcg) -> GrownStrand {
+    let (prm, vp, bust, ds) = (g.prm, g.vp, g.bust, g.ds);
+    let mut pts = macro_path(g, root, normal, rng);
     let fine = prm.curl_period / CURL_SAMPLES;
     if fine < ds {
         pts = resample_polyline(&pts, fine);
