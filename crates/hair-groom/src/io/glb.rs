@@ -136,6 +136,14 @@ fn raw(value: serde_json::Value) -> Result<Box<serde_json::value::RawValue>, For
     })
 }
 
+/// What [`Builder::mesh`] makes its one primitive of.
+struct Primitive {
+    attributes: BTreeMap<Checked<json::mesh::Semantic>, json::Index<json::Accessor>>,
+    indices: json::Index<json::Accessor>,
+    material: json::Index<json::Material>,
+    mode: json::mesh::Mode,
+}
+
 struct AccessorSpec {
     component: json::accessor::ComponentType,
     kind: json::accessor::Type,
@@ -270,6 +278,30 @@ impl Builder {
         )
     }
 
+    /// A mesh of one primitive.
+    fn mesh(
+        &mut self,
+        name: &str,
+        extras: Option<Box<serde_json::value::RawValue>>,
+        p: Primitive,
+    ) -> json::Index<json::Mesh> {
+        self.root.push(json::Mesh {
+            extensions: None,
+            extras,
+            name: Some(name.into()),
+            primitives: vec![json::mesh::Primitive {
+                attributes: p.attributes,
+                extensions: None,
+                extras: None,
+                indices: Some(p.indices),
+                material: Some(p.material),
+                mode: Checked::Valid(p.mode),
+                targets: None,
+            }],
+            weights: None,
+        })
+    }
+
     /// A vertex attribute: `bytes` in a buffer view of its own, read by an accessor.
     fn vertex_attribute(
         &mut self,
@@ -370,21 +402,13 @@ impl Builder {
             ORIGIN_NAMES.len(),
             StrandOrigin::Synthetic.code() as usize + 1
         );
-        Ok(self.root.push(json::Mesh {
-            extensions: None,
-            extras: Some(extras),
-            name: Some("strands".into()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: None,
-                indices: Some(idx),
-                material: Some(material),
-                mode: Checked::Valid(json::mesh::Mode::Lines),
-                targets: None,
-            }],
-            weights: None,
-        }))
+        let primitive = Primitive {
+            attributes,
+            indices: idx,
+            material,
+            mode: json::mesh::Mode::Lines,
+        };
+        Ok(self.mesh("strands", Some(extras), primitive))
     }
 
     fn triangles(&mut self, m: &TriangleMesh<'_>) -> Result<json::Index<json::Mesh>, FormatError> {
@@ -447,21 +471,13 @@ impl Builder {
         let flat: Vec<u32> = m.triangles.iter().flatten().copied().collect();
         let idx = self.indices(&flat, &format!("{} triangles", m.name));
         let material = self.material(m.name, m.color, 0.8);
-        Ok(self.root.push(json::Mesh {
-            extensions: None,
-            extras: None,
-            name: Some(m.name.into()),
-            primitives: vec![json::mesh::Primitive {
-                attributes,
-                extensions: None,
-                extras: None,
-                indices: Some(idx),
-                material: Some(material),
-                mode: Checked::Valid(json::mesh::Mode::Triangles),
-                targets: None,
-            }],
-            weights: None,
-        }))
+        let primitive = Primitive {
+            attributes,
+            indices: idx,
+            material,
+            mode: json::mesh::Mode::Triangles,
+        };
+        Ok(self.mesh(m.name, None, primitive))
     }
 
     fn finish(mut self) -> Result<Vec<u8>, FormatError> {

@@ -58,6 +58,19 @@ pub enum Format {
     Glb,
 }
 
+/// `bytes` as UTF-8 text, or [`FormatError::Parse`] at the line of the first invalid byte.
+pub(crate) fn utf8_text<'a>(bytes: &'a [u8], format: &'static str) -> Result<&'a str, FormatError> {
+    std::str::from_utf8(bytes).map_err(|e| FormatError::Parse {
+        format,
+        line: bytes[..e.valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1,
+        message: "not UTF-8 text".into(),
+    })
+}
+
 impl Format {
     /// Every format, in table order.
     pub const ALL: [Format; 8] = [

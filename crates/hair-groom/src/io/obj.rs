@@ -24,15 +24,7 @@ pub fn read(bytes: &[u8]) -> Result<Groom, FormatError> {
 
 /// Reads OBJ polylines with options.
 pub fn read_with(bytes: &[u8], options: &ReadOptions) -> Result<ReadOutcome, FormatError> {
-    let text = std::str::from_utf8(bytes).map_err(|e| FormatError::Parse {
-        format: FORMAT,
-        line: bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1,
-        message: "not UTF-8 text".into(),
-    })?;
+    let text = super::utf8_text(bytes, FORMAT)?;
     let err = |line: usize, message: String| FormatError::Parse {
         format: FORMAT,
         line,
