@@ -245,13 +245,7 @@ pub fn run(a: Args) -> Result<(), String> {
     }
     eprintln!(
         "scalp nodes by distance from the centre (2 cm): error / GT elevation / our elevation: {}",
-        sb.iter()
-            .map(|(e, g, o, n)| {
-                let k = (*n).max(1) as f64;
-                format!("{:.0}°/{:.0}°/{:.0}°({n})", e / k, g / k, o / k)
-            })
-            .collect::<Vec<_>>()
-            .join(" ")
+        mean_bins(&sb, |e, g, o| format!("{e:.0}°/{g:.0}°/{o:.0}°"))
     );
     {
         // Coil volume nodes by radial distance ρ from the bun axis (5 mm bins): error, and the
@@ -280,13 +274,7 @@ pub fn run(a: Args) -> Result<(), String> {
         }
         eprintln!(
             "coil volume by ρ (5 mm): error / GT θ̂ / ours θ̂: {}",
-            rb.iter()
-                .map(|(e, g, o, n)| {
-                    let k = (*n).max(1) as f64;
-                    format!("{:.0}°/{:.2}/{:.2}({n})", e / k, g / k, o / k)
-                })
-                .collect::<Vec<_>>()
-                .join(" ")
+            mean_bins(&rb, |e, g, o| format!("{e:.0}°/{g:.2}/{o:.2}"))
         );
     }
     {
@@ -374,4 +362,15 @@ pub fn run(a: Args) -> Result<(), String> {
         parts[0], parts[1], parts[2]
     );
     Ok(())
+}
+
+/// Per bin of `(Σa, Σb, Σc, n)`: the three means formatted by `f`, then `(n)`; space-separated.
+fn mean_bins(bins: &[(f64, f64, f64, usize)], f: impl Fn(f64, f64, f64) -> String) -> String {
+    bins.iter()
+        .map(|(a, b, c, n)| {
+            let k = (*n).max(1) as f64;
+            format!("{}({n})", f(a / k, b / k, c / k))
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }

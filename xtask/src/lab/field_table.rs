@@ -346,10 +346,7 @@ fn sweep_kernels(
         let st = base
             .clone()
             .with_structure_tensor(StructureTensorOptions::default().with_kernel_size(k));
-        let mut sets: Vec<(&str, &Images)> = vec![("gray", &c.gray)];
-        for (kind, imgs) in &c.degraded {
-            sets.push((kind, imgs));
-        }
+        let sets = guidance_sets(&c.gray, &c.degraded);
         let cells: Vec<String> = sets
             .iter()
             .map(|(kind, imgs)| {
@@ -413,10 +410,7 @@ fn sweep_gray(
         let t = Instant::now();
         let (gray, degraded) = common::regenerated_gray(c, top, window);
         let lit = lit_fraction(c, &gray);
-        let mut sets: Vec<(&str, &Images)> = vec![("gray", &gray)];
-        for (kind, imgs) in &degraded {
-            sets.push((kind, imgs));
-        }
+        let sets = guidance_sets(&gray, &degraded);
         let mut gray_field = None;
         let cells: Vec<String> = sets
             .iter()
@@ -627,4 +621,14 @@ fn tie_views(
             hi.iter().filter(|r| r.0 > 25.0).count()
         );
     }
+}
+
+/// The gray set and each degraded set, named.
+fn guidance_sets<'a>(
+    gray: &'a Images,
+    degraded: &'a [(&'static str, Images)],
+) -> Vec<(&'a str, &'a Images)> {
+    std::iter::once(("gray", gray))
+        .chain(degraded.iter().map(|(kind, imgs)| (*kind, imgs)))
+        .collect()
 }
