@@ -504,11 +504,13 @@ pub(crate) fn icp_with(
     trim: Trim,
     inlier_distance: f32,
 ) -> IcpResult {
-    let (sim, it_done) = icp_iterate(src, bust, init, iterations, trim);
+    let mut hints = vec![u32::MAX; src.len()];
+    let (sim, it_done) = icp_iterate(src, bust, init, iterations, trim, &mut hints);
     // Final score.
     let ds: Vec<f64> = src
         .par_iter()
-        .map(|p| bust.closest_point(sim.apply(*p)).distance as f64)
+        .zip(&hints)
+        .map(|(p, &hint)| bust.closest_point_hinted(sim.apply(*p), hint).distance as f64)
         .collect();
     let inl: Vec<f64> = ds
         .iter()
@@ -529,13 +531,15 @@ pub(crate) fn icp_with(
 }
 
 /// The iterations of [`icp_with`] without its final score: the transform and the iterations
-/// run.
-pub(crate) fn icp_iterate(
+/// run. `hints` (one per point, `u32::MAX` for none) holds each point's closest face, updated
+/// every iteration: a moved point's last face bounds its next search.
+fn icp_iterate(
     src: &[Vec3],
     bust: &MeshQuery,
     init: Similarity,
     iterations: usize,
     trim: Trim,
+    hints: &mut [u32],
 ) -> (Similarity, usize) {
     let mut sim = init;
     let mut it_done = 0;
@@ -543,9 +547,11 @@ pub(crate) fn icp_iterate(
         it_done += 1;
         let pairs: Vec<(DVec3, DVec3, DVec3, f64)> = src
             .par_iter()
-            .map(|p| {
+            .zip(hints.par_iter_mut())
+            .map(|(p, hint)| {
                 let x = sim.apply(*p);
-                let c = bust.closest_point(x);
+                let c = bust.closest_point_hinted(x, *hint);
+                *hint = c.face;
                 let n = face_normal(bust, c.face);
                 (
                     x.as_dvec3(),
@@ -664,12 +670,17 @@ pub(crate) fn icp_robust(
 ) -> Similarity {
     let mut sim = init;
     let mut c = c0;
+    // Each point's closest face of the last iteration: the point moved little since, so that
+    // face bounds the next search (the same answers, several times fewer BVH nodes).
+    let mut hints = vec![u32::MAX; src.len()];
     for _ in 0..iterations {
         let pairs: Vec<(DVec3, DVec3, DVec3)> = src
             .par_iter()
-            .map(|p| {
+            .zip(hints.par_iter_mut())
+            .map(|(p, hint)| {
                 let x = sim.apply(*p);
-                let cp = bust.closest_point(x);
+                let cp = bust.closest_point_hinted(x, *hint);
+                *hint = cp.face;
                 let n = face_normal(bust, cp.face);
                 (x.as_dvec3(), cp.point.as_dvec3(), n.as_dvec3())
             })

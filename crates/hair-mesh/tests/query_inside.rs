@@ -320,3 +320,29 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    /// A hint (any face, or none) changes the search, never the answer: the same face, point
+    /// and distance bit for bit, ties included (mesh vertices and edge midpoints are closest to
+    /// several faces at once), with and without a distance limit.
+    #[test]
+    fn hinted_closest_point_is_the_unhinted_one(seed in 0u64..10_000, hint_pick in 0u32..40_000, limit in 0.001f32..0.2) {
+        let m = head();
+        let q = MeshQuery::new(&m);
+        let n = m.face_count() as u32;
+        let hint = if hint_pick >= 2 * n { u32::MAX } else { hint_pick % (n + 1) };
+        let mut pts = random_points(Vec3::splat(-0.15), Vec3::splat(0.15), 24, seed);
+        let v = m.positions();
+        pts.push(v[(seed as usize) % v.len()]);
+        pts.push(0.5 * (v[(seed as usize * 7) % v.len()] + v[(seed as usize * 7 + 1) % v.len()]));
+        pts.push(Vec3::ZERO);
+        for p in pts {
+            prop_assert_eq!(q.closest_point_hinted(p, hint), q.closest_point(p));
+            prop_assert_eq!(
+                q.closest_point_within_hinted(p, limit, hint),
+                q.closest_point_within(p, limit)
+            );
+        }
+    }
+}

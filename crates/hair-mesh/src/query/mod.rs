@@ -236,6 +236,46 @@ impl MeshQuery {
         })
     }
 
+    /// [`MeshQuery::closest_point`] given a face near the answer (e.g. the closest face of a
+    /// nearby point, or of the same point before it moved a little): the same answer, found
+    /// faster because the hint's distance prunes the search from the start. An out-of-range
+    /// `hint` is ignored.
+    ///
+    /// # Units
+    /// Metres.
+    pub fn closest_point_hinted(&self, p: Vec3, hint: u32) -> ClosestPoint {
+        self.closest_point_within_hinted(p, f32::MAX, hint)
+            .unwrap_or_else(|| self.closest_point(p))
+    }
+
+    /// [`MeshQuery::closest_point_within`] given a face near the answer (see
+    /// [`MeshQuery::closest_point_hinted`]): the same answer, found faster.
+    ///
+    /// # Units
+    /// Metres.
+    pub fn closest_point_within_hinted(
+        &self,
+        p: Vec3,
+        max_distance: f32,
+        hint: u32,
+    ) -> Option<ClosestPoint> {
+        if (hint as usize) >= self.triangles.len() {
+            return self.closest_point_within(p, max_distance);
+        }
+        if !p.is_finite() || max_distance.is_nan() {
+            return None;
+        }
+        let (face, point, barycentric, d2) =
+            self.winding
+                .closest_point_hinted(p, max_distance, hint, &self.corners(hint))?;
+        Some(ClosestPoint {
+            point,
+            face,
+            barycentric,
+            distance: d2.sqrt(),
+        })
+    }
+
     /// The generalised winding number at `p`: ≈1 inside and ≈0 outside a closed outward
     /// surface, fractional near holes; absolute error about 1e-3 at the default `β`.
     pub fn winding_number(&self, p: Vec3) -> f32 {

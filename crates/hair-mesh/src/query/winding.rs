@@ -389,12 +389,46 @@ impl WindingTree {
         q: Vec3,
         max_distance: f32,
     ) -> Option<(u32, Vec3, [f32; 3], f32)> {
-        let mut best2 = if max_distance.is_finite() {
+        let best2 = if max_distance.is_finite() {
             max_distance * max_distance
         } else {
             f32::INFINITY
         };
-        let mut best: Option<(u32, Vec3, [f32; 3])> = None;
+        self.closest_point_from(q, best2, None)
+    }
+
+    /// [`WindingTree::closest_point`] with a known candidate: `(source face, its corners)`,
+    /// e.g. the answer for a nearby point. Its distance bounds the search from the start, so
+    /// fewer nodes are opened; the answer is the same as without the candidate (every node
+    /// holding a triangle at the final distance is still visited, in the same order, and the
+    /// last one visited wins, as without).
+    pub(crate) fn closest_point_hinted(
+        &self,
+        q: Vec3,
+        max_distance: f32,
+        face: u32,
+        corners: &[Vec3; 3],
+    ) -> Option<(u32, Vec3, [f32; 3], f32)> {
+        let max2 = if max_distance.is_finite() {
+            max_distance * max_distance
+        } else {
+            f32::INFINITY
+        };
+        let (p, bary) = closest_on_triangle(corners, q);
+        let e2 = p.distance_squared(q);
+        if e2 <= max2 {
+            self.closest_point_from(q, e2, Some((face, p, bary)))
+        } else {
+            self.closest_point_from(q, max2, None)
+        }
+    }
+
+    fn closest_point_from(
+        &self,
+        q: Vec3,
+        mut best2: f32,
+        mut best: Option<(u32, Vec3, [f32; 3])>,
+    ) -> Option<(u32, Vec3, [f32; 3], f32)> {
         let mut stack = [(0u32, 0.0f32); 96];
         let mut top = 1usize;
         while top > 0 {
@@ -456,6 +490,7 @@ fn aabb_distance2(node: &Node, q: Vec3) -> f32 {
 
 /// Closest point of triangle `t` to `q` and its barycentric coordinates (Ericson, *Real-Time
 /// Collision Detection*, §5.1.5: Voronoi regions of the vertices, edges and face).
+#[inline]
 pub(crate) fn closest_on_triangle(t: &[Vec3; 3], q: Vec3) -> (Vec3, [f32; 3]) {
     let [a, b, c] = *t;
     let ab = b - a;

@@ -533,15 +533,22 @@ pub fn sdf_on_grid(query: &MeshQuery, grid: &Grid3, options: &SdfOptions) -> Sdf
         .collect();
     drop(marked);
 
-    // Exact distances within the band.
+    // Exact distances within the band. Candidates are in index order (x fastest), so each
+    // node's closest face is a good hint for the next one in its chunk.
     let cand_dist: Vec<f32> = candidates
-        .par_iter()
-        .with_min_len(64)
-        .map(|&i| {
-            let [x, y, z] = grid.coords(i as usize);
-            query
-                .closest_point_within(grid.position(x, y, z), band)
-                .map_or(band, |c| c.distance.min(band))
+        .par_chunks(64)
+        .flat_map_iter(|chunk| {
+            let mut hint = u32::MAX;
+            chunk.iter().map(move |&i| {
+                let [x, y, z] = grid.coords(i as usize);
+                match query.closest_point_within_hinted(grid.position(x, y, z), band, hint) {
+                    Some(c) => {
+                        hint = c.face;
+                        c.distance.min(band)
+                    }
+                    None => band,
+                }
+            })
         })
         .collect();
     let mut dist = vec![band; n];
