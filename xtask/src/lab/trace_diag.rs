@@ -16,8 +16,9 @@
 //! sign-aligned to the nearest one, root → tip); scalp samples are Poisson samples of the bust's
 //! scalp patch carrying its outward normal (`--scalp`). The tracer then grows as many strands as
 //! the GT has (fixed seed) and the result is scored against the GT groom: F1 at (3 mm, 30°) on
-//! both grooms resampled every 1 mm, and the volume coverage (fraction of volume samples with a
-//! traced point within `r`).
+//! both grooms resampled every 1 mm, the volume coverage (fraction of volume samples with a
+//! traced point within `r`) and the strands' direction (hair-eval's oriented strand error:
+//! reversed %, overall and per arc-length third; `--blend` picks the tracer's blend).
 
 use glam::Vec3;
 use hair_align::SubtractOptions;
@@ -217,6 +218,32 @@ pub fn run(a: Args) -> Result<(), String> {
         s.f1, s.precision, s.recall, cov
     );
     eprintln!("{:?}", traced.report);
+    // Strand direction against the GT's root → tip: with the GT field every sample's sign is
+    // right, so what is reversed here is the tracer's (its blend, ends, slides, gap filling).
+    let o = hair_eval::oriented_strand_error(
+        &traced.groom,
+        &gt,
+        None,
+        1e-3,
+        &hair_eval::OrientedOptions::default(),
+    )
+    .map_err(|e| format!("oriented error: {e}"))?;
+    let pct = |s: &hair_eval::OrientedStats| {
+        s.reversed_fraction
+            .map_or("–".to_string(), |f| format!("{:.1}%", 100.0 * f))
+    };
+    let t = &o.by_arc_length;
+    eprintln!(
+        "{name}: matched {:.1}%, reversed {} (by arc-length third {} / {} / {}), oriented mean {}",
+        100.0 * o.overall.matched_fraction,
+        pct(&o.overall),
+        pct(&t.first),
+        pct(&t.middle),
+        pct(&t.last),
+        o.overall
+            .oriented_deg
+            .map_or("–".to_string(), |m| format!("{:.1}°", m.mean))
+    );
     // Breakdown by arc length: recall of GT points and precision of traced points, per 2 cm bin.
     let gtp = OrientedPoints::from_groom(&gt, 1e-3).expect("gt");
     let bins = |g: &Groom, other: &OrientedPoints, label: &str| {

@@ -22,7 +22,7 @@ use hair_eval::{OrientedPoints, Threshold, precision_recall_f1};
 use hair_groom::StrandOrigin;
 use hair_synth::{Region, Style, SynthOptions};
 use hair_testkit::trace::{self, Case, FieldOptions, ScalpSamples, Setup};
-use hair_trace::{StopReason, TraceOptions};
+use hair_trace::{Blend, StopReason, TraceOptions};
 
 use super::diffuse_table::style;
 
@@ -97,6 +97,22 @@ pub(super) struct Knobs {
     /// No gap filling (`TraceOptions::gap_fill` off).
     #[arg(long)]
     pub(super) no_gap: bool,
+    /// How the tracer blends the samples (`TraceOptions::blend`): `aligned` (the default:
+    /// samples sign-aligned to the heading), `oriented` (the paper's: the field as it is) or
+    /// `guided`.
+    #[arg(long, value_enum, default_value_t = BlendFlag::Aligned)]
+    pub(super) blend: BlendFlag,
+}
+
+/// `--blend`: [`Blend`]'s variants.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub(super) enum BlendFlag {
+    /// [`Blend::Aligned`].
+    Aligned,
+    /// [`Blend::Oriented`].
+    Oriented,
+    /// [`Blend::Guided`].
+    Guided,
 }
 
 /// What the scalp samples carry (`--scalp`).
@@ -131,6 +147,11 @@ impl Knobs {
             .with_max_turn_deg(self.turn)
             .with_root_grace_factor(self.grace)
             .with_gap_fill(!self.no_gap)
+            .with_blend(match self.blend {
+                BlendFlag::Aligned => Blend::Aligned,
+                BlendFlag::Oriented => Blend::Oriented,
+                BlendFlag::Guided => Blend::Guided,
+            })
     }
 }
 
