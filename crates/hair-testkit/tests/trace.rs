@@ -9,8 +9,9 @@
 use glam::Vec3;
 use hair_align::SubtractOptions;
 use hair_eval::{OrientedPoints, Threshold, precision_recall_f1};
+use hair_groom::Groom;
 use hair_testkit::trace::{self, Case, FieldOptions, Setup};
-use hair_trace::{StopReason, TraceOptions, TraceReport};
+use hair_trace::{Blend, StopReason, TraceOptions, TraceReport};
 
 struct Outcome {
     f1: f64,
@@ -20,6 +21,8 @@ struct Outcome {
     report: TraceReport,
     /// Forward strands by why they stopped: (left Ω, entered the bust, sharp turn).
     forward_tips: [usize; 3],
+    /// The traced groom.
+    groom: Groom,
 }
 
 /// Which F1 implementation scores a case.
@@ -92,13 +95,18 @@ fn fast_f1(
 }
 
 fn run(case: &Case, scorer: Scorer) -> Outcome {
+    run_with(case, scorer, Blend::default())
+}
+
+fn run_with(case: &Case, scorer: Scorer, blend: Blend) -> Outcome {
     let reference = &case.reference;
     let gt = reference.groom();
     let vol = trace::omega(&case.full, &SubtractOptions::default());
     let setup = Setup::new(vol, reference, &FieldOptions::default());
     let options = TraceOptions::default()
         .with_strands(gt.strand_count())
-        .with_seed(trace::SEED);
+        .with_seed(trace::SEED)
+        .with_blend(blend);
     let traced = hair_trace::trace(
         &setup.field,
         &setup.domain(Some(0.0)),
@@ -142,6 +150,7 @@ fn run(case: &Case, scorer: Scorer) -> Outcome {
         coverage,
         report: traced.report,
         forward_tips,
+        groom: traced.groom,
     }
 }
 
@@ -253,4 +262,37 @@ fn medium_long_straight_gt_field_reproduces_the_groom() {
     let out = medium(hair_synth::Style::LongStraight);
     assert!(out.f1 >= 0.9, "F1 {}", out.f1);
     assert!(out.coverage >= 0.95, "coverage {}", out.coverage);
+}
+
+/// With every sample's sign right (the GT field), the paper's oriented blend runs the strands
+/// root → tip: measured reversed 0.4 % of the matched GT points (0.0 % on the last third),
+/// matched 86.9 %, F1 0.888. The default aligned blend fixes a strand's sense at its root and
+/// reverses 14 % on this fixture (`cargo xtask lab trace-diag --style ponytail`; 39 % on the
+/// first third), so it has no such bound (docs/decisions/005-trace-aligned-blend.md).
+#[test]
+fn ponytail_gt_field_oriented_blend_runs_root_to_tip() {
+    let case = Case::fixture("ponytail");
+    let out = run_with(&case, Scorer::Fast, Blend::Oriented);
+    let o = hair_eval::oriented_strand_error(
+        &out.groom,
+        case.reference.groom(),
+        None,
+        1e-3,
+        &hair_eval::OrientedOptions::default(),
+    )
+    .expect("oriented error");
+    let reversed = o.overall.reversed_fraction.expect("matches");
+    let last = o.by_arc_length.last.reversed_fraction.expect("matches");
+    eprintln!(
+        "ponytail, oriented blend: F1 {:.3}, matched {:.3}, reversed {:.4} (last third {:.4})",
+        out.f1, o.overall.matched_fraction, reversed, last
+    );
+    assert!(reversed <= 0.01, "reversed {reversed}");
+    assert!(last <= 0.01, "reversed on the last third {last}");
+    assert!(
+        o.overall.matched_fraction >= 0.85,
+        "matched {}",
+        o.overall.matched_fraction
+    );
+    assert!(out.f1 >= 0.87, "F1 {}", out.f1);
 }
