@@ -223,6 +223,9 @@ pub struct Errors {
     pub mean: f64,
     /// 90th percentile (nearest rank), degrees.
     pub p90: f64,
+    /// Share of the scored nodes more than 90° off: the field's sign is wrong there (a strand
+    /// following it as it is runs tip → root).
+    pub reversed: f64,
 }
 
 impl std::fmt::Display for Errors {
@@ -541,6 +544,7 @@ impl FromIterator<f64> for Errors {
             } else {
                 e[((0.9 * n as f64).ceil() as usize).clamp(1, n) - 1]
             },
+            reversed: e.iter().filter(|&&x| x > 90.0).count() as f64 / n.max(1) as f64,
         }
     }
 }

@@ -9,7 +9,8 @@
 //! `--size small`: the committed fixtures (ponytail, bob) or `SynthOptions::small()`
 //! generations; `medium`: `SynthOptions::medium()` generations; `full`: the full-size cases under
 //! `target/synth/<style>/` (written by `cargo xtask fixtures`). Prints a Markdown table of mean /
-//! p90 oriented errors (degrees, with the scored node count) over the scored volume nodes: all,
+//! p90 oriented errors (degrees, with the scored node count, then the share more than 90° off:
+//! the field's sign is wrong there) over the scored volume nodes: all,
 //! loose, gathering, constrained, by both metrics of `hair_testkit::diffuse` (knn: 8 nearest GT
 //! tangents; coarse: `Reference::coarse(p, GT_FIELD_RADIUS)`). `--diag` adds diagnostics on
 //! stderr (see [`diag`]); `--gathered-variants` adds variants of the gathered scalp boundary's
@@ -166,14 +167,20 @@ fn cell(e: &Errors) -> String {
     if e.samples == 0 {
         "–".into()
     } else {
-        format!("{:.1}/{:.1} ({})", e.mean, e.p90, e.samples)
+        format!(
+            "{:.1}/{:.1} ({}) {:.1}%",
+            e.mean,
+            e.p90,
+            e.samples,
+            100.0 * e.reversed
+        )
     }
 }
 
 /// Runs the experiment.
 pub fn run(a: Args) -> Result<(), String> {
     println!(
-        "preset {}, {} nodes; cells: mean/p90 ° (scored nodes)\n",
+        "preset {}, {} nodes; cells: mean/p90 ° (scored nodes) share > 90° (wrong sign)\n",
         a.gt.size.name(),
         a.gt.samples
     );
