@@ -671,7 +671,7 @@ pub(crate) fn icp_robust(
     let mut sim = init;
     let mut c = c0;
     // Each point's closest face of the last iteration: the point moved little since, so that
-    // face bounds the next search (the same answers, several times fewer BVH nodes).
+    // face bounds the next search (the same answers, fewer tree nodes opened).
     let mut hints = vec![u32::MAX; src.len()];
     for _ in 0..iterations {
         let pairs: Vec<(DVec3, DVec3, DVec3)> = src

@@ -266,9 +266,10 @@ fn medium_long_straight_gt_field_reproduces_the_groom() {
 
 /// With every sample's sign right (the GT field), the paper's oriented blend runs the strands
 /// root → tip: measured reversed 0.4 % of the matched GT points (0.0 % on the last third),
-/// matched 86.9 %, F1 0.888. The default aligned blend fixes a strand's sense at its root and
-/// reverses 14 % on this fixture (`cargo xtask lab trace-diag --style ponytail`; 39 % on the
-/// first third), so it has no such bound (docs/decisions/005-trace-aligned-blend.md).
+/// matched 86.9 %, F1 0.888. The default aligned blend fixes a strand's sense at its root: on
+/// this fixture's GT field as `cargo xtask lab trace-diag --style ponytail` builds it (its own
+/// GT tangent average) it reverses 14 % (39 % on the first third), so it has no such bound
+/// (docs/decisions/005-trace-aligned-blend.md).
 #[test]
 fn ponytail_gt_field_oriented_blend_runs_root_to_tip() {
     let case = Case::fixture("ponytail");

@@ -389,12 +389,7 @@ impl WindingTree {
         q: Vec3,
         max_distance: f32,
     ) -> Option<(u32, Vec3, [f32; 3], f32)> {
-        let best2 = if max_distance.is_finite() {
-            max_distance * max_distance
-        } else {
-            f32::INFINITY
-        };
-        self.closest_point_from(q, best2, None)
+        self.closest_point_from(q, squared_limit(max_distance), None)
     }
 
     /// [`WindingTree::closest_point`] with a known candidate: `(source face, its corners)`,
@@ -409,11 +404,7 @@ impl WindingTree {
         face: u32,
         corners: &[Vec3; 3],
     ) -> Option<(u32, Vec3, [f32; 3], f32)> {
-        let max2 = if max_distance.is_finite() {
-            max_distance * max_distance
-        } else {
-            f32::INFINITY
-        };
+        let max2 = squared_limit(max_distance);
         let (p, bary) = closest_on_triangle(corners, q);
         let e2 = p.distance_squared(q);
         if e2 <= max2 {
@@ -486,6 +477,15 @@ impl WindingTree {
 fn aabb_distance2(node: &Node, q: Vec3) -> f32 {
     let d = (node.lo - q).max(q - node.hi).max(Vec3::ZERO);
     d.length_squared()
+}
+
+/// The squared search limit of a closest-point query (`∞` for an infinite `max_distance`).
+fn squared_limit(max_distance: f32) -> f32 {
+    if max_distance.is_finite() {
+        max_distance * max_distance
+    } else {
+        f32::INFINITY
+    }
 }
 
 /// Closest point of triangle `t` to `q` and its barycentric coordinates (Ericson, *Real-Time
